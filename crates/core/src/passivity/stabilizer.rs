@@ -1,0 +1,219 @@
+//! The variable-damper port stabiliser shared by the one-port TDPC and the M-TDPC.
+//!
+//! One sample (seed 000, eqs. 38-41, with the limb credit `c = xi_p - xi_r`; `c = 0` is the
+//! one-port TDPC):
+//! 1. port power `P_L(n) = c |v_p|^2 + f_p . v_p` with `f_p = -f_th_hat` (eq. 41, 11);
+//! 2. observer `LOP_obs(n)` (eq. 40, see [`WindowedEnergyObserver`]);
+//! 3. damping `alpha(n) = -LOP_obs(n) / (dT |v_p|^2)` when `LOP_obs(n) < 0`, else 0 (eq. 39);
+//! 4. modified force `f_th_mod = f_th_hat - alpha v_p` (eq. 38, sign from energy: the
+//!    damper opposes the hand's motion), then the optional force saturation.
+//!
+//! The observer is fed the power the output *actually* dissipated,
+//! `(f_th_hat - f_out) . v_p`, which equals `alpha |v_p|^2` unless the saturation or the
+//! damping limit cut the force: then the uncompensated deficit is carried to the next
+//! sample instead of being forgotten, and the fault flag says so.
+
+use nalgebra::SVector;
+
+use super::PassivityTelemetry;
+use super::observer::WindowedEnergyObserver;
+use crate::Fault;
+use crate::error::{ConfigError, check_positive};
+use crate::math::{check_input, saturate_norm};
+
+/// Velocities below this norm (m/s) get no damping: the deficit waits for motion.
+pub const MIN_DAMPED_SPEED: f64 = 1e-9;
+
+/// Limits applied by a stabiliser; `None` means no limit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StabilizerLimits {
+    /// Saturation of the output force norm (N), applied after modulation. The paper's
+    /// experiment uses 30 N.
+    pub max_force: Option<f64>,
+    /// Upper bound on the injected damping (N s/m).
+    pub max_damping: Option<f64>,
+    /// Inputs whose velocity component exceeds this (m/s) are refused as absurd.
+    pub velocity_sanity: f64,
+    /// Inputs whose force component exceeds this (N) are refused as absurd.
+    pub force_sanity: f64,
+}
+
+impl Default for StabilizerLimits {
+    fn default() -> Self {
+        Self {
+            max_force: None,
+            max_damping: None,
+            velocity_sanity: 100.0,
+            force_sanity: 1.0e5,
+        }
+    }
+}
+
+impl StabilizerLimits {
+    /// Checks every limit, naming the bad one.
+    pub fn validate(&self) -> Result<(), ConfigError> {
+        if let Some(f) = self.max_force {
+            check_positive("max_force", f)?;
+        }
+        if let Some(d) = self.max_damping {
+            check_positive("max_damping", d)?;
+        }
+        check_positive("velocity_sanity", self.velocity_sanity)?;
+        check_positive("force_sanity", self.force_sanity)?;
+        Ok(())
+    }
+}
+
+/// Observer + variable damper on an N-DOF port.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PassivityStabilizer<const N: usize> {
+    observer: WindowedEnergyObserver,
+    credit: f64,
+    limits: StabilizerLimits,
+    credited_energy: f64,
+    telemetry: PassivityTelemetry,
+}
+
+impl<const N: usize> PassivityStabilizer<N> {
+    /// A stabiliser with limb credit `credit` (N s/m), forgetting factor `gamma_w` and sample
+    /// period `dt` (s).
+    pub fn new(
+        credit: f64,
+        gamma_w: f64,
+        dt: f64,
+        limits: StabilizerLimits,
+    ) -> Result<Self, ConfigError> {
+        if !credit.is_finite() {
+            return Err(ConfigError::NonFinite("credit"));
+        }
+        limits.validate()?;
+        let observer = WindowedEnergyObserver::new(gamma_w, dt)?;
+        Ok(Self::from_validated(credit, observer, limits))
+    }
+
+    /// A stabiliser from parts already validated (crate-internal).
+    pub(crate) const fn from_validated(
+        credit: f64,
+        observer: WindowedEnergyObserver,
+        limits: StabilizerLimits,
+    ) -> Self {
+        Self {
+            observer,
+            credit,
+            limits,
+            credited_energy: 0.0,
+            telemetry: PassivityTelemetry {
+                observed_energy: 0.0,
+                alpha: 0.0,
+                credit,
+                credited_energy: 0.0,
+                carried_deficit: 0.0,
+                fault: crate::Fault::NONE,
+            },
+        }
+    }
+
+    /// One sample: measured hand velocity `v_p` (m/s) and received therapist force
+    /// `f_th_hat` (N) in, force to reflect to the patient (N) out. O(1), no allocation.
+    ///
+    /// A non-finite or absurd input returns a zero force (the safe output), raises the fault
+    /// flag and leaves the observer untouched.
+    pub fn step(&mut self, v_p: &SVector<f64, N>, f_th_hat: &SVector<f64, N>) -> SVector<f64, N> {
+        let fault = check_input(v_p, self.limits.velocity_sanity)
+            | check_input(f_th_hat, self.limits.force_sanity);
+        if fault.input_refused() {
+            self.observer.record_dissipation(0.0);
+            self.telemetry = PassivityTelemetry {
+                observed_energy: self.observer.observed(),
+                alpha: 0.0,
+                credit: self.credit,
+                credited_energy: self.credited_energy,
+                carried_deficit: 0.0,
+                fault,
+            };
+            return SVector::zeros();
+        }
+        let dt = self.observer.dt();
+        let v2 = v_p.dot(v_p);
+        // eq. (41): P_L = (xi_p - xi_r)|v|^2 + f_p . v, with f_p = -f_th_hat (eq. 11).
+        let p_l = self.credit * v2 - f_th_hat.dot(v_p);
+        // eq. (40)
+        let lop = self.observer.observe(p_l);
+        let mut fault = Fault::NONE;
+        // eq. (39)
+        let mut alpha = if lop < 0.0 && libm::sqrt(v2) > MIN_DAMPED_SPEED {
+            -lop / (dt * v2)
+        } else {
+            0.0
+        };
+        if let Some(max_d) = self.limits.max_damping {
+            if alpha > max_d {
+                alpha = max_d;
+            }
+        }
+        if !alpha.is_finite() {
+            alpha = 0.0;
+        }
+        // eq. (38), sign derived from energy: the damper opposes v_p.
+        let f_mod = f_th_hat - v_p * alpha;
+        let f_out = match self.limits.max_force {
+            Some(limit) => {
+                let (f, saturated) = saturate_norm(f_mod, limit);
+                if saturated {
+                    fault |= Fault::SATURATED;
+                }
+                f
+            }
+            None => f_mod,
+        };
+        // Power the output actually dissipated relative to the received force.
+        let dissipation = (f_th_hat - f_out).dot(v_p);
+        self.observer.record_dissipation(dissipation);
+        let after = lop + dissipation * dt;
+        let carried = if after < 0.0 { after } else { 0.0 };
+        if carried < -1e-12 {
+            fault |= Fault::DEFICIT_CARRIED;
+        }
+        // eq. (44) with the limb credit in place of the reaction energy.
+        self.credited_energy += (p_l + dissipation) * dt;
+        self.telemetry = PassivityTelemetry {
+            observed_energy: lop,
+            alpha,
+            credit: self.credit,
+            credited_energy: self.credited_energy,
+            carried_deficit: carried,
+            fault,
+        };
+        f_out
+    }
+
+    /// Telemetry of the last step.
+    pub fn telemetry(&self) -> PassivityTelemetry {
+        self.telemetry
+    }
+
+    /// The limb credit xi_p - xi_r (N s/m).
+    pub fn credit(&self) -> f64 {
+        self.credit
+    }
+
+    /// The observer (read only).
+    pub fn observer(&self) -> &WindowedEnergyObserver {
+        &self.observer
+    }
+
+    /// The limits in force.
+    pub fn limits(&self) -> StabilizerLimits {
+        self.limits
+    }
+
+    /// Back to rest.
+    pub fn reset(&mut self) {
+        self.observer.reset();
+        self.credited_energy = 0.0;
+        self.telemetry = PassivityTelemetry {
+            credit: self.credit,
+            ..PassivityTelemetry::default()
+        };
+    }
+}

@@ -1,0 +1,1 @@
+//! telerehab-io (being built).

@@ -1,0 +1,1 @@
+//! telerehab-sim (being built).
