@@ -1,1 +1,3 @@
 //! telerehab-io (being built).
+pub mod transport;
+pub mod wire;

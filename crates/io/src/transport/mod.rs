@@ -1,0 +1,313 @@
+//! iceoryx2 transport: service names under `telerehab/<session>/...`, one quality of
+//! service for every service of a session, typed publishers that stamp the [`Header`] and
+//! subscribers that validate what they receive.
+//!
+//! Publishers never block: services use safe overflow (a full subscriber buffer drops its
+//! oldest sample, which the receiver sees as a sequence gap). Subscriber buffers hold
+//! [`SUBSCRIBER_BUFFER`] samples, two seconds at 1 kHz, so a logger polling every few
+//! milliseconds loses nothing.
+
+pub mod clock;
+pub mod shutdown;
+
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+
+use crate::wire::{Header, PROTOCOL_VERSION, Reject, Validator, Wire};
+
+/// The iceoryx2 service flavour: inter-process shared memory.
+pub type Ipc = ipc::Service;
+
+/// Buffer of every subscriber (samples).
+pub const SUBSCRIBER_BUFFER: usize = 2048;
+/// Largest number of subscribers of one service (daemon, logger, two viewers).
+pub const MAX_SUBSCRIBERS: usize = 4;
+/// Largest number of publishers of one service (the source and one injector or restarted
+/// source while the old one is being cleaned up).
+pub const MAX_PUBLISHERS: usize = 2;
+
+/// Transport errors, with the service name when one is involved.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct TransportError(pub String);
+
+impl core::fmt::Display for TransportError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl core::error::Error for TransportError {}
+
+fn err(what: &str, name: &str, e: impl core::fmt::Debug) -> TransportError {
+    TransportError(format!("{what} `{name}`: {e:?}"))
+}
+
+/// The service names of one session. `site` is `patient` or `therapist`.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct ServiceNames {
+    session: String,
+}
+
+impl ServiceNames {
+    /// The names of session `session`.
+    pub fn new(session: &str) -> Self {
+        Self {
+            session: session.to_string(),
+        }
+    }
+    /// The session name.
+    pub fn session(&self) -> &str {
+        &self.session
+    }
+    /// `telerehab/<session>`.
+    pub fn prefix(&self) -> String {
+        format!("telerehab/{}", self.session)
+    }
+    /// Device state of a site (`DeviceState`).
+    pub fn device_state(&self, site: &str) -> String {
+        format!("{}/{site}/device/state", self.prefix())
+    }
+    /// Device command of a site (`DeviceCommand`).
+    pub fn device_command(&self, site: &str) -> String {
+        format!("{}/{site}/device/command", self.prefix())
+    }
+    /// Controller telemetry of a site (`ControllerTelemetry`).
+    pub fn telemetry(&self, site: &str) -> String {
+        format!("{}/{site}/telemetry", self.prefix())
+    }
+    /// Watchdog and lifecycle events of a site (`WatchdogEvent`).
+    pub fn events(&self, site: &str) -> String {
+        format!("{}/{site}/events", self.prefix())
+    }
+    /// Site-to-site packets from `from` to the other site (`SitePacket`).
+    pub fn link(&self, from: &str) -> String {
+        format!("{}/link/from_{from}", self.prefix())
+    }
+}
+
+/// An iceoryx2 node with the process's own signal handling (see [`shutdown`]).
+pub fn node(name: &str) -> Result<Node<Ipc>, TransportError> {
+    let node_name = NodeName::new(name).map_err(|e| err("node name", name, e))?;
+    let node = NodeBuilder::new()
+        .name(&node_name)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()
+        .map_err(|e| err("node", name, e))?;
+    // Resources of crashed earlier runs (dead nodes) are removed before we start.
+    let _ = node.try_cleanup_dead_nodes();
+    Ok(node)
+}
+
+/// Removes the resources of every dead node (crashed processes) of this machine.
+/// Returns the number of nodes cleaned.
+pub fn cleanup_stale_resources() -> u64 {
+    match NodeBuilder::new()
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Ipc>()
+    {
+        Ok(n) => n.try_cleanup_dead_nodes().cleanups,
+        Err(_) => 0,
+    }
+}
+
+fn open_service<T: Wire>(
+    node: &Node<Ipc>,
+    name: &str,
+) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>, TransportError>
+{
+    let sname: ServiceName = name.try_into().map_err(|e| err("service name", name, e))?;
+    node.service_builder(&sname)
+        .publish_subscribe::<T>()
+        .enable_safe_overflow(true)
+        .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+        .subscriber_max_borrowed_samples(2)
+        .history_size(0)
+        .max_subscribers(MAX_SUBSCRIBERS)
+        .max_publishers(MAX_PUBLISHERS)
+        .max_nodes(MAX_SUBSCRIBERS + MAX_PUBLISHERS + 2)
+        .open_or_create()
+        .map_err(|e| err("service", name, e))
+}
+
+/// A typed publisher that stamps every header (version, kind, session, epoch, sequence,
+/// send time). `publish` never blocks and never allocates.
+pub struct WirePublisher<T: Wire> {
+    port: Publisher<Ipc, T, ()>,
+    name: String,
+    header: Header,
+    published: u64,
+    failed: u64,
+}
+
+impl<T: Wire> core::fmt::Debug for WirePublisher<T> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("WirePublisher")
+            .field("name", &self.name)
+            .field("published", &self.published)
+            .finish()
+    }
+}
+
+/// A fresh publisher epoch: pid and start time, so a restarted process differs.
+pub fn new_epoch() -> u64 {
+    let pid = u64::from(std::process::id());
+    (pid << 40) ^ clock::realtime_ns() ^ clock::monotonic_ns().rotate_left(17)
+}
+
+impl<T: Wire> WirePublisher<T> {
+    /// Opens (or creates) service `name` and a publisher on it for session `session_id`.
+    pub fn new(node: &Node<Ipc>, name: &str, session_id: u64) -> Result<Self, TransportError> {
+        let service = open_service::<T>(node, name)?;
+        let port = service
+            .publisher_builder()
+            .max_loaned_samples(2)
+            .create()
+            .map_err(|e| err("publisher", name, e))?;
+        Ok(Self {
+            port,
+            name: name.to_string(),
+            header: Header {
+                version: PROTOCOL_VERSION,
+                kind: T::KIND,
+                session_id,
+                epoch: new_epoch(),
+                seq: 0,
+                stamp_ns: 0,
+                reserved: 0,
+            },
+            published: 0,
+            failed: 0,
+        })
+    }
+
+    /// Publishes `msg` with a stamped header; returns the stamped copy's sequence number.
+    pub fn publish(&mut self, msg: &T) -> Result<u64, TransportError> {
+        let mut m = *msg;
+        self.header.stamp_ns = clock::monotonic_ns();
+        *m.header_mut() = self.header;
+        self.publish_raw(&m)?;
+        let seq = self.header.seq;
+        self.header.seq += 1;
+        Ok(seq)
+    }
+
+    /// Publishes `msg` exactly as given, header included (for tests that inject bad
+    /// messages and for relays).
+    pub fn publish_raw(&mut self, msg: &T) -> Result<(), TransportError> {
+        let sample = match self.port.loan_uninit() {
+            Ok(s) => s,
+            Err(e) => {
+                self.failed += 1;
+                return Err(err("loan on", &self.name, e));
+            }
+        };
+        let sample = sample.write_payload(*msg);
+        match sample.send() {
+            Ok(_) => {
+                self.published += 1;
+                Ok(())
+            }
+            Err(e) => {
+                self.failed += 1;
+                Err(err("send on", &self.name, e))
+            }
+        }
+    }
+
+    /// The header the next message will carry (before stamping).
+    pub fn next_header(&self) -> Header {
+        self.header
+    }
+
+    /// Messages published so far.
+    pub fn published(&self) -> u64 {
+        self.published
+    }
+
+    /// Failed publish attempts so far.
+    pub fn failed(&self) -> u64 {
+        self.failed
+    }
+
+    /// The service name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+}
+
+/// A typed subscriber. [`WireSubscriber::receive_valid`] hands out only validated
+/// messages; [`WireSubscriber::receive_raw`] hands out everything (the logger).
+pub struct WireSubscriber<T: Wire> {
+    port: Subscriber<Ipc, T, ()>,
+    name: String,
+    validator: Validator,
+}
+
+impl<T: Wire> core::fmt::Debug for WireSubscriber<T> {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.debug_struct("WireSubscriber")
+            .field("name", &self.name)
+            .field("counters", &self.validator.counters())
+            .finish()
+    }
+}
+
+impl<T: Wire> WireSubscriber<T> {
+    /// Opens (or creates) service `name` and a subscriber for session `session_id`; a new
+    /// source replaces the current one after `source_timeout_ns` of silence.
+    pub fn new(
+        node: &Node<Ipc>,
+        name: &str,
+        session_id: u64,
+        source_timeout_ns: u64,
+    ) -> Result<Self, TransportError> {
+        let service = open_service::<T>(node, name)?;
+        let port = service
+            .subscriber_builder()
+            .buffer_size(SUBSCRIBER_BUFFER)
+            .create()
+            .map_err(|e| err("subscriber", name, e))?;
+        Ok(Self {
+            port,
+            name: name.to_string(),
+            validator: Validator::new(session_id, source_timeout_ns),
+        })
+    }
+
+    /// The next message as received, without validation.
+    pub fn receive_raw(&mut self) -> Result<Option<T>, TransportError> {
+        match self.port.receive() {
+            Ok(Some(s)) => Ok(Some(*s.payload())),
+            Ok(None) => Ok(None),
+            Err(e) => Err(err("receive on", &self.name, e)),
+        }
+    }
+
+    /// The next message that passes validation at `now_ns`; rejected ones are counted and
+    /// skipped. `on_reject` sees each rejection (for logging).
+    pub fn receive_valid(
+        &mut self,
+        now_ns: u64,
+        mut on_reject: impl FnMut(&T, Reject),
+    ) -> Result<Option<T>, TransportError> {
+        loop {
+            let Some(m) = self.receive_raw()? else {
+                return Ok(None);
+            };
+            match self.validator.check(&m, now_ns) {
+                Ok(()) => return Ok(Some(m)),
+                Err(r) => on_reject(&m, r),
+            }
+        }
+    }
+
+    /// The validator (counters, last accept time).
+    pub fn validator(&self) -> &Validator {
+        &self.validator
+    }
+
+    /// The service name.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+}

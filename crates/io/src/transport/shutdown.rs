@@ -1,0 +1,56 @@
+//! SIGINT/SIGTERM handling: a flag the loops poll once per iteration. The handler only
+//! stores to an atomic (async-signal-safe); sleeping loops are woken by EINTR.
+
+use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
+
+static STOP: AtomicBool = AtomicBool::new(false);
+static SIGNAL: AtomicI32 = AtomicI32::new(0);
+
+extern "C" fn on_signal(sig: libc::c_int) {
+    SIGNAL.store(sig, Ordering::SeqCst);
+    STOP.store(true, Ordering::SeqCst);
+}
+
+/// Installs the handler for SIGINT and SIGTERM (without SA_RESTART, so sleeps see EINTR).
+pub fn install() {
+    for sig in [libc::SIGINT, libc::SIGTERM] {
+        // SAFETY: a zeroed sigaction with a valid handler and an empty mask.
+        unsafe {
+            let mut sa: libc::sigaction = core::mem::zeroed();
+            sa.sa_sigaction = on_signal as *const () as usize;
+            libc::sigemptyset(&mut sa.sa_mask);
+            sa.sa_flags = 0;
+            libc::sigaction(sig, &sa, core::ptr::null_mut());
+        }
+    }
+}
+
+/// True once SIGINT or SIGTERM arrived (or [`request`] was called).
+pub fn requested() -> bool {
+    STOP.load(Ordering::Relaxed)
+}
+
+/// Requests a stop from inside the process.
+pub fn request() {
+    STOP.store(true, Ordering::SeqCst);
+}
+
+/// The signal that requested the stop (0 if none).
+pub fn signal() -> i32 {
+    SIGNAL.load(Ordering::Relaxed)
+}
+
+/// Asks the kernel to send SIGTERM to this process when its parent dies, so a child never
+/// outlives a killed parent. Also exits at once when the parent is already gone.
+pub fn die_with_parent(expected_parent: Option<u32>) {
+    // SAFETY: prctl with PR_SET_PDEATHSIG and a valid signal number.
+    unsafe {
+        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM as libc::c_ulong, 0, 0, 0);
+    }
+    if let Some(ppid) = expected_parent {
+        // SAFETY: getppid has no preconditions.
+        if unsafe { libc::getppid() } as u32 != ppid {
+            request();
+        }
+    }
+}
