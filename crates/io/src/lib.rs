@@ -1,3 +1,5 @@
 //! telerehab-io (being built).
 pub mod transport;
 pub mod wire;
+pub mod daemon;
+pub mod device;

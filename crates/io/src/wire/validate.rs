@@ -47,7 +47,7 @@ impl core::fmt::Display for Reject {
 impl core::error::Error for Reject {}
 
 /// Counters of one receiver. `Copy`, for telemetry and summaries.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
 pub struct RejectCounters {
     /// Accepted messages.
     pub accepted: u64,

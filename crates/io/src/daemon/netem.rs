@@ -1,0 +1,268 @@
+//! Network emulation on the receive side of a site link: every packet that arrives over
+//! iceoryx2 is held until its emulated arrival time, `delay(t) + jitter`, or dropped with
+//! probability `loss`. The receiver keeps the newest packet; older ones released later
+//! (reordered by jitter) are overtaken and counted. Seeded, fixed capacity, no allocation
+//! after construction.
+
+use crate::wire::SitePacket;
+
+/// Emulation parameters (all times in seconds).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NetworkConfig {
+    /// Mean one-way delay (ms).
+    pub delay_ms: f64,
+    /// Amplitude of the sinusoidal delay variation (ms): `delay + amp sin(2 pi t / period)`.
+    pub delay_amplitude_ms: f64,
+    /// Period of the delay variation (s). Seed 000: 80 + 10 sin(pi t / 4) ms has period 8 s.
+    pub delay_period_s: f64,
+    /// Uniform random extra delay in [0, jitter] (ms).
+    pub jitter_ms: f64,
+    /// Loss probability in [0, 1].
+    pub loss: f64,
+    /// RNG seed.
+    pub seed: u64,
+}
+
+impl Default for NetworkConfig {
+    fn default() -> Self {
+        Self {
+            delay_ms: 0.0,
+            delay_amplitude_ms: 0.0,
+            delay_period_s: 8.0,
+            jitter_ms: 0.0,
+            loss: 0.0,
+            seed: 1,
+        }
+    }
+}
+
+impl NetworkConfig {
+    /// Checks every field, naming the bad one.
+    pub fn validate(&self) -> Result<(), String> {
+        let fin = |n: &str, v: f64| {
+            if v.is_finite() {
+                Ok(())
+            } else {
+                Err(format!("network.{n} must be finite"))
+            }
+        };
+        fin("delay_ms", self.delay_ms)?;
+        fin("delay_amplitude_ms", self.delay_amplitude_ms)?;
+        fin("delay_period_s", self.delay_period_s)?;
+        fin("jitter_ms", self.jitter_ms)?;
+        fin("loss", self.loss)?;
+        if self.delay_ms < 0.0 || self.delay_amplitude_ms < 0.0 || self.jitter_ms < 0.0 {
+            return Err("network.delay_ms, delay_amplitude_ms, jitter_ms must be >= 0".into());
+        }
+        if self.delay_amplitude_ms > self.delay_ms {
+            return Err("network.delay_amplitude_ms must not exceed network.delay_ms".into());
+        }
+        if self.delay_period_s <= 0.0 {
+            return Err("network.delay_period_s must be > 0".into());
+        }
+        if !(0.0..=1.0).contains(&self.loss) {
+            return Err("network.loss must be in [0, 1]".into());
+        }
+        let max_ms = self.delay_ms + self.delay_amplitude_ms + self.jitter_ms;
+        if max_ms > 900.0 {
+            return Err("network: delay + amplitude + jitter must stay below 900 ms".into());
+        }
+        Ok(())
+    }
+
+    /// One-way delay at site time `t` (s), without jitter.
+    pub fn delay_s(&self, t: f64) -> f64 {
+        (self.delay_ms
+            + self.delay_amplitude_ms * (2.0 * core::f64::consts::PI * t / self.delay_period_s).sin())
+            / 1_000.0
+    }
+}
+
+/// Capacity of the delay line (packets): 1 s at 1 kHz.
+pub const DELAY_LINE_CAPACITY: usize = 1024;
+
+#[derive(Debug, Clone, Copy, Default)]
+struct Slot {
+    used: bool,
+    release_ns: u64,
+    delay_s: f64,
+    packet: SitePacket,
+}
+
+/// The delay line of one link direction.
+#[derive(Debug, Clone)]
+pub struct DelayLine {
+    cfg: NetworkConfig,
+    slots: Box<[Slot]>,
+    rng: u64,
+    newest_seq: Option<u64>,
+    dropped_loss: u64,
+    dropped_overtaken: u64,
+    dropped_full: u64,
+}
+
+impl DelayLine {
+    /// A delay line with parameters `cfg` (validated by the caller).
+    pub fn new(cfg: NetworkConfig) -> Self {
+        Self {
+            cfg,
+            slots: vec![Slot::default(); DELAY_LINE_CAPACITY].into_boxed_slice(),
+            rng: cfg.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1,
+            newest_seq: None,
+            dropped_loss: 0,
+            dropped_overtaken: 0,
+            dropped_full: 0,
+        }
+    }
+
+    fn uniform(&mut self) -> f64 {
+        // xorshift64*
+        let mut x = self.rng;
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        self.rng = x;
+        (x.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// A packet arrived at `now_ns` (site time `t` s).
+    pub fn push(&mut self, packet: SitePacket, now_ns: u64, t: f64) {
+        if self.cfg.loss > 0.0 && self.uniform() < self.cfg.loss {
+            self.dropped_loss += 1;
+            return;
+        }
+        let jitter = if self.cfg.jitter_ms > 0.0 {
+            self.uniform() * self.cfg.jitter_ms / 1_000.0
+        } else {
+            0.0
+        };
+        let delay_s = (self.cfg.delay_s(t) + jitter).max(0.0);
+        let release_ns = now_ns + (delay_s * 1e9) as u64;
+        match self.slots.iter_mut().find(|s| !s.used) {
+            Some(slot) => {
+                *slot = Slot {
+                    used: true,
+                    release_ns,
+                    delay_s,
+                    packet,
+                }
+            }
+            None => self.dropped_full += 1,
+        }
+    }
+
+    /// The newest packet whose emulated arrival is due at `now_ns`, with its delay (s).
+    /// Due packets older than one already delivered are dropped as overtaken.
+    pub fn pop_due(&mut self, now_ns: u64) -> Option<(SitePacket, f64)> {
+        let mut best: Option<(SitePacket, f64)> = None;
+        for slot in self.slots.iter_mut() {
+            if !slot.used || slot.release_ns > now_ns {
+                continue;
+            }
+            slot.used = false;
+            let seq = slot.packet.header.seq;
+            let newest = best
+                .map(|(p, _)| p.header.seq)
+                .into_iter()
+                .chain(self.newest_seq)
+                .max();
+            match newest {
+                Some(n) if seq <= n => self.dropped_overtaken += 1,
+                _ => {
+                    if best.is_some() {
+                        self.dropped_overtaken += 1;
+                    }
+                    best = Some((slot.packet, slot.delay_s));
+                }
+            }
+        }
+        if let Some((p, _)) = best {
+            self.newest_seq = Some(p.header.seq);
+        }
+        best
+    }
+
+    /// Resets the newest-sequence memory (a restarted peer starts at 0 again).
+    pub fn reset_sequence(&mut self) {
+        self.newest_seq = None;
+    }
+
+    /// Packets dropped: (loss, overtaken, line full).
+    pub fn dropped(&self) -> (u64, u64, u64) {
+        (self.dropped_loss, self.dropped_overtaken, self.dropped_full)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn p(seq: u64) -> SitePacket {
+        let mut p = SitePacket::default();
+        p.header.seq = seq;
+        p
+    }
+
+    #[test]
+    fn constant_delay_releases_each_packet_after_the_delay() {
+        let cfg = NetworkConfig {
+            delay_ms: 80.0,
+            ..Default::default()
+        };
+        let mut d = DelayLine::new(cfg);
+        d.push(p(0), 0, 0.0);
+        assert!(d.pop_due(79_000_000).is_none());
+        let (got, delay) = d.pop_due(80_000_000).unwrap();
+        assert_eq!(got.header.seq, 0);
+        assert!((delay - 0.08).abs() < 1e-12);
+    }
+
+    #[test]
+    fn reordered_packets_are_overtaken_and_counted() {
+        let cfg = NetworkConfig {
+            delay_ms: 1.0,
+            ..Default::default()
+        };
+        let mut d = DelayLine::new(cfg);
+        d.push(p(1), 0, 0.0);
+        d.push(p(0), 0, 0.0);
+        let (got, _) = d.pop_due(2_000_000).unwrap();
+        assert_eq!(got.header.seq, 1);
+        assert_eq!(d.dropped().1, 1);
+        d.push(p(0), 3_000_000, 0.0);
+        assert!(d.pop_due(10_000_000).is_none());
+        assert_eq!(d.dropped().1, 2);
+    }
+
+    #[test]
+    fn loss_is_seeded_and_close_to_its_probability() {
+        let cfg = NetworkConfig {
+            loss: 0.2,
+            seed: 5,
+            ..Default::default()
+        };
+        let mut d = DelayLine::new(cfg);
+        for i in 0..10_000 {
+            d.push(p(i), i * 1_000_000, 0.0);
+            d.pop_due(i * 1_000_000);
+        }
+        let lost = d.dropped().0;
+        assert!((1_800..2_200).contains(&lost), "lost {lost}");
+        let mut d2 = DelayLine::new(cfg);
+        for i in 0..10_000 {
+            d2.push(p(i), i * 1_000_000, 0.0);
+            d2.pop_due(i * 1_000_000);
+        }
+        assert_eq!(d2.dropped().0, lost);
+    }
+
+    #[test]
+    fn refuses_bad_parameters_by_name() {
+        let bad = NetworkConfig {
+            loss: 1.5,
+            ..Default::default()
+        };
+        assert!(bad.validate().unwrap_err().contains("network.loss"));
+    }
+}

@@ -1,0 +1,281 @@
+//! The watchdog of a site: device silent longer than `device_timeout` or peer silent
+//! longer than `peer_timeout` drives the command to the safe state: the force is ramped
+//! linearly from its last value to zero within `ramp`, and the safe damping is held. When
+//! both inputs are back (and the ramp has reached zero) the force is ramped up from zero
+//! to the controller's output over `recover`, so it never jumps.
+
+use crate::wire::{controller_state, event_kind, watchdog_flags};
+
+/// Watchdog parameters (ms, N*s/m).
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WatchdogConfig {
+    /// Device silence that trips the watchdog (ms).
+    pub device_timeout_ms: f64,
+    /// Peer silence that trips the watchdog (ms).
+    pub peer_timeout_ms: f64,
+    /// Ramp of the force to zero (ms).
+    pub ramp_ms: f64,
+    /// Ramp back up after recovery (ms).
+    pub recover_ms: f64,
+    /// Damping held by the device in the safe state (N*s/m).
+    pub safe_damping: f64,
+}
+
+impl Default for WatchdogConfig {
+    fn default() -> Self {
+        Self {
+            device_timeout_ms: 5.0,
+            peer_timeout_ms: 50.0,
+            ramp_ms: 10.0,
+            recover_ms: 100.0,
+            safe_damping: 2.0,
+        }
+    }
+}
+
+impl WatchdogConfig {
+    /// Checks every field, naming the bad one.
+    pub fn validate(&self) -> Result<(), String> {
+        for (n, v) in [
+            ("device_timeout_ms", self.device_timeout_ms),
+            ("peer_timeout_ms", self.peer_timeout_ms),
+            ("ramp_ms", self.ramp_ms),
+            ("recover_ms", self.recover_ms),
+        ] {
+            if !v.is_finite() || v <= 0.0 {
+                return Err(format!("watchdog.{n} must be finite and > 0"));
+            }
+        }
+        if !self.safe_damping.is_finite() || self.safe_damping < 0.0 {
+            return Err("watchdog.safe_damping must be finite and >= 0".into());
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Mode {
+    Waiting,
+    Running,
+    Safe { since_ns: u64 },
+    Recovering { since_ns: u64 },
+}
+
+/// What the watchdog decided for one iteration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WatchdogOutput {
+    /// Scale applied to the force in [0, 1]. In the safe state it multiplies the force
+    /// held at the trip; otherwise the controller's live output.
+    pub scale: f64,
+    /// True while the controller's live output is used (running, recovering).
+    pub live: bool,
+    /// Damping to command (N*s/m).
+    pub damping: f64,
+    /// Controller state ([`controller_state`]).
+    pub state: u32,
+    /// Watchdog bits ([`watchdog_flags`]).
+    pub flags: u32,
+    /// Event raised this iteration ([`event_kind`]), 0 for none.
+    pub event: u32,
+    /// True on the iteration the controller should be reset (entering recovery).
+    pub reset_controller: bool,
+}
+
+/// The watchdog state machine.
+#[derive(Debug, Clone, Copy)]
+pub struct Watchdog {
+    device_timeout_ns: u64,
+    peer_timeout_ns: u64,
+    ramp_ns: u64,
+    recover_ns: u64,
+    safe_damping: f64,
+    mode: Mode,
+    scale: f64,
+    trips: u64,
+}
+
+impl Watchdog {
+    /// A watchdog from validated parameters, waiting for its first inputs.
+    pub fn new(cfg: &WatchdogConfig) -> Self {
+        let ns = |ms: f64| (ms * 1e6) as u64;
+        Self {
+            device_timeout_ns: ns(cfg.device_timeout_ms),
+            peer_timeout_ns: ns(cfg.peer_timeout_ms),
+            ramp_ns: ns(cfg.ramp_ms).max(1),
+            recover_ns: ns(cfg.recover_ms).max(1),
+            safe_damping: cfg.safe_damping,
+            mode: Mode::Waiting,
+            scale: 0.0,
+            trips: 0,
+        }
+    }
+
+    /// Trips so far.
+    pub fn trips(&self) -> u64 {
+        self.trips
+    }
+
+    /// One iteration at `now_ns`, with the arrival times of the last device state and peer
+    /// packet (`None`: never; `device` is `None` also when the site has no device and
+    /// `has_device` is false).
+    pub fn update(
+        &mut self,
+        now_ns: u64,
+        has_device: bool,
+        last_device_ns: Option<u64>,
+        last_peer_ns: Option<u64>,
+    ) -> WatchdogOutput {
+        let silent = |last: Option<u64>, timeout: u64| match last {
+            None => true,
+            Some(t) => now_ns.saturating_sub(t) > timeout,
+        };
+        let mut flags = 0;
+        if has_device && silent(last_device_ns, self.device_timeout_ns) {
+            flags |= watchdog_flags::DEVICE_SILENT;
+        }
+        if silent(last_peer_ns, self.peer_timeout_ns) {
+            flags |= watchdog_flags::PEER_SILENT;
+        }
+        let healthy = flags == 0;
+        let mut event = 0;
+        let mut reset_controller = false;
+        match self.mode {
+            Mode::Waiting => {
+                if healthy {
+                    self.mode = Mode::Recovering { since_ns: now_ns };
+                    reset_controller = true;
+                    event = event_kind::RECOVERING;
+                }
+            }
+            Mode::Running => {
+                if !healthy {
+                    self.trip(now_ns);
+                    event = event_kind::TRIPPED;
+                }
+            }
+            Mode::Recovering { .. } => {
+                if !healthy {
+                    // The caller holds the force it last commanded and ramps it down.
+                    self.trip(now_ns);
+                    event = event_kind::TRIPPED;
+                }
+            }
+            Mode::Safe { .. } => {}
+        }
+        // Compute the scale of this iteration.
+        let (scale, live, damping, state) = match self.mode {
+            Mode::Waiting => (0.0, false, self.safe_damping, controller_state::WAITING),
+            Mode::Running => (1.0, true, 0.0, controller_state::RUNNING),
+            Mode::Recovering { since_ns } => {
+                let s = (now_ns.saturating_sub(since_ns) as f64 / self.recover_ns as f64).min(1.0);
+                if s >= 1.0 {
+                    self.mode = Mode::Running;
+                    event = event_kind::RECOVERED;
+                    (1.0, true, 0.0, controller_state::RUNNING)
+                } else {
+                    (s, true, (1.0 - s) * self.safe_damping, controller_state::RECOVERING)
+                }
+            }
+            Mode::Safe { since_ns } => {
+                let r = now_ns.saturating_sub(since_ns) as f64 / self.ramp_ns as f64;
+                let s = (1.0 - r).max(0.0);
+                if s == 0.0 && self.scale > 0.0 && event == 0 {
+                    event = event_kind::SAFE_REACHED;
+                }
+                if s == 0.0 && healthy && event == 0 {
+                    self.mode = Mode::Recovering { since_ns: now_ns };
+                    reset_controller = true;
+                    event = event_kind::RECOVERING;
+                }
+                (s, false, self.safe_damping, controller_state::SAFE)
+            }
+        };
+        self.scale = scale;
+        WatchdogOutput {
+            scale,
+            live,
+            damping,
+            state,
+            flags,
+            event,
+            reset_controller,
+        }
+    }
+
+    fn trip(&mut self, now_ns: u64) {
+        self.mode = Mode::Safe { since_ns: now_ns };
+        self.trips += 1;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MS: u64 = 1_000_000;
+
+    #[test]
+    fn peer_silence_ramps_the_force_to_zero_within_the_ramp_and_recovers_smoothly() {
+        let mut w = Watchdog::new(&WatchdogConfig::default());
+        // Start: both present -> recovering, ramp up over 100 ms.
+        let o = w.update(0, true, Some(0), Some(0));
+        assert_eq!(o.state, controller_state::RECOVERING);
+        assert_eq!(o.scale, 0.0);
+        let mut t = 0;
+        while t < 120 * MS {
+            t += MS;
+            w.update(t, true, Some(t), Some(t));
+        }
+        assert_eq!(w.update(t, true, Some(t), Some(t)).state, controller_state::RUNNING);
+        // Peer goes silent at t; the watchdog trips after 50 ms.
+        let last_peer = t;
+        let mut tripped_at = None;
+        let mut zero_at = None;
+        let mut prev_scale = 1.0;
+        for _ in 0..200 {
+            t += MS;
+            let o = w.update(t, true, Some(t), Some(last_peer));
+            if o.event == event_kind::TRIPPED {
+                tripped_at = Some(t);
+            }
+            if tripped_at.is_some() && o.scale == 0.0 && zero_at.is_none() {
+                zero_at = Some(t);
+            }
+            assert!(o.scale <= prev_scale + 1e-12);
+            prev_scale = o.scale;
+        }
+        let tripped_at = tripped_at.unwrap();
+        assert!(tripped_at - last_peer <= 51 * MS);
+        assert!(zero_at.unwrap() - last_peer <= 61 * MS);
+        assert_eq!(w.trips(), 1);
+        // Peer back: recovery from zero, monotone ramp up, no jump.
+        let mut prev = 0.0;
+        for _ in 0..150 {
+            t += MS;
+            let o = w.update(t, true, Some(t), Some(t));
+            assert!(o.scale >= prev && o.scale - prev <= 0.011, "jump {prev} -> {}", o.scale);
+            prev = o.scale;
+        }
+        assert_eq!(prev, 1.0);
+    }
+
+    #[test]
+    fn device_silence_trips_after_its_own_timeout() {
+        let mut w = Watchdog::new(&WatchdogConfig::default());
+        let mut t = 0;
+        for _ in 0..200 {
+            t += MS;
+            w.update(t, true, Some(t), Some(t));
+        }
+        let last = t;
+        let mut o = w.update(t, true, Some(last), Some(t));
+        while o.event != event_kind::TRIPPED {
+            t += MS;
+            o = w.update(t, true, Some(last), Some(t));
+        }
+        assert!(o.flags & watchdog_flags::DEVICE_SILENT != 0);
+        assert!(t - last <= 6 * MS);
+        assert_eq!(o.damping, 2.0);
+    }
+}

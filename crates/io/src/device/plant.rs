@@ -1,0 +1,160 @@
+//! Simulated plants behind a trait, so a rapier multibody robot can replace the 1-DOF LTI
+//! plant without touching the device process.
+
+use crate::wire::MAX_DOF;
+
+/// What a simulated device reports after a step (first `dof` slots used).
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct PlantOutput {
+    /// Joint positions (m or rad).
+    pub q: [f64; MAX_DOF],
+    /// Joint velocities.
+    pub qdot: [f64; MAX_DOF],
+    /// Handle position (m).
+    pub x: [f64; MAX_DOF],
+    /// Handle velocity (m/s).
+    pub xdot: [f64; MAX_DOF],
+    /// Force the human applies to the handle (N).
+    pub wrench: [f64; MAX_DOF],
+}
+
+/// A simulated device with its simulated human, advanced at a fixed physics step.
+pub trait SimPlant: Send {
+    /// Degrees of freedom (<= [`MAX_DOF`]).
+    fn dof(&self) -> usize;
+    /// Advances by `dt` seconds from simulation time `t` under actuator force `f_act` (N or
+    /// N*m per joint; the device applies it to the handle).
+    fn step(&mut self, t: f64, dt: f64, f_act: &[f64; MAX_DOF]);
+    /// The current output.
+    fn output(&self) -> PlantOutput;
+}
+
+/// Voluntary force of the simulated patient, seed 000 Table I (N):
+/// `f_p*(t) = 2 (sin 0.5t + sin t - sin 1.5t - sin 2t)`.
+pub fn voluntary_force(t: f64) -> f64 {
+    2.0 * ((0.5 * t).sin() + t.sin() - (1.5 * t).sin() - (2.0 * t).sin())
+}
+
+/// The 1-DOF LTI plant of seed 000 Table I: master robot `V/F = 1/(2s + 2)` held rigidly by
+/// the patient's limb `V/F = 1/(s + 8)` driven by the voluntary force [`voluntary_force`].
+///
+/// With the hand on the handle both move with velocity `v`:
+/// master `2 v' + 2 v = f_act + f_h` and limb `v' + 8 v = f_p* - f_h`, where `f_h` is the
+/// force the hand applies to the handle. Summed: `3 v' = f_act + f_p* - 10 v`, integrated with
+/// RK4 at the physics step; `f_h = f_p* - v' - 8 v` is what a handle sensor reads.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LtiPlant {
+    /// Master inertia (kg) and damping (N*s/m).
+    pub master: (f64, f64),
+    /// Limb inertia (kg) and damping (N*s/m).
+    pub limb: (f64, f64),
+    /// Amplitude scale of the voluntary force (1 = the paper's).
+    pub voluntary_gain: f64,
+    x: f64,
+    v: f64,
+    f_h: f64,
+}
+
+impl Default for LtiPlant {
+    fn default() -> Self {
+        Self::new()
+    }
+}
+
+impl LtiPlant {
+    /// The paper's plant at rest.
+    pub fn new() -> Self {
+        Self {
+            master: (2.0, 2.0),
+            limb: (1.0, 8.0),
+            voluntary_gain: 1.0,
+            x: 0.0,
+            v: 0.0,
+            f_h: 0.0,
+        }
+    }
+
+    fn accel(&self, t: f64, v: f64, f_act: f64) -> f64 {
+        let m = self.master.0 + self.limb.0;
+        let b = self.master.1 + self.limb.1;
+        (f_act + self.voluntary_gain * voluntary_force(t) - b * v) / m
+    }
+
+    /// Position (m) and velocity (m/s).
+    pub fn position_velocity(&self) -> (f64, f64) {
+        (self.x, self.v)
+    }
+}
+
+impl SimPlant for LtiPlant {
+    fn dof(&self) -> usize {
+        1
+    }
+
+    fn step(&mut self, t: f64, dt: f64, f_act: &[f64; MAX_DOF]) {
+        let f = f_act[0];
+        // RK4 on (x, v); the actuator force is held over the step (zero-order hold).
+        let (x0, v0) = (self.x, self.v);
+        let k1v = self.accel(t, v0, f);
+        let k1x = v0;
+        let k2v = self.accel(t + dt / 2.0, v0 + dt / 2.0 * k1v, f);
+        let k2x = v0 + dt / 2.0 * k1v;
+        let k3v = self.accel(t + dt / 2.0, v0 + dt / 2.0 * k2v, f);
+        let k3x = v0 + dt / 2.0 * k2v;
+        let k4v = self.accel(t + dt, v0 + dt * k3v, f);
+        let k4x = v0 + dt * k3v;
+        self.v = v0 + dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
+        self.x = x0 + dt / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
+        let a = self.accel(t + dt, self.v, f);
+        self.f_h = self.voluntary_gain * voluntary_force(t + dt) - self.limb.0 * a - self.limb.1 * self.v;
+    }
+
+    fn output(&self) -> PlantOutput {
+        let mut o = PlantOutput::default();
+        o.q[0] = self.x;
+        o.qdot[0] = self.v;
+        o.x[0] = self.x;
+        o.xdot[0] = self.v;
+        o.wrench[0] = self.f_h;
+        o
+    }
+}
+
+/// Builds a simulated plant by name (`lti1`; the rapier robots plug in here).
+pub fn by_name(name: &str) -> Result<Box<dyn SimPlant>, String> {
+    match name {
+        "lti1" | "lti" | "1dof" => Ok(Box::new(LtiPlant::new())),
+        other => Err(format!(
+            "unknown simulated robot `{other}` (available: lti1)"
+        )),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn free_plant_matches_the_closed_form_step_response() {
+        // No voluntary force, constant actuator force 10 N: v(t) = 1 - exp(-10 t / 3).
+        let mut p = LtiPlant::new();
+        p.voluntary_gain = 0.0;
+        let dt = 1e-3;
+        let f = [10.0, 0.0, 0.0, 0.0, 0.0, 0.0];
+        for k in 0..1000 {
+            p.step(k as f64 * dt, dt, &f);
+        }
+        let (_, v) = p.position_velocity();
+        let exact = 1.0 - (-10.0f64 / 3.0).exp();
+        assert!((v - exact).abs() < 1e-9, "v = {v}, exact = {exact}");
+        // Steady hand force: f_h = -8 v - v' (no voluntary force).
+        let o = p.output();
+        assert!(o.wrench[0] < 0.0);
+    }
+
+    #[test]
+    fn unknown_robot_is_refused_by_name() {
+        assert!(by_name("lti1").is_ok());
+        assert!(by_name("planar9").unwrap_err().contains("planar9"));
+    }
+}
