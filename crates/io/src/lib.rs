@@ -3,3 +3,5 @@ pub mod transport;
 pub mod wire;
 pub mod daemon;
 pub mod device;
+pub mod logger;
+pub mod session;

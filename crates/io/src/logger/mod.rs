@@ -1,0 +1,322 @@
+//! `telerehab log`: subscribes to every state, command, packet, telemetry and event
+//! service of a session and writes one MCAP file: chunked, zstd-compressed, chunk and data
+//! CRCs on, one `ros2msg` schema per payload type with `cdr` messages (the payload bytes,
+//! see [`crate::wire`]), decodable to named fields by the official mcap readers and
+//! Foxglove.
+//!
+//! The loggers' subscribers hold two seconds of messages and the logger drains them every
+//! [`POLL_MS`] ms, sleeping in between; the publishing loops never wait for it. Every chunk
+//! is closed and flushed at least every [`FLUSH_MS`] ms, so after a crash (even SIGKILL)
+//! everything up to the last complete chunk reads back. Gaps in each publisher's sequence
+//! are detected and written to the file's `telerehab.gaps` metadata and the stats.
+
+pub mod read;
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::PathBuf;
+
+use clap::Args;
+use mcap::records::{MessageHeader, Metadata};
+use serde::{Deserialize, Serialize};
+
+use crate::transport::{self, ServiceNames, WireSubscriber, clock, shutdown};
+use crate::wire::{
+    ControllerTelemetry, DeviceCommand, DeviceState, PROTOCOL_VERSION, SitePacket, WatchdogEvent, Wire,
+    session_id,
+};
+
+/// Poll period of the subscribers (ms).
+pub const POLL_MS: u64 = 2;
+/// Longest time a message waits in an open chunk (ms).
+pub const FLUSH_MS: u64 = 200;
+/// Target uncompressed chunk size (bytes).
+pub const CHUNK_SIZE: u64 = 512 * 1024;
+
+/// Log a session to MCAP.
+#[derive(Debug, Clone, Args)]
+pub struct LogArgs {
+    /// Session name.
+    #[arg(long, default_value = "default")]
+    pub session: String,
+    /// Output MCAP file.
+    #[arg(long, default_value = "session.mcap")]
+    pub out: PathBuf,
+    /// Sites that have a device (their state and command services are logged).
+    #[arg(long = "device-site", default_values_t = vec!["patient".to_string()])]
+    pub device_sites: Vec<String>,
+    /// Write stats JSON here on exit.
+    #[arg(long)]
+    pub stats: Option<String>,
+    /// Create this file once every subscriber is connected.
+    #[arg(long)]
+    pub ready_file: Option<PathBuf>,
+    /// Exit when this process is no longer our parent (set by `telerehab session`).
+    #[arg(long, hide = true)]
+    pub parent_pid: Option<u32>,
+}
+
+/// Per-channel accounting.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ChannelReport {
+    /// Messages logged.
+    pub logged: u64,
+    /// Sequence numbers missing (including those before the first logged message).
+    pub gaps: u64,
+    /// Messages whose sequence did not advance (duplicates, stale injections).
+    pub out_of_order: u64,
+    /// Publisher epochs seen (restarts).
+    pub sources: u64,
+    /// First missing ranges `[from, to)` (at most 64 listed).
+    pub gap_ranges: Vec<(u64, u64)>,
+}
+
+/// What the logger reports on exit.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct LogStats {
+    /// The MCAP file.
+    pub path: String,
+    /// Per topic.
+    pub channels: BTreeMap<String, ChannelReport>,
+    /// Total logged.
+    pub logged: u64,
+    /// Total gaps.
+    pub gaps: u64,
+}
+
+#[derive(Debug, Default)]
+struct GapTracker {
+    epoch: Option<u64>,
+    next: u64,
+    report: ChannelReport,
+}
+
+impl GapTracker {
+    fn see(&mut self, epoch: u64, seq: u64) {
+        let r = &mut self.report;
+        r.logged += 1;
+        if self.epoch != Some(epoch) {
+            self.epoch = Some(epoch);
+            r.sources += 1;
+            self.next = 0;
+        }
+        if seq > self.next {
+            r.gaps += seq - self.next;
+            if r.gap_ranges.len() < 64 {
+                r.gap_ranges.push((self.next, seq));
+            }
+        } else if seq < self.next {
+            r.out_of_order += 1;
+            return;
+        }
+        self.next = seq + 1;
+    }
+}
+
+trait Drain {
+    fn drain(
+        &mut self,
+        w: &mut mcap::Writer<BufWriter<File>>,
+        buf: &mut Vec<u8>,
+        mono_to_real: i128,
+    ) -> Result<u64, String>;
+    fn topic(&self) -> &str;
+    fn report(&self) -> ChannelReport;
+}
+
+struct LogChannel<T: Wire> {
+    sub: WireSubscriber<T>,
+    channel_id: u16,
+    tracker: GapTracker,
+}
+
+impl<T: Wire> Drain for LogChannel<T> {
+    fn drain(
+        &mut self,
+        w: &mut mcap::Writer<BufWriter<File>>,
+        buf: &mut Vec<u8>,
+        mono_to_real: i128,
+    ) -> Result<u64, String> {
+        let mut n = 0;
+        while let Some(m) = self.sub.receive_raw().map_err(|e| e.to_string())? {
+            let h = *m.header();
+            self.tracker.see(h.epoch, h.seq);
+            m.to_cdr(buf);
+            let publish = (h.stamp_ns as i128 + mono_to_real).max(0) as u64;
+            let header = MessageHeader {
+                channel_id: self.channel_id,
+                sequence: h.seq as u32,
+                log_time: clock::realtime_ns(),
+                publish_time: publish,
+            };
+            w.write_to_known_channel(&header, buf).map_err(|e| e.to_string())?;
+            n += 1;
+        }
+        Ok(n)
+    }
+    fn topic(&self) -> &str {
+        self.sub.name()
+    }
+    fn report(&self) -> ChannelReport {
+        self.tracker.report.clone()
+    }
+}
+
+fn add_channel<T: Wire>(
+    node: &iceoryx2::prelude::Node<transport::Ipc>,
+    w: &mut mcap::Writer<BufWriter<File>>,
+    schemas: &mut BTreeMap<&'static str, u16>,
+    topic: &str,
+    sid: u64,
+) -> Result<Box<dyn Drain>, String> {
+    let schema_id = match schemas.get(T::SCHEMA_NAME) {
+        Some(id) => *id,
+        None => {
+            let id = w
+                .add_schema(T::SCHEMA_NAME, "ros2msg", T::ros2msg_schema().as_bytes())
+                .map_err(|e| e.to_string())?;
+            schemas.insert(T::SCHEMA_NAME, id);
+            id
+        }
+    };
+    let mut meta = BTreeMap::new();
+    meta.insert("protocol_version".to_string(), PROTOCOL_VERSION.to_string());
+    meta.insert("payload_type".to_string(), T::SCHEMA_NAME.to_string());
+    let channel_id = w
+        .add_channel(schema_id, topic, "cdr", &meta)
+        .map_err(|e| e.to_string())?;
+    // The logger only observes: no validation drops anything, everything is logged.
+    let sub = WireSubscriber::<T>::new(node, topic, sid, u64::MAX).map_err(|e| e.to_string())?;
+    Ok(Box::new(LogChannel {
+        sub,
+        channel_id,
+        tracker: GapTracker::default(),
+    }))
+}
+
+/// Runs the logger until SIGINT/SIGTERM; returns its stats.
+pub fn run(args: &LogArgs) -> Result<LogStats, String> {
+    let names = ServiceNames::new(&args.session);
+    let sid = session_id(&args.session);
+    let node = transport::node("telerehab-log").map_err(|e| e.to_string())?;
+    if let Some(dir) = args.out.parent() {
+        if !dir.as_os_str().is_empty() {
+            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        }
+    }
+    let file = File::create(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let opts = mcap::WriteOptions::new()
+        .compression(Some(mcap::Compression::Zstd))
+        .chunk_size(Some(CHUNK_SIZE))
+        .use_chunks(true)
+        .calculate_chunk_crcs(true)
+        .calculate_data_section_crc(true)
+        .calculate_summary_section_crc(true)
+        .profile("")
+        .library(format!("telerehab-io {}", env!("CARGO_PKG_VERSION")));
+    let mut w = opts
+        .create(BufWriter::with_capacity(1 << 20, file))
+        .map_err(|e| e.to_string())?;
+    let mut session_meta = BTreeMap::new();
+    session_meta.insert("session".to_string(), args.session.clone());
+    session_meta.insert("session_id".to_string(), sid.to_string());
+    session_meta.insert("protocol_version".to_string(), PROTOCOL_VERSION.to_string());
+    session_meta.insert("services_prefix".to_string(), names.prefix());
+    w.write_metadata(&Metadata {
+        name: "telerehab.session".to_string(),
+        metadata: session_meta,
+    })
+    .map_err(|e| e.to_string())?;
+
+    let mut schemas = BTreeMap::new();
+    let mut chans: Vec<Box<dyn Drain>> = Vec::new();
+    for site in &args.device_sites {
+        chans.push(add_channel::<DeviceState>(&node, &mut w, &mut schemas, &names.device_state(site), sid)?);
+        chans.push(add_channel::<DeviceCommand>(&node, &mut w, &mut schemas, &names.device_command(site), sid)?);
+    }
+    for site in ["patient", "therapist"] {
+        chans.push(add_channel::<SitePacket>(&node, &mut w, &mut schemas, &names.link(site), sid)?);
+        chans.push(add_channel::<ControllerTelemetry>(&node, &mut w, &mut schemas, &names.telemetry(site), sid)?);
+        chans.push(add_channel::<WatchdogEvent>(&node, &mut w, &mut schemas, &names.events(site), sid)?);
+    }
+    w.flush().map_err(|e| e.to_string())?;
+    if let Some(ready) = &args.ready_file {
+        std::fs::write(ready, b"ready\n").map_err(|e| format!("{}: {e}", ready.display()))?;
+    }
+
+    let mono_to_real = clock::realtime_ns() as i128 - clock::monotonic_ns() as i128;
+    let mut buf = Vec::with_capacity(1024);
+    let period = POLL_MS * 1_000_000;
+    let mut schedule = clock::Schedule::new(clock::monotonic_ns(), period);
+    let mut last_flush = clock::monotonic_ns();
+    let mut pending = 0u64;
+    loop {
+        let stop = shutdown::requested();
+        for c in chans.iter_mut() {
+            pending += c.drain(&mut w, &mut buf, mono_to_real)?;
+        }
+        let now = clock::monotonic_ns();
+        if pending > 0 && now.saturating_sub(last_flush) >= FLUSH_MS * 1_000_000 {
+            w.flush().map_err(|e| e.to_string())?;
+            last_flush = now;
+            pending = 0;
+        }
+        if stop {
+            break;
+        }
+        clock::sleep_until(schedule.next_deadline(), shutdown::requested);
+        schedule.advance(clock::monotonic_ns());
+    }
+
+    let mut stats = LogStats {
+        path: args.out.display().to_string(),
+        ..Default::default()
+    };
+    let mut gaps_meta = BTreeMap::new();
+    for c in &chans {
+        let r = c.report();
+        stats.logged += r.logged;
+        stats.gaps += r.gaps;
+        gaps_meta.insert(
+            c.topic().to_string(),
+            format!("logged={} gaps={} out_of_order={} sources={}", r.logged, r.gaps, r.out_of_order, r.sources),
+        );
+        stats.channels.insert(c.topic().to_string(), r);
+    }
+    gaps_meta.insert("total_logged".to_string(), stats.logged.to_string());
+    gaps_meta.insert("total_gaps".to_string(), stats.gaps.to_string());
+    w.write_metadata(&Metadata {
+        name: "telerehab.gaps".to_string(),
+        metadata: gaps_meta,
+    })
+    .map_err(|e| e.to_string())?;
+    w.finish().map_err(|e| e.to_string())?;
+    drop(w);
+    if let Some(path) = &args.stats {
+        let text = serde_json::to_string_pretty(&stats).map_err(|x| x.to_string())?;
+        std::fs::write(path, text).map_err(|x| format!("writing {path}: {x}"))?;
+    }
+    Ok(stats)
+}
+
+/// CLI entry: runs the logger; returns the exit code.
+pub fn cli_run(args: &LogArgs) -> i32 {
+    shutdown::install();
+    if args.parent_pid.is_some() {
+        shutdown::die_with_parent(args.parent_pid);
+    }
+    match run(args) {
+        Ok(s) => {
+            eprintln!(
+                "telerehab log: {} messages logged, {} gaps -> {}",
+                s.logged, s.gaps, s.path
+            );
+            0
+        }
+        Err(e) => {
+            eprintln!("telerehab log: {e}");
+            1
+        }
+    }
+}

@@ -1,0 +1,452 @@
+//! `telerehab session SESSION.toml` (or `--sim`): starts the simulated device, both site
+//! daemons and the logger as child processes, runs for the configured time with a progress
+//! line, stops everything and prints a summary (`--json`: one object).
+//!
+//! Children never outlive the session: each is started with `PR_SET_PDEATHSIG` (SIGTERM
+//! when the session dies, also by SIGKILL) and gets SIGTERM, then SIGKILL after a grace
+//! period, when the session ends or is interrupted (SIGINT/SIGTERM). Stale shared memory
+//! of crashed earlier runs is removed before the start.
+
+pub mod config;
+
+use std::collections::BTreeMap;
+use std::io::IsTerminal;
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use clap::Args;
+use serde_json::{Value, json};
+
+use crate::daemon::DaemonStats;
+use crate::daemon::config::Role;
+use crate::device::DeviceStats;
+use crate::logger::LogStats;
+use crate::transport::{self, clock, shutdown};
+pub use config::{DEFAULT_SESSION, SessionConfig};
+
+/// Run a simulated therapy session.
+#[derive(Debug, Clone, Args)]
+pub struct SessionArgs {
+    /// Session file (TOML); omit with `--sim`.
+    pub file: Option<PathBuf>,
+    /// Use the shipped default session.
+    #[arg(long)]
+    pub sim: bool,
+    /// Override the duration (s).
+    #[arg(long)]
+    pub duration: Option<f64>,
+    /// Override the output directory.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Override the session name (services `telerehab/<name>/...`).
+    #[arg(long)]
+    pub name: Option<String>,
+    /// Run without the MCAP logger.
+    #[arg(long)]
+    pub no_logger: bool,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+    /// Print the shipped default session file and exit.
+    #[arg(long)]
+    pub print_default: bool,
+}
+
+/// Where the `telerehabd` binary is: `$TELEREHABD`, else next to the current executable
+/// (or one level up, for test executables in `target/*/deps`).
+pub fn locate_daemon_binary() -> Result<PathBuf, String> {
+    if let Ok(p) = std::env::var("TELEREHABD") {
+        return Ok(PathBuf::from(p));
+    }
+    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
+    let mut dir = exe.parent().map(Path::to_path_buf);
+    for _ in 0..2 {
+        if let Some(d) = dir {
+            let cand = d.join("telerehabd");
+            if cand.is_file() {
+                return Ok(cand);
+            }
+            dir = d.parent().map(Path::to_path_buf);
+        }
+    }
+    Err("cannot find the telerehabd binary next to this executable (set TELEREHABD)".into())
+}
+
+/// A child process of the session.
+struct Proc {
+    name: &'static str,
+    child: Child,
+    exited: Option<i32>,
+}
+
+fn spawn(bin: &Path, name: &'static str, args: &[String], out_dir: &Path) -> Result<Proc, String> {
+    let log = std::fs::File::create(out_dir.join(format!("{name}.log"))).map_err(|e| e.to_string())?;
+    let log2 = log.try_clone().map_err(|e| e.to_string())?;
+    let parent = std::process::id();
+    let mut cmd = Command::new(bin);
+    cmd.args(args)
+        .arg("--parent-pid")
+        .arg(parent.to_string())
+        .stdin(Stdio::null())
+        .stdout(Stdio::from(log))
+        .stderr(Stdio::from(log2));
+    // SAFETY: prctl and getppid are async-signal-safe; no allocation in the closure.
+    unsafe {
+        cmd.pre_exec(move || {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM as libc::c_ulong, 0, 0, 0);
+            if libc::getppid() as u32 != parent {
+                libc::_exit(1);
+            }
+            Ok(())
+        });
+    }
+    let child = cmd.spawn().map_err(|e| format!("starting {name}: {e}"))?;
+    Ok(Proc {
+        name,
+        child,
+        exited: None,
+    })
+}
+
+fn signal(p: &Proc, sig: i32) {
+    if p.exited.is_none() {
+        // SAFETY: kill on our own child's pid.
+        unsafe {
+            libc::kill(p.child.id() as i32, sig);
+        }
+    }
+}
+
+fn poll(p: &mut Proc) -> bool {
+    if p.exited.is_some() {
+        return true;
+    }
+    if let Ok(Some(st)) = p.child.try_wait() {
+        p.exited = Some(st.code().unwrap_or(-1));
+        return true;
+    }
+    false
+}
+
+/// Sends SIGTERM, waits up to `grace`, then SIGKILL and reaps.
+fn stop(procs: &mut [&mut Proc], grace: Duration) {
+    for p in procs.iter() {
+        signal(p, libc::SIGTERM);
+    }
+    let until = Instant::now() + grace;
+    while Instant::now() < until {
+        if procs.iter_mut().all(|p| poll(p)) {
+            return;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    for p in procs.iter_mut() {
+        if !poll(p) {
+            signal(p, libc::SIGKILL);
+            let _ = p.child.wait();
+            p.exited = Some(-9);
+        }
+    }
+}
+
+fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
+    std::fs::read_to_string(path)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok())
+}
+
+/// Runs a session and returns its summary (the `--json` object).
+pub fn run(cfg: &SessionConfig, json_progress: bool) -> Result<Value, String> {
+    cfg.validate()?;
+    let bin = locate_daemon_binary()?;
+    let out = cfg.session.out_dir.clone();
+    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let name = cfg.session.name.clone();
+    let cleaned = transport::cleanup_stale_resources();
+
+    let mut procs: Vec<Proc> = Vec::new();
+    let result = run_inner(cfg, &bin, &out, &name, &mut procs, json_progress);
+    // Whatever happened, no child outlives us.
+    let mut refs: Vec<&mut Proc> = procs.iter_mut().collect();
+    stop(&mut refs, Duration::from_secs(3));
+    let mut summary = result?;
+    summary["stale_nodes_cleaned"] = json!(cleaned);
+    Ok(summary)
+}
+
+fn run_inner(
+    cfg: &SessionConfig,
+    bin: &Path,
+    out: &Path,
+    name: &str,
+    procs: &mut Vec<Proc>,
+    quiet: bool,
+) -> Result<Value, String> {
+    let s = |p: &Path| p.display().to_string();
+    let log_path = out.join(format!("{name}.mcap"));
+    let ready = out.join("logger.ready");
+    let _ = std::fs::remove_file(&ready);
+    for f in ["logger.json", "device.json", "patient.json", "therapist.json"] {
+        let _ = std::fs::remove_file(out.join(f));
+    }
+    if cfg.session.logger {
+        procs.push(spawn(
+            bin,
+            "logger",
+            &[
+                "log".into(),
+                "--session".into(),
+                name.into(),
+                "--out".into(),
+                s(&log_path),
+                "--stats".into(),
+                s(&out.join("logger.json")),
+                "--ready-file".into(),
+                s(&ready),
+            ],
+            out,
+        )?);
+        let until = Instant::now() + Duration::from_secs(20);
+        while !ready.exists() {
+            if poll(&mut procs[0]) {
+                return Err(format!("the logger exited early (see {})", s(&out.join("logger.log"))));
+            }
+            if Instant::now() > until || shutdown::requested() {
+                return Err("the logger did not become ready".into());
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    let t0 = clock::monotonic_ns() + 200_000_000;
+    for role in [Role::Patient, Role::Therapist] {
+        let mut d = cfg.daemon(role, t0);
+        d.stats_path = Some(s(&out.join(format!("{}.json", role.site()))));
+        let text = toml::to_string(&d).map_err(|e| e.to_string())?;
+        std::fs::write(out.join(format!("{}.toml", role.site())), text).map_err(|e| e.to_string())?;
+    }
+    procs.push(spawn(
+        bin,
+        "device",
+        &[
+            "device".into(),
+            "--sim".into(),
+            cfg.session.robot.clone(),
+            "--session".into(),
+            name.into(),
+            "--site".into(),
+            "patient".into(),
+            "--rate".into(),
+            cfg.session.rate_hz.to_string(),
+            "--stats".into(),
+            s(&out.join("device.json")),
+        ],
+        out,
+    )?);
+    for role in [Role::Patient, Role::Therapist] {
+        let pname = if role == Role::Patient { "patient" } else { "therapist" };
+        procs.push(spawn(
+            bin,
+            pname,
+            &["--config".into(), s(&out.join(format!("{}.toml", role.site())))],
+            out,
+        )?);
+    }
+    let pids: BTreeMap<&str, u32> = procs.iter().map(|p| (p.name, p.child.id())).collect();
+    std::fs::write(out.join("pids.json"), serde_json::to_string(&pids).unwrap_or_default())
+        .map_err(|e| e.to_string())?;
+
+    // Run until t0 + duration, with a progress line.
+    let end = t0 + (cfg.session.duration_s * 1e9) as u64;
+    let tty = std::io::stderr().is_terminal();
+    let mut next_progress = clock::monotonic_ns();
+    let mut early: Vec<String> = Vec::new();
+    loop {
+        let now = clock::monotonic_ns();
+        if now >= end || shutdown::requested() {
+            break;
+        }
+        for p in procs.iter_mut() {
+            if p.exited.is_none() && poll(p) {
+                early.push(format!("{} exited early with {:?}", p.name, p.exited));
+                eprintln!("telerehab session: {} exited early ({:?})", p.name, p.exited);
+            }
+        }
+        if now >= next_progress && !quiet {
+            let t = (now as f64 - t0 as f64) / 1e9;
+            let running = procs.iter().filter(|p| p.exited.is_none()).count();
+            let line = format!(
+                "session {name}: {:>6.1} / {:.1} s, {running} processes",
+                t.max(0.0),
+                cfg.session.duration_s
+            );
+            if tty {
+                eprint!("\r{line}");
+            } else {
+                eprintln!("{line}");
+            }
+            next_progress = now + if tty { 200_000_000 } else { 1_000_000_000 };
+        }
+        clock::sleep_until((now + 20_000_000).min(end), shutdown::requested);
+    }
+    if tty && !quiet {
+        eprintln!();
+    }
+    let interrupted = shutdown::requested();
+
+    // Stop the publishers first (they linger so the logger drains), then the logger.
+    {
+        let mut pubs: Vec<&mut Proc> = procs.iter_mut().filter(|p| p.name != "logger").collect();
+        stop(&mut pubs, Duration::from_secs(3));
+    }
+    {
+        let mut lg: Vec<&mut Proc> = procs.iter_mut().filter(|p| p.name == "logger").collect();
+        stop(&mut lg, Duration::from_secs(10));
+    }
+
+    let patient: Option<DaemonStats> = read_json(&out.join("patient.json"));
+    let therapist: Option<DaemonStats> = read_json(&out.join("therapist.json"));
+    let device: Option<DeviceStats> = read_json(&out.join("device.json"));
+    let logger: Option<LogStats> = read_json(&out.join("logger.json"));
+    let daemons: Vec<&DaemonStats> = patient.iter().chain(therapist.iter()).collect();
+    let fmax = |f: &dyn Fn(&DaemonStats) -> f64| daemons.iter().map(|d| f(d)).fold(0.0, f64::max);
+    let mut published: u64 = 0;
+    let mut published_complete = true;
+    for d in &daemons {
+        published += d.published.values().sum::<u64>();
+    }
+    if let Some(d) = &device {
+        published += d.published.values().sum::<u64>();
+    }
+    if patient.is_none() || therapist.is_none() || device.is_none() {
+        published_complete = false;
+    }
+    let logged = logger.as_ref().map_or(0, |l| l.logged);
+    let gaps = logger.as_ref().map_or(0, |l| l.gaps);
+    let lost = if cfg.session.logger {
+        published.saturating_sub(logged).max(gaps)
+    } else {
+        0
+    };
+    let exits: BTreeMap<&str, Option<i32>> = procs.iter().map(|p| (p.name, p.exited)).collect();
+    let summary = json!({
+        "session": name,
+        "duration_s": cfg.session.duration_s,
+        "interrupted": interrupted,
+        "jitter_us": {
+            "p50": fmax(&|d| d.timing.p50),
+            "p99": fmax(&|d| d.timing.p99),
+            "max": fmax(&|d| d.timing.max),
+        },
+        "overruns": daemons.iter().map(|d| d.timing.overruns).sum::<u64>(),
+        "loop_iterations": daemons.iter().map(|d| d.timing.iterations).sum::<u64>(),
+        "watchdog_events": daemons.iter().map(|d| d.watchdog_events).sum::<u64>(),
+        "messages": {
+            "published": published,
+            "logged": logged,
+            "lost": lost,
+            "gaps": gaps,
+            "published_complete": published_complete,
+        },
+        "log_path": if cfg.session.logger { Value::from(s(&log_path)) } else { Value::Null },
+        "frr": patient.as_ref().map(|p| serde_json::to_value(&p.frr).unwrap_or_default()).unwrap_or_default(),
+        "processes": {
+            "patient": patient,
+            "therapist": therapist,
+            "device": device,
+            "logger": logger,
+        },
+        "exit_codes": exits,
+        "early_exits": early,
+    });
+    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary).unwrap_or_default())
+        .map_err(|e| e.to_string())?;
+    Ok(summary)
+}
+
+/// The human-readable summary.
+pub fn format_summary(v: &Value) -> String {
+    let mut s = String::new();
+    let g = |p: &str| v.pointer(p).cloned().unwrap_or(Value::Null);
+    s.push_str(&format!("session {}: {} s\n", g("/session"), g("/duration_s")));
+    s.push_str(&format!(
+        "  loop jitter p50 {} us, p99 {} us, max {} us; overruns {} of {} iterations\n",
+        g("/jitter_us/p50"),
+        g("/jitter_us/p99"),
+        g("/jitter_us/max"),
+        g("/overruns"),
+        g("/loop_iterations")
+    ));
+    s.push_str(&format!("  watchdog events {}\n", g("/watchdog_events")));
+    s.push_str(&format!(
+        "  messages published {}, logged {}, lost {} (gaps {})\n",
+        g("/messages/published"),
+        g("/messages/logged"),
+        g("/messages/lost"),
+        g("/messages/gaps")
+    ));
+    if let Some(frr) = v.get("frr").and_then(Value::as_array) {
+        for p in frr {
+            s.push_str(&format!(
+                "  phase {:<10} FRR {:.3} (mean |f_th_hat| {:.3} N, mean |f_th_mod| {:.3} N, {} samples)\n",
+                p["phase"].as_str().unwrap_or("?"),
+                p["frr"].as_f64().unwrap_or(0.0),
+                p["mean_f_received"].as_f64().unwrap_or(0.0),
+                p["mean_f_commanded"].as_f64().unwrap_or(0.0),
+                p["samples"]
+            ));
+        }
+    }
+    s.push_str(&format!("  log {}\n", g("/log_path")));
+    s
+}
+
+/// CLI entry; returns the exit code.
+pub fn cli_run(args: &SessionArgs) -> i32 {
+    if args.print_default {
+        print!("{DEFAULT_SESSION}");
+        return 0;
+    }
+    shutdown::install();
+    let cfg = match (&args.file, args.sim) {
+        (Some(f), _) => std::fs::read_to_string(f)
+            .map_err(|e| format!("{}: {e}", f.display()))
+            .and_then(|t| SessionConfig::from_toml(&t).map_err(|e| format!("{}: {e}", f.display()))),
+        (None, true) => Ok(SessionConfig::default_sim()),
+        (None, false) => Err("give a SESSION.toml or --sim".to_string()),
+    };
+    let mut cfg = match cfg {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("telerehab session: {e}");
+            return 2;
+        }
+    };
+    if let Some(d) = args.duration {
+        cfg.session.duration_s = d;
+    }
+    if let Some(o) = &args.out {
+        cfg.session.out_dir = o.clone();
+    }
+    if let Some(n) = &args.name {
+        cfg.session.name = n.clone();
+    }
+    if args.no_logger {
+        cfg.session.logger = false;
+    }
+    match run(&cfg, args.json) {
+        Ok(v) => {
+            if args.json {
+                println!("{v}");
+            } else {
+                print!("{}", format_summary(&v));
+            }
+            0
+        }
+        Err(e) => {
+            eprintln!("telerehab session: {e}");
+            1
+        }
+    }
+}
