@@ -85,6 +85,8 @@ pub struct DaemonStats {
     pub peer_rx: RejectCounters,
     /// Emulated network drops: loss, overtaken, line full.
     pub network_dropped: [u64; 3],
+    /// Packets superseded by a newer one due in the same iteration.
+    pub network_coalesced: u64,
     /// Force reflection per phase (patient site).
     pub frr: Vec<PhaseFrr>,
 }
@@ -276,7 +278,9 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
             }
         }
         while let Some(p) = link_sub.receive_valid(now, |_, _| {}).map_err(e)? {
-            netem.push(p, now, t);
+            // The emulated delay runs from the send stamp (never later than now).
+            let sent = p.header.stamp_ns.min(now);
+            netem.push(p, sent, site_time(sent));
         }
         if let Some((p, d)) = netem.pop_due(now) {
             latest_peer = p;
@@ -297,6 +301,7 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
             state: w.state,
             watchdog: w.flags,
             iteration,
+            loop_ns: now,
             site_time: t,
             lateness_ns: lateness as i64,
             overruns: timing.overruns(),
@@ -469,6 +474,7 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
         device_rx: state_sub.as_ref().map(|s| s.validator().counters()).unwrap_or_default(),
         peer_rx: link_sub.validator().counters(),
         network_dropped: [loss, over, full],
+        network_coalesced: netem.coalesced(),
         frr,
     };
     if let Some(path) = &cfg.stats_path {

@@ -1,8 +1,9 @@
 //! Network emulation on the receive side of a site link: every packet that arrives over
-//! iceoryx2 is held until its emulated arrival time, `delay(t) + jitter`, or dropped with
-//! probability `loss`. The receiver keeps the newest packet; older ones released later
-//! (reordered by jitter) are overtaken and counted. Seeded, fixed capacity, no allocation
-//! after construction.
+//! iceoryx2 is held until its emulated arrival time, its send stamp plus `delay(t) +
+//! jitter`, or dropped with probability `loss`. The receiver keeps the newest packet; an
+//! older one released after a newer one was delivered (reordered by jitter) is overtaken,
+//! and several due in the same iteration are coalesced to the newest; both are counted.
+//! Seeded, fixed capacity, no allocation after construction.
 
 use crate::wire::SitePacket;
 
@@ -99,6 +100,7 @@ pub struct DelayLine {
     newest_seq: Option<u64>,
     dropped_loss: u64,
     dropped_overtaken: u64,
+    coalesced: u64,
     dropped_full: u64,
 }
 
@@ -112,6 +114,7 @@ impl DelayLine {
             newest_seq: None,
             dropped_loss: 0,
             dropped_overtaken: 0,
+            coalesced: 0,
             dropped_full: 0,
         }
     }
@@ -126,8 +129,8 @@ impl DelayLine {
         (x.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
     }
 
-    /// A packet arrived at `now_ns` (site time `t` s).
-    pub fn push(&mut self, packet: SitePacket, now_ns: u64, t: f64) {
+    /// A packet sent at `sent_ns` (site time `t` s) arrived over the transport.
+    pub fn push(&mut self, packet: SitePacket, sent_ns: u64, t: f64) {
         if self.cfg.loss > 0.0 && self.uniform() < self.cfg.loss {
             self.dropped_loss += 1;
             return;
@@ -138,7 +141,7 @@ impl DelayLine {
             0.0
         };
         let delay_s = (self.cfg.delay_s(t) + jitter).max(0.0);
-        let release_ns = now_ns + (delay_s * 1e9) as u64;
+        let release_ns = sent_ns + (delay_s * 1e9) as u64;
         match self.slots.iter_mut().find(|s| !s.used) {
             Some(slot) => {
                 *slot = Slot {
@@ -162,19 +165,17 @@ impl DelayLine {
             }
             slot.used = false;
             let seq = slot.packet.header.seq;
-            let newest = best
-                .map(|(p, _)| p.header.seq)
-                .into_iter()
-                .chain(self.newest_seq)
-                .max();
-            match newest {
-                Some(n) if seq <= n => self.dropped_overtaken += 1,
-                _ => {
-                    if best.is_some() {
-                        self.dropped_overtaken += 1;
-                    }
+            if self.newest_seq.is_some_and(|n| seq <= n) {
+                self.dropped_overtaken += 1;
+                continue;
+            }
+            match best {
+                Some((b, _)) if seq <= b.header.seq => self.coalesced += 1,
+                Some(_) => {
+                    self.coalesced += 1;
                     best = Some((slot.packet, slot.delay_s));
                 }
+                None => best = Some((slot.packet, slot.delay_s)),
             }
         }
         if let Some((p, _)) = best {
@@ -191,6 +192,12 @@ impl DelayLine {
     /// Packets dropped: (loss, overtaken, line full).
     pub fn dropped(&self) -> (u64, u64, u64) {
         (self.dropped_loss, self.dropped_overtaken, self.dropped_full)
+    }
+
+    /// Packets due in the same iteration as a newer one (superseded, not lost to the law:
+    /// the receiver holds the newest sample).
+    pub fn coalesced(&self) -> u64 {
+        self.coalesced
     }
 }
 
@@ -229,10 +236,10 @@ mod tests {
         d.push(p(0), 0, 0.0);
         let (got, _) = d.pop_due(2_000_000).unwrap();
         assert_eq!(got.header.seq, 1);
-        assert_eq!(d.dropped().1, 1);
+        assert_eq!(d.coalesced(), 1);
         d.push(p(0), 3_000_000, 0.0);
         assert!(d.pop_due(10_000_000).is_none());
-        assert_eq!(d.dropped().1, 2);
+        assert_eq!(d.dropped().1, 1);
     }
 
     #[test]

@@ -1,6 +1,9 @@
 //! The watchdog of a site: device silent longer than `device_timeout` or peer silent
 //! longer than `peer_timeout` drives the command to the safe state: the force is ramped
-//! linearly from its last value to zero within `ramp`, and the safe damping is held. When
+//! linearly from its last value to zero within `ramp`, and the safe damping is held. The
+//! ramp is timed from the moment the timeout expired (last arrival + timeout), not from
+//! the iteration that noticed it, so the force is zero no later than last arrival +
+//! timeout + ramp even when the loop itself was delayed. When
 //! both inputs are back (and the ramp has reached zero) the force is ramped up from zero
 //! to the controller's output over `recover`, so it never jumps.
 
@@ -150,14 +153,14 @@ impl Watchdog {
             }
             Mode::Running => {
                 if !healthy {
-                    self.trip(now_ns);
+                    self.trip(self.expiry(now_ns, has_device, last_device_ns, last_peer_ns));
                     event = event_kind::TRIPPED;
                 }
             }
             Mode::Recovering { .. } => {
                 if !healthy {
                     // The caller holds the force it last commanded and ramps it down.
-                    self.trip(now_ns);
+                    self.trip(self.expiry(now_ns, has_device, last_device_ns, last_peer_ns));
                     event = event_kind::TRIPPED;
                 }
             }
@@ -201,6 +204,32 @@ impl Watchdog {
             event,
             reset_controller,
         }
+    }
+
+    /// When the first expired timeout expired (<= now).
+    fn expiry(
+        &self,
+        now_ns: u64,
+        has_device: bool,
+        last_device_ns: Option<u64>,
+        last_peer_ns: Option<u64>,
+    ) -> u64 {
+        let mut t = now_ns;
+        if has_device {
+            if let Some(l) = last_device_ns {
+                let e = l + self.device_timeout_ns;
+                if e < now_ns {
+                    t = t.min(e);
+                }
+            }
+        }
+        if let Some(l) = last_peer_ns {
+            let e = l + self.peer_timeout_ns;
+            if e < now_ns {
+                t = t.min(e);
+            }
+        }
+        t
     }
 
     fn trip(&mut self, now_ns: u64) {
@@ -247,7 +276,7 @@ mod tests {
         }
         let tripped_at = tripped_at.unwrap();
         assert!(tripped_at - last_peer <= 51 * MS);
-        assert!(zero_at.unwrap() - last_peer <= 61 * MS);
+        assert!(zero_at.unwrap() - last_peer <= 60 * MS);
         assert_eq!(w.trips(), 1);
         // Peer back: recovery from zero, monotone ramp up, no jump.
         let mut prev = 0.0;
@@ -258,6 +287,23 @@ mod tests {
             prev = o.scale;
         }
         assert_eq!(prev, 1.0);
+    }
+
+    #[test]
+    fn a_late_detection_still_reaches_zero_by_timeout_plus_ramp() {
+        let mut w = Watchdog::new(&WatchdogConfig::default());
+        let mut t = 0;
+        for _ in 0..200 {
+            t += MS;
+            w.update(t, true, Some(t), Some(t));
+        }
+        let last = t;
+        // The loop stalls: the next iteration runs 58 ms after the last peer packet.
+        let o = w.update(last + 58 * MS, true, Some(last + 58 * MS), Some(last));
+        assert_eq!(o.event, event_kind::TRIPPED);
+        assert!((o.scale - 0.2).abs() < 1e-9, "scale {}", o.scale);
+        let o = w.update(last + 60 * MS, true, Some(last + 60 * MS), Some(last));
+        assert_eq!(o.scale, 0.0);
     }
 
     #[test]

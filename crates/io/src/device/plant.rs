@@ -155,6 +155,6 @@ mod tests {
     #[test]
     fn unknown_robot_is_refused_by_name() {
         assert!(by_name("lti1").is_ok());
-        assert!(by_name("planar9").unwrap_err().contains("planar9"));
+        assert!(by_name("planar9").err().unwrap().contains("planar9"));
     }
 }

@@ -87,6 +87,7 @@ impl ServiceNames {
 
 /// An iceoryx2 node with the process's own signal handling (see [`shutdown`]).
 pub fn node(name: &str) -> Result<Node<Ipc>, TransportError> {
+    quiet_iceoryx2_log();
     let node_name = NodeName::new(name).map_err(|e| err("node name", name, e))?;
     let node = NodeBuilder::new()
         .name(&node_name)
@@ -98,9 +99,15 @@ pub fn node(name: &str) -> Result<Node<Ipc>, TransportError> {
     Ok(node)
 }
 
+/// iceoryx2 logs warnings (e.g. "no config file") to the console; keep only errors.
+pub fn quiet_iceoryx2_log() {
+    set_log_level(LogLevel::Error);
+}
+
 /// Removes the resources of every dead node (crashed processes) of this machine.
 /// Returns the number of nodes cleaned.
 pub fn cleanup_stale_resources() -> u64 {
+    quiet_iceoryx2_log();
     match NodeBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()

@@ -178,7 +178,9 @@ wire_message! {
         pub fault: u32,
         /// Loop iteration.
         pub iteration: u64,
-        /// Site time since the loop started (s).
+        /// Time of this iteration (ns, monotonic), the clock of the watchdog.
+        pub loop_ns: u64,
+        /// Session time (s).
         pub site_time: f64,
         /// Wake-up lateness of this iteration (ns).
         pub lateness_ns: i64,
