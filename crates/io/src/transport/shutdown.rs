@@ -54,3 +54,25 @@ pub fn die_with_parent(expected_parent: Option<u32>) {
         }
     }
 }
+
+/// A signal to send to another process.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Signal {
+    /// SIGINT.
+    Interrupt,
+    /// SIGTERM.
+    Terminate,
+    /// SIGKILL.
+    Kill,
+}
+
+/// Sends `sig` to process `pid`; false if it does not exist.
+pub fn send_signal(pid: u32, sig: Signal) -> bool {
+    let s = match sig {
+        Signal::Interrupt => libc::SIGINT,
+        Signal::Terminate => libc::SIGTERM,
+        Signal::Kill => libc::SIGKILL,
+    };
+    // SAFETY: kill has no memory-safety preconditions.
+    unsafe { libc::kill(pid as libc::pid_t, s) == 0 }
+}

@@ -1,0 +1,156 @@
+//! Shared helpers of the multi-process io tests: the `telerehabd` binary, unique session
+//! names, bounded waits, children that are always killed.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+pub use telerehab_io::transport::shutdown::{Signal, send_signal};
+
+/// The `telerehabd` binary of this build (built once per test process if needed).
+pub fn telerehabd() -> PathBuf {
+    static BIN: OnceLock<PathBuf> = OnceLock::new();
+    BIN.get_or_init(|| {
+        if let Ok(p) = std::env::var("TELEREHABD") {
+            return PathBuf::from(p);
+        }
+        // target/<profile>/deps/<test> -> target/<profile>/telerehabd
+        let exe = std::env::current_exe().unwrap();
+        let profile_dir = exe.parent().unwrap().parent().unwrap().to_path_buf();
+        let target_dir = profile_dir.parent().unwrap().to_path_buf();
+        let profile = profile_dir.file_name().unwrap().to_str().unwrap().to_string();
+        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
+        let mut cmd = Command::new(cargo);
+        cmd.args(["build", "--quiet", "-p", "telerehab-io", "--bin", "telerehabd"])
+            .arg("--target-dir")
+            .arg(&target_dir)
+            .current_dir(env!("CARGO_MANIFEST_DIR"));
+        if profile == "release" {
+            cmd.arg("--release");
+        } else if profile != "debug" {
+            cmd.args(["--profile", &profile]);
+        }
+        let st = cmd.status().expect("running cargo build for telerehabd");
+        assert!(st.success(), "building telerehabd failed");
+        let bin = profile_dir.join("telerehabd");
+        assert!(bin.is_file(), "{} missing", bin.display());
+        bin
+    })
+    .clone()
+}
+
+/// A session name unique to this test and process.
+pub fn unique(tag: &str) -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .subsec_nanos();
+    format!("{tag}_{}_{}", std::process::id(), nanos % 1_000_000)
+}
+
+/// A fresh output directory under the target dir.
+pub fn out_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join("telerehab-io-tests").join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// A child that is killed (SIGTERM, then SIGKILL) when dropped.
+pub struct Guard(pub Option<Child>);
+
+impl Guard {
+    pub fn spawn(cmd: &mut Command) -> Guard {
+        Guard(Some(cmd.spawn().expect("spawn")))
+    }
+    pub fn id(&self) -> u32 {
+        self.0.as_ref().unwrap().id()
+    }
+    pub fn signal(&self, sig: Signal) {
+        if let Some(c) = &self.0 {
+            send_signal(c.id(), sig);
+        }
+    }
+    /// Waits up to `limit`; kills and panics when it takes longer.
+    pub fn wait_output(mut self, limit: Duration) -> Output {
+        let mut c = self.0.take().unwrap();
+        let until = Instant::now() + limit;
+        loop {
+            if c.try_wait().unwrap().is_some() {
+                return c.wait_with_output().unwrap();
+            }
+            if Instant::now() > until {
+                let _ = c.kill();
+                let out = c.wait_with_output().unwrap();
+                panic!(
+                    "process exceeded {limit:?}; stderr:\n{}",
+                    String::from_utf8_lossy(&out.stderr)
+                );
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+impl Drop for Guard {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.0.take() {
+            send_signal(c.id(), Signal::Terminate);
+            let until = Instant::now() + Duration::from_secs(3);
+            while Instant::now() < until {
+                if let Ok(Some(_)) = c.try_wait() {
+                    return;
+                }
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// `telerehabd session --sim` with a unique name, in `out`, for `duration` s.
+pub fn session_cmd(name: &str, out: &Path, duration: f64, extra: &[&str]) -> Command {
+    let mut cmd = Command::new(telerehabd());
+    cmd.args(["session", "--sim", "--json", "--name", name])
+        .arg("--out")
+        .arg(out)
+        .arg("--duration")
+        .arg(duration.to_string())
+        .args(extra)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped());
+    cmd
+}
+
+/// Waits until `path` exists (bounded).
+pub fn wait_for_file(path: &Path, limit: Duration) -> bool {
+    let until = Instant::now() + limit;
+    while Instant::now() < until {
+        if path.exists() {
+            return true;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    false
+}
+
+/// The pid of a child of a session, from its `pids.json`.
+pub fn session_pid(out: &Path, name: &str) -> u32 {
+    assert!(wait_for_file(&out.join("pids.json"), Duration::from_secs(30)));
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("pids.json")).unwrap()).unwrap();
+    v[name].as_u64().unwrap() as u32
+}
+
+/// True while process `pid` exists (and is not a zombie of ours).
+pub fn alive(pid: u32) -> bool {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat"));
+    match stat {
+        Ok(s) => !s.contains(") Z "),
+        Err(_) => false,
+    }
+}

@@ -1,0 +1,96 @@
+//! A whole simulated M-TDPC session in real processes over real iceoryx2 shared memory,
+//! logged to a real MCAP file read back with the mcap crate.
+
+mod io_common;
+
+use std::time::Duration;
+
+use io_common::*;
+use telerehab_io::logger::read::read_log;
+use telerehab_io::transport::ServiceNames;
+use telerehab_io::wire::{ControllerTelemetry, DeviceState, SitePacket, Wire};
+
+#[test]
+fn a_five_second_mtdpc_session_logs_every_message_with_zero_gaps() {
+    let name = unique("sess");
+    let out = out_dir(&name);
+    let run = Guard::spawn(&mut session_cmd(&name, &out, 5.0, &[]));
+    let o = run.wait_output(Duration::from_secs(90));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    for key in [
+        "/jitter_us/p50",
+        "/jitter_us/p99",
+        "/jitter_us/max",
+        "/overruns",
+        "/loop_iterations",
+        "/watchdog_events",
+        "/messages/published",
+        "/messages/logged",
+        "/messages/lost",
+        "/log_path",
+    ] {
+        assert!(v.pointer(key).is_some(), "summary lacks {key}: {v}");
+    }
+    let published = v["messages"]["published"].as_u64().unwrap();
+    let logged = v["messages"]["logged"].as_u64().unwrap();
+    assert!(v["messages"]["published_complete"].as_bool().unwrap());
+    assert!(published > 10_000, "published {published}");
+    assert_eq!(published, logged);
+    assert_eq!(v["messages"]["lost"], 0);
+    assert_eq!(v["messages"]["gaps"], 0);
+    assert!(v["loop_iterations"].as_u64().unwrap() > 0);
+
+    // The file: every message, named schemas, contiguous sequences, gap metadata.
+    let log = read_log(std::path::Path::new(v["log_path"].as_str().unwrap())).unwrap();
+    assert_eq!(log.total() as u64, logged);
+    let gaps = &log.metadata["telerehab.gaps"];
+    assert_eq!(gaps["total_gaps"], "0");
+    assert_eq!(gaps["total_logged"], logged.to_string());
+    let names = ServiceNames::new(&name);
+    let tele: Vec<ControllerTelemetry> = log.decode(&names.telemetry("patient")).unwrap();
+    assert!(tele.len() > 1000);
+    for (i, t) in tele.iter().enumerate() {
+        assert_eq!(t.header.seq, i as u64);
+        assert!(t.all_finite());
+    }
+    let states: Vec<DeviceState> = log.decode(&names.device_state("patient")).unwrap();
+    assert!(states.len() > 1000);
+    assert!(states.iter().all(|s| s.dof == 1 && s.xdot[0].is_finite()));
+    let packets: Vec<SitePacket> = log.decode(&names.link("therapist")).unwrap();
+    assert!(!packets.is_empty());
+    let m = &log.topics[&names.device_state("patient")][0];
+    assert_eq!(m.schema, "telerehab_msgs/msg/DeviceState");
+    // The patient moved: the simulated limb's voluntary force drives the device.
+    assert!(states.iter().any(|s| s.xdot[0].abs() > 1e-3));
+}
+
+#[test]
+fn children_never_outlive_an_interrupted_or_killed_session() {
+    for (sig, tag) in [(Signal::Interrupt, "int"), (Signal::Kill, "kill")] {
+        let name = unique(&format!("outlive_{tag}"));
+        let out = out_dir(&name);
+        let run = Guard::spawn(&mut session_cmd(&name, &out, 30.0, &[]));
+        let pids: Vec<u32> = ["logger", "device", "patient", "therapist"]
+            .iter()
+            .map(|n| session_pid(&out, n))
+            .collect();
+        std::thread::sleep(Duration::from_millis(800));
+        assert!(pids.iter().all(|p| alive(*p)));
+        run.signal(sig);
+        let o = run.wait_output(Duration::from_secs(30));
+        if sig == Signal::Interrupt {
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            assert_eq!(v["interrupted"], true);
+        }
+        // Every child is gone (bounded wait: SIGTERM via PDEATHSIG, then their linger).
+        let until = std::time::Instant::now() + Duration::from_secs(10);
+        while pids.iter().any(|p| alive(*p)) && std::time::Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        for p in &pids {
+            assert!(!alive(*p), "child {p} outlived the session ({tag})");
+        }
+    }
+}
