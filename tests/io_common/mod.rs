@@ -113,8 +113,38 @@ impl Drop for Guard {
 
 /// `telerehabd session --sim` with a unique name, in `out`, for `duration` s.
 pub fn session_cmd(name: &str, out: &Path, duration: f64, extra: &[&str]) -> Command {
+    session_file_cmd(None, name, out, duration, extra)
+}
+
+/// The shipped session with resistive therapy (D_th = -16) from the start, so the
+/// patient-side force is non-zero at once; written to `out/session.toml`.
+pub fn resistive_session_file(out: &Path) -> PathBuf {
+    let text = telerehab_io::session::DEFAULT_SESSION.replacen(
+        "mode = \"none\"\ngain = 0.0",
+        "mode = \"resistive\"\ngain = -16.0",
+        1,
+    );
+    assert_ne!(text, telerehab_io::session::DEFAULT_SESSION);
+    let p = out.join("session.toml");
+    std::fs::write(&p, text).unwrap();
+    p
+}
+
+/// `telerehabd session FILE` (or `--sim` without a file).
+pub fn session_file_cmd(
+    file: Option<&Path>,
+    name: &str,
+    out: &Path,
+    duration: f64,
+    extra: &[&str],
+) -> Command {
     let mut cmd = Command::new(telerehabd());
-    cmd.args(["session", "--sim", "--json", "--name", name])
+    cmd.arg("session");
+    match file {
+        Some(f) => cmd.arg(f),
+        None => cmd.arg("--sim"),
+    };
+    cmd.args(["--json", "--name", name])
         .arg("--out")
         .arg(out)
         .arg("--duration")
