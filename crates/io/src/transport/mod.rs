@@ -117,6 +117,19 @@ pub fn cleanup_stale_resources() -> u64 {
     }
 }
 
+/// Number of dead nodes (processes that died without cleaning up) on this machine.
+pub fn count_dead_nodes() -> usize {
+    quiet_iceoryx2_log();
+    let mut n = 0;
+    let _ = Node::<Ipc>::list(Config::global_config(), |state| {
+        if matches!(state, NodeState::Dead(_)) {
+            n += 1;
+        }
+        CallbackProgression::Continue
+    });
+    n
+}
+
 fn open_service<T: Wire>(
     node: &Node<Ipc>,
     name: &str,
