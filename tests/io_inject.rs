@@ -10,7 +10,9 @@ use std::time::Duration;
 use io_common::*;
 use telerehab_io::daemon::DaemonStats;
 use telerehab_io::transport::{self, ServiceNames, WirePublisher, WireSubscriber};
-use telerehab_io::wire::{ControllerTelemetry, SitePacket, controller_state, packet_channel, session_id};
+use telerehab_io::wire::{
+    ControllerTelemetry, SitePacket, controller_state, packet_channel, session_id,
+};
 
 #[test]
 fn injected_bad_packets_are_rejected_counted_and_never_reach_the_controller() {
@@ -19,8 +21,9 @@ fn injected_bad_packets_are_rejected_counted_and_never_reach_the_controller() {
     let names = ServiceNames::new(&name);
     let sid = session_id(&name);
     let node = transport::node("io-inject-test").unwrap();
-    let mut tele = WireSubscriber::<ControllerTelemetry>::new(&node, &names.telemetry("patient"), sid, 1)
-        .unwrap();
+    let mut tele =
+        WireSubscriber::<ControllerTelemetry>::new(&node, &names.telemetry("patient"), sid, 1)
+            .unwrap();
     let mut inj = WirePublisher::<SitePacket>::new(&node, &names.link("therapist"), sid).unwrap();
 
     let stats_path = out.join("patient.json");
@@ -32,7 +35,15 @@ fn injected_bad_packets_are_rejected_counted_and_never_reach_the_controller() {
     let bin = telerehabd();
     let device = Guard::spawn(
         Command::new(&bin)
-            .args(["device", "--sim", "lti1", "--session", &name, "--site", "patient"])
+            .args([
+                "device",
+                "--sim",
+                "lti1",
+                "--session",
+                &name,
+                "--site",
+                "patient",
+            ])
             .stdout(Stdio::null())
             .stderr(Stdio::null()),
     );
@@ -108,9 +119,21 @@ fn injected_bad_packets_are_rejected_counted_and_never_reach_the_controller() {
     for w in telemetry.windows(2) {
         assert_eq!(w[1].header.seq, w[0].header.seq + 1, "telemetry gap");
     }
-    assert!(telemetry.iter().all(|t| t.force_in[0].is_finite() && t.force_out[0].is_finite()));
-    assert!(telemetry.iter().all(|t| t.force_in[0] == 0.0 || t.force_in[0] == 2.0));
-    assert!(telemetry.iter().any(|t| t.state == controller_state::RUNNING));
+    assert!(
+        telemetry
+            .iter()
+            .all(|t| t.force_in[0].is_finite() && t.force_out[0].is_finite())
+    );
+    assert!(
+        telemetry
+            .iter()
+            .all(|t| t.force_in[0] == 0.0 || t.force_in[0] == 2.0)
+    );
+    assert!(
+        telemetry
+            .iter()
+            .any(|t| t.state == controller_state::RUNNING)
+    );
     let last = telemetry.last().unwrap();
     assert_eq!(last.rejected_version, 5);
     assert_eq!(last.rejected_non_finite, 5);

@@ -40,5 +40,11 @@ fn a_logger_killed_with_sigkill_leaves_every_complete_chunk_readable() {
     for (i, s) in states.iter().enumerate() {
         assert_eq!(s.header.seq, i as u64);
     }
-    assert!(v["early_exits"].as_array().unwrap().iter().any(|e| e.as_str().unwrap().contains("logger")));
+    assert!(
+        v["early_exits"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|e| e.as_str().unwrap().contains("logger"))
+    );
 }

@@ -9,7 +9,9 @@ use std::time::Duration;
 use io_common::*;
 use telerehab_io::logger::read::read_log;
 use telerehab_io::transport::ServiceNames;
-use telerehab_io::wire::{ControllerTelemetry, WatchdogEvent, controller_state, event_kind, watchdog_flags};
+use telerehab_io::wire::{
+    ControllerTelemetry, WatchdogEvent, controller_state, event_kind, watchdog_flags,
+};
 
 /// Runs a resistive session, kills child `victim` after `kill_after`, returns the summary,
 /// the log's patient telemetry and events, and the patient daemon's stderr.
@@ -17,7 +19,12 @@ fn session_with_kill(
     tag: &str,
     victim: &str,
     kill_after: Duration,
-) -> (serde_json::Value, Vec<ControllerTelemetry>, Vec<WatchdogEvent>, String) {
+) -> (
+    serde_json::Value,
+    Vec<ControllerTelemetry>,
+    Vec<WatchdogEvent>,
+    String,
+) {
     let name = unique(tag);
     let out = out_dir(&name);
     let file = resistive_session_file(&out);
@@ -43,16 +50,29 @@ fn killing_the_therapist_zeroes_the_patient_force_within_peer_timeout_plus_ramp(
     // Defaults: peer timeout 50 ms + ramp 10 ms.
     let bound_ns = 60_000_000u64;
     assert!(
-        tele.iter().any(|t| t.state == controller_state::RUNNING && t.force_out[0].abs() > 1e-3),
+        tele.iter()
+            .any(|t| t.state == controller_state::RUNNING && t.force_out[0].abs() > 1e-3),
         "the therapy never produced a force"
     );
     let last_peer = tele.iter().map(|t| t.last_peer_ns).max().unwrap();
     assert!(last_peer > 0);
-    let after: Vec<&ControllerTelemetry> =
-        tele.iter().filter(|t| t.loop_ns >= last_peer + bound_ns).collect();
-    assert!(after.len() > 100, "too few samples after the kill: {}", after.len());
+    let after: Vec<&ControllerTelemetry> = tele
+        .iter()
+        .filter(|t| t.loop_ns >= last_peer + bound_ns)
+        .collect();
+    assert!(
+        after.len() > 100,
+        "too few samples after the kill: {}",
+        after.len()
+    );
     for t in &after {
-        assert_eq!(t.force_out[0], 0.0, "force {} at +{} ns", t.force_out[0], t.loop_ns - last_peer);
+        assert_eq!(
+            t.force_out[0],
+            0.0,
+            "force {} at +{} ns",
+            t.force_out[0],
+            t.loop_ns - last_peer
+        );
         assert_eq!(t.state, controller_state::SAFE);
         assert!(t.watchdog & watchdog_flags::PEER_SILENT != 0);
         assert!(t.device_damping > 0.0, "damping must be held");
@@ -74,8 +94,10 @@ fn killing_the_device_puts_the_daemon_in_its_safe_state_and_it_says_so() {
         session_with_kill("wd_dev", "device", Duration::from_millis(2200));
     let last_dev = tele.iter().map(|t| t.last_device_ns).max().unwrap();
     // Defaults: device timeout 5 ms + ramp 10 ms.
-    let after: Vec<&ControllerTelemetry> =
-        tele.iter().filter(|t| t.loop_ns >= last_dev + 15_000_000).collect();
+    let after: Vec<&ControllerTelemetry> = tele
+        .iter()
+        .filter(|t| t.loop_ns >= last_dev + 15_000_000)
+        .collect();
     assert!(after.len() > 100);
     for t in &after {
         assert_eq!(t.force_out[0], 0.0);
@@ -85,7 +107,8 @@ fn killing_the_device_puts_the_daemon_in_its_safe_state_and_it_says_so() {
     assert!(
         events
             .iter()
-            .any(|e| e.event == event_kind::TRIPPED && e.watchdog & watchdog_flags::DEVICE_SILENT != 0),
+            .any(|e| e.event == event_kind::TRIPPED
+                && e.watchdog & watchdog_flags::DEVICE_SILENT != 0),
         "{events:?}"
     );
     assert!(stderr.contains("device silent"), "{stderr}");

@@ -20,13 +20,25 @@ pub fn telerehabd() -> PathBuf {
         let exe = std::env::current_exe().unwrap();
         let profile_dir = exe.parent().unwrap().parent().unwrap().to_path_buf();
         let target_dir = profile_dir.parent().unwrap().to_path_buf();
-        let profile = profile_dir.file_name().unwrap().to_str().unwrap().to_string();
+        let profile = profile_dir
+            .file_name()
+            .unwrap()
+            .to_str()
+            .unwrap()
+            .to_string();
         let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
         let mut cmd = Command::new(cargo);
-        cmd.args(["build", "--quiet", "-p", "telerehab-io", "--bin", "telerehabd"])
-            .arg("--target-dir")
-            .arg(&target_dir)
-            .current_dir(env!("CARGO_MANIFEST_DIR"));
+        cmd.args([
+            "build",
+            "--quiet",
+            "-p",
+            "telerehab-io",
+            "--bin",
+            "telerehabd",
+        ])
+        .arg("--target-dir")
+        .arg(&target_dir)
+        .current_dir(env!("CARGO_MANIFEST_DIR"));
         if profile == "release" {
             cmd.arg("--release");
         } else if profile != "debug" {
@@ -170,7 +182,10 @@ pub fn wait_for_file(path: &Path, limit: Duration) -> bool {
 
 /// The pid of a child of a session, from its `pids.json`.
 pub fn session_pid(out: &Path, name: &str) -> u32 {
-    assert!(wait_for_file(&out.join("pids.json"), Duration::from_secs(30)));
+    assert!(wait_for_file(
+        &out.join("pids.json"),
+        Duration::from_secs(30)
+    ));
     let v: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("pids.json")).unwrap()).unwrap();
     v[name].as_u64().unwrap() as u32

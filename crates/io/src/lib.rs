@@ -1,7 +1,7 @@
 //! telerehab-io (being built).
-pub mod transport;
-pub mod wire;
 pub mod daemon;
 pub mod device;
 pub mod logger;
 pub mod session;
+pub mod transport;
+pub mod wire;

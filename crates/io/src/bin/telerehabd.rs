@@ -8,7 +8,11 @@ use clap::{Parser, Subcommand};
 use telerehab_io::daemon::cli::DaemonArgs;
 
 #[derive(Debug, Parser)]
-#[command(name = "telerehabd", version, about = "telerehab real-time controller daemon")]
+#[command(
+    name = "telerehabd",
+    version,
+    about = "telerehab real-time controller daemon"
+)]
 #[command(args_conflicts_with_subcommands = true)]
 struct Cli {
     #[command(subcommand)]

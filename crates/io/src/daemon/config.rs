@@ -151,8 +151,8 @@ impl DaemonConfig {
     /// Parses and checks a TOML text; errors name the key.
     pub fn from_toml(text: &str) -> Result<Self, String> {
         let de = toml::Deserializer::parse(text).map_err(|e| e.to_string())?;
-        let cfg: DaemonConfig =
-            serde_path_to_error::deserialize(de).map_err(|e| format!("key `{}`: {}", e.path(), e.inner()))?;
+        let cfg: DaemonConfig = serde_path_to_error::deserialize(de)
+            .map_err(|e| format!("key `{}`: {}", e.path(), e.inner()))?;
         cfg.validate()?;
         Ok(cfg)
     }
@@ -186,7 +186,9 @@ impl DaemonConfig {
                 return Err(format!("phase[{i}].start_s must be finite"));
             }
             if i > 0 && p.start_s < self.phases[i - 1].start_s {
-                return Err(format!("phase[{i}].start_s must not precede the previous phase"));
+                return Err(format!(
+                    "phase[{i}].start_s must not precede the previous phase"
+                ));
             }
             let ok = match p.mode {
                 PhaseMode::None => p.gain.is_finite(),
@@ -262,10 +264,22 @@ delay_amplitude_ms = 10.0
         assert_eq!(c.phase_at(3.0), 1);
         assert!(c.has_device());
         let bad = text.replace("xi_p = 8.05", "xi_p = -1.0");
-        assert!(DaemonConfig::from_toml(&bad).unwrap_err().contains("controller.xi_p"));
+        assert!(
+            DaemonConfig::from_toml(&bad)
+                .unwrap_err()
+                .contains("controller.xi_p")
+        );
         let bad = text.replace("delay_ms = 80.0", "delay_mss = 80.0");
-        assert!(DaemonConfig::from_toml(&bad).unwrap_err().contains("network"));
+        assert!(
+            DaemonConfig::from_toml(&bad)
+                .unwrap_err()
+                .contains("network")
+        );
         let bad = text.replace("gain = 16.0", "gain = -16.0");
-        assert!(DaemonConfig::from_toml(&bad).unwrap_err().contains("phase[1].gain"));
+        assert!(
+            DaemonConfig::from_toml(&bad)
+                .unwrap_err()
+                .contains("phase[1].gain")
+        );
     }
 }

@@ -21,7 +21,9 @@ use std::collections::BTreeMap;
 
 use nalgebra::Vector1;
 use serde::{Deserialize, Serialize};
-use telerehab_core::passivity::{Mtdpc, MtdpcConfig, PassivityTelemetry, StabilizerLimits, Tdpc, TdpcConfig};
+use telerehab_core::passivity::{
+    Mtdpc, MtdpcConfig, PassivityTelemetry, StabilizerLimits, Tdpc, TdpcConfig,
+};
 use telerehab_core::therapy::{TherapyMode, VirtualTherapist, VirtualTherapistConfig};
 
 use crate::transport::{self, ServiceNames, WirePublisher, WireSubscriber, clock, shutdown};
@@ -133,7 +135,11 @@ impl Controller {
                 (f[0], c.telemetry())
             }
             Controller::Transparent(max) => {
-                let f = if *max > 0.0 { f_hat.clamp(-*max, *max) } else { f_hat };
+                let f = if *max > 0.0 {
+                    f_hat.clamp(-*max, *max)
+                } else {
+                    f_hat
+                };
                 (f, PassivityTelemetry::default())
             }
         }
@@ -185,11 +191,15 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
         None
     };
     let mut cmd_pub = if has_device {
-        Some(WirePublisher::<DeviceCommand>::new(&node, &names.device_command(site), sid).map_err(e)?)
+        Some(
+            WirePublisher::<DeviceCommand>::new(&node, &names.device_command(site), sid)
+                .map_err(e)?,
+        )
     } else {
         None
     };
-    let mut link_pub = WirePublisher::<SitePacket>::new(&node, &names.link(site), sid).map_err(e)?;
+    let mut link_pub =
+        WirePublisher::<SitePacket>::new(&node, &names.link(site), sid).map_err(e)?;
     let mut link_sub = WireSubscriber::<SitePacket>::new(
         &node,
         &names.link(peer),
@@ -199,7 +209,8 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
     .map_err(e)?;
     let mut tele_pub =
         WirePublisher::<ControllerTelemetry>::new(&node, &names.telemetry(site), sid).map_err(e)?;
-    let mut event_pub = WirePublisher::<WatchdogEvent>::new(&node, &names.events(site), sid).map_err(e)?;
+    let mut event_pub =
+        WirePublisher::<WatchdogEvent>::new(&node, &names.events(site), sid).map_err(e)?;
 
     let mut controller = Controller::new(cfg)?;
     let mut therapist = VirtualTherapist::<1>::new(
@@ -232,13 +243,13 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
     let mut iteration: u64 = 0;
 
     let send_event = |event_pub: &mut WirePublisher<WatchdogEvent>,
-                          events: &mut Vec<EventRecord>,
-                          now: u64,
-                          event: u32,
-                          flags: u32,
-                          ldev: Option<u64>,
-                          lpeer: Option<u64>,
-                          force: f64| {
+                      events: &mut Vec<EventRecord>,
+                      now: u64,
+                      event: u32,
+                      flags: u32,
+                      ldev: Option<u64>,
+                      lpeer: Option<u64>,
+                      force: f64| {
         let silence = |l: Option<u64>| l.map_or(-1.0, |l| now.saturating_sub(l) as f64 / 1e9);
         let ev = WatchdogEvent {
             role: role_id,
@@ -259,7 +270,16 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
             });
         }
     };
-    send_event(&mut event_pub, &mut events, start_ns, event_kind::STARTED, 0, None, None, 0.0);
+    send_event(
+        &mut event_pub,
+        &mut events,
+        start_ns,
+        event_kind::STARTED,
+        0,
+        None,
+        None,
+        0.0,
+    );
 
     while !shutdown::requested() {
         let deadline = schedule.next_deadline();
@@ -328,7 +348,11 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
                 } else {
                     (0.0, PassivityTelemetry::default())
                 };
-                f_out = if w.live { w.scale * f_ctrl } else { w.scale * f_hold };
+                f_out = if w.live {
+                    w.scale * f_ctrl
+                } else {
+                    w.scale * f_hold
+                };
                 let mut cmd = DeviceCommand {
                     dof: cfg.dof,
                     mode: command_mode::CARTESIAN_FORCE,
@@ -374,7 +398,11 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
                 } else {
                     0.0
                 };
-                f_out = if w.live { w.scale * f_th } else { w.scale * f_hold };
+                f_out = if w.live {
+                    w.scale * f_th
+                } else {
+                    w.scale * f_hold
+                };
                 packet.channel = packet_channel::FORCE;
                 packet.force[0] = f_out;
                 tele.velocity[0] = v;
@@ -384,7 +412,10 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
             }
         }
         tele.force_out[0] = f_out;
-        let dc = state_sub.as_ref().map(|s| s.validator().counters()).unwrap_or_default();
+        let dc = state_sub
+            .as_ref()
+            .map(|s| s.validator().counters())
+            .unwrap_or_default();
         let pc = link_sub.validator().counters();
         let rx = dc.add(&pc);
         let (loss, over, full) = netem.dropped();
@@ -414,7 +445,9 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
                     (true, false) => "device silent",
                     _ => "peer silent",
                 };
-                eprintln!("telerehabd[{site}]: watchdog: {why} at t={t:.3} s: safe state (force ramped to zero, damping held)");
+                eprintln!(
+                    "telerehabd[{site}]: watchdog: {why} at t={t:.3} s: safe state (force ramped to zero, damping held)"
+                );
             } else if w.event == event_kind::RECOVERED {
                 eprintln!("telerehabd[{site}]: watchdog: recovered at t={t:.3} s");
             }
@@ -436,7 +469,16 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
         cmd.damping[0] = cfg.watchdog.safe_damping;
         let _ = p.publish(&cmd);
     }
-    send_event(&mut event_pub, &mut events, now, event_kind::STOPPED, 0, last_device_ns, last_peer_ns, 0.0);
+    send_event(
+        &mut event_pub,
+        &mut events,
+        now,
+        event_kind::STOPPED,
+        0,
+        last_device_ns,
+        last_peer_ns,
+        0.0,
+    );
     std::thread::sleep(std::time::Duration::from_millis(LINGER_MS));
 
     let mut published = BTreeMap::new();
@@ -452,7 +494,10 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
                 let (n, fr, fc) = frr_acc[i];
                 let nf = n.max(1) as f64;
                 PhaseFrr {
-                    phase: cfg.phases.get(i).map_or_else(|| "all".to_string(), |p| p.name.clone()),
+                    phase: cfg
+                        .phases
+                        .get(i)
+                        .map_or_else(|| "all".to_string(), |p| p.name.clone()),
                     samples: n,
                     mean_f_received: fr / nf,
                     mean_f_commanded: fc / nf,
@@ -471,7 +516,10 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
         watchdog_events: wd.trips(),
         events,
         published,
-        device_rx: state_sub.as_ref().map(|s| s.validator().counters()).unwrap_or_default(),
+        device_rx: state_sub
+            .as_ref()
+            .map(|s| s.validator().counters())
+            .unwrap_or_default(),
         peer_rx: link_sub.validator().counters(),
         network_dropped: [loss, over, full],
         network_coalesced: netem.coalesced(),

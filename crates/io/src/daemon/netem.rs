@@ -75,7 +75,8 @@ impl NetworkConfig {
     /// One-way delay at site time `t` (s), without jitter.
     pub fn delay_s(&self, t: f64) -> f64 {
         (self.delay_ms
-            + self.delay_amplitude_ms * (2.0 * core::f64::consts::PI * t / self.delay_period_s).sin())
+            + self.delay_amplitude_ms
+                * (2.0 * core::f64::consts::PI * t / self.delay_period_s).sin())
             / 1_000.0
     }
 }

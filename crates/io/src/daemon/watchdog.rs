@@ -177,7 +177,12 @@ impl Watchdog {
                     event = event_kind::RECOVERED;
                     (1.0, true, 0.0, controller_state::RUNNING)
                 } else {
-                    (s, true, (1.0 - s) * self.safe_damping, controller_state::RECOVERING)
+                    (
+                        s,
+                        true,
+                        (1.0 - s) * self.safe_damping,
+                        controller_state::RECOVERING,
+                    )
                 }
             }
             Mode::Safe { since_ns } => {
@@ -256,7 +261,10 @@ mod tests {
             t += MS;
             w.update(t, true, Some(t), Some(t));
         }
-        assert_eq!(w.update(t, true, Some(t), Some(t)).state, controller_state::RUNNING);
+        assert_eq!(
+            w.update(t, true, Some(t), Some(t)).state,
+            controller_state::RUNNING
+        );
         // Peer goes silent at t; the watchdog trips after 50 ms.
         let last_peer = t;
         let mut tripped_at = None;
@@ -283,7 +291,11 @@ mod tests {
         for _ in 0..150 {
             t += MS;
             let o = w.update(t, true, Some(t), Some(t));
-            assert!(o.scale >= prev && o.scale - prev <= 0.011, "jump {prev} -> {}", o.scale);
+            assert!(
+                o.scale >= prev && o.scale - prev <= 0.011,
+                "jump {prev} -> {}",
+                o.scale
+            );
             prev = o.scale;
         }
         assert_eq!(prev, 1.0);

@@ -14,7 +14,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::daemon::timing::{LoopTiming, TimingSummary};
 use crate::transport::{self, ServiceNames, WirePublisher, WireSubscriber, clock, shutdown};
-use crate::wire::{DeviceCommand, DeviceState, MAX_DOF, RejectCounters, command_mode, device_status, session_id};
+use crate::wire::{
+    DeviceCommand, DeviceState, MAX_DOF, RejectCounters, command_mode, device_status, session_id,
+};
 
 /// Run a simulated device.
 #[derive(Debug, Clone, Args)]
@@ -71,10 +73,15 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
     let timeout_ns = (args.command_timeout_ms * 1e6) as u64;
     let node = transport::node(&format!("telerehab-device-{}", args.site)).map_err(e)?;
     let mut state_pub =
-        WirePublisher::<DeviceState>::new(&node, &names.device_state(&args.site), sid).map_err(e)?;
-    let mut cmd_sub =
-        WireSubscriber::<DeviceCommand>::new(&node, &names.device_command(&args.site), sid, timeout_ns)
+        WirePublisher::<DeviceState>::new(&node, &names.device_state(&args.site), sid)
             .map_err(e)?;
+    let mut cmd_sub = WireSubscriber::<DeviceCommand>::new(
+        &node,
+        &names.device_command(&args.site),
+        sid,
+        timeout_ns,
+    )
+    .map_err(e)?;
     let mut timing = LoopTiming::new(period_ns);
     let mut rtt = LoopTiming::new(period_ns);
     let mut cmd = DeviceCommand::default();
@@ -106,7 +113,11 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
         if fresh {
             last_damping = cmd.damping;
             for i in 0..dof {
-                let ff = if cmd.mode == command_mode::IDLE { 0.0 } else { cmd.value[i] };
+                let ff = if cmd.mode == command_mode::IDLE {
+                    0.0
+                } else {
+                    cmd.value[i]
+                };
                 f_act[i] = ff - cmd.damping[i] * out.xdot[i];
             }
         } else {
@@ -135,7 +146,11 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
             wrench: o.wrench,
             applied: f_act,
             device_time: t + dt,
-            command_seq: if last_cmd_ns.is_some() { cmd.header.seq } else { u64::MAX },
+            command_seq: if last_cmd_ns.is_some() {
+                cmd.header.seq
+            } else {
+                u64::MAX
+            },
             round_trip_ns,
             ..Default::default()
         };

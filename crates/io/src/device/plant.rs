@@ -106,7 +106,8 @@ impl SimPlant for LtiPlant {
         self.v = v0 + dt / 6.0 * (k1v + 2.0 * k2v + 2.0 * k3v + k4v);
         self.x = x0 + dt / 6.0 * (k1x + 2.0 * k2x + 2.0 * k3x + k4x);
         let a = self.accel(t + dt, self.v, f);
-        self.f_h = self.voluntary_gain * voluntary_force(t + dt) - self.limb.0 * a - self.limb.1 * self.v;
+        self.f_h =
+            self.voluntary_gain * voluntary_force(t + dt) - self.limb.0 * a - self.limb.1 * self.v;
     }
 
     fn output(&self) -> PlantOutput {

@@ -23,8 +23,8 @@ use serde::{Deserialize, Serialize};
 
 use crate::transport::{self, ServiceNames, WireSubscriber, clock, shutdown};
 use crate::wire::{
-    ControllerTelemetry, DeviceCommand, DeviceState, PROTOCOL_VERSION, SitePacket, WatchdogEvent, Wire,
-    session_id,
+    ControllerTelemetry, DeviceCommand, DeviceState, PROTOCOL_VERSION, SitePacket, WatchdogEvent,
+    Wire, session_id,
 };
 
 /// Poll period of the subscribers (ms).
@@ -150,7 +150,8 @@ impl<T: Wire> Drain for LogChannel<T> {
                 log_time: clock::realtime_ns(),
                 publish_time: publish,
             };
-            w.write_to_known_channel(&header, buf).map_err(|e| e.to_string())?;
+            w.write_to_known_channel(&header, buf)
+                .map_err(|e| e.to_string())?;
             n += 1;
         }
         Ok(n)
@@ -232,13 +233,43 @@ pub fn run(args: &LogArgs) -> Result<LogStats, String> {
     let mut schemas = BTreeMap::new();
     let mut chans: Vec<Box<dyn Drain>> = Vec::new();
     for site in &args.device_sites {
-        chans.push(add_channel::<DeviceState>(&node, &mut w, &mut schemas, &names.device_state(site), sid)?);
-        chans.push(add_channel::<DeviceCommand>(&node, &mut w, &mut schemas, &names.device_command(site), sid)?);
+        chans.push(add_channel::<DeviceState>(
+            &node,
+            &mut w,
+            &mut schemas,
+            &names.device_state(site),
+            sid,
+        )?);
+        chans.push(add_channel::<DeviceCommand>(
+            &node,
+            &mut w,
+            &mut schemas,
+            &names.device_command(site),
+            sid,
+        )?);
     }
     for site in ["patient", "therapist"] {
-        chans.push(add_channel::<SitePacket>(&node, &mut w, &mut schemas, &names.link(site), sid)?);
-        chans.push(add_channel::<ControllerTelemetry>(&node, &mut w, &mut schemas, &names.telemetry(site), sid)?);
-        chans.push(add_channel::<WatchdogEvent>(&node, &mut w, &mut schemas, &names.events(site), sid)?);
+        chans.push(add_channel::<SitePacket>(
+            &node,
+            &mut w,
+            &mut schemas,
+            &names.link(site),
+            sid,
+        )?);
+        chans.push(add_channel::<ControllerTelemetry>(
+            &node,
+            &mut w,
+            &mut schemas,
+            &names.telemetry(site),
+            sid,
+        )?);
+        chans.push(add_channel::<WatchdogEvent>(
+            &node,
+            &mut w,
+            &mut schemas,
+            &names.events(site),
+            sid,
+        )?);
     }
     w.flush().map_err(|e| e.to_string())?;
     if let Some(ready) = &args.ready_file {
@@ -280,7 +311,10 @@ pub fn run(args: &LogArgs) -> Result<LogStats, String> {
         stats.gaps += r.gaps;
         gaps_meta.insert(
             c.topic().to_string(),
-            format!("logged={} gaps={} out_of_order={} sources={}", r.logged, r.gaps, r.out_of_order, r.sources),
+            format!(
+                "logged={} gaps={} out_of_order={} sources={}",
+                r.logged, r.gaps, r.out_of_order, r.sources
+            ),
         );
         stats.channels.insert(c.topic().to_string(), r);
     }

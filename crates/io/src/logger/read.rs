@@ -34,9 +34,9 @@ pub struct LogContents {
 impl LogContents {
     /// Decodes every message of `topic` as `T`; `None` if a message does not decode.
     pub fn decode<T: Wire>(&self, topic: &str) -> Option<Vec<T>> {
-        self.topics
-            .get(topic)
-            .map_or(Some(Vec::new()), |v| v.iter().map(|m| T::from_cdr(&m.data)).collect())
+        self.topics.get(topic).map_or(Some(Vec::new()), |v| {
+            v.iter().map(|m| T::from_cdr(&m.data)).collect()
+        })
     }
 
     /// Number of messages of all topics.
@@ -90,6 +90,11 @@ fn push(out: &mut LogContents, m: &mcap::Message<'_>) {
             sequence: m.sequence,
             log_time: m.log_time,
             data: m.data.to_vec(),
-            schema: m.channel.schema.as_ref().map(|s| s.name.clone()).unwrap_or_default(),
+            schema: m
+                .channel
+                .schema
+                .as_ref()
+                .map(|s| s.name.clone())
+                .unwrap_or_default(),
         });
 }

@@ -154,8 +154,12 @@ impl SessionConfig {
             return Err("session.duration_s must be in (0, 86400]".into());
         }
         crate::device::plant::by_name(&s.robot).map_err(|e| format!("session.robot: {e}"))?;
-        self.daemon(Role::Patient, 0).validate().map_err(|e| format!("patient: {e}"))?;
-        self.daemon(Role::Therapist, 0).validate().map_err(|e| format!("therapist: {e}"))?;
+        self.daemon(Role::Patient, 0)
+            .validate()
+            .map_err(|e| format!("patient: {e}"))?;
+        self.daemon(Role::Therapist, 0)
+            .validate()
+            .map_err(|e| format!("therapist: {e}"))?;
         Ok(())
     }
 
@@ -193,8 +197,16 @@ mod tests {
         let bad = DEFAULT_SESSION.replace("xi_r = 1.05", "xi_r = -1.05");
         assert!(SessionConfig::from_toml(&bad).unwrap_err().contains("xi_r"));
         let bad = DEFAULT_SESSION.replace("robot = \"lti1\"", "robot = \"nope\"");
-        assert!(SessionConfig::from_toml(&bad).unwrap_err().contains("session.robot"));
+        assert!(
+            SessionConfig::from_toml(&bad)
+                .unwrap_err()
+                .contains("session.robot")
+        );
         let bad = DEFAULT_SESSION.replace("duration_s = 30.0", "duration = 30.0");
-        assert!(SessionConfig::from_toml(&bad).unwrap_err().contains("session"));
+        assert!(
+            SessionConfig::from_toml(&bad)
+                .unwrap_err()
+                .contains("session")
+        );
     }
 }

@@ -82,7 +82,8 @@ struct Proc {
 }
 
 fn spawn(bin: &Path, name: &'static str, args: &[String], out_dir: &Path) -> Result<Proc, String> {
-    let log = std::fs::File::create(out_dir.join(format!("{name}.log"))).map_err(|e| e.to_string())?;
+    let log =
+        std::fs::File::create(out_dir.join(format!("{name}.log"))).map_err(|e| e.to_string())?;
     let log2 = log.try_clone().map_err(|e| e.to_string())?;
     let parent = std::process::id();
     let mut cmd = Command::new(bin);
@@ -95,7 +96,13 @@ fn spawn(bin: &Path, name: &'static str, args: &[String], out_dir: &Path) -> Res
     // SAFETY: prctl and getppid are async-signal-safe; no allocation in the closure.
     unsafe {
         cmd.pre_exec(move || {
-            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM as libc::c_ulong, 0, 0, 0);
+            libc::prctl(
+                libc::PR_SET_PDEATHSIG,
+                libc::SIGTERM as libc::c_ulong,
+                0,
+                0,
+                0,
+            );
             if libc::getppid() as u32 != parent {
                 libc::_exit(1);
             }
@@ -188,7 +195,12 @@ fn run_inner(
     let log_path = out.join(format!("{name}.mcap"));
     let ready = out.join("logger.ready");
     let _ = std::fs::remove_file(&ready);
-    for f in ["logger.json", "device.json", "patient.json", "therapist.json"] {
+    for f in [
+        "logger.json",
+        "device.json",
+        "patient.json",
+        "therapist.json",
+    ] {
         let _ = std::fs::remove_file(out.join(f));
     }
     if cfg.session.logger {
@@ -211,7 +223,10 @@ fn run_inner(
         let until = Instant::now() + Duration::from_secs(20);
         while !ready.exists() {
             if poll(&mut procs[0]) {
-                return Err(format!("the logger exited early (see {})", s(&out.join("logger.log"))));
+                return Err(format!(
+                    "the logger exited early (see {})",
+                    s(&out.join("logger.log"))
+                ));
             }
             if Instant::now() > until || shutdown::requested() {
                 return Err("the logger did not become ready".into());
@@ -224,7 +239,8 @@ fn run_inner(
         let mut d = cfg.daemon(role, t0);
         d.stats_path = Some(s(&out.join(format!("{}.json", role.site()))));
         let text = toml::to_string(&d).map_err(|e| e.to_string())?;
-        std::fs::write(out.join(format!("{}.toml", role.site())), text).map_err(|e| e.to_string())?;
+        std::fs::write(out.join(format!("{}.toml", role.site())), text)
+            .map_err(|e| e.to_string())?;
     }
     procs.push(spawn(
         bin,
@@ -245,17 +261,27 @@ fn run_inner(
         out,
     )?);
     for role in [Role::Patient, Role::Therapist] {
-        let pname = if role == Role::Patient { "patient" } else { "therapist" };
+        let pname = if role == Role::Patient {
+            "patient"
+        } else {
+            "therapist"
+        };
         procs.push(spawn(
             bin,
             pname,
-            &["--config".into(), s(&out.join(format!("{}.toml", role.site())))],
+            &[
+                "--config".into(),
+                s(&out.join(format!("{}.toml", role.site()))),
+            ],
             out,
         )?);
     }
     let pids: BTreeMap<&str, u32> = procs.iter().map(|p| (p.name, p.child.id())).collect();
-    std::fs::write(out.join("pids.json"), serde_json::to_string(&pids).unwrap_or_default())
-        .map_err(|e| e.to_string())?;
+    std::fs::write(
+        out.join("pids.json"),
+        serde_json::to_string(&pids).unwrap_or_default(),
+    )
+    .map_err(|e| e.to_string())?;
 
     // Run until t0 + duration, with a progress line.
     let end = t0 + (cfg.session.duration_s * 1e9) as u64;
@@ -270,7 +296,10 @@ fn run_inner(
         for p in procs.iter_mut() {
             if p.exited.is_none() && poll(p) {
                 early.push(format!("{} exited early with {:?}", p.name, p.exited));
-                eprintln!("telerehab session: {} exited early ({:?})", p.name, p.exited);
+                eprintln!(
+                    "telerehab session: {} exited early ({:?})",
+                    p.name, p.exited
+                );
             }
         }
         if now >= next_progress && !quiet {
@@ -360,8 +389,11 @@ fn run_inner(
         "exit_codes": exits,
         "early_exits": early,
     });
-    std::fs::write(out.join("summary.json"), serde_json::to_string_pretty(&summary).unwrap_or_default())
-        .map_err(|e| e.to_string())?;
+    std::fs::write(
+        out.join("summary.json"),
+        serde_json::to_string_pretty(&summary).unwrap_or_default(),
+    )
+    .map_err(|e| e.to_string())?;
     Ok(summary)
 }
 
@@ -369,7 +401,11 @@ fn run_inner(
 pub fn format_summary(v: &Value) -> String {
     let mut s = String::new();
     let g = |p: &str| v.pointer(p).cloned().unwrap_or(Value::Null);
-    s.push_str(&format!("session {}: {} s\n", g("/session"), g("/duration_s")));
+    s.push_str(&format!(
+        "session {}: {} s\n",
+        g("/session"),
+        g("/duration_s")
+    ));
     s.push_str(&format!(
         "  loop jitter p50 {} us, p99 {} us, max {} us; overruns {} of {} iterations\n",
         g("/jitter_us/p50"),
@@ -412,7 +448,9 @@ pub fn cli_run(args: &SessionArgs) -> i32 {
     let cfg = match (&args.file, args.sim) {
         (Some(f), _) => std::fs::read_to_string(f)
             .map_err(|e| format!("{}: {e}", f.display()))
-            .and_then(|t| SessionConfig::from_toml(&t).map_err(|e| format!("{}: {e}", f.display()))),
+            .and_then(|t| {
+                SessionConfig::from_toml(&t).map_err(|e| format!("{}: {e}", f.display()))
+            }),
         (None, true) => Ok(SessionConfig::default_sim()),
         (None, false) => Err("give a SESSION.toml or --sim".to_string()),
     };

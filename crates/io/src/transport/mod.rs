@@ -133,8 +133,10 @@ pub fn count_dead_nodes() -> usize {
 fn open_service<T: Wire>(
     node: &Node<Ipc>,
     name: &str,
-) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>, TransportError>
-{
+) -> Result<
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>,
+    TransportError,
+> {
     let sname: ServiceName = name.try_into().map_err(|e| err("service name", name, e))?;
     node.service_builder(&sname)
         .publish_subscribe::<T>()

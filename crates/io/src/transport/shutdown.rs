@@ -45,7 +45,13 @@ pub fn signal() -> i32 {
 pub fn die_with_parent(expected_parent: Option<u32>) {
     // SAFETY: prctl with PR_SET_PDEATHSIG and a valid signal number.
     unsafe {
-        libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGTERM as libc::c_ulong, 0, 0, 0);
+        libc::prctl(
+            libc::PR_SET_PDEATHSIG,
+            libc::SIGTERM as libc::c_ulong,
+            0,
+            0,
+            0,
+        );
     }
     if let Some(ppid) = expected_parent {
         // SAFETY: getppid has no preconditions.

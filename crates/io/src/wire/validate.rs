@@ -32,7 +32,9 @@ pub enum Reject {
 impl core::fmt::Display for Reject {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
-            Reject::WrongVersion(v) => write!(f, "protocol version {v}, expected {PROTOCOL_VERSION}"),
+            Reject::WrongVersion(v) => {
+                write!(f, "protocol version {v}, expected {PROTOCOL_VERSION}")
+            }
             Reject::WrongKind(k) => write!(f, "message kind {k} does not match the service"),
             Reject::WrongSession => write!(f, "message of another session"),
             Reject::ForeignSource => write!(f, "second live source on the service"),
