@@ -1,0 +1,7 @@
+//! Plants: continuous LTI systems and the coupled master-robot + patient-limb handle.
+
+pub mod handle;
+pub mod lti;
+
+pub use handle::{Compensation, HandlePlant, MechanicalImpedance};
+pub use lti::{Lti, TransferFunction};

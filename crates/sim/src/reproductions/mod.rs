@@ -1,0 +1,112 @@
+//! Named reproductions of the source papers' experiments and the generic scenario runner.
+//!
+//! A reproduction is a shipped scenario file (`crates/sim/scenarios/NAME.toml`, embedded in
+//! the binary) plus the analysis that turns its runs into the paper's numbers, and the
+//! acceptance lines of REPRODUCTIONS.md checked against them.
+
+pub mod analysis;
+pub mod mtdpc;
+
+use crate::SimError;
+use crate::report::Report;
+use crate::scenario::{self, Scenario};
+
+/// One acceptance line and whether the report satisfies it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Check {
+    /// The acceptance line, with the measured values.
+    pub line: String,
+    /// Whether it holds.
+    pub passed: bool,
+}
+
+impl Check {
+    /// A check from a condition.
+    pub fn new(passed: bool, line: impl Into<String>) -> Self {
+        Self {
+            line: line.into(),
+            passed,
+        }
+    }
+}
+
+/// A named reproduction.
+pub struct Reproduction {
+    /// Name (`mtdpc-sim2`).
+    pub name: &'static str,
+    /// Paper and section.
+    pub source: &'static str,
+    /// The scenario file's text.
+    pub scenario: &'static str,
+    /// Runs the scenario and computes the paper's metrics.
+    pub run: fn(&Scenario) -> Result<Report, SimError>,
+    /// The acceptance lines of REPRODUCTIONS.md against a report.
+    pub accept: fn(&Report) -> Vec<Check>,
+}
+
+impl Reproduction {
+    /// The scenario, parsed.
+    pub fn load(&self) -> Result<Scenario, SimError> {
+        scenario::parse(self.scenario)
+    }
+}
+
+/// Every reproduction, in the order of REPRODUCTIONS.md.
+pub fn all() -> &'static [Reproduction] {
+    &REPRODUCTIONS
+}
+
+static REPRODUCTIONS: [Reproduction; 4] = [
+    Reproduction {
+        name: "mtdpc-eop",
+        source: "seed 000 sec. VI.A, Remark 6, eq. (31)",
+        scenario: include_str!("../../scenarios/mtdpc-eop.toml"),
+        run: mtdpc::eop,
+        accept: mtdpc::accept_eop,
+    },
+    Reproduction {
+        name: "mtdpc-sim1",
+        source: "seed 000 sec. VII.A, Table I, Fig. 8",
+        scenario: include_str!("../../scenarios/mtdpc-sim1.toml"),
+        run: mtdpc::sim1,
+        accept: mtdpc::accept_sim1,
+    },
+    Reproduction {
+        name: "mtdpc-sim2",
+        source: "seed 000 sec. VII.B, Table II, Fig. 9-11",
+        scenario: include_str!("../../scenarios/mtdpc-sim2.toml"),
+        run: mtdpc::sim2,
+        accept: mtdpc::accept_sim2,
+    },
+    Reproduction {
+        name: "mtdpc-sim3",
+        source: "seed 000 sec. VII.C, Fig. 12",
+        scenario: include_str!("../../scenarios/mtdpc-sim3.toml"),
+        run: mtdpc::sim3,
+        accept: mtdpc::accept_sim3,
+    },
+];
+
+/// The reproduction called `name`.
+pub fn find(name: &str) -> Result<&'static Reproduction, SimError> {
+    all()
+        .iter()
+        .find(|r| r.name == name)
+        .ok_or_else(|| SimError::UnknownReproduction(name.to_string()))
+}
+
+/// Runs the reproduction called `name`; the report carries `acceptance` lines.
+pub fn reproduce(name: &str) -> Result<Report, SimError> {
+    let r = find(name)?;
+    let mut report = (r.run)(&r.load()?)?;
+    report.name = r.name.to_string();
+    Ok(report)
+}
+
+/// Runs any scenario with the generic metrics (`telerehab run FILE.toml`).
+pub fn run_scenario(s: &Scenario) -> Result<Report, SimError> {
+    match s {
+        Scenario::Teleoperation(t) => analysis::teleop_report(t),
+        Scenario::EopIdentification(_) => mtdpc::eop(s),
+    }
+}

@@ -1,0 +1,8 @@
+//! Fixed-step runners. The physics rate and the controller rate are separate; controller
+//! outputs are held (zero-order hold) between controller samples.
+
+pub mod identification;
+pub mod teleop;
+
+pub use identification::{IdentificationOutcome, run_identification};
+pub use teleop::{RunOutcome, run_teleop};

@@ -1,0 +1,109 @@
+//! Scenarios as TOML files, validated on load. Every error names the key by its dotted path
+//! (`runs[0].controller.gamma_w`); unknown keys are errors.
+//!
+//! The top-level key `experiment` selects the schema:
+//! - `"teleoperation"`: the two-site delayed interconnection of seed 000 ([`TeleopScenario`]);
+//! - `"eop_identification"`: a robot perturbs relaxed limbs to identify their EOP
+//!   ([`EopScenario`]).
+//!
+//! See `crates/sim/scenarios/*.toml` for commented examples of both.
+
+mod eop;
+mod raw;
+mod teleop;
+
+pub use eop::{EopScenario, LimbSpec, Perturbation};
+pub use teleop::{Analysis, ControllerSpec, GoalSpec, PhaseSpec, RunSpec, TeleopScenario};
+
+use crate::SimError;
+
+/// A validated scenario.
+#[derive(Debug, Clone)]
+pub enum Scenario {
+    /// Two-site delayed teleoperation with a virtual therapist.
+    Teleoperation(TeleopScenario),
+    /// EOP identification by perturbation.
+    EopIdentification(EopScenario),
+}
+
+impl Scenario {
+    /// The scenario's name.
+    pub fn name(&self) -> &str {
+        match self {
+            Scenario::Teleoperation(s) => &s.name,
+            Scenario::EopIdentification(s) => &s.name,
+        }
+    }
+}
+
+/// Reads and validates a scenario file.
+pub fn load_file(path: &std::path::Path) -> Result<Scenario, SimError> {
+    let text = std::fs::read_to_string(path).map_err(|e| SimError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    })?;
+    parse(&text)
+}
+
+/// Parses and validates scenario text.
+pub fn parse(text: &str) -> Result<Scenario, SimError> {
+    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
+        SimError::scenario(syntax_key(&e), e.message().to_string())
+    })?;
+    let experiment = match table.get("experiment") {
+        Some(toml::Value::String(s)) => s.clone(),
+        Some(_) => return Err(SimError::scenario("experiment", "must be a string")),
+        None => {
+            return Err(SimError::scenario(
+                "experiment",
+                "missing; one of \"teleoperation\", \"eop_identification\"",
+            ));
+        }
+    };
+    let value = toml::Value::Table(table);
+    match experiment.as_str() {
+        "teleoperation" => Ok(Scenario::Teleoperation(TeleopScenario::from_raw(
+            deserialize::<raw::RawTeleop>(value)?,
+        )?)),
+        "eop_identification" => Ok(Scenario::EopIdentification(EopScenario::from_raw(
+            deserialize::<raw::RawEop>(value)?,
+        )?)),
+        other => Err(SimError::scenario(
+            "experiment",
+            format!(
+                "unknown experiment `{other}`; one of \"teleoperation\", \"eop_identification\""
+            ),
+        )),
+    }
+}
+
+fn syntax_key(e: &toml::de::Error) -> String {
+    match e.span() {
+        Some(span) => format!("(syntax at byte {})", span.start),
+        None => "(syntax)".to_string(),
+    }
+}
+
+fn deserialize<T: serde::de::DeserializeOwned>(value: toml::Value) -> Result<T, SimError> {
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let path = e.path().to_string();
+        let key = if path == "." {
+            String::from("(top level)")
+        } else {
+            path
+        };
+        SimError::scenario(key, e.inner().to_string())
+    })
+}
+
+/// A finite number within `[lo, hi]`, or an error naming `key`.
+pub(crate) fn check(key: &str, v: f64, lo: f64, hi: f64) -> Result<f64, SimError> {
+    if !v.is_finite() || v < lo || v > hi {
+        Err(SimError::scenario(
+            key,
+            format!("must be finite and in [{lo}, {hi}], got {v}"),
+        ))
+    } else {
+        Ok(v)
+    }
+}
