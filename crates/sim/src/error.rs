@@ -59,7 +59,9 @@ impl fmt::Display for SimError {
                 f,
                 "unknown reproduction `{name}` (see `telerehab list` for the available ones)"
             ),
-            SimError::Config { key, error } => write!(f, "scenario key `{key}`: {error}"),
+            SimError::Config { key, error } => {
+                write!(f, "scenario key `{key}.{}`: {error}", error.parameter())
+            }
         }
     }
 }

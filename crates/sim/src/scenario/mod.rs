@@ -48,7 +48,7 @@ pub fn load_file(path: &std::path::Path) -> Result<Scenario, SimError> {
 /// Parses and validates scenario text.
 pub fn parse(text: &str) -> Result<Scenario, SimError> {
     let table: toml::Table = text.parse().map_err(|e: toml::de::Error| {
-        SimError::scenario(syntax_key(&e), e.message().to_string())
+        SimError::scenario(syntax_key(&e, text), e.message().to_string())
     })?;
     let experiment = match table.get("experiment") {
         Some(toml::Value::String(s)) => s.clone(),
@@ -77,10 +77,13 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
     }
 }
 
-fn syntax_key(e: &toml::de::Error) -> String {
+fn syntax_key(e: &toml::de::Error, text: &str) -> String {
     match e.span() {
-        Some(span) => format!("(syntax at byte {})", span.start),
-        None => "(syntax)".to_string(),
+        Some(span) => {
+            let line = text[..span.start.min(text.len())].matches('\n').count() + 1;
+            format!("(TOML syntax, line {line})")
+        }
+        None => "(TOML syntax)".to_string(),
     }
 }
 
@@ -92,7 +95,10 @@ fn deserialize<T: serde::de::DeserializeOwned>(value: toml::Value) -> Result<T, 
         } else {
             path
         };
-        SimError::scenario(key, e.inner().to_string())
+        // The toml error repeats its own (less precise) location on a second line.
+        let message = e.inner().to_string();
+        let first = message.lines().next().unwrap_or("").trim().to_string();
+        SimError::scenario(key, first)
     })
 }
 

@@ -1,0 +1,80 @@
+//! `telerehab list`, `telerehab reproduce NAME`, `telerehab run FILE.toml`.
+
+use std::path::{Path, PathBuf};
+
+use serde_json::json;
+use telerehab_sim::reproductions::{self, Check};
+use telerehab_sim::{Report, scenario};
+
+use super::CliError;
+use super::output::{json_object, table, write_out};
+
+/// How to print a result.
+#[derive(Debug, Clone, Default)]
+pub struct OutputOptions {
+    /// One JSON object on stdout instead of the table.
+    pub json: bool,
+    /// Directory for `metrics.json` and the per-run CSV traces.
+    pub out: Option<PathBuf>,
+}
+
+/// The shipped scenario files (`crates/sim/scenarios`), by reproduction.
+pub fn list(json_out: bool) -> String {
+    if json_out {
+        let items: Vec<_> = reproductions::all()
+            .iter()
+            .map(|r| {
+                let description = r
+                    .load()
+                    .ok()
+                    .map(|s| match s {
+                        scenario::Scenario::Teleoperation(t) => t.description,
+                        scenario::Scenario::EopIdentification(e) => e.description,
+                    })
+                    .unwrap_or_default();
+                json!({
+                    "name": r.name,
+                    "source": r.source,
+                    "scenario": format!("crates/sim/scenarios/{}.toml", r.name),
+                    "description": description,
+                })
+            })
+            .collect();
+        return json!({ "reproductions": items }).to_string();
+    }
+    let mut out = String::from("reproductions (telerehab reproduce NAME):\n");
+    for r in reproductions::all() {
+        out.push_str(&format!("  {:<12}  {}\n", r.name, r.source));
+    }
+    out.push_str("shipped scenarios (telerehab run FILE.toml):\n");
+    for r in reproductions::all() {
+        out.push_str(&format!("  crates/sim/scenarios/{}.toml\n", r.name));
+    }
+    out
+}
+
+fn emit(report: &Report, checks: Option<&[Check]>, opts: &OutputOptions) -> Result<String, CliError> {
+    if let Some(dir) = &opts.out {
+        write_out(dir, report, checks)?;
+    }
+    Ok(if opts.json {
+        json_object(report, checks).to_string()
+    } else {
+        table(report, checks)
+    })
+}
+
+/// Runs a named reproduction and renders it.
+pub fn reproduce(name: &str, opts: &OutputOptions) -> Result<String, CliError> {
+    let r = reproductions::find(name)?;
+    let report = reproductions::reproduce(name)?;
+    let checks = (r.accept)(&report);
+    emit(&report, Some(&checks), opts)
+}
+
+/// Runs a scenario file with the generic metrics and renders it.
+pub fn run_file(path: &Path, opts: &OutputOptions) -> Result<String, CliError> {
+    let s = scenario::load_file(path)?;
+    let report = reproductions::run_scenario(&s)?;
+    emit(&report, None, opts)
+}
