@@ -18,7 +18,11 @@ fn temp_dir(tag: &str) -> std::path::PathBuf {
 #[test]
 fn reproduce_json_has_the_documented_keys_as_fractions() {
     let out = telerehab(&["reproduce", "mtdpc-sim2", "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
     for run in ["mtdpc", "tdpc"] {
         for phase in ["resistive", "assistive"] {
@@ -31,7 +35,13 @@ fn reproduce_json_has_the_documented_keys_as_fractions() {
         assert!(v["bounded"][run].as_bool().unwrap());
     }
     assert!(v["predicted_assistive_frr"].as_f64().unwrap() > 0.4);
-    assert!(v["acceptance"].as_array().unwrap().iter().all(|c| c["passed"] == true));
+    assert!(
+        v["acceptance"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|c| c["passed"] == true)
+    );
 }
 
 #[test]
@@ -53,9 +63,16 @@ fn out_dir_gets_metrics_and_one_csv_per_run() {
 
 #[test]
 fn run_accepts_a_shipped_scenario_file() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../sim/scenarios/mtdpc-sim1.toml");
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../sim/scenarios/mtdpc-sim1.toml"
+    );
     let out = telerehab(&["run", path, "--json"]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(v["bounded"]["phase2"], false);
 }

@@ -53,7 +53,11 @@ pub fn list(json_out: bool) -> String {
     out
 }
 
-fn emit(report: &Report, checks: Option<&[Check]>, opts: &OutputOptions) -> Result<String, CliError> {
+fn emit(
+    report: &Report,
+    checks: Option<&[Check]>,
+    opts: &OutputOptions,
+) -> Result<String, CliError> {
     if let Some(dir) = &opts.out {
         write_out(dir, report, checks)?;
     }
