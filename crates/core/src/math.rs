@@ -46,11 +46,16 @@ pub fn saturate_norm<const N: usize>(v: SVector<f64, N>, limit: f64) -> (SVector
 /// Returns the fault to raise, `Fault::NONE` when the input is usable.
 #[inline]
 pub fn check_input<const N: usize>(v: &SVector<f64, N>, limit: f64) -> crate::Fault {
-    if !all_finite(v) {
-        crate::Fault::NON_FINITE_INPUT
-    } else if max_abs(v) > limit {
-        crate::Fault::INPUT_OUT_OF_RANGE
-    } else {
+    // One comparison per component on the fast path: NaN compares false.
+    let mut ok = true;
+    for &x in v.iter() {
+        ok &= x.abs() <= limit;
+    }
+    if ok {
         crate::Fault::NONE
+    } else if !all_finite(v) {
+        crate::Fault::NON_FINITE_INPUT
+    } else {
+        crate::Fault::INPUT_OUT_OF_RANGE
     }
 }

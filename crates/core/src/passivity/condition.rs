@@ -30,7 +30,7 @@ pub fn strong_passivity(xi_p: f64, delta_th: f64, xi_r: f64) -> StrongPassivity 
 /// terminal: `(xi_p - xi_r) / |delta_th|`, clamped to [0, 1] (seed 000, sec. VII.B).
 pub fn predicted_reflection_ratio(xi_p: f64, xi_r: f64, delta_th: f64) -> f64 {
     let d = libm::fabs(delta_th);
-    if !(d > 0.0) || !xi_p.is_finite() || !xi_r.is_finite() {
+    if d.is_nan() || d == 0.0 || !xi_p.is_finite() || !xi_r.is_finite() {
         return 1.0;
     }
     let r = (xi_p - xi_r) / d;

@@ -141,15 +141,15 @@ impl<const N: usize> PassivityStabilizer<N> {
         let lop = self.observer.observe(p_l);
         let mut fault = Fault::NONE;
         // eq. (39)
-        let mut alpha = if lop < 0.0 && libm::sqrt(v2) > MIN_DAMPED_SPEED {
+        let mut alpha = if lop < 0.0 && v2 > MIN_DAMPED_SPEED * MIN_DAMPED_SPEED {
             -lop / (dt * v2)
         } else {
             0.0
         };
-        if let Some(max_d) = self.limits.max_damping {
-            if alpha > max_d {
-                alpha = max_d;
-            }
+        if let Some(max_d) = self.limits.max_damping
+            && alpha > max_d
+        {
+            alpha = max_d;
         }
         if !alpha.is_finite() {
             alpha = 0.0;

@@ -2,4 +2,4 @@
 
 pub mod voluntary;
 
-pub use voluntary::{SineTerm, VoluntaryForce};
+pub use voluntary::{SineTerm, VoluntaryForce, VoluntarySampler};

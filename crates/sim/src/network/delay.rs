@@ -47,7 +47,7 @@ impl DelayProfile {
                     return bad("points", "at least one (t, delay) point is needed");
                 }
                 for w in points.windows(2) {
-                    if !(w[1].0 > w[0].0) {
+                    if w[1].0 <= w[0].0 || w[1].0.is_nan() {
                         return bad("points", "times must increase strictly");
                     }
                 }

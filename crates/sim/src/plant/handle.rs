@@ -208,6 +208,13 @@ impl HandlePlant {
         self.lti.step(h, |tau| u + f_star(tau));
     }
 
+    /// Advances by `h` (s) under the held actuator force `u` (N) with the voluntary force
+    /// given at the step's start, middle and end (N).
+    #[inline]
+    pub fn step_with(&mut self, h: f64, u: f64, f_start: f64, f_mid: f64, f_end: f64) {
+        self.lti.step_with(h, u + f_start, u + f_mid, u + f_end);
+    }
+
     /// The limb's reaction force `P_p(s) x` (N) under total input `u + f_star` now.
     pub fn reaction_force(&mut self, u: f64, f_star: f64) -> f64 {
         let n = self.lti.order();

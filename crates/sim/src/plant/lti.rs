@@ -30,6 +30,12 @@ impl TransferFunction {
                 "the denominator must have a non-zero coefficient",
             ));
         }
+        if den.len() > MAX_ORDER + 1 {
+            return Err(SimError::scenario(
+                format!("{key}.den"),
+                format!("order above the supported {MAX_ORDER}"),
+            ));
+        }
         if num.len() > den.len() {
             return Err(SimError::scenario(
                 format!("{key}.num"),
@@ -52,89 +58,103 @@ fn strip_leading_zeros(mut c: Vec<f64>) -> Vec<f64> {
     c
 }
 
+/// Largest supported system order.
+pub const MAX_ORDER: usize = 8;
+
+type State = [f64; MAX_ORDER];
+
 /// A continuous LTI system in controllable canonical form:
 /// `x' = A x + B u`, `y = C x + D u`, with `x = [w, w', ..., w^(n-1)]` and
-/// `a_n w^(n) + ... + a_0 w = u`.
+/// `a_n w^(n) + ... + a_0 w = u`. Fixed-size storage: stepping never allocates.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Lti {
+    n: usize,
     /// Monic denominator coefficients a_0/a_n, ..., a_{n-1}/a_n (ascending).
-    a: Vec<f64>,
+    a: State,
     /// Output weights on the state (ascending powers), after removing the direct term.
-    c: Vec<f64>,
+    c: State,
     /// Direct feedthrough.
     d: f64,
     /// Input weight 1 / a_n.
     gain: f64,
-    x: Vec<f64>,
-    k: [Vec<f64>; 4],
-    tmp: Vec<f64>,
+    x: State,
 }
 
 impl Lti {
-    /// The realisation of `tf`, at rest.
+    /// The realisation of `tf`, at rest. `tf.order()` must not exceed [`MAX_ORDER`]
+    /// (checked by [`TransferFunction::new`]).
     pub fn new(tf: &TransferFunction) -> Self {
-        let n = tf.order();
+        let n = tf.order().min(MAX_ORDER);
         let an = tf.den[0];
+        let mut a = [0.0; MAX_ORDER];
         // w = u / D(s): w^(n) = (u - sum_i a_i w^(i)) / a_n; monic a'_i = a_i / a_n ascending.
-        let a: Vec<f64> = (0..n).map(|i| tf.den[n - i] / an).collect();
+        for (i, ai) in a.iter_mut().enumerate().take(n) {
+            *ai = tf.den[n - i] / an;
+        }
         // y = N(s) w = sum_i b_i w^(i), numerator padded to n + 1 ascending coefficients.
-        let mut b = vec![0.0; n + 1];
-        for (i, &coef) in tf.num.iter().rev().enumerate() {
+        let mut b = [0.0; MAX_ORDER + 1];
+        for (i, &coef) in tf.num.iter().rev().enumerate().take(n + 1) {
             b[i] = coef;
         }
         let gain = 1.0 / an;
         // Substituting w^(n) gives y = sum_{i<n} (b_i - b_n a'_i) x_i + b_n gain u.
         let d = b[n] * gain;
-        let c: Vec<f64> = (0..n).map(|i| b[i] - b[n] * a[i]).collect();
+        let mut c = [0.0; MAX_ORDER];
+        for i in 0..n {
+            c[i] = b[i] - b[n] * a[i];
+        }
         Self {
+            n,
             a,
             c,
             d,
             gain,
-            x: vec![0.0; n],
-            k: [vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]],
-            tmp: vec![0.0; n],
+            x: [0.0; MAX_ORDER],
         }
     }
 
     /// System order.
     pub fn order(&self) -> usize {
-        self.x.len()
+        self.n
     }
 
     /// State vector `[w, w', ...]`.
     pub fn state(&self) -> &[f64] {
-        &self.x
+        &self.x[..self.n]
     }
 
-    /// Overwrites the state (e.g. to start away from rest).
+    /// Overwrites the state (e.g. to start away from rest); extra values are ignored.
     pub fn set_state(&mut self, x: &[f64]) {
-        self.x.copy_from_slice(x);
+        for (dst, src) in self.x.iter_mut().zip(x).take(self.n) {
+            *dst = *src;
+        }
     }
 
-    /// Highest derivative `w^(n)` for the given state and input.
-    fn top_derivative(a: &[f64], gain: f64, x: &[f64], u: f64) -> f64 {
-        let mut s = gain * u;
-        for (ai, xi) in a.iter().zip(x) {
+    /// Highest derivative `w^(n)` for state `x` and input `u`.
+    #[inline]
+    fn top_derivative(&self, x: &State, u: f64) -> f64 {
+        let mut s = self.gain * u;
+        for (ai, xi) in self.a.iter().zip(x).take(self.n) {
             s -= ai * xi;
         }
         s
     }
 
-    fn derivative(a: &[f64], gain: f64, x: &[f64], u: f64, out: &mut [f64]) {
-        let n = x.len();
-        for i in 0..n.saturating_sub(1) {
-            out[i] = x[i + 1];
-        }
+    #[inline]
+    fn derivative(&self, x: &State, u: f64) -> State {
+        let n = self.n;
+        let mut out = [0.0; MAX_ORDER];
         if n > 0 {
-            out[n - 1] = Self::top_derivative(a, gain, x, u);
+            out[..n - 1].copy_from_slice(&x[1..n]);
+            out[n - 1] = self.top_derivative(x, u);
         }
+        out
     }
 
     /// Output `y = C x + D u` for input `u`.
     pub fn output(&self, u: f64) -> f64 {
         let mut y = self.d * u;
-        for (ci, xi) in self.c.iter().zip(&self.x) {
+        for (ci, xi) in self.c.iter().zip(&self.x).take(self.n) {
             y += ci * xi;
         }
         y
@@ -142,33 +162,35 @@ impl Lti {
 
     /// `w^(n)` now, for input `u` (the n-th derivative of the canonical variable).
     pub fn top(&self, u: f64) -> f64 {
-        Self::top_derivative(&self.a, self.gain, &self.x, u)
+        self.top_derivative(&self.x, u)
+    }
+
+    /// One RK4 step of length `h` (s) with the input at the step's start, middle and end.
+    #[inline]
+    pub fn step_with(&mut self, h: f64, u0: f64, um: f64, u1: f64) {
+        if self.n == 0 {
+            return;
+        }
+        let n = self.n;
+        let axpy = |x: &State, k: &State, s: f64| {
+            let mut out = *x;
+            for (o, ki) in out.iter_mut().zip(k).take(n) {
+                *o += s * ki;
+            }
+            out
+        };
+        let k1 = self.derivative(&self.x, u0);
+        let k2 = self.derivative(&axpy(&self.x, &k1, 0.5 * h), um);
+        let k3 = self.derivative(&axpy(&self.x, &k2, 0.5 * h), um);
+        let k4 = self.derivative(&axpy(&self.x, &k3, h), u1);
+        for (i, xi) in self.x.iter_mut().enumerate().take(self.n) {
+            *xi += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
     }
 
     /// One RK4 step of length `h` (s) with input `u(tau)` for tau in [0, h].
     pub fn step(&mut self, h: f64, u: impl Fn(f64) -> f64) {
-        let n = self.x.len();
-        if n == 0 {
-            return;
-        }
-        let (u0, um, u1) = (u(0.0), u(0.5 * h), u(h));
-        let [k1, k2, k3, k4] = &mut self.k;
-        Self::derivative(&self.a, self.gain, &self.x, u0, k1);
-        for i in 0..n {
-            self.tmp[i] = self.x[i] + 0.5 * h * k1[i];
-        }
-        Self::derivative(&self.a, self.gain, &self.tmp, um, k2);
-        for i in 0..n {
-            self.tmp[i] = self.x[i] + 0.5 * h * k2[i];
-        }
-        Self::derivative(&self.a, self.gain, &self.tmp, um, k3);
-        for i in 0..n {
-            self.tmp[i] = self.x[i] + h * k3[i];
-        }
-        Self::derivative(&self.a, self.gain, &self.tmp, u1, k4);
-        for i in 0..n {
-            self.x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
+        self.step_with(h, u(0.0), u(0.5 * h), u(h));
     }
 }
 

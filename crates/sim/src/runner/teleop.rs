@@ -16,6 +16,7 @@ use telerehab_core::passivity::{Mtdpc, PassivityTelemetry, Tdpc};
 use telerehab_core::therapy::{TherapyMode, VirtualTherapist, VirtualTherapistConfig};
 
 use crate::SimError;
+use crate::human::VoluntarySampler;
 use crate::network::{Channel, ChannelStats};
 use crate::plant::HandlePlant;
 use crate::rng::Rng;
@@ -127,13 +128,14 @@ pub fn run_teleop(s: &TeleopScenario, run: &RunSpec) -> Result<RunOutcome, SimEr
     let mut min_credited = 0.0f64;
     let mut peak_speed = 0.0f64;
     let mut diverged_at = None;
+    let mut voluntary = VoluntarySampler::new(&s.voluntary, 0.5 * h);
 
     for k in 0..steps {
         let t = k as f64 * h;
         if k % ratio == 0 {
             let v = plant.velocity();
             // The handle sensor is sampled before the new command (causal sampling).
-            let f_star = s.voluntary.at(t);
+            let f_star = voluntary.value();
             let f_p = plant.sensor_force(u, f_star);
             // Patient site.
             let f_hat = backward.receive(t).map_or(0.0, |p| p.payload);
@@ -177,12 +179,17 @@ pub fn run_teleop(s: &TeleopScenario, run: &RunSpec) -> Result<RunOutcome, SimEr
                 patient_energy,
             ]);
         }
-        // Physics: trapezoidal int f* v over the step.
+        // Physics (RK4), and the trapezoidal int f* v over the step. f* is sampled on the
+        // half-step grid.
         let v0 = plant.velocity();
-        let f0 = s.voluntary.at(t);
-        plant.step(h, u, |tau| s.voluntary.at(t + tau));
+        let f0 = voluntary.value();
+        voluntary.advance();
+        let fm = voluntary.value();
+        voluntary.advance();
+        let f1 = voluntary.value();
+        plant.step_with(h, u, f0, fm, f1);
         let v1 = plant.velocity();
-        patient_energy += 0.5 * h * (f0 * v0 + s.voluntary.at(t + h) * v1);
+        patient_energy += 0.5 * h * (f0 * v0 + f1 * v1);
         min_patient_energy = min_patient_energy.min(patient_energy);
         peak_speed = peak_speed.max(v1.abs());
         if !v1.is_finite() || v1.abs() > s.analysis.divergence_speed {

@@ -249,7 +249,7 @@ fn check_phases(key: &str, phases: &[PhaseSpec]) -> Result<(), SimError> {
         _ => {}
     }
     for (i, w) in phases.windows(2).enumerate() {
-        if !(w[1].start > w[0].start) {
+        if w[1].start <= w[0].start {
             return Err(SimError::scenario(
                 format!("{key}[{}].start", i + 1),
                 "phase starts must increase",

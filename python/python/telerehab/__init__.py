@@ -1,0 +1,103 @@
+"""telerehab: haptics-enabled tele-rehabilitation from Python.
+
+Rerun the source papers' experiments and look at their traces::
+
+    import telerehab
+    r = telerehab.reproduce("mtdpc-sim2")
+    r.metrics["frr"]["mtdpc"]["assistive"]   # fraction, same keys as `telerehab ... --json`
+    r.traces["mtdpc"]["v_p"]                 # numpy float64 array, unit r.units["v_p"] (m/s)
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import _telerehab
+from .errors import (
+    ConfigError,
+    ScenarioError,
+    TelerehabError,
+    TelerehabIOError,
+    UnknownReproductionError,
+)
+
+__version__: str = _telerehab.__version__
+
+__all__ = [
+    "ConfigError",
+    "Result",
+    "ScenarioError",
+    "TelerehabError",
+    "TelerehabIOError",
+    "UnknownReproductionError",
+    "reproduce",
+    "reproductions",
+    "run_scenario",
+]
+
+
+@dataclass
+class Result:
+    """Metrics and traces of a reproduction or scenario run.
+
+    ``metrics`` is the nested dict printed by the CLI's ``--json`` (fractions, SI units);
+    ``traces[run][signal]`` is a float64 array sampled at the controller rate, with
+    ``units[signal]`` its unit; ``acceptance`` lists the reproduction's acceptance lines.
+    """
+
+    name: str
+    metrics: dict[str, Any]
+    traces: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
+    units: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def acceptance(self) -> list[dict[str, Any]]:
+        return list(self.metrics.get("acceptance", []))
+
+    @property
+    def accepted(self) -> bool:
+        """True when every acceptance line holds (reproductions only)."""
+        return bool(self.acceptance) and all(c["passed"] for c in self.acceptance)
+
+    def to_dataframe(self, run: str):  # pragma: no cover - optional dependency
+        """One run's traces as a pandas DataFrame (needs pandas)."""
+        try:
+            import pandas as pd
+        except ImportError as e:
+            raise ImportError("Result.to_dataframe needs pandas: pip install pandas") from e
+        return pd.DataFrame(self.traces[run])
+
+
+def _result(raw: dict[str, Any]) -> Result:
+    metrics = json.loads(raw["metrics_json"])
+    metrics.setdefault("reproduction", raw["name"])
+    return Result(name=raw["name"], metrics=metrics, traces=raw["traces"], units=raw["units"])
+
+
+def reproductions() -> list[str]:
+    """Names of the reproductions (`telerehab list`)."""
+    return list(_telerehab.reproduction_names())
+
+
+def reproduce(name: str) -> Result:
+    """Runs a named reproduction, e.g. ``"mtdpc-sim2"``."""
+    return _result(_telerehab.reproduce(name))
+
+
+def run_scenario(path_or_toml: str | os.PathLike[str]) -> Result:
+    """Runs a scenario from a TOML file path or from TOML text."""
+    text = os.fspath(path_or_toml)
+    if "\n" not in text and os.path.exists(text):
+        try:
+            with open(text, encoding="utf-8") as fh:
+                text = fh.read()
+        except OSError as e:
+            raise TelerehabIOError(f"cannot read `{path_or_toml}`: {e}") from e
+    elif "\n" not in text and "=" not in text:
+        raise TelerehabIOError(f"cannot read `{path_or_toml}`: no such file")
+    return _result(_telerehab.run_scenario_text(text))

@@ -1,0 +1,74 @@
+"""telerehab.reproduce / run_scenario: same metrics as the CLI, traces as numpy arrays."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+import telerehab
+
+
+def test_reproduce_sim2_equals_the_cli_json(telerehab_cli: str) -> None:
+    r = telerehab.reproduce("mtdpc-sim2")
+    cli = json.loads(
+        subprocess.run(
+            [telerehab_cli, "reproduce", "mtdpc-sim2", "--json"],
+            check=True, capture_output=True, text=True,
+        ).stdout
+    )
+    assert r.metrics == cli
+    assert r.accepted
+
+
+def test_traces_are_float64_arrays_with_units() -> None:
+    r = telerehab.reproduce("mtdpc-sim2")
+    assert set(r.traces) == {"mtdpc", "tdpc"}
+    v = r.traces["mtdpc"]["v_p"]
+    t = r.traces["mtdpc"]["t"]
+    assert v.dtype == np.float64 and v.shape == (18000,) and t.shape == v.shape
+    assert r.units["v_p"] == "m/s" and r.units["alpha"] == "N s/m"
+    # The traces carry the physics: the M-TDPC's damping is zero in the no-therapy phase and
+    # its credited energy never goes negative.
+    alpha = r.traces["mtdpc"]["alpha"]
+    assert np.all(alpha[t < 60.0] == 0.0)
+    assert r.traces["mtdpc"]["credited_energy"].min() >= -1e-9
+    # The modulated force never exceeds the received one in the assistive phase on average.
+    late = t >= 130.0
+    f_mod = np.abs(r.traces["mtdpc"]["f_th_mod"][late]).mean()
+    f_th = np.abs(r.traces["mtdpc"]["f_th"][late]).mean()
+    assert f_mod / f_th == pytest.approx(r.metrics["frr"]["mtdpc"]["assistive"], rel=0.05)
+
+
+def test_every_reproduction_is_accepted() -> None:
+    names = telerehab.reproductions()
+    assert {"mtdpc-eop", "mtdpc-sim1", "mtdpc-sim2", "mtdpc-sim3"} <= set(names)
+    for name in names:
+        r = telerehab.reproduce(name)
+        assert r.accepted, (name, r.acceptance)
+
+
+def test_run_scenario_from_path_and_text(scenarios_dir) -> None:
+    path = scenarios_dir / "mtdpc-sim1.toml"
+    a = telerehab.run_scenario(path)
+    b = telerehab.run_scenario(path.read_text())
+    assert a.metrics == b.metrics
+    assert a.metrics["bounded"]["phase1"] is True
+    assert a.metrics["bounded"]["phase2"] is False
+
+
+def test_errors_are_mapped_and_name_the_key(scenarios_dir) -> None:
+    with pytest.raises(telerehab.UnknownReproductionError):
+        telerehab.reproduce("no-such-reproduction")
+    text = (scenarios_dir / "mtdpc-sim2.toml").read_text()
+    with pytest.raises(telerehab.ConfigError) as e:
+        telerehab.run_scenario(text.replace("gamma_w = 0.7", "gamma_w = 2.0"))
+    assert e.value.key == "runs[0].controller.gamma_w"
+    with pytest.raises(telerehab.ScenarioError) as e:
+        telerehab.run_scenario(text.replace("seed = 0", "seed = 0\nsede = 1"))
+    assert "sede" in str(e.value)
+    with pytest.raises(telerehab.TelerehabIOError):
+        telerehab.run_scenario("/nonexistent/file.toml")
+    assert issubclass(telerehab.ScenarioError, telerehab.TelerehabError)

@@ -1,0 +1,29 @@
+#!/usr/bin/env bash
+# Every check of the project, Rust and Python: formatting, clippy (warnings denied), docs,
+# the Rust tests, then the Python package built from source and its tests.
+# Usage (from anywhere): bash scripts/test-all.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+step() { printf '\n==> %s\n' "$*"; }
+
+step "python tools"
+python3 -m pip install --quiet --disable-pip-version-check -r python/requirements-dev.txt
+
+step "cargo fmt --check"
+cargo fmt --all -- --check
+
+step "cargo clippy (warnings denied)"
+cargo clippy --workspace --all-targets --locked -- -D warnings
+
+step "cargo doc"
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
+
+step "cargo test"
+cargo test --locked
+
+step "python package (pip install ./python)"
+python3 -m pip install --quiet --disable-pip-version-check ./python
+
+step "pytest"
+TELEREHAB_BIN="$PWD/target/debug/telerehab" python3 -m pytest python/tests -q
