@@ -77,7 +77,7 @@ impl VoluntarySampler {
     #[inline]
     pub fn advance(&mut self) {
         self.k += 1;
-        if self.k % Self::RESYNC == 0 {
+        if self.k.is_multiple_of(Self::RESYNC) {
             let t = self.k as f64 * self.dt;
             for term in &mut self.terms {
                 let (s, c) = (term[1] * t + term[2]).sin_cos();
