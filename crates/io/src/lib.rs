@@ -1,7 +1,23 @@
-//! telerehab-io (being built).
+//! telerehab-io: talking to the outside world.
+//!
+//! The `telerehab` command line (list, reproduce and run scenarios, with tables, JSON and
+//! trace files); the wire types, iceoryx2 transport, the real-time daemon, the simulated
+//! device, MCAP logging and session orchestration.
+//!
+//! `unsafe` is denied crate-wide and allowed only where the operating system or the
+//! zero-copy wire layout needs it (`transport`, `session`, `wire`), each block with a
+//! SAFETY note.
+#![deny(unsafe_code)]
+#![warn(missing_docs)]
+
+pub mod cli;
+#[allow(unsafe_code)]
 pub mod daemon;
 pub mod device;
 pub mod logger;
+#[allow(unsafe_code)]
 pub mod session;
+#[allow(unsafe_code)]
 pub mod transport;
+#[allow(unsafe_code)]
 pub mod wire;

@@ -220,12 +220,10 @@ impl Watchdog {
         last_peer_ns: Option<u64>,
     ) -> u64 {
         let mut t = now_ns;
-        if has_device {
-            if let Some(l) = last_device_ns {
-                let e = l + self.device_timeout_ns;
-                if e < now_ns {
-                    t = t.min(e);
-                }
+        if has_device && let Some(l) = last_device_ns {
+            let e = l + self.device_timeout_ns;
+            if e < now_ns {
+                t = t.min(e);
             }
         }
         if let Some(l) = last_peer_ns {

@@ -112,19 +112,19 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
         let mut status = device_status::OK;
         if fresh {
             last_damping = cmd.damping;
-            for i in 0..dof {
+            for (i, f) in f_act.iter_mut().enumerate().take(dof) {
                 let ff = if cmd.mode == command_mode::IDLE {
                     0.0
                 } else {
                     cmd.value[i]
                 };
-                f_act[i] = ff - cmd.damping[i] * out.xdot[i];
+                *f = ff - cmd.damping[i] * out.xdot[i];
             }
         } else {
             stale_steps += 1;
             status |= device_status::COMMAND_STALE;
-            for i in 0..dof {
-                f_act[i] = -last_damping[i] * out.xdot[i];
+            for (i, f) in f_act.iter_mut().enumerate().take(dof) {
+                *f = -last_damping[i] * out.xdot[i];
             }
         }
         let t = k as f64 * dt;

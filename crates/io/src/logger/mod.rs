@@ -201,10 +201,10 @@ pub fn run(args: &LogArgs) -> Result<LogStats, String> {
     let names = ServiceNames::new(&args.session);
     let sid = session_id(&args.session);
     let node = transport::node("telerehab-log").map_err(|e| e.to_string())?;
-    if let Some(dir) = args.out.parent() {
-        if !dir.as_os_str().is_empty() {
-            std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
-        }
+    if let Some(dir) = args.out.parent()
+        && !dir.as_os_str().is_empty()
+    {
+        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
     }
     let file = File::create(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
     let opts = mcap::WriteOptions::new()
