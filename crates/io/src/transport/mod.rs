@@ -19,6 +19,9 @@ use crate::wire::{Header, PROTOCOL_VERSION, Reject, Validator, Wire};
 /// The iceoryx2 service flavour: inter-process shared memory.
 pub type Ipc = ipc::Service;
 
+/// An iceoryx2 node of this transport.
+pub type IpcNode = Node<Ipc>;
+
 /// Buffer of every subscriber (samples).
 pub const SUBSCRIBER_BUFFER: usize = 2048;
 /// Largest number of subscribers of one service (daemon, logger, two viewers).

@@ -1,0 +1,240 @@
+//! Round trip daemon <-> device through iceoryx2 (shared memory, zero copy) and, with the
+//! same payloads, through UDP on loopback, between two real processes.
+//!
+//! The bench binary re-executes itself as the echo peer (a stand-in for the device: it
+//! answers every `DeviceState` with a `DeviceCommand`). Both transports are polled the
+//! same way (non-blocking receive in a spin loop) so the numbers compare the transports,
+//! not the wake-up mechanism; a blocking-UDP variant shows the kernel wake-up cost.
+//! After criterion, a direct run of 20 000 round trips prints p50/p99 (us).
+
+use std::net::UdpSocket;
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use criterion::Criterion;
+use telerehab_io::transport::shutdown::{self, Signal, send_signal};
+use telerehab_io::transport::{self, WirePublisher, WireSubscriber};
+use telerehab_io::wire::{DeviceCommand, DeviceState, Wire};
+
+const ROLE_ENV: &str = "TELEREHAB_BENCH_ECHO";
+const SID: u64 = 0xbe9c;
+
+fn names(tag: &str) -> (String, String) {
+    (
+        format!("telerehab/bench_{tag}/ping"),
+        format!("telerehab/bench_{tag}/pong"),
+    )
+}
+
+/// The echo peer: runs until its parent dies (PDEATHSIG) or SIGTERM, at most 10 minutes.
+fn echo(role: &str, tag: &str) {
+    shutdown::install();
+    shutdown::die_with_parent(None);
+    let deadline = Instant::now() + Duration::from_secs(600);
+    match role {
+        "iceoryx2" => {
+            let node = transport::node("bench-echo").unwrap();
+            let (ping, pong) = names(tag);
+            let mut sub = WireSubscriber::<DeviceState>::new(&node, &ping, SID, u64::MAX).unwrap();
+            let mut publ = WirePublisher::<DeviceCommand>::new(&node, &pong, SID).unwrap();
+            println!("ready");
+            while !shutdown::requested() && Instant::now() < deadline {
+                match sub.receive_raw().unwrap() {
+                    Some(s) => {
+                        let c = DeviceCommand {
+                            state_seq: s.header.seq,
+                            state_stamp_ns: s.header.stamp_ns,
+                            ..Default::default()
+                        };
+                        publ.publish(&c).unwrap();
+                    }
+                    None => std::hint::spin_loop(),
+                }
+            }
+        }
+        _ => {
+            let blocking = role == "udp-blocking";
+            let port: u16 = tag.parse().unwrap();
+            let sock = UdpSocket::bind(("127.0.0.1", port)).unwrap();
+            sock.set_nonblocking(!blocking).unwrap();
+            if blocking {
+                sock.set_read_timeout(Some(Duration::from_millis(100)))
+                    .unwrap();
+            }
+            println!("ready");
+            let mut buf = [0u8; 2048];
+            while !shutdown::requested() && Instant::now() < deadline {
+                match sock.recv_from(&mut buf) {
+                    Ok((n, from)) => {
+                        let s = DeviceState::from_bytes(&buf[..n]).unwrap();
+                        let c = DeviceCommand {
+                            state_seq: s.header.seq,
+                            state_stamp_ns: s.header.stamp_ns,
+                            ..Default::default()
+                        };
+                        sock.send_to(c.as_bytes(), from).unwrap();
+                    }
+                    Err(_) => std::hint::spin_loop(),
+                }
+            }
+        }
+    }
+}
+
+struct Peer(Child);
+impl Drop for Peer {
+    fn drop(&mut self) {
+        send_signal(self.0.id(), Signal::Terminate);
+        let _ = self.0.wait();
+    }
+}
+
+fn spawn_peer(role: &str, tag: &str) -> Peer {
+    let mut c = Command::new(std::env::current_exe().unwrap())
+        .env(ROLE_ENV, format!("{role}:{tag}"))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    // Wait for "ready".
+    use std::io::Read;
+    let mut out = c.stdout.take().unwrap();
+    let mut b = [0u8; 6];
+    out.read_exact(&mut b).unwrap();
+    Peer(c)
+}
+
+trait RoundTrip {
+    fn round_trip(&mut self, s: &DeviceState) -> DeviceCommand;
+}
+
+struct Ice {
+    publ: WirePublisher<DeviceState>,
+    sub: WireSubscriber<DeviceCommand>,
+    _node: transport::IpcNode,
+}
+impl RoundTrip for Ice {
+    fn round_trip(&mut self, s: &DeviceState) -> DeviceCommand {
+        let seq = self.publ.publish(s).unwrap();
+        loop {
+            if let Some(c) = self.sub.receive_raw().unwrap()
+                && c.state_seq == seq
+            {
+                return c;
+            }
+            std::hint::spin_loop();
+        }
+    }
+}
+
+struct Udp {
+    sock: UdpSocket,
+    seq: u64,
+    blocking: bool,
+}
+impl RoundTrip for Udp {
+    fn round_trip(&mut self, s: &DeviceState) -> DeviceCommand {
+        let mut m = *s;
+        m.header.seq = self.seq;
+        self.seq += 1;
+        self.sock.send(m.as_bytes()).unwrap();
+        let mut buf = [0u8; 2048];
+        loop {
+            match self.sock.recv(&mut buf) {
+                Ok(n) => {
+                    let c = DeviceCommand::from_bytes(&buf[..n]).unwrap();
+                    if c.state_seq == m.header.seq {
+                        return c;
+                    }
+                }
+                Err(_) if !self.blocking => std::hint::spin_loop(),
+                Err(e) => panic!("udp recv: {e}"),
+            }
+        }
+    }
+}
+
+fn ice_client(tag: &str) -> Ice {
+    let node = transport::node("bench-client").unwrap();
+    let (ping, pong) = names(tag);
+    let sub = WireSubscriber::<DeviceCommand>::new(&node, &pong, SID, u64::MAX).unwrap();
+    let publ = WirePublisher::<DeviceState>::new(&node, &ping, SID).unwrap();
+    // Let the echo's subscriber connect.
+    std::thread::sleep(Duration::from_millis(200));
+    Ice {
+        publ,
+        sub,
+        _node: node,
+    }
+}
+
+fn udp_client(port: u16, blocking: bool) -> Udp {
+    let sock = UdpSocket::bind("127.0.0.1:0").unwrap();
+    sock.connect(("127.0.0.1", port)).unwrap();
+    sock.set_nonblocking(!blocking).unwrap();
+    Udp {
+        sock,
+        seq: 0,
+        blocking,
+    }
+}
+
+fn percentiles(rt: &mut dyn RoundTrip, n: usize) -> (f64, f64) {
+    let s = DeviceState::default();
+    for _ in 0..1000 {
+        rt.round_trip(&s);
+    }
+    let mut v: Vec<f64> = (0..n)
+        .map(|_| {
+            let t = Instant::now();
+            rt.round_trip(&s);
+            t.elapsed().as_secs_f64() * 1e6
+        })
+        .collect();
+    v.sort_by(f64::total_cmp);
+    (v[n / 2], v[n * 99 / 100])
+}
+
+fn main() {
+    if let Ok(spec) = std::env::var(ROLE_ENV) {
+        let (role, tag) = spec.split_once(':').unwrap();
+        echo(role, tag);
+        return;
+    }
+    let tag = format!("{}", std::process::id());
+    let udp_port = 20_000 + (std::process::id() % 20_000) as u16;
+    let _ice_peer = spawn_peer("iceoryx2", &tag);
+    let _udp_peer = spawn_peer("udp", &udp_port.to_string());
+    let _udpb_peer = spawn_peer("udp-blocking", &(udp_port + 1).to_string());
+    let mut ice = ice_client(&tag);
+    let mut udp = udp_client(udp_port, false);
+    let mut udpb = udp_client(udp_port + 1, true);
+
+    let mut c = Criterion::default().configure_from_args();
+    {
+        let mut g = c.benchmark_group("transport_round_trip");
+        let s = DeviceState::default();
+        g.bench_function("iceoryx2_device_payload", |b| b.iter(|| ice.round_trip(&s)));
+        g.bench_function("udp_loopback_device_payload", |b| {
+            b.iter(|| udp.round_trip(&s))
+        });
+        g.bench_function("udp_loopback_blocking_device_payload", |b| {
+            b.iter(|| udpb.round_trip(&s))
+        });
+        g.finish();
+    }
+    c.final_summary();
+
+    let n = 20_000;
+    let (i50, i99) = percentiles(&mut ice, n);
+    let (u50, u99) = percentiles(&mut udp, n);
+    let (b50, b99) = percentiles(&mut udpb, n);
+    println!(
+        "round trip ({n} each, {} B state / {} B command): iceoryx2 p50 {i50:.2} us p99 {i99:.2} us; \
+         udp (poll) p50 {u50:.2} us p99 {u99:.2} us; udp (blocking) p50 {b50:.2} us p99 {b99:.2} us; \
+         udp/iceoryx2 p50 ratio {:.1}",
+        std::mem::size_of::<DeviceState>(),
+        std::mem::size_of::<DeviceCommand>(),
+        u50 / i50
+    );
+}
