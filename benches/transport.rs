@@ -203,38 +203,54 @@ fn main() {
     }
     let tag = format!("{}", std::process::id());
     let udp_port = 20_000 + (std::process::id() % 20_000) as u16;
-    let _ice_peer = spawn_peer("iceoryx2", &tag);
-    let _udp_peer = spawn_peer("udp", &udp_port.to_string());
-    let _udpb_peer = spawn_peer("udp-blocking", &(udp_port + 1).to_string());
-    let mut ice = ice_client(&tag);
-    let mut udp = udp_client(udp_port, false);
-    let mut udpb = udp_client(udp_port + 1, true);
-
     let mut c = Criterion::default().configure_from_args();
-    {
-        let mut g = c.benchmark_group("transport_round_trip");
-        let s = DeviceState::default();
-        g.bench_function("iceoryx2_device_payload", |b| b.iter(|| ice.round_trip(&s)));
-        g.bench_function("udp_loopback_device_payload", |b| {
-            b.iter(|| udp.round_trip(&s))
-        });
-        g.bench_function("udp_loopback_blocking_device_payload", |b| {
-            b.iter(|| udpb.round_trip(&s))
-        });
-        g.finish();
+    let s = DeviceState::default();
+    let n = 20_000;
+    let mut lines = Vec::new();
+    // One peer at a time: a spinning idle peer would steal one of the two cores.
+    for variant in ["iceoryx2", "udp", "udp-blocking"] {
+        let (peer, mut rt): (Peer, Box<dyn RoundTrip>) = match variant {
+            "iceoryx2" => {
+                let p = spawn_peer("iceoryx2", &tag);
+                (p, Box::new(ice_client(&tag)))
+            }
+            "udp" => {
+                let p = spawn_peer("udp", &udp_port.to_string());
+                (p, Box::new(udp_client(udp_port, false)))
+            }
+            _ => {
+                let p = spawn_peer("udp-blocking", &(udp_port + 1).to_string());
+                (p, Box::new(udp_client(udp_port + 1, true)))
+            }
+        };
+        let bench_name = match variant {
+            "iceoryx2" => "iceoryx2_device_payload",
+            "udp" => "udp_loopback_poll_device_payload",
+            _ => "udp_loopback_blocking_device_payload",
+        };
+        {
+            let mut g = c.benchmark_group("transport_round_trip");
+            g.bench_function(bench_name, |b| b.iter(|| rt.round_trip(&s)));
+            g.finish();
+        }
+        let (p50, p99) = percentiles(rt.as_mut(), n);
+        lines.push((variant, p50, p99));
+        drop(rt);
+        drop(peer);
     }
     c.final_summary();
-
-    let n = 20_000;
-    let (i50, i99) = percentiles(&mut ice, n);
-    let (u50, u99) = percentiles(&mut udp, n);
-    let (b50, b99) = percentiles(&mut udpb, n);
     println!(
-        "round trip ({n} each, {} B state / {} B command): iceoryx2 p50 {i50:.2} us p99 {i99:.2} us; \
-         udp (poll) p50 {u50:.2} us p99 {u99:.2} us; udp (blocking) p50 {b50:.2} us p99 {b99:.2} us; \
-         udp/iceoryx2 p50 ratio {:.1}",
+        "round trip, {n} each, {} B state / {} B command, one echo process:",
         std::mem::size_of::<DeviceState>(),
-        std::mem::size_of::<DeviceCommand>(),
-        u50 / i50
+        std::mem::size_of::<DeviceCommand>()
+    );
+    for (v, p50, p99) in &lines {
+        println!("  {v:<13} p50 {p50:8.2} us  p99 {p99:8.2} us");
+    }
+    let ice = lines[0].1;
+    println!(
+        "  p50 ratio udp-poll/iceoryx2 {:.1}, udp-blocking/iceoryx2 {:.1}",
+        lines[1].1 / ice,
+        lines[2].1 / ice
     );
 }
