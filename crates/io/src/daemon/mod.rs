@@ -227,6 +227,7 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
         Role::Therapist => wire_role::THERAPIST,
     };
 
+    clock::tighten_timer_slack();
     let start_ns = clock::monotonic_ns();
     let t0 = if cfg.t0_ns == 0 { start_ns } else { cfg.t0_ns };
     let site_time = |now: u64| (now as i128 - t0 as i128) as f64 / 1e9;

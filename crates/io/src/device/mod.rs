@@ -91,6 +91,7 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
     let mut last_damping = [0.0; MAX_DOF];
     let dof = plant.dof();
 
+    clock::tighten_timer_slack();
     let start = clock::monotonic_ns();
     let mut schedule = clock::Schedule::new(start, period_ns);
     let mut k: u64 = 0;

@@ -23,6 +23,16 @@ fn clock_ns(clock: libc::clockid_t) -> u64 {
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
 }
 
+/// Sets this thread's timer slack to 1 ns (the default 50 us would make every absolute-
+/// deadline wake-up up to 50 us late). Not a real-time priority: the scheduling class and
+/// nice value are unchanged.
+pub fn tighten_timer_slack() {
+    // SAFETY: prctl(PR_SET_TIMERSLACK) with a plain integer argument.
+    unsafe {
+        libc::prctl(libc::PR_SET_TIMERSLACK, 1 as libc::c_ulong, 0, 0, 0);
+    }
+}
+
 /// Sleeps until the monotonic time `deadline_ns`. Returns early (false) when a signal
 /// interrupted the sleep and `interrupted()` says to stop; otherwise resumes the sleep.
 pub fn sleep_until(deadline_ns: u64, interrupted: impl Fn() -> bool) -> bool {
