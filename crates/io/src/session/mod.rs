@@ -358,6 +358,12 @@ fn run_inner(
     } else {
         0
     };
+    // An overrun is an iteration late by more than half a period, or a deadline skipped
+    // altogether after a longer stall.
+    let iterations: u64 = daemons.iter().map(|d| d.timing.iterations).sum();
+    let skipped: u64 = daemons.iter().map(|d| d.skipped_deadlines).sum();
+    let overruns: u64 = daemons.iter().map(|d| d.timing.overruns).sum::<u64>() + skipped;
+    let deadlines = iterations + skipped;
     let exits: BTreeMap<&str, Option<i32>> = procs.iter().map(|p| (p.name, p.exited)).collect();
     let summary = json!({
         "session": name,
@@ -368,8 +374,10 @@ fn run_inner(
             "p99": fmax(&|d| d.timing.p99),
             "max": fmax(&|d| d.timing.max),
         },
-        "overruns": daemons.iter().map(|d| d.timing.overruns).sum::<u64>(),
-        "loop_iterations": daemons.iter().map(|d| d.timing.iterations).sum::<u64>(),
+        "overruns": overruns,
+        "skipped_deadlines": skipped,
+        "overrun_fraction": if deadlines > 0 { overruns as f64 / deadlines as f64 } else { 0.0 },
+        "loop_iterations": iterations,
         "watchdog_events": daemons.iter().map(|d| d.watchdog_events).sum::<u64>(),
         "messages": {
             "published": published,
@@ -407,11 +415,12 @@ pub fn format_summary(v: &Value) -> String {
         g("/duration_s")
     ));
     s.push_str(&format!(
-        "  loop jitter p50 {} us, p99 {} us, max {} us; overruns {} of {} iterations\n",
+        "  loop jitter p50 {} us, p99 {} us, max {} us; overruns {} ({} skipped) of {} iterations\n",
         g("/jitter_us/p50"),
         g("/jitter_us/p99"),
         g("/jitter_us/max"),
         g("/overruns"),
+        g("/skipped_deadlines"),
         g("/loop_iterations")
     ));
     s.push_str(&format!("  watchdog events {}\n", g("/watchdog_events")));
