@@ -1,0 +1,30 @@
+//! Stability analysis of the linear parts of a teleoperated rehabilitation system: pure
+//! functions without allocation on rational transfer functions of order at most
+//! [`MAX_ORDER`].
+//!
+//! - [`l1`]: the L1 norm `||H||_1 = int |h|` with a certified error bound (seed 002, the norm
+//!   of eq. (15)), [`Unbounded`] for integrators, unstable or improper systems;
+//! - [`small_gain`]: the small-gain test of seed 002, eq. (15),
+//!   `||H_s||_1 ||Z_p^{-1}||_1 < 1`;
+//! - [`hinf`]: the H-infinity norm estimated on a frequency grid;
+//! - [`positive_real`]: positive-realness of `H(s)` (seed 002, sec. II), used to validate the
+//!   projection filter `H_s` of eq. (12).
+//!
+//! Coefficients enter in descending powers of `s` ([`TransferFunction::new`]), as on the
+//! command line; internally polynomials are ascending ([`poly::Poly`]).
+
+pub mod hinf;
+pub mod l1;
+pub mod poly;
+pub mod positive_real;
+pub mod small_gain;
+pub mod tf;
+
+/// Largest supported degree of a numerator or denominator.
+pub const MAX_ORDER: usize = 8;
+
+pub use hinf::{FrequencyGrid, HinfNorm, hinf_norm};
+pub use l1::{L1Norm, L1Options, Unbounded, bibo_stable, l1_norm, l1_norm_with};
+pub use positive_real::{NotPositiveReal, check_positive_real, is_positive_real};
+pub use small_gain::{NotProvable, SmallGain, Verdict, small_gain};
+pub use tf::{TfError, TransferFunction};
