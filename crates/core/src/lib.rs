@@ -13,6 +13,7 @@ pub mod error;
 pub mod fault;
 pub mod math;
 pub mod passivity;
+pub mod reflection;
 pub mod stability;
 pub mod therapy;
 

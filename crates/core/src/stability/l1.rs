@@ -314,8 +314,8 @@ pub fn l1_norm_with(h: &TransferFunction, opts: L1Options) -> Result<L1Norm, Unb
     for (i, row) in a.iter_mut().enumerate().take(n - 1) {
         row[i + 1] = 1.0;
     }
-    for j in 0..n {
-        a[n - 1][j] = -den.coeff(j);
+    for (j, x) in a[n - 1].iter_mut().enumerate().take(n) {
+        *x = -den.coeff(j);
     }
     let mut c = [0.0; MAX_ORDER];
     for (j, cj) in c.iter_mut().enumerate().take(n) {

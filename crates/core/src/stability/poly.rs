@@ -280,7 +280,7 @@ impl Poly {
     /// only within rounding (a double root may be missed; callers that need a minimum use
     /// the critical points, i.e. the roots of the derivative).
     pub fn real_roots(&self, lo: f64, hi: f64, out: &mut [f64; POLY_CAP]) -> usize {
-        if self.deg == 0 || !(lo <= hi) {
+        if self.deg == 0 || lo.partial_cmp(&hi).is_none_or(|o| o.is_gt()) {
             return 0;
         }
         if self.deg == 1 {

@@ -100,7 +100,7 @@ pub fn small_gain(hs: &TransferFunction, zp: &TransferFunction) -> SmallGain {
             out.product_upper = Some(pu);
             if p >= 1.0 {
                 Some(NotProvable::ProductNotBelowOne)
-            } else if !(pu < 1.0) {
+            } else if pu.is_nan() || pu >= 1.0 {
                 Some(NotProvable::WithinErrorBound)
             } else {
                 None
