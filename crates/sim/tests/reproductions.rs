@@ -36,3 +36,13 @@ fn mtdpc_sim2_acceptance() {
 fn mtdpc_sim3_acceptance() {
     assert_accepted("mtdpc-sim3");
 }
+
+#[test]
+fn projection_experiment_acceptance() {
+    assert_accepted("projection-experiment");
+}
+
+#[test]
+fn projection_task_inversion_acceptance() {
+    assert_accepted("projection-task-inversion");
+}

@@ -112,6 +112,28 @@ impl TransferFunction {
         Self::from_polys(self.den, self.num)
     }
 
+    /// The series connection `self(s) * other(s)`; refused when an order would exceed
+    /// [`MAX_ORDER`](super::MAX_ORDER) (common factors `s^k` cancel first).
+    pub fn series(&self, other: &TransferFunction) -> Result<Self, TfError> {
+        let too_high = |which, degree| TfError::OrderTooHigh { which, degree };
+        let num = self
+            .num
+            .mul(&other.num)
+            .ok_or(too_high("num", self.num.degree() + other.num.degree()))?;
+        let den = self
+            .den
+            .mul(&other.den)
+            .ok_or(too_high("den", self.den.degree() + other.den.degree()))?;
+        let out = Self::from_polys(num, den)?;
+        if out.num.degree() > MAX_ORDER {
+            return Err(too_high("num", out.num.degree()));
+        }
+        if out.den.degree() > MAX_ORDER {
+            return Err(too_high("den", out.den.degree()));
+        }
+        Ok(out)
+    }
+
     /// Numerator polynomial (ascending powers of `s`).
     pub fn num(&self) -> &Poly {
         &self.num
@@ -177,6 +199,18 @@ mod tests {
         assert_eq!(h.relative_degree(), 1);
         let (r, i) = h.eval_jw(0.0);
         assert!((r - 0.6).abs() < 1e-15 && i == 0.0);
+    }
+
+    #[test]
+    fn series_of_the_seeds_therapist_and_patient_admittance_is_minus_five() {
+        // (-400 - 25/s) (80 + 5/s)^{-1} = -5 exactly.
+        let th = TransferFunction::new(&[-400.0, -25.0], &[1.0, 0.0]).unwrap();
+        let zp = TransferFunction::new(&[80.0, 5.0], &[1.0, 0.0]).unwrap();
+        let l = th.series(&zp.inverse().unwrap()).unwrap();
+        for w in [0.01, 1.0, 100.0] {
+            let (r, i) = l.eval_jw(w);
+            assert!((r + 5.0).abs() < 1e-12 && i.abs() < 1e-12);
+        }
     }
 
     #[test]

@@ -6,6 +6,7 @@
 
 pub mod analysis;
 pub mod mtdpc;
+pub mod projection;
 
 use crate::SimError;
 use crate::report::Report;
@@ -56,7 +57,7 @@ pub fn all() -> &'static [Reproduction] {
     &REPRODUCTIONS
 }
 
-static REPRODUCTIONS: [Reproduction; 4] = [
+static REPRODUCTIONS: [Reproduction; 6] = [
     Reproduction {
         name: "mtdpc-eop",
         source: "seed 000 sec. VI.A, Remark 6, eq. (31)",
@@ -85,6 +86,20 @@ static REPRODUCTIONS: [Reproduction; 4] = [
         run: mtdpc::sim3,
         accept: mtdpc::accept_sim3,
     },
+    Reproduction {
+        name: "projection-experiment",
+        source: "seed 002 sec. VI, Fig. 1-2",
+        scenario: include_str!("../../scenarios/projection-experiment.toml"),
+        run: projection::experiment,
+        accept: projection::accept_experiment,
+    },
+    Reproduction {
+        name: "projection-task-inversion",
+        source: "seed 002 sec. VI, Fig. 3-5",
+        scenario: include_str!("../../scenarios/projection-task-inversion.toml"),
+        run: projection::task_inversion,
+        accept: projection::accept_task_inversion,
+    },
 ];
 
 /// The reproduction called `name`.
@@ -108,5 +123,6 @@ pub fn run_scenario(s: &Scenario) -> Result<Report, SimError> {
     match s {
         Scenario::Teleoperation(t) => analysis::teleop_report(t),
         Scenario::EopIdentification(_) => mtdpc::eop(s),
+        Scenario::Projection(p) => projection::projection_report(p),
     }
 }

@@ -2,7 +2,9 @@
 //! outputs are held (zero-order hold) between controller samples.
 
 pub mod identification;
+pub mod projection;
 pub mod teleop;
 
 pub use identification::{IdentificationOutcome, run_identification};
+pub use projection::{ProjectionOutcome, run_projection};
 pub use teleop::{RunOutcome, run_teleop};

@@ -4,15 +4,20 @@
 //! The top-level key `experiment` selects the schema:
 //! - `"teleoperation"`: the two-site delayed interconnection of seed 000 ([`TeleopScenario`]);
 //! - `"eop_identification"`: a robot perturbs relaxed limbs to identify their EOP
-//!   ([`EopScenario`]).
+//!   ([`EopScenario`]);
+//! - `"projection"`: projection-based force reflection of seed 002 ([`ProjectionScenario`]).
 //!
 //! See `crates/sim/scenarios/*.toml` for commented examples of both.
 
 mod eop;
+mod projection;
 mod raw;
 mod teleop;
 
 pub use eop::{EopScenario, LimbSpec, Perturbation};
+pub use projection::{
+    NamedNetwork, ProjectionAnalysis, ProjectionRun, ProjectionScenario, ReflectionLaw,
+};
 pub use teleop::{Analysis, ControllerSpec, GoalSpec, PhaseSpec, RunSpec, TeleopScenario};
 
 use crate::SimError;
@@ -24,6 +29,8 @@ pub enum Scenario {
     Teleoperation(TeleopScenario),
     /// EOP identification by perturbation.
     EopIdentification(EopScenario),
+    /// Projection-based force reflection (seed 002); boxed, it is the largest variant.
+    Projection(Box<ProjectionScenario>),
 }
 
 impl Scenario {
@@ -32,6 +39,7 @@ impl Scenario {
         match self {
             Scenario::Teleoperation(s) => &s.name,
             Scenario::EopIdentification(s) => &s.name,
+            Scenario::Projection(s) => &s.name,
         }
     }
 }
@@ -56,7 +64,7 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
         None => {
             return Err(SimError::scenario(
                 "experiment",
-                "missing; one of \"teleoperation\", \"eop_identification\"",
+                "missing; one of \"teleoperation\", \"eop_identification\", \"projection\"",
             ));
         }
     };
@@ -68,10 +76,13 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
         "eop_identification" => Ok(Scenario::EopIdentification(EopScenario::from_raw(
             deserialize::<raw::RawEop>(value)?,
         )?)),
+        "projection" => Ok(Scenario::Projection(Box::new(ProjectionScenario::from_raw(
+            deserialize::<projection::RawProjection>(value)?,
+        )?))),
         other => Err(SimError::scenario(
             "experiment",
             format!(
-                "unknown experiment `{other}`; one of \"teleoperation\", \"eop_identification\""
+                "unknown experiment `{other}`; one of \"teleoperation\", \"eop_identification\", \"projection\""
             ),
         )),
     }

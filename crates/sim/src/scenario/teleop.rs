@@ -347,7 +347,7 @@ fn controller(c: &RawController, dt: f64, key: &str) -> Result<ControllerSpec, S
     })
 }
 
-fn channel(c: &RawChannel, key: &str) -> Result<ChannelConfig, SimError> {
+pub(crate) fn channel(c: &RawChannel, key: &str) -> Result<ChannelConfig, SimError> {
     let delay = match &c.delay {
         RawDelay::Constant { value } => DelayProfile::Constant(*value),
         RawDelay::Sinusoidal {

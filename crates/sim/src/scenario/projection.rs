@@ -1,0 +1,396 @@
+//! The validated projection-reflection scenario (seed 002, sec. VI): experiment
+//! `"projection"`.
+//!
+//! The patient site closes eq. (9), `V_p = Z_p^{-1} (F_p^* - F_r)` (the master's own
+//! dynamics are cancelled by eq. (7)); the therapist site closes eq. (10),
+//! `F_th = (Z_th + K_th) V_p_hat` from the therapist's contact time on. Each run picks a
+//! reflection law for `F_r`; every run is repeated for every network of the scenario.
+
+use serde::Deserialize;
+use telerehab_core::reflection::{
+    AugmentedConfig, PositiveRealFilterConfig, ProjectionConfig, Therapy,
+};
+use telerehab_core::stability::{FrequencyGrid, TransferFunction as CoreTf, hinf_norm};
+
+use super::check;
+use super::raw::{RawChannel, RawTf};
+use super::teleop::channel;
+use crate::SimError;
+use crate::human::{SineTerm, VoluntaryForce};
+use crate::network::ChannelConfig;
+use crate::plant::TransferFunction;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawPatient {
+    pub impedance: RawTf,
+    #[serde(default)]
+    pub voluntary: Vec<SineTerm>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawTherapist {
+    pub impedance: RawTf,
+    #[serde(default)]
+    pub start: f64,
+}
+
+#[derive(Debug, Deserialize, Clone, Copy)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum RawTherapyKind {
+    Resistive,
+    Assistive,
+}
+
+fn default_epsilon() -> f64 {
+    1e-6
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
+pub(crate) enum RawLaw {
+    Direct,
+    SmallGainDirect {
+        gamma: f64,
+    },
+    Projection {
+        therapy: RawTherapyKind,
+        #[serde(default = "default_epsilon")]
+        epsilon: f64,
+    },
+    Augmented {
+        therapy: RawTherapyKind,
+        #[serde(default = "default_epsilon")]
+        epsilon: f64,
+        beta: f64,
+    },
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawProjectionRun {
+    pub name: String,
+    pub law: RawLaw,
+    #[serde(default)]
+    pub switch_off_at: Option<f64>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawNamedNetwork {
+    pub name: String,
+    pub forward: RawChannel,
+    pub backward: RawChannel,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawProjectionAnalysis {
+    pub before: [f64; 2],
+    pub after: [f64; 2],
+    pub opposing_from: f64,
+    #[serde(default = "ten")]
+    pub divergence_speed: f64,
+    #[serde(default = "ten")]
+    pub tail: f64,
+    #[serde(default = "growth")]
+    pub growth: f64,
+}
+
+fn ten() -> f64 {
+    10.0
+}
+fn growth() -> f64 {
+    1.5
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawProjection {
+    #[allow(dead_code)]
+    pub experiment: String,
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub duration: f64,
+    pub physics_dt: f64,
+    pub controller_dt: f64,
+    #[serde(default)]
+    pub seed: u64,
+    pub patient: RawPatient,
+    pub therapist: RawTherapist,
+    pub h_s: RawTf,
+    pub networks: Vec<RawNamedNetwork>,
+    pub analysis: RawProjectionAnalysis,
+    pub runs: Vec<RawProjectionRun>,
+}
+
+/// The reflection law of a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ReflectionLaw {
+    /// `f_r = f_th_hat` (eq. 7 with transparency), no stabilisation.
+    Direct,
+    /// The small-gain baseline: `f_r = kappa f_th_hat` with
+    /// `kappa = gamma / ||Z_p^{-1} (Z_th + K_th)||_inf`, so that the loop through the
+    /// therapist has H-infinity gain `gamma < 1` for any delay.
+    SmallGainDirect {
+        /// Loop gain `gamma` in (0, 1).
+        gamma: f64,
+        /// The resulting scaling `kappa`.
+        kappa: f64,
+    },
+    /// Eq. (13) or (14).
+    Projection(ProjectionConfig),
+    /// Eq. (16) or (17).
+    Augmented(AugmentedConfig),
+}
+
+/// One run: a law, optionally replaced by direct reflection after `switch_off_at`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ProjectionRun {
+    /// Run name (a metrics key).
+    pub name: String,
+    /// The law.
+    pub law: ReflectionLaw,
+    /// Time (s) after which the law is switched off (direct reflection).
+    pub switch_off_at: Option<f64>,
+}
+
+/// A network condition under which every run is repeated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NamedNetwork {
+    /// Name (a metrics key: `rtt_2s`).
+    pub name: String,
+    /// Patient to therapist (carries v_p).
+    pub forward: ChannelConfig,
+    /// Therapist to patient (carries f_th).
+    pub backward: ChannelConfig,
+}
+
+/// Analysis windows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProjectionAnalysis {
+    /// Reference window for mean |v| (s).
+    pub before: (f64, f64),
+    /// Compared window for mean |v| (s).
+    pub after: (f64, f64),
+    /// Start (s) of the opposing-share and force-ratio statistics.
+    pub opposing_from: f64,
+    /// Speed (m/s) beyond which a run counts as diverged and stops.
+    pub divergence_speed: f64,
+    /// Length (s) of the end windows of the bounded verdict.
+    pub tail: f64,
+    /// Envelope growth that counts as diverging.
+    pub growth: f64,
+}
+
+/// A validated projection scenario.
+#[derive(Debug, Clone)]
+pub struct ProjectionScenario {
+    /// Name.
+    pub name: String,
+    /// What it reproduces.
+    pub description: String,
+    /// Duration (s).
+    pub duration: f64,
+    /// Physics step (s).
+    pub physics_dt: f64,
+    /// Controller sample period (s), a multiple of the physics step.
+    pub controller_dt: f64,
+    /// Seed of every random stream.
+    pub seed: u64,
+    /// Patient admittance `Z_p^{-1}` (velocity / force).
+    pub patient_admittance: TransferFunction,
+    /// Patient impedance `Z_p` as given.
+    pub patient_impedance: CoreTf,
+    /// The patient's voluntary force `f_p^*`.
+    pub voluntary: VoluntaryForce,
+    /// Therapist `Z_th + K_th` (force / velocity).
+    pub therapist: TransferFunction,
+    /// When the therapist starts interacting (s); zero force before.
+    pub therapist_start: f64,
+    /// `H_s` of eq. (12), discretised at the controller rate.
+    pub h_s: PositiveRealFilterConfig,
+    /// Network conditions.
+    pub networks: Vec<NamedNetwork>,
+    /// Analysis windows.
+    pub analysis: ProjectionAnalysis,
+    /// Runs.
+    pub runs: Vec<ProjectionRun>,
+}
+
+fn core_tf(tf: &RawTf, key: &str) -> Result<CoreTf, SimError> {
+    CoreTf::new(&tf.num, &tf.den).map_err(|e| SimError::scenario(key, e.to_string()))
+}
+
+fn therapy(t: RawTherapyKind) -> Therapy {
+    match t {
+        RawTherapyKind::Resistive => Therapy::Resistive,
+        RawTherapyKind::Assistive => Therapy::Assistive,
+    }
+}
+
+impl ProjectionScenario {
+    /// Physics steps per controller sample.
+    pub fn ratio(&self) -> usize {
+        (self.controller_dt / self.physics_dt).round() as usize
+    }
+
+    pub(crate) fn from_raw(raw: RawProjection) -> Result<Self, SimError> {
+        let duration = check("duration", raw.duration, 1e-6, 1e6)?;
+        let physics_dt = check("physics_dt", raw.physics_dt, 1e-6, 0.1)?;
+        let controller_dt = check("controller_dt", raw.controller_dt, physics_dt, 1.0)?;
+        let r = controller_dt / physics_dt;
+        if (r - r.round()).abs() > 1e-6 {
+            return Err(SimError::scenario(
+                "controller_dt",
+                "must be an integer multiple of physics_dt",
+            ));
+        }
+        let zp = core_tf(&raw.patient.impedance, "patient.impedance")?;
+        // Z_p^{-1}: swap numerator and denominator.
+        let patient_admittance = TransferFunction::new(
+            raw.patient.impedance.den.clone(),
+            raw.patient.impedance.num.clone(),
+            "patient.impedance",
+        )
+        .map_err(|_| {
+            SimError::scenario(
+                "patient.impedance",
+                "Z_p^{-1} must be proper (Z_p may not have more poles than zeros)",
+            )
+        })?;
+        for (i, s) in raw.patient.voluntary.iter().enumerate() {
+            let k = format!("patient.voluntary[{i}]");
+            check(&format!("{k}.amplitude"), s.amplitude, -1e4, 1e4)?;
+            check(&format!("{k}.omega"), s.omega, -1e4, 1e4)?;
+            check(&format!("{k}.phase"), s.phase, -1e4, 1e4)?;
+        }
+        let voluntary = if raw.patient.voluntary.is_empty() {
+            VoluntaryForce::None
+        } else {
+            VoluntaryForce::Sines(raw.patient.voluntary.clone())
+        };
+        let th_core = core_tf(&raw.therapist.impedance, "therapist.impedance")?;
+        let therapist = TransferFunction::new(
+            raw.therapist.impedance.num.clone(),
+            raw.therapist.impedance.den.clone(),
+            "therapist.impedance",
+        )?;
+        let therapist_start = check("therapist.start", raw.therapist.start, 0.0, 1e6)?;
+        let hs = core_tf(&raw.h_s, "h_s")?;
+        let h_s = PositiveRealFilterConfig::from_transfer_function(hs, controller_dt)
+            .map_err(|e| SimError::scenario("h_s", e.to_string()))?;
+        if raw.networks.is_empty() {
+            return Err(SimError::scenario(
+                "networks",
+                "at least one [[networks]] entry is needed",
+            ));
+        }
+        let mut networks = Vec::new();
+        for (i, n) in raw.networks.iter().enumerate() {
+            let key = format!("networks[{i}]");
+            if networks.iter().any(|x: &NamedNetwork| x.name == n.name) {
+                return Err(SimError::scenario(format!("{key}.name"), "duplicate name"));
+            }
+            networks.push(NamedNetwork {
+                name: n.name.clone(),
+                forward: channel(&n.forward, &format!("{key}.forward"))?,
+                backward: channel(&n.backward, &format!("{key}.backward"))?,
+            });
+        }
+        let a = &raw.analysis;
+        let window = |k: &str, w: [f64; 2]| -> Result<(f64, f64), SimError> {
+            check(&format!("analysis.{k}[0]"), w[0], 0.0, duration)?;
+            check(&format!("analysis.{k}[1]"), w[1], w[0], duration + 1e-9)?;
+            Ok((w[0], w[1]))
+        };
+        let analysis = ProjectionAnalysis {
+            before: window("before", a.before)?,
+            after: window("after", a.after)?,
+            opposing_from: check("analysis.opposing_from", a.opposing_from, 0.0, duration)?,
+            divergence_speed: check("analysis.divergence_speed", a.divergence_speed, 1e-6, 1e6)?,
+            tail: check("analysis.tail", a.tail, 1e-3, 1e6)?,
+            growth: check("analysis.growth", a.growth, 1.0, 1e6)?,
+        };
+        if raw.runs.is_empty() {
+            return Err(SimError::scenario(
+                "runs",
+                "at least one [[runs]] entry is needed",
+            ));
+        }
+        let mut runs = Vec::new();
+        for (i, r) in raw.runs.iter().enumerate() {
+            let key = format!("runs[{i}].law");
+            let cfg_err = |e: telerehab_core::ConfigError| SimError::Config {
+                key: key.clone(),
+                error: e,
+            };
+            let law = match r.law {
+                RawLaw::Direct => ReflectionLaw::Direct,
+                RawLaw::SmallGainDirect { gamma } => {
+                    let gamma = check(&format!("{key}.gamma"), gamma, 1e-9, 1.0 - 1e-9)?;
+                    let loop_tf = zp
+                        .inverse()
+                        .and_then(|zi| zi.series(&th_core))
+                        .map_err(|e| SimError::scenario(&key, e.to_string()))?;
+                    let g = hinf_norm(&loop_tf, FrequencyGrid::default()).map_err(|e| {
+                        SimError::scenario(
+                            &key,
+                            format!("Z_p^-1 (Z_th + K_th) has no finite H-inf norm: {e}"),
+                        )
+                    })?;
+                    ReflectionLaw::SmallGainDirect {
+                        gamma,
+                        kappa: gamma / g.peak.max(1e-300),
+                    }
+                }
+                RawLaw::Projection {
+                    therapy: t,
+                    epsilon,
+                } => ReflectionLaw::Projection(
+                    ProjectionConfig::new(therapy(t), epsilon).map_err(cfg_err)?,
+                ),
+                RawLaw::Augmented {
+                    therapy: t,
+                    epsilon,
+                    beta,
+                } => ReflectionLaw::Augmented(
+                    AugmentedConfig::new(therapy(t), epsilon, beta).map_err(cfg_err)?,
+                ),
+            };
+            if let Some(s) = r.switch_off_at {
+                check(&format!("runs[{i}].switch_off_at"), s, 0.0, 1e6)?;
+            }
+            if runs.iter().any(|x: &ProjectionRun| x.name == r.name) {
+                return Err(SimError::scenario(
+                    format!("runs[{i}].name"),
+                    "duplicate run name",
+                ));
+            }
+            runs.push(ProjectionRun {
+                name: r.name.clone(),
+                law,
+                switch_off_at: r.switch_off_at,
+            });
+        }
+        Ok(Self {
+            name: raw.name,
+            description: raw.description,
+            duration,
+            physics_dt,
+            controller_dt,
+            seed: raw.seed,
+            patient_admittance,
+            patient_impedance: zp,
+            voluntary,
+            therapist,
+            therapist_start,
+            h_s,
+            networks,
+            analysis,
+            runs,
+        })
+    }
+}
