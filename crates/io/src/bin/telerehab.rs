@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use telerehab_io::cli::{CliError, simulate};
+use telerehab_io::cli::{CliError, simulate, stability};
 
 /// Haptics-enabled tele-rehabilitation: reproduce the papers' experiments, run scenario
 /// files. Units are SI (s, m, N); JSON numbers are fractions, not percent.
@@ -37,6 +37,46 @@ enum Command {
         #[command(flatten)]
         output: OutputArgs,
     },
+    /// Stability tools: L1 norms and the small-gain test of seed 002, eq. (15).
+    Stability {
+        #[command(subcommand)]
+        command: StabilityCommand,
+    },
+}
+
+#[derive(Subcommand)]
+enum StabilityCommand {
+    /// The L1 norm int |h| of a proper rational transfer function num(s)/den(s), certified;
+    /// `bounded: false` for integrators, unstable or improper systems.
+    L1 {
+        /// Numerator coefficients in descending powers of s, e.g. "1 0".
+        #[arg(long, allow_hyphen_values = true)]
+        num: String,
+        /// Denominator coefficients in descending powers of s, e.g. "80 5".
+        #[arg(long, allow_hyphen_values = true)]
+        den: String,
+        /// Print {"l1": number or null, "bounded": bool, ...}.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Small-gain test ||H_s||_1 ||Z_p^-1||_1 < 1 (eq. (15)); Z_p is the patient's impedance.
+    SmallGain {
+        /// H_s numerator, descending powers of s, e.g. "35 2".
+        #[arg(long, allow_hyphen_values = true)]
+        hs_num: String,
+        /// H_s denominator, e.g. "1 0".
+        #[arg(long, allow_hyphen_values = true)]
+        hs_den: String,
+        /// Z_p numerator, e.g. "80 5" for Z_p = 80 + 5/s.
+        #[arg(long, allow_hyphen_values = true)]
+        zp_num: String,
+        /// Z_p denominator, e.g. "1 0".
+        #[arg(long, allow_hyphen_values = true)]
+        zp_den: String,
+        /// Print {"product": number or null, "verdict": "stable" | "not_provable", "reason"}.
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 #[derive(clap::Args)]
@@ -63,6 +103,16 @@ fn run(cli: Cli) -> Result<String, CliError> {
         Command::List { json } => Ok(simulate::list(json)),
         Command::Reproduce { name, output } => simulate::reproduce(&name, &output.options()),
         Command::Run { file, output } => simulate::run_file(&file, &output.options()),
+        Command::Stability { command } => match command {
+            StabilityCommand::L1 { num, den, json } => stability::l1(&num, &den, json),
+            StabilityCommand::SmallGain {
+                hs_num,
+                hs_den,
+                zp_num,
+                zp_den,
+                json,
+            } => stability::small_gain_cmd(&hs_num, &hs_den, &zp_num, &zp_den, json),
+        },
     }
 }
 

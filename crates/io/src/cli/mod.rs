@@ -3,6 +3,7 @@
 
 pub mod output;
 pub mod simulate;
+pub mod stability;
 
 /// A command failure: one line for stderr, and the exit code.
 #[derive(Debug)]

@@ -76,9 +76,9 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
         "eop_identification" => Ok(Scenario::EopIdentification(EopScenario::from_raw(
             deserialize::<raw::RawEop>(value)?,
         )?)),
-        "projection" => Ok(Scenario::Projection(Box::new(ProjectionScenario::from_raw(
-            deserialize::<projection::RawProjection>(value)?,
-        )?))),
+        "projection" => Ok(Scenario::Projection(Box::new(
+            ProjectionScenario::from_raw(deserialize::<projection::RawProjection>(value)?)?,
+        ))),
         other => Err(SimError::scenario(
             "experiment",
             format!(
