@@ -14,12 +14,19 @@
 //!    `[t_k, t_k + dt]` when `|h(t_k)| > dt ||CA|| G ||x_k||` (`G` bounds `||e^{A tau}||` for
 //!    `tau <= dt`); intervals that fail the test are bisected (down to 2^-20 of the step),
 //!    and what remains contributes at most `2 dt^2 ||CA|| G ||x_k||` to the error.
-//! 4. The tail after `T` is bounded once `rho = ||e^{AT}||_F <= 1/2`:
-//!    `int_T^inf |h| <= ||C|| S T ||x(T)|| / (1 - rho)`, with `S >= sup_{t <= T} ||e^{At}||`
-//!    tracked along the way. The step doubles after quiet stretches (no sign change).
+//! 4. The tail: `e^{At}` is tracked until `rho = ||e^{AT}||_F <= 1/2` first holds; from then
+//!    on `sup_t ||e^{At}|| <= S` (the sup over `[0, T]`, since `e^{At} = e^{A tau} Psi^j` with
+//!    `Psi = e^{AT}`) and `int_0^inf ||e^{At}|| dt <= L = S T / (1 - rho)`, so the tail after
+//!    any later `t'` is at most `||C|| L ||x(t')||`. The step doubles after quiet stretches
+//!    (no possible sign change for 128 steps).
 //!
 //! The result is a certified enclosure, up to floating-point rounding:
 //! `value <= ||H||_1 <= value + error_bound`.
+//!
+//! Limitation: the sign-change test bounds `h'` through `||x||`, which mixes modes, so the
+//! step cannot grow much beyond the fastest time scale. Very stiff systems (pole moduli
+//! spread by more than about 1e4) exhaust [`L1Options::max_steps`]; the enclosure stays
+//! valid but wide (`error_bound` large or infinite).
 
 use core::fmt;
 
@@ -118,7 +125,7 @@ const ZM: Mat = [[0.0; MAX_ORDER]; MAX_ORDER];
 /// Bisection depth for intervals where the impulse response may change sign.
 const LEVELS: usize = 20;
 /// Initial step in normalised time (pole moduli <= 1 after scaling).
-const DT0: f64 = 0.05;
+const DT0: f64 = 0.1;
 /// Steps without a possible sign change before the step doubles.
 const EPOCH: usize = 128;
 
@@ -260,6 +267,18 @@ impl Work {
         self.dt / (1u64 << l) as f64
     }
 
+    /// Level 0: `(lower bound, error, whether the interval had to be bisected)`.
+    fn first_level(&self, x: &Vec) -> (f64, f64, bool) {
+        let n = self.n;
+        let h = dot(&self.c, x, n);
+        let d = self.c_a_norm * self.g[0] * vnorm(x, n);
+        if libm::fabs(h) > self.dt * d {
+            return (libm::fabs(dot(&self.c_gam[0], x, n)), 0.0, false);
+        }
+        let (s, e) = self.interval(x, 0);
+        (s, e, true)
+    }
+
     /// `(lower bound of int |h|, error)` over one interval of level `l` starting at state x.
     fn interval(&self, x: &Vec, l: usize) -> (f64, f64) {
         let n = self.n;
@@ -355,11 +374,18 @@ pub fn l1_norm_with(h: &TransferFunction, opts: L1Options) -> Result<L1Norm, Unb
         }
     }
 
-    let mut m = ZM; // e^{A t}
+    // e^{At}, tracked only until ||e^{AT}||_F <= 1/2 first holds (time T); then
+    // sup_t ||e^{At}|| <= S := sup_{[0,T]} ||e^{At}|| for all t (e^{At} = e^{A tau} Psi^j with
+    // Psi = e^{AT}), and int_0^inf ||e^{At}|| dt <= S T / (1 - ||Psi||) =: L, so the tail
+    // after any later time t' is at most ||C|| L ||x(t')||: the state vector suffices.
+    let mut m = ZM;
     for (i, row) in m.iter_mut().enumerate().take(n) {
         row[i] = 1.0;
     }
+    let mut x = [0.0; MAX_ORDER];
+    x[n - 1] = 1.0; // B
     let mut s_max = frob(&m, n);
+    let mut frozen: Option<(f64, f64)> = None; // (S, L)
     let mut value = 0.0_f64;
     let mut err = 0.0_f64;
     let mut t = 0.0_f64;
@@ -368,40 +394,35 @@ pub fn l1_norm_with(h: &TransferFunction, opts: L1Options) -> Result<L1Norm, Unb
     let mut epoch_clean = true;
     let abs_d = libm::fabs(d_through);
     loop {
-        let mut x = [0.0; MAX_ORDER];
-        for (i, xi) in x.iter_mut().enumerate().take(n) {
-            *xi = m[i][n - 1];
-        }
-        let (s, e) = work.interval(&x, 0);
-        if e > 0.0 || s != libm::fabs(dot(&work.c_gam[0], &x, n)) {
-            epoch_clean = false;
-        }
+        let (s, e, recursed) = work.first_level(&x);
+        epoch_clean &= !recursed;
         value += s;
         err += e;
-        m = mat_mul(&work.phi[0], &m, n);
+        x = mat_vec(&work.phi[0], &x, n);
         t += work.dt;
         steps += 1;
         epoch_steps += 1;
-        let nm = frob(&m, n);
-        if nm > s_max {
-            s_max = nm;
-        }
-        // sup_{tau in [0, t]} ||e^{A tau}||_2 <= s_max * g[0].
-        let sup = s_max * work.g[0];
-        let tail = if nm <= 0.5 {
-            let mut xt = [0.0; MAX_ORDER];
-            for (i, xi) in xt.iter_mut().enumerate().take(n) {
-                *xi = m[i][n - 1];
+        let sup = match frozen {
+            Some((s_all, _)) => s_all,
+            None => {
+                m = mat_mul(&work.phi[0], &m, n);
+                let nm = frob(&m, n);
+                s_max = s_max.max(nm);
+                // sup_{tau in [0, t]} ||e^{A tau}||_2 <= s_max * g[0].
+                let sup = s_max * work.g[0];
+                if nm <= 0.5 {
+                    frozen = Some((sup, sup * t / (1.0 - nm)));
+                }
+                sup
             }
-            c_norm * sup * t * vnorm(&xt, n) / (1.0 - nm)
-        } else {
-            f64::INFINITY
         };
+        let xn = vnorm(&x, n);
+        let tail = frozen.map_or(f64::INFINITY, |(_, l)| c_norm * l * xn);
         let total = value + abs_d;
-        if err + tail <= opts.rel_tol * total || (nm == 0.0) {
+        if err + tail <= opts.rel_tol * total || xn == 0.0 {
             return Ok(L1Norm {
                 value: total,
-                error_bound: err + if nm == 0.0 { 0.0 } else { tail },
+                error_bound: err + if xn == 0.0 { 0.0 } else { tail },
                 steps,
             });
         }
@@ -517,6 +538,22 @@ mod tests {
         );
         // s / s cancels: a gain of 1.
         assert_encloses(l1_norm(&tf(&[1.0, 0.0], &[1.0, 0.0])).unwrap(), 1.0);
+    }
+
+    #[test]
+    fn separated_poles_are_handled_within_the_step_budget() {
+        // 1 / ((s + 10)(s + 0.01)): non-negative impulse response, ||h||_1 = H(0) = 10.
+        let r = l1_norm(&tf(&[1.0], &[1.0, 10.01, 0.1])).unwrap();
+        assert_encloses(r, 10.0);
+        assert!(r.steps < L1Options::default().max_steps);
+    }
+
+    #[test]
+    fn a_too_stiff_system_still_gets_a_valid_but_wide_enclosure() {
+        // Poles 1000 and 0.01 (ratio 1e5): the step budget runs out first.
+        let r = l1_norm(&tf(&[1.0], &[1.0, 1000.01, 10.0])).unwrap();
+        assert_eq!(r.steps, L1Options::default().max_steps);
+        assert!(r.value <= 0.1 && 0.1 <= r.upper(), "{r:?}");
     }
 
     #[test]
