@@ -63,9 +63,8 @@ fn reflection_steps_and_the_h_s_filter_allocate_nothing() {
         ProjectionReflector::<1>::new(ProjectionConfig::new(Therapy::Assistive, 1e-6).unwrap());
     let mut p3 =
         ProjectionReflector::<3>::new(ProjectionConfig::new(Therapy::Resistive, 1e-6).unwrap());
-    let mut a3 = AugmentedReflector::<3>::new(
-        AugmentedConfig::new(Therapy::Assistive, 1e-6, 0.5).unwrap(),
-    );
+    let mut a3 =
+        AugmentedReflector::<3>::new(AugmentedConfig::new(Therapy::Assistive, 1e-6, 0.5).unwrap());
     let mut hs = PositiveRealFilter::<3>::new(
         PositiveRealFilterConfig::rational(&[35.0, 2.0], &[1.0, 0.0], 0.01).unwrap(),
     );
