@@ -7,6 +7,9 @@ use pyo3::types::PyDict;
 use telerehab_sim::reproductions::{self, Check};
 use telerehab_sim::{Report, SimError, scenario};
 
+mod reflection;
+mod stability;
+
 /// Raises `telerehab.errors.<class>(message, key)`.
 fn raise(py: Python<'_>, class: &str, message: String, key: Option<String>) -> PyErr {
     let built = py
@@ -104,6 +107,12 @@ fn _telerehab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(reproduce, m)?)?;
     m.add_function(wrap_pyfunction!(run_scenario_text, m)?)?;
     m.add_function(wrap_pyfunction!(reproduction_names, m)?)?;
+    m.add_function(wrap_pyfunction!(reflection::reflect_array, m)?)?;
+    m.add_function(wrap_pyfunction!(reflection::filter_hs, m)?)?;
+    m.add_function(wrap_pyfunction!(stability::l1_norm_dict, m)?)?;
+    m.add_function(wrap_pyfunction!(stability::small_gain_dict, m)?)?;
+    m.add_function(wrap_pyfunction!(stability::positive_real_reason, m)?)?;
+    m.add_function(wrap_pyfunction!(stability::hinf_norm_grid, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -18,6 +18,16 @@ from typing import Any
 import numpy as np
 
 from . import _telerehab
+from .reflection import Reflection, Reflector, filter_hs, reflect
+from .stability import (
+    L1Norm,
+    SmallGain,
+    hinf_norm,
+    is_positive_real,
+    l1_norm,
+    positive_real_reason,
+    small_gain,
+)
 from .errors import (
     ConfigError,
     ScenarioError,
@@ -30,6 +40,17 @@ __version__: str = _telerehab.__version__
 
 __all__ = [
     "ConfigError",
+    "L1Norm",
+    "Reflection",
+    "Reflector",
+    "SmallGain",
+    "filter_hs",
+    "hinf_norm",
+    "is_positive_real",
+    "l1_norm",
+    "positive_real_reason",
+    "reflect",
+    "small_gain",
     "Result",
     "ScenarioError",
     "TelerehabError",

@@ -1,0 +1,131 @@
+//! Bindings of `telerehab_core::stability`: the L1 norm, the small-gain test of seed 002,
+//! eq. (15), positive realness and the grid H-infinity norm. Dict keys match the CLI's
+//! `telerehab stability ... --json`.
+
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use telerehab_core::stability::{
+    FrequencyGrid, TfError, TransferFunction, Verdict, check_positive_real, hinf_norm, l1_norm,
+    small_gain,
+};
+
+use crate::raise;
+
+fn tf_error(py: Python<'_>, label: &str, e: TfError) -> PyErr {
+    let key = match e {
+        TfError::Empty(w) | TfError::NonFinite(w) => w,
+        TfError::OrderTooHigh { which, .. } => which,
+        TfError::ZeroDenominator => "den",
+    };
+    raise(
+        py,
+        "ConfigError",
+        format!("{label}: {e}"),
+        Some(format!("{label}.{key}")),
+    )
+}
+
+fn tf(py: Python<'_>, label: &str, num: &[f64], den: &[f64]) -> PyResult<TransferFunction> {
+    TransferFunction::new(num, den).map_err(|e| tf_error(py, label, e))
+}
+
+/// `{"l1": float | None, "bounded": bool, "error_bound": float | None, "reason": str | None}`.
+#[pyfunction]
+pub fn l1_norm_dict<'py>(
+    py: Python<'py>,
+    num: Vec<f64>,
+    den: Vec<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let h = tf(py, "h", &num, &den)?;
+    let r = py.detach(|| l1_norm(&h));
+    let d = PyDict::new(py);
+    match r {
+        Ok(n) => {
+            d.set_item("l1", n.value)?;
+            d.set_item("bounded", true)?;
+            d.set_item("error_bound", n.error_bound)?;
+            d.set_item("reason", py.None())?;
+        }
+        Err(u) => {
+            d.set_item("l1", py.None())?;
+            d.set_item("bounded", false)?;
+            d.set_item("error_bound", py.None())?;
+            d.set_item("reason", u.to_string())?;
+        }
+    }
+    Ok(d)
+}
+
+/// `{"product", "product_upper", "verdict": "stable" | "not_provable", "reason",
+/// "hs_l1", "zp_inv_l1"}` for `H_s` and the patient impedance `Z_p` (eq. 3).
+#[pyfunction]
+pub fn small_gain_dict<'py>(
+    py: Python<'py>,
+    hs_num: Vec<f64>,
+    hs_den: Vec<f64>,
+    zp_num: Vec<f64>,
+    zp_den: Vec<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let hs = tf(py, "hs", &hs_num, &hs_den)?;
+    let zp = tf(py, "zp", &zp_num, &zp_den)?;
+    let r = py.detach(|| small_gain(&hs, &zp));
+    let d = PyDict::new(py);
+    d.set_item("product", r.product)?;
+    d.set_item("product_upper", r.product_upper)?;
+    match r.verdict {
+        Verdict::Stable => {
+            d.set_item("verdict", "stable")?;
+            d.set_item("reason", py.None())?;
+        }
+        Verdict::NotProvable(why) => {
+            d.set_item("verdict", "not_provable")?;
+            d.set_item("reason", why.to_string())?;
+        }
+    }
+    d.set_item("hs_l1", r.hs_l1.map(|n| n.value))?;
+    d.set_item("zp_inv_l1", r.zp_inv_l1.map(|n| n.value))?;
+    Ok(d)
+}
+
+/// `None` when `num / den` is positive real, else the reason.
+#[pyfunction]
+pub fn positive_real_reason(
+    py: Python<'_>,
+    num: Vec<f64>,
+    den: Vec<f64>,
+) -> PyResult<Option<String>> {
+    let h = tf(py, "h", &num, &den)?;
+    Ok(check_positive_real(&h).err().map(|e| e.to_string()))
+}
+
+/// `(peak, omega)` of `|H(j omega)|` on a log grid (omega = inf for the feed-through);
+/// raises ConfigError when `H` is unstable or improper.
+#[pyfunction]
+#[pyo3(signature = (num, den, w_min = 1e-4, w_max = 1e5, points = 2000))]
+pub fn hinf_norm_grid(
+    py: Python<'_>,
+    num: Vec<f64>,
+    den: Vec<f64>,
+    w_min: f64,
+    w_max: f64,
+    points: usize,
+) -> PyResult<(f64, f64)> {
+    let h = tf(py, "h", &num, &den)?;
+    let grid = FrequencyGrid::new(w_min, w_max, points).map_err(|e| {
+        raise(
+            py,
+            "ConfigError",
+            e.to_string(),
+            Some(e.parameter().to_string()),
+        )
+    })?;
+    let r = hinf_norm(&h, grid).map_err(|u| {
+        raise(
+            py,
+            "ConfigError",
+            format!("H has no finite H-inf norm: {u}"),
+            Some("h".into()),
+        )
+    })?;
+    Ok((r.peak, r.omega))
+}
