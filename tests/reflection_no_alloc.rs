@@ -92,7 +92,7 @@ fn stability_functions_allocate_nothing() {
     let bytes = allocated_during(|| {
         std::hint::black_box(l1_norm(&h4).unwrap());
         std::hint::black_box(small_gain(&hs, &zp));
-        std::hint::black_box(check_positive_real(&hs).unwrap());
+        assert!(std::hint::black_box(check_positive_real(&hs)).is_ok());
         std::hint::black_box(hinf_norm(&h4, FrequencyGrid::default()).unwrap());
     });
     assert_eq!(bytes, 0);

@@ -1,5 +1,5 @@
 //! Rational transfer functions `H(s) = num(s) / den(s)` of order at most
-//! [`MAX_ORDER`](super::MAX_ORDER), stored without allocation.
+//! [`MAX_ORDER`], stored without allocation.
 
 use core::fmt;
 
@@ -15,7 +15,7 @@ pub enum TfError {
     NonFinite(&'static str),
     /// The denominator is identically zero (or, for an inverse, the numerator is).
     ZeroDenominator,
-    /// `num` or `den` has a degree above [`MAX_ORDER`](super::MAX_ORDER).
+    /// `num` or `den` has a degree above [`MAX_ORDER`].
     OrderTooHigh {
         /// `"num"` or `"den"`.
         which: &'static str,
@@ -113,7 +113,7 @@ impl TransferFunction {
     }
 
     /// The series connection `self(s) * other(s)`; refused when an order would exceed
-    /// [`MAX_ORDER`](super::MAX_ORDER) (common factors `s^k` cancel first).
+    /// [`MAX_ORDER`] (common factors `s^k` cancel first).
     pub fn series(&self, other: &TransferFunction) -> Result<Self, TfError> {
         let too_high = |which, degree| TfError::OrderTooHigh { which, degree };
         let num = self
