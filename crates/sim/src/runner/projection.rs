@@ -164,3 +164,35 @@ pub fn run_projection(
         backward: backward.stats(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scenario::{Scenario, parse};
+
+    #[test]
+    fn the_virtual_therapist_waits_for_the_first_therapist_force() {
+        let Scenario::Projection(p) = parse(include_str!(
+            "../../scenarios/projection-task-inversion.toml"
+        ))
+        .unwrap() else {
+            panic!("not a projection scenario");
+        };
+        let aug = p.runs.iter().find(|r| r.name == "augmented").unwrap();
+        let out = run_projection(&p, aug, &p.networks[0]).unwrap();
+        let t = out.trace.column("t").unwrap();
+        let a = out.trace.column("augmented").unwrap();
+        let f_hat = out.trace.column("f_th_hat").unwrap();
+        let f_r = out.trace.column("f_r").unwrap();
+        // Contact at 40 s plus the 1 s + 1 s round trip: nothing arrives before 41 s.
+        for i in 0..t.len() {
+            if f_hat[i] == 0.0 {
+                assert_eq!(a[i], 0.0, "t = {}", t[i]);
+                assert_eq!(f_r[i], 0.0, "t = {}", t[i]);
+            }
+        }
+        assert!(t.iter().zip(f_hat).all(|(&ti, &f)| ti >= 41.0 || f == 0.0));
+        // ... and it does act once the delayed force turns resistive.
+        assert!(a.iter().any(|&x| x == 1.0));
+    }
+}

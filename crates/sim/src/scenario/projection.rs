@@ -394,3 +394,68 @@ impl ProjectionScenario {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use crate::scenario::{Scenario, parse};
+
+    const TASK: &str = include_str!("../../scenarios/projection-task-inversion.toml");
+
+    fn key_of(text: &str) -> String {
+        parse(text).unwrap_err().key().unwrap_or_default()
+    }
+
+    #[test]
+    fn shipped_scenario_parses_with_the_small_gain_baseline_kappa_0_18() {
+        let Scenario::Projection(p) = parse(TASK).unwrap() else {
+            panic!("not a projection scenario");
+        };
+        assert_eq!(p.networks.len(), 2);
+        match p.runs[0].law {
+            super::ReflectionLaw::SmallGainDirect { gamma, kappa } => {
+                assert_eq!(gamma, 0.9);
+                assert!((kappa - 0.18).abs() < 1e-12, "{kappa}");
+            }
+            other => panic!("{other:?}"),
+        }
+    }
+
+    #[test]
+    fn errors_name_the_offending_key() {
+        assert_eq!(
+            key_of(&TASK.replace("beta = 0.5", "beta = 1.5")),
+            "runs[2].law.beta"
+        );
+        assert_eq!(
+            key_of(&TASK.replace("epsilon = 1e-6, beta", "epsilon = -1.0, beta")),
+            "runs[2].law.epsilon"
+        );
+        // A non-positive-real H_s is refused by the core's check.
+        let bad = TASK.replace("num = [35.0, 2.0]", "num = [-35.0, 2.0]");
+        let e = parse(&bad).unwrap_err();
+        assert_eq!(e.key().as_deref(), Some("h_s"));
+        assert!(e.to_string().contains("positive real"), "{e}");
+        assert_eq!(
+            key_of(&TASK.replace("gamma = 0.9", "gamma = 1.2")),
+            "runs[0].law.gamma"
+        );
+        assert_eq!(
+            key_of(&TASK.replace("opposing_from = 60.0", "opposing_from = 600.0")),
+            "analysis.opposing_from"
+        );
+        assert!(
+            key_of(&TASK.replace("kind = \"projection\"", "kind = \"magic\"")).contains("runs")
+        );
+    }
+
+    #[test]
+    fn same_scenario_and_seed_give_bit_identical_traces() {
+        let Scenario::Projection(p) = parse(TASK).unwrap() else {
+            panic!("not a projection scenario");
+        };
+        let a = crate::runner::run_projection(&p, &p.runs[2], &p.networks[0]).unwrap();
+        let b = crate::runner::run_projection(&p, &p.runs[2], &p.networks[0]).unwrap();
+        assert_eq!(a.trace.column("f_r"), b.trace.column("f_r"));
+        assert_eq!(a.trace.column("v_p"), b.trace.column("v_p"));
+    }
+}
