@@ -193,6 +193,6 @@ mod tests {
         }
         assert!(t.iter().zip(f_hat).all(|(&ti, &f)| ti >= 41.0 || f == 0.0));
         // ... and it does act once the delayed force turns resistive.
-        assert!(a.iter().any(|&x| x == 1.0));
+        assert!(a.contains(&1.0));
     }
 }
