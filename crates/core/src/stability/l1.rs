@@ -11,9 +11,10 @@
 //! 3. The impulse response is `h(t) = C e^{At} B`; its integral over a sampling interval is
 //!    exact: `C Gamma x_k` with `Gamma = int_0^dt e^{A tau} d tau`, `x_k = e^{A t_k} B`. On an
 //!    interval where `h` keeps its sign, `int |h| = |int h|`. `h` provably keeps its sign on
-//!    `[t_k, t_k + dt]` when `|h(t_k)| > dt ||CA|| G ||x_k||` (`G` bounds `||e^{A tau}||` for
-//!    `tau <= dt`); intervals that fail the test are bisected (down to 2^-20 of the step),
-//!    and what remains contributes at most `2 dt^2 ||CA|| G ||x_k||` to the error.
+//!    `[t_k, t_k + dt]` when `|h(t_k)| > dt |C A x_k| + dt^2/2 ||C A^2|| G ||x_k||` (Taylor
+//!    with the exact slope; `G` bounds `||e^{A tau}||` for `tau <= dt`); intervals that fail
+//!    the test are bisected (down to 2^-20 of the step), and what remains contributes at
+//!    most `int |h|` over it, bounded the same way, to the error.
 //! 4. The tail: `e^{At}` is tracked until `rho = ||e^{AT}||_F <= 1/2` first holds; from then
 //!    on `sup_t ||e^{At}|| <= S` (the sup over `[0, T]`, since `e^{At} = e^{A tau} Psi^j` with
 //!    `Psi = e^{AT}`) and `int_0^inf ||e^{At}|| dt <= L = S T / (1 - rho)`, so the tail after
@@ -23,7 +24,7 @@
 //! The result is a certified enclosure, up to floating-point rounding:
 //! `value <= ||H||_1 <= value + error_bound`.
 //!
-//! Limitation: the sign-change test bounds `h'` through `||x||`, which mixes modes, so the
+//! Limitation: the sign-change test bounds `h''` through `||x||`, which mixes modes, so the
 //! step cannot grow much beyond the fastest time scale. Very stiff systems (pole moduli
 //! spread by more than about 1e4) exhaust [`L1Options::max_steps`]; the enclosure stays
 //! valid but wide (`error_bound` large or infinite).
@@ -252,7 +253,10 @@ fn expm(a: &Mat, n: usize, h: f64) -> (Mat, Mat) {
 struct Work {
     n: usize,
     c: Vec,
-    c_a_norm: f64,
+    /// Row `C A` (so that `h'(t) = C A x(t)`).
+    c_a: Vec,
+    /// `||C A^2||`, bounding `|h''|` through `||x||`.
+    c_a2_norm: f64,
     /// Transition matrices for steps dt / 2^l.
     phi: [Mat; LEVELS + 1],
     /// Rows C Gamma_l.
@@ -267,30 +271,40 @@ impl Work {
         self.dt / (1u64 << l) as f64
     }
 
+    /// `(|h(t_k)|, bound of |h(t_k + tau) - h(t_k)| over tau <= dt_l)`: Taylor with the exact
+    /// slope `h' = C A x` and `|h''| <= ||C A^2|| G ||x||`.
+    fn deviation(&self, x: &Vec, l: usize) -> (f64, f64) {
+        let n = self.n;
+        let h = libm::fabs(dot(&self.c, x, n));
+        let slope = libm::fabs(dot(&self.c_a, x, n));
+        let dtl = self.level_dt(l);
+        let curv = self.c_a2_norm * self.g[l] * vnorm(x, n);
+        (h, dtl * slope + 0.5 * dtl * dtl * curv)
+    }
+
     /// Level 0: `(lower bound, error, whether the interval had to be bisected)`.
     fn first_level(&self, x: &Vec) -> (f64, f64, bool) {
-        let n = self.n;
-        let h = dot(&self.c, x, n);
-        let d = self.c_a_norm * self.g[0] * vnorm(x, n);
-        if libm::fabs(h) > self.dt * d {
-            return (libm::fabs(dot(&self.c_gam[0], x, n)), 0.0, false);
+        let (h, dev) = self.deviation(x, 0);
+        if h > dev {
+            return (libm::fabs(dot(&self.c_gam[0], x, self.n)), 0.0, false);
         }
         let (s, e) = self.interval(x, 0);
         (s, e, true)
     }
 
     /// `(lower bound of int |h|, error)` over one interval of level `l` starting at state x.
+    /// `h` keeps its sign when `|h(t_k)|` exceeds its possible deviation; otherwise the
+    /// interval is bisected, and at the last level `int |h| - |int h| <= int |h| <=
+    /// dt_l (|h(t_k)| + deviation)` is charged to the error.
     fn interval(&self, x: &Vec, l: usize) -> (f64, f64) {
         let n = self.n;
-        let h = dot(&self.c, x, n);
-        let d = self.c_a_norm * self.g[l] * vnorm(x, n);
-        let dtl = self.level_dt(l);
+        let (h, dev) = self.deviation(x, l);
         let exact = libm::fabs(dot(&self.c_gam[l], x, n));
-        if libm::fabs(h) > dtl * d {
+        if h > dev {
             return (exact, 0.0);
         }
         if l == LEVELS {
-            return (exact, 2.0 * dtl * dtl * d);
+            return (exact, self.level_dt(l) * (h + dev));
         }
         let (s1, e1) = self.interval(x, l + 1);
         let mid = mat_vec(&self.phi[l + 1], x, n);
@@ -349,13 +363,15 @@ pub fn l1_norm_with(h: &TransferFunction, opts: L1Options) -> Result<L1Norm, Unb
         });
     }
     let a_norm = frob(&a, n);
-    let c_a_norm = vnorm(&row_mat(&c, &a, n), n);
+    let c_a = row_mat(&c, &a, n);
+    let c_a2_norm = vnorm(&row_mat(&c_a, &a, n), n);
 
     // Level table from the finest step up by squaring.
     let mut work = Work {
         n,
         c,
-        c_a_norm,
+        c_a,
+        c_a2_norm,
         phi: [ZM; LEVELS + 1],
         c_gam: [[0.0; MAX_ORDER]; LEVELS + 1],
         g: [0.0; LEVELS + 1],
