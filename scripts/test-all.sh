@@ -25,5 +25,9 @@ cargo test --locked
 step "python package (pip install ./python)"
 python3 -m pip install --quiet --disable-pip-version-check ./python
 
+step "stubs match the extension module (mypy stubtest)"
+(cd /tmp && python3 -m mypy.stubtest telerehab._telerehab \
+    --allowlist "$OLDPWD/python/stubtest-allowlist.txt")
+
 step "pytest"
 TELEREHAB_BIN="$PWD/target/debug/telerehab" python3 -m pytest python/tests -q

@@ -1,109 +1,21 @@
-//! The extension module `telerehab._telerehab`: thin bindings over the Rust crates.
-//! Errors are raised as the pure-Python exception classes of `telerehab.errors`.
+//! The extension module `telerehab._telerehab`: thin bindings over the Rust crates, one file
+//! per area. Errors are raised as the pure-Python classes of `telerehab.errors`; arrays are
+//! numpy float64 without per-sample Python objects.
 
-use numpy::PyArray1;
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
-use telerehab_sim::reproductions::{self, Check};
-use telerehab_sim::{Report, SimError, scenario};
 
-/// Raises `telerehab.errors.<class>(message, key)`.
-fn raise(py: Python<'_>, class: &str, message: String, key: Option<String>) -> PyErr {
-    let built = py
-        .import("telerehab.errors")
-        .and_then(|m| m.getattr(class))
-        .and_then(|c| c.call1((message.clone(), key)));
-    match built {
-        Ok(obj) => PyErr::from_value(obj),
-        Err(e) => e,
-    }
-}
-
-fn sim_error(py: Python<'_>, e: SimError) -> PyErr {
-    let class = match &e {
-        SimError::Scenario { .. } => "ScenarioError",
-        SimError::Config { .. } => "ConfigError",
-        SimError::Io { .. } => "TelerehabIOError",
-        SimError::UnknownReproduction(_) => "UnknownReproductionError",
-    };
-    raise(py, class, e.to_string(), e.key())
-}
-
-/// The report as a dict: `name`, `metrics_json` (the CLI's `--json` object),
-/// `traces` {run: {column: float64 array}}, `units` {column: unit}.
-fn report_dict<'py>(
-    py: Python<'py>,
-    report: &Report,
-    checks: Option<&[Check]>,
-) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    d.set_item("name", &report.name)?;
-    let mut metrics = report.metrics.clone();
-    if let (Some(checks), serde_json::Value::Object(map)) = (checks, &mut metrics) {
-        map.insert(
-            "acceptance".into(),
-            serde_json::Value::Array(
-                checks
-                    .iter()
-                    .map(|c| serde_json::json!({"line": c.line, "passed": c.passed}))
-                    .collect(),
-            ),
-        );
-    }
-    d.set_item("metrics_json", metrics.to_string())?;
-    let traces = PyDict::new(py);
-    let units = PyDict::new(py);
-    for t in &report.traces {
-        let cols = PyDict::new(py);
-        for c in &t.columns {
-            cols.set_item(&c.name, PyArray1::from_slice(py, &c.data))?;
-            units.set_item(&c.name, &c.unit)?;
-        }
-        traces.set_item(&t.name, cols)?;
-    }
-    d.set_item("traces", traces)?;
-    d.set_item("units", units)?;
-    Ok(d)
-}
-
-/// Runs a named reproduction; returns the raw report dict (see `telerehab.reproduce`).
-#[pyfunction]
-fn reproduce<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
-    let (report, checks) = py
-        .detach(|| {
-            let r = reproductions::find(name)?;
-            let report = reproductions::reproduce(name)?;
-            let checks = (r.accept)(&report);
-            Ok::<_, SimError>((report, checks))
-        })
-        .map_err(|e| sim_error(py, e))?;
-    report_dict(py, &report, Some(&checks))
-}
-
-/// Runs a scenario given as TOML text; returns the raw report dict.
-#[pyfunction]
-fn run_scenario_text<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyDict>> {
-    let report = py
-        .detach(|| {
-            let s = scenario::parse(text)?;
-            reproductions::run_scenario(&s)
-        })
-        .map_err(|e| sim_error(py, e))?;
-    report_dict(py, &report, None)
-}
-
-/// Names of the reproductions.
-#[pyfunction]
-fn reproduction_names() -> Vec<&'static str> {
-    reproductions::all().iter().map(|r| r.name).collect()
-}
+mod arrays;
+mod errors;
+mod passivity;
+mod sim;
+mod therapy;
 
 /// The extension module.
 #[pymodule]
 fn _telerehab(m: &Bound<'_, PyModule>) -> PyResult<()> {
-    m.add_function(wrap_pyfunction!(reproduce, m)?)?;
-    m.add_function(wrap_pyfunction!(run_scenario_text, m)?)?;
-    m.add_function(wrap_pyfunction!(reproduction_names, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    sim::register(m)?;
+    passivity::register(m)?;
+    therapy::register(m)?;
     Ok(())
 }

@@ -18,8 +18,20 @@ from typing import Any
 import numpy as np
 
 from . import _telerehab
+from ._telerehab import (
+    MTDPC,
+    TDPC,
+    VirtualTherapist,
+    WindowedEnergyObserver,
+    eop,
+    predicted_reflection_ratio,
+    sop,
+    strong_passivity,
+)
 from .errors import (
+    ArrayError,
     ConfigError,
+    ModelError,
     ScenarioError,
     TelerehabError,
     TelerehabIOError,
@@ -29,8 +41,18 @@ from .errors import (
 __version__: str = _telerehab.__version__
 
 __all__ = [
+    "MTDPC",
+    "TDPC",
+    "ArrayError",
     "ConfigError",
+    "ModelError",
     "Result",
+    "VirtualTherapist",
+    "WindowedEnergyObserver",
+    "eop",
+    "predicted_reflection_ratio",
+    "sop",
+    "strong_passivity",
     "ScenarioError",
     "TelerehabError",
     "TelerehabIOError",
@@ -64,8 +86,8 @@ class Result:
         """True when every acceptance line holds (reproductions only)."""
         return bool(self.acceptance) and all(c["passed"] for c in self.acceptance)
 
-    def to_dataframe(self, run: str):  # pragma: no cover - optional dependency
-        """One run's traces as a pandas DataFrame (needs pandas)."""
+    def to_dataframe(self, run: str) -> Any:
+        """One run's traces as a pandas DataFrame (needs the optional pandas)."""
         try:
             import pandas as pd
         except ImportError as e:

@@ -32,3 +32,11 @@ class UnknownReproductionError(TelerehabError, KeyError):
 
 class TelerehabIOError(TelerehabError, OSError):
     """A file could not be read or written."""
+
+
+class ArrayError(TelerehabError, ValueError):
+    """An array argument has the wrong dtype or shape (``key`` names the argument)."""
+
+
+class ModelError(TelerehabError, ValueError):
+    """A robot or plant model was refused (e.g. a malformed URDF, a singular pose)."""

@@ -1,0 +1,141 @@
+"""Figures of the reproductions, drawn from a :class:`telerehab.Result` with matplotlib.
+
+matplotlib is optional (``pip install 'telerehab[plot]'``); without it every function
+raises ImportError saying so. Each function returns the matplotlib Figure; ``save(result,
+path)`` picks the right one by the reproduction's name and writes the image.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+
+def _pyplot() -> Any:
+    try:
+        import matplotlib
+
+        if matplotlib.get_backend().lower() not in {"agg", "pdf", "svg", "png"}:
+            import os
+
+            if not os.environ.get("DISPLAY"):
+                matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError as e:
+        raise ImportError(
+            "telerehab.plot needs matplotlib: pip install 'telerehab[plot]' (or matplotlib)"
+        ) from e
+    return plt
+
+
+def _phase_lines(ax: Any, t: np.ndarray, phase: np.ndarray) -> None:
+    switches = t[1:][np.diff(phase) != 0]
+    for s in switches:
+        ax.axvline(s, color="0.6", lw=0.8, ls="--")
+
+
+def mtdpc_eop(result: Any) -> Any:
+    """Identification records: imposed and measured motion, force against velocity."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+    for name, tr in result.traces.items():
+        eop = result.metrics["eop"][name]
+        axes[0].plot(tr["t"][:1000], 100 * tr["x_p"][:1000], label=f"{name}")
+        axes[1].plot(tr["v_p"], -tr["f_p"], ".", ms=1, label=f"{name}: EOP {eop:.2f} N s/m")
+    axes[0].set(xlabel="t [s]", ylabel="x [cm]", title="multisine perturbation (first 10 s)")
+    axes[1].set(xlabel="v [m/s]", ylabel="f_react [N]", title="reaction force vs velocity")
+    for ax in axes:
+        ax.legend()
+    fig.tight_layout()
+    return fig
+
+
+def mtdpc_sim1(result: Any) -> Any:
+    """Velocity of both phases (Fig. 8): bounded with D_th = 4, diverging with 16."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    for ax, run in zip(axes, ["phase1", "phase2"]):
+        tr = result.traces[run]
+        ax.plot(tr["t"], tr["v_p"], lw=0.8)
+        _phase_lines(ax, tr["t"], tr["phase"])
+        holds = result.metrics["condition_holds"][run]
+        ax.set(ylabel="v_p [m/s]", title=f"{run}: SOP {result.metrics['sop'][run]:.2f}, "
+               f"condition (27) {'holds' if holds else 'violated'}")
+    axes[-1].set_xlabel("t [s]")
+    fig.tight_layout()
+    return fig
+
+
+def mtdpc_sim2(result: Any) -> Any:
+    """Velocity, force modulation and FRR bars for TDPC and M-TDPC (Figs. 9-11, Table II)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(3, 2, figsize=(12, 9))
+    for col, run in enumerate(["tdpc", "mtdpc"]):
+        tr = result.traces[run]
+        t = tr["t"]
+        axes[0, col].plot(t, tr["v_p"], lw=0.6)
+        axes[0, col].set(title=f"{run.upper()}: velocity", ylabel="v_p [m/s]")
+        axes[1, col].plot(t, tr["f_th"], lw=0.6, label="f_th (generated)")
+        axes[1, col].plot(t, tr["f_th_mod"], lw=0.6, label="f_th_mod (reflected)")
+        axes[1, col].set(ylabel="force [N]")
+        axes[1, col].legend(loc="upper left")
+        for ax in axes[:2, col]:
+            _phase_lines(ax, t, tr["phase"])
+    frr = result.metrics["frr"]
+    labels = ["resistive", "assistive"]
+    x = np.arange(len(labels))
+    for k, run in enumerate(["mtdpc", "tdpc"]):
+        axes[2, 0].bar(x + 0.4 * k, [100 * frr[run][p] for p in labels], 0.4, label=run.upper())
+    axes[2, 0].set_xticks(x + 0.2, labels)
+    axes[2, 0].set(ylabel="FRR [%]", title="force reflection ratio")
+    axes[2, 0].legend()
+    mv = result.metrics["mean_abs_v"]
+    phases = ["none", "resistive", "assistive"]
+    x = np.arange(len(phases))
+    for k, run in enumerate(["mtdpc", "tdpc"]):
+        axes[2, 1].bar(x + 0.4 * k, [mv[run][p] for p in phases], 0.4, label=run.upper())
+    axes[2, 1].set_xticks(x + 0.2, phases)
+    axes[2, 1].set(ylabel="mean |v| [m/s]", title="velocity per phase")
+    axes[2, 1].legend()
+    fig.tight_layout()
+    return fig
+
+
+def mtdpc_sim3(result: Any) -> Any:
+    """Velocity with Gamma_w = 1 and 0.7 around the switch at 120 s (Fig. 12)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    for ax, run in zip(axes, ["gamma_w_1", "gamma_w_0_7"]):
+        tr = result.traces[run]
+        ax.plot(tr["t"], tr["v_p"], lw=0.6)
+        _phase_lines(ax, tr["t"], tr["phase"])
+        ax.set(ylabel="v_p [m/s]",
+               title=f"{run}: overshoot {100 * result.metrics['overshoot'][run]:.0f} %")
+    axes[-1].set_xlabel("t [s]")
+    fig.tight_layout()
+    return fig
+
+
+FIGURES = {
+    "mtdpc-eop": mtdpc_eop,
+    "mtdpc-sim1": mtdpc_sim1,
+    "mtdpc-sim2": mtdpc_sim2,
+    "mtdpc-sim3": mtdpc_sim3,
+}
+
+
+def figure(result: Any) -> Any:
+    """The figure of ``result``'s reproduction."""
+    try:
+        draw = FIGURES[result.name]
+    except KeyError:
+        raise KeyError(f"no figure for `{result.name}`; available: {sorted(FIGURES)}") from None
+    return draw(result)
+
+
+def save(result: Any, path: str) -> None:
+    """Draws ``result``'s figure and writes it to ``path`` (format from the extension)."""
+    fig = figure(result)
+    fig.savefig(path, dpi=100)
+    _pyplot().close(fig)

@@ -1,0 +1,96 @@
+//! Reading numpy arguments: float64 arrays of shape (n,) or (n, N), with clear errors.
+
+use numpy::{PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+
+use crate::errors::array_error;
+
+/// Samples of a float64 numpy argument: the array's own memory when it is C-contiguous,
+/// else one row-major copy (never a Python object per sample).
+pub struct Samples<'py> {
+    array: PyReadonlyArrayDyn<'py, f64>,
+    copy: Option<Vec<f64>>,
+    /// Number of samples.
+    pub rows: usize,
+    /// Whether the input was one-dimensional (then results are too).
+    pub flat: bool,
+}
+
+impl Samples<'_> {
+    /// Row-major data, `rows * dof` values.
+    pub fn data(&self) -> &[f64] {
+        match &self.copy {
+            Some(c) => c,
+            None => self.array.as_slice().unwrap_or(&[]),
+        }
+    }
+}
+
+/// Reads `obj` as float64 samples of `dof` components: shape `(n,)` when `dof == 1`, or
+/// `(n, dof)`.
+pub fn samples<'py>(
+    py: Python<'py>,
+    arg: &str,
+    obj: &Bound<'py, PyAny>,
+    dof: usize,
+) -> PyResult<Samples<'py>> {
+    let array: PyReadonlyArrayDyn<'py, f64> = obj.extract().map_err(|_| {
+        let got = obj
+            .getattr("dtype")
+            .map(|d| d.to_string())
+            .unwrap_or_else(|_| obj.get_type().to_string());
+        array_error(
+            py,
+            arg,
+            format!("`{arg}` must be a numpy float64 array, got {got}; use np.asarray({arg}, dtype=float)"),
+        )
+    })?;
+    let shape = array.shape().to_vec();
+    let (rows, flat) = match shape.as_slice() {
+        [n] if dof == 1 => (*n, true),
+        [n, d] if *d == dof => (*n, false),
+        _ => {
+            return Err(array_error(
+                py,
+                arg,
+                format!(
+                    "`{arg}` has shape {shape:?}; expected (n,){} or (n, {dof}) for {dof} DOF",
+                    if dof == 1 { "" } else { " only for 1 DOF," }
+                ),
+            ));
+        }
+    };
+    let copy = if array.as_slice().is_ok() {
+        None
+    } else {
+        Some(array.as_array().iter().copied().collect())
+    };
+    Ok(Samples {
+        array,
+        copy,
+        rows,
+        flat,
+    })
+}
+
+/// Reads one sample of `dof` components from a float or a sequence of floats.
+pub fn sample(py: Python<'_>, arg: &str, obj: &Bound<'_, PyAny>, dof: usize) -> PyResult<Vec<f64>> {
+    if let (true, Ok(x)) = (dof == 1, obj.extract::<f64>()) {
+        return Ok(vec![x]);
+    }
+    match obj.extract::<Vec<f64>>() {
+        Ok(v) if v.len() == dof => Ok(v),
+        _ => Err(array_error(
+            py,
+            arg,
+            format!(
+                "`{arg}` must be {} for {dof} DOF",
+                if dof == 1 {
+                    "a float"
+                } else {
+                    "a sequence of floats"
+                }
+            ),
+        )),
+    }
+}

@@ -1,0 +1,611 @@
+//! The passivity family: `MTDPC`, `TDPC`, `WindowedEnergyObserver`, EOP / SOP estimation and
+//! the strong-passivity condition (27).
+
+use nalgebra::SVector;
+use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use telerehab_core::passivity::{
+    EopEstimator, Mtdpc, MtdpcConfig, PassivityTelemetry, SopEstimator, StabilizerLimits, Tdpc,
+    TdpcConfig, WindowedEnergyObserver, predicted_reflection_ratio, strong_passivity,
+};
+
+use crate::arrays::{sample, samples};
+use crate::errors::{array_error, config_error};
+
+/// A port stabiliser of N DOF, behind one dynamic type for Python.
+trait PortLaw<const N: usize> {
+    fn law_step(&mut self, v: &SVector<f64, N>, f: &SVector<f64, N>) -> SVector<f64, N>;
+    fn law_telemetry(&self) -> PassivityTelemetry;
+}
+
+impl<const N: usize> PortLaw<N> for Mtdpc<N> {
+    fn law_step(&mut self, v: &SVector<f64, N>, f: &SVector<f64, N>) -> SVector<f64, N> {
+        self.step(v, f)
+    }
+    fn law_telemetry(&self) -> PassivityTelemetry {
+        self.telemetry()
+    }
+}
+
+impl<const N: usize> PortLaw<N> for Tdpc<N> {
+    fn law_step(&mut self, v: &SVector<f64, N>, f: &SVector<f64, N>) -> SVector<f64, N> {
+        self.step(v, f)
+    }
+    fn law_telemetry(&self) -> PassivityTelemetry {
+        self.telemetry()
+    }
+}
+
+#[inline]
+fn step_n<const N: usize, L: PortLaw<N>>(
+    law: &mut L,
+    v: &[f64],
+    f: &[f64],
+    out: &mut [f64],
+) -> PassivityTelemetry {
+    let r = law.law_step(
+        &SVector::<f64, N>::from_column_slice(v),
+        &SVector::<f64, N>::from_column_slice(f),
+    );
+    out.copy_from_slice(r.as_slice());
+    law.law_telemetry()
+}
+
+/// Telemetry columns of a `run`.
+struct RunTelemetry {
+    observed: Vec<f64>,
+    alpha: Vec<f64>,
+    credited: Vec<f64>,
+    carried: Vec<f64>,
+    fault: Vec<u8>,
+}
+
+impl RunTelemetry {
+    fn with_capacity(n: usize) -> Self {
+        Self {
+            observed: Vec::with_capacity(n),
+            alpha: Vec::with_capacity(n),
+            credited: Vec::with_capacity(n),
+            carried: Vec::with_capacity(n),
+            fault: Vec::with_capacity(n),
+        }
+    }
+}
+
+/// The sample loop, monomorphic in the law and N.
+fn run_n<const N: usize, L: PortLaw<N>>(
+    law: &mut L,
+    v: &[f64],
+    f: &[f64],
+    out: &mut [f64],
+    tel: &mut RunTelemetry,
+) {
+    for ((vc, fc), oc) in v
+        .chunks_exact(N)
+        .zip(f.chunks_exact(N))
+        .zip(out.chunks_exact_mut(N))
+    {
+        let t = step_n::<N, L>(law, vc, fc, oc);
+        tel.observed.push(t.observed_energy);
+        tel.alpha.push(t.alpha);
+        tel.credited.push(t.credited_energy);
+        tel.carried.push(t.carried_deficit);
+        tel.fault.push(t.fault.bits());
+    }
+}
+
+#[derive(Clone, Copy)]
+enum Port {
+    M1(Mtdpc<1>),
+    M2(Mtdpc<2>),
+    M3(Mtdpc<3>),
+    T1(Tdpc<1>),
+    T2(Tdpc<2>),
+    T3(Tdpc<3>),
+}
+
+impl Port {
+    fn step(&mut self, v: &[f64], f: &[f64], out: &mut [f64]) -> PassivityTelemetry {
+        match self {
+            Port::M1(c) => step_n::<1, _>(c, v, f, out),
+            Port::M2(c) => step_n::<2, _>(c, v, f, out),
+            Port::M3(c) => step_n::<3, _>(c, v, f, out),
+            Port::T1(c) => step_n::<1, _>(c, v, f, out),
+            Port::T2(c) => step_n::<2, _>(c, v, f, out),
+            Port::T3(c) => step_n::<3, _>(c, v, f, out),
+        }
+    }
+
+    fn telemetry(&self) -> PassivityTelemetry {
+        match self {
+            Port::M1(c) => c.telemetry(),
+            Port::M2(c) => c.telemetry(),
+            Port::M3(c) => c.telemetry(),
+            Port::T1(c) => c.telemetry(),
+            Port::T2(c) => c.telemetry(),
+            Port::T3(c) => c.telemetry(),
+        }
+    }
+
+    fn reset(&mut self) {
+        match self {
+            Port::M1(c) => c.reset(),
+            Port::M2(c) => c.reset(),
+            Port::M3(c) => c.reset(),
+            Port::T1(c) => c.reset(),
+            Port::T2(c) => c.reset(),
+            Port::T3(c) => c.reset(),
+        }
+    }
+}
+
+fn telemetry_dict<'py>(py: Python<'py>, t: &PassivityTelemetry) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("observed_energy", t.observed_energy)?;
+    d.set_item("alpha", t.alpha)?;
+    d.set_item("credit", t.credit)?;
+    d.set_item("credited_energy", t.credited_energy)?;
+    d.set_item("carried_deficit", t.carried_deficit)?;
+    d.set_item("fault", t.fault.bits())?;
+    Ok(d)
+}
+
+fn check_dof(py: Python<'_>, dof: usize) -> PyResult<()> {
+    if (1..=3).contains(&dof) {
+        Ok(())
+    } else {
+        Err(crate::errors::raise(
+            py,
+            "ConfigError",
+            format!("parameter `dof` = {dof} is outside its allowed range [1, 3]"),
+            Some("dof".into()),
+        ))
+    }
+}
+
+/// Shared Python-facing behaviour of the stabilisers.
+struct PortState {
+    port: Port,
+    dof: usize,
+}
+
+impl PortState {
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        v: &Bound<'py, PyAny>,
+        f: &Bound<'py, PyAny>,
+    ) -> PyResult<Py<PyAny>> {
+        let v = sample(py, "v_p", v, self.dof)?;
+        let f = sample(py, "f_th_hat", f, self.dof)?;
+        let mut out = [0.0; 3];
+        self.port.step(&v, &f, &mut out[..self.dof]);
+        Ok(if self.dof == 1 {
+            out[0].into_pyobject(py)?.into_any().unbind()
+        } else {
+            PyArray1::from_slice(py, &out[..self.dof])
+                .into_any()
+                .unbind()
+        })
+    }
+
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        v: &Bound<'py, PyAny>,
+        f: &Bound<'py, PyAny>,
+    ) -> PyResult<(Py<PyAny>, Bound<'py, PyDict>)> {
+        let dof = self.dof;
+        let vs = samples(py, "v_p", v, dof)?;
+        let fs = samples(py, "f_th_hat", f, dof)?;
+        if vs.rows != fs.rows {
+            return Err(array_error(
+                py,
+                "f_th_hat",
+                format!(
+                    "`v_p` has {} samples but `f_th_hat` has {}",
+                    vs.rows, fs.rows
+                ),
+            ));
+        }
+        let n = vs.rows;
+        let mut port = self.port;
+        let (vd, fd) = (vs.data(), fs.data());
+        let (out, tel) = py.detach(move || {
+            let mut out = vec![0.0; n * dof];
+            let mut tel = RunTelemetry::with_capacity(n);
+            match &mut port {
+                Port::M1(c) => run_n::<1, _>(c, vd, fd, &mut out, &mut tel),
+                Port::M2(c) => run_n::<2, _>(c, vd, fd, &mut out, &mut tel),
+                Port::M3(c) => run_n::<3, _>(c, vd, fd, &mut out, &mut tel),
+                Port::T1(c) => run_n::<1, _>(c, vd, fd, &mut out, &mut tel),
+                Port::T2(c) => run_n::<2, _>(c, vd, fd, &mut out, &mut tel),
+                Port::T3(c) => run_n::<3, _>(c, vd, fd, &mut out, &mut tel),
+            }
+            (out, tel)
+        });
+        self.port = port;
+        let out_arr = out.into_pyarray(py);
+        let out_obj: Py<PyAny> = if vs.flat {
+            out_arr.into_any().unbind()
+        } else {
+            out_arr.reshape([n, dof])?.into_any().unbind()
+        };
+        let d = PyDict::new(py);
+        d.set_item("observed_energy", tel.observed.into_pyarray(py))?;
+        d.set_item("alpha", tel.alpha.into_pyarray(py))?;
+        d.set_item("credited_energy", tel.credited.into_pyarray(py))?;
+        d.set_item("carried_deficit", tel.carried.into_pyarray(py))?;
+        d.set_item("fault", tel.fault.into_pyarray(py))?;
+        Ok((out_obj, d))
+    }
+}
+
+fn limits(max_force: Option<f64>, max_damping: Option<f64>) -> StabilizerLimits {
+    StabilizerLimits {
+        max_force,
+        max_damping,
+        ..StabilizerLimits::default()
+    }
+}
+
+/// Modulated time-domain passivity control (seed 000, eqs. 28-40).
+#[pyclass(name = "MTDPC", module = "telerehab._telerehab")]
+pub struct PyMtdpc {
+    state: PortState,
+    config: MtdpcConfig,
+}
+
+#[pymethods]
+impl PyMtdpc {
+    #[new]
+    #[pyo3(signature = (*, dt, xi_p, xi_r, gamma_w, dof = 1, max_force = None, max_damping = None))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        dt: f64,
+        xi_p: f64,
+        xi_r: f64,
+        gamma_w: f64,
+        dof: usize,
+        max_force: Option<f64>,
+        max_damping: Option<f64>,
+    ) -> PyResult<Self> {
+        check_dof(py, dof)?;
+        let config = MtdpcConfig::new(dt, xi_p, xi_r, gamma_w)
+            .and_then(|c| c.with_limits(limits(max_force, max_damping)))
+            .map_err(|e| config_error(py, e))?;
+        let port = match dof {
+            1 => Port::M1(Mtdpc::new(config)),
+            2 => Port::M2(Mtdpc::new(config)),
+            _ => Port::M3(Mtdpc::new(config)),
+        };
+        Ok(Self {
+            state: PortState { port, dof },
+            config,
+        })
+    }
+
+    /// One sample: hand velocity (m/s) and received therapist force (N) in, modulated force
+    /// (N) out (a float for 1 DOF, else an array).
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        v_p: &Bound<'py, PyAny>,
+        f_th_hat: &Bound<'py, PyAny>,
+    ) -> PyResult<Py<PyAny>> {
+        self.state.step(py, v_p, f_th_hat)
+    }
+
+    /// Whole arrays of shape (n,) or (n, dof); returns (f_th_mod, telemetry arrays).
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        v_p: &Bound<'py, PyAny>,
+        f_th_hat: &Bound<'py, PyAny>,
+    ) -> PyResult<(Py<PyAny>, Bound<'py, PyDict>)> {
+        self.state.run(py, v_p, f_th_hat)
+    }
+
+    /// Back to rest.
+    fn reset(&mut self) {
+        self.state.port.reset();
+    }
+
+    /// Telemetry of the last step.
+    #[getter]
+    fn telemetry<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        telemetry_dict(py, &self.state.port.telemetry())
+    }
+
+    #[getter]
+    fn dof(&self) -> usize {
+        self.state.dof
+    }
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.config.dt()
+    }
+    #[getter]
+    fn xi_p(&self) -> f64 {
+        self.config.xi_p()
+    }
+    #[getter]
+    fn xi_r(&self) -> f64 {
+        self.config.xi_r()
+    }
+    #[getter]
+    fn gamma_w(&self) -> f64 {
+        self.config.gamma_w()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "MTDPC(dt={}, xi_p={}, xi_r={}, gamma_w={}, dof={})",
+            self.config.dt(),
+            self.config.xi_p(),
+            self.config.xi_r(),
+            self.config.gamma_w(),
+            self.state.dof
+        )
+    }
+}
+
+/// One-port time-domain passivity control (no limb credit).
+#[pyclass(name = "TDPC", module = "telerehab._telerehab")]
+pub struct PyTdpc {
+    state: PortState,
+    config: TdpcConfig,
+}
+
+#[pymethods]
+impl PyTdpc {
+    #[new]
+    #[pyo3(signature = (*, dt, gamma_w = 1.0, dof = 1, max_force = None, max_damping = None))]
+    fn new(
+        py: Python<'_>,
+        dt: f64,
+        gamma_w: f64,
+        dof: usize,
+        max_force: Option<f64>,
+        max_damping: Option<f64>,
+    ) -> PyResult<Self> {
+        check_dof(py, dof)?;
+        let config = TdpcConfig::new(dt)
+            .and_then(|c| c.with_gamma_w(gamma_w))
+            .and_then(|c| c.with_limits(limits(max_force, max_damping)))
+            .map_err(|e| config_error(py, e))?;
+        let port = match dof {
+            1 => Port::T1(Tdpc::new(config)),
+            2 => Port::T2(Tdpc::new(config)),
+            _ => Port::T3(Tdpc::new(config)),
+        };
+        Ok(Self {
+            state: PortState { port, dof },
+            config,
+        })
+    }
+
+    /// One sample, as `MTDPC.step`.
+    fn step<'py>(
+        &mut self,
+        py: Python<'py>,
+        v_p: &Bound<'py, PyAny>,
+        f_th_hat: &Bound<'py, PyAny>,
+    ) -> PyResult<Py<PyAny>> {
+        self.state.step(py, v_p, f_th_hat)
+    }
+
+    /// Whole arrays, as `MTDPC.run`.
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        v_p: &Bound<'py, PyAny>,
+        f_th_hat: &Bound<'py, PyAny>,
+    ) -> PyResult<(Py<PyAny>, Bound<'py, PyDict>)> {
+        self.state.run(py, v_p, f_th_hat)
+    }
+
+    /// Back to rest.
+    fn reset(&mut self) {
+        self.state.port.reset();
+    }
+
+    /// Telemetry of the last step.
+    #[getter]
+    fn telemetry<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        telemetry_dict(py, &self.state.port.telemetry())
+    }
+
+    #[getter]
+    fn dof(&self) -> usize {
+        self.state.dof
+    }
+    #[getter]
+    fn dt(&self) -> f64 {
+        self.config.dt()
+    }
+    #[getter]
+    fn gamma_w(&self) -> f64 {
+        self.config.gamma_w()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "TDPC(dt={}, gamma_w={}, dof={})",
+            self.config.dt(),
+            self.config.gamma_w(),
+            self.state.dof
+        )
+    }
+}
+
+/// The windowed energy observer of eq. (40).
+#[pyclass(name = "WindowedEnergyObserver", module = "telerehab._telerehab")]
+pub struct PyObserver {
+    inner: WindowedEnergyObserver,
+}
+
+#[pymethods]
+impl PyObserver {
+    #[new]
+    #[pyo3(signature = (*, gamma_w, dt))]
+    fn new(py: Python<'_>, gamma_w: f64, dt: f64) -> PyResult<Self> {
+        Ok(Self {
+            inner: WindowedEnergyObserver::new(gamma_w, dt).map_err(|e| config_error(py, e))?,
+        })
+    }
+
+    /// Advances by one sample of port power (W); returns LOP_obs (J).
+    fn observe(&mut self, power: f64) -> f64 {
+        self.inner.observe(power)
+    }
+
+    /// Records the power the damper dissipated this sample (W).
+    fn record_dissipation(&mut self, power: f64) {
+        self.inner.record_dissipation(power);
+    }
+
+    /// LOP_obs of the last observation (J).
+    #[getter]
+    fn observed(&self) -> f64 {
+        self.inner.observed()
+    }
+
+    /// Back to rest.
+    fn reset(&mut self) {
+        self.inner.reset();
+    }
+}
+
+fn pairs<'py>(
+    py: Python<'py>,
+    f: &Bound<'py, PyAny>,
+    v: &Bound<'py, PyAny>,
+    f_name: &str,
+) -> PyResult<(Vec<f64>, Vec<f64>, usize)> {
+    let fa: PyReadonlyArrayDyn<'_, f64> = f.extract().map_err(|_| {
+        array_error(
+            py,
+            f_name,
+            format!("`{f_name}` must be a numpy float64 array"),
+        )
+    })?;
+    let dof = match fa.shape() {
+        [_] => 1,
+        [_, d] => *d,
+        s => {
+            return Err(array_error(
+                py,
+                f_name,
+                format!("`{f_name}` has shape {s:?}; expected (n,) or (n, N)"),
+            ));
+        }
+    };
+    let fs = samples(py, f_name, f, dof)?;
+    let vs = samples(py, "v", v, dof)?;
+    if fs.rows != vs.rows {
+        return Err(array_error(
+            py,
+            "v",
+            format!("`{f_name}` has {} samples but `v` has {}", fs.rows, vs.rows),
+        ));
+    }
+    Ok((fs.data().to_vec(), vs.data().to_vec(), dof))
+}
+
+fn ratio<const N: usize>(f: &[f64], v: &[f64], dt: f64, sop: bool) -> Option<f64> {
+    let mut e = EopEstimator::new();
+    let mut s = SopEstimator::new();
+    for (fc, vc) in f.chunks_exact(N).zip(v.chunks_exact(N)) {
+        let (fv, vv) = (
+            SVector::<f64, N>::from_column_slice(fc),
+            SVector::<f64, N>::from_column_slice(vc),
+        );
+        if sop {
+            s.push(&fv, &vv, dt);
+        } else {
+            e.push(&fv, &vv, dt);
+        }
+    }
+    if sop { s.estimate() } else { e.estimate() }
+}
+
+fn index(f: &[f64], v: &[f64], dof: usize, dt: f64, sop: bool) -> Option<f64> {
+    match dof {
+        1 => ratio::<1>(f, v, dt, sop),
+        2 => ratio::<2>(f, v, dt, sop),
+        3 => ratio::<3>(f, v, dt, sop),
+        _ => {
+            // Any other width: the same ratio computed directly.
+            let (mut num, mut den) = (0.0, 0.0);
+            for (a, b) in f.iter().zip(v) {
+                num += a * b * dt;
+                den += b * b * dt;
+            }
+            (den > 1e-12).then(|| num / den)
+        }
+    }
+}
+
+/// EOP of a limb from an identification record, eq. (31): `int f_react.v / int v.v`
+/// (N s/m), or None without motion. `f_react` (N) and `v` (m/s): shape (n,) or (n, N).
+#[pyfunction]
+#[pyo3(signature = (f_react, v, dt = 0.001))]
+fn eop(
+    py: Python<'_>,
+    f_react: &Bound<'_, PyAny>,
+    v: &Bound<'_, PyAny>,
+    dt: f64,
+) -> PyResult<Option<f64>> {
+    let (f, v, dof) = pairs(py, f_react, v, "f_react")?;
+    Ok(py.detach(|| index(&f, &v, dof, dt, false)))
+}
+
+/// SOP (negative) or EOP of the therapy terminal, eq. (24): `int f_p.v / int v.v` (N s/m),
+/// with `f_p` the force the patient applies to the terminal.
+#[pyfunction]
+#[pyo3(signature = (f_p, v, dt = 0.001))]
+fn sop(
+    py: Python<'_>,
+    f_p: &Bound<'_, PyAny>,
+    v: &Bound<'_, PyAny>,
+    dt: f64,
+) -> PyResult<Option<f64>> {
+    let (f, v, dof) = pairs(py, f_p, v, "f_p")?;
+    Ok(py.detach(|| index(&f, &v, dof, dt, true)))
+}
+
+/// Condition (27): returns {"margin", "holds", "required_eop"} (N s/m).
+#[pyfunction(name = "strong_passivity")]
+fn strong_passivity_py<'py>(
+    py: Python<'py>,
+    xi_p: f64,
+    delta_th: f64,
+    xi_r: f64,
+) -> PyResult<Bound<'py, PyDict>> {
+    let c = strong_passivity(xi_p, delta_th, xi_r);
+    let d = PyDict::new(py);
+    d.set_item("margin", c.margin)?;
+    d.set_item("holds", c.holds)?;
+    d.set_item("required_eop", c.required_eop)?;
+    Ok(d)
+}
+
+/// The M-TDPC's expected reflection ratio `(xi_p - xi_r)/|delta_th|` in [0, 1].
+#[pyfunction(name = "predicted_reflection_ratio")]
+fn predicted_reflection_ratio_py(xi_p: f64, xi_r: f64, delta_th: f64) -> f64 {
+    predicted_reflection_ratio(xi_p, xi_r, delta_th)
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyMtdpc>()?;
+    m.add_class::<PyTdpc>()?;
+    m.add_class::<PyObserver>()?;
+    m.add_function(wrap_pyfunction!(eop, m)?)?;
+    m.add_function(wrap_pyfunction!(sop, m)?)?;
+    m.add_function(wrap_pyfunction!(strong_passivity_py, m)?)?;
+    m.add_function(wrap_pyfunction!(predicted_reflection_ratio_py, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,88 @@
+//! Reproductions and scenario runs.
+
+use numpy::PyArray1;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+use telerehab_sim::reproductions::{self, Check};
+use telerehab_sim::{Report, SimError, scenario};
+
+use crate::errors::sim_error;
+
+/// The report as a dict: `name`, `metrics_json` (the CLI's `--json` object),
+/// `traces` {run: {column: float64 array}}, `units` {column: unit}.
+fn report_dict<'py>(
+    py: Python<'py>,
+    report: &Report,
+    checks: Option<&[Check]>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("name", &report.name)?;
+    let mut metrics = report.metrics.clone();
+    if let serde_json::Value::Object(map) = &mut metrics {
+        map.insert("reproduction".into(), report.name.clone().into());
+        if let Some(checks) = checks {
+            map.insert(
+                "acceptance".into(),
+                serde_json::Value::Array(
+                    checks
+                        .iter()
+                        .map(|c| serde_json::json!({"line": c.line, "passed": c.passed}))
+                        .collect(),
+                ),
+            );
+        }
+    }
+    d.set_item("metrics_json", metrics.to_string())?;
+    let traces = PyDict::new(py);
+    let units = PyDict::new(py);
+    for t in &report.traces {
+        let cols = PyDict::new(py);
+        for c in &t.columns {
+            cols.set_item(&c.name, PyArray1::from_slice(py, &c.data))?;
+            units.set_item(&c.name, &c.unit)?;
+        }
+        traces.set_item(&t.name, cols)?;
+    }
+    d.set_item("traces", traces)?;
+    d.set_item("units", units)?;
+    Ok(d)
+}
+
+/// Runs a named reproduction; returns the raw report dict (see `telerehab.reproduce`).
+#[pyfunction]
+fn reproduce<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
+    let (report, checks) = py
+        .detach(|| {
+            let r = reproductions::find(name)?;
+            let report = reproductions::reproduce(name)?;
+            let checks = (r.accept)(&report);
+            Ok::<_, SimError>((report, checks))
+        })
+        .map_err(|e| sim_error(py, e))?;
+    report_dict(py, &report, Some(&checks))
+}
+
+/// Runs a scenario given as TOML text; returns the raw report dict.
+#[pyfunction]
+fn run_scenario_text<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyDict>> {
+    let report = py
+        .detach(|| {
+            let s = scenario::parse(text)?;
+            reproductions::run_scenario(&s)
+        })
+        .map_err(|e| sim_error(py, e))?;
+    report_dict(py, &report, None)
+}
+
+/// Names of the reproductions.
+#[pyfunction]
+fn reproduction_names() -> Vec<&'static str> {
+    reproductions::all().iter().map(|r| r.name).collect()
+}
+
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(reproduce, m)?)?;
+    m.add_function(wrap_pyfunction!(run_scenario_text, m)?)?;
+    m.add_function(wrap_pyfunction!(reproduction_names, m)?)?;
+    Ok(())
+}
