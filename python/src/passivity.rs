@@ -250,6 +250,64 @@ fn limits(max_force: Option<f64>, max_damping: Option<f64>) -> StabilizerLimits 
     }
 }
 
+/// The `#[pymethods]` of a port stabiliser class: its constructor and extra getters from
+/// the caller, the shared `step`, `run`, `reset`, `telemetry` and `dof` here.
+macro_rules! port_class {
+    ($ty:ident, { $($specific:tt)* }) => {
+        #[pymethods]
+        impl $ty {
+            $($specific)*
+
+            /// One sample: hand velocity (m/s) and received therapist force (N) in,
+            /// force to reflect (N) out (a float for 1 DOF, else an array).
+            fn step<'py>(
+                &mut self,
+                py: Python<'py>,
+                v_p: &Bound<'py, PyAny>,
+                f_th_hat: &Bound<'py, PyAny>,
+            ) -> PyResult<Py<PyAny>> {
+                self.state.step(py, v_p, f_th_hat)
+            }
+
+            /// Whole arrays of shape (n,) or (n, dof); returns (forces, telemetry arrays).
+            fn run<'py>(
+                &mut self,
+                py: Python<'py>,
+                v_p: &Bound<'py, PyAny>,
+                f_th_hat: &Bound<'py, PyAny>,
+            ) -> PyResult<(Py<PyAny>, Bound<'py, PyDict>)> {
+                self.state.run(py, v_p, f_th_hat)
+            }
+
+            /// Back to rest.
+            fn reset(&mut self) {
+                self.state.port.reset();
+            }
+
+            /// Telemetry of the last step.
+            #[getter]
+            fn telemetry<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+                telemetry_dict(py, &self.state.port.telemetry())
+            }
+
+            #[getter]
+            fn dof(&self) -> usize {
+                self.state.dof
+            }
+
+            #[getter]
+            fn dt(&self) -> f64 {
+                self.config.dt()
+            }
+
+            #[getter]
+            fn gamma_w(&self) -> f64 {
+                self.config.gamma_w()
+            }
+        }
+    };
+}
+
 /// Modulated time-domain passivity control (seed 000, eqs. 28-40).
 #[pyclass(name = "MTDPC", module = "telerehab._telerehab")]
 pub struct PyMtdpc {
@@ -257,8 +315,7 @@ pub struct PyMtdpc {
     config: MtdpcConfig,
 }
 
-#[pymethods]
-impl PyMtdpc {
+port_class!(PyMtdpc, {
     #[new]
     #[pyo3(signature = (*, dt, xi_p, xi_r, gamma_w, dof = 1, max_force = None, max_damping = None))]
     #[allow(clippy::too_many_arguments)]
@@ -287,57 +344,14 @@ impl PyMtdpc {
         })
     }
 
-    /// One sample: hand velocity (m/s) and received therapist force (N) in, modulated force
-    /// (N) out (a float for 1 DOF, else an array).
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        v_p: &Bound<'py, PyAny>,
-        f_th_hat: &Bound<'py, PyAny>,
-    ) -> PyResult<Py<PyAny>> {
-        self.state.step(py, v_p, f_th_hat)
-    }
-
-    /// Whole arrays of shape (n,) or (n, dof); returns (f_th_mod, telemetry arrays).
-    fn run<'py>(
-        &mut self,
-        py: Python<'py>,
-        v_p: &Bound<'py, PyAny>,
-        f_th_hat: &Bound<'py, PyAny>,
-    ) -> PyResult<(Py<PyAny>, Bound<'py, PyDict>)> {
-        self.state.run(py, v_p, f_th_hat)
-    }
-
-    /// Back to rest.
-    fn reset(&mut self) {
-        self.state.port.reset();
-    }
-
-    /// Telemetry of the last step.
-    #[getter]
-    fn telemetry<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        telemetry_dict(py, &self.state.port.telemetry())
-    }
-
-    #[getter]
-    fn dof(&self) -> usize {
-        self.state.dof
-    }
-    #[getter]
-    fn dt(&self) -> f64 {
-        self.config.dt()
-    }
     #[getter]
     fn xi_p(&self) -> f64 {
         self.config.xi_p()
     }
+
     #[getter]
     fn xi_r(&self) -> f64 {
         self.config.xi_r()
-    }
-    #[getter]
-    fn gamma_w(&self) -> f64 {
-        self.config.gamma_w()
     }
 
     fn __repr__(&self) -> String {
@@ -350,7 +364,7 @@ impl PyMtdpc {
             self.state.dof
         )
     }
-}
+});
 
 /// One-port time-domain passivity control (no limb credit).
 #[pyclass(name = "TDPC", module = "telerehab._telerehab")]
@@ -359,8 +373,7 @@ pub struct PyTdpc {
     config: TdpcConfig,
 }
 
-#[pymethods]
-impl PyTdpc {
+port_class!(PyTdpc, {
     #[new]
     #[pyo3(signature = (*, dt, gamma_w = 1.0, dof = 1, max_force = None, max_damping = None))]
     fn new(
@@ -387,50 +400,6 @@ impl PyTdpc {
         })
     }
 
-    /// One sample, as `MTDPC.step`.
-    fn step<'py>(
-        &mut self,
-        py: Python<'py>,
-        v_p: &Bound<'py, PyAny>,
-        f_th_hat: &Bound<'py, PyAny>,
-    ) -> PyResult<Py<PyAny>> {
-        self.state.step(py, v_p, f_th_hat)
-    }
-
-    /// Whole arrays, as `MTDPC.run`.
-    fn run<'py>(
-        &mut self,
-        py: Python<'py>,
-        v_p: &Bound<'py, PyAny>,
-        f_th_hat: &Bound<'py, PyAny>,
-    ) -> PyResult<(Py<PyAny>, Bound<'py, PyDict>)> {
-        self.state.run(py, v_p, f_th_hat)
-    }
-
-    /// Back to rest.
-    fn reset(&mut self) {
-        self.state.port.reset();
-    }
-
-    /// Telemetry of the last step.
-    #[getter]
-    fn telemetry<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        telemetry_dict(py, &self.state.port.telemetry())
-    }
-
-    #[getter]
-    fn dof(&self) -> usize {
-        self.state.dof
-    }
-    #[getter]
-    fn dt(&self) -> f64 {
-        self.config.dt()
-    }
-    #[getter]
-    fn gamma_w(&self) -> f64 {
-        self.config.gamma_w()
-    }
-
     fn __repr__(&self) -> String {
         format!(
             "TDPC(dt={}, gamma_w={}, dof={})",
@@ -439,7 +408,7 @@ impl PyTdpc {
             self.state.dof
         )
     }
-}
+});
 
 /// The windowed energy observer of eq. (40).
 #[pyclass(name = "WindowedEnergyObserver", module = "telerehab._telerehab")]
