@@ -11,11 +11,12 @@ import pytest
 import telerehab
 
 
-def test_reproduce_sim2_equals_the_cli_json(telerehab_cli: str) -> None:
-    r = telerehab.reproduce("mtdpc-sim2")
+@pytest.mark.parametrize("name", telerehab.reproductions())
+def test_reproduce_equals_the_cli_json(name: str, telerehab_cli: str) -> None:
+    r = telerehab.reproduce(name)
     cli = json.loads(
         subprocess.run(
-            [telerehab_cli, "reproduce", "mtdpc-sim2", "--json"],
+            [telerehab_cli, "reproduce", name, "--json"],
             check=True, capture_output=True, text=True,
         ).stdout
     )
