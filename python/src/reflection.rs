@@ -10,7 +10,7 @@ use telerehab_core::reflection::{
     Therapy,
 };
 
-use crate::raise;
+use crate::errors::raise;
 
 /// Largest number of degrees of freedom the array functions accept.
 const MAX_DOF: usize = 6;
@@ -38,7 +38,7 @@ fn therapy(py: Python<'_>, name: &str) -> PyResult<Therapy> {
 }
 
 fn shape_error(py: Python<'_>, message: String, key: &str) -> PyErr {
-    raise(py, "ConfigError", message, Some(key.into()))
+    raise(py, "ArrayError", message, Some(key.into()))
 }
 
 struct Reflected {
@@ -176,4 +176,11 @@ pub fn filter_hs<'py>(
         _ => run_filter::<6>(cfg, &v),
     });
     PyArray1::from_vec(py, out).reshape([shape[0], n])
+}
+
+/// Adds this file's functions to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(reflect_array, m)?)?;
+    m.add_function(wrap_pyfunction!(filter_hs, m)?)?;
+    Ok(())
 }

@@ -9,7 +9,7 @@ use telerehab_core::stability::{
     small_gain,
 };
 
-use crate::raise;
+use crate::errors::raise;
 
 fn tf_error(py: Python<'_>, label: &str, e: TfError) -> PyErr {
     let key = match e {
@@ -128,4 +128,13 @@ pub fn hinf_norm_grid(
         )
     })?;
     Ok((r.peak, r.omega))
+}
+
+/// Adds this file's functions to the module.
+pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(l1_norm_dict, m)?)?;
+    m.add_function(wrap_pyfunction!(small_gain_dict, m)?)?;
+    m.add_function(wrap_pyfunction!(positive_real_reason, m)?)?;
+    m.add_function(wrap_pyfunction!(hinf_norm_grid, m)?)?;
+    Ok(())
 }

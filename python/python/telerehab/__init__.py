@@ -28,8 +28,20 @@ from .stability import (
     positive_real_reason,
     small_gain,
 )
+from ._telerehab import (
+    MTDPC,
+    TDPC,
+    VirtualTherapist,
+    WindowedEnergyObserver,
+    eop,
+    predicted_reflection_ratio,
+    sop,
+    strong_passivity,
+)
 from .errors import (
+    ArrayError,
     ConfigError,
+    ModelError,
     ScenarioError,
     TelerehabError,
     TelerehabIOError,
@@ -39,6 +51,9 @@ from .errors import (
 __version__: str = _telerehab.__version__
 
 __all__ = [
+    "MTDPC",
+    "TDPC",
+    "ArrayError",
     "ConfigError",
     "L1Norm",
     "Reflection",
@@ -51,7 +66,14 @@ __all__ = [
     "positive_real_reason",
     "reflect",
     "small_gain",
+    "ModelError",
     "Result",
+    "VirtualTherapist",
+    "WindowedEnergyObserver",
+    "eop",
+    "predicted_reflection_ratio",
+    "sop",
+    "strong_passivity",
     "ScenarioError",
     "TelerehabError",
     "TelerehabIOError",
@@ -85,8 +107,8 @@ class Result:
         """True when every acceptance line holds (reproductions only)."""
         return bool(self.acceptance) and all(c["passed"] for c in self.acceptance)
 
-    def to_dataframe(self, run: str):  # pragma: no cover - optional dependency
-        """One run's traces as a pandas DataFrame (needs pandas)."""
+    def to_dataframe(self, run: str) -> Any:
+        """One run's traces as a pandas DataFrame (needs the optional pandas)."""
         try:
             import pandas as pd
         except ImportError as e:
