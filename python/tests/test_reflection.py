@@ -94,3 +94,15 @@ def test_projection_task_inversion_reproduction_is_accepted_with_its_keys() -> N
     # The traces carry the law: the projection run never reflects a resistive force.
     tr = r.traces["projection.rtt_2s"]
     assert np.all(tr["f_r"] * tr["f_v"] <= 0.0)
+
+
+@pytest.mark.parametrize("name", ["projection-experiment", "projection-task-inversion"])
+def test_projection_reproductions_have_a_figure(name: str, tmp_path) -> None:
+    matplotlib = pytest.importorskip("matplotlib")
+    matplotlib.use("Agg")
+    from telerehab import plot
+
+    out = tmp_path / f"{name}.png"
+    plot.save(telerehab.reproduce(name), str(out))
+    data = out.read_bytes()
+    assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000

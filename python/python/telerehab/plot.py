@@ -117,11 +117,65 @@ def mtdpc_sim3(result: Any) -> Any:
     return fig
 
 
+def projection_experiment(result: Any) -> Any:
+    """Seed 002, Fig. 1-2: received therapist force vs reflected force (projection on), and
+    the velocity diverging once the projection is switched off."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(10, 6))
+    on = result.traces["projection_on.default"]
+    t = on["t"]
+    w = (t >= 2.0) & (t < 6.0)
+    ax = axes[0]
+    ax.plot(t[w], on["f_th_hat"][w], "r--", lw=1.0, label="therapist force (received)")
+    ax.plot(t[w], on["f_r"][w], "b", lw=1.0, label="reflected force")
+    scale = np.abs(on["f_th_hat"][w]).max() / max(np.abs(on["v_p"][w]).max(), 1e-12)
+    ax.plot(t[w], scale * on["v_p"][w], "g", lw=0.8, label="velocity (scaled)")
+    ax.set(xlabel="t [s]", ylabel="force [N]", title="projection (14) on")
+    ax.legend(fontsize=8)
+    off = result.traces["switch_off.default"]
+    ax = axes[1]
+    ax.plot(off["t"], off["v_p"], lw=0.8)
+    ax.axvline(result.metrics["switch_off_at"], color="0.6", ls="--")
+    ax.set(xlabel="t [s]", ylabel="v_p [m/s]", title="projection switched off at 5 s")
+    fig.tight_layout()
+    return fig
+
+
+def projection_task_inversion(result: Any) -> Any:
+    """Seed 002, Fig. 3-5: velocity and reflected force of the small-gain baseline, the
+    projection and the augmented projection, for both delay readings."""
+    plt = _pyplot()
+    algs = ["baseline", "projection", "augmented"]
+    delays = ["rtt_2s", "oneway_2s"]
+    fig, axes = plt.subplots(3, 2, figsize=(12, 8), sharex=True)
+    m = result.metrics
+    for i, alg in enumerate(algs):
+        for j, d in enumerate(delays):
+            tr = result.traces[f"{alg}.{d}"]
+            ax = axes[i, j]
+            ax.plot(tr["t"], tr["v_p"], "b", lw=0.6)
+            ax.set_ylabel("v_p [m/s]")
+            ax2 = ax.twinx()
+            ax2.plot(tr["t"], tr["f_r"], "r", lw=0.5, alpha=0.7)
+            ax2.set_ylabel("f_r [N]", color="r")
+            ax.set_title(
+                f"{alg}, {d}: ratio {m['ratio'][alg][d]:.2f}, "
+                f"opposing {100 * m['opposing_share'][alg][d]:.0f} %",
+                fontsize=9,
+            )
+    for ax in axes[-1]:
+        ax.set_xlabel("t [s]")
+    fig.tight_layout()
+    return fig
+
+
 FIGURES = {
     "mtdpc-eop": mtdpc_eop,
     "mtdpc-sim1": mtdpc_sim1,
     "mtdpc-sim2": mtdpc_sim2,
     "mtdpc-sim3": mtdpc_sim3,
+    "projection-experiment": projection_experiment,
+    "projection-task-inversion": projection_task_inversion,
 }
 
 
