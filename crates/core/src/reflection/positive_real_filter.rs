@@ -346,4 +346,28 @@ mod tests {
         assert!((f.step(&Vector1::new(1.0))[0] - 0.15).abs() < 1e-12);
         assert!(f.fault().is_none());
     }
+
+    proptest::proptest! {
+        #[test]
+        fn random_first_order_positive_real_filters_stay_passive(
+            b1 in 0.0..50.0f64, b0 in 0.01..50.0f64, a0 in 0.0..20.0f64,
+            dt in 1e-4..0.05f64, seed in 0u64..1000
+        ) {
+            // (b1 s + b0) / (s + a0), all coefficients >= 0: positive real.
+            let cfg = PositiveRealFilterConfig::rational(&[b1, b0], &[1.0, a0], dt).unwrap();
+            let mut f = PositiveRealFilter::<1>::new(cfg);
+            let mut s = seed;
+            let mut energy = 0.0;
+            let mut scale = 0.0;
+            for _ in 0..2000 {
+                s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                let v = ((s >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0;
+                let y = f.step(&Vector1::new(v))[0];
+                energy += y * v;
+                scale += libm::fabs(y * v);
+                proptest::prop_assert!(y.is_finite());
+                proptest::prop_assert!(energy >= -1e-9 * (1.0 + scale), "{}", energy);
+            }
+        }
+    }
 }

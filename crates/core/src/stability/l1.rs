@@ -579,4 +579,20 @@ mod tests {
         let r = l1_norm(&tf(&[1.0], &[1.0, 10.0, 35.0, 50.0, 24.0])).unwrap();
         assert_encloses(r, 1.0 / 24.0);
     }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        #[test]
+        fn second_order_enclosures_contain_the_closed_form(
+            z in 0.05..0.95f64, lw in -2.0..2.0f64, k in -10.0..10.0f64
+        ) {
+            let w = libm::pow(10.0, lw);
+            let r = l1_norm(&tf(&[k * w * w], &[1.0, 2.0 * z * w, w * w])).unwrap();
+            let q = core::f64::consts::PI * z / libm::sqrt(1.0 - z * z);
+            let exact = libm::fabs(k) / libm::tanh(q / 2.0);
+            proptest::prop_assert!(r.value <= exact * (1.0 + 1e-9) + 1e-12, "{:?} {}", r, exact);
+            proptest::prop_assert!(exact <= r.upper() * (1.0 + 1e-9) + 1e-12, "{:?} {}", r, exact);
+            proptest::prop_assert!(r.error_bound <= 1e-8 * exact.max(1e-12));
+        }
+    }
 }
