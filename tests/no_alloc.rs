@@ -1,46 +1,14 @@
 //! A counting global allocator proves that no controller's `step` allocates after
 //! construction.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
+mod common;
 
+use common::bytes_allocated_by;
 use nalgebra::{SVector, Vector1, Vector2};
 use telerehab_core::passivity::{
     EopEstimator, Mtdpc, MtdpcConfig, SopEstimator, Tdpc, TdpcConfig, WindowedEnergyObserver,
 };
 use telerehab_core::therapy::{TherapyMode, VirtualTherapist, VirtualTherapistConfig};
-
-struct Counting;
-
-static BYTES: AtomicUsize = AtomicUsize::new(0);
-thread_local! {
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ARMED.with(|a| a.get()) {
-            BYTES.fetch_add(layout.size(), Ordering::SeqCst);
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-/// Bytes allocated on this thread while `f` runs.
-fn bytes_allocated_by(f: impl FnOnce()) -> usize {
-    let before = BYTES.load(Ordering::SeqCst);
-    ARMED.with(|a| a.set(true));
-    f();
-    ARMED.with(|a| a.set(false));
-    BYTES.load(Ordering::SeqCst) - before
-}
 
 fn inputs<const N: usize>(k: usize) -> (SVector<f64, N>, SVector<f64, N>) {
     let x = k as f64 * 0.01;

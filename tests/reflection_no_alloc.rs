@@ -1,10 +1,9 @@
 //! The reflection laws' steps, the H_s filter and the stability functions (seed 002)
 //! allocate nothing: a counting global allocator armed around the calls.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
+mod common;
 
+use common::bytes_allocated_by;
 use nalgebra::{SVector, Vector1, Vector3};
 use telerehab_core::reflection::{
     AugmentedConfig, AugmentedReflector, PositiveRealFilter, PositiveRealFilterConfig,
@@ -13,36 +12,6 @@ use telerehab_core::reflection::{
 use telerehab_core::stability::{
     FrequencyGrid, TransferFunction, check_positive_real, hinf_norm, l1_norm, small_gain,
 };
-
-struct CountingAlloc;
-
-static ALLOCATED: AtomicUsize = AtomicUsize::new(0);
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-}
-
-unsafe impl GlobalAlloc for CountingAlloc {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.with(Cell::get) {
-            ALLOCATED.fetch_add(layout.size(), Ordering::SeqCst);
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static ALLOC: CountingAlloc = CountingAlloc;
-
-fn allocated_during(f: impl FnOnce()) -> usize {
-    let before = ALLOCATED.load(Ordering::SeqCst);
-    COUNTING.with(|c| c.set(true));
-    f();
-    COUNTING.with(|c| c.set(false));
-    ALLOCATED.load(Ordering::SeqCst) - before
-}
 
 fn sample<const N: usize>(k: usize) -> (SVector<f64, N>, SVector<f64, N>) {
     let x = k as f64 * 0.013;
@@ -54,7 +23,7 @@ fn sample<const N: usize>(k: usize) -> (SVector<f64, N>, SVector<f64, N>) {
 
 #[test]
 fn counting_allocator_counts() {
-    assert!(allocated_during(|| drop(std::hint::black_box(vec![0u8; 32]))) >= 32);
+    assert!(bytes_allocated_by(|| drop(std::hint::black_box(vec![0u8; 32]))) >= 32);
 }
 
 #[test]
@@ -68,7 +37,7 @@ fn reflection_steps_and_the_h_s_filter_allocate_nothing() {
     let mut hs = PositiveRealFilter::<3>::new(
         PositiveRealFilterConfig::rational(&[35.0, 2.0], &[1.0, 0.0], 0.01).unwrap(),
     );
-    let bytes = allocated_during(|| {
+    let bytes = bytes_allocated_by(|| {
         for k in 0..10_000 {
             let (f1, v1): (Vector1<f64>, Vector1<f64>) = sample(k);
             let (f3, v3): (Vector3<f64>, Vector3<f64>) = sample(k);
@@ -89,7 +58,7 @@ fn stability_functions_allocate_nothing() {
     let hs = TransferFunction::new(&[35.0, 2.0], &[1.0, 0.0]).unwrap();
     let zp = TransferFunction::new(&[80.0, 5.0], &[1.0, 0.0]).unwrap();
     let h4 = TransferFunction::new(&[1.0, -1.0], &[1.0, 3.4, 7.2, 12.8, 8.0]).unwrap();
-    let bytes = allocated_during(|| {
+    let bytes = bytes_allocated_by(|| {
         std::hint::black_box(l1_norm(&h4).unwrap());
         std::hint::black_box(small_gain(&hs, &zp));
         assert!(std::hint::black_box(check_positive_real(&hs)).is_ok());
