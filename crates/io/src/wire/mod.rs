@@ -125,7 +125,7 @@ pub const CDR_LE_HEADER: [u8; 4] = [0x00, 0x01, 0x00, 0x00];
 ///
 /// # Safety
 /// Implementors are `#[repr(C)]`, have no padding and contain only plain numbers, so that
-/// every byte pattern of `size_of::<Self>()` bytes is a valid value. The [`wire_message!`]
+/// every byte pattern of `size_of::<Self>()` bytes is a valid value. The `wire_message!`
 /// macro checks the padding at compile time.
 pub unsafe trait Wire:
     'static + Copy + Default + core::fmt::Debug + iceoryx2::prelude::ZeroCopySend
