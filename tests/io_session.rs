@@ -63,6 +63,21 @@ fn a_five_second_mtdpc_session_logs_every_message_with_zero_gaps() {
     assert_eq!(m.schema, "telerehab_msgs/msg/DeviceState");
     // The patient moved: the simulated limb's voluntary force drives the device.
     assert!(states.iter().any(|s| s.xdot[0].abs() > 1e-3));
+    // The file is self-describing: decoding by its own schema texts gives named columns.
+    let cols = telerehab_io::logger::read::read_columns(std::path::Path::new(
+        v["log_path"].as_str().unwrap(),
+    ))
+    .unwrap();
+    let tc = &cols[&names.telemetry("patient")];
+    assert_eq!(tc["header.seq"].len(), tele.len());
+    for (i, t) in tele.iter().enumerate() {
+        assert_eq!(tc["force_out[0]"][i], t.force_out[0]);
+        assert_eq!(tc["alpha"][i], t.alpha);
+    }
+    assert_eq!(
+        cols[&names.device_state("patient")]["xdot[0]"].len(),
+        states.len()
+    );
 }
 
 #[test]
