@@ -123,6 +123,14 @@ pub struct DaemonConfig {
     /// Whether this site has a device (the virtual therapist has none).
     #[serde(default)]
     pub has_device: Option<bool>,
+    /// Site name of the device services (`telerehab/<session>/<device_site>/device/...`);
+    /// default: this daemon's site. A vendor driver publishes there.
+    #[serde(default)]
+    pub device_site: Option<String>,
+    /// Site name of the peer whose packets this daemon receives (`link/from_<peer_site>`);
+    /// default: the other role.
+    #[serde(default)]
+    pub peer_site: Option<String>,
     /// Patient-side controller.
     #[serde(default)]
     pub controller: ControllerConfig,
@@ -174,6 +182,19 @@ impl DaemonConfig {
         }
         if !self.rate_hz.is_finite() || !(10.0..=10_000.0).contains(&self.rate_hz) {
             return Err("rate_hz must be in [10, 10000]".into());
+        }
+        for (key, v) in [
+            ("device_site", &self.device_site),
+            ("peer_site", &self.peer_site),
+        ] {
+            if let Some(v) = v
+                && (v.is_empty()
+                    || !v
+                        .chars()
+                        .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-'))
+            {
+                return Err(format!("{key} must be non-empty [A-Za-z0-9_-]"));
+            }
         }
         if self.dof != 1 {
             return Err("dof: only 1 is supported by the daemon for now".into());

@@ -171,6 +171,10 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
     let sid = session_id(&cfg.session);
     let site = cfg.role.site();
     let peer = cfg.role.peer().site();
+    // The device's services: `<device_site>/device/{state,command}` (default: this site);
+    // the peer's packets: `link/from_<peer_site>` (default: the other role).
+    let device_site = cfg.device_site.as_deref().unwrap_or(site);
+    let peer = cfg.peer_site.as_deref().unwrap_or(peer);
     let has_device = cfg.has_device();
     let period_ns = (1e9 / cfg.rate_hz) as u64;
     let dt = 1.0 / cfg.rate_hz;
@@ -181,7 +185,7 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
         Some(
             WireSubscriber::<DeviceState>::new(
                 &node,
-                &names.device_state(site),
+                &names.device_state(device_site),
                 sid,
                 ms(cfg.watchdog.device_timeout_ms),
             )
@@ -192,7 +196,7 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
     };
     let mut cmd_pub = if has_device {
         Some(
-            WirePublisher::<DeviceCommand>::new(&node, &names.device_command(site), sid)
+            WirePublisher::<DeviceCommand>::new(&node, &names.device_command(device_site), sid)
                 .map_err(e)?,
         )
     } else {

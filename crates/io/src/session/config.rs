@@ -176,6 +176,8 @@ impl SessionConfig {
             dof: 1,
             t0_ns,
             has_device: Some(role == Role::Patient),
+            device_site: None,
+            peer_site: None,
             controller: site.controller,
             phases: self.phases.clone(),
             watchdog: site.watchdog,
