@@ -36,61 +36,89 @@ impl VoluntaryForce {
     }
 }
 
-/// Samples a [`VoluntaryForce`] on the uniform grid `t_k = k * dt` without calling `sin`
-/// per sample: each sinusoid is a phasor rotated by `omega dt` per sample and re-anchored
-/// to the exact value every [`VoluntarySampler::RESYNC`] samples, so rounding cannot drift.
+/// One sinusoid of a [`VoluntarySampler`]: its phasor and rotations.
+#[derive(Debug, Clone, Copy)]
+struct Phasor {
+    amplitude: f64,
+    omega: f64,
+    phase: f64,
+    /// cos and sin of `omega t + phase` at the current step's start.
+    cos: f64,
+    sin: f64,
+    /// cos and sin of `omega h / 2`.
+    half: (f64, f64),
+    /// cos and sin of `omega h`.
+    full: (f64, f64),
+}
+
+/// Samples a [`VoluntaryForce`] over fixed steps `h` without calling `sin` per sample:
+/// each sinusoid is a phasor rotated by `omega h` per step and re-anchored to the exact value
+/// every [`VoluntarySampler::RESYNC`] steps, so rounding cannot drift. Each step yields the
+/// force at its start, middle and end (what RK4 needs).
 #[derive(Debug, Clone)]
 pub struct VoluntarySampler {
-    /// Per term: amplitude, omega, phase, rotation (cos, sin) and phasor (cos, sin).
-    terms: Vec<[f64; 7]>,
-    dt: f64,
+    terms: Vec<Phasor>,
+    h: f64,
     k: u64,
 }
 
 impl VoluntarySampler {
-    /// Samples between exact re-anchoring.
+    /// Steps between exact re-anchoring.
     pub const RESYNC: u64 = 1024;
 
-    /// A sampler of `f` with grid step `dt` (s), positioned at `t = 0`.
-    pub fn new(f: &VoluntaryForce, dt: f64) -> Self {
-        let terms = match f {
-            VoluntaryForce::None => Vec::new(),
-            VoluntaryForce::Sines(ts) => ts
+    /// A sampler of `f` with step `h` (s), positioned at `t = 0`.
+    pub fn new(f: &VoluntaryForce, h: f64) -> Self {
+        let terms: &[SineTerm] = match f {
+            VoluntaryForce::None => &[],
+            VoluntaryForce::Sines(ts) => ts,
+        };
+        let cs = |x: f64| (x.cos(), x.sin());
+        Self {
+            terms: terms
                 .iter()
-                .map(|s| {
-                    let (rs, rc) = (s.omega * dt).sin_cos();
-                    let (ps, pc) = s.phase.sin_cos();
-                    [s.amplitude, s.omega, s.phase, rc, rs, pc, ps]
+                .map(|t| Phasor {
+                    amplitude: t.amplitude,
+                    omega: t.omega,
+                    phase: t.phase,
+                    cos: t.phase.cos(),
+                    sin: t.phase.sin(),
+                    half: cs(0.5 * t.omega * h),
+                    full: cs(t.omega * h),
                 })
                 .collect(),
-        };
-        Self { terms, dt, k: 0 }
+            h,
+            k: 0,
+        }
     }
 
-    /// The force at the current grid point `k * dt` (N).
+    /// The force at the current step's start (N).
     #[inline]
-    pub fn value(&self) -> f64 {
-        self.terms.iter().map(|t| t[0] * t[6]).sum()
+    pub fn start(&self) -> f64 {
+        self.terms.iter().map(|p| p.amplitude * p.sin).sum()
     }
 
-    /// Moves to the next grid point.
+    /// The force at the current step's start, middle and end (N), then moves to the next
+    /// step.
     #[inline]
-    pub fn advance(&mut self) {
+    pub fn step(&mut self) -> (f64, f64, f64) {
+        let (mut f0, mut fm, mut f1) = (0.0, 0.0, 0.0);
+        for p in &mut self.terms {
+            let (c, s) = (p.cos, p.sin);
+            f0 += p.amplitude * s;
+            fm += p.amplitude * (s * p.half.0 + c * p.half.1);
+            let (nc, ns) = (c * p.full.0 - s * p.full.1, s * p.full.0 + c * p.full.1);
+            f1 += p.amplitude * ns;
+            p.cos = nc;
+            p.sin = ns;
+        }
         self.k += 1;
         if self.k.is_multiple_of(Self::RESYNC) {
-            let t = self.k as f64 * self.dt;
-            for term in &mut self.terms {
-                let (s, c) = (term[1] * t + term[2]).sin_cos();
-                term[5] = c;
-                term[6] = s;
-            }
-        } else {
-            for term in &mut self.terms {
-                let (c, s) = (term[5], term[6]);
-                term[5] = c * term[3] - s * term[4];
-                term[6] = s * term[3] + c * term[4];
+            let t = self.k as f64 * self.h;
+            for p in &mut self.terms {
+                (p.sin, p.cos) = (p.omega * t + p.phase).sin_cos();
             }
         }
+        (f0, fm, f1)
     }
 }
 
@@ -142,12 +170,16 @@ mod tests {
                 phase: 0.0,
             },
         ]);
-        let dt = 0.0005;
-        let mut s = VoluntarySampler::new(&f, dt);
+        let h = 0.001;
+        let mut s = VoluntarySampler::new(&f, h);
         let mut worst: f64 = 0.0;
-        for k in 0..400_000u64 {
-            worst = worst.max((s.value() - f.at(k as f64 * dt)).abs());
-            s.advance();
+        for k in 0..200_000u64 {
+            let t = k as f64 * h;
+            worst = worst.max((s.start() - f.at(t)).abs());
+            let (f0, fm, f1) = s.step();
+            worst = worst.max((f0 - f.at(t)).abs());
+            worst = worst.max((fm - f.at(t + 0.5 * h)).abs());
+            worst = worst.max((f1 - f.at(t + h)).abs());
         }
         assert!(worst < 1e-10, "worst error {worst}");
     }

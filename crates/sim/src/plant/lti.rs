@@ -140,17 +140,6 @@ impl Lti {
         s
     }
 
-    #[inline]
-    fn derivative(&self, x: &State, u: f64) -> State {
-        let n = self.n;
-        let mut out = [0.0; MAX_ORDER];
-        if n > 0 {
-            out[..n - 1].copy_from_slice(&x[1..n]);
-            out[n - 1] = self.top_derivative(x, u);
-        }
-        out
-    }
-
     /// Output `y = C x + D u` for input `u`.
     pub fn output(&self, u: f64) -> f64 {
         let mut y = self.d * u;
@@ -168,24 +157,49 @@ impl Lti {
     /// One RK4 step of length `h` (s) with the input at the step's start, middle and end.
     #[inline]
     pub fn step_with(&mut self, h: f64, u0: f64, um: f64, u1: f64) {
-        if self.n == 0 {
-            return;
+        // Monomorphic loops for the common low orders; the general path covers the rest.
+        match self.n {
+            0 => {}
+            1 => self.rk4::<1>(h, u0, um, u1),
+            2 => self.rk4::<2>(h, u0, um, u1),
+            3 => self.rk4::<3>(h, u0, um, u1),
+            4 => self.rk4::<4>(h, u0, um, u1),
+            _ => self.rk4::<MAX_ORDER>(h, u0, um, u1),
         }
+    }
+
+    /// RK4 over the first `K` state components (`K >= n`; components past `n` stay zero).
+    #[inline]
+    fn rk4<const K: usize>(&mut self, h: f64, u0: f64, um: f64, u1: f64) {
         let n = self.n;
-        let axpy = |x: &State, k: &State, s: f64| {
-            let mut out = *x;
-            for (o, ki) in out.iter_mut().zip(k).take(n) {
-                *o += s * ki;
+        let mut x = [0.0; K];
+        x.copy_from_slice(&self.x[..K]);
+        let (a, gain) = (&self.a, self.gain);
+        let f = |x: &[f64; K], u: f64| {
+            let mut d = [0.0; K];
+            let mut top = gain * u;
+            for i in 0..n {
+                top -= a[i] * x[i];
             }
-            out
+            d[..n - 1].copy_from_slice(&x[1..n]);
+            d[n - 1] = top;
+            d
         };
-        let k1 = self.derivative(&self.x, u0);
-        let k2 = self.derivative(&axpy(&self.x, &k1, 0.5 * h), um);
-        let k3 = self.derivative(&axpy(&self.x, &k2, 0.5 * h), um);
-        let k4 = self.derivative(&axpy(&self.x, &k3, h), u1);
-        for (i, xi) in self.x.iter_mut().enumerate().take(self.n) {
-            *xi += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        let add = |x: &[f64; K], k: &[f64; K], s: f64| {
+            let mut o = *x;
+            for (oi, ki) in o.iter_mut().zip(k) {
+                *oi += s * ki;
+            }
+            o
+        };
+        let k1 = f(&x, u0);
+        let k2 = f(&add(&x, &k1, 0.5 * h), um);
+        let k3 = f(&add(&x, &k2, 0.5 * h), um);
+        let k4 = f(&add(&x, &k3, h), u1);
+        for i in 0..K {
+            x[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
+        self.x[..K].copy_from_slice(&x);
     }
 
     /// One RK4 step of length `h` (s) with input `u(tau)` for tau in [0, h].

@@ -128,14 +128,14 @@ pub fn run_teleop(s: &TeleopScenario, run: &RunSpec) -> Result<RunOutcome, SimEr
     let mut min_credited = 0.0f64;
     let mut peak_speed = 0.0f64;
     let mut diverged_at = None;
-    let mut voluntary = VoluntarySampler::new(&s.voluntary, 0.5 * h);
+    let mut voluntary = VoluntarySampler::new(&s.voluntary, h);
 
     for k in 0..steps {
         let t = k as f64 * h;
         if k % ratio == 0 {
             let v = plant.velocity();
             // The handle sensor is sampled before the new command (causal sampling).
-            let f_star = voluntary.value();
+            let f_star = voluntary.start();
             let f_p = plant.sensor_force(u, f_star);
             // Patient site.
             let f_hat = backward.receive(t).map_or(0.0, |p| p.payload);
@@ -182,11 +182,7 @@ pub fn run_teleop(s: &TeleopScenario, run: &RunSpec) -> Result<RunOutcome, SimEr
         // Physics (RK4), and the trapezoidal int f* v over the step. f* is sampled on the
         // half-step grid.
         let v0 = plant.velocity();
-        let f0 = voluntary.value();
-        voluntary.advance();
-        let fm = voluntary.value();
-        voluntary.advance();
-        let f1 = voluntary.value();
+        let (f0, fm, f1) = voluntary.step();
         plant.step_with(h, u, f0, fm, f1);
         let v1 = plant.velocity();
         patient_energy += 0.5 * h * (f0 * v0 + f1 * v1);
