@@ -13,6 +13,7 @@ pub mod error;
 pub mod fault;
 pub mod math;
 pub mod passivity;
+pub mod robot;
 pub mod therapy;
 
 pub use error::ConfigError;
