@@ -24,7 +24,8 @@
 //! 6. `d6 = m3 lc3^2 + I_t3`
 //! 7. `d7 = Ir3` (all kg m^2)
 //! 8. `d8 = m2 lc2 + m3 l1`, 9. `d9 = m3 lc3` (kg m, first moments)
-//! 10.-12. `b1, b2, b3` viscous friction (N m s/rad); 13.-15. `fc1..fc3` Coulomb (N m).
+//! 10. to 12. `b1, b2, b3` viscous friction (N m s/rad)
+//! 13. to 15. `fc1, fc2, fc3` Coulomb friction (N m)
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector2, Vector3};
 

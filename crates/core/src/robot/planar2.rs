@@ -17,8 +17,10 @@
 //! 2. `d2 = I2 + m2 lc2^2` (kg m^2)
 //! 3. `d3 = m2 l1 lc2` (kg m^2)
 //! 4. `d4 = I2 + m2 lc2^2 + Ir2` (kg m^2)
-//! 5. `d5 = m1 lc1 + m2 l1` (kg m), 6. `d6 = m2 lc2` (kg m): first moments (gravity)
-//! 7. 8. `b1, b2` viscous friction (N m s/rad); 9. 10. `fc1, fc2` Coulomb friction (N m).
+//! 5. `d5 = m1 lc1 + m2 l1` (kg m), first moment (gravity)
+//! 6. `d6 = m2 lc2` (kg m), first moment (gravity)
+//! 7. and 8. `b1, b2` viscous friction (N m s/rad)
+//! 9. and 10. `fc1, fc2` Coulomb friction (N m)
 
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 
