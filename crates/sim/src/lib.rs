@@ -18,6 +18,7 @@ pub mod plant;
 pub mod report;
 pub mod reproductions;
 pub mod rng;
+pub mod robot;
 pub mod runner;
 pub mod scenario;
 pub mod trace;
