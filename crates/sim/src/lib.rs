@@ -12,6 +12,7 @@
 
 pub mod error;
 pub mod human;
+pub mod human2d;
 pub mod metrics;
 pub mod network;
 pub mod plant;
