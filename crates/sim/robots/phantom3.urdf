@@ -23,7 +23,9 @@
     rotor through a ~12:1 capstan.
   - damping 0.002 N m s/rad, Coulomb 0.004 N m: low-friction capstan drives.
   - limits: yaw +-1.0 rad, q2 in [-0.5, 1.2] rad, q3 in [-0.9, 0.9] rad (the forearm never
-    aligns with the upper arm, the singularity q3 = -pi/2 +- pi); effort 0.8 N m.
+    aligns with the upper arm, the singularity q3 = -pi/2 +- pi); effort 8 N m, i.e. ~37 N
+    at the tip (the Premium 1.5 High Force's 37.5 N peak), enough to cancel a therapist's
+    push as the two-channel architecture requires (seed 000 eq. 10).
 -->
 <robot name="phantom3">
   <link name="base_link"/>
@@ -33,7 +35,7 @@
     <child link="turret"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-1.0" upper="1.0" effort="0.8" velocity="20.0"/>
+    <limit lower="-1.0" upper="1.0" effort="8.0" velocity="20.0"/>
     <dynamics damping="0.002" friction="0.004"/>
   </joint>
 
@@ -50,7 +52,7 @@
     <child link="upper_arm"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-0.5" upper="1.2" effort="0.8" velocity="20.0"/>
+    <limit lower="-0.5" upper="1.2" effort="8.0" velocity="20.0"/>
     <dynamics damping="0.002" friction="0.004"/>
   </joint>
 
@@ -67,7 +69,7 @@
     <child link="forearm"/>
     <origin xyz="0.215 0 0" rpy="0 0 0"/>
     <axis xyz="0 -1 0"/>
-    <limit lower="-0.9" upper="0.9" effort="0.8" velocity="20.0"/>
+    <limit lower="-0.9" upper="0.9" effort="8.0" velocity="20.0"/>
     <dynamics damping="0.002" friction="0.004"/>
   </joint>
 

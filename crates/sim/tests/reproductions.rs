@@ -36,3 +36,8 @@ fn mtdpc_sim2_acceptance() {
 fn mtdpc_sim3_acceptance() {
     assert_accepted("mtdpc-sim3");
 }
+
+#[test]
+fn mtdpc_htr_acceptance() {
+    assert_accepted("mtdpc-htr");
+}

@@ -30,6 +30,7 @@ pub fn list(json_out: bool) -> String {
                     .map(|s| match s {
                         scenario::Scenario::Teleoperation(t) => t.description,
                         scenario::Scenario::EopIdentification(e) => e.description,
+                        scenario::Scenario::Htr2d(h) => h.description,
                     })
                     .unwrap_or_default();
                 json!({

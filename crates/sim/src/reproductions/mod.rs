@@ -5,6 +5,7 @@
 //! acceptance lines of REPRODUCTIONS.md checked against them.
 
 pub mod analysis;
+pub mod htr;
 pub mod mtdpc;
 
 use crate::SimError;
@@ -56,7 +57,7 @@ pub fn all() -> &'static [Reproduction] {
     &REPRODUCTIONS
 }
 
-static REPRODUCTIONS: [Reproduction; 4] = [
+static REPRODUCTIONS: [Reproduction; 5] = [
     Reproduction {
         name: "mtdpc-eop",
         source: "seed 000 sec. VI.A, Remark 6, eq. (31)",
@@ -85,6 +86,13 @@ static REPRODUCTIONS: [Reproduction; 4] = [
         run: mtdpc::sim3,
         accept: mtdpc::accept_sim3,
     },
+    Reproduction {
+        name: "mtdpc-htr",
+        source: "seed 000 sec. VIII, Figs. 13-15 (as a 2-DOF simulation)",
+        scenario: include_str!("../../scenarios/mtdpc-htr.toml"),
+        run: htr::run,
+        accept: htr::accept,
+    },
 ];
 
 /// The reproduction called `name`.
@@ -108,5 +116,6 @@ pub fn run_scenario(s: &Scenario) -> Result<Report, SimError> {
     match s {
         Scenario::Teleoperation(t) => analysis::teleop_report(t),
         Scenario::EopIdentification(_) => mtdpc::eop(s),
+        Scenario::Htr2d(_) => htr::run(s),
     }
 }

@@ -24,6 +24,8 @@ pub enum Scenario {
     Teleoperation(TeleopScenario),
     /// EOP identification by perturbation.
     EopIdentification(EopScenario),
+    /// 2-DOF human-in-the-loop tele-rehabilitation on the rapier robot plants.
+    Htr2d(crate::reproductions::htr::HtrScenario),
 }
 
 impl Scenario {
@@ -32,6 +34,7 @@ impl Scenario {
         match self {
             Scenario::Teleoperation(s) => &s.name,
             Scenario::EopIdentification(s) => &s.name,
+            Scenario::Htr2d(s) => &s.name,
         }
     }
 }
@@ -56,7 +59,7 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
         None => {
             return Err(SimError::scenario(
                 "experiment",
-                "missing; one of \"teleoperation\", \"eop_identification\"",
+                "missing; one of \"teleoperation\", \"eop_identification\", \"htr2d\"",
             ));
         }
     };
@@ -68,10 +71,15 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
         "eop_identification" => Ok(Scenario::EopIdentification(EopScenario::from_raw(
             deserialize::<raw::RawEop>(value)?,
         )?)),
+        "htr2d" => {
+            let h = deserialize::<crate::reproductions::htr::HtrScenario>(value)?;
+            h.validate()?;
+            Ok(Scenario::Htr2d(h))
+        }
         other => Err(SimError::scenario(
             "experiment",
             format!(
-                "unknown experiment `{other}`; one of \"teleoperation\", \"eop_identification\""
+                "unknown experiment `{other}`; one of \"teleoperation\", \"eop_identification\", \"htr2d\""
             ),
         )),
     }
