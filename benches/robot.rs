@@ -1,0 +1,83 @@
+//! Robot models and plants: the 2-DOF robot's M, C, G and regressor (target <= 150 ns), one
+//! rapier step of the 2-DOF robot, and one simulated second of `mtdpc-htr` (both rapier
+//! plants, the patient and therapist models, the delayed channels and the M-TDPC; target
+//! <= 10 ms).
+
+use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
+use nalgebra::{Vector2, Vector3};
+use std::hint::black_box;
+use telerehab_core::robot::RobotModel;
+use telerehab_sim::reproductions::{self, htr};
+use telerehab_sim::robot::{Device, planar2_model};
+use telerehab_sim::scenario::Scenario;
+
+fn models(c: &mut Criterion) {
+    let m = planar2_model().unwrap();
+    let q = Vector2::new(0.3, -0.4);
+    let qd = Vector2::new(0.5, 1.0);
+    let a = Vector2::new(2.0, -1.0);
+    let v = Vector2::new(0.4, 0.9);
+    let mut g = c.benchmark_group("planar2");
+    g.bench_function("m_c_g_and_regressor", |b| {
+        b.iter(|| {
+            let (q, qd) = (black_box(&q), black_box(&qd));
+            let mm = m.mass_matrix(q);
+            let cc = m.coriolis(q, qd);
+            let gg = m.gravity(q);
+            let r = m.regressor(q, qd, black_box(&a), black_box(&v));
+            black_box((mm, cc, gg, r))
+        })
+    });
+    g.bench_function("regressor", |b| {
+        b.iter(|| black_box(m.regressor(black_box(&q), black_box(&qd), &a, &v)))
+    });
+    g.bench_function("cartesian_dynamics", |b| {
+        b.iter(|| {
+            black_box(telerehab_core::robot::cartesian_dynamics(
+                &m,
+                black_box(&q),
+                black_box(&qd),
+            ))
+        })
+    });
+    g.finish();
+}
+
+fn rapier(c: &mut Criterion) {
+    let mut arm = Device::Planar2.plant().unwrap();
+    arm.set_state(&[0.2, 0.3], &[0.5, -0.5]).unwrap();
+    let mut g = c.benchmark_group("rapier");
+    g.bench_function("planar2_step_1khz", |b| {
+        b.iter(|| {
+            arm.step(black_box(&[0.1, -0.05]), black_box(Vector3::new(1.0, 0.5, 0.0)))
+                .unwrap()
+        })
+    });
+    g.finish();
+}
+
+fn htr_second(c: &mut Criterion) {
+    let r = reproductions::find("mtdpc-htr").unwrap();
+    let Scenario::Htr2d(s) = r.load().unwrap() else {
+        panic!("mtdpc-htr is an htr2d scenario");
+    };
+    let steps = (1.0 / s.dt).round() as usize;
+    let mut g = c.benchmark_group("mtdpc_htr");
+    g.sample_size(20);
+    g.bench_function("one_simulated_second", |b| {
+        b.iter_batched(
+            || htr::HtrSim::new(&s).unwrap(),
+            |mut sim| {
+                for _ in 0..steps {
+                    black_box(sim.step().unwrap());
+                }
+                sim
+            },
+            BatchSize::LargeInput,
+        )
+    });
+    g.finish();
+}
+
+criterion_group!(benches, models, rapier, htr_second);
+criterion_main!(benches);
