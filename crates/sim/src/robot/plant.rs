@@ -30,7 +30,8 @@ pub struct PlantOptions {
     pub v_coulomb: f64,
     /// Enforce the URDF position limits (rapier joint limits).
     pub limits: bool,
-    /// Velocity-solver iterations of rapier.
+    /// Solver iterations of rapier (its substeps). rapier's default 4 keeps the unforced
+    /// arm's energy within 0.3 % over 10 s; 2 gives 0.6 %, 1 gives 1.2 % at half the cost.
     pub solver_iterations: usize,
 }
 

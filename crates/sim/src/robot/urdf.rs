@@ -216,7 +216,12 @@ pub fn parse_arm(xml: &str, lock: &[(&str, f64)]) -> Result<ArmDescription, Urdf
         if visited > robot.joints.len() {
             return Err(UrdfError::joint(&j.name, "the joints form a loop"));
         }
-        let child = link_of(&j.child.link).expect("checked above");
+        let child = link_of(&j.child.link).ok_or_else(|| {
+            UrdfError::joint(
+                &j.name,
+                format!("refers to a missing link `{}`", j.child.link),
+            )
+        })?;
         let inertial = &child.inertial;
         let inertia_vals = [
             inertial.inertia.ixx,
