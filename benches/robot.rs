@@ -49,8 +49,11 @@ fn rapier(c: &mut Criterion) {
     let mut g = c.benchmark_group("rapier");
     g.bench_function("planar2_step_1khz", |b| {
         b.iter(|| {
-            arm.step(black_box(&[0.1, -0.05]), black_box(Vector3::new(1.0, 0.5, 0.0)))
-                .unwrap()
+            arm.step(
+                black_box(&[0.1, -0.05]),
+                black_box(Vector3::new(1.0, 0.5, 0.0)),
+            )
+            .unwrap()
         })
     });
     g.finish();

@@ -1,6 +1,8 @@
 //! The extension module `telerehab._telerehab`: thin bindings over the Rust crates.
 //! Errors are raised as the pure-Python exception classes of `telerehab.errors`.
 
+mod robot;
+
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -8,7 +10,7 @@ use telerehab_sim::reproductions::{self, Check};
 use telerehab_sim::{Report, SimError, scenario};
 
 /// Raises `telerehab.errors.<class>(message, key)`.
-fn raise(py: Python<'_>, class: &str, message: String, key: Option<String>) -> PyErr {
+pub(crate) fn raise(py: Python<'_>, class: &str, message: String, key: Option<String>) -> PyErr {
     let built = py
         .import("telerehab.errors")
         .and_then(|m| m.getattr(class))
@@ -104,6 +106,7 @@ fn _telerehab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(reproduce, m)?)?;
     m.add_function(wrap_pyfunction!(run_scenario_text, m)?)?;
     m.add_function(wrap_pyfunction!(reproduction_names, m)?)?;
+    robot::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

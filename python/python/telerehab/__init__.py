@@ -21,10 +21,13 @@ from . import _telerehab
 from .errors import (
     ConfigError,
     ScenarioError,
+    SingularConfigurationError,
     TelerehabError,
     TelerehabIOError,
     UnknownReproductionError,
 )
+
+from . import robot  # noqa: E402  (needs _telerehab loaded)
 
 __version__: str = _telerehab.__version__
 
@@ -32,11 +35,13 @@ __all__ = [
     "ConfigError",
     "Result",
     "ScenarioError",
+    "SingularConfigurationError",
     "TelerehabError",
     "TelerehabIOError",
     "UnknownReproductionError",
     "reproduce",
     "reproductions",
+    "robot",
     "run_scenario",
 ]
 

@@ -32,3 +32,7 @@ class UnknownReproductionError(TelerehabError, KeyError):
 
 class TelerehabIOError(TelerehabError, OSError):
     """A file could not be read or written."""
+
+
+class SingularConfigurationError(TelerehabError, ValueError):
+    """A robot configuration is at or too near a kinematic singularity."""
