@@ -6,22 +6,23 @@
 use nalgebra::{SMatrix, SVector};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use telerehab_core::robot::{KinematicError, RobotModel, cartesian_dynamics, cartesian_regressor};
 use telerehab_sim::robot::{handle1_model, phantom3_model, planar2_model};
 
-use crate::raise;
+use crate::errors::{array_error, raise};
 
 fn vec_of<const N: usize>(name: &str, a: &PyReadonlyArray1<'_, f64>) -> PyResult<SVector<f64, N>> {
+    let py = a.py();
     let s = a
         .as_slice()
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+        .map_err(|e| array_error(py, name, e.to_string()))?;
     if s.len() != N {
-        return Err(PyValueError::new_err(format!(
-            "`{name}` must have {N} entries, got {}",
-            s.len()
-        )));
+        return Err(array_error(
+            py,
+            name,
+            format!("`{name}` must have {N} entries, got {}", s.len()),
+        ));
     }
     Ok(SVector::<f64, N>::from_column_slice(s))
 }
@@ -60,7 +61,7 @@ fn query<'py, R: RobotModel<N, P>, const N: usize, const P: usize>(
     let q = match (what, q) {
         (Query::Parameters, _) => SVector::<f64, N>::zeros(),
         (_, Some(q)) => vec_of::<N>("q", q)?,
-        (_, None) => return Err(PyValueError::new_err("`q` is required")),
+        (_, None) => return Err(array_error(py, "q", "`q` is required".into())),
     };
     Ok(match what {
         Query::Fk => PyArray1::from_slice(py, m.fk(&q).as_slice()).into_any(),

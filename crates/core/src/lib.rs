@@ -13,7 +13,9 @@ pub mod error;
 pub mod fault;
 pub mod math;
 pub mod passivity;
+pub mod reflection;
 pub mod robot;
+pub mod stability;
 pub mod therapy;
 
 pub use error::ConfigError;

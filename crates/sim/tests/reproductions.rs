@@ -41,3 +41,13 @@ fn mtdpc_sim3_acceptance() {
 fn mtdpc_htr_acceptance() {
     assert_accepted("mtdpc-htr");
 }
+
+#[test]
+fn projection_experiment_acceptance() {
+    assert_accepted("projection-experiment");
+}
+
+#[test]
+fn projection_task_inversion_acceptance() {
+    assert_accepted("projection-task-inversion");
+}

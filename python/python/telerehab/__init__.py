@@ -18,8 +18,30 @@ from typing import Any
 import numpy as np
 
 from . import _telerehab
+from .reflection import Reflection, Reflector, filter_hs, reflect
+from .stability import (
+    L1Norm,
+    SmallGain,
+    hinf_norm,
+    is_positive_real,
+    l1_norm,
+    positive_real_reason,
+    small_gain,
+)
+from ._telerehab import (
+    MTDPC,
+    TDPC,
+    VirtualTherapist,
+    WindowedEnergyObserver,
+    eop,
+    predicted_reflection_ratio,
+    sop,
+    strong_passivity,
+)
 from .errors import (
+    ArrayError,
     ConfigError,
+    ModelError,
     ScenarioError,
     SingularConfigurationError,
     TelerehabError,
@@ -32,8 +54,29 @@ from . import robot  # noqa: E402  (needs _telerehab loaded)
 __version__: str = _telerehab.__version__
 
 __all__ = [
+    "MTDPC",
+    "TDPC",
+    "ArrayError",
     "ConfigError",
+    "L1Norm",
+    "Reflection",
+    "Reflector",
+    "SmallGain",
+    "filter_hs",
+    "hinf_norm",
+    "is_positive_real",
+    "l1_norm",
+    "positive_real_reason",
+    "reflect",
+    "small_gain",
+    "ModelError",
     "Result",
+    "VirtualTherapist",
+    "WindowedEnergyObserver",
+    "eop",
+    "predicted_reflection_ratio",
+    "sop",
+    "strong_passivity",
     "ScenarioError",
     "SingularConfigurationError",
     "TelerehabError",
@@ -69,8 +112,8 @@ class Result:
         """True when every acceptance line holds (reproductions only)."""
         return bool(self.acceptance) and all(c["passed"] for c in self.acceptance)
 
-    def to_dataframe(self, run: str):  # pragma: no cover - optional dependency
-        """One run's traces as a pandas DataFrame (needs pandas)."""
+    def to_dataframe(self, run: str) -> Any:
+        """One run's traces as a pandas DataFrame (needs the optional pandas)."""
         try:
             import pandas as pd
         except ImportError as e:

@@ -1,9 +1,40 @@
-from typing import Any
+"""Type stubs of the extension module telerehab._telerehab (hand-written, checked by stubtest)."""
+
+from typing import Any, final
 
 import numpy as np
 import numpy.typing as npt
 
 __version__: str
+__all__ = [
+    "__version__",
+    "robot_fk",
+    "robot_jacobian",
+    "robot_mass_matrix",
+    "robot_cartesian_mass",
+    "robot_parameters",
+    "robot_regressor",
+    "reproduce",
+    "run_scenario_text",
+    "reproduction_names",
+    "MTDPC",
+    "TDPC",
+    "WindowedEnergyObserver",
+    "eop",
+    "sop",
+    "strong_passivity",
+    "predicted_reflection_ratio",
+    "VirtualTherapist",
+    "reflect_array",
+    "filter_hs",
+    "l1_norm_dict",
+    "small_gain_dict",
+    "positive_real_reason",
+    "hinf_norm_grid",
+]
+
+_Array = npt.NDArray[np.float64]
+_Sample = float | list[float] | npt.NDArray[np.float64]
 
 def reproduce(name: str) -> dict[str, Any]: ...
 def run_scenario_text(text: str) -> dict[str, Any]: ...
@@ -22,3 +53,105 @@ def robot_regressor(
     cartesian: bool = False,
     q3: float = 0.0,
 ) -> np.ndarray: ...
+
+@final
+class MTDPC:
+    """Modulated time-domain passivity control (seed 000, eqs. 28-40)."""
+
+    def __new__(
+        cls,
+        *,
+        dt: float,
+        xi_p: float,
+        xi_r: float,
+        gamma_w: float,
+        dof: int = 1,
+        max_force: float | None = None,
+        max_damping: float | None = None,
+    ) -> MTDPC: ...
+    def step(self, v_p: _Sample, f_th_hat: _Sample) -> Any: ...
+    def run(self, v_p: _Array, f_th_hat: _Array) -> tuple[_Array, dict[str, Any]]: ...
+    def reset(self) -> None: ...
+    @property
+    def telemetry(self) -> dict[str, float]: ...
+    @property
+    def dof(self) -> int: ...
+    @property
+    def dt(self) -> float: ...
+    @property
+    def xi_p(self) -> float: ...
+    @property
+    def xi_r(self) -> float: ...
+    @property
+    def gamma_w(self) -> float: ...
+
+@final
+class TDPC:
+    """One-port time-domain passivity control (no limb credit)."""
+
+    def __new__(
+        cls,
+        *,
+        dt: float,
+        gamma_w: float = 1.0,
+        dof: int = 1,
+        max_force: float | None = None,
+        max_damping: float | None = None,
+    ) -> TDPC: ...
+    def step(self, v_p: _Sample, f_th_hat: _Sample) -> Any: ...
+    def run(self, v_p: _Array, f_th_hat: _Array) -> tuple[_Array, dict[str, Any]]: ...
+    def reset(self) -> None: ...
+    @property
+    def telemetry(self) -> dict[str, float]: ...
+    @property
+    def dof(self) -> int: ...
+    @property
+    def dt(self) -> float: ...
+    @property
+    def gamma_w(self) -> float: ...
+
+@final
+class WindowedEnergyObserver:
+    """The windowed energy observer of eq. (40)."""
+
+    def __new__(cls, *, gamma_w: float, dt: float) -> WindowedEnergyObserver: ...
+    def observe(self, power: float) -> float: ...
+    def record_dissipation(self, power: float) -> None: ...
+    def reset(self) -> None: ...
+    @property
+    def observed(self) -> float: ...
+
+@final
+class VirtualTherapist:
+    """A programmed virtual therapist (seed 000, eqs. 6-8)."""
+
+    def __new__(cls, *, dt: float, mode: str, gain: float, dof: int = 1) -> VirtualTherapist: ...
+    def set_mode(self, mode: str, gain: float) -> None: ...
+    def step(self, v_th: _Sample, x_goal: _Sample | None = None) -> Any: ...
+    def run(self, v_th: _Array, x_goal: _Array | None = None) -> _Array: ...
+    def reset(self) -> None: ...
+    @property
+    def mode(self) -> str: ...
+    @property
+    def gain(self) -> float: ...
+    @property
+    def dof(self) -> int: ...
+
+def eop(f_react: _Array, v: _Array, dt: float = 0.001) -> float | None: ...
+def sop(f_p: _Array, v: _Array, dt: float = 0.001) -> float | None: ...
+def strong_passivity(xi_p: float, delta_th: float, xi_r: float) -> dict[str, Any]: ...
+def predicted_reflection_ratio(xi_p: float, xi_r: float, delta_th: float) -> float: ...
+def reflect_array(
+    therapy_name: str, f_th_hat: np.ndarray, f_v: np.ndarray, epsilon: float = 1e-6,
+    beta: float = 0.0,
+) -> dict[str, np.ndarray]: ...
+def filter_hs(num: list[float], den: list[float], dt: float, v_p: np.ndarray) -> np.ndarray: ...
+def l1_norm_dict(num: list[float], den: list[float]) -> dict[str, Any]: ...
+def small_gain_dict(
+    hs_num: list[float], hs_den: list[float], zp_num: list[float], zp_den: list[float]
+) -> dict[str, Any]: ...
+def positive_real_reason(num: list[float], den: list[float]) -> str | None: ...
+def hinf_norm_grid(
+    num: list[float], den: list[float], w_min: float = 1e-4, w_max: float = 1e5,
+    points: int = 2000,
+) -> tuple[float, float]: ...

@@ -34,5 +34,13 @@ class TelerehabIOError(TelerehabError, OSError):
     """A file could not be read or written."""
 
 
-class SingularConfigurationError(TelerehabError, ValueError):
+class ArrayError(TelerehabError, ValueError):
+    """An array argument has the wrong dtype or shape (``key`` names the argument)."""
+
+
+class ModelError(TelerehabError, ValueError):
+    """A robot or plant model was refused (e.g. a malformed URDF, a singular pose)."""
+
+
+class SingularConfigurationError(ModelError):
     """A robot configuration is at or too near a kinematic singularity."""

@@ -31,6 +31,7 @@ pub fn list(json_out: bool) -> String {
                         scenario::Scenario::Teleoperation(t) => t.description,
                         scenario::Scenario::EopIdentification(e) => e.description,
                         scenario::Scenario::Htr2d(h) => h.description,
+                        scenario::Scenario::Projection(p) => p.description,
                     })
                     .unwrap_or_default();
                 json!({

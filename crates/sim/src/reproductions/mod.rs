@@ -7,6 +7,7 @@
 pub mod analysis;
 pub mod htr;
 pub mod mtdpc;
+pub mod projection;
 
 use crate::SimError;
 use crate::report::Report;
@@ -57,7 +58,7 @@ pub fn all() -> &'static [Reproduction] {
     &REPRODUCTIONS
 }
 
-static REPRODUCTIONS: [Reproduction; 5] = [
+static REPRODUCTIONS: [Reproduction; 7] = [
     Reproduction {
         name: "mtdpc-eop",
         source: "seed 000 sec. VI.A, Remark 6, eq. (31)",
@@ -93,6 +94,20 @@ static REPRODUCTIONS: [Reproduction; 5] = [
         run: htr::run,
         accept: htr::accept,
     },
+    Reproduction {
+        name: "projection-experiment",
+        source: "seed 002 sec. VI, Fig. 1-2",
+        scenario: include_str!("../../scenarios/projection-experiment.toml"),
+        run: projection::experiment,
+        accept: projection::accept_experiment,
+    },
+    Reproduction {
+        name: "projection-task-inversion",
+        source: "seed 002 sec. VI, Fig. 3-5",
+        scenario: include_str!("../../scenarios/projection-task-inversion.toml"),
+        run: projection::task_inversion,
+        accept: projection::accept_task_inversion,
+    },
 ];
 
 /// The reproduction called `name`.
@@ -117,5 +132,6 @@ pub fn run_scenario(s: &Scenario) -> Result<Report, SimError> {
         Scenario::Teleoperation(t) => analysis::teleop_report(t),
         Scenario::EopIdentification(_) => mtdpc::eop(s),
         Scenario::Htr2d(_) => htr::run(s),
+        Scenario::Projection(p) => projection::projection_report(p),
     }
 }

@@ -4,15 +4,21 @@
 //! The top-level key `experiment` selects the schema:
 //! - `"teleoperation"`: the two-site delayed interconnection of seed 000 ([`TeleopScenario`]);
 //! - `"eop_identification"`: a robot perturbs relaxed limbs to identify their EOP
-//!   ([`EopScenario`]).
+//!   ([`EopScenario`]);
+//! - `"projection"`: projection-based force reflection of seed 002 ([`ProjectionScenario`]);
+//! - `"htr2d"`: the 2-DOF HTR session on the rapier robot plants (`mtdpc-htr`).
 //!
 //! See `crates/sim/scenarios/*.toml` for commented examples of both.
 
 mod eop;
+mod projection;
 mod raw;
 mod teleop;
 
 pub use eop::{EopScenario, LimbSpec, Perturbation};
+pub use projection::{
+    NamedNetwork, ProjectionAnalysis, ProjectionRun, ProjectionScenario, ReflectionLaw,
+};
 pub use teleop::{Analysis, ControllerSpec, GoalSpec, PhaseSpec, RunSpec, TeleopScenario};
 
 use crate::SimError;
@@ -26,6 +32,8 @@ pub enum Scenario {
     EopIdentification(EopScenario),
     /// 2-DOF human-in-the-loop tele-rehabilitation on the rapier robot plants.
     Htr2d(crate::reproductions::htr::HtrScenario),
+    /// Projection-based force reflection (seed 002); boxed, it is the largest variant.
+    Projection(Box<ProjectionScenario>),
 }
 
 impl Scenario {
@@ -35,6 +43,7 @@ impl Scenario {
             Scenario::Teleoperation(s) => &s.name,
             Scenario::EopIdentification(s) => &s.name,
             Scenario::Htr2d(s) => &s.name,
+            Scenario::Projection(s) => &s.name,
         }
     }
 }
@@ -59,7 +68,7 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
         None => {
             return Err(SimError::scenario(
                 "experiment",
-                "missing; one of \"teleoperation\", \"eop_identification\", \"htr2d\"",
+                "missing; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\"",
             ));
         }
     };
@@ -76,10 +85,13 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
             h.validate()?;
             Ok(Scenario::Htr2d(h))
         }
+        "projection" => Ok(Scenario::Projection(Box::new(
+            ProjectionScenario::from_raw(deserialize::<projection::RawProjection>(value)?)?,
+        ))),
         other => Err(SimError::scenario(
             "experiment",
             format!(
-                "unknown experiment `{other}`; one of \"teleoperation\", \"eop_identification\", \"htr2d\""
+                "unknown experiment `{other}`; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\""
             ),
         )),
     }
