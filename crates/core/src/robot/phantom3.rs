@@ -3,7 +3,7 @@
 //!
 //! Kinematics (z up, gravity -z): joint 1 yaw about z; joints 2 and 3 pitch, positive
 //! raising. At `q = 0` the upper arm (l1) is horizontal along +x and the forearm (l2) points
-//! down, the Phantom's home posture (Cavusoglu et al. 2002, seed 003 ref. [56], with its
+//! down, the Phantom's home posture (Cavusoglu et al. 2002, seed 003 ref. \[56\], with its
 //! absolute forearm angle `theta3 = q2 + q3`). With `r = l1 c2 + l2 s23` (horizontal reach):
 //! `x = r c1`, `y = r s1`, `z = l1 s2 - l2 c23`; `det J = r l1 l2 cos q3`, singular when the
 //! tip is on the yaw axis (`r = 0`) or the forearm is aligned with the upper arm.
