@@ -111,6 +111,16 @@ impl Planar2 {
     pub fn params(&self) -> &Planar2Params {
         &self.p
     }
+
+    /// Jacobian in the device's absolute angles `(theta_1m, theta_2m)` of a parallelogram
+    /// drive, seed 004 eq. (57), with `theta_2m = q1 + q2` (eq. 51); equals
+    /// `J(q) [[1, 0], [-1, 1]]` (the inverse of eq. 54's change of angles).
+    pub fn absolute_jacobian(&self, theta: &Vector2<f64>) -> Matrix2<f64> {
+        let [l1, l2] = self.p.length;
+        let (s1, c1) = libm::sincos(theta[0]);
+        let (s2, c2) = libm::sincos(theta[1]);
+        Matrix2::new(-l1 * c1, -l2 * s2, -l1 * s1, l2 * c2)
+    }
 }
 
 impl RobotModel<2, 10> for Planar2 {
@@ -307,6 +317,17 @@ mod tests {
             0.254 * libm::cos(t1) + 0.2667 * libm::sin(t2) - 0.254,
         );
         assert!((ps - pm).norm() < 1e-15);
+    }
+
+    #[test]
+    fn absolute_angle_jacobian_of_eq_57_is_the_relative_one_reparameterised() {
+        let r = robot();
+        let q = Vector2::new(0.3, -0.6);
+        let theta = Vector2::new(q[0], q[0] + q[1]); // eq. (51)
+        let jm = r.absolute_jacobian(&theta);
+        // d theta / d q = [[1, 0], [1, 1]]: J_s = J_m [[1, 0], [1, 1]] (eqs. 57, 58).
+        let js = jm * Matrix2::new(1.0, 0.0, 1.0, 1.0);
+        assert!((js - r.jacobian(&q)).amax() < 1e-15);
     }
 
     #[test]
