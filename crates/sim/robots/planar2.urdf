@@ -46,6 +46,11 @@
       <mass value="1.5"/>
       <inertia ixx="0.00806" ixy="0" ixz="0" iyy="0.0002" iyz="0" izz="0.00806"/>
     </inertial>
+    <!-- A 4 cm thick bar along the link (used only when the plant's collisions are on). -->
+    <collision>
+      <origin xyz="0 0.127 0" rpy="-1.5707963267948966 0 0"/>
+      <geometry><cylinder radius="0.02" length="0.254"/></geometry>
+    </collision>
   </link>
 
   <joint name="joint2" type="revolute">
@@ -63,6 +68,10 @@
       <mass value="1.2"/>
       <inertia ixx="0.0002" ixy="0" ixz="0" iyy="0.0052" iyz="0" izz="0.0052"/>
     </inertial>
+    <collision>
+      <origin xyz="0.13335 0 0" rpy="0 1.5707963267948966 0"/>
+      <geometry><cylinder radius="0.02" length="0.2667"/></geometry>
+    </collision>
   </link>
 
   <!-- The handle with the F/T sensor: the end-effector frame at the tip of link 2. -->
@@ -71,5 +80,10 @@
     <child link="handle"/>
     <origin xyz="0.2667 0 0" rpy="0 0 0"/>
   </joint>
-  <link name="handle"/>
+  <link name="handle">
+    <!-- The handle knob: a 3 cm sphere. -->
+    <collision>
+      <geometry><sphere radius="0.03"/></geometry>
+    </collision>
+  </link>
 </robot>

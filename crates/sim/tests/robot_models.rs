@@ -406,3 +406,72 @@ fn every_shipped_device_loads_and_steps() {
         assert!(arm.q().iter().all(|v| v.is_finite()), "{}", d.name());
     }
 }
+
+#[test]
+fn collisions_are_off_unless_asked_and_an_obstacle_stops_the_handle() {
+    // The handle pushed along +x by 5 N toward a wall whose face is 3 cm beyond the
+    // handle's surface (sphere radius 3 cm).
+    let run = |collisions: bool| {
+        let opts = PlantOptions {
+            collisions,
+            ..Device::Planar2.plant_options()
+        };
+        let mut arm = plant(Device::Planar2, &[], opts);
+        arm.set_state(&[0.0, 0.0], &[0.0, 0.0]).unwrap();
+        let x0 = arm.x();
+        let wall_face = x0.x + 0.03 + 0.03;
+        if collisions {
+            arm.add_obstacle_box([0.05, 0.2, 0.2], [wall_face + 0.05, x0.y, 0.0])
+                .unwrap();
+        } else {
+            assert!(
+                arm.add_obstacle_box([0.05, 0.2, 0.2], [1.0, 0.0, 0.0])
+                    .is_err()
+            );
+        }
+        for _ in 0..1500 {
+            arm.step(&[0.0, 0.0], Vector3::new(5.0, 0.0, 0.0)).unwrap();
+        }
+        (arm.x().x - x0.x, wall_face - x0.x)
+    };
+    let (free, _) = run(false);
+    let (blocked, gap) = run(true);
+    assert!(free > 0.08, "without collisions the handle moves {free} m");
+    let sphere = 0.03;
+    assert!(
+        blocked < gap - sphere + 0.005,
+        "with the wall at {gap} m the handle centre moved {blocked} m"
+    );
+    assert!(
+        blocked > 0.5 * (gap - sphere),
+        "it does reach the wall: {blocked} m"
+    );
+}
+
+#[test]
+fn colliders_add_no_mass_and_meshes_are_refused_by_link() {
+    let opts = PlantOptions {
+        collisions: true,
+        ..Device::Planar2.plant_options()
+    };
+    let mut arm = plant(Device::Planar2, &[], opts);
+    let e = check_mass_matrix(&mut arm, &planar2_model().unwrap(), &[0.3, -0.2]);
+    assert!(e < 1e-9, "colliders changed the mass matrix by {e:e}");
+
+    let with_mesh = GOOD.replace(
+        "</inertial></link>",
+        "</inertial><collision><geometry><mesh filename=\"l1.stl\"/></geometry></collision></link>",
+    );
+    let desc = parse_arm(&with_mesh, &[]).unwrap();
+    assert!(MultibodyArm::new(&desc, PlantOptions::default()).is_ok());
+    let err = MultibodyArm::new(
+        &desc,
+        PlantOptions {
+            collisions: true,
+            ..PlantOptions::default()
+        },
+    )
+    .err()
+    .expect("mesh refused");
+    assert!(err.to_string().contains("`l1`"), "{err}");
+}

@@ -30,6 +30,9 @@ pub struct PlantOptions {
     pub v_coulomb: f64,
     /// Enforce the URDF position limits (rapier joint limits).
     pub limits: bool,
+    /// Create colliders from the URDF `<collision>` shapes (off by default: the arms then
+    /// pass through everything, obstacles included).
+    pub collisions: bool,
     /// Solver iterations of rapier (its substeps). rapier's default 4 keeps the unforced
     /// arm's energy within 0.3 % over 10 s; 2 gives 0.6 %, 1 gives 1.2 % at half the cost.
     pub solver_iterations: usize,
@@ -44,6 +47,7 @@ impl Default for PlantOptions {
             friction: true,
             v_coulomb: 0.01,
             limits: true,
+            collisions: false,
             solver_iterations: 4,
         }
     }
@@ -87,6 +91,33 @@ pub struct StepFlags {
     pub saturated: bool,
     /// An input was NaN or infinite: zero torque and zero force were applied instead.
     pub non_finite_input: bool,
+}
+
+/// A rapier collider for a URDF shape (URDF cylinders and capsules lie along z, rapier's
+/// cylinders along y and its `capsule_z` along z).
+fn collider_of(
+    shape: &super::urdf::CollisionShape,
+    link: &str,
+    pose: Pose,
+) -> Result<ColliderBuilder, PlantError> {
+    use super::urdf::CollisionShape as S;
+    let y_to_z = Pose::from_rotation(Rotation::from_rotation_x(std::f64::consts::FRAC_PI_2));
+    Ok(match shape {
+        S::Box(s) => ColliderBuilder::cuboid(s[0] / 2.0, s[1] / 2.0, s[2] / 2.0).position(pose),
+        S::Sphere(r) => ColliderBuilder::ball(*r).position(pose),
+        S::Capsule { radius, length } => {
+            ColliderBuilder::capsule_z(length / 2.0, *radius).position(pose)
+        }
+        S::Cylinder { radius, length } => {
+            ColliderBuilder::cylinder(length / 2.0, *radius).position(pose * y_to_z)
+        }
+        S::Mesh(file) => {
+            return Err(PlantError::Option(
+                "collisions",
+                format!("link `{link}`: mesh collision geometry `{file}` is not supported"),
+            ));
+        }
+    })
 }
 
 struct Link {
@@ -234,6 +265,15 @@ impl MultibodyArm {
                 com: j.com,
                 inertia: j.inertia,
             });
+            if options.collisions {
+                for (pose_in_link, shape) in &j.collisions {
+                    let collider = collider_of(shape, &j.link, to_pose(pose_in_link))?.density(0.0);
+                    let PhysicsWorld {
+                        bodies, colliders, ..
+                    } = &mut world;
+                    colliders.insert_with_parent(collider, body, bodies);
+                }
+            }
             parent = body;
             parent_pose = pose;
         }
@@ -290,6 +330,41 @@ impl MultibodyArm {
             .get(self.joint0)
             .map(|(mb, _)| mb)
             .expect("the arm's multibody exists while the arm does")
+    }
+
+    /// Adds a fixed box obstacle (half extents and centre in m, world frame). Needs
+    /// `collisions` on: without it nothing would touch the obstacle.
+    pub fn add_obstacle_box(
+        &mut self,
+        half_extents: [f64; 3],
+        centre: [f64; 3],
+    ) -> Result<(), PlantError> {
+        if !self.options.collisions {
+            return Err(PlantError::Option(
+                "collisions",
+                "an obstacle needs collisions on".into(),
+            ));
+        }
+        if half_extents.iter().chain(&centre).any(|v| !v.is_finite())
+            || half_extents.iter().any(|h| *h <= 0.0)
+        {
+            return Err(PlantError::Option(
+                "obstacle",
+                "finite centre and positive half extents".into(),
+            ));
+        }
+        let body = self.world.insert_body(
+            RigidBodyBuilder::fixed().translation(Vector::new(centre[0], centre[1], centre[2])),
+        );
+        let PhysicsWorld {
+            bodies, colliders, ..
+        } = &mut self.world;
+        colliders.insert_with_parent(
+            ColliderBuilder::cuboid(half_extents[0], half_extents[1], half_extents[2]),
+            body,
+            bodies,
+        );
+        Ok(())
     }
 
     /// Number of joints.

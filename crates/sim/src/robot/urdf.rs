@@ -73,6 +73,72 @@ impl fmt::Display for UrdfError {
 
 impl std::error::Error for UrdfError {}
 
+/// A collision shape of a link, in URDF's conventions (cylinder and capsule along the z
+/// axis of their origin frame).
+#[derive(Debug, Clone, PartialEq)]
+pub enum CollisionShape {
+    /// Box with full side lengths (m).
+    Box([f64; 3]),
+    /// Cylinder of radius and length (m).
+    Cylinder {
+        /// Radius (m).
+        radius: f64,
+        /// Length (m).
+        length: f64,
+    },
+    /// Capsule of radius and cylinder length (m).
+    Capsule {
+        /// Radius (m).
+        radius: f64,
+        /// Length of the cylindrical part (m).
+        length: f64,
+    },
+    /// Sphere of radius (m).
+    Sphere(f64),
+    /// A mesh (its file name): loaded but not supported by the plant.
+    Mesh(String),
+}
+
+fn collision_shapes(
+    link: &urdf_rs::Link,
+    pose_in_link: &Isometry3<f64>,
+) -> Result<Vec<(Isometry3<f64>, CollisionShape)>, UrdfError> {
+    let mut out = Vec::new();
+    for c in &link.collision {
+        if !finite(&c.origin.xyz.0) || !finite(&c.origin.rpy.0) {
+            return Err(UrdfError::link(&link.name, "non-finite <collision> origin"));
+        }
+        let shape = match &c.geometry {
+            urdf_rs::Geometry::Box { size } => CollisionShape::Box(size.0),
+            urdf_rs::Geometry::Cylinder { radius, length } => CollisionShape::Cylinder {
+                radius: *radius,
+                length: *length,
+            },
+            urdf_rs::Geometry::Capsule { radius, length } => CollisionShape::Capsule {
+                radius: *radius,
+                length: *length,
+            },
+            urdf_rs::Geometry::Sphere { radius } => CollisionShape::Sphere(*radius),
+            urdf_rs::Geometry::Mesh { filename, .. } => CollisionShape::Mesh(filename.clone()),
+        };
+        let dims: Vec<f64> = match &shape {
+            CollisionShape::Box(s) => s.to_vec(),
+            CollisionShape::Cylinder { radius, length }
+            | CollisionShape::Capsule { radius, length } => vec![*radius, *length],
+            CollisionShape::Sphere(r) => vec![*r],
+            CollisionShape::Mesh(_) => vec![],
+        };
+        if dims.iter().any(|d| !(d.is_finite() && *d >= 0.0)) {
+            return Err(UrdfError::link(
+                &link.name,
+                "<collision> sizes must be finite and >= 0",
+            ));
+        }
+        out.push((pose_in_link * pose(&c.origin), shape));
+    }
+    Ok(out)
+}
+
 /// One actuated (revolute) joint of the chain and the link it moves.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ArmJoint {
@@ -99,6 +165,8 @@ pub struct ArmJoint {
     pub com: Vector3<f64>,
     /// Inertia tensor about the COM in the link frame (kg m^2).
     pub inertia: Matrix3<f64>,
+    /// Collision shapes in the link frame (including links fixed to it).
+    pub collisions: Vec<(Isometry3<f64>, CollisionShape)>,
 }
 
 /// A checked serial arm.
@@ -307,6 +375,7 @@ pub fn parse_arm(xml: &str, lock: &[(&str, f64)]) -> Result<ArmDescription, Urdf
                     mass: inertial.mass.value,
                     com: ipose.translation.vector,
                     inertia: r.matrix() * i_local * r.matrix().transpose(),
+                    collisions: collision_shapes(child, &Isometry3::identity())?,
                 });
                 offset = Isometry3::identity();
             }
@@ -320,10 +389,18 @@ pub fn parse_arm(xml: &str, lock: &[(&str, f64)]) -> Result<ArmDescription, Urdf
                 };
                 let child_pose = joint_pose * Isometry3::from_parts(Translation3::identity(), rot);
                 merge_into_last(&mut joints, &j.name, child, &(offset * child_pose))?;
+                if let Some(last) = joints.last_mut() {
+                    last.collisions
+                        .extend(collision_shapes(child, &(offset * child_pose))?);
+                }
                 offset *= child_pose;
             }
             (urdf_rs::JointType::Fixed, None) => {
                 merge_into_last(&mut joints, &j.name, child, &(offset * joint_pose))?;
+                if let Some(last) = joints.last_mut() {
+                    last.collisions
+                        .extend(collision_shapes(child, &(offset * joint_pose))?);
+                }
                 offset *= joint_pose;
             }
             (other, _) => {
