@@ -1,45 +1,14 @@
 //! A counting global allocator proves that the robot models of `telerehab_core::robot`
 //! (kinematics, dynamics, Cartesian transforms, regressors) allocate nothing.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
+mod common;
 
+use common::bytes_allocated_by;
 use nalgebra::{Vector1, Vector2, Vector3};
 use telerehab_core::robot::{
     Handle1, Handle1Params, Phantom3, Phantom3Params, Planar2, Planar2Params, RobotModel,
     cartesian_dynamics, cartesian_regressor,
 };
-
-struct Counting;
-
-static BYTES: AtomicUsize = AtomicUsize::new(0);
-thread_local! {
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ARMED.with(|a| a.get()) {
-            BYTES.fetch_add(layout.size(), Ordering::SeqCst);
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn bytes_allocated_by(f: impl FnOnce()) -> usize {
-    let before = BYTES.load(Ordering::SeqCst);
-    ARMED.with(|a| a.set(true));
-    f();
-    ARMED.with(|a| a.set(false));
-    BYTES.load(Ordering::SeqCst) - before
-}
 
 #[test]
 fn the_counter_sees_an_allocation() {
