@@ -8,6 +8,7 @@ mod arrays;
 mod errors;
 mod passivity;
 mod reflection;
+mod robot;
 mod sim;
 mod stability;
 mod therapy;
@@ -21,5 +22,6 @@ fn _telerehab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     therapy::register(m)?;
     reflection::register(m)?;
     stability::register(m)?;
+    robot::register(m)?;
     Ok(())
 }

@@ -8,6 +8,12 @@ import numpy.typing as npt
 __version__: str
 __all__ = [
     "__version__",
+    "robot_fk",
+    "robot_jacobian",
+    "robot_mass_matrix",
+    "robot_cartesian_mass",
+    "robot_parameters",
+    "robot_regressor",
     "reproduce",
     "run_scenario_text",
     "reproduction_names",
@@ -33,6 +39,20 @@ _Sample = float | list[float] | npt.NDArray[np.float64]
 def reproduce(name: str) -> dict[str, Any]: ...
 def run_scenario_text(text: str) -> dict[str, Any]: ...
 def reproduction_names() -> list[str]: ...
+def robot_fk(device: str, q: npt.ArrayLike, q3: float = 0.0) -> np.ndarray: ...
+def robot_jacobian(device: str, q: npt.ArrayLike, q3: float = 0.0) -> np.ndarray: ...
+def robot_mass_matrix(device: str, q: npt.ArrayLike, q3: float = 0.0) -> np.ndarray: ...
+def robot_cartesian_mass(device: str, q: npt.ArrayLike, q3: float = 0.0) -> np.ndarray: ...
+def robot_parameters(device: str, q3: float = 0.0) -> np.ndarray: ...
+def robot_regressor(
+    device: str,
+    q: npt.ArrayLike,
+    qd: npt.ArrayLike,
+    xi1: npt.ArrayLike,
+    xi2: npt.ArrayLike,
+    cartesian: bool = False,
+    q3: float = 0.0,
+) -> np.ndarray: ...
 
 @final
 class MTDPC:

@@ -40,3 +40,7 @@ class ArrayError(TelerehabError, ValueError):
 
 class ModelError(TelerehabError, ValueError):
     """A robot or plant model was refused (e.g. a malformed URDF, a singular pose)."""
+
+
+class SingularConfigurationError(ModelError):
+    """A robot configuration is at or too near a kinematic singularity."""

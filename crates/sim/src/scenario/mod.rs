@@ -5,7 +5,8 @@
 //! - `"teleoperation"`: the two-site delayed interconnection of seed 000 ([`TeleopScenario`]);
 //! - `"eop_identification"`: a robot perturbs relaxed limbs to identify their EOP
 //!   ([`EopScenario`]);
-//! - `"projection"`: projection-based force reflection of seed 002 ([`ProjectionScenario`]).
+//! - `"projection"`: projection-based force reflection of seed 002 ([`ProjectionScenario`]);
+//! - `"htr2d"`: the 2-DOF HTR session on the rapier robot plants (`mtdpc-htr`).
 //!
 //! See `crates/sim/scenarios/*.toml` for commented examples of both.
 
@@ -29,6 +30,8 @@ pub enum Scenario {
     Teleoperation(TeleopScenario),
     /// EOP identification by perturbation.
     EopIdentification(EopScenario),
+    /// 2-DOF human-in-the-loop tele-rehabilitation on the rapier robot plants.
+    Htr2d(crate::reproductions::htr::HtrScenario),
     /// Projection-based force reflection (seed 002); boxed, it is the largest variant.
     Projection(Box<ProjectionScenario>),
 }
@@ -39,6 +42,7 @@ impl Scenario {
         match self {
             Scenario::Teleoperation(s) => &s.name,
             Scenario::EopIdentification(s) => &s.name,
+            Scenario::Htr2d(s) => &s.name,
             Scenario::Projection(s) => &s.name,
         }
     }
@@ -64,7 +68,7 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
         None => {
             return Err(SimError::scenario(
                 "experiment",
-                "missing; one of \"teleoperation\", \"eop_identification\", \"projection\"",
+                "missing; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\"",
             ));
         }
     };
@@ -76,13 +80,18 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
         "eop_identification" => Ok(Scenario::EopIdentification(EopScenario::from_raw(
             deserialize::<raw::RawEop>(value)?,
         )?)),
+        "htr2d" => {
+            let h = deserialize::<crate::reproductions::htr::HtrScenario>(value)?;
+            h.validate()?;
+            Ok(Scenario::Htr2d(h))
+        }
         "projection" => Ok(Scenario::Projection(Box::new(
             ProjectionScenario::from_raw(deserialize::<projection::RawProjection>(value)?)?,
         ))),
         other => Err(SimError::scenario(
             "experiment",
             format!(
-                "unknown experiment `{other}`; one of \"teleoperation\", \"eop_identification\", \"projection\""
+                "unknown experiment `{other}`; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\""
             ),
         )),
     }
