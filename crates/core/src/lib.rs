@@ -14,6 +14,7 @@ pub mod fault;
 pub mod math;
 pub mod passivity;
 pub mod reflection;
+pub mod robot;
 pub mod stability;
 pub mod therapy;
 

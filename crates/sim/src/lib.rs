@@ -12,12 +12,14 @@
 
 pub mod error;
 pub mod human;
+pub mod human2d;
 pub mod metrics;
 pub mod network;
 pub mod plant;
 pub mod report;
 pub mod reproductions;
 pub mod rng;
+pub mod robot;
 pub mod runner;
 pub mod scenario;
 pub mod trace;

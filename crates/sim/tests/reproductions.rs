@@ -38,6 +38,11 @@ fn mtdpc_sim3_acceptance() {
 }
 
 #[test]
+fn mtdpc_htr_acceptance() {
+    assert_accepted("mtdpc-htr");
+}
+
+#[test]
 fn projection_experiment_acceptance() {
     assert_accepted("projection-experiment");
 }

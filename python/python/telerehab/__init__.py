@@ -43,10 +43,13 @@ from .errors import (
     ConfigError,
     ModelError,
     ScenarioError,
+    SingularConfigurationError,
     TelerehabError,
     TelerehabIOError,
     UnknownReproductionError,
 )
+
+from . import robot  # noqa: E402  (needs _telerehab loaded)
 
 __version__: str = _telerehab.__version__
 
@@ -75,11 +78,13 @@ __all__ = [
     "sop",
     "strong_passivity",
     "ScenarioError",
+    "SingularConfigurationError",
     "TelerehabError",
     "TelerehabIOError",
     "UnknownReproductionError",
     "reproduce",
     "reproductions",
+    "robot",
     "run_scenario",
 ]
 
