@@ -21,7 +21,8 @@ use crate::wire::{
 /// Run a simulated device.
 #[derive(Debug, Clone, Args)]
 pub struct DeviceArgs {
-    /// Simulated robot: `lti1` (1-DOF master 1/(2s+2) held by a limb 1/(s+8)).
+    /// Simulated robot: `lti1` (1-DOF master 1/(2s+2) held by a limb 1/(s+8)), or a rapier
+    /// robot `planar2`, `phantom3`, `handle1`.
     #[arg(long, default_value = "lti1")]
     pub sim: String,
     /// Session name.

@@ -121,12 +121,88 @@ impl SimPlant for LtiPlant {
     }
 }
 
-/// Builds a simulated plant by name (`lti1`; the rapier robots plug in here).
+/// A rapier multibody arm of telerehab-sim (`planar2`, `phantom3`, `handle1`) held by a
+/// simple simulated hand: the voluntary force [`voluntary_force`] along the robot's drive
+/// axis (y for the revolute `handle1`, whose lever points along x; x otherwise) plus a limb
+/// damping of 8 N*s/m on the handle velocity, applied at the end effector. The device's
+/// command is a Cartesian force at the handle, applied there too (equivalent to the joint
+/// torques `J^T f`).
+pub struct RapierPlant {
+    arm: telerehab_sim::robot::MultibodyArm,
+    dof: usize,
+    axis: usize,
+    f_h: [f64; 3],
+}
+
+impl RapierPlant {
+    /// Limb damping of the simulated hand (N*s/m).
+    pub const LIMB_DAMPING: f64 = 8.0;
+
+    /// The shipped device `name`.
+    pub fn new(name: &str) -> Result<Self, String> {
+        let dev = telerehab_sim::robot::Device::from_name(name)
+            .ok_or_else(|| format!("unknown rapier robot `{name}`"))?;
+        let arm = dev.plant().map_err(|e| format!("robot `{name}`: {e}"))?;
+        let dof = arm.ndofs();
+        if dof > MAX_DOF {
+            return Err(format!(
+                "robot `{name}` has {dof} joints, more than {MAX_DOF}"
+            ));
+        }
+        let axis = if name == "handle1" { 1 } else { 0 };
+        Ok(Self {
+            arm,
+            dof,
+            axis,
+            f_h: [0.0; 3],
+        })
+    }
+}
+
+impl SimPlant for RapierPlant {
+    fn dof(&self) -> usize {
+        self.dof
+    }
+
+    fn step(&mut self, t: f64, _dt: f64, f_act: &[f64; MAX_DOF]) {
+        let xd = self.arm.xd();
+        let mut f_h = [
+            -Self::LIMB_DAMPING * xd[0],
+            -Self::LIMB_DAMPING * xd[1],
+            -Self::LIMB_DAMPING * xd[2],
+        ];
+        f_h[self.axis] += voluntary_force(t);
+        self.f_h = f_h;
+        let f_ext = nalgebra::Vector3::new(f_act[0] + f_h[0], f_act[1] + f_h[1], f_act[2] + f_h[2]);
+        let tau = [0.0; MAX_DOF];
+        // A refused step (non-finite input) leaves the arm as it was; the state says so.
+        let _ = self.arm.step(&tau[..self.dof], f_ext);
+    }
+
+    fn output(&self) -> PlantOutput {
+        let mut o = PlantOutput::default();
+        for (i, (q, qd)) in self.arm.q().iter().zip(self.arm.qd().iter()).enumerate() {
+            o.q[i] = *q;
+            o.qdot[i] = *qd;
+        }
+        let (x, xd) = (self.arm.x(), self.arm.xd());
+        for i in 0..3 {
+            o.x[i] = x[i];
+            o.xdot[i] = xd[i];
+            o.wrench[i] = self.f_h[i];
+        }
+        o
+    }
+}
+
+/// Builds a simulated plant by name: `lti1`, or a rapier robot of telerehab-sim
+/// (`planar2`, `phantom3`, `handle1`; 1 kHz physics).
 pub fn by_name(name: &str) -> Result<Box<dyn SimPlant>, String> {
     match name {
         "lti1" | "lti" | "1dof" => Ok(Box::new(LtiPlant::new())),
+        "planar2" | "phantom3" | "handle1" => Ok(Box::new(RapierPlant::new(name)?)),
         other => Err(format!(
-            "unknown simulated robot `{other}` (available: lti1)"
+            "unknown simulated robot `{other}` (available: lti1, planar2, phantom3, handle1)"
         )),
     }
 }
@@ -151,6 +227,22 @@ mod tests {
         // Steady hand force: f_h = -8 v - v' (no voluntary force).
         let o = p.output();
         assert!(o.wrench[0] < 0.0);
+    }
+
+    #[test]
+    fn rapier_robots_move_under_the_simulated_hand() {
+        for (name, axis) in [("handle1", 1), ("planar2", 0)] {
+            let mut p = by_name(name).unwrap();
+            let f = [0.0; MAX_DOF];
+            let mut peak = 0.0f64;
+            for k in 0..2000 {
+                p.step(k as f64 * 1e-3, 1e-3, &f);
+                let o = p.output();
+                assert!(o.xdot.iter().all(|v| v.is_finite()));
+                peak = peak.max(o.xdot[axis].abs());
+            }
+            assert!(peak > 1e-3, "{name}: peak handle speed {peak} m/s");
+        }
     }
 
     #[test]
