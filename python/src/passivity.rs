@@ -52,7 +52,7 @@ fn step_n<const N: usize, L: PortLaw<N>>(
     law.law_telemetry()
 }
 
-/// Telemetry columns of a `run`.
+/// Telemetry columns of a `run`, sized up front (no per-sample growth checks).
 struct RunTelemetry {
     observed: Vec<f64>,
     alpha: Vec<f64>,
@@ -62,13 +62,13 @@ struct RunTelemetry {
 }
 
 impl RunTelemetry {
-    fn with_capacity(n: usize) -> Self {
+    fn zeros(n: usize) -> Self {
         Self {
-            observed: Vec::with_capacity(n),
-            alpha: Vec::with_capacity(n),
-            credited: Vec::with_capacity(n),
-            carried: Vec::with_capacity(n),
-            fault: Vec::with_capacity(n),
+            observed: vec![0.0; n],
+            alpha: vec![0.0; n],
+            credited: vec![0.0; n],
+            carried: vec![0.0; n],
+            fault: vec![0; n],
         }
     }
 }
@@ -81,17 +81,24 @@ fn run_n<const N: usize, L: PortLaw<N>>(
     out: &mut [f64],
     tel: &mut RunTelemetry,
 ) {
-    for ((vc, fc), oc) in v
+    let columns = tel
+        .observed
+        .iter_mut()
+        .zip(tel.alpha.iter_mut())
+        .zip(tel.credited.iter_mut())
+        .zip(tel.carried.iter_mut())
+        .zip(tel.fault.iter_mut());
+    let samples = v
         .chunks_exact(N)
         .zip(f.chunks_exact(N))
-        .zip(out.chunks_exact_mut(N))
-    {
+        .zip(out.chunks_exact_mut(N));
+    for (((vc, fc), oc), ((((obs, alpha), credited), carried), fault)) in samples.zip(columns) {
         let t = step_n::<N, L>(law, vc, fc, oc);
-        tel.observed.push(t.observed_energy);
-        tel.alpha.push(t.alpha);
-        tel.credited.push(t.credited_energy);
-        tel.carried.push(t.carried_deficit);
-        tel.fault.push(t.fault.bits());
+        *obs = t.observed_energy;
+        *alpha = t.alpha;
+        *credited = t.credited_energy;
+        *carried = t.carried_deficit;
+        *fault = t.fault.bits();
     }
 }
 
@@ -214,7 +221,7 @@ impl PortState {
         let (vd, fd) = (vs.data(), fs.data());
         let (out, tel) = py.detach(move || {
             let mut out = vec![0.0; n * dof];
-            let mut tel = RunTelemetry::with_capacity(n);
+            let mut tel = RunTelemetry::zeros(n);
             match &mut port {
                 Port::M1(c) => run_n::<1, _>(c, vd, fd, &mut out, &mut tel),
                 Port::M2(c) => run_n::<2, _>(c, vd, fd, &mut out, &mut tel),
