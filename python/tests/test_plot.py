@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 from telerehab import plot  # noqa: E402
 
 
-@pytest.mark.parametrize("name", ["mtdpc-eop", "mtdpc-sim1", "mtdpc-sim2", "mtdpc-sim3"])
+@pytest.mark.parametrize("name", telerehab.reproductions())
 def test_every_reproduction_has_a_figure(name: str, tmp_path: pathlib.Path) -> None:
     out = tmp_path / f"{name}.png"
     plot.save(telerehab.reproduce(name), str(out))

@@ -73,3 +73,12 @@ def test_errors_are_mapped_and_name_the_key(scenarios_dir) -> None:
     with pytest.raises(telerehab.TelerehabIOError):
         telerehab.run_scenario("/nonexistent/file.toml")
     assert issubclass(telerehab.ScenarioError, telerehab.TelerehabError)
+
+
+def test_version_matches_the_crates() -> None:
+    import pathlib
+    import tomllib
+
+    root = pathlib.Path(__file__).resolve().parents[2]
+    cargo = tomllib.loads((root / "Cargo.toml").read_text())
+    assert telerehab.__version__ == cargo["workspace"]["package"]["version"]

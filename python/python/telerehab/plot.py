@@ -169,7 +169,36 @@ def projection_task_inversion(result: Any) -> Any:
     return fig
 
 
+def mtdpc_htr(result: Any) -> Any:
+    """The 2-DOF HTR session (Figs. 13-15): hand path, speed and reflected forces per phase
+    (assistive 0-20 s, resistive 20-40 s, controller off from 40 s)."""
+    plt = _pyplot()
+    tr = result.traces["session"]
+    t = tr["t"]
+    speed = np.hypot(tr["vx_p"], tr["vy_p"])
+    fig, axes = plt.subplots(3, 1, figsize=(10, 9))
+    phases = [("assistive", 0.0, 20.0), ("resistive", 20.0, 40.0), ("controller_off", 40.0, t[-1] + 1)]
+    for name, a, b in phases:
+        m = (t >= a) & (t < b)
+        axes[0].plot(tr["x_p"][m], tr["y_p"][m], lw=0.6, label=name)
+    axes[0].set(xlabel="x [m]", ylabel="y [m]", title="hand path")
+    axes[0].legend()
+    axes[1].plot(t, speed, lw=0.6)
+    axes[1].set(ylabel="|v| [m/s]", title="hand speed (mean: " + ", ".join(
+        f"{k} {v:.3f}" for k, v in result.metrics["mean_abs_v"].items()) + " m/s)")
+    axes[2].plot(t, np.hypot(tr["fx_th_hat"], tr["fy_th_hat"]), lw=0.6, label="|f_th_hat| received")
+    axes[2].plot(t, np.hypot(tr["fx_mod"], tr["fy_mod"]), lw=0.6, label="|f_mod| reflected")
+    axes[2].set(xlabel="t [s]", ylabel="force [N]")
+    axes[2].legend()
+    for ax in axes[1:]:
+        for _, a, _b in phases[1:]:
+            ax.axvline(a, color="0.6", lw=0.8, ls="--")
+    fig.tight_layout()
+    return fig
+
+
 FIGURES = {
+    "mtdpc-htr": mtdpc_htr,
     "mtdpc-eop": mtdpc_eop,
     "mtdpc-sim1": mtdpc_sim1,
     "mtdpc-sim2": mtdpc_sim2,
