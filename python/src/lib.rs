@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 
 mod arrays;
 mod errors;
+mod mcap;
 mod passivity;
 mod reflection;
 mod robot;
@@ -23,5 +24,6 @@ fn _telerehab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     reflection::register(m)?;
     stability::register(m)?;
     robot::register(m)?;
+    mcap::register(m)?;
     Ok(())
 }

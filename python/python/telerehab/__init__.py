@@ -35,6 +35,7 @@ from ._telerehab import (
     WindowedEnergyObserver,
     eop,
     predicted_reflection_ratio,
+    read_mcap,
     sop,
     strong_passivity,
 )
@@ -75,6 +76,7 @@ __all__ = [
     "WindowedEnergyObserver",
     "eop",
     "predicted_reflection_ratio",
+    "read_mcap",
     "sop",
     "strong_passivity",
     "ScenarioError",

@@ -1,5 +1,6 @@
 """Type stubs of the extension module telerehab._telerehab (hand-written, checked by stubtest)."""
 
+import os
 from typing import Any, final
 
 import numpy as np
@@ -31,6 +32,7 @@ __all__ = [
     "small_gain_dict",
     "positive_real_reason",
     "hinf_norm_grid",
+    "read_mcap",
 ]
 
 _Array = npt.NDArray[np.float64]
@@ -155,3 +157,5 @@ def hinf_norm_grid(
     num: list[float], den: list[float], w_min: float = 1e-4, w_max: float = 1e5,
     points: int = 2000,
 ) -> tuple[float, float]: ...
+
+def read_mcap(path: str | os.PathLike[str]) -> dict[str, dict[str, npt.NDArray[np.float64]]]: ...
