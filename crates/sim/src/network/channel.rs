@@ -47,15 +47,9 @@ impl ChannelConfig {
     /// Checks every field; `key` names the channel in errors.
     pub fn validate(&self, key: &str) -> Result<(), SimError> {
         self.delay.validate(&format!("{key}.delay"))?;
+        // The scenario's shared range check, with the key under this channel.
         let check = |name: &str, v: f64, lo: f64, hi: f64| {
-            if !v.is_finite() || v < lo || v > hi {
-                Err(SimError::scenario(
-                    format!("{key}.{name}"),
-                    format!("must be finite and in [{lo}, {hi}], got {v}"),
-                ))
-            } else {
-                Ok(())
-            }
+            crate::scenario::check(&format!("{key}.{name}"), v, lo, hi).map(|_| ())
         };
         check("jitter", self.jitter, 0.0, 10.0)?;
         check("loss", self.loss, 0.0, 0.99)?;
