@@ -1,9 +1,9 @@
 //! A counting global allocator checks what the pieces of the daemon's loop iteration
 //! allocate after construction: iceoryx2 receive of the wire payloads, receiver
 //! validation, the emulated network, the watchdog and the timing statistics allocate
-//! nothing. iceoryx2 0.10's `loan_uninit` allocates one small `Arc` per sample (its
-//! per-sample shared state, freed when the sample is sent); the test pins that to at most
-//! 64 bytes per publish so a regression, ours or upstream's, shows.
+//! nothing, and neither do the four publishes: iceoryx2 0.10 creates a small shared state per
+//! loaned sample, which our service flavour keeps in a fixed slot pool
+//! (`transport::pooled_rc`) instead of a heap `Rc`.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -134,17 +134,14 @@ fn a_loop_iteration_allocates_nothing_after_construction() {
         });
         m(7, &mut || timing.record(clock::monotonic_ns() - now));
     }
-    let n = 5_000;
     assert_eq!(
-        [bytes[2], bytes[3], bytes[4], bytes[7]],
-        [0; 4],
-        "receive/validate, netem, watchdog, timing allocated: {bytes:?}"
+        bytes, [0; 8],
+        "bytes allocated by: publish state, publish packet, receive state, receive packets + \
+         netem, watchdog, publish command, publish telemetry, timing"
     );
-    for i in [0, 1, 5, 6] {
-        assert!(
-            bytes[i] <= 64 * n,
-            "publish {i} allocated {} B per send",
-            bytes[i] / n
-        );
-    }
+    assert_eq!(
+        transport::pooled_rc::slots_in_use(),
+        0,
+        "every loaned sample's pool slot is released after send"
+    );
 }

@@ -8,6 +8,8 @@
 //! milliseconds loses nothing.
 
 pub mod clock;
+pub mod pooled_rc;
+pub mod service;
 pub mod shutdown;
 
 use iceoryx2::port::publisher::Publisher;
@@ -16,8 +18,9 @@ use iceoryx2::prelude::*;
 
 use crate::wire::{Header, PROTOCOL_VERSION, Reject, Validator, Wire};
 
-/// The iceoryx2 service flavour: inter-process shared memory.
-pub type Ipc = ipc::Service;
+/// The iceoryx2 service flavour: inter-process shared memory whose loans never allocate
+/// (see [`service::PooledIpc`]); it interoperates with iceoryx2's `ipc::Service`.
+pub type Ipc = service::PooledIpc;
 
 /// An iceoryx2 node of this transport.
 pub type IpcNode = Node<Ipc>;
@@ -155,7 +158,7 @@ fn open_service<T: Wire>(
 }
 
 /// A typed publisher that stamps every header (version, kind, session, epoch, sequence,
-/// send time). `publish` never blocks and never allocates.
+/// send time). `publish` never blocks and never allocates (see [`pooled_rc`]).
 pub struct WirePublisher<T: Wire> {
     port: Publisher<Ipc, T, ()>,
     name: String,
@@ -334,5 +337,61 @@ impl<T: Wire> WireSubscriber<T> {
     /// The service name.
     pub fn name(&self) -> &str {
         &self.name
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::wire::{DeviceState, session_id};
+
+    /// A plain iceoryx2 `ipc::Service` process (a vendor driver, another language) and
+    /// our pooled flavour share the same services.
+    #[test]
+    fn plain_iceoryx2_ipc_subscribers_receive_our_samples() {
+        let name = format!(
+            "telerehab/interop_{}/patient/device/state",
+            std::process::id()
+        );
+        let sid = session_id("interop");
+        let ours = node("interop-ours").unwrap();
+        let mut publ = WirePublisher::<DeviceState>::new(&ours, &name, sid).unwrap();
+
+        let plain = NodeBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<ipc::Service>()
+            .unwrap();
+        let sname: ServiceName = name.as_str().try_into().unwrap();
+        let service = plain
+            .service_builder(&sname)
+            .publish_subscribe::<DeviceState>()
+            .enable_safe_overflow(true)
+            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
+            .subscriber_max_borrowed_samples(2)
+            .history_size(0)
+            .max_subscribers(MAX_SUBSCRIBERS)
+            .max_publishers(MAX_PUBLISHERS)
+            .max_nodes(MAX_SUBSCRIBERS + MAX_PUBLISHERS + 2)
+            .open()
+            .unwrap();
+        let sub = service
+            .subscriber_builder()
+            .buffer_size(SUBSCRIBER_BUFFER)
+            .create()
+            .unwrap();
+
+        let mut s = DeviceState {
+            dof: 2,
+            ..Default::default()
+        };
+        s.xdot[1] = -0.25;
+        let seq = publ.publish(&s).unwrap();
+        let got = sub
+            .receive()
+            .unwrap()
+            .expect("sample reached the plain subscriber");
+        assert_eq!(got.payload().header.seq, seq);
+        assert_eq!(got.payload().header.session_id, sid);
+        assert_eq!(got.payload().xdot[1], -0.25);
     }
 }
