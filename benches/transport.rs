@@ -6,6 +6,10 @@
 //! same way (non-blocking receive in a spin loop) so the numbers compare the transports,
 //! not the wake-up mechanism; a blocking-UDP variant shows the kernel wake-up cost.
 //! After criterion, a direct run of 20 000 round trips prints p50/p99 (us).
+//!
+//! `iceoryx2_in_process_publish_receive` is one publish and one receive of the state payload
+//! within one process, no peer: the library's own cost per hop, which bounds how much
+//! faster than UDP a round trip (two hops) can be on this machine.
 
 use std::net::UdpSocket;
 use std::process::{Child, Command, Stdio};
@@ -206,6 +210,20 @@ fn main() {
     let mut c = Criterion::default().configure_from_args();
     let s = DeviceState::default();
     let n = 20_000;
+    {
+        let node = transport::node("bench-local").unwrap();
+        let name = format!("telerehab/bench_{tag}/local");
+        let mut publ = WirePublisher::<DeviceState>::new(&node, &name, SID).unwrap();
+        let mut sub = WireSubscriber::<DeviceState>::new(&node, &name, SID, u64::MAX).unwrap();
+        let mut g = c.benchmark_group("transport_hop");
+        g.bench_function("iceoryx2_in_process_publish_receive", |b| {
+            b.iter(|| {
+                publ.publish(&s).unwrap();
+                sub.receive_raw().unwrap()
+            })
+        });
+        g.finish();
+    }
     let mut lines = Vec::new();
     // One peer at a time: a spinning idle peer would steal one of the two cores.
     for variant in ["iceoryx2", "udp", "udp-blocking"] {

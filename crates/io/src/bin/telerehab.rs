@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use telerehab_io::cli::{CliError, simulate, stability};
+use telerehab_io::cli::{CliError, loop_probe, simulate, stability};
 
 /// Haptics-enabled tele-rehabilitation: reproduce the papers' experiments, run scenario
 /// files. Units are SI (s, m, N); JSON numbers are fractions, not percent.
@@ -43,6 +43,20 @@ enum Command {
     Log(telerehab_io::logger::LogArgs),
     /// Run a whole simulated session: device, both site daemons and the logger.
     Session(telerehab_io::session::SessionArgs),
+    /// Measure this machine's timing floor: an empty loop sleeping to absolute deadlines,
+    /// reported like a daemon's jitter (run it beside a session to compare).
+    LoopProbe {
+        /// Loop rate (Hz).
+        #[arg(long, default_value_t = 1000.0)]
+        rate: f64,
+        /// Duration (s).
+        #[arg(long, default_value_t = 10.0)]
+        duration: f64,
+        /// Print one JSON object: rate_hz, duration_s, jitter_us.{p50,p99,max,iterations,
+        /// overruns}, skipped_deadlines, overrun_fraction.
+        #[arg(long)]
+        json: bool,
+    },
     /// Stability tools: L1 norms and the small-gain test of seed 002, eq. (15).
     Stability {
         #[command(subcommand)]
@@ -109,6 +123,11 @@ fn run(cli: Cli) -> Result<String, CliError> {
         Command::List { json } => Ok(simulate::list(json)),
         Command::Reproduce { name, output } => simulate::reproduce(&name, &output.options()),
         Command::Run { file, output } => simulate::run_file(&file, &output.options()),
+        Command::LoopProbe {
+            rate,
+            duration,
+            json,
+        } => loop_probe::probe(rate, duration).map(|r| loop_probe::render(&r, json)),
         Command::Stability { command } => match command {
             StabilityCommand::L1 { num, den, json } => stability::l1(&num, &den, json),
             StabilityCommand::SmallGain {

@@ -1,6 +1,7 @@
 //! The `telerehab` command's subcommands, as library functions so that tests and the
 //! Python bindings share them.
 
+pub mod loop_probe;
 pub mod output;
 pub mod simulate;
 pub mod stability;
