@@ -18,7 +18,7 @@ pub struct ProbeReport {
     pub duration_s: f64,
     /// Wake-up lateness (us), iterations and overruns (late > half a period).
     pub jitter_us: TimingSummary,
-    /// Deadlines skipped after stalls longer than a period.
+    /// Deadlines of the window skipped after stalls longer than a period.
     pub skipped_deadlines: u64,
     /// (overruns + skipped) / (iterations + skipped).
     pub overrun_fraction: f64,
@@ -54,7 +54,10 @@ pub fn probe(rate_hz: f64, duration_s: f64) -> Result<ProbeReport, CliError> {
         schedule.advance(now);
     }
     let s = timing.summary();
-    let skipped = schedule.skipped();
+    // Deadlines of the window passed so far (ran or skipped); a stall at the end does not
+    // count deadlines beyond the window.
+    let passed = (schedule.next_deadline().saturating_sub(1).min(end) - start) / period_ns;
+    let skipped = passed.saturating_sub(s.iterations);
     let total = (s.iterations + skipped).max(1) as f64;
     Ok(ProbeReport {
         rate_hz,
@@ -95,7 +98,7 @@ mod tests {
         let r = probe(1000.0, 0.2).unwrap();
         // Every deadline of the 0.2 s is either an iteration or a skipped one.
         let n = r.jitter_us.iterations + r.skipped_deadlines;
-        assert!((199..=200).contains(&n), "{n} deadlines in 0.2 s at 1 kHz");
+        assert_eq!(n, 200, "deadlines in 0.2 s at 1 kHz");
         assert!(r.overrun_fraction >= 0.0 && r.overrun_fraction <= 1.0);
         assert!(render(&r, true).contains("\"p99\""));
     }
