@@ -4,6 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::axes::DAEMON_MAX_DOF;
 use super::netem::NetworkConfig;
 use super::watchdog::WatchdogConfig;
 
@@ -114,7 +115,9 @@ pub struct DaemonConfig {
     /// Loop rate (Hz).
     #[serde(default = "default_rate")]
     pub rate_hz: f64,
-    /// Degrees of freedom used.
+    /// Degrees of freedom used: Cartesian axes x (1), x, y (2) or x, y, z (3), at most
+    /// [`DAEMON_MAX_DOF`]. Must equal the `dof` the device publishes: a device state with
+    /// another `dof` stops the daemon with an error naming `dof` (see [`super::run`]).
     #[serde(default = "default_dof")]
     pub dof: u32,
     /// Session time origin (ns, `CLOCK_MONOTONIC`); 0 = the daemon's own start.
@@ -196,8 +199,11 @@ impl DaemonConfig {
                 return Err(format!("{key} must be non-empty [A-Za-z0-9_-]"));
             }
         }
-        if self.dof != 1 {
-            return Err("dof: only 1 is supported by the daemon for now".into());
+        if self.dof == 0 || self.dof as usize > DAEMON_MAX_DOF {
+            return Err(format!(
+                "dof must be in 1..={DAEMON_MAX_DOF} (Cartesian x, y, z), got {}",
+                self.dof
+            ));
         }
         if self.phases.len() > MAX_PHASES {
             return Err(format!("phase: at most {MAX_PHASES} phases"));
@@ -296,6 +302,19 @@ delay_amplitude_ms = 10.0
                 .unwrap_err()
                 .contains("network")
         );
+        let three = text.replace("role = \"patient\"", "role = \"patient\"\ndof = 3");
+        assert_eq!(DaemonConfig::from_toml(&three).unwrap().dof, 3);
+        for bad_dof in ["dof = 0", "dof = 4"] {
+            let bad = text.replace(
+                "role = \"patient\"",
+                &format!("role = \"patient\"\n{bad_dof}"),
+            );
+            assert!(
+                DaemonConfig::from_toml(&bad)
+                    .unwrap_err()
+                    .starts_with("dof")
+            );
+        }
         let bad = text.replace("gain = 16.0", "gain = -16.0");
         assert!(
             DaemonConfig::from_toml(&bad)

@@ -10,7 +10,17 @@
 //! Patient site (two-channel architecture, seed 000): sends its hand velocity `v_p`,
 //! receives the therapist force `f_th_hat`, commands `f_th_mod = controller(v_p, f_th_hat)`.
 //! Therapist site: a virtual therapist turns the received velocity into `f_th` per phase.
+//!
+//! Both run on `dof` Cartesian axes (1 to [`DAEMON_MAX_DOF`] = 3: x, y, z): the controllers
+//! are `N = 3` instances of the core's laws, fed zeros on the unused axes, which are
+//! commanded zero (see [`axes`]). Velocities, forces and telemetry carry every used axis;
+//! the watchdog's safe state (force ramped to zero, damping held) applies to all of them.
+//!
+//! A device whose published `dof` differs from the configured `dof` is refused: the first
+//! such device state stops the loop before it reaches a controller, the device gets the
+//! safe stop command, and [`run`] returns an error naming `dof` (the process exits with 1).
 
+pub mod axes;
 pub mod cli;
 pub mod config;
 pub mod netem;
@@ -19,8 +29,8 @@ pub mod watchdog;
 
 use std::collections::BTreeMap;
 
-use nalgebra::Vector1;
 use serde::{Deserialize, Serialize};
+use telerehab_core::math::saturate_norm;
 use telerehab_core::passivity::{
     Mtdpc, MtdpcConfig, PassivityTelemetry, StabilizerLimits, Tdpc, TdpcConfig,
 };
@@ -31,6 +41,8 @@ use crate::wire::{
     ControllerTelemetry, DeviceCommand, DeviceState, RejectCounters, SitePacket, WatchdogEvent,
     command_mode, event_kind, packet_channel, role as wire_role, session_id,
 };
+use axes::Axes;
+pub use axes::DAEMON_MAX_DOF;
 use config::{ControllerKind, DaemonConfig, MAX_PHASES, PhaseMode, Role};
 use netem::DelayLine;
 use timing::{LoopTiming, TimingSummary};
@@ -39,17 +51,18 @@ use watchdog::Watchdog;
 /// Time the ports stay open after the loop stopped, so observers drain the last messages.
 pub const LINGER_MS: u64 = 150;
 
-/// Force reflection of one phase: FRR = mean |f_th_mod| / mean |f_th_hat| (seed 000
-/// Table II), over the iterations in normal operation.
+/// Force reflection of one phase: FRR = mean ||f_th_mod|| / mean ||f_th_hat|| (seed 000
+/// Table II), with `||.||` the Euclidean norm across the `dof` axes (the absolute value for
+/// `dof = 1`), over the iterations in normal operation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PhaseFrr {
     /// Phase name.
     pub phase: String,
     /// Iterations counted.
     pub samples: u64,
-    /// mean |f_th_hat| (N).
+    /// mean ||f_th_hat|| (N).
     pub mean_f_received: f64,
-    /// mean |f_th_mod| (N).
+    /// mean ||f_th_mod|| (N).
     pub mean_f_commanded: f64,
     /// FRR (NaN-free: 0 when nothing was received).
     pub frr: f64,
@@ -93,9 +106,12 @@ pub struct DaemonStats {
     pub frr: Vec<PhaseFrr>,
 }
 
+/// The patient-side controller on the daemon's [`DAEMON_MAX_DOF`] axes.
 enum Controller {
-    Mtdpc(Mtdpc<1>),
-    Tdpc(Tdpc<1>),
+    Mtdpc(Mtdpc<DAEMON_MAX_DOF>),
+    Tdpc(Tdpc<DAEMON_MAX_DOF>),
+    /// No stabiliser; the received force saturated in norm at `max_force` (N, 0 = none), as
+    /// the stabilisers saturate.
     Transparent(f64),
 }
 
@@ -124,21 +140,16 @@ impl Controller {
         })
     }
 
-    fn step(&mut self, v: f64, f_hat: f64) -> (f64, PassivityTelemetry) {
+    /// Hand velocity `v` (m/s) and received force `f_hat` (N) in, force to command (N) out.
+    fn step(&mut self, v: &Axes, f_hat: &Axes) -> (Axes, PassivityTelemetry) {
         match self {
-            Controller::Mtdpc(c) => {
-                let f = c.step(&Vector1::new(v), &Vector1::new(f_hat));
-                (f[0], c.telemetry())
-            }
-            Controller::Tdpc(c) => {
-                let f = c.step(&Vector1::new(v), &Vector1::new(f_hat));
-                (f[0], c.telemetry())
-            }
+            Controller::Mtdpc(c) => (c.step(v, f_hat), c.telemetry()),
+            Controller::Tdpc(c) => (c.step(v, f_hat), c.telemetry()),
             Controller::Transparent(max) => {
                 let f = if *max > 0.0 {
-                    f_hat.clamp(-*max, *max)
+                    saturate_norm(*f_hat, *max).0
                 } else {
-                    f_hat
+                    *f_hat
                 };
                 (f, PassivityTelemetry::default())
             }
@@ -217,7 +228,8 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
         WirePublisher::<WatchdogEvent>::new(&node, &names.events(site), sid).map_err(e)?;
 
     let mut controller = Controller::new(cfg)?;
-    let mut therapist = VirtualTherapist::<1>::new(
+    let dof = cfg.dof as usize;
+    let mut therapist = VirtualTherapist::<DAEMON_MAX_DOF>::new(
         VirtualTherapistConfig::new(dt, TherapyMode::None, 0.0).map_err(|x| x.to_string())?,
     );
     let mut netem = DelayLine::new(cfg.network);
@@ -242,8 +254,11 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
     let mut latest_peer = SitePacket::default();
     let mut last_peer_ns: Option<u64> = None;
     let mut peer_delay = 0.0;
-    let mut f_last = 0.0f64;
-    let mut f_hold = 0.0f64;
+    // Force of the last iteration and the force held at a watchdog trip, per axis (N).
+    let mut f_last = Axes::zeros();
+    let mut f_hold = Axes::zeros();
+    // The `dof` of a device state that did not match `cfg.dof` (stops the loop).
+    let mut device_dof_mismatch: Option<u32> = None;
     let mut current_phase = usize::MAX;
     let mut iteration: u64 = 0;
 
@@ -298,9 +313,20 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
 
         if let Some(sub) = state_sub.as_mut() {
             while let Some(s) = sub.receive_valid(now, |_, _| {}).map_err(e)? {
+                if s.dof != cfg.dof {
+                    device_dof_mismatch = Some(s.dof);
+                    break;
+                }
                 latest_state = s;
                 last_device_ns = Some(now);
             }
+        }
+        if let Some(d) = device_dof_mismatch {
+            eprintln!(
+                "telerehabd[{site}]: device publishes dof = {d}, configured dof = {}: stopping",
+                cfg.dof
+            );
+            break;
         }
         while let Some(p) = link_sub.receive_valid(now, |_, _| {}).map_err(e)? {
             // The emulated delay runs from the send stamp (never later than now).
@@ -343,20 +369,20 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
             site_time: t,
             ..Default::default()
         };
-        let f_out;
+        let f_out: Axes;
         match cfg.role {
             Role::Patient => {
-                let v = latest_state.xdot[0];
-                let f_hat = latest_peer.force[0];
+                let v = axes::from_wire(&latest_state.xdot, dof);
+                let f_hat = axes::from_wire(&latest_peer.force, dof);
                 let (f_ctrl, pt) = if w.live {
-                    controller.step(v, f_hat)
+                    controller.step(&v, &f_hat)
                 } else {
-                    (0.0, PassivityTelemetry::default())
+                    (Axes::zeros(), PassivityTelemetry::default())
                 };
                 f_out = if w.live {
-                    w.scale * f_ctrl
+                    f_ctrl * w.scale
                 } else {
-                    w.scale * f_hold
+                    f_hold * w.scale
                 };
                 let mut cmd = DeviceCommand {
                     dof: cfg.dof,
@@ -366,15 +392,15 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
                     controller_state: w.state,
                     ..Default::default()
                 };
-                cmd.value[0] = f_out;
-                cmd.damping[0] = w.damping;
+                cmd.value = axes::to_wire(&f_out, dof);
+                cmd.damping = axes::to_wire(&Axes::repeat(w.damping), dof);
                 if let Some(p) = cmd_pub.as_mut() {
                     let _ = p.publish(&cmd);
                 }
                 packet.channel = packet_channel::VELOCITY;
-                packet.velocity[0] = v;
-                tele.velocity[0] = v;
-                tele.force_in[0] = f_hat;
+                packet.velocity = axes::to_wire(&v, dof);
+                tele.velocity = packet.velocity;
+                tele.force_in = axes::to_wire(&f_hat, dof);
                 tele.observed_energy = pt.observed_energy;
                 tele.alpha = pt.alpha;
                 tele.credit = pt.credit;
@@ -385,8 +411,8 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
                     let ph = cfg.phase_at(t).min(n_phases - 1);
                     let a = &mut frr_acc[ph];
                     a.0 += 1;
-                    a.1 += f_hat.abs();
-                    a.2 += f_out.abs();
+                    a.1 += axes::norm(&f_hat);
+                    a.2 += axes::norm(&f_out);
                 }
             }
             Role::Therapist => {
@@ -397,26 +423,26 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
                     }
                     current_phase = ph;
                 }
-                let v = latest_peer.velocity[0];
+                let v = axes::from_wire(&latest_peer.velocity, dof);
                 let f_th = if w.live {
-                    therapist.step(&Vector1::new(v), &Vector1::zeros())[0]
+                    therapist.step(&v, &Axes::zeros())
                 } else {
-                    0.0
+                    Axes::zeros()
                 };
                 f_out = if w.live {
-                    w.scale * f_th
+                    f_th * w.scale
                 } else {
-                    w.scale * f_hold
+                    f_hold * w.scale
                 };
                 packet.channel = packet_channel::FORCE;
-                packet.force[0] = f_out;
-                tele.velocity[0] = v;
-                tele.force_in[0] = f_th;
+                packet.force = axes::to_wire(&f_out, dof);
+                tele.velocity = axes::to_wire(&v, dof);
+                tele.force_in = axes::to_wire(&f_th, dof);
                 tele.therapist_gain = therapist.telemetry().gain;
                 tele.fault = u32::from(therapist.telemetry().fault.bits());
             }
         }
-        tele.force_out[0] = f_out;
+        tele.force_out = axes::to_wire(&f_out, dof);
         let dc = state_sub
             .as_ref()
             .map(|s| s.validator().counters())
@@ -442,7 +468,7 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
                 w.flags,
                 last_device_ns,
                 last_peer_ns,
-                f_out.abs(),
+                axes::norm(&f_out),
             );
             if w.event == event_kind::TRIPPED {
                 let why = match (w.flags & 1 != 0, w.flags & 2 != 0) {
@@ -471,7 +497,7 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
             controller_state: crate::wire::controller_state::SAFE,
             ..Default::default()
         };
-        cmd.damping[0] = cfg.watchdog.safe_damping;
+        cmd.damping = axes::to_wire(&Axes::repeat(cfg.watchdog.safe_damping), dof);
         let _ = p.publish(&cmd);
     }
     send_event(
@@ -485,6 +511,14 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
         0.0,
     );
     std::thread::sleep(std::time::Duration::from_millis(LINGER_MS));
+    if let Some(d) = device_dof_mismatch {
+        return Err(format!(
+            "dof: the device on `{}` publishes dof = {d}, but this daemon is configured with \
+             dof = {}; set `dof` (or the session's `robot`) to match the device",
+            names.device_state(device_site),
+            cfg.dof
+        ));
+    }
 
     let mut published = BTreeMap::new();
     published.insert(link_pub.name().to_string(), link_pub.published());

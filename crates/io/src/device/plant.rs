@@ -207,6 +207,19 @@ pub fn by_name(name: &str) -> Result<Box<dyn SimPlant>, String> {
     }
 }
 
+/// Degrees of freedom of the simulated robot `name` without building it: `lti1` and
+/// `handle1` 1, `planar2` 2, `phantom3` 3 (what the device publishes as `dof`).
+pub fn dof_of(name: &str) -> Result<u32, String> {
+    match name {
+        "lti1" | "lti" | "1dof" | "handle1" => Ok(1),
+        "planar2" => Ok(2),
+        "phantom3" => Ok(3),
+        other => Err(format!(
+            "unknown simulated robot `{other}` (available: lti1, planar2, phantom3, handle1)"
+        )),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -243,6 +256,18 @@ mod tests {
             }
             assert!(peak > 1e-3, "{name}: peak handle speed {peak} m/s");
         }
+    }
+
+    #[test]
+    fn the_dof_table_matches_the_built_robots() {
+        for name in ["lti1", "handle1", "planar2", "phantom3"] {
+            assert_eq!(
+                dof_of(name).unwrap() as usize,
+                by_name(name).unwrap().dof(),
+                "{name}"
+            );
+        }
+        assert!(dof_of("planar9").unwrap_err().contains("planar9"));
     }
 
     #[test]

@@ -17,7 +17,8 @@ name = "sim"
 duration_s = 30.0
 out_dir = "out/session"
 rate_hz = 1000.0
-robot = "lti1"
+robot = "lti1"         # lti1, handle1 (1 DOF), planar2 (2: x, y), phantom3 (3: x, y, z)
+# dof = 1              # optional: the daemons' DOF, default (and must equal) the robot's
 logger = true
 
 [[phase]]
@@ -76,9 +77,14 @@ pub struct SessionSection {
     /// Loop rate of devices and daemons (Hz).
     #[serde(default = "default_rate")]
     pub rate_hz: f64,
-    /// Simulated patient-side robot.
+    /// Simulated patient-side robot: `lti1` (1 DOF), `handle1` (1), `planar2` (2: x, y) or
+    /// `phantom3` (3: x, y, z). Both daemons run on the robot's `dof` Cartesian axes.
     #[serde(default = "default_robot")]
     pub robot: String,
+    /// Degrees of freedom of the daemons; default: the robot's. When given it must equal
+    /// the robot's (a daemon refuses a device of another `dof`).
+    #[serde(default)]
+    pub dof: Option<u32>,
     /// Run the MCAP logger.
     #[serde(default = "default_true")]
     pub logger: bool,
@@ -154,6 +160,17 @@ impl SessionConfig {
             return Err("session.duration_s must be in (0, 86400]".into());
         }
         crate::device::plant::by_name(&s.robot).map_err(|e| format!("session.robot: {e}"))?;
+        let robot_dof =
+            crate::device::plant::dof_of(&s.robot).map_err(|e| format!("session.robot: {e}"))?;
+        if let Some(d) = s.dof
+            && d != robot_dof
+        {
+            return Err(format!(
+                "session.dof = {d} does not match session.robot = \"{}\" ({robot_dof} DOF); \
+                 omit session.dof to use the robot's",
+                s.robot
+            ));
+        }
         self.daemon(Role::Patient, 0)
             .validate()
             .map_err(|e| format!("patient: {e}"))?;
@@ -161,6 +178,14 @@ impl SessionConfig {
             .validate()
             .map_err(|e| format!("therapist: {e}"))?;
         Ok(())
+    }
+
+    /// The daemons' `dof`: `session.dof`, else the robot's (1 for an unknown robot, which
+    /// [`Self::validate`] refuses).
+    pub fn dof(&self) -> u32 {
+        self.session
+            .dof
+            .unwrap_or_else(|| crate::device::plant::dof_of(&self.session.robot).unwrap_or(1))
     }
 
     /// The daemon configuration of one site, with session time origin `t0_ns`.
@@ -173,7 +198,7 @@ impl SessionConfig {
             session: self.session.name.clone(),
             role,
             rate_hz: self.session.rate_hz,
-            dof: 1,
+            dof: self.dof(),
             t0_ns,
             has_device: Some(role == Role::Patient),
             device_site: None,
@@ -203,6 +228,22 @@ mod tests {
             SessionConfig::from_toml(&bad)
                 .unwrap_err()
                 .contains("session.robot")
+        );
+        assert_eq!(c.dof(), 1);
+        for (robot, dof) in [("planar2", 2), ("phantom3", 3), ("handle1", 1)] {
+            let text = DEFAULT_SESSION.replace("robot = \"lti1\"", &format!("robot = \"{robot}\""));
+            let c = SessionConfig::from_toml(&text).unwrap();
+            assert_eq!(c.dof(), dof);
+            assert_eq!(c.daemon(Role::Patient, 0).dof, dof);
+            assert_eq!(c.daemon(Role::Therapist, 0).dof, dof);
+            let explicit = text.replace("logger = true", &format!("logger = true\ndof = {dof}"));
+            assert_eq!(SessionConfig::from_toml(&explicit).unwrap().dof(), dof);
+        }
+        let bad = DEFAULT_SESSION.replace("robot = \"lti1\"", "robot = \"planar2\"\ndof = 3");
+        let err = SessionConfig::from_toml(&bad).unwrap_err();
+        assert!(
+            err.contains("session.dof") && err.contains("planar2"),
+            "{err}"
         );
         let bad = DEFAULT_SESSION.replace("duration_s = 30.0", "duration = 30.0");
         assert!(
