@@ -76,7 +76,10 @@ fn therapist_matches<const D: usize>(samples: &[Sample], mode: TherapyMode, gain
             if i < D {
                 assert_eq!(out3[i], outd[i], "therapist {mode:?} sample {k} axis {i}");
             } else {
-                assert_eq!(out3[i], 0.0, "therapist {mode:?} sample {k} unused axis {i}");
+                assert_eq!(
+                    out3[i], 0.0,
+                    "therapist {mode:?} sample {k} unused axis {i}"
+                );
             }
         }
         assert_eq!(a3.telemetry().fault, Fault::NONE);
