@@ -127,10 +127,14 @@ impl SimPlant for LtiPlant {
 /// damping of 8 N*s/m on the handle velocity, applied at the end effector. The device's
 /// command is a Cartesian force at the handle, applied there too (equivalent to the joint
 /// torques `J^T f`).
+///
+/// Wire slot `i` of `x`, `xdot`, `wrench` and of the command is Cartesian axis `axes[i]`:
+/// the drive axis first, so a 1-DOF device's slot 0 is the direction its handle moves
+/// (y for `handle1`); `planar2` uses (x, y), `phantom3` (x, y, z).
 pub struct RapierPlant {
     arm: telerehab_sim::robot::MultibodyArm,
     dof: usize,
-    axis: usize,
+    axes: [usize; 3],
     f_h: [f64; 3],
 }
 
@@ -149,11 +153,21 @@ impl RapierPlant {
                 "robot `{name}` has {dof} joints, more than {MAX_DOF}"
             ));
         }
-        let axis = if name == "handle1" { 1 } else { 0 };
+        // Slot order: the drive axis, then the others (only the first `dof` are used).
+        let axes = if name == "handle1" {
+            [1, 0, 2]
+        } else {
+            [0, 1, 2]
+        };
+        if dof > axes.len() {
+            return Err(format!(
+                "robot `{name}` has {dof} joints, more than the 3 Cartesian axes of its handle"
+            ));
+        }
         Ok(Self {
             arm,
             dof,
-            axis,
+            axes,
             f_h: [0.0; 3],
         })
     }
@@ -171,9 +185,12 @@ impl SimPlant for RapierPlant {
             -Self::LIMB_DAMPING * xd[1],
             -Self::LIMB_DAMPING * xd[2],
         ];
-        f_h[self.axis] += voluntary_force(t);
+        f_h[self.axes[0]] += voluntary_force(t);
         self.f_h = f_h;
-        let f_ext = nalgebra::Vector3::new(f_act[0] + f_h[0], f_act[1] + f_h[1], f_act[2] + f_h[2]);
+        let mut f_ext = nalgebra::Vector3::new(f_h[0], f_h[1], f_h[2]);
+        for (slot, &axis) in self.axes.iter().enumerate().take(self.dof) {
+            f_ext[axis] += f_act[slot];
+        }
         let tau = [0.0; MAX_DOF];
         // A refused step (non-finite input) leaves the arm as it was; the state says so.
         let _ = self.arm.step(&tau[..self.dof], f_ext);
@@ -186,10 +203,10 @@ impl SimPlant for RapierPlant {
             o.qdot[i] = *qd;
         }
         let (x, xd) = (self.arm.x(), self.arm.xd());
-        for i in 0..3 {
-            o.x[i] = x[i];
-            o.xdot[i] = xd[i];
-            o.wrench[i] = self.f_h[i];
+        for (slot, &axis) in self.axes.iter().enumerate().take(self.dof) {
+            o.x[slot] = x[axis];
+            o.xdot[slot] = xd[axis];
+            o.wrench[slot] = self.f_h[axis];
         }
         o
     }
@@ -244,7 +261,8 @@ mod tests {
 
     #[test]
     fn rapier_robots_move_under_the_simulated_hand() {
-        for (name, axis) in [("handle1", 1), ("planar2", 0)] {
+        // Slot 0 is the drive axis of every robot (y of the world for handle1).
+        for (name, axis) in [("handle1", 0), ("planar2", 0)] {
             let mut p = by_name(name).unwrap();
             let f = [0.0; MAX_DOF];
             let mut peak = 0.0f64;
@@ -256,6 +274,36 @@ mod tests {
             }
             assert!(peak > 1e-3, "{name}: peak handle speed {peak} m/s");
         }
+    }
+
+    #[test]
+    fn a_slot_zero_command_moves_the_handle_along_slot_zero() {
+        // A steady +5 N in slot 0 with the hand's voluntary force cancelled out by
+        // comparison: the handle ends up faster along slot 0 (positive) than without it.
+        for name in ["handle1", "planar2", "phantom3"] {
+            let run = |f0: f64| {
+                let mut p = by_name(name).unwrap();
+                let mut f = [0.0; MAX_DOF];
+                f[0] = f0;
+                for k in 0..300 {
+                    p.step(k as f64 * 1e-3, 1e-3, &f);
+                }
+                p.output()
+            };
+            let (pushed, free) = (run(5.0), run(0.0));
+            assert!(
+                pushed.xdot[0] - free.xdot[0] > 1e-3,
+                "{name}: slot-0 speed {} with 5 N vs {} without",
+                pushed.xdot[0],
+                free.xdot[0]
+            );
+            let dof = p_dof(name);
+            assert!(pushed.xdot[dof..].iter().all(|v| *v == 0.0), "{name}: unused slots");
+        }
+    }
+
+    fn p_dof(name: &str) -> usize {
+        by_name(name).unwrap().dof()
     }
 
     #[test]
