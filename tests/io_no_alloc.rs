@@ -1,5 +1,6 @@
-//! A counting global allocator checks what the pieces of the daemon's loop iteration
-//! allocate after construction: iceoryx2 receive of the wire payloads, receiver
+//! A counting global allocator checks what the daemon's loop allocates after
+//! construction: a whole site iteration (`Site::iterate`, patient and therapist, with a
+//! watchdog trip and recovery) allocates nothing, and piece by piece: iceoryx2 receive of the wire payloads, receiver
 //! validation, the emulated network, the watchdog and the timing statistics allocate
 //! nothing, and neither do the four publishes: iceoryx2 0.10 creates a small shared state per
 //! loaned sample, which our service flavour keeps in a fixed slot pool
@@ -9,11 +10,15 @@ use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
+use telerehab_io::daemon::config::DaemonConfig;
 use telerehab_io::daemon::netem::{DelayLine, NetworkConfig};
+use telerehab_io::daemon::site::{Next, Site};
 use telerehab_io::daemon::timing::LoopTiming;
 use telerehab_io::daemon::watchdog::{Watchdog, WatchdogConfig};
 use telerehab_io::transport::{self, ServiceNames, WirePublisher, WireSubscriber, clock};
-use telerehab_io::wire::{ControllerTelemetry, DeviceCommand, DeviceState, SitePacket, session_id};
+use telerehab_io::wire::{
+    ControllerTelemetry, DeviceCommand, DeviceState, SitePacket, packet_channel, session_id,
+};
 
 struct Counting;
 
@@ -144,4 +149,107 @@ fn a_loop_iteration_allocates_nothing_after_construction() {
         0,
         "every loaned sample's pool slot is released after send"
     );
+}
+
+/// Drives one site's whole loop iteration (`daemon::site::Site::iterate`: receive and
+/// validate, emulated network, watchdog, controller or virtual therapist, four publishes,
+/// events) on a synthetic 1 kHz clock, with the peer silent for 120 ms in the middle so the
+/// watchdog trips and recovers while the counter is armed.
+fn whole_iteration_bytes(role: &str) -> (usize, u64, u64) {
+    let session = format!("noalloc_site_{role}_{}", std::process::id());
+    let cfg = DaemonConfig::from_toml(&format!(
+        r#"
+session = "{session}"
+role = "{role}"
+dof = 2
+[controller]
+kind = "mtdpc"
+[[phase]]
+name = "rest"
+start_s = 0.0
+mode = "none"
+gain = 0.0
+[[phase]]
+name = "assist"
+start_s = 1.0
+mode = "power_assistive"
+gain = 16.0
+[network]
+delay_ms = 5.0
+jitter_ms = 1.0
+loss = 0.01
+"#
+    ))
+    .unwrap();
+    let names = ServiceNames::new(&session);
+    let sid = session_id(&session);
+    let node = transport::node("io-no-alloc-site").unwrap();
+    let peer = if role == "patient" {
+        "therapist"
+    } else {
+        "patient"
+    };
+    let mut state_pub =
+        WirePublisher::<DeviceState>::new(&node, &names.device_state(role), sid).unwrap();
+    let mut peer_pub = WirePublisher::<SitePacket>::new(&node, &names.link(peer), sid).unwrap();
+
+    let mut now = clock::monotonic_ns();
+    let mut site = Site::open(&cfg, now).unwrap();
+    let mut bytes = 0;
+    for k in 0..6_000u64 {
+        now += 1_000_000;
+        let phase = k as f64 * 1e-3;
+        let mut s = DeviceState {
+            dof: 2,
+            ..Default::default()
+        };
+        s.xdot[0] = 0.2 * phase.sin();
+        s.xdot[1] = 0.1 * phase.cos();
+        let mut p = SitePacket {
+            dof: 2,
+            channel: if role == "patient" {
+                packet_channel::FORCE
+            } else {
+                packet_channel::VELOCITY
+            },
+            ..Default::default()
+        };
+        p.velocity = s.xdot;
+        p.force[0] = 3.0 * phase.cos();
+        p.force[1] = -2.0 * phase.sin();
+        let peer_silent = (3_000..3_120).contains(&k);
+        let mut step = || {
+            state_pub.publish(&s).unwrap();
+            if !peer_silent {
+                peer_pub.publish(&p).unwrap();
+            }
+            assert_eq!(site.iterate(now, 20_000).unwrap(), Next::Continue);
+        };
+        if k >= 500 {
+            bytes += bytes_allocated_by(step);
+        } else {
+            step();
+        }
+    }
+    let iterations = site.iterations();
+    let stats = site.finish(now, 0).unwrap();
+    assert_eq!(
+        stats.peer_rx.accepted + stats.peer_rx.gaps,
+        6_000 - 120,
+        "{role}: {stats:?}"
+    );
+    (bytes, iterations, stats.watchdog_events)
+}
+
+#[test]
+fn a_whole_daemon_iteration_allocates_nothing_including_a_watchdog_trip() {
+    for role in ["patient", "therapist"] {
+        let (bytes, iterations, trips) = whole_iteration_bytes(role);
+        assert_eq!(iterations, 6_000, "{role}");
+        assert!(
+            trips >= 1,
+            "{role}: the 120 ms peer silence tripped the watchdog"
+        );
+        assert_eq!(bytes, 0, "{role}: bytes allocated by 5 500 iterations");
+    }
 }

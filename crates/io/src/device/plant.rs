@@ -298,7 +298,10 @@ mod tests {
                 free.xdot[0]
             );
             let dof = p_dof(name);
-            assert!(pushed.xdot[dof..].iter().all(|v| *v == 0.0), "{name}: unused slots");
+            assert!(
+                pushed.xdot[dof..].iter().all(|v| *v == 0.0),
+                "{name}: unused slots"
+            );
         }
     }
 

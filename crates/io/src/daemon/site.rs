@@ -1,0 +1,528 @@
+//! One site's controller loop, split from its clock: [`Site::open`] sets up the ports and
+//! the controllers (allocating), [`Site::iterate`] is one loop iteration at a given time
+//! (no allocation, no blocking), [`Site::finish`] sends the stop command and gathers the
+//! stats. [`super::run`] drives it on absolute deadlines; tests drive it on a synthetic
+//! clock.
+
+use std::collections::BTreeMap;
+
+use telerehab_core::math::saturate_norm;
+use telerehab_core::passivity::{
+    Mtdpc, MtdpcConfig, PassivityTelemetry, StabilizerLimits, Tdpc, TdpcConfig,
+};
+use telerehab_core::therapy::{TherapyMode, VirtualTherapist, VirtualTherapistConfig};
+
+use super::axes::{self, Axes, DAEMON_MAX_DOF};
+use super::config::{ControllerKind, DaemonConfig, MAX_PHASES, PhaseMode, Role};
+use super::netem::DelayLine;
+use super::timing::LoopTiming;
+use super::watchdog::Watchdog;
+use super::{DaemonStats, EventRecord, PhaseFrr};
+use crate::transport::{self, IpcNode, ServiceNames, WirePublisher, WireSubscriber};
+use crate::wire::{
+    ControllerTelemetry, DeviceCommand, DeviceState, SitePacket, WatchdogEvent, command_mode,
+    controller_state, event_kind, packet_channel, role as wire_role, session_id,
+};
+
+/// Capacity of the event record kept for the stats (later events are still published).
+pub const EVENT_RECORDS: usize = 1024;
+
+/// The patient-side controller on the daemon's [`DAEMON_MAX_DOF`] axes.
+enum Controller {
+    Mtdpc(Mtdpc<DAEMON_MAX_DOF>),
+    Tdpc(Tdpc<DAEMON_MAX_DOF>),
+    /// No stabiliser; the received force saturated in norm at `max_force` (N, 0 = none), as
+    /// the stabilisers saturate.
+    Transparent(f64),
+}
+
+impl Controller {
+    fn new(cfg: &DaemonConfig) -> Result<Self, String> {
+        let dt = 1.0 / cfg.rate_hz;
+        let c = &cfg.controller;
+        let limits = StabilizerLimits {
+            max_force: (c.max_force > 0.0).then_some(c.max_force),
+            ..StabilizerLimits::default()
+        };
+        let named = |e: telerehab_core::ConfigError| format!("controller.{}: {e}", e.parameter());
+        Ok(match c.kind {
+            ControllerKind::Mtdpc => Controller::Mtdpc(Mtdpc::new(
+                MtdpcConfig::new(dt, c.xi_p, c.xi_r, c.gamma_w)
+                    .and_then(|m| m.with_limits(limits))
+                    .map_err(named)?,
+            )),
+            ControllerKind::Tdpc => Controller::Tdpc(Tdpc::new(
+                TdpcConfig::new(dt)
+                    .and_then(|t| t.with_gamma_w(c.gamma_w))
+                    .and_then(|t| t.with_limits(limits))
+                    .map_err(named)?,
+            )),
+            ControllerKind::None => Controller::Transparent(c.max_force),
+        })
+    }
+
+    /// Hand velocity `v` (m/s) and received force `f_hat` (N) in, force to command (N) out.
+    fn step(&mut self, v: &Axes, f_hat: &Axes) -> (Axes, PassivityTelemetry) {
+        match self {
+            Controller::Mtdpc(c) => (c.step(v, f_hat), c.telemetry()),
+            Controller::Tdpc(c) => (c.step(v, f_hat), c.telemetry()),
+            Controller::Transparent(max) => {
+                let f = if *max > 0.0 {
+                    saturate_norm(*f_hat, *max).0
+                } else {
+                    *f_hat
+                };
+                (f, PassivityTelemetry::default())
+            }
+        }
+    }
+
+    fn reset(&mut self) {
+        match self {
+            Controller::Mtdpc(c) => c.reset(),
+            Controller::Tdpc(c) => c.reset(),
+            Controller::Transparent(_) => {}
+        }
+    }
+}
+
+fn therapy_mode(m: PhaseMode) -> TherapyMode {
+    match m {
+        PhaseMode::None => TherapyMode::None,
+        PhaseMode::Resistive => TherapyMode::Resistive,
+        PhaseMode::PowerAssistive => TherapyMode::PowerAssistive,
+    }
+}
+
+/// Writes one line to stderr from the loop without allocating: formatted into a stack
+/// buffer (cut at 255 bytes) and written with one `write_all` on the unbuffered stderr.
+fn say(args: core::fmt::Arguments<'_>) {
+    struct Line {
+        buf: [u8; 256],
+        len: usize,
+    }
+    impl core::fmt::Write for Line {
+        fn write_str(&mut self, s: &str) -> core::fmt::Result {
+            let n = s.len().min(self.buf.len() - 1 - self.len);
+            self.buf[self.len..self.len + n].copy_from_slice(&s.as_bytes()[..n]);
+            self.len += n;
+            Ok(())
+        }
+    }
+    let mut line = Line {
+        buf: [0; 256],
+        len: 0,
+    };
+    let _ = core::fmt::write(&mut line, args);
+    let _ = std::io::Write::write_all(&mut std::io::stderr(), &line.buf[..line.len]);
+}
+
+/// What an iteration asks of the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Next {
+    /// Keep running.
+    Continue,
+    /// The device publishes this `dof`, not the configured one: stop.
+    DeviceDofMismatch(u32),
+}
+
+/// One site's ports, controllers and loop state.
+pub struct Site {
+    cfg: DaemonConfig,
+    names: ServiceNames,
+    device_site: String,
+    t0_ns: u64,
+    role_id: u32,
+    state_sub: Option<WireSubscriber<DeviceState>>,
+    cmd_pub: Option<WirePublisher<DeviceCommand>>,
+    link_pub: WirePublisher<SitePacket>,
+    link_sub: WireSubscriber<SitePacket>,
+    tele_pub: WirePublisher<ControllerTelemetry>,
+    event_pub: WirePublisher<WatchdogEvent>,
+    controller: Controller,
+    therapist: VirtualTherapist<DAEMON_MAX_DOF>,
+    netem: DelayLine,
+    wd: Watchdog,
+    timing: LoopTiming,
+    events: Vec<EventRecord>,
+    frr_acc: [(u64, f64, f64); MAX_PHASES],
+    latest_state: DeviceState,
+    last_device_ns: Option<u64>,
+    latest_peer: SitePacket,
+    last_peer_ns: Option<u64>,
+    peer_delay: f64,
+    /// Force of the last iteration and the force held at a watchdog trip, per axis (N).
+    f_last: Axes,
+    f_hold: Axes,
+    device_dof_mismatch: Option<u32>,
+    current_phase: usize,
+    iteration: u64,
+    _node: IpcNode,
+}
+
+impl Site {
+    /// Validates `cfg`, opens the site's services and builds its controllers. `start_ns`
+    /// (`CLOCK_MONOTONIC`) is the loop's start: the site time origin unless `cfg.t0_ns` is
+    /// set, and the time of the `STARTED` event.
+    pub fn open(cfg: &DaemonConfig, start_ns: u64) -> Result<Self, String> {
+        cfg.validate()?;
+        let e = |x: transport::TransportError| x.to_string();
+        let names = ServiceNames::new(&cfg.session);
+        let sid = session_id(&cfg.session);
+        let site = cfg.role.site();
+        // The device's services: `<device_site>/device/{state,command}` (default: this
+        // site); the peer's packets: `link/from_<peer_site>` (default: the other role).
+        let device_site = cfg.device_site.as_deref().unwrap_or(site).to_string();
+        let peer = cfg.peer_site.as_deref().unwrap_or(cfg.role.peer().site());
+        let has_device = cfg.has_device();
+        let ms = |x: f64| (x * 1e6) as u64;
+
+        let node = transport::node(&format!("telerehabd-{site}")).map_err(e)?;
+        let state_sub = if has_device {
+            let name = names.device_state(&device_site);
+            let timeout = ms(cfg.watchdog.device_timeout_ms);
+            Some(WireSubscriber::new(&node, &name, sid, timeout).map_err(e)?)
+        } else {
+            None
+        };
+        let cmd_pub = if has_device {
+            let name = names.device_command(&device_site);
+            Some(WirePublisher::new(&node, &name, sid).map_err(e)?)
+        } else {
+            None
+        };
+        let link_pub = WirePublisher::new(&node, &names.link(site), sid).map_err(e)?;
+        let peer_timeout = ms(cfg.watchdog.peer_timeout_ms);
+        let link_sub =
+            WireSubscriber::new(&node, &names.link(peer), sid, peer_timeout).map_err(e)?;
+        let tele_pub = WirePublisher::new(&node, &names.telemetry(site), sid).map_err(e)?;
+        let event_pub = WirePublisher::new(&node, &names.events(site), sid).map_err(e)?;
+
+        let dt = 1.0 / cfg.rate_hz;
+        let therapist = VirtualTherapist::new(
+            VirtualTherapistConfig::new(dt, TherapyMode::None, 0.0).map_err(|x| x.to_string())?,
+        );
+        let mut s = Self {
+            cfg: cfg.clone(),
+            names,
+            device_site,
+            t0_ns: if cfg.t0_ns == 0 { start_ns } else { cfg.t0_ns },
+            role_id: match cfg.role {
+                Role::Patient => wire_role::PATIENT,
+                Role::Therapist => wire_role::THERAPIST,
+            },
+            state_sub,
+            cmd_pub,
+            link_pub,
+            link_sub,
+            tele_pub,
+            event_pub,
+            controller: Controller::new(cfg)?,
+            therapist,
+            netem: DelayLine::new(cfg.network),
+            wd: Watchdog::new(&cfg.watchdog),
+            timing: LoopTiming::new((1e9 / cfg.rate_hz) as u64),
+            events: Vec::with_capacity(EVENT_RECORDS),
+            frr_acc: [(0, 0.0, 0.0); MAX_PHASES],
+            latest_state: DeviceState::default(),
+            last_device_ns: None,
+            latest_peer: SitePacket::default(),
+            last_peer_ns: None,
+            peer_delay: 0.0,
+            f_last: Axes::zeros(),
+            f_hold: Axes::zeros(),
+            device_dof_mismatch: None,
+            current_phase: usize::MAX,
+            iteration: 0,
+            _node: node,
+        };
+        s.send_event(start_ns, event_kind::STARTED, 0, 0.0);
+        Ok(s)
+    }
+
+    /// Site time (s) of monotonic time `now_ns`.
+    pub fn site_time(&self, now_ns: u64) -> f64 {
+        (now_ns as i128 - self.t0_ns as i128) as f64 / 1e9
+    }
+
+    /// Iterations run so far.
+    pub fn iterations(&self) -> u64 {
+        self.iteration
+    }
+
+    /// Loop timing so far.
+    pub fn timing(&self) -> &LoopTiming {
+        &self.timing
+    }
+
+    fn send_event(&mut self, now: u64, event: u32, flags: u32, force: f64) {
+        let silence = |l: Option<u64>| l.map_or(-1.0, |l| now.saturating_sub(l) as f64 / 1e9);
+        let ev = WatchdogEvent {
+            role: self.role_id,
+            event,
+            watchdog: flags,
+            site_time: self.site_time(now),
+            device_silence: silence(self.last_device_ns),
+            peer_silence: silence(self.last_peer_ns),
+            force,
+            ..Default::default()
+        };
+        let _ = self.event_pub.publish(&ev);
+        if self.events.len() < self.events.capacity() {
+            self.events.push(EventRecord {
+                t: ev.site_time,
+                event,
+                watchdog: flags,
+            });
+        }
+    }
+
+    /// One iteration at `now_ns`, woken `lateness_ns` after its deadline: drain the device
+    /// and peer subscribers (validated), pass peer packets through the emulated network, run
+    /// the watchdog and the controller, publish command, packet, telemetry and any event.
+    /// Allocates nothing and never blocks.
+    pub fn iterate(&mut self, now: u64, lateness_ns: u64) -> Result<Next, String> {
+        let e = |x: transport::TransportError| x.to_string();
+        self.timing.record(lateness_ns);
+        let t = self.site_time(now);
+        let dof = self.cfg.dof as usize;
+
+        if let Some(sub) = self.state_sub.as_mut() {
+            while let Some(s) = sub.receive_valid(now, |_, _| {}).map_err(e)? {
+                if s.dof != self.cfg.dof {
+                    self.device_dof_mismatch = Some(s.dof);
+                    return Ok(Next::DeviceDofMismatch(s.dof));
+                }
+                self.latest_state = s;
+                self.last_device_ns = Some(now);
+            }
+        }
+        while let Some(p) = self.link_sub.receive_valid(now, |_, _| {}).map_err(e)? {
+            // The emulated delay runs from the send stamp (never later than now).
+            let sent = p.header.stamp_ns.min(now);
+            let sent_t = self.site_time(sent);
+            self.netem.push(p, sent, sent_t);
+        }
+        if let Some((p, d)) = self.netem.pop_due(now) {
+            self.latest_peer = p;
+            self.last_peer_ns = Some(now);
+            self.peer_delay = d;
+        }
+
+        let has_device = self.state_sub.is_some();
+        let w = self
+            .wd
+            .update(now, has_device, self.last_device_ns, self.last_peer_ns);
+        if w.event == event_kind::TRIPPED {
+            self.f_hold = self.f_last;
+        }
+        if w.reset_controller {
+            self.controller.reset();
+        }
+
+        let mut tele = ControllerTelemetry {
+            role: self.role_id,
+            state: w.state,
+            watchdog: w.flags,
+            iteration: self.iteration,
+            loop_ns: now,
+            site_time: t,
+            lateness_ns: lateness_ns as i64,
+            overruns: self.timing.overruns(),
+            output_scale: w.scale,
+            device_damping: w.damping,
+            peer_delay: self.peer_delay,
+            last_peer_ns: self.last_peer_ns.unwrap_or(0),
+            last_device_ns: self.last_device_ns.unwrap_or(0),
+            watchdog_events: self.wd.trips(),
+            ..Default::default()
+        };
+        let mut packet = SitePacket {
+            dof: self.cfg.dof,
+            site_time: t,
+            ..Default::default()
+        };
+        let f_out: Axes;
+        match self.cfg.role {
+            Role::Patient => {
+                let v = axes::from_wire(&self.latest_state.xdot, dof);
+                let f_hat = axes::from_wire(&self.latest_peer.force, dof);
+                let (f_ctrl, pt) = if w.live {
+                    self.controller.step(&v, &f_hat)
+                } else {
+                    (Axes::zeros(), PassivityTelemetry::default())
+                };
+                f_out = if w.live { f_ctrl } else { self.f_hold } * w.scale;
+                let mut cmd = DeviceCommand {
+                    dof: self.cfg.dof,
+                    mode: command_mode::CARTESIAN_FORCE,
+                    state_seq: self.latest_state.header.seq,
+                    state_stamp_ns: self.latest_state.header.stamp_ns,
+                    controller_state: w.state,
+                    ..Default::default()
+                };
+                cmd.value = axes::to_wire(&f_out, dof);
+                cmd.damping = axes::to_wire(&Axes::repeat(w.damping), dof);
+                if let Some(p) = self.cmd_pub.as_mut() {
+                    let _ = p.publish(&cmd);
+                }
+                packet.channel = packet_channel::VELOCITY;
+                packet.velocity = axes::to_wire(&v, dof);
+                tele.velocity = packet.velocity;
+                tele.force_in = axes::to_wire(&f_hat, dof);
+                tele.observed_energy = pt.observed_energy;
+                tele.alpha = pt.alpha;
+                tele.credit = pt.credit;
+                tele.credited_energy = pt.credited_energy;
+                tele.carried_deficit = pt.carried_deficit;
+                tele.fault = u32::from(pt.fault.bits());
+                if w.state == controller_state::RUNNING {
+                    let n_phases = self.cfg.phases.len().max(1);
+                    let a = &mut self.frr_acc[self.cfg.phase_at(t).min(n_phases - 1)];
+                    a.0 += 1;
+                    a.1 += axes::norm(&f_hat);
+                    a.2 += axes::norm(&f_out);
+                }
+            }
+            Role::Therapist => {
+                let ph = self.cfg.phase_at(t);
+                if ph != self.current_phase {
+                    if let Some(p) = self.cfg.phases.get(ph) {
+                        let _ = self.therapist.set_mode(therapy_mode(p.mode), p.gain);
+                    }
+                    self.current_phase = ph;
+                }
+                let v = axes::from_wire(&self.latest_peer.velocity, dof);
+                let f_th = if w.live {
+                    self.therapist.step(&v, &Axes::zeros())
+                } else {
+                    Axes::zeros()
+                };
+                f_out = if w.live { f_th } else { self.f_hold } * w.scale;
+                packet.channel = packet_channel::FORCE;
+                packet.force = axes::to_wire(&f_out, dof);
+                tele.velocity = axes::to_wire(&v, dof);
+                tele.force_in = axes::to_wire(&f_th, dof);
+                tele.therapist_gain = self.therapist.telemetry().gain;
+                tele.fault = u32::from(self.therapist.telemetry().fault.bits());
+            }
+        }
+        tele.force_out = axes::to_wire(&f_out, dof);
+        let dc = self
+            .state_sub
+            .as_ref()
+            .map(|s| s.validator().counters())
+            .unwrap_or_default();
+        let rx = dc.add(&self.link_sub.validator().counters());
+        let (loss, over, full) = self.netem.dropped();
+        tele.accepted = rx.accepted;
+        tele.rejected_version = rx.wrong_version;
+        tele.rejected_stale = rx.stale;
+        tele.rejected_duplicate = rx.duplicate;
+        tele.rejected_non_finite = rx.non_finite;
+        tele.rejected_malformed = rx.malformed;
+        tele.network_dropped = loss + over + full;
+        let _ = self.link_pub.publish(&packet);
+        let _ = self.tele_pub.publish(&tele);
+        if w.event != 0 {
+            self.send_event(now, w.event, w.flags, axes::norm(&f_out));
+            let site = self.cfg.role.site();
+            if w.event == event_kind::TRIPPED {
+                let why = match (w.flags & 1 != 0, w.flags & 2 != 0) {
+                    (true, true) => "device and peer silent",
+                    (true, false) => "device silent",
+                    _ => "peer silent",
+                };
+                say(format_args!(
+                    "telerehabd[{site}]: watchdog: {why} at t={t:.3} s: safe state (force ramped to zero, damping held)\n"
+                ));
+            } else if w.event == event_kind::RECOVERED {
+                say(format_args!(
+                    "telerehabd[{site}]: watchdog: recovered at t={t:.3} s\n"
+                ));
+            }
+        }
+        self.f_last = f_out;
+        self.iteration += 1;
+        Ok(Next::Continue)
+    }
+
+    /// Stops at `now_ns`: commands zero force with the safe damping, sends `STOPPED`, keeps
+    /// the ports open [`super::LINGER_MS`] so observers drain, and returns the stats (an
+    /// error naming `dof` after a device of another `dof`). `skipped_deadlines` comes from
+    /// the caller's schedule.
+    pub fn finish(mut self, now: u64, skipped_deadlines: u64) -> Result<DaemonStats, String> {
+        let dof = self.cfg.dof as usize;
+        if let Some(p) = self.cmd_pub.as_mut() {
+            let mut cmd = DeviceCommand {
+                dof: self.cfg.dof,
+                mode: command_mode::IDLE,
+                controller_state: controller_state::SAFE,
+                ..Default::default()
+            };
+            cmd.damping = axes::to_wire(&Axes::repeat(self.cfg.watchdog.safe_damping), dof);
+            let _ = p.publish(&cmd);
+        }
+        self.send_event(now, event_kind::STOPPED, 0, 0.0);
+        std::thread::sleep(std::time::Duration::from_millis(super::LINGER_MS));
+        if let Some(d) = self.device_dof_mismatch {
+            return Err(format!(
+                "dof: the device on `{}` publishes dof = {d}, but this daemon is configured \
+                 with dof = {}; set `dof` (or the session's `robot`) to match the device",
+                self.names.device_state(&self.device_site),
+                self.cfg.dof
+            ));
+        }
+
+        let mut published = BTreeMap::new();
+        for (name, n) in [
+            (self.link_pub.name(), self.link_pub.published()),
+            (self.tele_pub.name(), self.tele_pub.published()),
+            (self.event_pub.name(), self.event_pub.published()),
+        ] {
+            published.insert(name.to_string(), n);
+        }
+        if let Some(p) = self.cmd_pub.as_ref() {
+            published.insert(p.name().to_string(), p.published());
+        }
+        let frr = if self.cfg.role == Role::Patient {
+            (0..self.cfg.phases.len().max(1))
+                .map(|i| {
+                    let (n, fr, fc) = self.frr_acc[i];
+                    let nf = n.max(1) as f64;
+                    PhaseFrr {
+                        phase: self
+                            .cfg
+                            .phases
+                            .get(i)
+                            .map_or_else(|| "all".to_string(), |p| p.name.clone()),
+                        samples: n,
+                        mean_f_received: fr / nf,
+                        mean_f_commanded: fc / nf,
+                        frr: if fr > 0.0 { fc / fr } else { 0.0 },
+                    }
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let (loss, over, full) = self.netem.dropped();
+        Ok(DaemonStats {
+            role: self.cfg.role,
+            timing: self.timing.summary(),
+            skipped_deadlines,
+            watchdog_events: self.wd.trips(),
+            events: self.events,
+            published,
+            device_rx: self
+                .state_sub
+                .as_ref()
+                .map(|s| s.validator().counters())
+                .unwrap_or_default(),
+            peer_rx: self.link_sub.validator().counters(),
+            network_dropped: [loss, over, full],
+            network_coalesced: self.netem.coalesced(),
+            frr,
+        })
+    }
+}
