@@ -17,6 +17,7 @@ pub mod device;
 pub mod logger;
 #[allow(unsafe_code)]
 pub mod session;
+pub mod toml_file;
 #[allow(unsafe_code)]
 pub mod transport;
 #[allow(unsafe_code)]

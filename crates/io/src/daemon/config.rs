@@ -161,9 +161,7 @@ fn default_dof() -> u32 {
 impl DaemonConfig {
     /// Parses and checks a TOML text; errors name the key.
     pub fn from_toml(text: &str) -> Result<Self, String> {
-        let de = toml::Deserializer::parse(text).map_err(|e| e.to_string())?;
-        let cfg: DaemonConfig = serde_path_to_error::deserialize(de)
-            .map_err(|e| format!("key `{}`: {}", e.path(), e.inner()))?;
+        let cfg: DaemonConfig = crate::toml_file::parse(text)?;
         cfg.validate()?;
         Ok(cfg)
     }

@@ -141,9 +141,7 @@ pub struct SessionConfig {
 impl SessionConfig {
     /// Parses and checks a session file; errors name the key.
     pub fn from_toml(text: &str) -> Result<Self, String> {
-        let de = toml::Deserializer::parse(text).map_err(|e| e.to_string())?;
-        let cfg: SessionConfig = serde_path_to_error::deserialize(de)
-            .map_err(|e| format!("key `{}`: {}", e.path(), e.inner()))?;
+        let cfg: SessionConfig = crate::toml_file::parse(text)?;
         cfg.validate()?;
         Ok(cfg)
     }
