@@ -1,6 +1,6 @@
 //! `telerehab loop-probe`: the machine's own timing floor. A loop that does nothing but
 //! sleep to absolute deadlines (`clock_nanosleep(TIMER_ABSTIME)`, the daemon's
-//! [`Schedule`] and [`LoopTiming`], 1 ns timer slack), so a session's jitter can be read
+//! [`Schedule`](clock::Schedule) and [`LoopTiming`], 1 ns timer slack), so a session's jitter can be read
 //! against what the scheduler alone gives on the same machine at the same time.
 
 use serde::Serialize;
