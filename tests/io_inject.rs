@@ -4,7 +4,6 @@
 
 mod io_common;
 
-use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use io_common::*;
@@ -32,28 +31,8 @@ fn injected_bad_packets_are_rejected_counted_and_never_reach_the_controller() {
         stats_path.display()
     );
     std::fs::write(out.join("patient.toml"), cfg).unwrap();
-    let bin = telerehabd();
-    let device = Guard::spawn(
-        Command::new(&bin)
-            .args([
-                "device",
-                "--sim",
-                "lti1",
-                "--session",
-                &name,
-                "--site",
-                "patient",
-            ])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null()),
-    );
-    let daemon = Guard::spawn(
-        Command::new(&bin)
-            .arg("--config")
-            .arg(out.join("patient.toml"))
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped()),
-    );
+    let device = spawn_device(&name);
+    let daemon = spawn_daemon(&out.join("patient.toml"));
     // Give both processes time to open their ports.
     std::thread::sleep(Duration::from_millis(700));
 

@@ -4,7 +4,6 @@
 
 mod io_common;
 
-use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use io_common::*;
@@ -116,21 +115,8 @@ fn a_daemon_refuses_a_device_of_another_dof_by_name() {
         out.join("patient.json").display()
     );
     std::fs::write(out.join("patient.toml"), cfg).unwrap();
-    let bin = telerehabd();
-    let _device = Guard::spawn(
-        Command::new(&bin)
-            .args(["device", "--sim", "lti1", "--session", &name])
-            .args(["--site", "patient"])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null()),
-    );
-    let daemon = Guard::spawn(
-        Command::new(&bin)
-            .arg("--config")
-            .arg(out.join("patient.toml"))
-            .stdout(Stdio::null())
-            .stderr(Stdio::piped()),
-    );
+    let _device = spawn_device(&name);
+    let daemon = spawn_daemon(&out.join("patient.toml"));
     // The daemon stops by itself at the first device state.
     let o = daemon.wait_output(Duration::from_secs(20));
     let err = String::from_utf8_lossy(&o.stderr);

@@ -2,7 +2,6 @@
 
 mod io_common;
 
-use std::process::{Command, Stdio};
 use std::time::Duration;
 
 use io_common::*;
@@ -11,24 +10,12 @@ use io_common::*;
 fn stale_shared_memory_of_a_crashed_run_does_not_stop_a_new_session() {
     let name = unique("stale");
     let out = out_dir(&name);
-    let bin = telerehabd();
     // A "crashed" run: a device and a patient daemon of the same session, killed with
     // SIGKILL so their iceoryx2 resources stay behind.
     let cfg = format!("session = \"{name}\"\nrole = \"patient\"\n");
     std::fs::write(out.join("crashed.toml"), cfg).unwrap();
-    let dev = Guard::spawn(
-        Command::new(&bin)
-            .args(["device", "--session", &name])
-            .stdout(Stdio::null())
-            .stderr(Stdio::null()),
-    );
-    let daemon = Guard::spawn(
-        Command::new(&bin)
-            .arg("--config")
-            .arg(out.join("crashed.toml"))
-            .stdout(Stdio::null())
-            .stderr(Stdio::null()),
-    );
+    let dev = spawn_device(&name);
+    let daemon = spawn_daemon(&out.join("crashed.toml"));
     std::thread::sleep(Duration::from_millis(800));
     dev.signal(Signal::Kill);
     daemon.signal(Signal::Kill);

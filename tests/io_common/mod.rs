@@ -70,6 +70,35 @@ pub fn out_dir(name: &str) -> PathBuf {
     d
 }
 
+/// A simulated `lti1` patient-side device of session `name` (output discarded).
+pub fn spawn_device(name: &str) -> Guard {
+    Guard::spawn(
+        Command::new(telerehabd())
+            .args([
+                "device",
+                "--sim",
+                "lti1",
+                "--session",
+                name,
+                "--site",
+                "patient",
+            ])
+            .stdout(Stdio::null())
+            .stderr(Stdio::null()),
+    )
+}
+
+/// A daemon run from the file `config`, its stderr piped (for [`Guard::wait_output`]).
+pub fn spawn_daemon(config: &Path) -> Guard {
+    Guard::spawn(
+        Command::new(telerehabd())
+            .arg("--config")
+            .arg(config)
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped()),
+    )
+}
+
 /// A child that is killed (SIGTERM, then SIGKILL) when dropped.
 pub struct Guard(pub Option<Child>);
 

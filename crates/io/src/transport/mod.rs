@@ -136,13 +136,13 @@ pub fn count_dead_nodes() -> usize {
     n
 }
 
-fn open_service<T: Wire>(
-    node: &Node<Ipc>,
+/// Opens (or creates) publish-subscribe service `name` with the session quality of service,
+/// for any iceoryx2 service flavour `S` (ours, or a plain `ipc::Service` process).
+fn open_service<S: iceoryx2::service::Service, T: Wire>(
+    node: &Node<S>,
     name: &str,
-) -> Result<
-    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Ipc, T, ()>,
-    TransportError,
-> {
+) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>, TransportError>
+{
     let sname: ServiceName = name.try_into().map_err(|e| err("service name", name, e))?;
     node.service_builder(&sname)
         .publish_subscribe::<T>()
@@ -185,7 +185,7 @@ pub fn new_epoch() -> u64 {
 impl<T: Wire> WirePublisher<T> {
     /// Opens (or creates) service `name` and a publisher on it for session `session_id`.
     pub fn new(node: &Node<Ipc>, name: &str, session_id: u64) -> Result<Self, TransportError> {
-        let service = open_service::<T>(node, name)?;
+        let service = open_service::<Ipc, T>(node, name)?;
         let port = service
             .publisher_builder()
             .max_loaned_samples(2)
@@ -289,7 +289,7 @@ impl<T: Wire> WireSubscriber<T> {
         session_id: u64,
         source_timeout_ns: u64,
     ) -> Result<Self, TransportError> {
-        let service = open_service::<T>(node, name)?;
+        let service = open_service::<Ipc, T>(node, name)?;
         let port = service
             .subscriber_builder()
             .buffer_size(SUBSCRIBER_BUFFER)
@@ -361,19 +361,8 @@ mod tests {
             .signal_handling_mode(SignalHandlingMode::Disabled)
             .create::<ipc::Service>()
             .unwrap();
-        let sname: ServiceName = name.as_str().try_into().unwrap();
-        let service = plain
-            .service_builder(&sname)
-            .publish_subscribe::<DeviceState>()
-            .enable_safe_overflow(true)
-            .subscriber_max_buffer_size(SUBSCRIBER_BUFFER)
-            .subscriber_max_borrowed_samples(2)
-            .history_size(0)
-            .max_subscribers(MAX_SUBSCRIBERS)
-            .max_publishers(MAX_PUBLISHERS)
-            .max_nodes(MAX_SUBSCRIBERS + MAX_PUBLISHERS + 2)
-            .open()
-            .unwrap();
+        // The same quality of service a plain process would ask for.
+        let service = open_service::<ipc::Service, DeviceState>(&plain, &name).unwrap();
         let sub = service
             .subscriber_builder()
             .buffer_size(SUBSCRIBER_BUFFER)
