@@ -84,21 +84,36 @@ impl NetworkConfig {
 /// Capacity of the delay line (packets): 1 s at 1 kHz.
 pub const DELAY_LINE_CAPACITY: usize = 1024;
 
+/// A held packet and the delay it was given (s).
 #[derive(Debug, Clone, Copy, Default)]
-struct Slot {
-    used: bool,
-    release_ns: u64,
+struct Held {
     delay_s: f64,
     packet: SitePacket,
 }
 
-/// The delay line of one link direction.
+/// Marks a free slot in [`DelayLine`]'s release times.
+const FREE: u64 = u64::MAX;
+
+/// Whether `a` is newer than `b`: by sequence number within one publisher epoch; across
+/// epochs (a restarted peer starts at sequence 0 again) by send stamp.
+fn newer(a: &SitePacket, b: &SitePacket) -> bool {
+    if a.header.epoch == b.header.epoch {
+        a.header.seq > b.header.seq
+    } else {
+        a.header.stamp_ns > b.header.stamp_ns
+    }
+}
+
+/// The delay line of one link direction. The release times live in their own compact
+/// array (scanned every iteration); the packets beside them are touched only when due.
 #[derive(Debug, Clone)]
 pub struct DelayLine {
     cfg: NetworkConfig,
-    slots: Box<[Slot]>,
+    release_ns: Box<[u64]>,
+    held: Box<[Held]>,
+    live: usize,
     rng: u64,
-    newest_seq: Option<u64>,
+    newest: Option<SitePacket>,
     dropped_loss: u64,
     dropped_overtaken: u64,
     coalesced: u64,
@@ -110,9 +125,11 @@ impl DelayLine {
     pub fn new(cfg: NetworkConfig) -> Self {
         Self {
             cfg,
-            slots: vec![Slot::default(); DELAY_LINE_CAPACITY].into_boxed_slice(),
+            release_ns: vec![FREE; DELAY_LINE_CAPACITY].into_boxed_slice(),
+            held: vec![Held::default(); DELAY_LINE_CAPACITY].into_boxed_slice(),
+            live: 0,
             rng: cfg.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1,
-            newest_seq: None,
+            newest: None,
             dropped_loss: 0,
             dropped_overtaken: 0,
             coalesced: 0,
@@ -142,52 +159,49 @@ impl DelayLine {
             0.0
         };
         let delay_s = (self.cfg.delay_s(t) + jitter).max(0.0);
-        let release_ns = sent_ns + (delay_s * 1e9) as u64;
-        match self.slots.iter_mut().find(|s| !s.used) {
-            Some(slot) => {
-                *slot = Slot {
-                    used: true,
-                    release_ns,
-                    delay_s,
-                    packet,
-                }
+        // Saturating, and below FREE, so a slot in use is never taken for a free one.
+        let release_ns = sent_ns.saturating_add((delay_s * 1e9) as u64).min(FREE - 1);
+        match self.release_ns.iter().position(|&r| r == FREE) {
+            Some(i) => {
+                self.release_ns[i] = release_ns;
+                self.held[i] = Held { delay_s, packet };
+                self.live += 1;
             }
             None => self.dropped_full += 1,
         }
     }
 
     /// The newest packet whose emulated arrival is due at `now_ns`, with its delay (s).
-    /// Due packets older than one already delivered are dropped as overtaken.
+    /// Due packets older than one already delivered are dropped as overtaken (see
+    /// [`newer`]: a restarted peer's packets are judged by their send stamps).
     pub fn pop_due(&mut self, now_ns: u64) -> Option<(SitePacket, f64)> {
-        let mut best: Option<(SitePacket, f64)> = None;
-        for slot in self.slots.iter_mut() {
-            if !slot.used || slot.release_ns > now_ns {
-                continue;
+        if self.live == 0 {
+            return None;
+        }
+        let mut best: Option<Held> = None;
+        for i in 0..self.release_ns.len() {
+            if self.release_ns[i] > now_ns {
+                continue; // not due, or free
             }
-            slot.used = false;
-            let seq = slot.packet.header.seq;
-            if self.newest_seq.is_some_and(|n| seq <= n) {
+            self.release_ns[i] = FREE;
+            self.live -= 1;
+            let h = self.held[i];
+            if self.newest.is_some_and(|n| !newer(&h.packet, &n)) {
                 self.dropped_overtaken += 1;
                 continue;
             }
             match best {
-                Some((b, _)) if seq <= b.header.seq => self.coalesced += 1,
+                Some(b) if !newer(&h.packet, &b.packet) => self.coalesced += 1,
                 Some(_) => {
                     self.coalesced += 1;
-                    best = Some((slot.packet, slot.delay_s));
+                    best = Some(h);
                 }
-                None => best = Some((slot.packet, slot.delay_s)),
+                None => best = Some(h),
             }
         }
-        if let Some((p, _)) = best {
-            self.newest_seq = Some(p.header.seq);
-        }
-        best
-    }
-
-    /// Resets the newest-sequence memory (a restarted peer starts at 0 again).
-    pub fn reset_sequence(&mut self) {
-        self.newest_seq = None;
+        let b = best?;
+        self.newest = Some(b.packet);
+        Some((b.packet, b.delay_s))
     }
 
     /// Packets dropped: (loss, overtaken, line full).
@@ -240,6 +254,34 @@ mod tests {
         assert_eq!(d.coalesced(), 1);
         d.push(p(0), 3_000_000, 0.0);
         assert!(d.pop_due(10_000_000).is_none());
+        assert_eq!(d.dropped().1, 1);
+    }
+
+    #[test]
+    fn a_restarted_peer_is_delivered_although_its_sequence_starts_again() {
+        let cfg = NetworkConfig {
+            delay_ms: 1.0,
+            ..Default::default()
+        };
+        let mut d = DelayLine::new(cfg);
+        let mut old = p(5_000);
+        old.header.epoch = 1;
+        old.header.stamp_ns = 10;
+        d.push(old, 0, 0.0);
+        assert_eq!(d.pop_due(2_000_000).unwrap().0.header.seq, 5_000);
+        // The restarted publisher: a new epoch, sequence 0, a later send stamp.
+        let mut new = p(0);
+        new.header.epoch = 2;
+        new.header.stamp_ns = 3_000_000;
+        d.push(new, 3_000_000, 0.0);
+        let (got, _) = d.pop_due(5_000_000).expect("the new source is delivered");
+        assert_eq!((got.header.epoch, got.header.seq), (2, 0));
+        // A straggler of the old epoch sent before the restart is overtaken.
+        let mut late = p(5_001);
+        late.header.epoch = 1;
+        late.header.stamp_ns = 20;
+        d.push(late, 5_000_000, 0.0);
+        assert!(d.pop_due(7_000_000).is_none());
         assert_eq!(d.dropped().1, 1);
     }
 
