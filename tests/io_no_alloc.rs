@@ -1,15 +1,14 @@
 //! A counting global allocator checks what the daemon's loop allocates after
 //! construction: a whole site iteration (`Site::iterate`, patient and therapist, with a
-//! watchdog trip and recovery) allocates nothing, and piece by piece: iceoryx2 receive of the wire payloads, receiver
-//! validation, the emulated network, the watchdog and the timing statistics allocate
-//! nothing, and neither do the four publishes: iceoryx2 0.10 creates a small shared state per
+//! watchdog trip and recovery) allocates nothing, and piece by piece: iceoryx2 receive of
+//! the wire payloads, receiver validation, the emulated network, the watchdog and the
+//! timing statistics allocate nothing, and neither do the four publishes: iceoryx2 0.10 creates a small shared state per
 //! loaned sample, which our service flavour keeps in a fixed slot pool
 //! (`transport::pooled_rc`) instead of a heap `Rc`.
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
+mod common;
 
+use common::bytes_allocated_by;
 use telerehab_io::daemon::config::DaemonConfig;
 use telerehab_io::daemon::netem::{DelayLine, NetworkConfig};
 use telerehab_io::daemon::site::{Next, Site};
@@ -19,36 +18,6 @@ use telerehab_io::transport::{self, ServiceNames, WirePublisher, WireSubscriber,
 use telerehab_io::wire::{
     ControllerTelemetry, DeviceCommand, DeviceState, SitePacket, packet_channel, session_id,
 };
-
-struct Counting;
-
-static BYTES: AtomicUsize = AtomicUsize::new(0);
-thread_local! {
-    static ARMED: Cell<bool> = const { Cell::new(false) };
-}
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if ARMED.with(|a| a.get()) {
-            BYTES.fetch_add(layout.size(), Ordering::SeqCst);
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
-fn bytes_allocated_by(f: impl FnOnce()) -> usize {
-    let before = BYTES.load(Ordering::SeqCst);
-    ARMED.with(|a| a.set(true));
-    f();
-    ARMED.with(|a| a.set(false));
-    BYTES.load(Ordering::SeqCst) - before
-}
 
 #[test]
 fn a_loop_iteration_allocates_nothing_after_construction() {
