@@ -36,12 +36,6 @@ pub fn to_wire(v: &Axes, dof: usize) -> [f64; MAX_DOF] {
     a
 }
 
-/// Euclidean norm across the axes (m/s or N).
-#[inline]
-pub fn norm(v: &Axes) -> f64 {
-    v.dot(v).sqrt()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -55,6 +49,6 @@ mod tests {
             to_wire(&Axes::new(1.0, 2.0, 3.0), 1),
             [1.0, 0.0, 0.0, 0.0, 0.0, 0.0]
         );
-        assert_eq!(norm(&Axes::new(3.0, 4.0, 0.0)), 5.0);
+        assert_eq!(telerehab_core::math::norm(&Axes::new(3.0, 4.0, 0.0)), 5.0);
     }
 }

@@ -4,6 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use telerehab_core::passivity::{MtdpcConfig, StabilizerLimits, TdpcConfig};
+
 use super::axes::DAEMON_MAX_DOF;
 use super::netem::NetworkConfig;
 use super::watchdog::WatchdogConfig;
@@ -72,6 +74,47 @@ impl Default for ControllerConfig {
             gamma_w: 0.7,
             max_force: 30.0,
         }
+    }
+}
+
+/// A checked patient-side law: the core's configuration of it, limits included.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ControllerLaw {
+    /// Modulated TDPC.
+    Mtdpc(MtdpcConfig),
+    /// One-port TDPC.
+    Tdpc(TdpcConfig),
+    /// No stabiliser; the received force saturated in norm at this force (N, 0 = none).
+    Transparent(f64),
+}
+
+impl ControllerConfig {
+    /// The core configuration of this controller at loop rate `rate_hz`; errors name the
+    /// key (`controller.xi_p: ...`).
+    pub fn law(&self, rate_hz: f64) -> Result<ControllerLaw, String> {
+        if !self.max_force.is_finite() || self.max_force < 0.0 {
+            return Err("controller.max_force must be finite and >= 0 (0 = none)".into());
+        }
+        let dt = 1.0 / rate_hz;
+        let limits = StabilizerLimits {
+            max_force: (self.max_force > 0.0).then_some(self.max_force),
+            ..StabilizerLimits::default()
+        };
+        let named = |e: telerehab_core::ConfigError| format!("controller.{}: {e}", e.parameter());
+        Ok(match self.kind {
+            ControllerKind::Mtdpc => ControllerLaw::Mtdpc(
+                MtdpcConfig::new(dt, self.xi_p, self.xi_r, self.gamma_w)
+                    .and_then(|m| m.with_limits(limits))
+                    .map_err(named)?,
+            ),
+            ControllerKind::Tdpc => ControllerLaw::Tdpc(
+                TdpcConfig::new(dt)
+                    .and_then(|t| t.with_gamma_w(self.gamma_w))
+                    .and_then(|t| t.with_limits(limits))
+                    .map_err(named)?,
+            ),
+            ControllerKind::None => ControllerLaw::Transparent(self.max_force),
+        })
     }
 }
 
@@ -151,6 +194,18 @@ pub struct DaemonConfig {
     pub stats_path: Option<String>,
 }
 
+/// A session or site name: non-empty `[A-Za-z0-9_-]` (it becomes part of service names).
+fn check_name(key: &str, v: &str) -> Result<(), String> {
+    let ok = !v.is_empty()
+        && v.chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+    if ok {
+        Ok(())
+    } else {
+        Err(format!("{key} must be non-empty [A-Za-z0-9_-]"))
+    }
+}
+
 fn default_rate() -> f64 {
     1000.0
 }
@@ -173,14 +228,7 @@ impl DaemonConfig {
 
     /// Checks every field, naming the bad one.
     pub fn validate(&self) -> Result<(), String> {
-        if self.session.is_empty()
-            || !self
-                .session
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
-        {
-            return Err("session must be non-empty [A-Za-z0-9_-]".into());
-        }
+        check_name("session", &self.session)?;
         if !self.rate_hz.is_finite() || !(10.0..=10_000.0).contains(&self.rate_hz) {
             return Err("rate_hz must be in [10, 10000]".into());
         }
@@ -188,13 +236,8 @@ impl DaemonConfig {
             ("device_site", &self.device_site),
             ("peer_site", &self.peer_site),
         ] {
-            if let Some(v) = v
-                && (v.is_empty()
-                    || !v
-                        .chars()
-                        .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-'))
-            {
-                return Err(format!("{key} must be non-empty [A-Za-z0-9_-]"));
+            if let Some(v) = v {
+                check_name(key, v)?;
             }
         }
         if self.dof == 0 || self.dof as usize > DAEMON_MAX_DOF {
@@ -224,23 +267,7 @@ impl DaemonConfig {
                 return Err(format!("phase[{i}].gain has the wrong sign for its mode"));
             }
         }
-        let dt = 1.0 / self.rate_hz;
-        let c = &self.controller;
-        match c.kind {
-            ControllerKind::Mtdpc => {
-                telerehab_core::passivity::MtdpcConfig::new(dt, c.xi_p, c.xi_r, c.gamma_w)
-                    .map_err(|e| format!("controller.{}: {e}", e.parameter()))?;
-            }
-            ControllerKind::Tdpc => {
-                telerehab_core::passivity::TdpcConfig::new(dt)
-                    .and_then(|t| t.with_gamma_w(c.gamma_w))
-                    .map_err(|e| format!("controller.{}: {e}", e.parameter()))?;
-            }
-            ControllerKind::None => {}
-        }
-        if !c.max_force.is_finite() || c.max_force < 0.0 {
-            return Err("controller.max_force must be finite and >= 0 (0 = none)".into());
-        }
+        self.controller.law(self.rate_hz)?;
         self.watchdog.validate()?;
         self.network.validate()?;
         Ok(())

@@ -6,14 +6,12 @@
 
 use std::collections::BTreeMap;
 
-use telerehab_core::math::saturate_norm;
-use telerehab_core::passivity::{
-    Mtdpc, MtdpcConfig, PassivityTelemetry, StabilizerLimits, Tdpc, TdpcConfig,
-};
+use telerehab_core::math::{norm, saturate_norm};
+use telerehab_core::passivity::{Mtdpc, PassivityTelemetry, Tdpc};
 use telerehab_core::therapy::{TherapyMode, VirtualTherapist, VirtualTherapistConfig};
 
 use super::axes::{self, Axes, DAEMON_MAX_DOF};
-use super::config::{ControllerKind, DaemonConfig, MAX_PHASES, PhaseMode, Role};
+use super::config::{ControllerLaw, DaemonConfig, MAX_PHASES, PhaseMode, Role};
 use super::netem::DelayLine;
 use super::timing::LoopTiming;
 use super::watchdog::Watchdog;
@@ -21,7 +19,7 @@ use super::{DaemonStats, EventRecord, PhaseFrr};
 use crate::transport::{self, IpcNode, ServiceNames, WirePublisher, WireSubscriber};
 use crate::wire::{
     ControllerTelemetry, DeviceCommand, DeviceState, SitePacket, WatchdogEvent, command_mode,
-    controller_state, event_kind, packet_channel, role as wire_role, session_id,
+    controller_state, event_kind, packet_channel, role as wire_role, session_id, watchdog_flags,
 };
 
 /// Capacity of the event record kept for the stats (later events are still published).
@@ -38,26 +36,10 @@ enum Controller {
 
 impl Controller {
     fn new(cfg: &DaemonConfig) -> Result<Self, String> {
-        let dt = 1.0 / cfg.rate_hz;
-        let c = &cfg.controller;
-        let limits = StabilizerLimits {
-            max_force: (c.max_force > 0.0).then_some(c.max_force),
-            ..StabilizerLimits::default()
-        };
-        let named = |e: telerehab_core::ConfigError| format!("controller.{}: {e}", e.parameter());
-        Ok(match c.kind {
-            ControllerKind::Mtdpc => Controller::Mtdpc(Mtdpc::new(
-                MtdpcConfig::new(dt, c.xi_p, c.xi_r, c.gamma_w)
-                    .and_then(|m| m.with_limits(limits))
-                    .map_err(named)?,
-            )),
-            ControllerKind::Tdpc => Controller::Tdpc(Tdpc::new(
-                TdpcConfig::new(dt)
-                    .and_then(|t| t.with_gamma_w(c.gamma_w))
-                    .and_then(|t| t.with_limits(limits))
-                    .map_err(named)?,
-            )),
-            ControllerKind::None => Controller::Transparent(c.max_force),
+        Ok(match cfg.controller.law(cfg.rate_hz)? {
+            ControllerLaw::Mtdpc(c) => Controller::Mtdpc(Mtdpc::new(c)),
+            ControllerLaw::Tdpc(c) => Controller::Tdpc(Tdpc::new(c)),
+            ControllerLaw::Transparent(max) => Controller::Transparent(max),
         })
     }
 
@@ -380,8 +362,8 @@ impl Site {
                     let n_phases = self.cfg.phases.len().max(1);
                     let a = &mut self.frr_acc[self.cfg.phase_at(t).min(n_phases - 1)];
                     a.0 += 1;
-                    a.1 += axes::norm(&f_hat);
-                    a.2 += axes::norm(&f_out);
+                    a.1 += norm(&f_hat);
+                    a.2 += norm(&f_out);
                 }
             }
             Role::Therapist => {
@@ -425,10 +407,12 @@ impl Site {
         let _ = self.link_pub.publish(&packet);
         let _ = self.tele_pub.publish(&tele);
         if w.event != 0 {
-            self.send_event(now, w.event, w.flags, axes::norm(&f_out));
+            self.send_event(now, w.event, w.flags, norm(&f_out));
             let site = self.cfg.role.site();
             if w.event == event_kind::TRIPPED {
-                let why = match (w.flags & 1 != 0, w.flags & 2 != 0) {
+                let device = w.flags & watchdog_flags::DEVICE_SILENT != 0;
+                let peer = w.flags & watchdog_flags::PEER_SILENT != 0;
+                let why = match (device, peer) {
                     (true, true) => "device and peer silent",
                     (true, false) => "device silent",
                     _ => "peer silent",
