@@ -212,29 +212,42 @@ impl SimPlant for RapierPlant {
     }
 }
 
+/// The simulated robots and the `dof` each publishes: the LTI plant, then the rapier
+/// robots of telerehab-sim. `lti` and `1dof` are accepted for `lti1`.
+pub const ROBOTS: [(&str, u32); 4] = [("lti1", 1), ("planar2", 2), ("phantom3", 3), ("handle1", 1)];
+
+/// The table entry of robot `name` (aliases resolved), or an error listing the robots.
+fn lookup(name: &str) -> Result<(&'static str, u32), String> {
+    let name = match name {
+        "lti" | "1dof" => "lti1",
+        n => n,
+    };
+    ROBOTS
+        .iter()
+        .find(|(n, _)| *n == name)
+        .copied()
+        .ok_or_else(|| {
+            let names: Vec<&str> = ROBOTS.iter().map(|(n, _)| *n).collect();
+            format!(
+                "unknown simulated robot `{name}` (available: {})",
+                names.join(", ")
+            )
+        })
+}
+
 /// Builds a simulated plant by name: `lti1`, or a rapier robot of telerehab-sim
 /// (`planar2`, `phantom3`, `handle1`; 1 kHz physics).
 pub fn by_name(name: &str) -> Result<Box<dyn SimPlant>, String> {
-    match name {
-        "lti1" | "lti" | "1dof" => Ok(Box::new(LtiPlant::new())),
-        "planar2" | "phantom3" | "handle1" => Ok(Box::new(RapierPlant::new(name)?)),
-        other => Err(format!(
-            "unknown simulated robot `{other}` (available: lti1, planar2, phantom3, handle1)"
-        )),
+    match lookup(name)? {
+        ("lti1", _) => Ok(Box::new(LtiPlant::new())),
+        (rapier, _) => Ok(Box::new(RapierPlant::new(rapier)?)),
     }
 }
 
-/// Degrees of freedom of the simulated robot `name` without building it: `lti1` and
-/// `handle1` 1, `planar2` 2, `phantom3` 3 (what the device publishes as `dof`).
+/// Degrees of freedom of the simulated robot `name` without building it (what the device
+/// publishes as `dof`; [`ROBOTS`]).
 pub fn dof_of(name: &str) -> Result<u32, String> {
-    match name {
-        "lti1" | "lti" | "1dof" | "handle1" => Ok(1),
-        "planar2" => Ok(2),
-        "phantom3" => Ok(3),
-        other => Err(format!(
-            "unknown simulated robot `{other}` (available: lti1, planar2, phantom3, handle1)"
-        )),
-    }
+    lookup(name).map(|(_, dof)| dof)
 }
 
 #[cfg(test)]

@@ -157,7 +157,6 @@ impl SessionConfig {
         if !s.duration_s.is_finite() || s.duration_s <= 0.0 || s.duration_s > 86_400.0 {
             return Err("session.duration_s must be in (0, 86400]".into());
         }
-        crate::device::plant::by_name(&s.robot).map_err(|e| format!("session.robot: {e}"))?;
         let robot_dof =
             crate::device::plant::dof_of(&s.robot).map_err(|e| format!("session.robot: {e}"))?;
         if let Some(d) = s.dof
