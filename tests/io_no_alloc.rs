@@ -9,6 +9,7 @@
 mod common;
 
 use common::bytes_allocated_by;
+use std::sync::Mutex;
 use telerehab_io::daemon::config::DaemonConfig;
 use telerehab_io::daemon::netem::{DelayLine, NetworkConfig};
 use telerehab_io::daemon::site::{Next, Site};
@@ -19,8 +20,13 @@ use telerehab_io::wire::{
     ControllerTelemetry, DeviceCommand, DeviceState, SitePacket, packet_channel, session_id,
 };
 
+/// The slot pool is process-wide: the tests of this file run one at a time so that one's
+/// loans never show in the other's `slots_in_use`.
+static SERIAL: Mutex<()> = Mutex::new(());
+
 #[test]
 fn a_loop_iteration_allocates_nothing_after_construction() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     let name = format!("noalloc_{}", std::process::id());
     let names = ServiceNames::new(&name);
     let sid = session_id(&name);
@@ -212,6 +218,7 @@ loss = 0.01
 
 #[test]
 fn a_whole_daemon_iteration_allocates_nothing_including_a_watchdog_trip() {
+    let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
     for role in ["patient", "therapist"] {
         let (bytes, iterations, trips) = whole_iteration_bytes(role);
         assert_eq!(iterations, 6_000, "{role}");

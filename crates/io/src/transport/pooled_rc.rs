@@ -11,8 +11,6 @@
 //! The pool is claimed lock-free (one `fetch_or` on a 64-bit word), so a claim takes a
 //! bounded number of steps and never blocks.
 
-#![allow(unsafe_code)]
-
 use core::cell::{Cell, UnsafeCell};
 use core::fmt::Debug;
 use core::marker::PhantomData;
@@ -50,16 +48,18 @@ static POOL: Pool = Pool {
     used: [const { AtomicU64::new(0) }; WORDS],
 };
 static HEAP_FALLBACKS: AtomicUsize = AtomicUsize::new(0);
-static CLAIMED: AtomicUsize = AtomicUsize::new(0);
 
 /// Values that could not use the pool (too large, over-aligned, or pool full) so far.
 pub fn heap_fallbacks() -> usize {
     HEAP_FALLBACKS.load(Ordering::Relaxed)
 }
 
-/// Slots in use now.
+/// Slots in use now (the bits set in the claim bitmap).
 pub fn slots_in_use() -> usize {
-    CLAIMED.load(Ordering::Relaxed)
+    POOL.used
+        .iter()
+        .map(|w| w.load(Ordering::Relaxed).count_ones() as usize)
+        .sum()
 }
 
 fn claim() -> Option<*mut u8> {
@@ -69,7 +69,6 @@ fn claim() -> Option<*mut u8> {
             let bit = (!cur).trailing_zeros() as usize;
             let prev = word.fetch_or(1 << bit, Ordering::Acquire);
             if prev & (1 << bit) == 0 {
-                CLAIMED.fetch_add(1, Ordering::Relaxed);
                 return Some(POOL.slots[w * 64 + bit].0.get().cast());
             }
             cur = prev | (1 << bit);
@@ -89,7 +88,6 @@ fn release(p: *mut u8, layout: Layout) {
     match slot_of(p) {
         Some(i) => {
             POOL.used[i / 64].fetch_and(!(1u64 << (i % 64)), Ordering::Release);
-            CLAIMED.fetch_sub(1, Ordering::Relaxed);
         }
         // SAFETY: not a pool pointer, so it came from `alloc(layout)` in `PooledRc::new`.
         None => unsafe { dealloc(p, layout) },
