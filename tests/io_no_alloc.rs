@@ -208,6 +208,7 @@ loss = 0.01
     }
     let iterations = site.iterations();
     let stats = site.finish(now, 0).unwrap();
+    assert_eq!(stats.publish_failed, 0, "{role}: every publish succeeded");
     assert_eq!(
         stats.peer_rx.accepted + stats.peer_rx.gaps,
         6_000 - 120,

@@ -85,6 +85,9 @@ pub struct DaemonStats {
     pub events: Vec<EventRecord>,
     /// Messages published per service.
     pub published: BTreeMap<String, u64>,
+    /// Publish attempts that failed (no sample to loan, or send refused), all services.
+    #[serde(default)]
+    pub publish_failed: u64,
     /// Device-state receiver counters.
     pub device_rx: RejectCounters,
     /// Peer-packet receiver counters.

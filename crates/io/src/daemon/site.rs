@@ -466,8 +466,11 @@ impl Site {
         ] {
             published.insert(name.to_string(), n);
         }
+        let mut publish_failed =
+            self.link_pub.failed() + self.tele_pub.failed() + self.event_pub.failed();
         if let Some(p) = self.cmd_pub.as_ref() {
             published.insert(p.name().to_string(), p.published());
+            publish_failed += p.failed();
         }
         let frr = if self.cfg.role == Role::Patient {
             (0..self.cfg.phases.len().max(1))
@@ -498,6 +501,7 @@ impl Site {
             watchdog_events: self.wd.trips(),
             events: self.events,
             published,
+            publish_failed,
             device_rx: self
                 .state_sub
                 .as_ref()

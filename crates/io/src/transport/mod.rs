@@ -157,6 +157,27 @@ fn open_service<S: iceoryx2::service::Service, T: Wire>(
         .map_err(|e| err("service", name, e))
 }
 
+/// Why a publish failed: no sample could be loaned, or the send was refused. `Copy` and
+/// formatted only on display, so a failing publish in the loop allocates nothing; the
+/// publisher counts failures ([`WirePublisher::failed`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PublishError {
+    /// The publisher had no free sample to loan.
+    Loan,
+    /// iceoryx2 refused the send.
+    Send,
+}
+
+impl core::fmt::Display for PublishError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            PublishError::Loan => "publish: no sample to loan",
+            PublishError::Send => "publish: send refused",
+        })
+    }
+}
+impl core::error::Error for PublishError {}
+
 /// A typed publisher that stamps every header (version, kind, session, epoch, sequence,
 /// send time). `publish` never blocks and never allocates (see [`pooled_rc`]).
 pub struct WirePublisher<T: Wire> {
@@ -209,7 +230,7 @@ impl<T: Wire> WirePublisher<T> {
     }
 
     /// Publishes `msg` with a stamped header; returns the stamped copy's sequence number.
-    pub fn publish(&mut self, msg: &T) -> Result<u64, TransportError> {
+    pub fn publish(&mut self, msg: &T) -> Result<u64, PublishError> {
         let mut m = *msg;
         self.header.stamp_ns = clock::monotonic_ns();
         *m.header_mut() = self.header;
@@ -221,13 +242,10 @@ impl<T: Wire> WirePublisher<T> {
 
     /// Publishes `msg` exactly as given, header included (for tests that inject bad
     /// messages and for relays).
-    pub fn publish_raw(&mut self, msg: &T) -> Result<(), TransportError> {
-        let sample = match self.port.loan_uninit() {
-            Ok(s) => s,
-            Err(e) => {
-                self.failed += 1;
-                return Err(err("loan on", &self.name, e));
-            }
+    pub fn publish_raw(&mut self, msg: &T) -> Result<(), PublishError> {
+        let Ok(sample) = self.port.loan_uninit() else {
+            self.failed += 1;
+            return Err(PublishError::Loan);
         };
         let sample = sample.write_payload(*msg);
         match sample.send() {
@@ -235,9 +253,9 @@ impl<T: Wire> WirePublisher<T> {
                 self.published += 1;
                 Ok(())
             }
-            Err(e) => {
+            Err(_) => {
                 self.failed += 1;
-                Err(err("send on", &self.name, e))
+                Err(PublishError::Send)
             }
         }
     }
