@@ -33,7 +33,7 @@ fn names(tag: &str) -> (String, String) {
 /// The echo peer: runs until its parent dies (PDEATHSIG) or SIGTERM, at most 10 minutes.
 fn echo(role: &str, tag: &str) {
     shutdown::install();
-    shutdown::die_with_parent(None);
+    shutdown::die_with_parent();
     let deadline = Instant::now() + Duration::from_secs(600);
     match role {
         "iceoryx2" => {

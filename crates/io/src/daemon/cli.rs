@@ -17,17 +17,11 @@ pub struct DaemonArgs {
     /// Print the stats as JSON on exit.
     #[arg(long)]
     pub json: bool,
-    /// Exit when this process is no longer our parent (set by `telerehab session`).
-    #[arg(long, hide = true)]
-    pub parent_pid: Option<u32>,
 }
 
 /// Runs the daemon; returns the process exit code.
 pub fn run(args: &DaemonArgs) -> i32 {
     shutdown::install();
-    if args.parent_pid.is_some() {
-        shutdown::die_with_parent(args.parent_pid);
-    }
     let text = match std::fs::read_to_string(&args.config) {
         Ok(t) => t,
         Err(e) => {

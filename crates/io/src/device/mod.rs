@@ -40,9 +40,6 @@ pub struct DeviceArgs {
     /// Write stats JSON here on exit.
     #[arg(long)]
     pub stats: Option<String>,
-    /// Exit when this process is no longer our parent (set by `telerehab session`).
-    #[arg(long, hide = true)]
-    pub parent_pid: Option<u32>,
 }
 
 /// What a device reports on exit.
@@ -180,9 +177,6 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
 /// CLI entry: runs the device; returns the exit code.
 pub fn cli_run(args: &DeviceArgs) -> i32 {
     shutdown::install();
-    if args.parent_pid.is_some() {
-        shutdown::die_with_parent(args.parent_pid);
-    }
     match run(args) {
         Ok(_) => 0,
         Err(e) => {

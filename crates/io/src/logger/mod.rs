@@ -52,9 +52,6 @@ pub struct LogArgs {
     /// Create this file once every subscriber is connected.
     #[arg(long)]
     pub ready_file: Option<PathBuf>,
-    /// Exit when this process is no longer our parent (set by `telerehab session`).
-    #[arg(long, hide = true)]
-    pub parent_pid: Option<u32>,
 }
 
 /// Per-channel accounting.
@@ -337,9 +334,6 @@ pub fn run(args: &LogArgs) -> Result<LogStats, String> {
 /// CLI entry: runs the logger; returns the exit code.
 pub fn cli_run(args: &LogArgs) -> i32 {
     shutdown::install();
-    if args.parent_pid.is_some() {
-        shutdown::die_with_parent(args.parent_pid);
-    }
     match run(args) {
         Ok(s) => {
             eprintln!(

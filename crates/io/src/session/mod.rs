@@ -88,11 +88,11 @@ fn spawn(bin: &Path, name: &'static str, args: &[String], out_dir: &Path) -> Res
     let parent = std::process::id();
     let mut cmd = Command::new(bin);
     cmd.args(args)
-        .arg("--parent-pid")
-        .arg(parent.to_string())
         .stdin(Stdio::null())
         .stdout(Stdio::from(log))
         .stderr(Stdio::from(log2));
+    // The child gets SIGTERM when this process dies (PR_SET_PDEATHSIG survives execve), and
+    // exits at once if we died before the prctl.
     // SAFETY: prctl and getppid are async-signal-safe; no allocation in the closure.
     unsafe {
         cmd.pre_exec(move || {

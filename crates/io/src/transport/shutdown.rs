@@ -41,8 +41,9 @@ pub fn signal() -> i32 {
 }
 
 /// Asks the kernel to send SIGTERM to this process when its parent dies, so a child never
-/// outlives a killed parent. Also exits at once when the parent is already gone.
-pub fn die_with_parent(expected_parent: Option<u32>) {
+/// outlives a killed parent (for processes not started by `telerehab session`, whose
+/// children get the same setting before exec).
+pub fn die_with_parent() {
     // SAFETY: prctl with PR_SET_PDEATHSIG and a valid signal number.
     unsafe {
         libc::prctl(
@@ -52,12 +53,6 @@ pub fn die_with_parent(expected_parent: Option<u32>) {
             0,
             0,
         );
-    }
-    if let Some(ppid) = expected_parent {
-        // SAFETY: getppid has no preconditions.
-        if unsafe { libc::getppid() } as u32 != ppid {
-            request();
-        }
     }
 }
 
