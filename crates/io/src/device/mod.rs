@@ -86,7 +86,6 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
     let mut last_cmd_ns: Option<u64> = None;
     let mut have_new = false;
     let mut stale_steps = 0u64;
-    let mut last_damping = [0.0; MAX_DOF];
     let dof = plant.dof();
 
     clock::tighten_timer_slack();
@@ -109,22 +108,15 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
         let out = plant.output();
         let mut f_act = [0.0; MAX_DOF];
         let mut status = device_status::OK;
-        if fresh {
-            last_damping = cmd.damping;
-            for (i, f) in f_act.iter_mut().enumerate().take(dof) {
-                let ff = if cmd.mode == command_mode::IDLE {
-                    0.0
-                } else {
-                    cmd.value[i]
-                };
-                *f = ff - cmd.damping[i] * out.xdot[i];
-            }
-        } else {
+        // A stale command keeps only its damping (the last one received); the force drops.
+        if !fresh {
             stale_steps += 1;
             status |= device_status::COMMAND_STALE;
-            for (i, f) in f_act.iter_mut().enumerate().take(dof) {
-                *f = -last_damping[i] * out.xdot[i];
-            }
+        }
+        let drive = fresh && cmd.mode != command_mode::IDLE;
+        for (i, f) in f_act.iter_mut().enumerate().take(dof) {
+            let ff = if drive { cmd.value[i] } else { 0.0 };
+            *f = ff - cmd.damping[i] * out.xdot[i];
         }
         let t = k as f64 * dt;
         plant.step(t, dt, &f_act);
