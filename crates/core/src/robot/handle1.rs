@@ -7,7 +7,7 @@
 
 use nalgebra::{Matrix1, SMatrix, SVector, Vector1, Vector3};
 
-use super::{DEFAULT_MIN_DEXTERITY, RobotModel, check_friction, smooth_sign};
+use super::{DEFAULT_MIN_DEXTERITY, RobotModel, check_friction, joint_friction, smooth_sign};
 use crate::error::{ConfigError, check_positive, check_range};
 
 /// Physical parameters of the rotary handle.
@@ -86,7 +86,7 @@ impl RobotModel<1, 3> for Handle1 {
         0.0
     }
     fn friction(&self, qd: &Vector1<f64>) -> Vector1<f64> {
-        Vector1::new(self.p.damping * qd[0] + self.p.coulomb * smooth_sign(qd[0], self.p.v_coulomb))
+        joint_friction(&[self.p.damping], &[self.p.coulomb], self.p.v_coulomb, qd)
     }
     fn regressor(
         &self,

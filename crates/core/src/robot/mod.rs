@@ -336,6 +336,18 @@ pub fn smooth_sign(x: f64, eps: f64) -> f64 {
     libm::tanh(x / eps)
 }
 
+/// The joint friction shared by the models: viscous plus smoothed Coulomb,
+/// `tau_f,i = b_i qd_i + f_c,i tanh(qd_i / v_c)` (N*m or N per joint).
+#[inline]
+pub(crate) fn joint_friction<const N: usize>(
+    damping: &[f64; N],
+    coulomb: &[f64; N],
+    v_coulomb: f64,
+    qd: &SVector<f64, N>,
+) -> SVector<f64, N> {
+    SVector::from_fn(|i, _| damping[i] * qd[i] + coulomb[i] * smooth_sign(qd[i], v_coulomb))
+}
+
 /// Validates the friction parameters shared by the models.
 pub(crate) fn check_friction(
     damping: &[f64],

@@ -29,7 +29,10 @@
 
 use nalgebra::{Matrix2, Matrix3, SMatrix, SVector, Vector2, Vector3};
 
-use super::{DEFAULT_MIN_DEXTERITY, RobotModel, check_friction, christoffel_matrix, smooth_sign};
+use super::{
+    DEFAULT_MIN_DEXTERITY, RobotModel, check_friction, christoffel_matrix, joint_friction,
+    smooth_sign,
+};
 use crate::error::{ConfigError, check_positive, check_range};
 
 /// Physical parameters of the Phantom-like device (SI units).
@@ -338,10 +341,7 @@ impl RobotModel<3, 15> for Phantom3 {
     }
 
     fn friction(&self, qd: &Vector3<f64>) -> Vector3<f64> {
-        let p = &self.p;
-        Vector3::from_fn(|i, _| {
-            p.damping[i] * qd[i] + p.coulomb[i] * smooth_sign(qd[i], p.v_coulomb)
-        })
+        joint_friction(&self.p.damping, &self.p.coulomb, self.p.v_coulomb, qd)
     }
 
     fn regressor(

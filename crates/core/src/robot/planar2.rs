@@ -24,7 +24,7 @@
 
 use nalgebra::{Matrix2, SMatrix, SVector, Vector2};
 
-use super::{DEFAULT_MIN_DEXTERITY, RobotModel, check_friction, smooth_sign};
+use super::{DEFAULT_MIN_DEXTERITY, RobotModel, check_friction, joint_friction, smooth_sign};
 use crate::error::{ConfigError, check_positive, check_range};
 
 /// Physical parameters of the planar 2-DOF robot (SI units).
@@ -194,11 +194,7 @@ impl RobotModel<2, 10> for Planar2 {
 
     #[inline]
     fn friction(&self, qd: &Vector2<f64>) -> Vector2<f64> {
-        let p = &self.p;
-        Vector2::new(
-            p.damping[0] * qd[0] + p.coulomb[0] * smooth_sign(qd[0], p.v_coulomb),
-            p.damping[1] * qd[1] + p.coulomb[1] * smooth_sign(qd[1], p.v_coulomb),
-        )
+        joint_friction(&self.p.damping, &self.p.coulomb, self.p.v_coulomb, qd)
     }
 
     #[inline]
