@@ -156,11 +156,16 @@ pub struct CartesianDynamics<const N: usize> {
 
 /// Dexterity `|det J| / L^N`: dimensionless, 0 at a singularity.
 pub fn dexterity<const N: usize>(j: &SMatrix<f64, N, N>, reach: f64) -> f64 {
+    dexterity_of_det::<N>(det_and_inverse(j).0, reach)
+}
+
+/// `|det J| / L^N` from the determinant.
+fn dexterity_of_det<const N: usize>(det: f64, reach: f64) -> f64 {
     let mut ln = 1.0;
     for _ in 0..N {
         ln *= reach;
     }
-    libm::fabs(det_and_inverse(j).0) / ln
+    libm::fabs(det) / ln
 }
 
 /// Determinant and inverse by Gauss-Jordan elimination with partial pivoting (no
@@ -225,11 +230,7 @@ where
     }
     let j = model.jacobian(q);
     let (det, inv) = det_and_inverse(&j);
-    let mut ln = 1.0;
-    for _ in 0..N {
-        ln *= model.reach();
-    }
-    let d = libm::fabs(det) / ln;
+    let d = dexterity_of_det::<N>(det, model.reach());
     let min = model.min_dexterity();
     if !d.is_finite() || d < min {
         return Err(KinematicError::Singular { dexterity: d, min });
