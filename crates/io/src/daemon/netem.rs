@@ -5,6 +5,9 @@
 //! and several due in the same iteration are coalesced to the newest; both are counted.
 //! Seeded, fixed capacity, no allocation after construction.
 
+use telerehab_core::ConfigError;
+use telerehab_core::error::{check_positive, check_range};
+
 use crate::wire::SitePacket;
 
 /// Emulation parameters (all times in seconds).
@@ -41,30 +44,19 @@ impl Default for NetworkConfig {
 impl NetworkConfig {
     /// Checks every field, naming the bad one.
     pub fn validate(&self) -> Result<(), String> {
-        let fin = |n: &str, v: f64| {
-            if v.is_finite() {
-                Ok(())
-            } else {
-                Err(format!("network.{n} must be finite"))
-            }
-        };
-        fin("delay_ms", self.delay_ms)?;
-        fin("delay_amplitude_ms", self.delay_amplitude_ms)?;
-        fin("delay_period_s", self.delay_period_s)?;
-        fin("jitter_ms", self.jitter_ms)?;
-        fin("loss", self.loss)?;
-        if self.delay_ms < 0.0 || self.delay_amplitude_ms < 0.0 || self.jitter_ms < 0.0 {
-            return Err("network.delay_ms, delay_amplitude_ms, jitter_ms must be >= 0".into());
-        }
-        if self.delay_amplitude_ms > self.delay_ms {
-            return Err("network.delay_amplitude_ms must not exceed network.delay_ms".into());
-        }
-        if self.delay_period_s <= 0.0 {
-            return Err("network.delay_period_s must be > 0".into());
-        }
-        if !(0.0..=1.0).contains(&self.loss) {
-            return Err("network.loss must be in [0, 1]".into());
-        }
+        let named = |e: ConfigError| e.to_string();
+        let ms = f64::MAX;
+        check_range("network.delay_ms", self.delay_ms, 0.0, ms).map_err(named)?;
+        check_range(
+            "network.delay_amplitude_ms",
+            self.delay_amplitude_ms,
+            0.0,
+            self.delay_ms,
+        )
+        .map_err(|e| format!("{e} (it must not exceed network.delay_ms)"))?;
+        check_positive("network.delay_period_s", self.delay_period_s).map_err(named)?;
+        check_range("network.jitter_ms", self.jitter_ms, 0.0, ms).map_err(named)?;
+        check_range("network.loss", self.loss, 0.0, 1.0).map_err(named)?;
         let max_ms = self.delay_ms + self.delay_amplitude_ms + self.jitter_ms;
         if max_ms > 900.0 {
             return Err("network: delay + amplitude + jitter must stay below 900 ms".into());

@@ -7,6 +7,9 @@
 //! both inputs are back (and the ramp has reached zero) the force is ramped up from zero
 //! to the controller's output over `recover`, so it never jumps.
 
+use telerehab_core::ConfigError;
+use telerehab_core::error::{check_positive, check_range};
+
 use crate::wire::{controller_state, event_kind, watchdog_flags};
 
 /// Watchdog parameters (ms, N*s/m).
@@ -40,19 +43,12 @@ impl Default for WatchdogConfig {
 impl WatchdogConfig {
     /// Checks every field, naming the bad one.
     pub fn validate(&self) -> Result<(), String> {
-        for (n, v) in [
-            ("device_timeout_ms", self.device_timeout_ms),
-            ("peer_timeout_ms", self.peer_timeout_ms),
-            ("ramp_ms", self.ramp_ms),
-            ("recover_ms", self.recover_ms),
-        ] {
-            if !v.is_finite() || v <= 0.0 {
-                return Err(format!("watchdog.{n} must be finite and > 0"));
-            }
-        }
-        if !self.safe_damping.is_finite() || self.safe_damping < 0.0 {
-            return Err("watchdog.safe_damping must be finite and >= 0".into());
-        }
+        let named = |e: ConfigError| e.to_string();
+        check_positive("watchdog.device_timeout_ms", self.device_timeout_ms).map_err(named)?;
+        check_positive("watchdog.peer_timeout_ms", self.peer_timeout_ms).map_err(named)?;
+        check_positive("watchdog.ramp_ms", self.ramp_ms).map_err(named)?;
+        check_positive("watchdog.recover_ms", self.recover_ms).map_err(named)?;
+        check_range("watchdog.safe_damping", self.safe_damping, 0.0, f64::MAX).map_err(named)?;
         Ok(())
     }
 }
