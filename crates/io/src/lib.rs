@@ -11,7 +11,6 @@
 #![warn(missing_docs)]
 
 pub mod cli;
-#[allow(unsafe_code)]
 pub mod daemon;
 pub mod device;
 pub mod logger;

@@ -147,13 +147,7 @@ impl Watchdog {
                     event = event_kind::RECOVERING;
                 }
             }
-            Mode::Running => {
-                if !healthy {
-                    self.trip(self.expiry(now_ns, has_device, last_device_ns, last_peer_ns));
-                    event = event_kind::TRIPPED;
-                }
-            }
-            Mode::Recovering { .. } => {
+            Mode::Running | Mode::Recovering { .. } => {
                 if !healthy {
                     // The caller holds the force it last commanded and ramps it down.
                     self.trip(self.expiry(now_ns, has_device, last_device_ns, last_peer_ns));
