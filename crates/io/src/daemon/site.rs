@@ -138,7 +138,6 @@ pub struct Site {
     f_hold: Axes,
     device_dof_mismatch: Option<u32>,
     current_phase: usize,
-    iteration: u64,
     _node: IpcNode,
 }
 
@@ -215,7 +214,6 @@ impl Site {
             f_hold: Axes::zeros(),
             device_dof_mismatch: None,
             current_phase: usize::MAX,
-            iteration: 0,
             _node: node,
         };
         s.send_event(start_ns, event_kind::STARTED, 0, 0.0);
@@ -227,9 +225,9 @@ impl Site {
         (now_ns as i128 - self.t0_ns as i128) as f64 / 1e9
     }
 
-    /// Iterations run so far.
+    /// Iterations run so far (each records its lateness first).
     pub fn iterations(&self) -> u64 {
-        self.iteration
+        self.timing.count()
     }
 
     /// Loop timing so far.
@@ -306,7 +304,7 @@ impl Site {
             role: self.role_id,
             state: w.state,
             watchdog: w.flags,
-            iteration: self.iteration,
+            iteration: self.timing.count() - 1, // recorded above
             loop_ns: now,
             site_time: t,
             lateness_ns: lateness_ns as i64,
@@ -427,7 +425,6 @@ impl Site {
             }
         }
         self.f_last = f_out;
-        self.iteration += 1;
         Ok(Next::Continue)
     }
 
