@@ -75,6 +75,13 @@ fn bad_values_name_their_key() {
         "limb.admittance"
     );
     assert_eq!(
+        key_of(&SIM2.replace(
+            "num = [1.0], den = [1.0, 8.0]",
+            "num = [0.0], den = [1.0, 8.0]"
+        )),
+        "limb.admittance.num"
+    );
+    assert_eq!(
         key_of(&SIM2.replace("experiment = \"teleoperation\"", "")),
         "experiment"
     );

@@ -29,7 +29,8 @@ impl MechanicalImpedance {
     }
 
     /// From an admittance transfer function velocity/force of the form `c/d(s)` or
-    /// `c s/d(s)`; `key` names it in errors.
+    /// `c s/d(s)`; `key` names it in errors. [`TransferFunction::new`] has already refused
+    /// a zero numerator, so `c` is non-zero.
     pub fn from_admittance(tf: &TransferFunction, key: &str) -> Result<Self, SimError> {
         let c = tf.num[0];
         let velocity_poly: Vec<f64> = match tf.num.len() {
@@ -48,9 +49,6 @@ impl MechanicalImpedance {
                 ));
             }
         };
-        if c == 0.0 {
-            return Err(SimError::scenario(format!("{key}.num"), "zero gain"));
-        }
         let imp = Self {
             coefficients: trim(velocity_poly),
         };

@@ -30,6 +30,12 @@ impl TransferFunction {
                 "the denominator must have a non-zero coefficient",
             ));
         }
+        if num.is_empty() {
+            return Err(SimError::scenario(
+                format!("{key}.num"),
+                "the numerator must have a non-zero coefficient",
+            ));
+        }
         if den.len() > MAX_ORDER + 1 {
             return Err(SimError::scenario(
                 format!("{key}.den"),
@@ -264,5 +270,9 @@ mod tests {
         assert_eq!(e.key().as_deref(), Some("master.num"));
         let e = TransferFunction::new(vec![1.0], vec![0.0], "limb").unwrap_err();
         assert_eq!(e.key().as_deref(), Some("limb.den"));
+        for num in [vec![], vec![0.0], vec![0.0, 0.0]] {
+            let e = TransferFunction::new(num, vec![1.0, 8.0], "limb").unwrap_err();
+            assert_eq!(e.key().as_deref(), Some("limb.num"));
+        }
     }
 }
