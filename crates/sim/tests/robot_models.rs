@@ -285,8 +285,8 @@ fn unforced_frictionless_arm_keeps_its_energy_within_half_a_percent_for_10_s() {
     // step rapier's body velocities belong to the configuration before the position update).
     let m = planar2_model().unwrap();
     p2.set_state(&[0.4, -0.7], &[2.0, 1.0]).unwrap();
-    let q = SVector::<f64, 2>::from_column_slice(&p2.q());
-    let qd = SVector::<f64, 2>::from_column_slice(&p2.qd());
+    let q = SVector::<f64, 2>::from_column_slice(p2.q());
+    let qd = SVector::<f64, 2>::from_column_slice(p2.qd());
     let rel = (m.kinetic_energy(&q, &qd) - p2.kinetic_energy()).abs() / p2.kinetic_energy();
     assert!(rel < 1e-9, "kinetic energy mismatch {rel:e}");
 

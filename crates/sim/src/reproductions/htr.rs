@@ -443,8 +443,8 @@ impl HtrSim {
         let max_force = self.s.controller.max_force;
 
         // --- patient site ---
-        let qm = Vector2::from_column_slice(&self.master.q());
-        let qdm = Vector2::from_column_slice(&self.master.qd());
+        let qm = Vector2::from_column_slice(self.master.q());
+        let qdm = Vector2::from_column_slice(self.master.qd());
         let x_p = self.master.x().xy();
         let v_p = self.master.xd().xy();
         let f_pa = self.patient.step(t, dt, &x_p, &v_p);
@@ -477,8 +477,8 @@ impl HtrSim {
         self.to_slave.send(t, v_p);
 
         // --- therapist site ---
-        let qs = Vector2::from_column_slice(&self.slave.q());
-        let qds = Vector2::from_column_slice(&self.slave.qd());
+        let qs = Vector2::from_column_slice(self.slave.q());
+        let qds = Vector2::from_column_slice(self.slave.qd());
         let x_s = self.slave.x().xy() - self.home_s;
         let v_s = self.slave.xd().xy();
         let v_hat = self

@@ -145,6 +145,31 @@ pub struct MultibodyArm {
     time: f64,
     f_ext: Vector3<f64>,
     flags: StepFlags,
+    /// Joint positions, refreshed after every change of the configuration (rapier keeps
+    /// them per link, not as one vector).
+    q: Vec<f64>,
+}
+
+/// Joint friction torque `b qd + fc tanh(qd / v_c)` of link `l` at velocity `v` (N m).
+fn friction_torque(l: &Link, options: &PlantOptions, v: f64) -> f64 {
+    if options.friction {
+        l.damping * v + l.friction * (v / options.v_coulomb).tanh()
+    } else {
+        0.0
+    }
+}
+
+/// The arm's multibody, found by its first joint.
+fn multibody_of(joints: &MultibodyJointSet, joint0: MultibodyJointHandle) -> &Multibody {
+    joints
+        .get(joint0)
+        .map(|(mb, _)| mb)
+        .expect("the arm's multibody exists while the arm does")
+}
+
+/// The generalized velocities of `mb` as a slice (rapier stores them contiguously).
+fn velocities(mb: &Multibody) -> &[f64] {
+    mb.generalized_velocity().data.into_slice()
 }
 
 fn to_vec(v: &Vector3<f64>) -> Vector {
@@ -288,6 +313,7 @@ impl MultibodyArm {
             time: 0.0,
             f_ext: Vector3::zeros(),
             flags: StepFlags::default(),
+            q: vec![0.0; n],
         };
         {
             let armature = arm.options.armature.clone();
@@ -321,15 +347,12 @@ impl MultibodyArm {
                 mb.armature_mut().copy_from_slice(&armature);
             }
         }
+        arm.refresh_q();
         Ok(arm)
     }
 
     fn multibody(&self) -> &Multibody {
-        self.world
-            .multibody_joints
-            .get(self.joint0)
-            .map(|(mb, _)| mb)
-            .expect("the arm's multibody exists while the arm does")
+        multibody_of(&self.world.multibody_joints, self.joint0)
     }
 
     /// Adds a fixed box obstacle (half extents and centre in m, world frame). Needs
@@ -383,19 +406,22 @@ impl MultibodyArm {
     }
 
     /// Joint positions (rad).
-    pub fn q(&self) -> Vec<f64> {
-        let mb = self.multibody();
+    pub fn q(&self) -> &[f64] {
+        &self.q
+    }
+
+    /// Copies the joint positions out of rapier's links into `self.q` (no allocation).
+    fn refresh_q(&mut self) {
+        let mb = multibody_of(&self.world.multibody_joints, self.joint0);
         // Link 0 of the multibody is the fixed root; links 1.. are the joints in chain order.
-        mb.links().skip(1).map(|l| l.joint().coords()[3]).collect()
+        for (q, l) in self.q.iter_mut().zip(mb.links().skip(1)) {
+            *q = l.joint().coords()[3];
+        }
     }
 
     /// Joint velocities (rad/s).
-    pub fn qd(&self) -> Vec<f64> {
-        self.multibody()
-            .generalized_velocity()
-            .iter()
-            .copied()
-            .collect()
+    pub fn qd(&self) -> &[f64] {
+        velocities(self.multibody())
     }
 
     /// Sets the joint state (positions in rad, velocities in rad/s).
@@ -413,8 +439,7 @@ impl MultibodyArm {
                 return Err(PlantError::Option(what, "must be finite".into()));
             }
         }
-        let current = self.q();
-        let disp: Vec<f64> = q.iter().zip(&current).map(|(a, b)| a - b).collect();
+        let disp: Vec<f64> = q.iter().zip(self.q()).map(|(a, b)| a - b).collect();
         let PhysicsWorld {
             bodies,
             multibody_joints,
@@ -439,6 +464,7 @@ impl MultibodyArm {
                 rb.set_angvel(Vector::new(v[3], v[4], v[5]), false);
             }
         }
+        self.refresh_q();
         Ok(())
     }
 
@@ -471,19 +497,11 @@ impl MultibodyArm {
     }
 
     /// Joint friction torques `b qd + fc tanh(qd / v_c)` at the current velocity (N m).
-    pub fn friction_torques(&self) -> Vec<f64> {
-        let qd = self.qd();
+    pub fn friction_torques(&self) -> impl Iterator<Item = f64> + '_ {
         self.links
             .iter()
-            .zip(qd)
-            .map(|(l, v)| {
-                if self.options.friction {
-                    l.damping * v + l.friction * (v / self.options.v_coulomb).tanh()
-                } else {
-                    0.0
-                }
-            })
-            .collect()
+            .zip(self.qd())
+            .map(|(l, &v)| friction_torque(l, &self.options, v))
     }
 
     /// One physics step with joint torques `tau` (N m) and the end-effector force `f_ext`
@@ -503,11 +521,16 @@ impl MultibodyArm {
         if !finite {
             flags.non_finite_input = true;
         }
-        let friction = self.friction_torques();
         let ee = self.x();
-        let world = &mut self.world;
+        let PhysicsWorld {
+            bodies,
+            multibody_joints,
+            ..
+        } = &mut self.world;
+        // The friction at the start of the step, read from rapier's velocities in place.
+        let qd = velocities(multibody_of(multibody_joints, self.joint0));
         for l in &self.links {
-            if let Some(rb) = world.bodies.get_mut(l.body) {
+            if let Some(rb) = bodies.get_mut(l.body) {
                 rb.reset_forces(false);
                 rb.reset_torques(false);
             }
@@ -518,28 +541,29 @@ impl MultibodyArm {
                 t = t.signum() * l.effort;
                 flags.saturated = true;
             }
-            t -= friction[i];
+            t -= friction_torque(l, &self.options, qd[i]);
             let parent_rot = match l.parent {
-                Some(p) => from_pose(world.bodies[p].position()).rotation,
-                None => from_pose(world.bodies[self.root].position()).rotation,
+                Some(p) => from_pose(bodies[p].position()).rotation,
+                None => from_pose(bodies[self.root].position()).rotation,
             };
             let axis_w = parent_rot * l.axis_in_parent;
-            world.bodies[l.body].add_torque(to_vec(&(axis_w * t)), true);
+            bodies[l.body].add_torque(to_vec(&(axis_w * t)), true);
             if let Some(p) = l.parent {
-                world.bodies[p].add_torque(to_vec(&(-axis_w * t)), true);
+                bodies[p].add_torque(to_vec(&(-axis_w * t)), true);
             }
         }
         self.f_ext = if finite { f_ext } else { Vector3::zeros() };
         // The force at the end effector as a force at the last link's COM plus the torque
         // (p - c) x f about it.
         let last = self.links.last().expect("at least one joint");
-        let pose = from_pose(world.bodies[last.body].position());
+        let pose = from_pose(bodies[last.body].position());
         let com_w = (pose * nalgebra::Point3::from(last.com)).coords;
         let torque = (ee - com_w).cross(&self.f_ext);
-        let rb = &mut world.bodies[last.body];
+        let rb = &mut bodies[last.body];
         rb.add_force(to_vec(&self.f_ext), true);
         rb.add_torque(to_vec(&torque), true);
-        world.step();
+        self.world.step();
+        self.refresh_q();
         self.time += self.options.dt;
         self.flags = flags;
         Ok(flags)
