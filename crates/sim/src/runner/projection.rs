@@ -16,6 +16,7 @@ use nalgebra::Vector1;
 use telerehab_core::reflection::{AugmentedReflector, PositiveRealFilter, ProjectionReflector};
 
 use crate::SimError;
+use crate::human::VoluntarySampler;
 use crate::network::{Channel, ChannelStats};
 use crate::plant::Lti;
 use crate::rng::Rng;
@@ -89,11 +90,12 @@ pub fn run_projection(
     let mut x_p = 0.0_f64;
     let mut diverged_at = None;
     let dt = s.controller_dt;
+    let mut voluntary = VoluntarySampler::new(&s.voluntary, h);
 
     for k in 0..steps {
         let t = k as f64 * h;
         if k % ratio == 0 {
-            let f_star = s.voluntary.at(t);
+            let f_star = voluntary.start();
             let v = patient.output(f_star - f_r);
             // Patient site.
             let f_v = hs.step(&Vector1::new(v))[0];
@@ -146,9 +148,10 @@ pub fn run_projection(
                 f64::from(u8::from(law_on)),
             ]);
         }
-        let v0 = patient.output(s.voluntary.at(t) - f_r);
-        patient.step(h, |tau| s.voluntary.at(t + tau) - f_r);
-        let v1 = patient.output(s.voluntary.at(t + h) - f_r);
+        let (f0, fm, f1) = voluntary.step();
+        let v0 = patient.output(f0 - f_r);
+        patient.step_with(h, f0 - f_r, fm - f_r, f1 - f_r);
+        let v1 = patient.output(f1 - f_r);
         x_p += 0.5 * h * (v0 + v1);
         if !v1.is_finite() || v1.abs() > s.analysis.divergence_speed {
             diverged_at = Some(t + h);
