@@ -81,6 +81,27 @@ fn bad_values_name_their_key() {
         )),
         "limb.admittance.num"
     );
+    // The header, voluntary-force, verdict and run-name rules shared with the projection
+    // schema (scenario/mod.rs).
+    assert_eq!(
+        key_of(&SIM2.replace("physics_dt = 0.001 ", "physics_dt = 0.5 ")),
+        "physics_dt"
+    );
+    assert_eq!(
+        key_of(&SIM2.replace(
+            "amplitude = -2.0, omega = 2.0",
+            "amplitude = -2e5, omega = 2.0"
+        )),
+        "voluntary.sines[3].amplitude"
+    );
+    assert_eq!(
+        key_of(&SIM2.replace("divergence_speed = 10.0", "divergence_speed = 0.0")),
+        "analysis.divergence_speed"
+    );
+    assert_eq!(
+        key_of(&SIM2.replace("name = \"tdpc\"", "name = \"mtdpc\"")),
+        "runs[1].name"
+    );
     assert_eq!(
         key_of(&SIM2.replace("experiment = \"teleoperation\"", "")),
         "experiment"

@@ -22,6 +22,7 @@ pub use projection::{
 pub use teleop::{Analysis, ControllerSpec, GoalSpec, PhaseSpec, RunSpec, TeleopScenario};
 
 use crate::SimError;
+use crate::human::{SineTerm, VoluntaryForce};
 
 /// A validated scenario.
 #[derive(Debug, Clone)]
@@ -120,6 +121,80 @@ fn deserialize<T: serde::de::DeserializeOwned>(value: toml::Value) -> Result<T, 
         let first = message.lines().next().unwrap_or("").trim().to_string();
         SimError::scenario(key, first)
     })
+}
+
+/// Default of the divergence speed, tail and settle analysis keys.
+fn default_ten() -> f64 {
+    10.0
+}
+
+/// Default of the `analysis.growth` key.
+fn default_growth() -> f64 {
+    1.5
+}
+
+/// The header rules of the time-stepped schemas: `duration`, `physics_dt`, and a
+/// `controller_dt` that is an integer multiple of `physics_dt`.
+pub(crate) fn check_timing(
+    duration: f64,
+    physics_dt: f64,
+    controller_dt: f64,
+) -> Result<(), SimError> {
+    check("duration", duration, 1e-6, 1e6)?;
+    check("physics_dt", physics_dt, 1e-6, 0.1)?;
+    check("controller_dt", controller_dt, physics_dt, 1.0)?;
+    let r = controller_dt / physics_dt;
+    if (r - r.round()).abs() > 1e-6 {
+        return Err(SimError::scenario(
+            "controller_dt",
+            "must be an integer multiple of physics_dt",
+        ));
+    }
+    Ok(())
+}
+
+/// Physics steps per controller sample.
+pub(crate) fn steps_per_sample(physics_dt: f64, controller_dt: f64) -> usize {
+    (controller_dt / physics_dt).round() as usize
+}
+
+/// The voluntary force of the sines listed at `key` (`key[i].amplitude`, ...).
+pub(crate) fn voluntary(sines: &[SineTerm], key: &str) -> Result<VoluntaryForce, SimError> {
+    for (i, s) in sines.iter().enumerate() {
+        let k = format!("{key}[{i}]");
+        check(&format!("{k}.amplitude"), s.amplitude, -1e4, 1e4)?;
+        check(&format!("{k}.omega"), s.omega, -1e4, 1e4)?;
+        check(&format!("{k}.phase"), s.phase, -1e4, 1e4)?;
+    }
+    Ok(if sines.is_empty() {
+        VoluntaryForce::None
+    } else {
+        VoluntaryForce::Sines(sines.to_vec())
+    })
+}
+
+/// The bounded/diverged verdict keys under `analysis.`.
+pub(crate) fn check_verdict(divergence_speed: f64, tail: f64, growth: f64) -> Result<(), SimError> {
+    check("analysis.divergence_speed", divergence_speed, 1e-6, 1e6)?;
+    check("analysis.tail", tail, 1e-3, 1e6)?;
+    check("analysis.growth", growth, 1.0, 1e6)?;
+    Ok(())
+}
+
+/// Refuses the first entry of the list at `key` whose name an earlier entry already has,
+/// at `key[i].name`.
+pub(crate) fn check_unique_names<'a>(
+    names: impl IntoIterator<Item = &'a str>,
+    key: &str,
+    message: &str,
+) -> Result<(), SimError> {
+    let mut seen = std::collections::HashSet::new();
+    for (i, name) in names.into_iter().enumerate() {
+        if !seen.insert(name) {
+            return Err(SimError::scenario(format!("{key}[{i}].name"), message));
+        }
+    }
+    Ok(())
 }
 
 /// A finite number within `[lo, hi]`, or an error naming `key`.

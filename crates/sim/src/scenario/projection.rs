@@ -12,9 +12,9 @@ use telerehab_core::reflection::{
 };
 use telerehab_core::stability::{FrequencyGrid, TransferFunction as CoreTf, hinf_norm};
 
-use super::check;
 use super::raw::{RawChannel, RawTf};
 use super::teleop::channel;
+use super::{check, check_timing, check_unique_names, check_verdict, steps_per_sample, voluntary};
 use crate::SimError;
 use crate::human::{SineTerm, VoluntaryForce};
 use crate::network::ChannelConfig;
@@ -90,19 +90,12 @@ pub(crate) struct RawProjectionAnalysis {
     pub before: [f64; 2],
     pub after: [f64; 2],
     pub opposing_from: f64,
-    #[serde(default = "ten")]
+    #[serde(default = "super::default_ten")]
     pub divergence_speed: f64,
-    #[serde(default = "ten")]
+    #[serde(default = "super::default_ten")]
     pub tail: f64,
-    #[serde(default = "growth")]
+    #[serde(default = "super::default_growth")]
     pub growth: f64,
-}
-
-fn ten() -> f64 {
-    10.0
-}
-fn growth() -> f64 {
-    1.5
 }
 
 #[derive(Debug, Deserialize)]
@@ -234,20 +227,13 @@ fn therapy(t: RawTherapyKind) -> Therapy {
 impl ProjectionScenario {
     /// Physics steps per controller sample.
     pub fn ratio(&self) -> usize {
-        (self.controller_dt / self.physics_dt).round() as usize
+        steps_per_sample(self.physics_dt, self.controller_dt)
     }
 
     pub(crate) fn from_raw(raw: RawProjection) -> Result<Self, SimError> {
-        let duration = check("duration", raw.duration, 1e-6, 1e6)?;
-        let physics_dt = check("physics_dt", raw.physics_dt, 1e-6, 0.1)?;
-        let controller_dt = check("controller_dt", raw.controller_dt, physics_dt, 1.0)?;
-        let r = controller_dt / physics_dt;
-        if (r - r.round()).abs() > 1e-6 {
-            return Err(SimError::scenario(
-                "controller_dt",
-                "must be an integer multiple of physics_dt",
-            ));
-        }
+        check_timing(raw.duration, raw.physics_dt, raw.controller_dt)?;
+        let (duration, physics_dt, controller_dt) =
+            (raw.duration, raw.physics_dt, raw.controller_dt);
         let zp = core_tf(&raw.patient.impedance, "patient.impedance")?;
         // Z_p^{-1}: swap numerator and denominator.
         let patient_admittance = TransferFunction::new(
@@ -261,17 +247,7 @@ impl ProjectionScenario {
                 "Z_p^{-1} must be proper (Z_p may not have more poles than zeros)",
             )
         })?;
-        for (i, s) in raw.patient.voluntary.iter().enumerate() {
-            let k = format!("patient.voluntary[{i}]");
-            check(&format!("{k}.amplitude"), s.amplitude, -1e4, 1e4)?;
-            check(&format!("{k}.omega"), s.omega, -1e4, 1e4)?;
-            check(&format!("{k}.phase"), s.phase, -1e4, 1e4)?;
-        }
-        let voluntary = if raw.patient.voluntary.is_empty() {
-            VoluntaryForce::None
-        } else {
-            VoluntaryForce::Sines(raw.patient.voluntary.clone())
-        };
+        let voluntary = voluntary(&raw.patient.voluntary, "patient.voluntary")?;
         let th_core = core_tf(&raw.therapist.impedance, "therapist.impedance")?;
         let therapist = TransferFunction::new(
             raw.therapist.impedance.num.clone(),
@@ -288,12 +264,14 @@ impl ProjectionScenario {
                 "at least one [[networks]] entry is needed",
             ));
         }
+        check_unique_names(
+            raw.networks.iter().map(|n| n.name.as_str()),
+            "networks",
+            "duplicate name",
+        )?;
         let mut networks = Vec::new();
         for (i, n) in raw.networks.iter().enumerate() {
             let key = format!("networks[{i}]");
-            if networks.iter().any(|x: &NamedNetwork| x.name == n.name) {
-                return Err(SimError::scenario(format!("{key}.name"), "duplicate name"));
-            }
             networks.push(NamedNetwork {
                 name: n.name.clone(),
                 forward: channel(&n.forward, &format!("{key}.forward"))?,
@@ -310,16 +288,22 @@ impl ProjectionScenario {
             before: window("before", a.before)?,
             after: window("after", a.after)?,
             opposing_from: check("analysis.opposing_from", a.opposing_from, 0.0, duration)?,
-            divergence_speed: check("analysis.divergence_speed", a.divergence_speed, 1e-6, 1e6)?,
-            tail: check("analysis.tail", a.tail, 1e-3, 1e6)?,
-            growth: check("analysis.growth", a.growth, 1.0, 1e6)?,
+            divergence_speed: a.divergence_speed,
+            tail: a.tail,
+            growth: a.growth,
         };
+        check_verdict(a.divergence_speed, a.tail, a.growth)?;
         if raw.runs.is_empty() {
             return Err(SimError::scenario(
                 "runs",
                 "at least one [[runs]] entry is needed",
             ));
         }
+        check_unique_names(
+            raw.runs.iter().map(|r| r.name.as_str()),
+            "runs",
+            "duplicate run name",
+        )?;
         let mut runs = Vec::new();
         for (i, r) in raw.runs.iter().enumerate() {
             let key = format!("runs[{i}].law");
@@ -362,12 +346,6 @@ impl ProjectionScenario {
             };
             if let Some(s) = r.switch_off_at {
                 check(&format!("runs[{i}].switch_off_at"), s, 0.0, 1e6)?;
-            }
-            if runs.iter().any(|x: &ProjectionRun| x.name == r.name) {
-                return Err(SimError::scenario(
-                    format!("runs[{i}].name"),
-                    "duplicate run name",
-                ));
             }
             runs.push(ProjectionRun {
                 name: r.name.clone(),
@@ -442,6 +420,26 @@ mod tests {
         assert_eq!(
             key_of(&TASK.replace("opposing_from = 60.0", "opposing_from = 600.0")),
             "analysis.opposing_from"
+        );
+        assert_eq!(
+            key_of(&TASK.replace("duration = ", "duration = -")),
+            "duration"
+        );
+        assert_eq!(
+            key_of(&TASK.replace("amplitude = 60.0", "amplitude = 6e4")),
+            "patient.voluntary[0].amplitude"
+        );
+        assert_eq!(
+            key_of(&TASK.replace("tail = 20.0", "tail = 0.0")),
+            "analysis.tail"
+        );
+        assert_eq!(
+            key_of(&TASK.replace("name = \"oneway_2s\"", "name = \"rtt_2s\"")),
+            "networks[1].name"
+        );
+        assert_eq!(
+            key_of(&TASK.replace("name = \"augmented\"", "name = \"projection\"")),
+            "runs[2].name"
         );
         assert!(
             key_of(&TASK.replace("kind = \"projection\"", "kind = \"magic\"")).contains("runs")

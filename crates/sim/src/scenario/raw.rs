@@ -2,6 +2,7 @@
 
 use serde::Deserialize;
 
+use super::{default_growth, default_ten};
 use crate::human::SineTerm;
 
 #[derive(Debug, Deserialize)]
@@ -153,32 +154,25 @@ pub(crate) struct RawRun {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub(crate) struct RawAnalysis {
-    #[serde(default = "ten")]
+    #[serde(default = "default_ten")]
     pub settle: f64,
-    #[serde(default = "ten")]
+    #[serde(default = "default_ten")]
     pub divergence_speed: f64,
-    #[serde(default = "ten")]
+    #[serde(default = "default_ten")]
     pub tail: f64,
-    #[serde(default = "growth")]
+    #[serde(default = "default_growth")]
     pub growth: f64,
 }
 
 impl Default for RawAnalysis {
     fn default() -> Self {
         Self {
-            settle: ten(),
-            divergence_speed: ten(),
-            tail: ten(),
-            growth: growth(),
+            settle: default_ten(),
+            divergence_speed: default_ten(),
+            tail: default_ten(),
+            growth: default_growth(),
         }
     }
-}
-
-fn ten() -> f64 {
-    10.0
-}
-fn growth() -> f64 {
-    1.5
 }
 
 #[derive(Debug, Deserialize)]

@@ -3,11 +3,11 @@
 use telerehab_core::passivity::{MtdpcConfig, StabilizerLimits, TdpcConfig};
 use telerehab_core::therapy::TherapyMode;
 
-use super::check;
 use super::raw::{
     RawAnalysis, RawChannel, RawCompensation, RawController, RawDelay, RawPhase, RawTeleop, RawTf,
     RawTherapy,
 };
+use super::{check, check_timing, check_unique_names, check_verdict, steps_per_sample, voluntary};
 use crate::SimError;
 use crate::human::VoluntaryForce;
 use crate::network::{ChannelConfig, DelayProfile};
@@ -121,32 +121,17 @@ pub struct TeleopScenario {
 impl TeleopScenario {
     /// Physics steps per controller sample.
     pub fn ratio(&self) -> usize {
-        (self.controller_dt / self.physics_dt).round() as usize
+        steps_per_sample(self.physics_dt, self.controller_dt)
     }
 
     /// Checks the cross-field rules of a programmatically built scenario.
     pub fn validate(&self) -> Result<(), SimError> {
-        check("duration", self.duration, 1e-6, 1e6)?;
-        check("physics_dt", self.physics_dt, 1e-6, 0.1)?;
-        check("controller_dt", self.controller_dt, self.physics_dt, 1.0)?;
-        let r = self.controller_dt / self.physics_dt;
-        if (r - r.round()).abs() > 1e-6 {
-            return Err(SimError::scenario(
-                "controller_dt",
-                "must be an integer multiple of physics_dt",
-            ));
-        }
+        check_timing(self.duration, self.physics_dt, self.controller_dt)?;
         self.forward.validate("network.forward")?;
         self.backward.validate("network.backward")?;
         check("analysis.settle", self.analysis.settle, 0.0, 1e6)?;
-        check(
-            "analysis.divergence_speed",
-            self.analysis.divergence_speed,
-            1e-6,
-            1e6,
-        )?;
-        check("analysis.tail", self.analysis.tail, 1e-3, 1e6)?;
-        check("analysis.growth", self.analysis.growth, 1.0, 1e6)?;
+        let a = &self.analysis;
+        check_verdict(a.divergence_speed, a.tail, a.growth)?;
         if self.runs.is_empty() {
             return Err(SimError::scenario(
                 "runs",
@@ -160,22 +145,12 @@ impl TeleopScenario {
     }
 
     pub(crate) fn from_raw(raw: RawTeleop) -> Result<Self, SimError> {
-        let physics_dt = check("physics_dt", raw.physics_dt, 1e-6, 0.1)?;
-        let controller_dt = check("controller_dt", raw.controller_dt, physics_dt, 1.0)?;
+        check_timing(raw.duration, raw.physics_dt, raw.controller_dt)?;
+        let (physics_dt, controller_dt) = (raw.physics_dt, raw.controller_dt);
         let master = impedance(&raw.master.admittance, 0.0, "master.admittance")?;
         let stiffness = check("limb.stiffness", raw.limb.stiffness, 0.0, 1e7)?;
         let limb = impedance(&raw.limb.admittance, stiffness, "limb.admittance")?;
-        for (i, s) in raw.voluntary.sines.iter().enumerate() {
-            let k = format!("voluntary.sines[{i}]");
-            check(&format!("{k}.amplitude"), s.amplitude, -1e4, 1e4)?;
-            check(&format!("{k}.omega"), s.omega, -1e4, 1e4)?;
-            check(&format!("{k}.phase"), s.phase, -1e4, 1e4)?;
-        }
-        let voluntary = if raw.voluntary.sines.is_empty() {
-            VoluntaryForce::None
-        } else {
-            VoluntaryForce::Sines(raw.voluntary.sines.clone())
-        };
+        let voluntary = voluntary(&raw.voluntary.sines, "voluntary.sines")?;
         let compensation = match raw.master.compensation {
             RawCompensation::None => Compensation::None,
             RawCompensation::Viscous => Compensation::Viscous,
@@ -187,6 +162,11 @@ impl TeleopScenario {
             .enumerate()
             .map(|(i, p)| phase(p, &format!("phases[{i}]")))
             .collect::<Result<Vec<_>, _>>()?;
+        check_unique_names(
+            raw.runs.iter().map(|r| r.name.as_str()),
+            "runs",
+            "duplicate run name",
+        )?;
         let mut runs = Vec::new();
         for (i, r) in raw.runs.iter().enumerate() {
             let key = format!("runs[{i}]");
@@ -202,12 +182,6 @@ impl TeleopScenario {
                 return Err(SimError::scenario(
                     format!("{key}.phases"),
                     "no phases: give [[phases]] or runs[].phases",
-                ));
-            }
-            if runs.iter().any(|x: &RunSpec| x.name == r.name) {
-                return Err(SimError::scenario(
-                    format!("{key}.name"),
-                    "duplicate run name",
                 ));
             }
             runs.push(RunSpec {
