@@ -40,6 +40,12 @@ impl SimError {
         }
     }
 
+    /// Wraps a controller's refusal as [`SimError::Config`] at `key`, for `map_err`.
+    pub fn config(key: impl Into<String>) -> impl FnOnce(telerehab_core::ConfigError) -> SimError {
+        let key = key.into();
+        move |error| SimError::Config { key, error }
+    }
+
     /// The scenario key (or parameter) the error is about, if any.
     pub fn key(&self) -> Option<String> {
         match self {

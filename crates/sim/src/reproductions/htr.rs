@@ -225,10 +225,7 @@ impl HtrScenario {
             self.controller.gamma_w,
         )
         .and_then(|c| c.with_max_force(self.controller.max_force))
-        .map_err(|error| SimError::Config {
-            key: "controller".into(),
-            error,
-        })?;
+        .map_err(SimError::config("controller"))?;
         Ok(())
     }
 
@@ -299,10 +296,7 @@ impl HtrSim {
         let master_model = Planar2::new(
             planar2_params(&desc_m, [a[0], a[1]], 0.01).map_err(|e| dev("master", e))?,
         )
-        .map_err(|error| SimError::Config {
-            key: "master".into(),
-            error,
-        })?;
+        .map_err(SimError::config("master"))?;
 
         let ds = Device::Phantom3;
         let lock = [("joint3", s.therapist.q3_locked)];
@@ -319,16 +313,10 @@ impl HtrSim {
             phantom3_params(&desc_full, [a[0], a[1], a[2]], 0.01, 9.81)
                 .map_err(|e| dev("slave", e))?,
         )
-        .map_err(|error| SimError::Config {
-            key: "slave".into(),
-            error,
-        })?;
+        .map_err(SimError::config("slave"))?;
         let slave_model = full
             .locked(s.therapist.q3_locked)
-            .map_err(|error| SimError::Config {
-                key: "therapist.q3_locked".into(),
-                error,
-            })?;
+            .map_err(SimError::config("therapist.q3_locked"))?;
 
         let home_m = master_model.fk(&Vector2::zeros());
         let home_s = slave_model.fk(&Vector2::zeros());
@@ -378,10 +366,7 @@ impl HtrSim {
             s.controller.gamma_w,
         )
         .and_then(|c| c.with_max_force(s.controller.max_force))
-        .map_err(|error| SimError::Config {
-            key: "controller".into(),
-            error,
-        })?;
+        .map_err(SimError::config("controller"))?;
         let delay = DelayProfile::Sinusoidal {
             mean: s.network.delay_mean,
             amplitude: s.network.delay_amplitude,

@@ -110,13 +110,8 @@ pub fn run_teleop(s: &TeleopScenario, run: &RunSpec) -> Result<RunOutcome, SimEr
     let mut backward: Channel<f64> = Channel::new(s.backward.clone(), rng.next_u64());
     let mut stabiliser = Stabiliser::new(&run.controller);
     let first = &run.phases[0];
-    let cfg =
-        VirtualTherapistConfig::new(s.controller_dt, first.mode, first.gain).map_err(|e| {
-            SimError::Config {
-                key: format!("runs.{}.phases[0]", run.name),
-                error: e,
-            }
-        })?;
+    let cfg = VirtualTherapistConfig::new(s.controller_dt, first.mode, first.gain)
+        .map_err(SimError::config(format!("runs.{}.phases[0]", run.name)))?;
     let mut therapist = VirtualTherapist::<1>::new(cfg);
     let mut current_phase = 0usize;
 
@@ -148,10 +143,7 @@ pub fn run_teleop(s: &TeleopScenario, run: &RunSpec) -> Result<RunOutcome, SimEr
                 let ph = &run.phases[p];
                 therapist
                     .set_mode(ph.mode, ph.gain)
-                    .map_err(|e| SimError::Config {
-                        key: format!("runs.{}.phases[{p}]", run.name),
-                        error: e,
-                    })?;
+                    .map_err(SimError::config(format!("runs.{}.phases[{p}]", run.name)))?;
                 current_phase = p;
             }
             let v_hat = forward.receive(t).map_or(0.0, |p| p.payload);

@@ -307,10 +307,6 @@ impl ProjectionScenario {
         let mut runs = Vec::new();
         for (i, r) in raw.runs.iter().enumerate() {
             let key = format!("runs[{i}].law");
-            let cfg_err = |e: telerehab_core::ConfigError| SimError::Config {
-                key: key.clone(),
-                error: e,
-            };
             let law = match r.law {
                 RawLaw::Direct => ReflectionLaw::Direct,
                 RawLaw::SmallGainDirect { gamma } => {
@@ -334,14 +330,15 @@ impl ProjectionScenario {
                     therapy: t,
                     epsilon,
                 } => ReflectionLaw::Projection(
-                    ProjectionConfig::new(therapy(t), epsilon).map_err(cfg_err)?,
+                    ProjectionConfig::new(therapy(t), epsilon).map_err(SimError::config(&key))?,
                 ),
                 RawLaw::Augmented {
                     therapy: t,
                     epsilon,
                     beta,
                 } => ReflectionLaw::Augmented(
-                    AugmentedConfig::new(therapy(t), epsilon, beta).map_err(cfg_err)?,
+                    AugmentedConfig::new(therapy(t), epsilon, beta)
+                        .map_err(SimError::config(&key))?,
                 ),
             };
             if let Some(s) = r.switch_off_at {

@@ -252,10 +252,7 @@ fn phase(p: &RawPhase, key: &str) -> Result<PhaseSpec, SimError> {
         RawTherapy::CoordinationAssistive => TherapyMode::CoordinationAssistive,
     };
     check(&format!("{key}.start"), p.start, 0.0, 1e6)?;
-    mode.check_gain(p.gain).map_err(|e| SimError::Config {
-        key: key.to_string(),
-        error: e,
-    })?;
+    mode.check_gain(p.gain).map_err(SimError::config(key))?;
     let goal = match &p.goal {
         Some(g) => Some(GoalSpec {
             amplitude: check(&format!("{key}.goal.amplitude"), g.amplitude, -10.0, 10.0)?,
@@ -288,13 +285,11 @@ fn limits(max_force: Option<f64>, max_damping: Option<f64>) -> StabilizerLimits 
 }
 
 fn controller(c: &RawController, dt: f64, key: &str) -> Result<ControllerSpec, SimError> {
-    let map = |e| SimError::Config {
-        key: key.to_string(),
-        error: e,
-    };
     Ok(match *c {
         RawController::None { max_force } => {
-            limits(max_force, None).validate().map_err(map)?;
+            limits(max_force, None)
+                .validate()
+                .map_err(SimError::config(key))?;
             ControllerSpec::None { max_force }
         }
         RawController::Tdpc {
@@ -305,7 +300,7 @@ fn controller(c: &RawController, dt: f64, key: &str) -> Result<ControllerSpec, S
             TdpcConfig::new(dt)
                 .and_then(|c| c.with_gamma_w(gamma_w))
                 .and_then(|c| c.with_limits(limits(max_force, max_damping)))
-                .map_err(map)?,
+                .map_err(SimError::config(key))?,
         ),
         RawController::Mtdpc {
             xi_p,
@@ -316,7 +311,7 @@ fn controller(c: &RawController, dt: f64, key: &str) -> Result<ControllerSpec, S
         } => ControllerSpec::Mtdpc(
             MtdpcConfig::new(dt, xi_p, xi_r, gamma_w)
                 .and_then(|c| c.with_limits(limits(max_force, max_damping)))
-                .map_err(map)?,
+                .map_err(SimError::config(key))?,
         ),
     })
 }
