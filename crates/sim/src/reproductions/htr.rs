@@ -218,6 +218,12 @@ impl HtrScenario {
             }
             t = p.end;
         }
+        self.mtdpc_config()?;
+        Ok(())
+    }
+
+    /// The patient-side M-TDPC of the `[controller]` table at the session's `dt`.
+    fn mtdpc_config(&self) -> Result<MtdpcConfig, SimError> {
         MtdpcConfig::new(
             self.dt,
             self.controller.xi_p,
@@ -225,8 +231,7 @@ impl HtrScenario {
             self.controller.gamma_w,
         )
         .and_then(|c| c.with_max_force(self.controller.max_force))
-        .map_err(SimError::config("controller"))?;
-        Ok(())
+        .map_err(SimError::config("controller"))
     }
 
     /// Total duration (s).
@@ -359,14 +364,7 @@ impl HtrSim {
             bandwidth_hz: Some(s.therapist.sensor_bandwidth_hz),
             seed: s.seed,
         });
-        let cfg = MtdpcConfig::new(
-            s.dt,
-            s.controller.xi_p,
-            s.controller.xi_r,
-            s.controller.gamma_w,
-        )
-        .and_then(|c| c.with_max_force(s.controller.max_force))
-        .map_err(SimError::config("controller"))?;
+        let cfg = s.mtdpc_config()?;
         let delay = DelayProfile::Sinusoidal {
             mean: s.network.delay_mean,
             amplitude: s.network.delay_amplitude,
