@@ -17,7 +17,8 @@ impl Window {
         Self { start, end }
     }
 
-    fn indices<'a>(&'a self, t: &'a [f64]) -> impl Iterator<Item = usize> + 'a {
+    /// Indices of the samples of `t` inside the window.
+    pub(crate) fn indices<'a>(&'a self, t: &'a [f64]) -> impl Iterator<Item = usize> + 'a {
         t.iter()
             .enumerate()
             .filter(move |(_, ti)| **ti >= self.start && **ti < self.end)

@@ -21,7 +21,7 @@ use serde::Deserialize;
 use telerehab_core::passivity::{Mtdpc, MtdpcConfig};
 use telerehab_core::robot::{Phantom3Locked, Planar2, RobotModel};
 
-use super::Check;
+use super::{Check, flag, num};
 use crate::SimError;
 use crate::human2d::{
     Grasp, Intent, PatientArm2d, PatientParams, Therapist2d, Tremor2d, Voluntary2d,
@@ -600,18 +600,12 @@ pub fn run(s: &Scenario) -> Result<Report, SimError> {
     Ok(report)
 }
 
-fn num(r: &Report, key: &str) -> f64 {
-    r.number(key).unwrap_or(f64::NAN)
-}
-
 /// The acceptance lines of REPRODUCTIONS.md `mtdpc-htr`.
 pub fn accept(r: &Report) -> Vec<Check> {
     let a = num(r, "mean_abs_v.assistive");
     let res = num(r, "mean_abs_v.resistive");
-    let off = r
-        .flag("diverged_or_saturated.controller_off")
-        .unwrap_or(false);
-    let on = r.flag("bounded.controller_on").unwrap_or(false);
+    let off = flag(r, "diverged_or_saturated.controller_off");
+    let on = flag(r, "bounded.controller_on");
     let fmax = num(r, "max_force");
     vec![
         Check::new(

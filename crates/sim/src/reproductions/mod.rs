@@ -32,6 +32,16 @@ impl Check {
     }
 }
 
+/// A report's number at `key`, NaN when missing (every comparison with it then fails).
+fn num(r: &Report, key: &str) -> f64 {
+    r.number(key).unwrap_or(f64::NAN)
+}
+
+/// A report's flag at `key`, false when missing.
+fn flag(r: &Report, key: &str) -> bool {
+    r.flag(key).unwrap_or(false)
+}
+
 /// A named reproduction.
 pub struct Reproduction {
     /// Name (`mtdpc-sim2`).

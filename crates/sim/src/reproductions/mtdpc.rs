@@ -3,8 +3,8 @@
 
 use telerehab_core::passivity::{predicted_reflection_ratio, strong_passivity};
 
-use super::Check;
 use super::analysis::{add_run_metrics, col, phase_bounds, run_all, run_bounded};
+use super::{Check, flag, num};
 use crate::SimError;
 use crate::metrics::{self, Window};
 use crate::report::Report;
@@ -23,14 +23,6 @@ fn teleop<'a>(s: &'a Scenario, name: &str) -> Result<&'a TeleopScenario, SimErro
             format!("{name} needs a \"teleoperation\" scenario"),
         )),
     }
-}
-
-fn num(r: &Report, key: &str) -> f64 {
-    r.number(key).unwrap_or(f64::NAN)
-}
-
-fn flag(r: &Report, key: &str) -> bool {
-    r.flag(key).unwrap_or(false)
 }
 
 /// `mtdpc-eop`: EOP of each limb by eq. (31) and the limb's true damping.

@@ -15,7 +15,7 @@
 
 use telerehab_core::stability::{Verdict, small_gain};
 
-use super::Check;
+use super::{Check, flag, num};
 use crate::SimError;
 use crate::metrics::{self, Window};
 use crate::report::Report;
@@ -42,12 +42,10 @@ fn col<'a>(out: &'a ProjectionOutcome, name: &str) -> &'a [f64] {
 /// Share of samples in `w` with `f_r v_p > 0`.
 pub fn opposing_share(t: &[f64], f_r: &[f64], v: &[f64], w: Window) -> Option<f64> {
     let (mut n, mut k) = (0usize, 0usize);
-    for i in 0..t.len() {
-        if t[i] >= w.start && t[i] < w.end {
-            n += 1;
-            if f_r[i] * v[i] > 0.0 {
-                k += 1;
-            }
+    for i in w.indices(t) {
+        n += 1;
+        if f_r[i] * v[i] > 0.0 {
+            k += 1;
         }
     }
     (n > 0).then(|| k as f64 / n as f64)
@@ -138,14 +136,6 @@ pub fn projection_report(s: &ProjectionScenario) -> Result<Report, SimError> {
     add_small_gain(&mut report, s);
     report.traces = outs.into_iter().map(|o| o.trace).collect();
     Ok(report)
-}
-
-fn num(r: &Report, key: &str) -> f64 {
-    r.number(key).unwrap_or(f64::NAN)
-}
-
-fn flag(r: &Report, key: &str) -> bool {
-    r.flag(key).unwrap_or(false)
 }
 
 /// `projection-task-inversion`: the generic report.
