@@ -21,7 +21,7 @@ use serde::Deserialize;
 use telerehab_core::passivity::{Mtdpc, MtdpcConfig};
 use telerehab_core::robot::{Phantom3Locked, Planar2, RobotModel};
 
-use super::Check;
+use super::{Check, flag, num};
 use crate::SimError;
 use crate::human2d::{
     Grasp, Intent, PatientArm2d, PatientParams, Therapist2d, Tremor2d, Voluntary2d,
@@ -218,6 +218,12 @@ impl HtrScenario {
             }
             t = p.end;
         }
+        self.mtdpc_config()?;
+        Ok(())
+    }
+
+    /// The patient-side M-TDPC of the `[controller]` table at the session's `dt`.
+    fn mtdpc_config(&self) -> Result<MtdpcConfig, SimError> {
         MtdpcConfig::new(
             self.dt,
             self.controller.xi_p,
@@ -225,11 +231,7 @@ impl HtrScenario {
             self.controller.gamma_w,
         )
         .and_then(|c| c.with_max_force(self.controller.max_force))
-        .map_err(|error| SimError::Config {
-            key: "controller".into(),
-            error,
-        })?;
-        Ok(())
+        .map_err(SimError::config("controller"))
     }
 
     /// Total duration (s).
@@ -299,10 +301,7 @@ impl HtrSim {
         let master_model = Planar2::new(
             planar2_params(&desc_m, [a[0], a[1]], 0.01).map_err(|e| dev("master", e))?,
         )
-        .map_err(|error| SimError::Config {
-            key: "master".into(),
-            error,
-        })?;
+        .map_err(SimError::config("master"))?;
 
         let ds = Device::Phantom3;
         let lock = [("joint3", s.therapist.q3_locked)];
@@ -319,16 +318,10 @@ impl HtrSim {
             phantom3_params(&desc_full, [a[0], a[1], a[2]], 0.01, 9.81)
                 .map_err(|e| dev("slave", e))?,
         )
-        .map_err(|error| SimError::Config {
-            key: "slave".into(),
-            error,
-        })?;
+        .map_err(SimError::config("slave"))?;
         let slave_model = full
             .locked(s.therapist.q3_locked)
-            .map_err(|error| SimError::Config {
-                key: "therapist.q3_locked".into(),
-                error,
-            })?;
+            .map_err(SimError::config("therapist.q3_locked"))?;
 
         let home_m = master_model.fk(&Vector2::zeros());
         let home_s = slave_model.fk(&Vector2::zeros());
@@ -371,17 +364,7 @@ impl HtrSim {
             bandwidth_hz: Some(s.therapist.sensor_bandwidth_hz),
             seed: s.seed,
         });
-        let cfg = MtdpcConfig::new(
-            s.dt,
-            s.controller.xi_p,
-            s.controller.xi_r,
-            s.controller.gamma_w,
-        )
-        .and_then(|c| c.with_max_force(s.controller.max_force))
-        .map_err(|error| SimError::Config {
-            key: "controller".into(),
-            error,
-        })?;
+        let cfg = s.mtdpc_config()?;
         let delay = DelayProfile::Sinusoidal {
             mean: s.network.delay_mean,
             amplitude: s.network.delay_amplitude,
@@ -443,8 +426,8 @@ impl HtrSim {
         let max_force = self.s.controller.max_force;
 
         // --- patient site ---
-        let qm = Vector2::from_column_slice(&self.master.q());
-        let qdm = Vector2::from_column_slice(&self.master.qd());
+        let qm = Vector2::from_column_slice(self.master.q());
+        let qdm = Vector2::from_column_slice(self.master.qd());
         let x_p = self.master.x().xy();
         let v_p = self.master.xd().xy();
         let f_pa = self.patient.step(t, dt, &x_p, &v_p);
@@ -477,8 +460,8 @@ impl HtrSim {
         self.to_slave.send(t, v_p);
 
         // --- therapist site ---
-        let qs = Vector2::from_column_slice(&self.slave.q());
-        let qds = Vector2::from_column_slice(&self.slave.qd());
+        let qs = Vector2::from_column_slice(self.slave.q());
+        let qds = Vector2::from_column_slice(self.slave.qd());
         let x_s = self.slave.x().xy() - self.home_s;
         let v_s = self.slave.xd().xy();
         let v_hat = self
@@ -617,18 +600,12 @@ pub fn run(s: &Scenario) -> Result<Report, SimError> {
     Ok(report)
 }
 
-fn num(r: &Report, key: &str) -> f64 {
-    r.number(key).unwrap_or(f64::NAN)
-}
-
 /// The acceptance lines of REPRODUCTIONS.md `mtdpc-htr`.
 pub fn accept(r: &Report) -> Vec<Check> {
     let a = num(r, "mean_abs_v.assistive");
     let res = num(r, "mean_abs_v.resistive");
-    let off = r
-        .flag("diverged_or_saturated.controller_off")
-        .unwrap_or(false);
-    let on = r.flag("bounded.controller_on").unwrap_or(false);
+    let off = flag(r, "diverged_or_saturated.controller_off");
+    let on = flag(r, "bounded.controller_on");
     let fmax = num(r, "max_force");
     vec![
         Check::new(
