@@ -3,6 +3,7 @@
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use telerehab_io::cli::output::json_object;
 use telerehab_sim::reproductions::{self, Check};
 use telerehab_sim::{Report, SimError, scenario};
 
@@ -17,21 +18,7 @@ fn report_dict<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("name", &report.name)?;
-    let mut metrics = report.metrics.clone();
-    if let serde_json::Value::Object(map) = &mut metrics {
-        map.insert("reproduction".into(), report.name.clone().into());
-        if let Some(checks) = checks {
-            map.insert(
-                "acceptance".into(),
-                serde_json::Value::Array(
-                    checks
-                        .iter()
-                        .map(|c| serde_json::json!({"line": c.line, "passed": c.passed}))
-                        .collect(),
-                ),
-            );
-        }
-    }
+    let metrics = json_object(report, checks);
     d.set_item("metrics_json", metrics.to_string())?;
     let traces = PyDict::new(py);
     let units = PyDict::new(py);

@@ -125,7 +125,6 @@ class Result:
 
 def _result(raw: dict[str, Any]) -> Result:
     metrics = json.loads(raw["metrics_json"])
-    metrics.setdefault("reproduction", raw["name"])
     return Result(name=raw["name"], metrics=metrics, traces=raw["traces"], units=raw["units"])
 
 
