@@ -3,11 +3,12 @@
 //! `telerehab stability ... --json`.
 
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyDict, PyList};
+use serde_json::Value;
 use telerehab_core::stability::{
-    FrequencyGrid, TfError, TransferFunction, Verdict, check_positive_real, hinf_norm, l1_norm,
-    small_gain,
+    FrequencyGrid, TfError, TransferFunction, check_positive_real, hinf_norm, l1_norm, small_gain,
 };
+use telerehab_io::cli::stability::{l1_json, small_gain_json};
 
 use crate::errors::raise;
 
@@ -29,7 +30,41 @@ fn tf(py: Python<'_>, label: &str, num: &[f64], den: &[f64]) -> PyResult<Transfe
     TransferFunction::new(num, den).map_err(|e| tf_error(py, label, e))
 }
 
-/// `{"l1": float | None, "bounded": bool, "error_bound": float | None, "reason": str | None}`.
+/// A JSON value as the Python object `json.loads` would give (numbers stay int or float).
+fn json_to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
+    Ok(match v {
+        Value::Null => py.None().into_bound(py),
+        Value::Bool(b) => b.into_pyobject(py)?.to_owned().into_any(),
+        Value::Number(n) => match (n.as_i64(), n.as_u64()) {
+            (Some(i), _) => i.into_pyobject(py)?.into_any(),
+            (None, Some(u)) => u.into_pyobject(py)?.into_any(),
+            _ => n.as_f64().unwrap_or(f64::NAN).into_pyobject(py)?.into_any(),
+        },
+        Value::String(s) => s.into_pyobject(py)?.into_any(),
+        Value::Array(items) => {
+            let list = PyList::empty(py);
+            for item in items {
+                list.append(json_to_py(py, item)?)?;
+            }
+            list.into_any()
+        }
+        Value::Object(map) => {
+            let d = PyDict::new(py);
+            for (k, item) in map {
+                d.set_item(k, json_to_py(py, item)?)?;
+            }
+            d.into_any()
+        }
+    })
+}
+
+/// A JSON object of the CLI as a dict.
+fn json_dict<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyDict>> {
+    Ok(json_to_py(py, v)?.cast_into::<PyDict>()?)
+}
+
+/// `{"l1": float | None, "bounded": bool, "error_bound": float | None, "reason": str | None}`,
+/// the object of `telerehab stability l1 --json`.
 #[pyfunction]
 pub fn l1_norm_dict<'py>(
     py: Python<'py>,
@@ -38,26 +73,12 @@ pub fn l1_norm_dict<'py>(
 ) -> PyResult<Bound<'py, PyDict>> {
     let h = tf(py, "h", &num, &den)?;
     let r = py.detach(|| l1_norm(&h));
-    let d = PyDict::new(py);
-    match r {
-        Ok(n) => {
-            d.set_item("l1", n.value)?;
-            d.set_item("bounded", true)?;
-            d.set_item("error_bound", n.error_bound)?;
-            d.set_item("reason", py.None())?;
-        }
-        Err(u) => {
-            d.set_item("l1", py.None())?;
-            d.set_item("bounded", false)?;
-            d.set_item("error_bound", py.None())?;
-            d.set_item("reason", u.to_string())?;
-        }
-    }
-    Ok(d)
+    json_dict(py, &l1_json(&r))
 }
 
 /// `{"product", "product_upper", "verdict": "stable" | "not_provable", "reason",
-/// "hs_l1", "zp_inv_l1"}` for `H_s` and the patient impedance `Z_p` (eq. 3).
+/// "hs_l1", "zp_inv_l1"}` for `H_s` and the patient impedance `Z_p` (eq. 3), the object of
+/// `telerehab stability small-gain --json`.
 #[pyfunction]
 pub fn small_gain_dict<'py>(
     py: Python<'py>,
@@ -69,22 +90,7 @@ pub fn small_gain_dict<'py>(
     let hs = tf(py, "hs", &hs_num, &hs_den)?;
     let zp = tf(py, "zp", &zp_num, &zp_den)?;
     let r = py.detach(|| small_gain(&hs, &zp));
-    let d = PyDict::new(py);
-    d.set_item("product", r.product)?;
-    d.set_item("product_upper", r.product_upper)?;
-    match r.verdict {
-        Verdict::Stable => {
-            d.set_item("verdict", "stable")?;
-            d.set_item("reason", py.None())?;
-        }
-        Verdict::NotProvable(why) => {
-            d.set_item("verdict", "not_provable")?;
-            d.set_item("reason", why.to_string())?;
-        }
-    }
-    d.set_item("hs_l1", r.hs_l1.map(|n| n.value))?;
-    d.set_item("zp_inv_l1", r.zp_inv_l1.map(|n| n.value))?;
-    Ok(d)
+    json_dict(py, &small_gain_json(&r))
 }
 
 /// `None` when `num / den` is positive real, else the reason.

@@ -59,7 +59,8 @@ pub fn transfer_function(
     })
 }
 
-fn l1_json(r: &Result<L1Norm, Unbounded>) -> Value {
+/// The `--json` object of `telerehab stability l1` (also the Python `l1_norm_dict`).
+pub fn l1_json(r: &Result<L1Norm, Unbounded>) -> Value {
     match r {
         Ok(n) => json!({
             "l1": n.value,
@@ -94,7 +95,9 @@ pub fn l1(num: &str, den: &str, json_out: bool) -> Result<String, CliError> {
     })
 }
 
-fn small_gain_json(r: &SmallGain) -> Value {
+/// The `--json` object of `telerehab stability small-gain` (also the Python
+/// `small_gain_dict`).
+pub fn small_gain_json(r: &SmallGain) -> Value {
     let (verdict, reason) = match r.verdict {
         Verdict::Stable => ("stable", Value::Null),
         Verdict::NotProvable(why) => ("not_provable", Value::from(why.to_string())),
