@@ -4,25 +4,15 @@
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use telerehab_core::ConfigError;
 use telerehab_core::reflection::{
     AugmentedConfig, AugmentedReflector, HsError, PositiveRealFilter, PositiveRealFilterConfig,
     Therapy,
 };
 
-use crate::errors::raise;
+use crate::errors::{array_error, config_error, raise};
 
 /// Largest number of degrees of freedom the array functions accept.
 const MAX_DOF: usize = 6;
-
-fn config_error(py: Python<'_>, e: ConfigError) -> PyErr {
-    raise(
-        py,
-        "ConfigError",
-        e.to_string(),
-        Some(e.parameter().to_string()),
-    )
-}
 
 fn therapy(py: Python<'_>, name: &str) -> PyResult<Therapy> {
     match name {
@@ -35,10 +25,6 @@ fn therapy(py: Python<'_>, name: &str) -> PyResult<Therapy> {
             Some("therapy".into()),
         )),
     }
-}
-
-fn shape_error(py: Python<'_>, message: String, key: &str) -> PyErr {
-    raise(py, "ArrayError", message, Some(key.into()))
 }
 
 struct Reflected {
@@ -93,18 +79,18 @@ pub fn reflect_array<'py>(
     let cfg = AugmentedConfig::new(t, epsilon, beta).map_err(|e| config_error(py, e))?;
     let (sa, sb) = (f_th_hat.shape().to_vec(), f_v.shape().to_vec());
     if sa != sb {
-        return Err(shape_error(
+        return Err(array_error(
             py,
-            format!("f_th_hat has shape {sa:?} but f_v has shape {sb:?}"),
             "f_v",
+            format!("f_th_hat has shape {sa:?} but f_v has shape {sb:?}"),
         ));
     }
     let (rows, n) = (sa[0], sa[1]);
     if n == 0 || n > MAX_DOF {
-        return Err(shape_error(
+        return Err(array_error(
             py,
-            format!("between 1 and {MAX_DOF} degrees of freedom are supported, got {n}"),
             "f_v",
+            format!("between 1 and {MAX_DOF} degrees of freedom are supported, got {n}"),
         ));
     }
     let a = f_th_hat.as_array().iter().copied().collect::<Vec<f64>>();
@@ -160,10 +146,10 @@ pub fn filter_hs<'py>(
     let shape = v_p.shape().to_vec();
     let n = shape[1];
     if n == 0 || n > MAX_DOF {
-        return Err(shape_error(
+        return Err(array_error(
             py,
-            format!("between 1 and {MAX_DOF} degrees of freedom are supported, got {n}"),
             "v_p",
+            format!("between 1 and {MAX_DOF} degrees of freedom are supported, got {n}"),
         ));
     }
     let v = v_p.as_array().iter().copied().collect::<Vec<f64>>();

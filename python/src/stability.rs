@@ -10,7 +10,7 @@ use telerehab_core::stability::{
 };
 use telerehab_io::cli::stability::{l1_json, small_gain_json};
 
-use crate::errors::raise;
+use crate::errors::{config_error, raise};
 
 fn tf_error(py: Python<'_>, label: &str, e: TfError) -> PyErr {
     let key = match e {
@@ -117,14 +117,7 @@ pub fn hinf_norm_grid(
     points: usize,
 ) -> PyResult<(f64, f64)> {
     let h = tf(py, "h", &num, &den)?;
-    let grid = FrequencyGrid::new(w_min, w_max, points).map_err(|e| {
-        raise(
-            py,
-            "ConfigError",
-            e.to_string(),
-            Some(e.parameter().to_string()),
-        )
-    })?;
+    let grid = FrequencyGrid::new(w_min, w_max, points).map_err(|e| config_error(py, e))?;
     let r = hinf_norm(&h, grid).map_err(|u| {
         raise(
             py,
