@@ -5,6 +5,10 @@ use pyo3::prelude::*;
 
 use crate::errors::array_error;
 
+/// Largest number of degrees of freedom the whole-array functions (`reflect_array`,
+/// `filter_hs`, `eop`, `sop`) accept.
+pub const MAX_DOF: usize = 6;
+
 /// Samples of a float64 numpy argument: the array's own memory when it is C-contiguous,
 /// else one row-major copy (never a Python object per sample).
 pub struct Samples<'py> {

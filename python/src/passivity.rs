@@ -6,11 +6,11 @@ use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntyped
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use telerehab_core::passivity::{
-    EopEstimator, Mtdpc, MtdpcConfig, PassivityTelemetry, SopEstimator, StabilizerLimits, Tdpc,
-    TdpcConfig, WindowedEnergyObserver, predicted_reflection_ratio, strong_passivity,
+    Mtdpc, MtdpcConfig, PassivityIntegrals, PassivityTelemetry, StabilizerLimits, Tdpc, TdpcConfig,
+    WindowedEnergyObserver, predicted_reflection_ratio, strong_passivity,
 };
 
-use crate::arrays::{sample, samples};
+use crate::arrays::{MAX_DOF, sample, samples};
 use crate::errors::{array_error, config_error};
 
 /// A port stabiliser of N DOF, behind one dynamic type for Python.
@@ -470,12 +470,14 @@ fn pairs<'py>(
     })?;
     let dof = match fa.shape() {
         [_] => 1,
-        [_, d] => *d,
+        [_, d] if (1..=MAX_DOF).contains(d) => *d,
         s => {
             return Err(array_error(
                 py,
                 f_name,
-                format!("`{f_name}` has shape {s:?}; expected (n,) or (n, N)"),
+                format!(
+                    "`{f_name}` has shape {s:?}; expected (n,) or (n, N) with 1 <= N <= {MAX_DOF}"
+                ),
             ));
         }
     };
@@ -491,37 +493,29 @@ fn pairs<'py>(
     Ok((fs.data().to_vec(), vs.data().to_vec(), dof))
 }
 
-fn ratio<const N: usize>(f: &[f64], v: &[f64], dt: f64, sop: bool) -> Option<f64> {
-    let mut e = EopEstimator::new();
-    let mut s = SopEstimator::new();
+/// `int f.v / int v.v` over samples of N components, non-finite samples skipped (the
+/// integrals behind both `EopEstimator` and `SopEstimator`).
+fn ratio<const N: usize>(f: &[f64], v: &[f64], dt: f64) -> Option<f64> {
+    let mut integrals = PassivityIntegrals::default();
     for (fc, vc) in f.chunks_exact(N).zip(v.chunks_exact(N)) {
-        let (fv, vv) = (
-            SVector::<f64, N>::from_column_slice(fc),
-            SVector::<f64, N>::from_column_slice(vc),
+        integrals.push(
+            &SVector::<f64, N>::from_column_slice(fc),
+            &SVector::<f64, N>::from_column_slice(vc),
+            dt,
         );
-        if sop {
-            s.push(&fv, &vv, dt);
-        } else {
-            e.push(&fv, &vv, dt);
-        }
     }
-    if sop { s.estimate() } else { e.estimate() }
+    integrals.ratio()
 }
 
-fn index(f: &[f64], v: &[f64], dof: usize, dt: f64, sop: bool) -> Option<f64> {
+/// The ratio for `dof` components; `pairs` has refused `dof` outside `1..=MAX_DOF`.
+fn index(f: &[f64], v: &[f64], dof: usize, dt: f64) -> Option<f64> {
     match dof {
-        1 => ratio::<1>(f, v, dt, sop),
-        2 => ratio::<2>(f, v, dt, sop),
-        3 => ratio::<3>(f, v, dt, sop),
-        _ => {
-            // Any other width: the same ratio computed directly.
-            let (mut num, mut den) = (0.0, 0.0);
-            for (a, b) in f.iter().zip(v) {
-                num += a * b * dt;
-                den += b * b * dt;
-            }
-            (den > 1e-12).then(|| num / den)
-        }
+        1 => ratio::<1>(f, v, dt),
+        2 => ratio::<2>(f, v, dt),
+        3 => ratio::<3>(f, v, dt),
+        4 => ratio::<4>(f, v, dt),
+        5 => ratio::<5>(f, v, dt),
+        _ => ratio::<MAX_DOF>(f, v, dt),
     }
 }
 
@@ -536,7 +530,7 @@ fn eop(
     dt: f64,
 ) -> PyResult<Option<f64>> {
     let (f, v, dof) = pairs(py, f_react, v, "f_react")?;
-    Ok(py.detach(|| index(&f, &v, dof, dt, false)))
+    Ok(py.detach(|| index(&f, &v, dof, dt)))
 }
 
 /// SOP (negative) or EOP of the therapy terminal, eq. (24): `int f_p.v / int v.v` (N s/m),
@@ -550,7 +544,7 @@ fn sop(
     dt: f64,
 ) -> PyResult<Option<f64>> {
     let (f, v, dof) = pairs(py, f_p, v, "f_p")?;
-    Ok(py.detach(|| index(&f, &v, dof, dt, true)))
+    Ok(py.detach(|| index(&f, &v, dof, dt)))
 }
 
 /// Condition (27): returns {"margin", "holds", "required_eop"} (N s/m).

@@ -9,10 +9,8 @@ use telerehab_core::reflection::{
     Therapy,
 };
 
+use crate::arrays::MAX_DOF;
 use crate::errors::{array_error, config_error, raise};
-
-/// Largest number of degrees of freedom the array functions accept.
-const MAX_DOF: usize = 6;
 
 fn therapy(py: Python<'_>, name: &str) -> PyResult<Therapy> {
     match name {

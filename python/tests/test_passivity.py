@@ -94,6 +94,25 @@ def test_eop_and_sop_from_arrays() -> None:
     assert telerehab.eop(np.zeros(10), np.zeros(10)) is None
 
 
+@pytest.mark.parametrize("dof", [1, 2, 5, 6])
+def test_eop_and_sop_skip_a_nan_sample_at_every_width(dof: int) -> None:
+    rng = np.random.default_rng(dof)
+    v = rng.standard_normal((200, dof)) if dof > 1 else rng.standard_normal(200)
+    f = 3.0 * v + 0.1 * rng.standard_normal(v.shape)
+    expected = telerehab.eop(np.delete(f, 17, axis=0), np.delete(v, 17, axis=0))
+    f[17] = np.nan
+    got = telerehab.eop(f, v)
+    assert got is not None and np.isfinite(got)
+    assert got == pytest.approx(expected, rel=1e-12)
+    assert telerehab.sop(f, v) == pytest.approx(expected, rel=1e-12)
+
+
+def test_eop_refuses_more_than_six_components() -> None:
+    with pytest.raises(telerehab.ArrayError) as e:
+        telerehab.eop(np.ones((10, 7)), np.ones((10, 7)))
+    assert e.value.key == "f_react"
+
+
 def test_strong_passivity_condition_of_table_one() -> None:
     ok = telerehab.strong_passivity(8.05, -3.92, 1.05)
     bad = telerehab.strong_passivity(8.05, -15.67, 1.05)
