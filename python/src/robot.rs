@@ -8,9 +8,9 @@ use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::prelude::*;
 use telerehab_core::robot::{KinematicError, RobotModel, cartesian_dynamics, cartesian_regressor};
-use telerehab_sim::robot::{handle1_model, phantom3_model, planar2_model};
+use telerehab_sim::robot::{DeviceError, handle1_model, phantom3_model, planar2_model};
 
-use crate::errors::{array_error, raise};
+use crate::errors::{array_error, config_error, raise};
 
 fn vec_of<const N: usize>(name: &str, a: &PyReadonlyArray1<'_, f64>) -> PyResult<SVector<f64, N>> {
     let py = a.py();
@@ -38,8 +38,10 @@ fn kin_error(py: Python<'_>, e: KinematicError) -> PyErr {
     raise(py, "SingularConfigurationError", e.to_string(), None)
 }
 
-fn model_error(py: Python<'_>, e: impl std::fmt::Display) -> PyErr {
-    raise(py, "ConfigError", e.to_string(), None)
+/// A shipped model the simulator could not build (URDF, plant or parameters refused):
+/// `ModelError`, as `telerehab.errors` documents.
+fn model_error(py: Python<'_>, e: DeviceError) -> PyErr {
+    raise(py, "ModelError", e.to_string(), None)
 }
 
 /// What to compute.
@@ -109,7 +111,7 @@ macro_rules! dispatch {
                 let $m = phantom3_model()
                     .map_err(|e| model_error(py, e))?
                     .locked($q3)
-                    .map_err(|e| model_error(py, e))?;
+                    .map_err(|e| config_error(py, e))?;
                 $body
             }
             "handle1" => {

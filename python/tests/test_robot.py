@@ -63,6 +63,13 @@ def test_bad_input_is_refused() -> None:
         robot.fk("no_such_robot", [0.0])
 
 
+def test_locked_joint_out_of_range_is_a_config_error_naming_it() -> None:
+    with pytest.raises(telerehab.ConfigError) as e:
+        robot.fk("phantom3_locked", [0.0, 0.0], q3=10.0)
+    assert e.value.key == "q3_locked"
+    assert not isinstance(e.value, telerehab.ModelError)
+
+
 def test_reproduce_mtdpc_htr() -> None:
     r = telerehab.reproduce("mtdpc-htr")
     assert r.accepted
