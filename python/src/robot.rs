@@ -1,14 +1,19 @@
 //! `telerehab.robot`: kinematics, mass matrix and regressors of the shipped robots.
 //!
-//! Devices: `planar2`, `phantom3`, `phantom3_locked` (joint 3 locked at `q3`), `handle1`;
-//! the models are built from the shipped URDF files, as the simulator's are.
+//! Devices: the simulator's (`Device::ALL`: `planar2`, `phantom3`, `handle1`) and
+//! `phantom3_locked` (joint 3 locked at `q3`); the models are built once from the shipped
+//! URDF files, as the simulator's are, and cached.
+
+use std::sync::OnceLock;
 
 use nalgebra::{SMatrix, SVector};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1};
 use pyo3::prelude::*;
-use telerehab_core::robot::{KinematicError, RobotModel, cartesian_dynamics, cartesian_regressor};
-use telerehab_sim::robot::{DeviceError, handle1_model, phantom3_model, planar2_model};
+use telerehab_core::robot::{
+    Handle1, KinematicError, Phantom3, Planar2, RobotModel, cartesian_dynamics, cartesian_regressor,
+};
+use telerehab_sim::robot::{Device, DeviceError, handle1_model, phantom3_model, planar2_model};
 
 use crate::errors::{array_error, config_error, raise};
 
@@ -95,37 +100,96 @@ fn regress<'py, R: RobotModel<N, P>, const N: usize, const P: usize>(
     Ok(mat(py, &r).into_any())
 }
 
-macro_rules! dispatch {
-    ($py:expr, $device:expr, $q3:expr, |$m:ident| $body:expr) => {{
-        let py = $py;
-        match $device {
-            "planar2" => {
-                let $m = planar2_model().map_err(|e| model_error(py, e))?;
-                $body
-            }
-            "phantom3" => {
-                let $m = phantom3_model().map_err(|e| model_error(py, e))?;
-                $body
-            }
-            "phantom3_locked" => {
-                let $m = phantom3_model()
-                    .map_err(|e| model_error(py, e))?
-                    .locked($q3)
-                    .map_err(|e| config_error(py, e))?;
-                $body
-            }
-            "handle1" => {
-                let $m = handle1_model().map_err(|e| model_error(py, e))?;
-                $body
-            }
-            other => Err(raise(
+/// Builds a shipped model once per process (from its URDF, as the simulator does); later
+/// calls copy the cached model, or its error.
+fn cached<M: Copy + Send + Sync + 'static>(
+    py: Python<'_>,
+    cell: &'static OnceLock<Result<M, DeviceError>>,
+    build: fn() -> Result<M, DeviceError>,
+) -> PyResult<M> {
+    cell.get_or_init(build)
+        .as_ref()
+        .copied()
+        .map_err(|e| model_error(py, e.clone()))
+}
+
+fn planar2(py: Python<'_>) -> PyResult<Planar2> {
+    static MODEL: OnceLock<Result<Planar2, DeviceError>> = OnceLock::new();
+    cached(py, &MODEL, planar2_model)
+}
+
+fn phantom3(py: Python<'_>) -> PyResult<Phantom3> {
+    static MODEL: OnceLock<Result<Phantom3, DeviceError>> = OnceLock::new();
+    cached(py, &MODEL, phantom3_model)
+}
+
+fn handle1(py: Python<'_>) -> PyResult<Handle1> {
+    static MODEL: OnceLock<Result<Handle1, DeviceError>> = OnceLock::new();
+    cached(py, &MODEL, handle1_model)
+}
+
+/// The Phantom-like device with joint 3 locked at `q3`, a robot only the bindings offer.
+const PHANTOM3_LOCKED: &str = "phantom3_locked";
+
+/// A robot of the bindings: a simulator device, or the locked Phantom.
+#[derive(Clone, Copy)]
+enum Robot {
+    Device(Device),
+    Phantom3Locked,
+}
+
+/// The robot names, the simulator's `Device::ALL` with `phantom3_locked` after `phantom3`.
+fn robot_names() -> Vec<&'static str> {
+    Device::ALL
+        .iter()
+        .flat_map(|&d| match d {
+            Device::Phantom3 => vec![d.name(), PHANTOM3_LOCKED],
+            _ => vec![d.name()],
+        })
+        .collect()
+}
+
+fn robot(py: Python<'_>, name: &str) -> PyResult<Robot> {
+    if name == PHANTOM3_LOCKED {
+        return Ok(Robot::Phantom3Locked);
+    }
+    Device::ALL
+        .into_iter()
+        .find(|d| d.name() == name)
+        .map(Robot::Device)
+        .ok_or_else(|| {
+            raise(
                 py,
                 "ConfigError",
                 format!(
-                    "unknown robot `{other}`; one of planar2, phantom3, phantom3_locked, handle1"
+                    "unknown robot `{name}`; one of {}",
+                    robot_names().join(", ")
                 ),
                 Some("device".to_string()),
-            )),
+            )
+        })
+}
+
+macro_rules! dispatch {
+    ($py:expr, $device:expr, $q3:expr, |$m:ident| $body:expr) => {{
+        let py = $py;
+        match robot(py, $device)? {
+            Robot::Device(Device::Planar2) => {
+                let $m = planar2(py)?;
+                $body
+            }
+            Robot::Device(Device::Phantom3) => {
+                let $m = phantom3(py)?;
+                $body
+            }
+            Robot::Phantom3Locked => {
+                let $m = phantom3(py)?.locked($q3).map_err(|e| config_error(py, e))?;
+                $body
+            }
+            Robot::Device(Device::Handle1) => {
+                let $m = handle1(py)?;
+                $body
+            }
         }
     }};
 }
@@ -214,8 +278,15 @@ fn robot_regressor<'py>(
     dispatch!(py, device, q3, |m| regress(py, &m, args, cartesian))
 }
 
+/// Names of the robots the functions accept (`telerehab.robot.DEVICES`).
+#[pyfunction]
+fn robot_devices() -> Vec<&'static str> {
+    robot_names()
+}
+
 /// Adds the robot functions to the extension module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(robot_devices, m)?)?;
     m.add_function(wrap_pyfunction!(robot_fk, m)?)?;
     m.add_function(wrap_pyfunction!(robot_jacobian, m)?)?;
     m.add_function(wrap_pyfunction!(robot_mass_matrix, m)?)?;

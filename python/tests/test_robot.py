@@ -70,6 +70,17 @@ def test_locked_joint_out_of_range_is_a_config_error_naming_it() -> None:
     assert not isinstance(e.value, telerehab.ModelError)
 
 
+def test_devices_come_from_the_extension() -> None:
+    assert robot.DEVICES == ("planar2", "phantom3", "phantom3_locked", "handle1")
+    with pytest.raises(telerehab.ConfigError) as e:
+        robot.fk("no_such_robot", [0.0])
+    assert e.value.key == "device"
+    assert all(d in str(e.value) for d in robot.DEVICES)
+    # The cached models give the same answers on every call.
+    q = np.array([0.1, 0.2])
+    np.testing.assert_array_equal(robot.mass_matrix("planar2", q), robot.mass_matrix("planar2", q))
+
+
 def test_reproduce_mtdpc_htr() -> None:
     r = telerehab.reproduce("mtdpc-htr")
     assert r.accepted

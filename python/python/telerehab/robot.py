@@ -30,7 +30,8 @@ __all__ = [
     "regressor",
 ]
 
-DEVICES: tuple[str, ...] = ("planar2", "phantom3", "phantom3_locked", "handle1")
+#: The device names, from the extension (the simulator's devices plus ``phantom3_locked``).
+DEVICES: tuple[str, ...] = tuple(_telerehab.robot_devices())
 
 
 def _arr(x: npt.ArrayLike) -> np.ndarray:
