@@ -205,53 +205,39 @@ fn run_query<'py>(
     dispatch!(py, device, q3, |m| query(py, &m, what, q))
 }
 
-/// End-effector position (m) of `device` at joint angles `q` (rad).
-#[pyfunction]
-#[pyo3(signature = (device, q, q3=0.0))]
-fn robot_fk<'py>(
-    py: Python<'py>,
-    device: &str,
-    q: PyReadonlyArray1<'py, f64>,
-    q3: f64,
-) -> PyResult<Bound<'py, PyAny>> {
-    run_query(py, device, Query::Fk, Some(q), q3)
+/// `fn $name(device, q, q3=0.0)`: the query `$what` at joint angles `q` (rad).
+macro_rules! query_fn {
+    ($(#[$doc:meta])* $name:ident => $what:expr) => {
+        $(#[$doc])*
+        #[pyfunction]
+        #[pyo3(signature = (device, q, q3=0.0))]
+        fn $name<'py>(
+            py: Python<'py>,
+            device: &str,
+            q: PyReadonlyArray1<'py, f64>,
+            q3: f64,
+        ) -> PyResult<Bound<'py, PyAny>> {
+            run_query(py, device, $what, Some(q), q3)
+        }
+    };
 }
 
-/// Jacobian (m/rad).
-#[pyfunction]
-#[pyo3(signature = (device, q, q3=0.0))]
-fn robot_jacobian<'py>(
-    py: Python<'py>,
-    device: &str,
-    q: PyReadonlyArray1<'py, f64>,
-    q3: f64,
-) -> PyResult<Bound<'py, PyAny>> {
-    run_query(py, device, Query::Jacobian, Some(q), q3)
-}
-
-/// Joint-space mass matrix (kg m^2).
-#[pyfunction]
-#[pyo3(signature = (device, q, q3=0.0))]
-fn robot_mass_matrix<'py>(
-    py: Python<'py>,
-    device: &str,
-    q: PyReadonlyArray1<'py, f64>,
-    q3: f64,
-) -> PyResult<Bound<'py, PyAny>> {
-    run_query(py, device, Query::MassMatrix, Some(q), q3)
-}
-
-/// Cartesian mass matrix (kg), eq. (A4) of seed 003.
-#[pyfunction]
-#[pyo3(signature = (device, q, q3=0.0))]
-fn robot_cartesian_mass<'py>(
-    py: Python<'py>,
-    device: &str,
-    q: PyReadonlyArray1<'py, f64>,
-    q3: f64,
-) -> PyResult<Bound<'py, PyAny>> {
-    run_query(py, device, Query::CartesianMass, Some(q), q3)
-}
+query_fn!(
+    /// End-effector position (m) of `device` at joint angles `q` (rad).
+    robot_fk => Query::Fk
+);
+query_fn!(
+    /// Jacobian (m/rad).
+    robot_jacobian => Query::Jacobian
+);
+query_fn!(
+    /// Joint-space mass matrix (kg m^2).
+    robot_mass_matrix => Query::MassMatrix
+);
+query_fn!(
+    /// Cartesian mass matrix (kg), eq. (A4) of seed 003.
+    robot_cartesian_mass => Query::CartesianMass
+);
 
 /// Parameter vector `delta` of the regressor.
 #[pyfunction]
