@@ -1,9 +1,9 @@
 //! Reading numpy arguments: float64 arrays of shape (n,) or (n, N), with clear errors.
 
-use numpy::{PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 
-use crate::errors::array_error;
+use crate::errors::{array_error, raise};
 
 /// Largest number of degrees of freedom the whole-array functions (`reflect_array`,
 /// `filter_hs`, `eop`, `sop`) accept.
@@ -97,4 +97,62 @@ pub fn sample(py: Python<'_>, arg: &str, obj: &Bound<'_, PyAny>, dof: usize) -> 
             ),
         )),
     }
+}
+
+/// Largest number of degrees of freedom of the stateful classes (stabilisers, virtual
+/// therapist).
+pub const MAX_CLASS_DOF: usize = 3;
+
+/// Refuses a class's `dof` outside `1..=MAX_CLASS_DOF` with `ConfigError` keyed `dof`.
+pub fn check_dof(py: Python<'_>, dof: usize) -> PyResult<()> {
+    if (1..=MAX_CLASS_DOF).contains(&dof) {
+        Ok(())
+    } else {
+        Err(raise(
+            py,
+            "ConfigError",
+            format!("parameter `dof` = {dof} is outside its allowed range [1, {MAX_CLASS_DOF}]"),
+            Some("dof".into()),
+        ))
+    }
+}
+
+/// Refuses two sample arguments of different lengths with `ArrayError` keyed `second`.
+pub fn same_rows(
+    py: Python<'_>,
+    (first, a): (&str, &Samples<'_>),
+    (second, b): (&str, &Samples<'_>),
+) -> PyResult<()> {
+    if a.rows == b.rows {
+        Ok(())
+    } else {
+        Err(array_error(
+            py,
+            second,
+            format!(
+                "`{first}` has {} samples but `{second}` has {}",
+                a.rows, b.rows
+            ),
+        ))
+    }
+}
+
+/// The result of one step: a float for 1 DOF, else a float64 array of the components.
+pub fn sample_out(py: Python<'_>, out: &[f64]) -> PyResult<Py<PyAny>> {
+    Ok(match out {
+        [x] => x.into_pyobject(py)?.into_any().unbind(),
+        _ => PyArray1::from_slice(py, out).into_any().unbind(),
+    })
+}
+
+/// The result of a run over `rows * dof` values: shape `(rows,)` when the input was
+/// one-dimensional (`flat`), else `(rows, dof)`.
+pub fn run_out(py: Python<'_>, out: Vec<f64>, flat: bool, dof: usize) -> PyResult<Py<PyAny>> {
+    let rows = out.len() / dof.max(1);
+    let arr = out.into_pyarray(py);
+    Ok(if flat {
+        arr.into_any().unbind()
+    } else {
+        arr.reshape([rows, dof])?.into_any().unbind()
+    })
 }

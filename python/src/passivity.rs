@@ -2,7 +2,7 @@
 //! the strong-passivity condition (27).
 
 use nalgebra::SVector;
-use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use numpy::{IntoPyArray, PyReadonlyArrayDyn, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use telerehab_core::passivity::{
@@ -10,7 +10,9 @@ use telerehab_core::passivity::{
     WindowedEnergyObserver, predicted_reflection_ratio, strong_passivity,
 };
 
-use crate::arrays::{MAX_DOF, sample, samples};
+use crate::arrays::{
+    MAX_CLASS_DOF, MAX_DOF, check_dof, run_out, same_rows, sample, sample_out, samples,
+};
 use crate::errors::{array_error, config_error};
 
 /// A port stabiliser of N DOF, behind one dynamic type for Python.
@@ -158,19 +160,6 @@ fn telemetry_dict<'py>(py: Python<'py>, t: &PassivityTelemetry) -> PyResult<Boun
     Ok(d)
 }
 
-fn check_dof(py: Python<'_>, dof: usize) -> PyResult<()> {
-    if (1..=3).contains(&dof) {
-        Ok(())
-    } else {
-        Err(crate::errors::raise(
-            py,
-            "ConfigError",
-            format!("parameter `dof` = {dof} is outside its allowed range [1, 3]"),
-            Some("dof".into()),
-        ))
-    }
-}
-
 /// Shared Python-facing behaviour of the stabilisers.
 struct PortState {
     port: Port,
@@ -186,15 +175,9 @@ impl PortState {
     ) -> PyResult<Py<PyAny>> {
         let v = sample(py, "v_p", v, self.dof)?;
         let f = sample(py, "f_th_hat", f, self.dof)?;
-        let mut out = [0.0; 3];
+        let mut out = [0.0; MAX_CLASS_DOF];
         self.port.step(&v, &f, &mut out[..self.dof]);
-        Ok(if self.dof == 1 {
-            out[0].into_pyobject(py)?.into_any().unbind()
-        } else {
-            PyArray1::from_slice(py, &out[..self.dof])
-                .into_any()
-                .unbind()
-        })
+        sample_out(py, &out[..self.dof])
     }
 
     fn run<'py>(
@@ -206,16 +189,7 @@ impl PortState {
         let dof = self.dof;
         let vs = samples(py, "v_p", v, dof)?;
         let fs = samples(py, "f_th_hat", f, dof)?;
-        if vs.rows != fs.rows {
-            return Err(array_error(
-                py,
-                "f_th_hat",
-                format!(
-                    "`v_p` has {} samples but `f_th_hat` has {}",
-                    vs.rows, fs.rows
-                ),
-            ));
-        }
+        same_rows(py, ("v_p", &vs), ("f_th_hat", &fs))?;
         let n = vs.rows;
         let mut port = self.port;
         let (vd, fd) = (vs.data(), fs.data());
@@ -233,12 +207,7 @@ impl PortState {
             (out, tel)
         });
         self.port = port;
-        let out_arr = out.into_pyarray(py);
-        let out_obj: Py<PyAny> = if vs.flat {
-            out_arr.into_any().unbind()
-        } else {
-            out_arr.reshape([n, dof])?.into_any().unbind()
-        };
+        let out_obj = run_out(py, out, vs.flat, dof)?;
         let d = PyDict::new(py);
         d.set_item("observed_energy", tel.observed.into_pyarray(py))?;
         d.set_item("alpha", tel.alpha.into_pyarray(py))?;
@@ -483,13 +452,7 @@ fn pairs<'py>(
     };
     let fs = samples(py, f_name, f, dof)?;
     let vs = samples(py, "v", v, dof)?;
-    if fs.rows != vs.rows {
-        return Err(array_error(
-            py,
-            "v",
-            format!("`{f_name}` has {} samples but `v` has {}", fs.rows, vs.rows),
-        ));
-    }
+    same_rows(py, (f_name, &fs), ("v", &vs))?;
     Ok((fs.data().to_vec(), vs.data().to_vec(), dof))
 }
 

@@ -1,12 +1,11 @@
 //! Virtual therapists (seed 000, eqs. 6-8).
 
 use nalgebra::SVector;
-use numpy::{IntoPyArray, PyArray1, PyArrayMethods};
 use pyo3::prelude::*;
 use telerehab_core::therapy::{TherapyMode, VirtualTherapist, VirtualTherapistConfig};
 
-use crate::arrays::{sample, samples};
-use crate::errors::{array_error, config_error, raise};
+use crate::arrays::{MAX_CLASS_DOF, check_dof, run_out, same_rows, sample, sample_out, samples};
+use crate::errors::{config_error, raise};
 
 fn mode(py: Python<'_>, name: &str) -> PyResult<TherapyMode> {
     match name {
@@ -96,18 +95,11 @@ impl PyVirtualTherapist {
     fn new(py: Python<'_>, dt: f64, mode: &str, gain: f64, dof: usize) -> PyResult<Self> {
         let m = self::mode(py, mode)?;
         let cfg = VirtualTherapistConfig::new(dt, m, gain).map_err(|e| config_error(py, e))?;
+        check_dof(py, dof)?;
         let inner = match dof {
             1 => Any::N1(VirtualTherapist::new(cfg)),
             2 => Any::N2(VirtualTherapist::new(cfg)),
-            3 => Any::N3(VirtualTherapist::new(cfg)),
-            _ => {
-                return Err(raise(
-                    py,
-                    "ConfigError",
-                    format!("parameter `dof` = {dof} is outside its allowed range [1, 3]"),
-                    Some("dof".into()),
-                ));
-            }
+            _ => Any::N3(VirtualTherapist::new(cfg)),
         };
         Ok(Self { inner, dof })
     }
@@ -134,15 +126,9 @@ impl PyVirtualTherapist {
             Some(g) => sample(py, "x_goal", g, self.dof)?,
             None => vec![0.0; self.dof],
         };
-        let mut out = [0.0; 3];
+        let mut out = [0.0; MAX_CLASS_DOF];
         self.inner.step(&v, &g, &mut out[..self.dof]);
-        Ok(if self.dof == 1 {
-            out[0].into_pyobject(py)?.into_any().unbind()
-        } else {
-            PyArray1::from_slice(py, &out[..self.dof])
-                .into_any()
-                .unbind()
-        })
+        sample_out(py, &out[..self.dof])
     }
 
     /// Whole arrays of shape (n,) or (n, dof); returns the force array.
@@ -158,16 +144,7 @@ impl PyVirtualTherapist {
         let goal = match x_goal {
             Some(g) => {
                 let gs = samples(py, "x_goal", g, dof)?;
-                if gs.rows != vs.rows {
-                    return Err(array_error(
-                        py,
-                        "x_goal",
-                        format!(
-                            "`v_th` has {} samples but `x_goal` has {}",
-                            vs.rows, gs.rows
-                        ),
-                    ));
-                }
+                same_rows(py, ("v_th", &vs), ("x_goal", &gs))?;
                 gs.data().to_vec()
             }
             None => vec![0.0; vs.rows * dof],
@@ -184,12 +161,7 @@ impl PyVirtualTherapist {
             (out, inner)
         });
         self.inner = out.1;
-        let arr = out.0.into_pyarray(py);
-        Ok(if vs.flat {
-            arr.into_any().unbind()
-        } else {
-            arr.reshape([n, dof])?.into_any().unbind()
-        })
+        run_out(py, out.0, vs.flat, dof)
     }
 
     /// Back to rest (x_th = 0).
