@@ -1,6 +1,11 @@
 //! Reading numpy arguments: float64 arrays of shape (n,) or (n, N), with clear errors.
 
-use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use std::borrow::Cow;
+
+use numpy::{
+    IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArray2, PyReadonlyArrayDyn,
+    PyUntypedArrayMethods,
+};
 use pyo3::prelude::*;
 
 use crate::errors::{array_error, raise};
@@ -30,15 +35,12 @@ impl Samples<'_> {
     }
 }
 
-/// Reads `obj` as float64 samples of `dof` components: shape `(n,)` when `dof == 1`, or
-/// `(n, dof)`.
-pub fn samples<'py>(
+fn float64_array<'py>(
     py: Python<'py>,
     arg: &str,
     obj: &Bound<'py, PyAny>,
-    dof: usize,
-) -> PyResult<Samples<'py>> {
-    let array: PyReadonlyArrayDyn<'py, f64> = obj.extract().map_err(|_| {
+) -> PyResult<PyReadonlyArrayDyn<'py, f64>> {
+    obj.extract().map_err(|_| {
         let got = obj
             .getattr("dtype")
             .map(|d| d.to_string())
@@ -48,7 +50,32 @@ pub fn samples<'py>(
             arg,
             format!("`{arg}` must be a numpy float64 array, got {got}; use np.asarray({arg}, dtype=float)"),
         )
-    })?;
+    })
+}
+
+fn borrowed(array: PyReadonlyArrayDyn<'_, f64>, rows: usize, flat: bool) -> Samples<'_> {
+    let copy = if array.as_slice().is_ok() {
+        None
+    } else {
+        Some(array.as_array().iter().copied().collect())
+    };
+    Samples {
+        array,
+        copy,
+        rows,
+        flat,
+    }
+}
+
+/// Reads `obj` as float64 samples of `dof` components: shape `(n,)` when `dof == 1`, or
+/// `(n, dof)`.
+pub fn samples<'py>(
+    py: Python<'py>,
+    arg: &str,
+    obj: &Bound<'py, PyAny>,
+    dof: usize,
+) -> PyResult<Samples<'py>> {
+    let array = float64_array(py, arg, obj)?;
     let shape = array.shape().to_vec();
     let (rows, flat) = match shape.as_slice() {
         [n] if dof == 1 => (*n, true),
@@ -64,17 +91,41 @@ pub fn samples<'py>(
             ));
         }
     };
-    let copy = if array.as_slice().is_ok() {
-        None
-    } else {
-        Some(array.as_array().iter().copied().collect())
+    Ok(borrowed(array, rows, flat))
+}
+
+/// Reads `obj` as float64 samples of any width from 1 to `max_dof`: shape `(n,)` (1
+/// component) or `(n, N)`; returns the samples and N.
+pub fn samples_up_to<'py>(
+    py: Python<'py>,
+    arg: &str,
+    obj: &Bound<'py, PyAny>,
+    max_dof: usize,
+) -> PyResult<(Samples<'py>, usize)> {
+    let array = float64_array(py, arg, obj)?;
+    let (rows, flat, dof) = match *array.shape() {
+        [n] => (n, true, 1),
+        [n, d] if (1..=max_dof).contains(&d) => (n, false, d),
+        ref s => {
+            return Err(array_error(
+                py,
+                arg,
+                format!(
+                    "`{arg}` has shape {s:?}; expected (n,) or (n, N) with 1 <= N <= {max_dof}"
+                ),
+            ));
+        }
     };
-    Ok(Samples {
-        array,
-        copy,
-        rows,
-        flat,
-    })
+    Ok((borrowed(array, rows, flat), dof))
+}
+
+/// Row-major data of a 2-D float64 array: its own memory when it is C-contiguous, else one
+/// copy.
+pub fn rows_of<'a>(array: &'a PyReadonlyArray2<'_, f64>) -> Cow<'a, [f64]> {
+    match array.as_slice() {
+        Ok(s) => Cow::Borrowed(s),
+        Err(_) => Cow::Owned(array.as_array().iter().copied().collect()),
+    }
 }
 
 /// Reads one sample of `dof` components from a float or a sequence of floats.

@@ -2,7 +2,7 @@
 //! the strong-passivity condition (27).
 
 use nalgebra::SVector;
-use numpy::{IntoPyArray, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use telerehab_core::passivity::{
@@ -11,9 +11,10 @@ use telerehab_core::passivity::{
 };
 
 use crate::arrays::{
-    MAX_CLASS_DOF, MAX_DOF, check_dof, run_out, same_rows, sample, sample_out, samples,
+    MAX_CLASS_DOF, MAX_DOF, Samples, check_dof, run_out, same_rows, sample, sample_out, samples,
+    samples_up_to,
 };
-use crate::errors::{array_error, config_error};
+use crate::errors::config_error;
 
 /// A port stabiliser of N DOF, behind one dynamic type for Python.
 trait PortLaw<const N: usize> {
@@ -424,36 +425,17 @@ impl PyObserver {
     }
 }
 
+/// The force and velocity records of `eop`/`sop`, borrowed, and their width N.
 fn pairs<'py>(
     py: Python<'py>,
     f: &Bound<'py, PyAny>,
     v: &Bound<'py, PyAny>,
     f_name: &str,
-) -> PyResult<(Vec<f64>, Vec<f64>, usize)> {
-    let fa: PyReadonlyArrayDyn<'_, f64> = f.extract().map_err(|_| {
-        array_error(
-            py,
-            f_name,
-            format!("`{f_name}` must be a numpy float64 array"),
-        )
-    })?;
-    let dof = match fa.shape() {
-        [_] => 1,
-        [_, d] if (1..=MAX_DOF).contains(d) => *d,
-        s => {
-            return Err(array_error(
-                py,
-                f_name,
-                format!(
-                    "`{f_name}` has shape {s:?}; expected (n,) or (n, N) with 1 <= N <= {MAX_DOF}"
-                ),
-            ));
-        }
-    };
-    let fs = samples(py, f_name, f, dof)?;
+) -> PyResult<(Samples<'py>, Samples<'py>, usize)> {
+    let (fs, dof) = samples_up_to(py, f_name, f, MAX_DOF)?;
     let vs = samples(py, "v", v, dof)?;
     same_rows(py, (f_name, &fs), ("v", &vs))?;
-    Ok((fs.data().to_vec(), vs.data().to_vec(), dof))
+    Ok((fs, vs, dof))
 }
 
 /// `int f.v / int v.v` over samples of N components, non-finite samples skipped (the
@@ -493,7 +475,8 @@ fn eop(
     dt: f64,
 ) -> PyResult<Option<f64>> {
     let (f, v, dof) = pairs(py, f_react, v, "f_react")?;
-    Ok(py.detach(|| index(&f, &v, dof, dt)))
+    let (f, v) = (f.data(), v.data());
+    Ok(py.detach(|| index(f, v, dof, dt)))
 }
 
 /// SOP (negative) or EOP of the therapy terminal, eq. (24): `int f_p.v / int v.v` (N s/m),
@@ -507,7 +490,8 @@ fn sop(
     dt: f64,
 ) -> PyResult<Option<f64>> {
     let (f, v, dof) = pairs(py, f_p, v, "f_p")?;
-    Ok(py.detach(|| index(&f, &v, dof, dt)))
+    let (f, v) = (f.data(), v.data());
+    Ok(py.detach(|| index(f, v, dof, dt)))
 }
 
 /// Condition (27): returns {"margin", "holds", "required_eop"} (N s/m).

@@ -9,7 +9,7 @@ use telerehab_core::reflection::{
     Therapy,
 };
 
-use crate::arrays::MAX_DOF;
+use crate::arrays::{MAX_DOF, rows_of};
 use crate::errors::{array_error, config_error, raise};
 
 fn therapy(py: Python<'_>, name: &str) -> PyResult<Therapy> {
@@ -91,8 +91,7 @@ pub fn reflect_array<'py>(
             format!("between 1 and {MAX_DOF} degrees of freedom are supported, got {n}"),
         ));
     }
-    let a = f_th_hat.as_array().iter().copied().collect::<Vec<f64>>();
-    let b = f_v.as_array().iter().copied().collect::<Vec<f64>>();
+    let (a, b) = (rows_of(&f_th_hat), rows_of(&f_v));
     let out = py.detach(|| match n {
         1 => run_law::<1>(cfg, &a, &b),
         2 => run_law::<2>(cfg, &a, &b),
@@ -150,7 +149,7 @@ pub fn filter_hs<'py>(
             format!("between 1 and {MAX_DOF} degrees of freedom are supported, got {n}"),
         ));
     }
-    let v = v_p.as_array().iter().copied().collect::<Vec<f64>>();
+    let v = rows_of(&v_p);
     let out = py.detach(|| match n {
         1 => run_filter::<1>(cfg, &v),
         2 => run_filter::<2>(cfg, &v),
