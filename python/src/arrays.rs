@@ -15,7 +15,7 @@ use crate::errors::{array_error, raise};
 pub const MAX_DOF: usize = 6;
 
 /// Samples of a float64 numpy argument: the array's own memory when it is C-contiguous,
-/// else one row-major copy (never a Python object per sample).
+/// else (Fortran order, strided views) one row-major copy (never a Python object per sample).
 pub struct Samples<'py> {
     array: PyReadonlyArrayDyn<'py, f64>,
     copy: Option<Vec<f64>>,
@@ -54,7 +54,8 @@ fn float64_array<'py>(
 }
 
 fn borrowed(array: PyReadonlyArrayDyn<'_, f64>, rows: usize, flat: bool) -> Samples<'_> {
-    let copy = if array.as_slice().is_ok() {
+    // `as_slice` also accepts Fortran order, whose memory is not row-major.
+    let copy = if array.is_c_contiguous() {
         None
     } else {
         Some(array.as_array().iter().copied().collect())
@@ -123,8 +124,8 @@ pub fn samples_up_to<'py>(
 /// copy.
 pub fn rows_of<'a>(array: &'a PyReadonlyArray2<'_, f64>) -> Cow<'a, [f64]> {
     match array.as_slice() {
-        Ok(s) => Cow::Borrowed(s),
-        Err(_) => Cow::Owned(array.as_array().iter().copied().collect()),
+        Ok(s) if array.is_c_contiguous() => Cow::Borrowed(s),
+        _ => Cow::Owned(array.as_array().iter().copied().collect()),
     }
 }
 

@@ -119,3 +119,19 @@ def test_strong_passivity_condition_of_table_one() -> None:
     assert ok["holds"] and not bad["holds"]
     assert ok["margin"] == pytest.approx(3.08)
     assert telerehab.predicted_reflection_ratio(8.05, 1.05, -16.0) == pytest.approx(0.4375)
+
+
+def test_fortran_ordered_and_strided_inputs_are_read_row_major() -> None:
+    rng = np.random.default_rng(7)
+    v = rng.standard_normal((100, 4))
+    f = 3.0 * v + 0.1 * rng.standard_normal(v.shape)
+    expected = telerehab.eop(f, v)
+    assert telerehab.eop(np.asfortranarray(f), np.asfortranarray(v)) == pytest.approx(expected)
+    strided = telerehab.eop(f[::2], v[::2])
+    assert strided == pytest.approx(telerehab.eop(f[::2].copy(), v[::2].copy()))
+    vs, fs = signals(50, dof=2)
+    a = telerehab.MTDPC(dt=0.01, xi_p=8.0, xi_r=1.0, gamma_w=0.5, dof=2)
+    b = telerehab.MTDPC(dt=0.01, xi_p=8.0, xi_r=1.0, gamma_w=0.5, dof=2)
+    out_c, _ = a.run(vs, fs)
+    out_f, _ = b.run(np.asfortranarray(vs), np.asfortranarray(fs))
+    np.testing.assert_array_equal(out_c, out_f)

@@ -106,3 +106,16 @@ def test_projection_reproductions_have_a_figure(name: str, tmp_path) -> None:
     plot.save(telerehab.reproduce(name), str(out))
     data = out.read_bytes()
     assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+
+
+def test_fortran_ordered_arrays_are_read_row_major() -> None:
+    from telerehab import _telerehab
+
+    rng = np.random.default_rng(3)
+    a, b = rng.standard_normal((40, 3)), rng.standard_normal((40, 3))
+    c = _telerehab.reflect_array("resistive", a, b)
+    f = _telerehab.reflect_array("resistive", np.asfortranarray(a), np.asfortranarray(b))
+    np.testing.assert_array_equal(c["f_r"], f["f_r"])
+    h = _telerehab.filter_hs([35.0, 2.0], [1.0, 0.0], 0.001, a)
+    h_f = _telerehab.filter_hs([35.0, 2.0], [1.0, 0.0], 0.001, np.asfortranarray(a))
+    np.testing.assert_array_equal(h, h_f)
