@@ -2,16 +2,19 @@
 //! the strong-passivity condition (27).
 
 use nalgebra::SVector;
-use numpy::{IntoPyArray, PyArray1, PyArrayMethods, PyReadonlyArrayDyn, PyUntypedArrayMethods};
+use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use telerehab_core::passivity::{
-    EopEstimator, Mtdpc, MtdpcConfig, PassivityTelemetry, SopEstimator, StabilizerLimits, Tdpc,
-    TdpcConfig, WindowedEnergyObserver, predicted_reflection_ratio, strong_passivity,
+    Mtdpc, MtdpcConfig, PassivityIntegrals, PassivityTelemetry, StabilizerLimits, Tdpc, TdpcConfig,
+    WindowedEnergyObserver, predicted_reflection_ratio, strong_passivity,
 };
 
-use crate::arrays::{sample, samples};
-use crate::errors::{array_error, config_error};
+use crate::arrays::{
+    MAX_CLASS_DOF, MAX_DOF, Samples, check_dof, run_out, same_rows, sample, sample_out, samples,
+    samples_up_to,
+};
+use crate::errors::config_error;
 
 /// A port stabiliser of N DOF, behind one dynamic type for Python.
 trait PortLaw<const N: usize> {
@@ -158,19 +161,6 @@ fn telemetry_dict<'py>(py: Python<'py>, t: &PassivityTelemetry) -> PyResult<Boun
     Ok(d)
 }
 
-fn check_dof(py: Python<'_>, dof: usize) -> PyResult<()> {
-    if (1..=3).contains(&dof) {
-        Ok(())
-    } else {
-        Err(crate::errors::raise(
-            py,
-            "ConfigError",
-            format!("parameter `dof` = {dof} is outside its allowed range [1, 3]"),
-            Some("dof".into()),
-        ))
-    }
-}
-
 /// Shared Python-facing behaviour of the stabilisers.
 struct PortState {
     port: Port,
@@ -186,15 +176,9 @@ impl PortState {
     ) -> PyResult<Py<PyAny>> {
         let v = sample(py, "v_p", v, self.dof)?;
         let f = sample(py, "f_th_hat", f, self.dof)?;
-        let mut out = [0.0; 3];
+        let mut out = [0.0; MAX_CLASS_DOF];
         self.port.step(&v, &f, &mut out[..self.dof]);
-        Ok(if self.dof == 1 {
-            out[0].into_pyobject(py)?.into_any().unbind()
-        } else {
-            PyArray1::from_slice(py, &out[..self.dof])
-                .into_any()
-                .unbind()
-        })
+        sample_out(py, &out[..self.dof])
     }
 
     fn run<'py>(
@@ -206,16 +190,7 @@ impl PortState {
         let dof = self.dof;
         let vs = samples(py, "v_p", v, dof)?;
         let fs = samples(py, "f_th_hat", f, dof)?;
-        if vs.rows != fs.rows {
-            return Err(array_error(
-                py,
-                "f_th_hat",
-                format!(
-                    "`v_p` has {} samples but `f_th_hat` has {}",
-                    vs.rows, fs.rows
-                ),
-            ));
-        }
+        same_rows(py, ("v_p", &vs), ("f_th_hat", &fs))?;
         let n = vs.rows;
         let mut port = self.port;
         let (vd, fd) = (vs.data(), fs.data());
@@ -233,12 +208,7 @@ impl PortState {
             (out, tel)
         });
         self.port = port;
-        let out_arr = out.into_pyarray(py);
-        let out_obj: Py<PyAny> = if vs.flat {
-            out_arr.into_any().unbind()
-        } else {
-            out_arr.reshape([n, dof])?.into_any().unbind()
-        };
+        let out_obj = run_out(py, out, vs.flat, dof)?;
         let d = PyDict::new(py);
         d.set_item("observed_energy", tel.observed.into_pyarray(py))?;
         d.set_item("alpha", tel.alpha.into_pyarray(py))?;
@@ -455,73 +425,42 @@ impl PyObserver {
     }
 }
 
+/// The force and velocity records of `eop`/`sop`, borrowed, and their width N.
 fn pairs<'py>(
     py: Python<'py>,
     f: &Bound<'py, PyAny>,
     v: &Bound<'py, PyAny>,
     f_name: &str,
-) -> PyResult<(Vec<f64>, Vec<f64>, usize)> {
-    let fa: PyReadonlyArrayDyn<'_, f64> = f.extract().map_err(|_| {
-        array_error(
-            py,
-            f_name,
-            format!("`{f_name}` must be a numpy float64 array"),
-        )
-    })?;
-    let dof = match fa.shape() {
-        [_] => 1,
-        [_, d] => *d,
-        s => {
-            return Err(array_error(
-                py,
-                f_name,
-                format!("`{f_name}` has shape {s:?}; expected (n,) or (n, N)"),
-            ));
-        }
-    };
-    let fs = samples(py, f_name, f, dof)?;
+) -> PyResult<(Samples<'py>, Samples<'py>, usize)> {
+    let (fs, dof) = samples_up_to(py, f_name, f, MAX_DOF)?;
     let vs = samples(py, "v", v, dof)?;
-    if fs.rows != vs.rows {
-        return Err(array_error(
-            py,
-            "v",
-            format!("`{f_name}` has {} samples but `v` has {}", fs.rows, vs.rows),
-        ));
-    }
-    Ok((fs.data().to_vec(), vs.data().to_vec(), dof))
+    same_rows(py, (f_name, &fs), ("v", &vs))?;
+    Ok((fs, vs, dof))
 }
 
-fn ratio<const N: usize>(f: &[f64], v: &[f64], dt: f64, sop: bool) -> Option<f64> {
-    let mut e = EopEstimator::new();
-    let mut s = SopEstimator::new();
+/// `int f.v / int v.v` over samples of N components, non-finite samples skipped (the
+/// integrals behind both `EopEstimator` and `SopEstimator`).
+fn ratio<const N: usize>(f: &[f64], v: &[f64], dt: f64) -> Option<f64> {
+    let mut integrals = PassivityIntegrals::default();
     for (fc, vc) in f.chunks_exact(N).zip(v.chunks_exact(N)) {
-        let (fv, vv) = (
-            SVector::<f64, N>::from_column_slice(fc),
-            SVector::<f64, N>::from_column_slice(vc),
+        integrals.push(
+            &SVector::<f64, N>::from_column_slice(fc),
+            &SVector::<f64, N>::from_column_slice(vc),
+            dt,
         );
-        if sop {
-            s.push(&fv, &vv, dt);
-        } else {
-            e.push(&fv, &vv, dt);
-        }
     }
-    if sop { s.estimate() } else { e.estimate() }
+    integrals.ratio()
 }
 
-fn index(f: &[f64], v: &[f64], dof: usize, dt: f64, sop: bool) -> Option<f64> {
+/// The ratio for `dof` components; `pairs` has refused `dof` outside `1..=MAX_DOF`.
+fn index(f: &[f64], v: &[f64], dof: usize, dt: f64) -> Option<f64> {
     match dof {
-        1 => ratio::<1>(f, v, dt, sop),
-        2 => ratio::<2>(f, v, dt, sop),
-        3 => ratio::<3>(f, v, dt, sop),
-        _ => {
-            // Any other width: the same ratio computed directly.
-            let (mut num, mut den) = (0.0, 0.0);
-            for (a, b) in f.iter().zip(v) {
-                num += a * b * dt;
-                den += b * b * dt;
-            }
-            (den > 1e-12).then(|| num / den)
-        }
+        1 => ratio::<1>(f, v, dt),
+        2 => ratio::<2>(f, v, dt),
+        3 => ratio::<3>(f, v, dt),
+        4 => ratio::<4>(f, v, dt),
+        5 => ratio::<5>(f, v, dt),
+        _ => ratio::<MAX_DOF>(f, v, dt),
     }
 }
 
@@ -536,7 +475,8 @@ fn eop(
     dt: f64,
 ) -> PyResult<Option<f64>> {
     let (f, v, dof) = pairs(py, f_react, v, "f_react")?;
-    Ok(py.detach(|| index(&f, &v, dof, dt, false)))
+    let (f, v) = (f.data(), v.data());
+    Ok(py.detach(|| index(f, v, dof, dt)))
 }
 
 /// SOP (negative) or EOP of the therapy terminal, eq. (24): `int f_p.v / int v.v` (N s/m),
@@ -550,7 +490,8 @@ fn sop(
     dt: f64,
 ) -> PyResult<Option<f64>> {
     let (f, v, dof) = pairs(py, f_p, v, "f_p")?;
-    Ok(py.detach(|| index(&f, &v, dof, dt, true)))
+    let (f, v) = (f.data(), v.data());
+    Ok(py.detach(|| index(f, v, dof, dt)))
 }
 
 /// Condition (27): returns {"margin", "holds", "required_eop"} (N s/m).

@@ -4,25 +4,13 @@
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use telerehab_core::ConfigError;
 use telerehab_core::reflection::{
     AugmentedConfig, AugmentedReflector, HsError, PositiveRealFilter, PositiveRealFilterConfig,
     Therapy,
 };
 
-use crate::errors::raise;
-
-/// Largest number of degrees of freedom the array functions accept.
-const MAX_DOF: usize = 6;
-
-fn config_error(py: Python<'_>, e: ConfigError) -> PyErr {
-    raise(
-        py,
-        "ConfigError",
-        e.to_string(),
-        Some(e.parameter().to_string()),
-    )
-}
+use crate::arrays::{MAX_DOF, rows_of};
+use crate::errors::{array_error, config_error, raise};
 
 fn therapy(py: Python<'_>, name: &str) -> PyResult<Therapy> {
     match name {
@@ -35,10 +23,6 @@ fn therapy(py: Python<'_>, name: &str) -> PyResult<Therapy> {
             Some("therapy".into()),
         )),
     }
-}
-
-fn shape_error(py: Python<'_>, message: String, key: &str) -> PyErr {
-    raise(py, "ArrayError", message, Some(key.into()))
 }
 
 struct Reflected {
@@ -93,22 +77,21 @@ pub fn reflect_array<'py>(
     let cfg = AugmentedConfig::new(t, epsilon, beta).map_err(|e| config_error(py, e))?;
     let (sa, sb) = (f_th_hat.shape().to_vec(), f_v.shape().to_vec());
     if sa != sb {
-        return Err(shape_error(
+        return Err(array_error(
             py,
-            format!("f_th_hat has shape {sa:?} but f_v has shape {sb:?}"),
             "f_v",
+            format!("f_th_hat has shape {sa:?} but f_v has shape {sb:?}"),
         ));
     }
     let (rows, n) = (sa[0], sa[1]);
     if n == 0 || n > MAX_DOF {
-        return Err(shape_error(
+        return Err(array_error(
             py,
-            format!("between 1 and {MAX_DOF} degrees of freedom are supported, got {n}"),
             "f_v",
+            format!("between 1 and {MAX_DOF} degrees of freedom are supported, got {n}"),
         ));
     }
-    let a = f_th_hat.as_array().iter().copied().collect::<Vec<f64>>();
-    let b = f_v.as_array().iter().copied().collect::<Vec<f64>>();
+    let (a, b) = (rows_of(&f_th_hat), rows_of(&f_v));
     let out = py.detach(|| match n {
         1 => run_law::<1>(cfg, &a, &b),
         2 => run_law::<2>(cfg, &a, &b),
@@ -160,13 +143,13 @@ pub fn filter_hs<'py>(
     let shape = v_p.shape().to_vec();
     let n = shape[1];
     if n == 0 || n > MAX_DOF {
-        return Err(shape_error(
+        return Err(array_error(
             py,
-            format!("between 1 and {MAX_DOF} degrees of freedom are supported, got {n}"),
             "v_p",
+            format!("between 1 and {MAX_DOF} degrees of freedom are supported, got {n}"),
         ));
     }
-    let v = v_p.as_array().iter().copied().collect::<Vec<f64>>();
+    let v = rows_of(&v_p);
     let out = py.detach(|| match n {
         1 => run_filter::<1>(cfg, &v),
         2 => run_filter::<2>(cfg, &v),
