@@ -164,8 +164,8 @@ impl DelayLine {
     }
 
     /// The newest packet whose emulated arrival is due at `now_ns`, with its delay (s).
-    /// Due packets older than one already delivered are dropped as overtaken (see
-    /// [`newer`]: a restarted peer's packets are judged by their send stamps).
+    /// Due packets older than one already delivered are dropped as overtaken: by sequence
+    /// number within a publisher epoch, by send stamp across epochs (a restarted peer).
     pub fn pop_due(&mut self, now_ns: u64) -> Option<(SitePacket, f64)> {
         if self.live == 0 {
             return None;
