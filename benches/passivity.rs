@@ -47,7 +47,7 @@ fn bench(c: &mut Criterion) {
             black_box(t1.step(black_box(v), black_box(f)))
         })
     });
-    let mut obs = WindowedEnergyObserver::new(0.7, 0.01).unwrap();
+    let mut obs = WindowedEnergyObserver::new(0.01, 0.7).unwrap();
     g.bench_function("observer_step", |b| {
         b.iter(|| {
             k = (k + 1) & 1023;

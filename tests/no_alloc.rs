@@ -36,7 +36,7 @@ fn passivity_controllers_allocate_nothing_per_step() {
             .unwrap(),
     );
     let mut t1 = Tdpc::<1>::new(TdpcConfig::new(0.01).unwrap());
-    let mut obs = WindowedEnergyObserver::new(0.7, 0.01).unwrap();
+    let mut obs = WindowedEnergyObserver::new(0.01, 0.7).unwrap();
     let mut eop = EopEstimator::new();
     let mut sop = SopEstimator::new();
     let bytes = bytes_allocated_by(|| {
@@ -73,4 +73,67 @@ fn virtual_therapists_allocate_nothing_per_step() {
         }
     });
     assert_eq!(bytes, 0);
+}
+
+#[test]
+fn every_law_allocates_nothing_through_the_contract() {
+    use telerehab_core::Law;
+    use telerehab_core::passivity::{PatientStabiliser, PortInput, StabiliserConfig};
+    use telerehab_core::reflection::{
+        AugmentedConfig, AugmentedReflector, PositiveRealFilter, PositiveRealFilterConfig,
+        ProjectionConfig, ProjectionReflector, ReflectionInput, Therapy,
+    };
+    use telerehab_core::therapy::TherapistInput;
+
+    let m = MtdpcConfig::new(0.01, 8.05, 1.05, 0.7).unwrap();
+    let mut laws = [
+        PatientStabiliser::<2>::new(StabiliserConfig::Mtdpc(m)),
+        PatientStabiliser::<2>::new(StabiliserConfig::Tdpc(TdpcConfig::new(0.01).unwrap())),
+        PatientStabiliser::<2>::new(StabiliserConfig::none(Some(30.0)).unwrap()),
+    ];
+    let mut proj =
+        ProjectionReflector::<2>::new(ProjectionConfig::new(Therapy::Assistive, 1e-6).unwrap());
+    let mut aug =
+        AugmentedReflector::<2>::new(AugmentedConfig::new(Therapy::Resistive, 1e-6, 0.5).unwrap());
+    let mut hs = PositiveRealFilter::<2>::new(
+        PositiveRealFilterConfig::gain_integral(0.01, 35.0, 2.0).unwrap(),
+    );
+    let mut vt = VirtualTherapist::<2>::new(
+        VirtualTherapistConfig::new(0.01, TherapyMode::PowerAssistive, 16.0).unwrap(),
+    );
+    let ports: [PortInput<2>; 64] = core::array::from_fn(|k| {
+        let (v, f) = inputs::<2>(k);
+        PortInput::new(v, if k == 7 { f * f64::NAN } else { f })
+    });
+    let mut out = [SVector::<f64, 2>::zeros(); 64];
+    let bytes = bytes_allocated_by(|| {
+        for _ in 0..100 {
+            for law in laws.iter_mut() {
+                std::hint::black_box(law.run(&ports, &mut out));
+                std::hint::black_box(law.telemetry());
+                std::hint::black_box(law.fault());
+            }
+            for (k, p) in ports.iter().enumerate() {
+                let f_v = hs.step(&p.v_p);
+                let r = ReflectionInput {
+                    f_th_hat: p.f_th_hat,
+                    f_v,
+                };
+                std::hint::black_box(Law::step(&mut proj, &r));
+                std::hint::black_box(Law::step(&mut aug, &r));
+                let t = TherapistInput {
+                    v_th: p.v_p,
+                    x_goal: SVector::zeros(),
+                };
+                std::hint::black_box(Law::step(&mut vt, &t));
+                if k == 0 {
+                    Law::reset(&mut hs);
+                }
+            }
+        }
+    });
+    assert_eq!(
+        bytes, 0,
+        "laws allocated {bytes} bytes through the contract"
+    );
 }

@@ -2,13 +2,13 @@
 
 use nalgebra::Vector1;
 use proptest::prelude::*;
-use telerehab_core::passivity::{Mtdpc, MtdpcConfig, Tdpc, TdpcConfig};
+use telerehab_core::passivity::{Mtdpc, MtdpcConfig, StabiliserConfig, Tdpc, TdpcConfig};
 use telerehab_core::therapy::TherapyMode;
 use telerehab_sim::human::{SineTerm, VoluntaryForce};
 use telerehab_sim::network::{ChannelConfig, DelayProfile};
 use telerehab_sim::plant::{Compensation, MechanicalImpedance};
 use telerehab_sim::runner::run_teleop;
-use telerehab_sim::scenario::{Analysis, ControllerSpec, PhaseSpec, RunSpec, TeleopScenario};
+use telerehab_sim::scenario::{Analysis, PhaseSpec, RunSpec, TeleopScenario};
 
 fn channel() -> impl Strategy<Value = ChannelConfig> {
     (
@@ -124,9 +124,9 @@ proptest! {
         xi_r in 0.0..2.0f64, use_tdpc in any::<bool>(),
     ) {
         let controller = if use_tdpc {
-            ControllerSpec::Tdpc(TdpcConfig::new(0.01).unwrap().with_gamma_w(gamma_w).unwrap())
+            StabiliserConfig::Tdpc(TdpcConfig::new(0.01).unwrap().with_gamma_w(gamma_w).unwrap())
         } else {
-            ControllerSpec::Mtdpc(MtdpcConfig::new(0.01, xi_p, xi_r, gamma_w).unwrap())
+            StabiliserConfig::Mtdpc(MtdpcConfig::new(0.01, xi_p, xi_r, gamma_w).unwrap())
         };
         let run = RunSpec { name: "r".into(), controller, phases: phases(gain) };
         let s = scenario(fwd, bwd, f, 8.0, Compensation::Viscous, 0.01, 12.0, run.clone());
@@ -148,7 +148,7 @@ proptest! {
         let credit = (xi_p - xi_r).max(0.0);
         let limb_damping = (extra * credit).max(0.5);
         let controller =
-            ControllerSpec::Mtdpc(MtdpcConfig::new(0.001, xi_p, xi_r, gamma_w).unwrap());
+            StabiliserConfig::Mtdpc(MtdpcConfig::new(0.001, xi_p, xi_r, gamma_w).unwrap());
         let run = RunSpec { name: "r".into(), controller, phases: phases(gain) };
         let s = scenario(fwd, bwd, f, limb_damping, Compensation::Ideal, 0.001, 10.0, run.clone());
         let out = run_teleop(&s, &run).unwrap();
@@ -191,7 +191,7 @@ fn same_scenario_and_seed_give_bit_identical_traces() {
     };
     let run = RunSpec {
         name: "r".into(),
-        controller: ControllerSpec::Mtdpc(MtdpcConfig::new(0.01, 8.05, 1.05, 0.7).unwrap()),
+        controller: StabiliserConfig::Mtdpc(MtdpcConfig::new(0.01, 8.05, 1.05, 0.7).unwrap()),
         phases: phases(16.0),
     };
     let f = VoluntaryForce::Sines(vec![SineTerm {
@@ -234,7 +234,7 @@ fn over_crediting_a_soft_limb_breaks_passivity() {
     let delay = ChannelConfig::with_delay(DelayProfile::Constant(0.08));
     let run = RunSpec {
         name: "r".into(),
-        controller: ControllerSpec::Mtdpc(MtdpcConfig::new(0.001, 20.0, 0.0, 1.0).unwrap()),
+        controller: StabiliserConfig::Mtdpc(MtdpcConfig::new(0.001, 20.0, 0.0, 1.0).unwrap()),
         phases: phases(40.0),
     };
     let f = VoluntaryForce::Sines(vec![SineTerm {

@@ -35,7 +35,7 @@ fn reflection_steps_and_the_h_s_filter_allocate_nothing() {
     let mut a3 =
         AugmentedReflector::<3>::new(AugmentedConfig::new(Therapy::Assistive, 1e-6, 0.5).unwrap());
     let mut hs = PositiveRealFilter::<3>::new(
-        PositiveRealFilterConfig::rational(&[35.0, 2.0], &[1.0, 0.0], 0.01).unwrap(),
+        PositiveRealFilterConfig::rational(0.01, &[35.0, 2.0], &[1.0, 0.0]).unwrap(),
     );
     let bytes = bytes_allocated_by(|| {
         for k in 0..10_000 {

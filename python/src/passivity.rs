@@ -5,9 +5,11 @@ use nalgebra::SVector;
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use telerehab_core::Law;
 use telerehab_core::passivity::{
-    Mtdpc, MtdpcConfig, PassivityIntegrals, PassivityTelemetry, StabilizerLimits, Tdpc, TdpcConfig,
-    WindowedEnergyObserver, predicted_reflection_ratio, strong_passivity,
+    MtdpcConfig, PassivityIntegrals, PassivityTelemetry, PatientStabiliser, PortInput,
+    StabiliserConfig, StabilizerLimits, TdpcConfig, WindowedEnergyObserver,
+    predicted_reflection_ratio, strong_passivity,
 };
 
 use crate::arrays::{
@@ -16,43 +18,19 @@ use crate::arrays::{
 };
 use crate::errors::config_error;
 
-/// A port stabiliser of N DOF, behind one dynamic type for Python.
-trait PortLaw<const N: usize> {
-    fn law_step(&mut self, v: &SVector<f64, N>, f: &SVector<f64, N>) -> SVector<f64, N>;
-    fn law_telemetry(&self) -> PassivityTelemetry;
-}
-
-impl<const N: usize> PortLaw<N> for Mtdpc<N> {
-    fn law_step(&mut self, v: &SVector<f64, N>, f: &SVector<f64, N>) -> SVector<f64, N> {
-        self.step(v, f)
-    }
-    fn law_telemetry(&self) -> PassivityTelemetry {
-        self.telemetry()
-    }
-}
-
-impl<const N: usize> PortLaw<N> for Tdpc<N> {
-    fn law_step(&mut self, v: &SVector<f64, N>, f: &SVector<f64, N>) -> SVector<f64, N> {
-        self.step(v, f)
-    }
-    fn law_telemetry(&self) -> PassivityTelemetry {
-        self.telemetry()
-    }
-}
-
 #[inline]
-fn step_n<const N: usize, L: PortLaw<N>>(
-    law: &mut L,
+fn step_n<const N: usize>(
+    law: &mut PatientStabiliser<N>,
     v: &[f64],
     f: &[f64],
     out: &mut [f64],
 ) -> PassivityTelemetry {
-    let r = law.law_step(
-        &SVector::<f64, N>::from_column_slice(v),
-        &SVector::<f64, N>::from_column_slice(f),
+    let input = PortInput::new(
+        SVector::<f64, N>::from_column_slice(v),
+        SVector::<f64, N>::from_column_slice(f),
     );
-    out.copy_from_slice(r.as_slice());
-    law.law_telemetry()
+    out.copy_from_slice(law.step(&input).as_slice());
+    law.telemetry()
 }
 
 /// Telemetry columns of a `run`, sized up front (no per-sample growth checks).
@@ -77,8 +55,8 @@ impl RunTelemetry {
 }
 
 /// The sample loop, monomorphic in the law and N.
-fn run_n<const N: usize, L: PortLaw<N>>(
-    law: &mut L,
+fn run_n<const N: usize>(
+    law: &mut PatientStabiliser<N>,
     v: &[f64],
     f: &[f64],
     out: &mut [f64],
@@ -96,7 +74,7 @@ fn run_n<const N: usize, L: PortLaw<N>>(
         .zip(f.chunks_exact(N))
         .zip(out.chunks_exact_mut(N));
     for (((vc, fc), oc), ((((obs, alpha), credited), carried), fault)) in samples.zip(columns) {
-        let t = step_n::<N, L>(law, vc, fc, oc);
+        let t = step_n::<N>(law, vc, fc, oc);
         *obs = t.observed_energy;
         *alpha = t.alpha;
         *credited = t.credited_energy;
@@ -105,47 +83,53 @@ fn run_n<const N: usize, L: PortLaw<N>>(
     }
 }
 
+/// The patient-side stabiliser of a Python class, for 1 to 3 DOF (the number of axes is
+/// chosen at run time; the law inside is core's [`PatientStabiliser`]).
 #[derive(Clone, Copy)]
 enum Port {
-    M1(Mtdpc<1>),
-    M2(Mtdpc<2>),
-    M3(Mtdpc<3>),
-    T1(Tdpc<1>),
-    T2(Tdpc<2>),
-    T3(Tdpc<3>),
+    D1(PatientStabiliser<1>),
+    D2(PatientStabiliser<2>),
+    D3(PatientStabiliser<3>),
 }
 
 impl Port {
+    fn new(config: StabiliserConfig, dof: usize) -> Self {
+        match dof {
+            1 => Port::D1(PatientStabiliser::new(config)),
+            2 => Port::D2(PatientStabiliser::new(config)),
+            _ => Port::D3(PatientStabiliser::new(config)),
+        }
+    }
+
     fn step(&mut self, v: &[f64], f: &[f64], out: &mut [f64]) -> PassivityTelemetry {
         match self {
-            Port::M1(c) => step_n::<1, _>(c, v, f, out),
-            Port::M2(c) => step_n::<2, _>(c, v, f, out),
-            Port::M3(c) => step_n::<3, _>(c, v, f, out),
-            Port::T1(c) => step_n::<1, _>(c, v, f, out),
-            Port::T2(c) => step_n::<2, _>(c, v, f, out),
-            Port::T3(c) => step_n::<3, _>(c, v, f, out),
+            Port::D1(c) => step_n(c, v, f, out),
+            Port::D2(c) => step_n(c, v, f, out),
+            Port::D3(c) => step_n(c, v, f, out),
         }
     }
 
     fn telemetry(&self) -> PassivityTelemetry {
         match self {
-            Port::M1(c) => c.telemetry(),
-            Port::M2(c) => c.telemetry(),
-            Port::M3(c) => c.telemetry(),
-            Port::T1(c) => c.telemetry(),
-            Port::T2(c) => c.telemetry(),
-            Port::T3(c) => c.telemetry(),
+            Port::D1(c) => c.telemetry(),
+            Port::D2(c) => c.telemetry(),
+            Port::D3(c) => c.telemetry(),
         }
     }
 
     fn reset(&mut self) {
         match self {
-            Port::M1(c) => c.reset(),
-            Port::M2(c) => c.reset(),
-            Port::M3(c) => c.reset(),
-            Port::T1(c) => c.reset(),
-            Port::T2(c) => c.reset(),
-            Port::T3(c) => c.reset(),
+            Port::D1(c) => c.reset(),
+            Port::D2(c) => c.reset(),
+            Port::D3(c) => c.reset(),
+        }
+    }
+
+    fn run(&mut self, v: &[f64], f: &[f64], out: &mut [f64], tel: &mut RunTelemetry) {
+        match self {
+            Port::D1(c) => run_n(c, v, f, out, tel),
+            Port::D2(c) => run_n(c, v, f, out, tel),
+            Port::D3(c) => run_n(c, v, f, out, tel),
         }
     }
 }
@@ -197,14 +181,7 @@ impl PortState {
         let (out, tel) = py.detach(move || {
             let mut out = vec![0.0; n * dof];
             let mut tel = RunTelemetry::zeros(n);
-            match &mut port {
-                Port::M1(c) => run_n::<1, _>(c, vd, fd, &mut out, &mut tel),
-                Port::M2(c) => run_n::<2, _>(c, vd, fd, &mut out, &mut tel),
-                Port::M3(c) => run_n::<3, _>(c, vd, fd, &mut out, &mut tel),
-                Port::T1(c) => run_n::<1, _>(c, vd, fd, &mut out, &mut tel),
-                Port::T2(c) => run_n::<2, _>(c, vd, fd, &mut out, &mut tel),
-                Port::T3(c) => run_n::<3, _>(c, vd, fd, &mut out, &mut tel),
-            }
+            port.run(vd, fd, &mut out, &mut tel);
             (out, tel)
         });
         self.port = port;
@@ -216,14 +193,6 @@ impl PortState {
         d.set_item("carried_deficit", tel.carried.into_pyarray(py))?;
         d.set_item("fault", tel.fault.into_pyarray(py))?;
         Ok((out_obj, d))
-    }
-}
-
-fn limits(max_force: Option<f64>, max_damping: Option<f64>) -> StabilizerLimits {
-    StabilizerLimits {
-        max_force,
-        max_damping,
-        ..StabilizerLimits::default()
     }
 }
 
@@ -308,13 +277,9 @@ port_class!(PyMtdpc, {
     ) -> PyResult<Self> {
         check_dof(py, dof)?;
         let config = MtdpcConfig::new(dt, xi_p, xi_r, gamma_w)
-            .and_then(|c| c.with_limits(limits(max_force, max_damping)))
+            .and_then(|c| c.with_limits(StabilizerLimits::new(max_force, max_damping)?))
             .map_err(|e| config_error(py, e))?;
-        let port = match dof {
-            1 => Port::M1(Mtdpc::new(config)),
-            2 => Port::M2(Mtdpc::new(config)),
-            _ => Port::M3(Mtdpc::new(config)),
-        };
+        let port = Port::new(StabiliserConfig::Mtdpc(config), dof);
         Ok(Self {
             state: PortState { port, dof },
             config,
@@ -364,13 +329,9 @@ port_class!(PyTdpc, {
         check_dof(py, dof)?;
         let config = TdpcConfig::new(dt)
             .and_then(|c| c.with_gamma_w(gamma_w))
-            .and_then(|c| c.with_limits(limits(max_force, max_damping)))
+            .and_then(|c| c.with_limits(StabilizerLimits::new(max_force, max_damping)?))
             .map_err(|e| config_error(py, e))?;
-        let port = match dof {
-            1 => Port::T1(Tdpc::new(config)),
-            2 => Port::T2(Tdpc::new(config)),
-            _ => Port::T3(Tdpc::new(config)),
-        };
+        let port = Port::new(StabiliserConfig::Tdpc(config), dof);
         Ok(Self {
             state: PortState { port, dof },
             config,
@@ -399,7 +360,7 @@ impl PyObserver {
     #[pyo3(signature = (*, gamma_w, dt))]
     fn new(py: Python<'_>, gamma_w: f64, dt: f64) -> PyResult<Self> {
         Ok(Self {
-            inner: WindowedEnergyObserver::new(gamma_w, dt).map_err(|e| config_error(py, e))?,
+            inner: WindowedEnergyObserver::new(dt, gamma_w).map_err(|e| config_error(py, e))?,
         })
     }
 

@@ -53,7 +53,7 @@ fn run_law<const N: usize>(cfg: AugmentedConfig, f_th: &[f64], f_v: &[f64]) -> R
         let t = law.telemetry();
         out.ratio.push(t.ratio);
         out.coefficient.push(t.coefficient);
-        out.saturated.push(t.saturated);
+        out.saturated.push(t.saturated());
         out.augmented.push(t.augmented);
         out.fault.push(t.fault.bits());
     }
@@ -139,7 +139,7 @@ pub fn filter_hs<'py>(
     dt: f64,
     v_p: PyReadonlyArray2<'py, f64>,
 ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-    let cfg = PositiveRealFilterConfig::rational(&num, &den, dt).map_err(|e| hs_error(py, e))?;
+    let cfg = PositiveRealFilterConfig::rational(dt, &num, &den).map_err(|e| hs_error(py, e))?;
     let shape = v_p.shape().to_vec();
     let n = shape[1];
     if n == 0 || n > MAX_DOF {

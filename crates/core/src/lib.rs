@@ -11,6 +11,7 @@
 
 pub mod error;
 pub mod fault;
+pub mod law;
 pub mod math;
 pub mod passivity;
 pub mod reflection;
@@ -20,3 +21,4 @@ pub mod therapy;
 
 pub use error::ConfigError;
 pub use fault::Fault;
+pub use law::Law;

@@ -1,11 +1,12 @@
 //! The modelling note of REPRODUCTIONS.md (sim3): whether the master's inertia stays in the
 //! loop decides where the observer's stored energy goes.
 
+use telerehab_core::passivity::StabiliserConfig;
 use telerehab_sim::metrics::{Window, peak_abs};
 use telerehab_sim::plant::Compensation;
 use telerehab_sim::reproductions::find;
 use telerehab_sim::runner::run_teleop;
-use telerehab_sim::scenario::{ControllerSpec, Scenario, TeleopScenario};
+use telerehab_sim::scenario::{Scenario, TeleopScenario};
 
 fn sim3() -> TeleopScenario {
     match find("mtdpc-sim3").unwrap().load().unwrap() {
@@ -24,7 +25,7 @@ fn at(trace: &telerehab_sim::trace::Trace, name: &str, t: f64) -> f64 {
 fn resistive_phase_is_stable_with_the_master_inertia_and_unstable_without() {
     let mut s = sim3();
     let mut run = s.runs[0].clone();
-    run.controller = ControllerSpec::None { max_force: None };
+    run.controller = StabiliserConfig::None { max_force: None };
     run.phases.truncate(2); // none, then resistive D_th = -16 to the end
     let with_inertia = run_teleop(&s, &run).unwrap();
     s.compensation = Compensation::Ideal;

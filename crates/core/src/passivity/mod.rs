@@ -18,6 +18,7 @@ pub mod condition;
 pub mod eop;
 pub mod mtdpc;
 pub mod observer;
+pub mod patient_stabiliser;
 pub mod stabilizer;
 pub mod tdpc;
 
@@ -25,6 +26,7 @@ pub use condition::{StrongPassivity, predicted_reflection_ratio, strong_passivit
 pub use eop::{EopEstimator, PassivityIntegrals, SopEstimator};
 pub use mtdpc::{Mtdpc, MtdpcConfig};
 pub use observer::WindowedEnergyObserver;
+pub use patient_stabiliser::{PatientStabiliser, StabiliserConfig, Transparent};
 pub use stabilizer::{PassivityStabilizer, StabilizerLimits};
 pub use tdpc::{Tdpc, TdpcConfig};
 
@@ -45,4 +47,27 @@ pub struct PassivityTelemetry {
     pub carried_deficit: f64,
     /// Fault flags of this sample.
     pub fault: crate::Fault,
+}
+
+/// One sample at a patient-side port: the input of every port stabiliser's
+/// [`Law::step`](crate::law::Law::step).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PortInput<const N: usize> {
+    /// Measured hand velocity `v_p` (m/s).
+    pub v_p: nalgebra::SVector<f64, N>,
+    /// Therapist force as received at the patient site, `f_th_hat` (N).
+    pub f_th_hat: nalgebra::SVector<f64, N>,
+}
+
+impl<const N: usize> PortInput<N> {
+    /// A port sample from its two vectors.
+    pub const fn new(v_p: nalgebra::SVector<f64, N>, f_th_hat: nalgebra::SVector<f64, N>) -> Self {
+        Self { v_p, f_th_hat }
+    }
+}
+
+impl<const N: usize> Default for PortInput<N> {
+    fn default() -> Self {
+        Self::new(nalgebra::SVector::zeros(), nalgebra::SVector::zeros())
+    }
 }

@@ -90,7 +90,7 @@ pub struct Mtdpc<const N: usize> {
 impl<const N: usize> Mtdpc<N> {
     /// Builds the controller at rest.
     pub fn new(config: MtdpcConfig) -> Self {
-        let observer = WindowedEnergyObserver::from_validated(config.gamma_w, config.dt);
+        let observer = WindowedEnergyObserver::from_validated(config.dt, config.gamma_w);
         let port =
             PassivityStabilizer::from_validated(config.xi_p - config.xi_r, observer, config.limits);
         Self { config, port }
@@ -116,6 +116,26 @@ impl<const N: usize> Mtdpc<N> {
     /// Back to rest.
     pub fn reset(&mut self) {
         self.port.reset();
+    }
+}
+
+impl<const N: usize> crate::law::Law for Mtdpc<N> {
+    type Input = super::PortInput<N>;
+    type Output = SVector<f64, N>;
+    type Telemetry = PassivityTelemetry;
+
+    #[inline]
+    fn step(&mut self, input: &super::PortInput<N>) -> SVector<f64, N> {
+        Mtdpc::step(self, &input.v_p, &input.f_th_hat)
+    }
+    fn telemetry(&self) -> PassivityTelemetry {
+        Mtdpc::telemetry(self)
+    }
+    fn fault(&self) -> crate::Fault {
+        Mtdpc::telemetry(self).fault
+    }
+    fn reset(&mut self) {
+        Mtdpc::reset(self)
     }
 }
 

@@ -19,9 +19,9 @@ pub struct WindowedEnergyObserver {
 
 impl WindowedEnergyObserver {
     /// A new observer at rest. `dt` is the sample period (s), `gamma_w` the forgetting factor.
-    pub fn new(gamma_w: f64, dt: f64) -> Result<Self, ConfigError> {
-        check_range("gamma_w", gamma_w, 0.0, 1.0)?;
+    pub fn new(dt: f64, gamma_w: f64) -> Result<Self, ConfigError> {
         check_positive("dt", dt)?;
+        check_range("gamma_w", gamma_w, 0.0, 1.0)?;
         Ok(Self {
             gamma_w,
             dt,
@@ -31,7 +31,7 @@ impl WindowedEnergyObserver {
     }
 
     /// An observer from parameters already validated elsewhere (crate-internal).
-    pub(crate) const fn from_validated(gamma_w: f64, dt: f64) -> Self {
+    pub(crate) const fn from_validated(dt: f64, gamma_w: f64) -> Self {
         Self {
             gamma_w,
             dt,
@@ -85,7 +85,7 @@ mod tests {
 
     #[test]
     fn gamma_one_is_the_energy_domain_sum_of_eq_37() {
-        let mut o = WindowedEnergyObserver::new(1.0, 0.01).unwrap();
+        let mut o = WindowedEnergyObserver::new(0.01, 1.0).unwrap();
         let powers = [1.0, -2.0, 0.5, 3.0];
         let mut sum = 0.0;
         for &p in &powers {
@@ -99,7 +99,7 @@ mod tests {
 
     #[test]
     fn gamma_zero_keeps_only_the_current_power_packet() {
-        let mut o = WindowedEnergyObserver::new(0.0, 0.01).unwrap();
+        let mut o = WindowedEnergyObserver::new(0.01, 0.0).unwrap();
         o.observe(5.0);
         o.record_dissipation(7.0);
         assert_eq!(o.observe(-2.0), -2.0 * 0.01);
@@ -108,7 +108,7 @@ mod tests {
     #[test]
     fn intermediate_gamma_forgets_geometrically() {
         // Hand-computed: G = 0.5, dT = 0.1; P = 1, 1, 0 and dissipation 2 after the 2nd.
-        let mut o = WindowedEnergyObserver::new(0.5, 0.1).unwrap();
+        let mut o = WindowedEnergyObserver::new(0.1, 0.5).unwrap();
         assert!((o.observe(1.0) - 0.1).abs() < 1e-15);
         assert!((o.observe(1.0) - (0.05 + 0.1)).abs() < 1e-15);
         o.record_dissipation(2.0);
@@ -118,11 +118,11 @@ mod tests {
 
     #[test]
     fn refuses_gamma_outside_unit_interval_naming_it() {
-        let e = WindowedEnergyObserver::new(1.5, 0.01).unwrap_err();
+        let e = WindowedEnergyObserver::new(0.01, 1.5).unwrap_err();
         assert_eq!(e.parameter(), "gamma_w");
-        let e = WindowedEnergyObserver::new(0.5, 0.0).unwrap_err();
+        let e = WindowedEnergyObserver::new(0.0, 0.5).unwrap_err();
         assert_eq!(e.parameter(), "dt");
-        let e = WindowedEnergyObserver::new(f64::NAN, 0.01).unwrap_err();
+        let e = WindowedEnergyObserver::new(0.01, f64::NAN).unwrap_err();
         assert_eq!(e, ConfigError::NonFinite("gamma_w"));
     }
 }

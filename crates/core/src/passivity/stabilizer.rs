@@ -50,6 +50,18 @@ impl Default for StabilizerLimits {
 }
 
 impl StabilizerLimits {
+    /// The default sanity limits with an optional force saturation (N) and damping bound
+    /// (N s/m), validated (errors name `max_force` / `max_damping`).
+    pub fn new(max_force: Option<f64>, max_damping: Option<f64>) -> Result<Self, ConfigError> {
+        let limits = Self {
+            max_force,
+            max_damping,
+            ..Self::default()
+        };
+        limits.validate()?;
+        Ok(limits)
+    }
+
     /// Checks every limit, naming the bad one.
     pub fn validate(&self) -> Result<(), ConfigError> {
         if let Some(f) = self.max_force {
@@ -75,19 +87,19 @@ pub struct PassivityStabilizer<const N: usize> {
 }
 
 impl<const N: usize> PassivityStabilizer<N> {
-    /// A stabiliser with limb credit `credit` (N s/m), forgetting factor `gamma_w` and sample
-    /// period `dt` (s).
+    /// A stabiliser at sample period `dt` (s) with limb credit `credit` (N s/m) and
+    /// forgetting factor `gamma_w`.
     pub fn new(
+        dt: f64,
         credit: f64,
         gamma_w: f64,
-        dt: f64,
         limits: StabilizerLimits,
     ) -> Result<Self, ConfigError> {
         if !credit.is_finite() {
             return Err(ConfigError::NonFinite("credit"));
         }
         limits.validate()?;
-        let observer = WindowedEnergyObserver::new(gamma_w, dt)?;
+        let observer = WindowedEnergyObserver::new(dt, gamma_w)?;
         Ok(Self::from_validated(credit, observer, limits))
     }
 
@@ -215,5 +227,25 @@ impl<const N: usize> PassivityStabilizer<N> {
             credit: self.credit,
             ..PassivityTelemetry::default()
         };
+    }
+}
+
+impl<const N: usize> crate::law::Law for PassivityStabilizer<N> {
+    type Input = super::PortInput<N>;
+    type Output = SVector<f64, N>;
+    type Telemetry = PassivityTelemetry;
+
+    #[inline]
+    fn step(&mut self, input: &super::PortInput<N>) -> SVector<f64, N> {
+        PassivityStabilizer::step(self, &input.v_p, &input.f_th_hat)
+    }
+    fn telemetry(&self) -> PassivityTelemetry {
+        PassivityStabilizer::telemetry(self)
+    }
+    fn fault(&self) -> crate::Fault {
+        PassivityStabilizer::telemetry(self).fault
+    }
+    fn reset(&mut self) {
+        PassivityStabilizer::reset(self)
     }
 }

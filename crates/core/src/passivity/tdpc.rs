@@ -66,7 +66,7 @@ pub struct Tdpc<const N: usize> {
 impl<const N: usize> Tdpc<N> {
     /// Builds the controller at rest.
     pub fn new(config: TdpcConfig) -> Self {
-        let observer = WindowedEnergyObserver::from_validated(config.gamma_w, config.dt);
+        let observer = WindowedEnergyObserver::from_validated(config.dt, config.gamma_w);
         Self {
             config,
             port: PassivityStabilizer::from_validated(0.0, observer, config.limits),
@@ -93,6 +93,26 @@ impl<const N: usize> Tdpc<N> {
     /// Back to rest.
     pub fn reset(&mut self) {
         self.port.reset();
+    }
+}
+
+impl<const N: usize> crate::law::Law for Tdpc<N> {
+    type Input = super::PortInput<N>;
+    type Output = SVector<f64, N>;
+    type Telemetry = PassivityTelemetry;
+
+    #[inline]
+    fn step(&mut self, input: &super::PortInput<N>) -> SVector<f64, N> {
+        Tdpc::step(self, &input.v_p, &input.f_th_hat)
+    }
+    fn telemetry(&self) -> PassivityTelemetry {
+        Tdpc::telemetry(self)
+    }
+    fn fault(&self) -> crate::Fault {
+        Tdpc::telemetry(self).fault
+    }
+    fn reset(&mut self) {
+        Tdpc::reset(self)
     }
 }
 

@@ -27,6 +27,8 @@ pub use positive_real_filter::{
 };
 pub use projection::{ProjectionConfig, ProjectionReflector, projection_ratio};
 
+pub use crate::law::Law;
+
 /// The type of therapy a law is built for (seed 002, sec. III).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Therapy {
@@ -44,11 +46,29 @@ pub struct ReflectionTelemetry {
     pub ratio: f64,
     /// Applied coefficient `c` of `f_r = c f_v` (saturated ratio plus the augmented term).
     pub coefficient: f64,
-    /// True when the saturation changed the ratio (the unwanted component was cancelled or
-    /// the magnitude was limited to `|f_v|`).
-    pub saturated: bool,
     /// True when the virtual-therapist term of eq. (16)/(17) acted this sample.
     pub augmented: bool,
-    /// Fault flags of this sample (non-finite input: `f_r = 0`).
+    /// Fault flags of this sample (non-finite input: `f_r = 0`). [`Fault::SATURATED`] is
+    /// set when the saturation changed the ratio (the unwanted component was cancelled or the
+    /// magnitude was limited to `|f_v|`).
+    ///
+    /// [`Fault::SATURATED`]: crate::Fault::SATURATED
     pub fault: crate::Fault,
+}
+
+impl ReflectionTelemetry {
+    /// True when the saturation changed the ratio (the [`crate::Fault::SATURATED`] bit).
+    pub fn saturated(&self) -> bool {
+        self.fault.contains(crate::Fault::SATURATED)
+    }
+}
+
+/// One sample at a reflection law: the input of the projection laws'
+/// [`Law::step`](crate::law::Law::step).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReflectionInput<const N: usize> {
+    /// Therapist force as received at the patient site, `f_th_hat` (N).
+    pub f_th_hat: nalgebra::SVector<f64, N>,
+    /// `f_v = H_s v_p` (N), eq. (12).
+    pub f_v: nalgebra::SVector<f64, N>,
 }

@@ -91,11 +91,11 @@ impl PositiveRealFilterConfig {
     /// `H_s = k` (N s/m, `k > 0`), e.g. the seed's `H_s = 10 N s/m` (sec. VI).
     pub fn static_gain(k: f64, dt: f64) -> Result<Self, HsError> {
         check_range("k", k, f64::MIN_POSITIVE, MAX_GAIN)?;
-        Self::rational(&[k], &[1.0], dt)
+        Self::rational(dt, &[k], &[1.0])
     }
 
     /// `H_s = k_p + k_i / s` (N s/m and N/m, both `>= 0`, not both zero), e.g. `35 + 2/s`.
-    pub fn gain_integral(k_p: f64, k_i: f64, dt: f64) -> Result<Self, HsError> {
+    pub fn gain_integral(k_i: f64, dt: f64, k_p: f64) -> Result<Self, HsError> {
         check_range("k_p", k_p, 0.0, MAX_GAIN)?;
         check_range("k_i", k_i, 0.0, MAX_GAIN)?;
         if k_p == 0.0 && k_i == 0.0 {
@@ -104,18 +104,18 @@ impl PositiveRealFilterConfig {
                 reason: "k_p and k_i are both zero",
             }));
         }
-        Self::rational(&[k_p, k_i], &[1.0, 0.0], dt)
+        Self::rational(dt, &[k_p, k_i], &[1.0, 0.0])
     }
 
     /// A general proper positive-real `H_s = num(s) / den(s)`, coefficients in descending
     /// powers of `s`, order at most [`MAX_FILTER_ORDER`].
-    pub fn rational(num: &[f64], den: &[f64], dt: f64) -> Result<Self, HsError> {
+    pub fn rational(dt: f64, num: &[f64], den: &[f64]) -> Result<Self, HsError> {
         let hs = TransferFunction::new(num, den).map_err(HsError::TransferFunction)?;
-        Self::from_transfer_function(hs, dt)
+        Self::from_transfer_function(dt, hs)
     }
 
     /// From a [`TransferFunction`].
-    pub fn from_transfer_function(hs: TransferFunction, dt: f64) -> Result<Self, HsError> {
+    pub fn from_transfer_function(dt: f64, hs: TransferFunction) -> Result<Self, HsError> {
         check_positive("dt", dt)?;
         check_positive_real(&hs).map_err(HsError::NotPositiveReal)?;
         if !hs.is_proper() {
@@ -238,6 +238,27 @@ impl<const N: usize> PositiveRealFilter<N> {
     }
 }
 
+/// The `H_s` filter as a law: `v_p` (m/s) in, `f_v` (N) out; its telemetry is its fault.
+impl<const N: usize> crate::law::Law for PositiveRealFilter<N> {
+    type Input = SVector<f64, N>;
+    type Output = SVector<f64, N>;
+    type Telemetry = Fault;
+
+    #[inline]
+    fn step(&mut self, v_p: &SVector<f64, N>) -> SVector<f64, N> {
+        PositiveRealFilter::step(self, v_p)
+    }
+    fn telemetry(&self) -> Fault {
+        self.fault
+    }
+    fn fault(&self) -> Fault {
+        self.fault
+    }
+    fn reset(&mut self) {
+        PositiveRealFilter::reset(self)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -246,7 +267,7 @@ mod tests {
     #[test]
     fn static_gain_scales_the_velocity() {
         let mut f = PositiveRealFilter::<2>::new(
-            PositiveRealFilterConfig::static_gain(10.0, 0.001).unwrap(),
+            PositiveRealFilterConfig::static_gain(0.001, 10.0).unwrap(),
         );
         assert_eq!(f.step(&Vector2::new(0.5, -1.0)), Vector2::new(5.0, -10.0));
     }
@@ -255,7 +276,7 @@ mod tests {
     fn gain_plus_integral_is_35_v_plus_2_times_the_trapezoidal_position() {
         let dt = 0.01;
         let mut f = PositiveRealFilter::<1>::new(
-            PositiveRealFilterConfig::gain_integral(35.0, 2.0, dt).unwrap(),
+            PositiveRealFilterConfig::gain_integral(dt, 35.0, 2.0).unwrap(),
         );
         let mut x = 0.0;
         let mut v_prev = 0.0;
@@ -273,7 +294,7 @@ mod tests {
         // H_s = 10 (s + 2) / (s + 1) = 10 + 10 / (s + 1): step response 10 + 10 (1 - e^{-t}).
         let dt = 1e-3;
         let mut f = PositiveRealFilter::<1>::new(
-            PositiveRealFilterConfig::rational(&[10.0, 20.0], &[1.0, 1.0], dt).unwrap(),
+            PositiveRealFilterConfig::rational(dt, &[10.0, 20.0], &[1.0, 1.0]).unwrap(),
         );
         let mut y = 0.0;
         for _ in 0..2000 {
@@ -290,7 +311,7 @@ mod tests {
     fn discrete_filter_stays_passive_for_a_random_velocity() {
         // Positive realness in discrete time: sum f_v . v_p >= 0 from rest, for any input.
         let mut f = PositiveRealFilter::<1>::new(
-            PositiveRealFilterConfig::rational(&[1.0, 3.0, 1.0], &[1.0, 0.5, 2.0], 0.01).unwrap(),
+            PositiveRealFilterConfig::rational(0.01, &[1.0, 3.0, 1.0], &[1.0, 0.5, 2.0]).unwrap(),
         );
         let mut energy = 0.0;
         let mut seed = 12345u64;
@@ -307,29 +328,29 @@ mod tests {
     #[test]
     fn non_positive_real_or_improper_h_s_is_refused_with_a_typed_error() {
         assert!(matches!(
-            PositiveRealFilterConfig::rational(&[1.0], &[1.0, 2.0, 1.0], 0.01),
+            PositiveRealFilterConfig::rational(0.01, &[1.0], &[1.0, 2.0, 1.0]),
             Err(HsError::NotPositiveReal(NotPositiveReal::RelativeDegree(2)))
         ));
         assert!(matches!(
-            PositiveRealFilterConfig::rational(&[-400.0, -25.0], &[1.0, 0.0], 0.01),
+            PositiveRealFilterConfig::rational(0.01, &[-400.0, -25.0], &[1.0, 0.0]),
             Err(HsError::NotPositiveReal(_))
         ));
         assert!(matches!(
-            PositiveRealFilterConfig::rational(&[1.0, -1.0], &[1.0, 1.0], 0.01),
+            PositiveRealFilterConfig::rational(0.01, &[1.0, -1.0], &[1.0, 1.0]),
             Err(HsError::NotPositiveReal(
                 NotPositiveReal::NegativeRealPart { .. }
             ))
         ));
         assert_eq!(
-            PositiveRealFilterConfig::rational(&[1.0, 2.0], &[1.0], 0.01),
+            PositiveRealFilterConfig::rational(0.01, &[1.0, 2.0], &[1.0]),
             Err(HsError::Improper)
         );
         assert!(matches!(
-            PositiveRealFilterConfig::static_gain(-10.0, 0.01),
+            PositiveRealFilterConfig::static_gain(0.01, -10.0),
             Err(HsError::Config(ConfigError::OutOfRange { name: "k", .. }))
         ));
         assert!(matches!(
-            PositiveRealFilterConfig::gain_integral(35.0, 2.0, 0.0),
+            PositiveRealFilterConfig::gain_integral(0.0, 35.0, 2.0),
             Err(HsError::Config(ConfigError::OutOfRange { name: "dt", .. }))
         ));
     }
@@ -337,7 +358,7 @@ mod tests {
     #[test]
     fn non_finite_velocity_gives_zero_and_keeps_the_state() {
         let mut f = PositiveRealFilter::<1>::new(
-            PositiveRealFilterConfig::gain_integral(0.0, 1.0, 0.1).unwrap(),
+            PositiveRealFilterConfig::gain_integral(0.1, 0.0, 1.0).unwrap(),
         );
         f.step(&Vector1::new(1.0));
         assert_eq!(f.step(&Vector1::new(f64::NAN)), Vector1::new(0.0));
@@ -354,7 +375,7 @@ mod tests {
             dt in 1e-4..0.05f64, seed in 0u64..1000
         ) {
             // (b1 s + b0) / (s + a0), all coefficients >= 0: positive real.
-            let cfg = PositiveRealFilterConfig::rational(&[b1, b0], &[1.0, a0], dt).unwrap();
+            let cfg = PositiveRealFilterConfig::rational(dt, &[b1, b0], &[1.0, a0]).unwrap();
             let mut f = PositiveRealFilter::<1>::new(cfg);
             let mut s = seed;
             let mut energy = 0.0;

@@ -113,9 +113,12 @@ pub(crate) fn reflect<const N: usize>(
         ReflectionTelemetry {
             ratio: p.clamp(-f64::MAX, f64::MAX),
             coefficient: c,
-            saturated: sat != p,
             augmented: aug != 0.0,
-            fault: Fault::NONE,
+            fault: if sat != p {
+                Fault::SATURATED
+            } else {
+                Fault::NONE
+            },
         },
     )
 }
@@ -157,6 +160,27 @@ impl<const N: usize> ProjectionReflector<N> {
     }
 }
 
+impl<const N: usize> crate::law::Law for ProjectionReflector<N> {
+    type Input = super::ReflectionInput<N>;
+    type Output = SVector<f64, N>;
+    type Telemetry = ReflectionTelemetry;
+
+    #[inline]
+    fn step(&mut self, input: &super::ReflectionInput<N>) -> SVector<f64, N> {
+        ProjectionReflector::step(self, &input.f_th_hat, &input.f_v)
+    }
+    fn telemetry(&self) -> ReflectionTelemetry {
+        self.telemetry
+    }
+    fn fault(&self) -> crate::Fault {
+        self.telemetry.fault
+    }
+    /// Stateless law: only the telemetry of the last step is cleared.
+    fn reset(&mut self) {
+        self.telemetry = ReflectionTelemetry::default();
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -175,11 +199,11 @@ mod tests {
         let f = r.step(&Vector3::new(1.0, 5.0, 0.0), &f_v);
         assert_eq!(f, Vector3::new(1.0, 0.0, 0.0));
         assert_eq!(r.telemetry().ratio, 0.5);
-        assert!(!r.telemetry().saturated);
+        assert!(!r.telemetry().saturated());
         // An assistive (task-inverted) therapist force is cancelled.
         let f = r.step(&Vector3::new(-3.0, 0.0, 0.0), &f_v);
         assert_eq!(f, Vector3::zeros());
-        assert!(r.telemetry().saturated);
+        assert!(r.telemetry().saturated());
         // A resistive force larger than f_v is limited to f_v.
         let f = r.step(&Vector3::new(30.0, 0.0, 0.0), &f_v);
         assert_eq!(f, f_v);
@@ -192,7 +216,7 @@ mod tests {
         let f_v = Vector1::new(10.0); // H_s = 10 N s/m at v_p = 1 m/s
         // The assistive therapist -40 v: coefficient -4 saturates at -1.
         assert_eq!(r.step(&Vector1::new(-40.0), &f_v), Vector1::new(-10.0));
-        assert!(r.telemetry().saturated);
+        assert!(r.telemetry().saturated());
         assert_eq!(r.step(&Vector1::new(-4.0), &f_v), Vector1::new(-4.0));
         // A delayed force now opposing the motion gives no reflection at all (Fig. 1).
         assert_eq!(r.step(&Vector1::new(25.0), &f_v), Vector1::new(0.0));

@@ -3,5 +3,5 @@
 pub mod virtual_therapist;
 
 pub use virtual_therapist::{
-    TherapistTelemetry, TherapyMode, VirtualTherapist, VirtualTherapistConfig,
+    TherapistInput, TherapistTelemetry, TherapyMode, VirtualTherapist, VirtualTherapistConfig,
 };

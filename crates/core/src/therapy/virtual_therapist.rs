@@ -164,6 +164,35 @@ impl<const N: usize> VirtualTherapist<N> {
     }
 }
 
+/// One sample at the therapist site: the input of [`VirtualTherapist`]'s law.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TherapistInput<const N: usize> {
+    /// Velocity received from the patient site, `v_th = v_p_hat` (m/s).
+    pub v_th: SVector<f64, N>,
+    /// Goal position (m), used by coordination assistance only.
+    pub x_goal: SVector<f64, N>,
+}
+
+impl<const N: usize> crate::law::Law for VirtualTherapist<N> {
+    type Input = TherapistInput<N>;
+    type Output = SVector<f64, N>;
+    type Telemetry = TherapistTelemetry;
+
+    #[inline]
+    fn step(&mut self, input: &TherapistInput<N>) -> SVector<f64, N> {
+        VirtualTherapist::step(self, &input.v_th, &input.x_goal)
+    }
+    fn telemetry(&self) -> TherapistTelemetry {
+        VirtualTherapist::telemetry(self)
+    }
+    fn fault(&self) -> Fault {
+        self.fault
+    }
+    fn reset(&mut self) {
+        VirtualTherapist::reset(self)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

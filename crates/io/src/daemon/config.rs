@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use telerehab_core::passivity::{MtdpcConfig, StabilizerLimits, TdpcConfig};
+use telerehab_core::passivity::{MtdpcConfig, StabiliserConfig, StabilizerLimits, TdpcConfig};
 
 use super::axes::DAEMON_MAX_DOF;
 use super::netem::NetworkConfig;
@@ -77,43 +77,29 @@ impl Default for ControllerConfig {
     }
 }
 
-/// A checked patient-side law: the core's configuration of it, limits included.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ControllerLaw {
-    /// Modulated TDPC.
-    Mtdpc(MtdpcConfig),
-    /// One-port TDPC.
-    Tdpc(TdpcConfig),
-    /// No stabiliser; the received force saturated in norm at this force (N, 0 = none).
-    Transparent(f64),
-}
-
 impl ControllerConfig {
-    /// The core configuration of this controller at loop rate `rate_hz`; errors name the
-    /// key (`controller.xi_p: ...`).
-    pub fn law(&self, rate_hz: f64) -> Result<ControllerLaw, String> {
+    /// The core configuration of this controller at loop rate `rate_hz` (the loop owns the
+    /// sample period); errors name the key (`controller.xi_p: ...`).
+    pub fn law(&self, rate_hz: f64) -> Result<StabiliserConfig, String> {
         if !self.max_force.is_finite() || self.max_force < 0.0 {
             return Err("controller.max_force must be finite and >= 0 (0 = none)".into());
         }
         let dt = 1.0 / rate_hz;
-        let limits = StabilizerLimits {
-            max_force: (self.max_force > 0.0).then_some(self.max_force),
-            ..StabilizerLimits::default()
-        };
+        let max_force = (self.max_force > 0.0).then_some(self.max_force);
         let named = |e: telerehab_core::ConfigError| format!("controller.{}: {e}", e.parameter());
         Ok(match self.kind {
-            ControllerKind::Mtdpc => ControllerLaw::Mtdpc(
+            ControllerKind::Mtdpc => StabiliserConfig::Mtdpc(
                 MtdpcConfig::new(dt, self.xi_p, self.xi_r, self.gamma_w)
-                    .and_then(|m| m.with_limits(limits))
+                    .and_then(|m| m.with_limits(StabilizerLimits::new(max_force, None)?))
                     .map_err(named)?,
             ),
-            ControllerKind::Tdpc => ControllerLaw::Tdpc(
+            ControllerKind::Tdpc => StabiliserConfig::Tdpc(
                 TdpcConfig::new(dt)
                     .and_then(|t| t.with_gamma_w(self.gamma_w))
-                    .and_then(|t| t.with_limits(limits))
+                    .and_then(|t| t.with_limits(StabilizerLimits::new(max_force, None)?))
                     .map_err(named)?,
             ),
-            ControllerKind::None => ControllerLaw::Transparent(self.max_force),
+            ControllerKind::None => StabiliserConfig::none(max_force).map_err(named)?,
         })
     }
 }

@@ -6,12 +6,13 @@
 
 use std::collections::BTreeMap;
 
-use telerehab_core::math::{norm, saturate_norm};
-use telerehab_core::passivity::{Mtdpc, PassivityTelemetry, Tdpc};
+use telerehab_core::Law;
+use telerehab_core::math::norm;
+use telerehab_core::passivity::{PassivityTelemetry, PatientStabiliser, PortInput};
 use telerehab_core::therapy::{TherapyMode, VirtualTherapist, VirtualTherapistConfig};
 
 use super::axes::{self, Axes, DAEMON_MAX_DOF};
-use super::config::{ControllerLaw, DaemonConfig, MAX_PHASES, PhaseMode, Role};
+use super::config::{DaemonConfig, MAX_PHASES, PhaseMode, Role};
 use super::netem::DelayLine;
 use super::timing::LoopTiming;
 use super::watchdog::Watchdog;
@@ -24,49 +25,6 @@ use crate::wire::{
 
 /// Capacity of the event record kept for the stats (later events are still published).
 pub const EVENT_RECORDS: usize = 1024;
-
-/// The patient-side controller on the daemon's [`DAEMON_MAX_DOF`] axes.
-enum Controller {
-    Mtdpc(Mtdpc<DAEMON_MAX_DOF>),
-    Tdpc(Tdpc<DAEMON_MAX_DOF>),
-    /// No stabiliser; the received force saturated in norm at `max_force` (N, 0 = none), as
-    /// the stabilisers saturate.
-    Transparent(f64),
-}
-
-impl Controller {
-    fn new(cfg: &DaemonConfig) -> Result<Self, String> {
-        Ok(match cfg.controller.law(cfg.rate_hz)? {
-            ControllerLaw::Mtdpc(c) => Controller::Mtdpc(Mtdpc::new(c)),
-            ControllerLaw::Tdpc(c) => Controller::Tdpc(Tdpc::new(c)),
-            ControllerLaw::Transparent(max) => Controller::Transparent(max),
-        })
-    }
-
-    /// Hand velocity `v` (m/s) and received force `f_hat` (N) in, force to command (N) out.
-    fn step(&mut self, v: &Axes, f_hat: &Axes) -> (Axes, PassivityTelemetry) {
-        match self {
-            Controller::Mtdpc(c) => (c.step(v, f_hat), c.telemetry()),
-            Controller::Tdpc(c) => (c.step(v, f_hat), c.telemetry()),
-            Controller::Transparent(max) => {
-                let f = if *max > 0.0 {
-                    saturate_norm(*f_hat, *max).0
-                } else {
-                    *f_hat
-                };
-                (f, PassivityTelemetry::default())
-            }
-        }
-    }
-
-    fn reset(&mut self) {
-        match self {
-            Controller::Mtdpc(c) => c.reset(),
-            Controller::Tdpc(c) => c.reset(),
-            Controller::Transparent(_) => {}
-        }
-    }
-}
 
 fn therapy_mode(m: PhaseMode) -> TherapyMode {
     match m {
@@ -121,7 +79,8 @@ pub struct Site {
     link_sub: WireSubscriber<SitePacket>,
     tele_pub: WirePublisher<ControllerTelemetry>,
     event_pub: WirePublisher<WatchdogEvent>,
-    controller: Controller,
+    /// The patient-side stabiliser on the daemon's [`DAEMON_MAX_DOF`] axes.
+    controller: PatientStabiliser<DAEMON_MAX_DOF>,
     therapist: VirtualTherapist<DAEMON_MAX_DOF>,
     netem: DelayLine,
     wd: Watchdog,
@@ -198,7 +157,7 @@ impl Site {
             link_sub,
             tele_pub,
             event_pub,
-            controller: Controller::new(cfg)?,
+            controller: PatientStabiliser::new(cfg.controller.law(cfg.rate_hz)?),
             therapist,
             netem: DelayLine::new(cfg.network),
             wd: Watchdog::new(&cfg.watchdog),
@@ -328,7 +287,8 @@ impl Site {
                 let v = axes::from_wire(&self.latest_state.xdot, dof);
                 let f_hat = axes::from_wire(&self.latest_peer.force, dof);
                 let (f_ctrl, pt) = if w.live {
-                    self.controller.step(&v, &f_hat)
+                    let f = self.controller.step(&PortInput::new(v, f_hat));
+                    (f, self.controller.telemetry())
                 } else {
                     (Axes::zeros(), PassivityTelemetry::default())
                 };

@@ -18,8 +18,9 @@
 
 use nalgebra::{Vector2, Vector3};
 use serde::Deserialize;
-use telerehab_core::passivity::{Mtdpc, MtdpcConfig};
+use telerehab_core::passivity::{MtdpcConfig, PatientStabiliser, PortInput, StabiliserConfig};
 use telerehab_core::robot::{Phantom3Locked, Planar2, RobotModel};
+use telerehab_core::{Fault, Law};
 
 use super::{Check, flag, num};
 use crate::SimError;
@@ -277,7 +278,10 @@ pub struct HtrSim {
     patient: PatientArm2d,
     therapist: Therapist2d,
     sensor: FtSensor,
-    mtdpc: Mtdpc<2>,
+    /// The M-TDPC of the phases with the controller on.
+    mtdpc: PatientStabiliser<2>,
+    /// The saturated direct reflection of the phases with the controller off.
+    direct: PatientStabiliser<2>,
     to_slave: Channel<Vector2<f64>>,
     to_master: Channel<Vector2<f64>>,
     home_m: Vector2<f64>,
@@ -378,7 +382,11 @@ impl HtrSim {
             patient,
             therapist,
             sensor,
-            mtdpc: Mtdpc::new(cfg),
+            mtdpc: PatientStabiliser::new(StabiliserConfig::Mtdpc(cfg)),
+            direct: PatientStabiliser::new(
+                StabiliserConfig::none(Some(s.controller.max_force))
+                    .map_err(SimError::config("controller"))?,
+            ),
             to_slave: Channel::new(ChannelConfig::with_delay(delay.clone()), s.seed ^ 0x51),
             to_master: Channel::new(ChannelConfig::with_delay(delay), s.seed ^ 0xa7),
             home_m,
@@ -423,7 +431,6 @@ impl HtrSim {
             self.enter_phase(self.phase + 1)?;
         }
         let controller_on = self.s.phases[self.phase].controller;
-        let max_force = self.s.controller.max_force;
 
         // --- patient site ---
         let qm = Vector2::from_column_slice(self.master.q());
@@ -435,18 +442,14 @@ impl HtrSim {
             .to_master
             .receive(t)
             .map_or(Vector2::zeros(), |p| p.payload);
-        let (f_mod, alpha, saturated) = if controller_on {
-            let f = self.mtdpc.step(&v_p, &f_th_hat);
-            let tel = self.mtdpc.telemetry();
-            (
-                f,
-                tel.alpha,
-                tel.fault.contains(telerehab_core::Fault::SATURATED),
-            )
+        let law = if controller_on {
+            &mut self.mtdpc
         } else {
-            let (f, sat) = telerehab_core::math::saturate_norm(f_th_hat, max_force);
-            (f, 0.0, sat)
+            &mut self.direct
         };
+        let f_mod = law.step(&PortInput::new(v_p, f_th_hat));
+        let tel = law.telemetry();
+        let (alpha, saturated) = (tel.alpha, tel.fault.contains(Fault::SATURATED));
         // eq. (9): apply the reflected force and compensate the robot's own Coriolis,
         // gravity and friction with the analytic model (the inertia stays in the loop).
         let m = &self.master_model;

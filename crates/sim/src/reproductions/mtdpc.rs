@@ -1,7 +1,7 @@
 //! Reproductions of seed 000 (M-TDPC): `mtdpc-eop`, `mtdpc-sim1`, `mtdpc-sim2`,
 //! `mtdpc-sim3`. Acceptance lines are REPRODUCTIONS.md's.
 
-use telerehab_core::passivity::{predicted_reflection_ratio, strong_passivity};
+use telerehab_core::passivity::{StabiliserConfig, predicted_reflection_ratio, strong_passivity};
 
 use super::analysis::{add_run_metrics, col, phase_bounds, run_all, run_bounded};
 use super::{Check, flag, num};
@@ -9,7 +9,7 @@ use crate::SimError;
 use crate::metrics::{self, Window};
 use crate::report::Report;
 use crate::runner::run_identification;
-use crate::scenario::{self, ControllerSpec, LimbSpec, Scenario, TeleopScenario};
+use crate::scenario::{self, LimbSpec, Scenario, TeleopScenario};
 
 /// Stability margin xi_r used to evaluate condition (27) in sim1 (N s/m); the paper gives
 /// none for sim1, so it takes sim2's 1.05.
@@ -159,7 +159,7 @@ pub fn accept_sim1(r: &Report) -> Vec<Check> {
 /// The M-TDPC run's limb credit and the assistive phase's gain, from the scenario.
 fn sim2_prediction(t: &TeleopScenario) -> Option<f64> {
     let run = t.runs.iter().find(|r| r.name == "mtdpc")?;
-    let ControllerSpec::Mtdpc(c) = run.controller else {
+    let StabiliserConfig::Mtdpc(c) = run.controller else {
         return None;
     };
     let assist = run.phases.iter().find(|p| p.name == "assistive")?;

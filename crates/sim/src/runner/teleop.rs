@@ -12,7 +12,8 @@
 //! when `|v_p|` exceeds the scenario's divergence speed or stops being finite.
 
 use nalgebra::Vector1;
-use telerehab_core::passivity::{Mtdpc, PassivityTelemetry, Tdpc};
+use telerehab_core::Law;
+use telerehab_core::passivity::{PatientStabiliser, PortInput};
 use telerehab_core::therapy::{TherapyMode, VirtualTherapist, VirtualTherapistConfig};
 
 use crate::SimError;
@@ -20,7 +21,7 @@ use crate::human::VoluntarySampler;
 use crate::network::{Channel, ChannelStats};
 use crate::plant::HandlePlant;
 use crate::rng::Rng;
-use crate::scenario::{ControllerSpec, RunSpec, TeleopScenario};
+use crate::scenario::{RunSpec, TeleopScenario};
 use crate::trace::Trace;
 
 /// Trace columns of a teleoperation run, with units.
@@ -62,37 +63,6 @@ pub struct RunOutcome {
     pub peak_speed: f64,
 }
 
-enum Stabiliser {
-    None(Option<f64>),
-    Tdpc(Tdpc<1>),
-    Mtdpc(Mtdpc<1>),
-}
-
-impl Stabiliser {
-    fn new(spec: &ControllerSpec) -> Self {
-        match *spec {
-            ControllerSpec::None { max_force } => Stabiliser::None(max_force),
-            ControllerSpec::Tdpc(c) => Stabiliser::Tdpc(Tdpc::new(c)),
-            ControllerSpec::Mtdpc(c) => Stabiliser::Mtdpc(Mtdpc::new(c)),
-        }
-    }
-
-    fn step(&mut self, v: f64, f_hat: f64) -> (f64, PassivityTelemetry) {
-        let (v, f) = (Vector1::new(v), Vector1::new(f_hat));
-        match self {
-            Stabiliser::None(max) => {
-                let out = match max {
-                    Some(m) => f_hat.clamp(-*m, *m),
-                    None => f_hat,
-                };
-                (out, PassivityTelemetry::default())
-            }
-            Stabiliser::Tdpc(c) => (c.step(&v, &f)[0], c.telemetry()),
-            Stabiliser::Mtdpc(c) => (c.step(&v, &f)[0], c.telemetry()),
-        }
-    }
-}
-
 /// Index of the phase in force at `t`.
 fn phase_index(run: &RunSpec, t: f64) -> usize {
     run.phases.iter().rposition(|p| p.start <= t).unwrap_or(0)
@@ -108,7 +78,7 @@ pub fn run_teleop(s: &TeleopScenario, run: &RunSpec) -> Result<RunOutcome, SimEr
     let mut rng = Rng::new(s.seed);
     let mut forward: Channel<f64> = Channel::new(s.forward.clone(), rng.next_u64());
     let mut backward: Channel<f64> = Channel::new(s.backward.clone(), rng.next_u64());
-    let mut stabiliser = Stabiliser::new(&run.controller);
+    let mut stabiliser = PatientStabiliser::<1>::new(run.controller);
     let first = &run.phases[0];
     let cfg = VirtualTherapistConfig::new(s.controller_dt, first.mode, first.gain)
         .map_err(SimError::config(format!("runs.{}.phases[0]", run.name)))?;
@@ -134,7 +104,9 @@ pub fn run_teleop(s: &TeleopScenario, run: &RunSpec) -> Result<RunOutcome, SimEr
             let f_p = plant.sensor_force(u, f_star);
             // Patient site.
             let f_hat = backward.receive(t).map_or(0.0, |p| p.payload);
-            let (f_mod, tel) = stabiliser.step(v, f_hat);
+            let port = PortInput::new(Vector1::new(v), Vector1::new(f_hat));
+            let f_mod = stabiliser.step(&port)[0];
+            let tel = stabiliser.telemetry();
             u = plant.compensation_force(v) + f_mod;
             forward.send(t, v);
             // Therapist site.

@@ -19,7 +19,7 @@ pub use eop::{EopScenario, LimbSpec, Perturbation};
 pub use projection::{
     NamedNetwork, ProjectionAnalysis, ProjectionRun, ProjectionScenario, ReflectionLaw,
 };
-pub use teleop::{Analysis, ControllerSpec, GoalSpec, PhaseSpec, RunSpec, TeleopScenario};
+pub use teleop::{Analysis, GoalSpec, PhaseSpec, RunSpec, TeleopScenario};
 
 use crate::SimError;
 use crate::human::{SineTerm, VoluntaryForce};

@@ -256,7 +256,7 @@ impl ProjectionScenario {
         )?;
         let therapist_start = check("therapist.start", raw.therapist.start, 0.0, 1e6)?;
         let hs = core_tf(&raw.h_s, "h_s")?;
-        let h_s = PositiveRealFilterConfig::from_transfer_function(hs, controller_dt)
+        let h_s = PositiveRealFilterConfig::from_transfer_function(controller_dt, hs)
             .map_err(|e| SimError::scenario("h_s", e.to_string()))?;
         if raw.networks.is_empty() {
             return Err(SimError::scenario(

@@ -1,6 +1,6 @@
 //! The validated two-site teleoperation scenario.
 
-use telerehab_core::passivity::{MtdpcConfig, StabilizerLimits, TdpcConfig};
+use telerehab_core::passivity::{MtdpcConfig, StabiliserConfig, StabilizerLimits, TdpcConfig};
 use telerehab_core::therapy::TherapyMode;
 
 use super::raw::{
@@ -46,27 +46,13 @@ pub struct PhaseSpec {
     pub goal: Option<GoalSpec>,
 }
 
-/// The patient-side stabiliser of a run.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum ControllerSpec {
-    /// No stabiliser: the received force is reflected as is (optionally saturated, N).
-    None {
-        /// Force saturation (N).
-        max_force: Option<f64>,
-    },
-    /// One-port TDPC.
-    Tdpc(TdpcConfig),
-    /// M-TDPC.
-    Mtdpc(MtdpcConfig),
-}
-
 /// One run of a scenario: a controller and its phases.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RunSpec {
     /// Run name (a metrics key: `mtdpc`, `tdpc`, `phase1`, ...).
     pub name: String,
     /// The patient-side stabiliser.
-    pub controller: ControllerSpec,
+    pub controller: StabiliserConfig,
     /// Phases in time order, the first starting at 0.
     pub phases: Vec<PhaseSpec>,
 }
@@ -276,30 +262,20 @@ fn phase(p: &RawPhase, key: &str) -> Result<PhaseSpec, SimError> {
     })
 }
 
-fn limits(max_force: Option<f64>, max_damping: Option<f64>) -> StabilizerLimits {
-    StabilizerLimits {
-        max_force,
-        max_damping,
-        ..StabilizerLimits::default()
-    }
-}
-
-fn controller(c: &RawController, dt: f64, key: &str) -> Result<ControllerSpec, SimError> {
+/// The patient-side stabiliser of a run from its raw table; errors name `key`.
+fn controller(c: &RawController, dt: f64, key: &str) -> Result<StabiliserConfig, SimError> {
     Ok(match *c {
         RawController::None { max_force } => {
-            limits(max_force, None)
-                .validate()
-                .map_err(SimError::config(key))?;
-            ControllerSpec::None { max_force }
+            StabiliserConfig::none(max_force).map_err(SimError::config(key))?
         }
         RawController::Tdpc {
             gamma_w,
             max_force,
             max_damping,
-        } => ControllerSpec::Tdpc(
+        } => StabiliserConfig::Tdpc(
             TdpcConfig::new(dt)
                 .and_then(|c| c.with_gamma_w(gamma_w))
-                .and_then(|c| c.with_limits(limits(max_force, max_damping)))
+                .and_then(|c| c.with_limits(StabilizerLimits::new(max_force, max_damping)?))
                 .map_err(SimError::config(key))?,
         ),
         RawController::Mtdpc {
@@ -308,9 +284,9 @@ fn controller(c: &RawController, dt: f64, key: &str) -> Result<ControllerSpec, S
             gamma_w,
             max_force,
             max_damping,
-        } => ControllerSpec::Mtdpc(
+        } => StabiliserConfig::Mtdpc(
             MtdpcConfig::new(dt, xi_p, xi_r, gamma_w)
-                .and_then(|c| c.with_limits(limits(max_force, max_damping)))
+                .and_then(|c| c.with_limits(StabilizerLimits::new(max_force, max_damping)?))
                 .map_err(SimError::config(key))?,
         ),
     })
