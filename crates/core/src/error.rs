@@ -133,7 +133,12 @@ mod tests {
         let e = check_range("gain", 2e5, -1e5, 1e5).unwrap_err();
         assert_eq!(
             format!("{e}"),
-            "parameter `gain` = 2e5 is outside its allowed range [-1e5, 1e5]"
+            "parameter `gain` = 200000 is outside its allowed range [-100000, 100000]"
+        );
+        let e = check_range("gain", 2e7, -1e7, 1e7).unwrap_err();
+        assert_eq!(
+            format!("{e}"),
+            "parameter `gain` = 2e7 is outside its allowed range [-1e7, 1e7]"
         );
         let e = check_range("k", -1.0, 0.0, f64::INFINITY).unwrap_err();
         assert_eq!(format!("{e}"), "parameter `k` = -1 must be >= 0");

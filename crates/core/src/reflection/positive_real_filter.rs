@@ -89,13 +89,13 @@ fn tustin_basis(i: usize, n: usize) -> [f64; MAX_FILTER_ORDER + 1] {
 
 impl PositiveRealFilterConfig {
     /// `H_s = k` (N s/m, `k > 0`), e.g. the seed's `H_s = 10 N s/m` (sec. VI).
-    pub fn static_gain(k: f64, dt: f64) -> Result<Self, HsError> {
+    pub fn static_gain(dt: f64, k: f64) -> Result<Self, HsError> {
         check_range("k", k, f64::MIN_POSITIVE, MAX_GAIN)?;
         Self::rational(dt, &[k], &[1.0])
     }
 
     /// `H_s = k_p + k_i / s` (N s/m and N/m, both `>= 0`, not both zero), e.g. `35 + 2/s`.
-    pub fn gain_integral(k_i: f64, dt: f64, k_p: f64) -> Result<Self, HsError> {
+    pub fn gain_integral(dt: f64, k_p: f64, k_i: f64) -> Result<Self, HsError> {
         check_range("k_p", k_p, 0.0, MAX_GAIN)?;
         check_range("k_i", k_i, 0.0, MAX_GAIN)?;
         if k_p == 0.0 && k_i == 0.0 {
