@@ -7,8 +7,15 @@ cd "$(dirname "$0")/.."
 
 step() { printf '\n==> %s\n' "$*"; }
 
-step "python tools"
-python3 -m pip install --quiet --disable-pip-version-check -r python/requirements-dev.txt
+# Python runs in the project's own virtual environment (.venv/, git-ignored, or
+# $TELEREHAB_VENV): nothing is installed into the system's interpreter.
+VENV="${TELEREHAB_VENV:-$PWD/.venv}"
+step "python virtual environment ($VENV)"
+if [ ! -x "$VENV/bin/python" ]; then
+    python3 -m venv "$VENV"
+fi
+PY="$VENV/bin/python"
+"$PY" -m pip install --quiet --disable-pip-version-check -r python/requirements-dev.txt
 
 step "cargo fmt --check"
 cargo fmt --all -- --check
@@ -23,11 +30,11 @@ step "cargo test"
 cargo test --locked
 
 step "python package (pip install ./python)"
-python3 -m pip install --quiet --disable-pip-version-check ./python
+"$PY" -m pip install --quiet --disable-pip-version-check ./python
 
 step "stubs match the extension module (mypy stubtest)"
-(cd /tmp && python3 -m mypy.stubtest telerehab._telerehab \
+(cd /tmp && "$PY" -m mypy.stubtest telerehab._telerehab \
     --allowlist "$OLDPWD/python/stubtest-allowlist.txt")
 
 step "pytest"
-TELEREHAB_BIN="$PWD/target/debug/telerehab" python3 -m pytest python/tests -q
+TELEREHAB_BIN="$PWD/target/debug/telerehab" "$PY" -m pytest python/tests -q
