@@ -1,4 +1,5 @@
-//! A counting global allocator for the allocation-free tests. Include with `mod common;`.
+//! A counting global allocator for the allocation-free tests. Include with `mod common;`
+//! (from `crates/io/tests`: `#[path = "../../../tests/common/mod.rs"] mod common;`).
 //!
 //! Counting is armed and counted per thread: tests run in parallel threads and must not
 //! see each other's bytes.

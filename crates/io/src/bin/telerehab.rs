@@ -4,7 +4,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use telerehab_io::cli::{CliError, loop_probe, simulate, stability};
+use telerehab_io::cli::{CliError, ProcessCommand, loop_probe, simulate, stability};
 
 /// Haptics-enabled tele-rehabilitation: reproduce the papers' experiments, run scenario
 /// files. Units are SI (s, m, N); JSON numbers are fractions, not percent.
@@ -37,12 +37,9 @@ enum Command {
         #[command(flatten)]
         output: OutputArgs,
     },
-    /// Run a simulated device process (publishes its state, applies commands at 1 kHz).
-    Device(telerehab_io::device::DeviceArgs),
-    /// Log every service of a session to one MCAP file.
-    Log(telerehab_io::logger::LogArgs),
-    /// Run a whole simulated session: device, both site daemons and the logger.
-    Session(telerehab_io::session::SessionArgs),
+    /// The process commands: daemon, device, log, session.
+    #[command(flatten)]
+    Process(ProcessCommand),
     /// Measure this machine's timing floor: an empty loop sleeping to absolute deadlines,
     /// reported like a daemon's jitter (run it beside a session to compare).
     LoopProbe {
@@ -138,7 +135,7 @@ fn run(cli: Cli) -> Result<String, CliError> {
                 json,
             } => stability::small_gain_cmd(&hs_num, &hs_den, &zp_num, &zp_den, json),
         },
-        Command::Device(_) | Command::Log(_) | Command::Session(_) => {
+        Command::Process(_) => {
             unreachable!("process commands are dispatched in main")
         }
     }
@@ -147,14 +144,8 @@ fn run(cli: Cli) -> Result<String, CliError> {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     // The process commands (issue 5) run until stopped and print their own output.
-    let code = match &cli.command {
-        Command::Device(a) => Some(telerehab_io::device::cli_run(a)),
-        Command::Log(a) => Some(telerehab_io::logger::cli_run(a)),
-        Command::Session(a) => Some(telerehab_io::session::cli_run(a)),
-        _ => None,
-    };
-    if let Some(code) = code {
-        return ExitCode::from(code.clamp(0, 255) as u8);
+    if let Command::Process(p) = &cli.command {
+        return ExitCode::from(p.run().clamp(0, 255) as u8);
     }
     match run(cli) {
         Ok(text) => {

@@ -1,4 +1,7 @@
-//! Command line of the daemon (`telerehabd --config FILE`).
+//! Command line of the daemon: `telerehab daemon CONFIG.toml` (or `--config CONFIG.toml`),
+//! the same as `telerehabd CONFIG.toml` / `telerehabd --config CONFIG.toml`.
+
+use std::path::{Path, PathBuf};
 
 use clap::Args;
 
@@ -9,8 +12,11 @@ use crate::transport::shutdown;
 #[derive(Debug, Clone, Args)]
 pub struct DaemonArgs {
     /// Daemon configuration (TOML: session, role, controller, phases, watchdog, network).
-    #[arg(long)]
-    pub config: std::path::PathBuf,
+    #[arg(value_name = "CONFIG.toml")]
+    pub file: Option<PathBuf>,
+    /// The daemon configuration, as a flag (same as the positional CONFIG.toml).
+    #[arg(long, value_name = "CONFIG.toml", conflicts_with = "file")]
+    pub config: Option<PathBuf>,
     /// Override the stats JSON path.
     #[arg(long)]
     pub stats: Option<String>,
@@ -19,20 +25,32 @@ pub struct DaemonArgs {
     pub json: bool,
 }
 
-/// Runs the daemon; returns the process exit code.
+impl DaemonArgs {
+    /// The configuration file, positional or `--config`.
+    pub fn config_path(&self) -> Option<&Path> {
+        self.file.as_deref().or(self.config.as_deref())
+    }
+}
+
+/// Runs the daemon; returns the process exit code (2: no or unreadable configuration,
+/// 1: the daemon failed).
 pub fn run(args: &DaemonArgs) -> i32 {
+    let Some(path) = args.config_path() else {
+        eprintln!("telerehabd: a configuration file is required: CONFIG.toml or --config CONFIG.toml (see --help)");
+        return 2;
+    };
     shutdown::install();
-    let text = match std::fs::read_to_string(&args.config) {
+    let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) => {
-            eprintln!("telerehabd: cannot read {}: {e}", args.config.display());
+            eprintln!("telerehabd: cannot read {}: {e}", path.display());
             return 2;
         }
     };
     let mut cfg = match DaemonConfig::from_toml(&text) {
         Ok(c) => c,
         Err(e) => {
-            eprintln!("telerehabd: {}: {e}", args.config.display());
+            eprintln!("telerehabd: {}: {e}", path.display());
             return 2;
         }
     };

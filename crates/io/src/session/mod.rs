@@ -1,5 +1,6 @@
 //! `telerehab session SESSION.toml` (or `--sim`): starts the simulated device, both site
-//! daemons and the logger as child processes, runs for the configured time with a progress
+//! daemons and the logger as child processes (the `device`, `daemon` and `log` subcommands
+//! of its own executable, see [`child_executable`]), runs for the configured time with a progress
 //! line, stops everything and prints a summary (`--json`: one object).
 //!
 //! Children never outlive the session: each is started with `PR_SET_PDEATHSIG` (SIGTERM
@@ -54,24 +55,15 @@ pub struct SessionArgs {
     pub print_default: bool,
 }
 
-/// Where the `telerehabd` binary is: `$TELEREHABD`, else next to the current executable
-/// (or one level up, for test executables in `target/*/deps`).
-pub fn locate_daemon_binary() -> Result<PathBuf, String> {
-    if let Ok(p) = std::env::var("TELEREHABD") {
+/// The executable a session starts its children with (as its `device`, `daemon` and `log`
+/// subcommands): `$TELEREHABD` when set and not empty (an override, e.g. a deployed
+/// `telerehabd`), else this process's own executable, so `telerehab` alone runs a session.
+pub fn child_executable() -> Result<PathBuf, String> {
+    if let Some(p) = std::env::var_os("TELEREHABD").filter(|p| !p.is_empty()) {
         return Ok(PathBuf::from(p));
     }
-    let exe = std::env::current_exe().map_err(|e| e.to_string())?;
-    let mut dir = exe.parent().map(Path::to_path_buf);
-    for _ in 0..2 {
-        if let Some(d) = dir {
-            let cand = d.join("telerehabd");
-            if cand.is_file() {
-                return Ok(cand);
-            }
-            dir = d.parent().map(Path::to_path_buf);
-        }
-    }
-    Err("cannot find the telerehabd binary next to this executable (set TELEREHABD)".into())
+    std::env::current_exe()
+        .map_err(|e| format!("cannot locate this executable to start the session's processes: {e}"))
 }
 
 /// A child process of the session.
@@ -167,7 +159,7 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
 /// Runs a session and returns its summary (the `--json` object).
 pub fn run(cfg: &SessionConfig, json_progress: bool) -> Result<Value, String> {
     cfg.validate()?;
-    let bin = locate_daemon_binary()?;
+    let bin = child_executable()?;
     let out = cfg.session.out_dir.clone();
     std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
     let name = cfg.session.name.clone();
@@ -270,6 +262,7 @@ fn run_inner(
             bin,
             pname,
             &[
+                "daemon".into(),
                 "--config".into(),
                 s(&out.join(format!("{}.toml", role.site()))),
             ],

@@ -6,6 +6,8 @@
 //! loaned sample, which our service flavour keeps in a fixed slot pool
 //! (`transport::pooled_rc`) instead of a heap `Rc`.
 
+// The counting allocator shared with the workspace-level allocation tests.
+#[path = "../../../tests/common/mod.rs"]
 mod common;
 
 use common::bytes_allocated_by;

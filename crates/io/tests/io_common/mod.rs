@@ -4,53 +4,18 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
-use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 pub use telerehab_io::transport::shutdown::{Signal, send_signal};
 
-/// The `telerehabd` binary of this build (built once per test process if needed).
+/// The `telerehabd` binary of this build (cargo builds it before the integration tests).
 pub fn telerehabd() -> PathBuf {
-    static BIN: OnceLock<PathBuf> = OnceLock::new();
-    BIN.get_or_init(|| {
-        if let Ok(p) = std::env::var("TELEREHABD") {
-            return PathBuf::from(p);
-        }
-        // target/<profile>/deps/<test> -> target/<profile>/telerehabd
-        let exe = std::env::current_exe().unwrap();
-        let profile_dir = exe.parent().unwrap().parent().unwrap().to_path_buf();
-        let target_dir = profile_dir.parent().unwrap().to_path_buf();
-        let profile = profile_dir
-            .file_name()
-            .unwrap()
-            .to_str()
-            .unwrap()
-            .to_string();
-        let cargo = std::env::var("CARGO").unwrap_or_else(|_| "cargo".into());
-        let mut cmd = Command::new(cargo);
-        cmd.args([
-            "build",
-            "--quiet",
-            "-p",
-            "telerehab-io",
-            "--bin",
-            "telerehabd",
-        ])
-        .arg("--target-dir")
-        .arg(&target_dir)
-        .current_dir(env!("CARGO_MANIFEST_DIR"));
-        if profile == "release" {
-            cmd.arg("--release");
-        } else if profile != "debug" {
-            cmd.args(["--profile", &profile]);
-        }
-        let st = cmd.status().expect("running cargo build for telerehabd");
-        assert!(st.success(), "building telerehabd failed");
-        let bin = profile_dir.join("telerehabd");
-        assert!(bin.is_file(), "{} missing", bin.display());
-        bin
-    })
-    .clone()
+    PathBuf::from(env!("CARGO_BIN_EXE_telerehabd"))
+}
+
+/// The `telerehab` binary of this build.
+pub fn telerehab() -> PathBuf {
+    PathBuf::from(env!("CARGO_BIN_EXE_telerehab"))
 }
 
 /// A session name unique to this test and process.
