@@ -20,7 +20,7 @@ fn a_planar2_session_commands_force_on_both_axes_with_zero_gaps() {
     // The shipped session, resistive from the start (D_th = -16), on planar2 (dof 2). The
     // watchdog timeouts are widened (device 250 ms, peer 500 ms): this machine's 2 cores are
     // shared with builds that stall a process for tens of ms, and what is tested here is
-    // that the multi-DOF loop runs normally, not the watchdog's timing (tests/io_watchdog.rs).
+    // that the multi-DOF loop runs normally, not the watchdog's timing (io_watchdog.rs).
     let resistive = std::fs::read_to_string(resistive_session_file(&out)).unwrap();
     let mut text = resistive
         .replacen("robot = \"lti1\"", "robot = \"planar2\"", 1)

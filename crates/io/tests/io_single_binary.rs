@@ -15,17 +15,29 @@ fn a_session_runs_from_a_directory_holding_only_telerehab() {
     let bin = bin_dir.join("telerehab");
     std::fs::copy(telerehab(), &bin).expect("copying the telerehab binary");
     let entries: Vec<_> = std::fs::read_dir(&bin_dir).unwrap().collect();
-    assert_eq!(entries.len(), 1, "the binary directory holds only telerehab");
+    assert_eq!(
+        entries.len(),
+        1,
+        "the binary directory holds only telerehab"
+    );
     let out = out_dir(&name);
     let mut cmd = std::process::Command::new(&bin);
-    cmd.args(["session", "--sim", "--duration", "3", "--json", "--name", &name])
-        .arg("--out")
-        .arg(&out)
-        .current_dir(&bin_dir)
-        .env_remove("TELEREHABD")
-        .stdin(std::process::Stdio::null())
-        .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::piped());
+    cmd.args([
+        "session",
+        "--sim",
+        "--duration",
+        "3",
+        "--json",
+        "--name",
+        &name,
+    ])
+    .arg("--out")
+    .arg(&out)
+    .current_dir(&bin_dir)
+    .env_remove("TELEREHABD")
+    .stdin(std::process::Stdio::null())
+    .stdout(std::process::Stdio::piped())
+    .stderr(std::process::Stdio::piped());
     let o = Guard::spawn(&mut cmd).wait_output(Duration::from_secs(90));
     assert!(
         o.status.success(),
@@ -36,7 +48,10 @@ fn a_session_runs_from_a_directory_holding_only_telerehab() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
     // Every child ran (their stats are all there) and the logger lost nothing.
     assert_eq!(v["early_exits"], serde_json::json!([]), "{v}");
-    assert!(v["messages"]["published_complete"].as_bool().unwrap(), "{v}");
+    assert!(
+        v["messages"]["published_complete"].as_bool().unwrap(),
+        "{v}"
+    );
     let published = v["messages"]["published"].as_u64().unwrap();
     assert!(published > 1000, "published {published}");
     assert_eq!(v["messages"]["logged"].as_u64().unwrap(), published);

@@ -8,19 +8,19 @@ pub mod stability;
 
 /// What `telerehab session --help` adds below the options.
 pub const SESSION_AFTER_HELP: &str = "\
-The session starts its processes (the device, the two site daemons, the logger) as the \
-`device`, `daemon` and `log` subcommands of its own executable, so `telerehab` (or \
-`telerehabd`) alone is enough.
+The session starts its processes (the device, the two site daemons, the logger) as the
+`device`, `daemon` and `log` subcommands of its own executable: `telerehab` (or `telerehabd`)
+alone is enough.
 
 Environment:
-  TELEREHABD=PATH  start the processes with this executable instead (e.g. a deployed \
-`telerehabd`); it must accept the `daemon`, `device` and `log` subcommands.";
+  TELEREHABD=PATH  start the processes with this executable instead (e.g. a deployed
+                   `telerehabd`); it must have the `daemon`, `device` and `log` subcommands.";
 
 /// The process commands both binaries carry: they run until stopped and print their own
 /// output. A session starts its children as these subcommands of its own executable.
 #[derive(Debug, clap::Subcommand)]
 pub enum ProcessCommand {
-    /// Run the controller daemon of one site (`daemon CONFIG.toml`, as `telerehabd`).
+    /// Run the controller daemon of one site from CONFIG.toml (the same as `telerehabd`).
     Daemon(crate::daemon::cli::DaemonArgs),
     /// Run a simulated device process (publishes its state, applies commands at 1 kHz).
     Device(crate::device::DeviceArgs),

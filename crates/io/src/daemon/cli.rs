@@ -36,7 +36,9 @@ impl DaemonArgs {
 /// 1: the daemon failed).
 pub fn run(args: &DaemonArgs) -> i32 {
     let Some(path) = args.config_path() else {
-        eprintln!("telerehabd: a configuration file is required: CONFIG.toml or --config CONFIG.toml (see --help)");
+        eprintln!(
+            "telerehabd: a configuration file is required: CONFIG.toml or --config CONFIG.toml (see --help)"
+        );
         return 2;
     };
     shutdown::install();
