@@ -80,28 +80,22 @@ fn telerehab_daemon_and_telerehabd_read_the_same_configuration() {
     let dir = out_dir(&unique("dcfg"));
     let cfg = dir.join("bad.toml");
     std::fs::write(&cfg, "role = \"patient\"\nno_such_key = 1\n").unwrap();
-    let runs = [
-        std::process::Command::new(telerehab())
-            .arg("daemon")
+    let runs: Vec<_> = [
+        (telerehab(), &["daemon"][..]),
+        (telerehab(), &["daemon", "--config"][..]),
+        (telerehabd(), &[][..]),
+        (telerehabd(), &["--config"][..]),
+        (telerehabd(), &["daemon"][..]),
+    ]
+    .into_iter()
+    .map(|(bin, args)| {
+        std::process::Command::new(bin)
+            .args(args)
             .arg(&cfg)
             .output()
-            .unwrap(),
-        std::process::Command::new(telerehab())
-            .args(["daemon", "--config"])
-            .arg(&cfg)
-            .output()
-            .unwrap(),
-        std::process::Command::new(telerehabd())
-            .arg("--config")
-            .arg(&cfg)
-            .output()
-            .unwrap(),
-        std::process::Command::new(telerehabd())
-            .arg("daemon")
-            .arg(&cfg)
-            .output()
-            .unwrap(),
-    ];
+            .unwrap()
+    })
+    .collect();
     let first = String::from_utf8_lossy(&runs[0].stderr).to_string();
     assert!(first.contains("bad.toml"), "{first}");
     for o in &runs {
