@@ -3,23 +3,18 @@
 use numpy::PyArray1;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use telerehab_io::cli::output::json_object;
-use telerehab_sim::reproductions::{self, Check};
-use telerehab_sim::{Report, SimError, scenario};
+use telerehab_sim::reproductions;
+use telerehab_sim::{Report, scenario};
 
 use crate::errors::sim_error;
 
-/// The report as a dict: `name`, `metrics_json` (the CLI's `--json` object),
-/// `traces` {run: {column: float64 array}}, `units` {column: unit}.
-fn report_dict<'py>(
-    py: Python<'py>,
-    report: &Report,
-    checks: Option<&[Check]>,
-) -> PyResult<Bound<'py, PyDict>> {
+/// The report as a dict: `name`, `metrics_json` (the CLI's `--json` object, acceptance
+/// lines included for a reproduction), `traces` {run: {column: float64 array}},
+/// `units` {column: unit}.
+fn report_dict<'py>(py: Python<'py>, report: &Report) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     d.set_item("name", &report.name)?;
-    let metrics = json_object(report, checks);
-    d.set_item("metrics_json", metrics.to_string())?;
+    d.set_item("metrics_json", report.to_json().to_string())?;
     let traces = PyDict::new(py);
     let units = PyDict::new(py);
     for t in &report.traces {
@@ -38,15 +33,10 @@ fn report_dict<'py>(
 /// Runs a named reproduction; returns the raw report dict (see `telerehab.reproduce`).
 #[pyfunction]
 fn reproduce<'py>(py: Python<'py>, name: &str) -> PyResult<Bound<'py, PyDict>> {
-    let (report, checks) = py
-        .detach(|| {
-            let r = reproductions::find(name)?;
-            let report = reproductions::reproduce(name)?;
-            let checks = (r.accept)(&report);
-            Ok::<_, SimError>((report, checks))
-        })
+    let report = py
+        .detach(|| reproductions::reproduce(name))
         .map_err(|e| sim_error(py, e))?;
-    report_dict(py, &report, Some(&checks))
+    report_dict(py, &report)
 }
 
 /// Runs a scenario given as TOML text; returns the raw report dict.
@@ -58,7 +48,7 @@ fn run_scenario_text<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, Py
             reproductions::run_scenario(&s)
         })
         .map_err(|e| sim_error(py, e))?;
-    report_dict(py, &report, None)
+    report_dict(py, &report)
 }
 
 /// Names of the reproductions.

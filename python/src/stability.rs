@@ -8,7 +8,7 @@ use serde_json::Value;
 use telerehab_core::stability::{
     FrequencyGrid, TfError, TransferFunction, check_positive_real, hinf_norm, l1_norm, small_gain,
 };
-use telerehab_io::cli::stability::{l1_json, small_gain_json};
+use telerehab_sim::report::stability::{l1_json, small_gain_json};
 
 use crate::errors::{config_error, raise};
 
@@ -58,7 +58,7 @@ fn json_to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
     })
 }
 
-/// A JSON object of the CLI as a dict.
+/// A JSON object (the CLI's `--json`, built by sim) as a dict.
 fn json_dict<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyDict>> {
     Ok(json_to_py(py, v)?.cast_into::<PyDict>()?)
 }

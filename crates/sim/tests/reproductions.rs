@@ -4,17 +4,32 @@ use telerehab_sim::reproductions::{self, find};
 
 fn assert_accepted(name: &str) {
     let report = reproductions::reproduce(name).expect("reproduction runs");
-    let checks = (find(name).unwrap().accept)(&report);
-    for c in &checks {
+    let checks = report
+        .acceptance
+        .as_deref()
+        .expect("a reproduction's report carries its acceptance lines");
+    for c in checks {
         println!("[{}] {}", if c.passed { "ok" } else { "FAIL" }, c.line);
     }
     println!("{}", serde_json::to_string_pretty(&report.metrics).unwrap());
     assert!(!checks.is_empty());
+    // The lines are the reproduction's own, checked against this report.
+    assert_eq!(checks, (find(name).unwrap().accept)(&report).as_slice());
     let failed: Vec<_> = checks.iter().filter(|c| !c.passed).collect();
     assert!(
         failed.is_empty(),
         "{name}: failed acceptance lines: {failed:#?}"
     );
+    assert_eq!(report.accepted(), Some(true));
+    assert_eq!(report.name, name);
+}
+
+#[test]
+fn a_plain_scenario_run_has_no_acceptance_lines() {
+    let r = find("mtdpc-eop").unwrap();
+    let report = reproductions::run_scenario(&r.load().unwrap()).unwrap();
+    assert_eq!(report.acceptance, None);
+    assert!(report.to_json().get("acceptance").is_none());
 }
 
 #[test]

@@ -1,5 +1,7 @@
-//! The `telerehab` command's subcommands, as library functions so that tests and the
-//! Python bindings share them.
+//! The `telerehab` command's subcommands, as functions that return the text to print, so
+//! that the binary and the tests share them. The numbers and JSON objects they print come
+//! from sim and core (`telerehab_sim::Report::to_json`, `telerehab_sim::report::stability`),
+//! which the Python bindings use directly.
 
 pub mod loop_probe;
 pub mod output;

@@ -1,33 +1,12 @@
-//! Rendering of reports: the human-readable table, the JSON object, the trace files.
+//! Rendering of reports: the human-readable table and the files of `--out`. The JSON
+//! object of `--json` is sim's ([`Report::to_json`]).
 
 use std::path::Path;
 
-use serde_json::{Value, json};
+use serde_json::Value;
 use telerehab_sim::Report;
-use telerehab_sim::reproductions::Check;
 
 use super::CliError;
-
-/// The JSON object printed by `--json`: the report's metrics at the top level, plus
-/// `reproduction` (the name) and, for reproductions, `acceptance` (lines and verdicts).
-pub fn json_object(report: &Report, checks: Option<&[Check]>) -> Value {
-    let mut obj = report.metrics.clone();
-    if let Value::Object(map) = &mut obj {
-        map.insert("reproduction".into(), Value::String(report.name.clone()));
-        if let Some(checks) = checks {
-            map.insert(
-                "acceptance".into(),
-                Value::Array(
-                    checks
-                        .iter()
-                        .map(|c| json!({"line": c.line, "passed": c.passed}))
-                        .collect(),
-                ),
-            );
-        }
-    }
-    obj
-}
 
 fn render(v: &Value) -> String {
     match v {
@@ -41,15 +20,16 @@ fn render(v: &Value) -> String {
     }
 }
 
-/// The human-readable table: one metric per line, then the acceptance lines.
-pub fn table(report: &Report, checks: Option<&[Check]>) -> String {
+/// The human-readable table: one metric per line, then the acceptance lines (if the report
+/// has them).
+pub fn table(report: &Report) -> String {
     let leaves = report.leaves();
     let width = leaves.iter().map(|(k, _)| k.len()).max().unwrap_or(0);
     let mut out = format!("{}\n", report.name);
     for (k, v) in &leaves {
         out.push_str(&format!("  {k:<width$}  {}\n", render(v)));
     }
-    if let Some(checks) = checks {
+    if let Some(checks) = &report.acceptance {
         out.push_str("acceptance:\n");
         for c in checks {
             out.push_str(&format!(
@@ -62,14 +42,15 @@ pub fn table(report: &Report, checks: Option<&[Check]>) -> String {
     out
 }
 
-/// Writes `metrics.json` and one `<run>.csv` per trace into `dir` (created if needed).
-pub fn write_out(dir: &Path, report: &Report, checks: Option<&[Check]>) -> Result<(), CliError> {
+/// Writes `metrics.json` (the `--json` object, pretty-printed) and one `<run>.csv` per trace
+/// into `dir` (created if needed).
+pub fn write_out(dir: &Path, report: &Report) -> Result<(), CliError> {
     let io = |e: std::io::Error, what: &Path| {
         CliError::new(format!("cannot write `{}`: {e}", what.display()))
     };
     std::fs::create_dir_all(dir).map_err(|e| io(e, dir))?;
     let metrics = dir.join("metrics.json");
-    let text = serde_json::to_string_pretty(&json_object(report, checks))
+    let text = serde_json::to_string_pretty(&report.to_json())
         .map_err(|e| CliError::new(e.to_string()))?;
     std::fs::write(&metrics, text).map_err(|e| io(e, &metrics))?;
     for trace in &report.traces {

@@ -3,11 +3,11 @@
 use std::path::{Path, PathBuf};
 
 use serde_json::json;
-use telerehab_sim::reproductions::{self, Check};
+use telerehab_sim::reproductions;
 use telerehab_sim::{Report, scenario};
 
 use super::CliError;
-use super::output::{json_object, table, write_out};
+use super::output::{table, write_out};
 
 /// How to print a result.
 #[derive(Debug, Clone, Default)]
@@ -55,32 +55,24 @@ pub fn list(json_out: bool) -> String {
     out
 }
 
-fn emit(
-    report: &Report,
-    checks: Option<&[Check]>,
-    opts: &OutputOptions,
-) -> Result<String, CliError> {
+fn emit(report: &Report, opts: &OutputOptions) -> Result<String, CliError> {
     if let Some(dir) = &opts.out {
-        write_out(dir, report, checks)?;
+        write_out(dir, report)?;
     }
     Ok(if opts.json {
-        json_object(report, checks).to_string()
+        report.to_json().to_string()
     } else {
-        table(report, checks)
+        table(report)
     })
 }
 
-/// Runs a named reproduction and renders it.
+/// Runs a named reproduction and renders it with its acceptance lines.
 pub fn reproduce(name: &str, opts: &OutputOptions) -> Result<String, CliError> {
-    let r = reproductions::find(name)?;
-    let report = reproductions::reproduce(name)?;
-    let checks = (r.accept)(&report);
-    emit(&report, Some(&checks), opts)
+    emit(&reproductions::reproduce(name)?, opts)
 }
 
-/// Runs a scenario file with the generic metrics and renders it.
+/// Runs a scenario file with the generic metrics (no acceptance lines) and renders it.
 pub fn run_file(path: &Path, opts: &OutputOptions) -> Result<String, CliError> {
     let s = scenario::load_file(path)?;
-    let report = reproductions::run_scenario(&s)?;
-    emit(&report, None, opts)
+    emit(&reproductions::run_scenario(&s)?, opts)
 }

@@ -4,10 +4,8 @@
 //! Coefficients are given in descending powers of `s`, separated by spaces or commas:
 //! `--num "1 0" --den "80 5"` is `s / (80 s + 5)`.
 
-use serde_json::{Value, json};
-use telerehab_core::stability::{
-    L1Norm, SmallGain, TransferFunction, Unbounded, Verdict, l1_norm, small_gain,
-};
+use telerehab_core::stability::{L1Norm, TransferFunction, Verdict, l1_norm, small_gain};
+use telerehab_sim::report::stability::{l1_json, small_gain_json};
 
 use super::CliError;
 
@@ -59,24 +57,6 @@ pub fn transfer_function(
     })
 }
 
-/// The `--json` object of `telerehab stability l1` (also the Python `l1_norm_dict`).
-pub fn l1_json(r: &Result<L1Norm, Unbounded>) -> Value {
-    match r {
-        Ok(n) => json!({
-            "l1": n.value,
-            "bounded": true,
-            "error_bound": n.error_bound,
-            "reason": Value::Null,
-        }),
-        Err(u) => json!({
-            "l1": Value::Null,
-            "bounded": false,
-            "error_bound": Value::Null,
-            "reason": u.to_string(),
-        }),
-    }
-}
-
 /// `telerehab stability l1 --num .. --den ..`.
 pub fn l1(num: &str, den: &str, json_out: bool) -> Result<String, CliError> {
     let h = transfer_function("H", "--num", num, "--den", den)?;
@@ -92,24 +72,6 @@ pub fn l1(num: &str, den: &str, json_out: bool) -> Result<String, CliError> {
             n.upper()
         ),
         Err(u) => format!("||H||_1 is unbounded: {u}"),
-    })
-}
-
-/// The `--json` object of `telerehab stability small-gain` (also the Python
-/// `small_gain_dict`).
-pub fn small_gain_json(r: &SmallGain) -> Value {
-    let (verdict, reason) = match r.verdict {
-        Verdict::Stable => ("stable", Value::Null),
-        Verdict::NotProvable(why) => ("not_provable", Value::from(why.to_string())),
-    };
-    let num = |x: Option<f64>| x.map_or(Value::Null, Value::from);
-    json!({
-        "product": num(r.product),
-        "product_upper": num(r.product_upper),
-        "verdict": verdict,
-        "reason": reason,
-        "hs_l1": num(r.hs_l1.map(|n| n.value)),
-        "zp_inv_l1": num(r.zp_inv_l1.map(|n| n.value)),
     })
 }
 
@@ -146,6 +108,7 @@ pub fn small_gain_cmd(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use serde_json::Value;
 
     #[test]
     fn coefficient_lists_accept_spaces_and_commas_and_refuse_garbage() {

@@ -10,27 +10,9 @@ pub mod mtdpc;
 pub mod projection;
 
 use crate::SimError;
+pub use crate::report::Check;
 use crate::report::Report;
 use crate::scenario::{self, Scenario};
-
-/// One acceptance line and whether the report satisfies it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Check {
-    /// The acceptance line, with the measured values.
-    pub line: String,
-    /// Whether it holds.
-    pub passed: bool,
-}
-
-impl Check {
-    /// A check from a condition.
-    pub fn new(passed: bool, line: impl Into<String>) -> Self {
-        Self {
-            line: line.into(),
-            passed,
-        }
-    }
-}
 
 /// A report's number at `key`, NaN when missing (every comparison with it then fails).
 fn num(r: &Report, key: &str) -> f64 {
@@ -50,9 +32,11 @@ pub struct Reproduction {
     pub source: &'static str,
     /// The scenario file's text.
     pub scenario: &'static str,
-    /// Runs the scenario and computes the paper's metrics.
+    /// Runs the scenario and computes the paper's metrics (without acceptance lines:
+    /// [`reproduce`] adds them).
     pub run: fn(&Scenario) -> Result<Report, SimError>,
-    /// The acceptance lines of REPRODUCTIONS.md against a report.
+    /// The acceptance lines of REPRODUCTIONS.md against a report ([`reproduce`] stores
+    /// them in [`Report::acceptance`]).
     pub accept: fn(&Report) -> Vec<Check>,
 }
 
@@ -60,6 +44,16 @@ impl Reproduction {
     /// The scenario, parsed.
     pub fn load(&self) -> Result<Scenario, SimError> {
         scenario::parse(self.scenario)
+    }
+
+    /// Runs `scenario` (normally [`Reproduction::load`]'s) and checks the acceptance
+    /// lines: the report is named after the reproduction and carries
+    /// `acceptance: Some(..)`.
+    pub fn reproduce(&self, scenario: &Scenario) -> Result<Report, SimError> {
+        let mut report = (self.run)(scenario)?;
+        report.name = self.name.to_string();
+        report.acceptance = Some((self.accept)(&report));
+        Ok(report)
     }
 }
 
@@ -128,15 +122,15 @@ pub fn find(name: &str) -> Result<&'static Reproduction, SimError> {
         .ok_or_else(|| SimError::UnknownReproduction(name.to_string()))
 }
 
-/// Runs the reproduction called `name`; the report carries `acceptance` lines.
+/// Runs the reproduction called `name`; the report carries its acceptance lines
+/// ([`Report::acceptance`], [`Report::accepted`]).
 pub fn reproduce(name: &str) -> Result<Report, SimError> {
     let r = find(name)?;
-    let mut report = (r.run)(&r.load()?)?;
-    report.name = r.name.to_string();
-    Ok(report)
+    r.reproduce(&r.load()?)
 }
 
-/// Runs any scenario with the generic metrics (`telerehab run FILE.toml`).
+/// Runs any scenario with the generic metrics (`telerehab run FILE.toml`); a plain scenario
+/// has no acceptance lines (`acceptance: None`).
 pub fn run_scenario(s: &Scenario) -> Result<Report, SimError> {
     match s {
         Scenario::Teleoperation(t) => analysis::teleop_report(t),

@@ -1,14 +1,38 @@
-//! The result of a run or reproduction: a tree of metrics (the CLI's `--json`) and traces.
+//! The result of a run or reproduction: a tree of metrics, traces and, for a reproduction,
+//! its acceptance lines; and the JSON objects the CLI's `--json` and the Python bindings
+//! print ([`json`] for reports, [`stability`] for the stability tests of core).
 //!
 //! Metric keys are dotted paths: `frr.mtdpc.resistive` is stored as
 //! `{"frr": {"mtdpc": {"resistive": ..}}}`. A non-finite number never reaches a report: it
 //! becomes `null`.
 
+pub mod json;
+pub mod stability;
+
 use serde_json::{Map, Value};
 
 use crate::trace::Trace;
 
-/// Metrics and traces of a run.
+/// One acceptance line of a reproduction and whether the report satisfies it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Check {
+    /// The acceptance line, with the measured values.
+    pub line: String,
+    /// Whether it holds.
+    pub passed: bool,
+}
+
+impl Check {
+    /// A check from a condition.
+    pub fn new(passed: bool, line: impl Into<String>) -> Self {
+        Self {
+            line: line.into(),
+            passed,
+        }
+    }
+}
+
+/// Metrics, traces and acceptance lines of a run.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Report {
     /// Reproduction or scenario name.
@@ -17,6 +41,10 @@ pub struct Report {
     pub metrics: Value,
     /// One trace per run of the scenario.
     pub traces: Vec<Trace>,
+    /// The acceptance lines checked against the metrics: `Some` for a named reproduction
+    /// (set by [`reproduce`](crate::reproductions::reproduce)), `None` for a plain scenario
+    /// run, which has no acceptance.
+    pub acceptance: Option<Vec<Check>>,
 }
 
 impl Report {
@@ -26,7 +54,25 @@ impl Report {
             name: name.to_string(),
             metrics: Value::Object(Map::new()),
             traces: Vec::new(),
+            acceptance: None,
         }
+    }
+
+    /// Whether every acceptance line holds: `None` without acceptance lines, `Some(false)`
+    /// when the list is empty or any line fails.
+    pub fn accepted(&self) -> Option<bool> {
+        self.acceptance
+            .as_ref()
+            .map(|lines| !lines.is_empty() && lines.iter().all(|c| c.passed))
+    }
+
+    /// The acceptance lines that fail (empty without acceptance lines).
+    pub fn failed(&self) -> Vec<&Check> {
+        self.acceptance
+            .iter()
+            .flatten()
+            .filter(|c| !c.passed)
+            .collect()
     }
 
     /// Sets the metric at the dotted `path` to `value` (non-finite numbers become null).
@@ -128,5 +174,19 @@ mod tests {
         let json = serde_json::to_string(&r.metrics).unwrap();
         assert!(json.contains("\"frr\":{\"mtdpc\":{\"resistive\":0.98}"));
         assert_eq!(r.leaves().len(), 3);
+    }
+
+    #[test]
+    fn acceptance_is_none_for_a_run_and_judged_for_a_reproduction() {
+        let mut r = Report::new("x");
+        assert_eq!(r.accepted(), None);
+        assert!(r.failed().is_empty());
+        r.acceptance = Some(Vec::new());
+        assert_eq!(r.accepted(), Some(false), "no lines is not accepted");
+        r.acceptance = Some(vec![Check::new(true, "a"), Check::new(false, "b")]);
+        assert_eq!(r.accepted(), Some(false));
+        assert_eq!(r.failed(), vec![&Check::new(false, "b")]);
+        r.acceptance = Some(vec![Check::new(true, "a")]);
+        assert_eq!(r.accepted(), Some(true));
     }
 }
