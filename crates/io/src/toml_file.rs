@@ -3,8 +3,81 @@
 
 use serde::de::DeserializeOwned;
 
+/// Why a TOML file was refused.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum TomlError {
+    /// Not TOML: the parser's message, with line and column.
+    Syntax(String),
+    /// A key has the wrong type or value, or is unknown.
+    Key {
+        /// Dotted path of the key (`watchdog.ramp_ms`, `phase[1].gain`).
+        key: String,
+        /// What is wrong with it.
+        message: String,
+    },
+}
+
+impl TomlError {
+    /// The dotted key the error is about (`None` for a syntax error).
+    pub fn key(&self) -> Option<&str> {
+        match self {
+            TomlError::Syntax(_) => None,
+            TomlError::Key { key, .. } => Some(key),
+        }
+    }
+}
+
+impl core::fmt::Display for TomlError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            TomlError::Syntax(m) => f.write_str(m),
+            TomlError::Key { key, message } => write!(f, "key `{key}`: {message}"),
+        }
+    }
+}
+
+impl std::error::Error for TomlError {}
+
+/// The configuration readers of the applications (daemon, session) report errors as text.
+impl From<TomlError> for String {
+    fn from(e: TomlError) -> Self {
+        e.to_string()
+    }
+}
+
 /// Parses `text` into `T`; errors name the key.
-pub fn parse<T: DeserializeOwned>(text: &str) -> Result<T, String> {
-    let de = toml::Deserializer::parse(text).map_err(|e| e.to_string())?;
-    serde_path_to_error::deserialize(de).map_err(|e| format!("key `{}`: {}", e.path(), e.inner()))
+pub fn parse<T: DeserializeOwned>(text: &str) -> Result<T, TomlError> {
+    let de = toml::Deserializer::parse(text).map_err(|e| TomlError::Syntax(e.to_string()))?;
+    serde_path_to_error::deserialize(de).map_err(|e| TomlError::Key {
+        key: e.path().to_string(),
+        message: e.inner().to_string(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[derive(Debug, serde::Deserialize)]
+    #[allow(dead_code)]
+    struct File {
+        watchdog: Watchdog,
+    }
+    #[derive(Debug, serde::Deserialize)]
+    #[allow(dead_code)]
+    struct Watchdog {
+        ramp_ms: f64,
+    }
+
+    #[test]
+    fn errors_name_the_key_or_the_syntax() {
+        let e = parse::<File>("[watchdog]\nramp_ms = \"x\"\n").unwrap_err();
+        assert_eq!(e.key(), Some("watchdog.ramp_ms"));
+        let text = e.to_string();
+        assert!(text.starts_with("key `watchdog.ramp_ms`: "), "{text}");
+        assert_eq!(String::from(e.clone()), text);
+        let e = parse::<File>("[watchdog\n").unwrap_err();
+        assert!(matches!(e, TomlError::Syntax(_)) && e.key().is_none());
+        assert!(parse::<File>("[watchdog]\nramp_ms = 2.0\n").is_ok());
+    }
 }

@@ -15,13 +15,13 @@ pub mod read;
 use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::Args;
 use mcap::records::{MessageHeader, Metadata};
 use serde::{Deserialize, Serialize};
 
-use crate::transport::{self, ServiceNames, WireSubscriber, clock, shutdown};
+use crate::transport::{self, ServiceNames, TransportError, WireSubscriber, clock, shutdown};
 use crate::wire::{
     ControllerTelemetry, DeviceCommand, DeviceState, PROTOCOL_VERSION, SitePacket, WatchdogEvent,
     Wire, session_id,
@@ -33,6 +33,76 @@ pub const POLL_MS: u64 = 2;
 pub const FLUSH_MS: u64 = 200;
 /// Target uncompressed chunk size (bytes).
 pub const CHUNK_SIZE: u64 = 512 * 1024;
+
+/// Why the logger stopped: names the service or the file.
+#[derive(Debug)]
+pub enum LogError {
+    /// A service could not be opened or received from.
+    Transport(TransportError),
+    /// A file or directory (the log's directory, the log, the ready file) could not be
+    /// created or written.
+    Io {
+        /// The file or directory.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// The MCAP writer failed on the log file.
+    Mcap {
+        /// The log file.
+        path: PathBuf,
+        /// The mcap writer's reason.
+        source: mcap::McapError,
+    },
+    /// The stats file (`--stats`) could not be written.
+    Stats {
+        /// The stats file.
+        path: PathBuf,
+        /// The reason.
+        source: std::io::Error,
+    },
+}
+
+impl core::fmt::Display for LogError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            LogError::Transport(e) => e.fmt(f),
+            LogError::Io { path, source } => write!(f, "{}: {source}", path.display()),
+            LogError::Mcap { path, source } => write!(f, "{}: {source}", path.display()),
+            LogError::Stats { path, source } => write!(f, "writing {}: {source}", path.display()),
+        }
+    }
+}
+
+impl std::error::Error for LogError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            LogError::Transport(e) => Some(e),
+            LogError::Io { source, .. } | LogError::Stats { source, .. } => Some(source),
+            LogError::Mcap { source, .. } => Some(source),
+        }
+    }
+}
+
+impl From<TransportError> for LogError {
+    fn from(e: TransportError) -> Self {
+        LogError::Transport(e)
+    }
+}
+
+fn io_error(path: &Path) -> impl Fn(std::io::Error) -> LogError + '_ {
+    move |source| LogError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn mcap_error(path: &Path) -> impl Fn(mcap::McapError) -> LogError + '_ {
+    move |source| LogError::Mcap {
+        path: path.to_path_buf(),
+        source,
+    }
+}
 
 /// Log a session to MCAP.
 #[derive(Debug, Clone, Args)]
@@ -112,12 +182,14 @@ impl GapTracker {
 }
 
 trait Drain {
+    /// Writes every pending message to `w` (the log file `out`).
     fn drain(
         &mut self,
         w: &mut mcap::Writer<BufWriter<File>>,
+        out: &Path,
         buf: &mut Vec<u8>,
         mono_to_real: i128,
-    ) -> Result<u64, String>;
+    ) -> Result<u64, LogError>;
     fn topic(&self) -> &str;
     fn report(&self) -> ChannelReport;
 }
@@ -132,11 +204,12 @@ impl<T: Wire> Drain for LogChannel<T> {
     fn drain(
         &mut self,
         w: &mut mcap::Writer<BufWriter<File>>,
+        out: &Path,
         buf: &mut Vec<u8>,
         mono_to_real: i128,
-    ) -> Result<u64, String> {
+    ) -> Result<u64, LogError> {
         let mut n = 0;
-        while let Some(m) = self.sub.receive_raw().map_err(|e| e.to_string())? {
+        while let Some(m) = self.sub.receive_raw()? {
             let h = *m.header();
             self.tracker.see(h.epoch, h.seq);
             m.to_cdr(buf);
@@ -148,7 +221,7 @@ impl<T: Wire> Drain for LogChannel<T> {
                 publish_time: publish,
             };
             w.write_to_known_channel(&header, buf)
-                .map_err(|e| e.to_string())?;
+                .map_err(mcap_error(out))?;
             n += 1;
         }
         Ok(n)
@@ -164,16 +237,17 @@ impl<T: Wire> Drain for LogChannel<T> {
 fn add_channel<T: Wire>(
     node: &iceoryx2::prelude::Node<transport::Ipc>,
     w: &mut mcap::Writer<BufWriter<File>>,
+    out: &Path,
     schemas: &mut BTreeMap<&'static str, u16>,
     topic: &str,
     sid: u64,
-) -> Result<Box<dyn Drain>, String> {
+) -> Result<Box<dyn Drain>, LogError> {
     let schema_id = match schemas.get(T::SCHEMA_NAME) {
         Some(id) => *id,
         None => {
             let id = w
                 .add_schema(T::SCHEMA_NAME, "ros2msg", T::ros2msg_schema().as_bytes())
-                .map_err(|e| e.to_string())?;
+                .map_err(mcap_error(out))?;
             schemas.insert(T::SCHEMA_NAME, id);
             id
         }
@@ -183,9 +257,9 @@ fn add_channel<T: Wire>(
     meta.insert("payload_type".to_string(), T::SCHEMA_NAME.to_string());
     let channel_id = w
         .add_channel(schema_id, topic, "cdr", &meta)
-        .map_err(|e| e.to_string())?;
+        .map_err(mcap_error(out))?;
     // The logger only observes: no validation drops anything, everything is logged.
-    let sub = WireSubscriber::<T>::new(node, topic, sid, u64::MAX).map_err(|e| e.to_string())?;
+    let sub = WireSubscriber::<T>::new(node, topic, sid, u64::MAX)?;
     Ok(Box::new(LogChannel {
         sub,
         channel_id,
@@ -194,16 +268,17 @@ fn add_channel<T: Wire>(
 }
 
 /// Runs the logger until SIGINT/SIGTERM; returns its stats.
-pub fn run(args: &LogArgs) -> Result<LogStats, String> {
+pub fn run(args: &LogArgs) -> Result<LogStats, LogError> {
     let names = ServiceNames::new(&args.session);
     let sid = session_id(&args.session);
-    let node = transport::node("telerehab-log").map_err(|e| e.to_string())?;
-    if let Some(dir) = args.out.parent()
+    let node = transport::node("telerehab-log")?;
+    let out = args.out.as_path();
+    if let Some(dir) = out.parent()
         && !dir.as_os_str().is_empty()
     {
-        std::fs::create_dir_all(dir).map_err(|e| format!("{}: {e}", dir.display()))?;
+        std::fs::create_dir_all(dir).map_err(io_error(dir))?;
     }
-    let file = File::create(&args.out).map_err(|e| format!("{}: {e}", args.out.display()))?;
+    let file = File::create(out).map_err(io_error(out))?;
     let opts = mcap::WriteOptions::new()
         .compression(Some(mcap::Compression::Zstd))
         .chunk_size(Some(CHUNK_SIZE))
@@ -215,7 +290,7 @@ pub fn run(args: &LogArgs) -> Result<LogStats, String> {
         .library(format!("telerehab-io {}", env!("CARGO_PKG_VERSION")));
     let mut w = opts
         .create(BufWriter::with_capacity(1 << 20, file))
-        .map_err(|e| e.to_string())?;
+        .map_err(mcap_error(out))?;
     let mut session_meta = BTreeMap::new();
     session_meta.insert("session".to_string(), args.session.clone());
     session_meta.insert("session_id".to_string(), sid.to_string());
@@ -225,7 +300,7 @@ pub fn run(args: &LogArgs) -> Result<LogStats, String> {
         name: "telerehab.session".to_string(),
         metadata: session_meta,
     })
-    .map_err(|e| e.to_string())?;
+    .map_err(mcap_error(out))?;
 
     let mut schemas = BTreeMap::new();
     let mut chans: Vec<Box<dyn Drain>> = Vec::new();
@@ -233,6 +308,7 @@ pub fn run(args: &LogArgs) -> Result<LogStats, String> {
         chans.push(add_channel::<DeviceState>(
             &node,
             &mut w,
+            out,
             &mut schemas,
             &names.device_state(site),
             sid,
@@ -240,6 +316,7 @@ pub fn run(args: &LogArgs) -> Result<LogStats, String> {
         chans.push(add_channel::<DeviceCommand>(
             &node,
             &mut w,
+            out,
             &mut schemas,
             &names.device_command(site),
             sid,
@@ -249,6 +326,7 @@ pub fn run(args: &LogArgs) -> Result<LogStats, String> {
         chans.push(add_channel::<SitePacket>(
             &node,
             &mut w,
+            out,
             &mut schemas,
             &names.link(site),
             sid,
@@ -256,6 +334,7 @@ pub fn run(args: &LogArgs) -> Result<LogStats, String> {
         chans.push(add_channel::<ControllerTelemetry>(
             &node,
             &mut w,
+            out,
             &mut schemas,
             &names.telemetry(site),
             sid,
@@ -263,14 +342,15 @@ pub fn run(args: &LogArgs) -> Result<LogStats, String> {
         chans.push(add_channel::<WatchdogEvent>(
             &node,
             &mut w,
+            out,
             &mut schemas,
             &names.events(site),
             sid,
         )?);
     }
-    w.flush().map_err(|e| e.to_string())?;
+    w.flush().map_err(mcap_error(out))?;
     if let Some(ready) = &args.ready_file {
-        std::fs::write(ready, b"ready\n").map_err(|e| format!("{}: {e}", ready.display()))?;
+        std::fs::write(ready, b"ready\n").map_err(io_error(ready))?;
     }
 
     let mono_to_real = clock::realtime_ns() as i128 - clock::monotonic_ns() as i128;
@@ -282,11 +362,11 @@ pub fn run(args: &LogArgs) -> Result<LogStats, String> {
     loop {
         let stop = shutdown::requested();
         for c in chans.iter_mut() {
-            pending += c.drain(&mut w, &mut buf, mono_to_real)?;
+            pending += c.drain(&mut w, out, &mut buf, mono_to_real)?;
         }
         let now = clock::monotonic_ns();
         if pending > 0 && now.saturating_sub(last_flush) >= FLUSH_MS * 1_000_000 {
-            w.flush().map_err(|e| e.to_string())?;
+            w.flush().map_err(mcap_error(out))?;
             last_flush = now;
             pending = 0;
         }
@@ -321,12 +401,17 @@ pub fn run(args: &LogArgs) -> Result<LogStats, String> {
         name: "telerehab.gaps".to_string(),
         metadata: gaps_meta,
     })
-    .map_err(|e| e.to_string())?;
-    w.finish().map_err(|e| e.to_string())?;
+    .map_err(mcap_error(out))?;
+    w.finish().map_err(mcap_error(out))?;
     drop(w);
     if let Some(path) = &args.stats {
-        let text = serde_json::to_string_pretty(&stats).map_err(|x| x.to_string())?;
-        std::fs::write(path, text).map_err(|x| format!("writing {path}: {x}"))?;
+        let stats_error = |source| LogError::Stats {
+            path: PathBuf::from(path),
+            source,
+        };
+        let text = serde_json::to_string_pretty(&stats)
+            .map_err(|e| stats_error(std::io::Error::from(e)))?;
+        std::fs::write(path, text).map_err(stats_error)?;
     }
     Ok(stats)
 }

@@ -3,11 +3,92 @@
 
 use std::collections::BTreeMap;
 use std::io::BufReader;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use mcap::sans_io::LinearReaderOptions;
 
 use crate::wire::Wire;
+
+/// Why a log could not be read or decoded; names the file, topic or schema line.
+#[derive(Debug)]
+pub enum ReadError {
+    /// The file could not be opened or read.
+    Io {
+        /// The log file.
+        path: PathBuf,
+        /// The operating system's reason.
+        source: std::io::Error,
+    },
+    /// The file is not a complete, valid MCAP file (magic, record, CRC or summary).
+    Mcap {
+        /// The log file.
+        path: PathBuf,
+        /// The mcap reader's reason.
+        source: mcap::McapError,
+    },
+    /// A schema line is not `type name`.
+    SchemaLine(String),
+    /// A field type the decoder does not understand (see [`schema_fields`]).
+    SchemaType {
+        /// The type as written in the schema.
+        ty: String,
+        /// The topic whose schema has it.
+        topic: String,
+    },
+    /// A topic's messages name a schema the file does not store.
+    NoSchema {
+        /// The topic.
+        topic: String,
+        /// The schema name.
+        schema: String,
+    },
+    /// A message is shorter than its schema says.
+    ShortMessage {
+        /// The topic.
+        topic: String,
+    },
+}
+
+impl core::fmt::Display for ReadError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            ReadError::Io { path, source } => write!(f, "{}: {source}", path.display()),
+            ReadError::Mcap { path, source } => write!(f, "{}: {source}", path.display()),
+            ReadError::SchemaLine(l) => write!(f, "schema line `{l}`"),
+            ReadError::SchemaType { ty, topic } => {
+                write!(f, "unsupported schema type `{ty}` on `{topic}`")
+            }
+            ReadError::NoSchema { topic, schema } => {
+                write!(f, "no schema text for `{schema}` (topic `{topic}`)")
+            }
+            ReadError::ShortMessage { topic } => write!(f, "short message on `{topic}`"),
+        }
+    }
+}
+
+impl std::error::Error for ReadError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            ReadError::Io { source, .. } => Some(source),
+            ReadError::Mcap { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}
+
+fn io_error(path: &Path) -> impl FnOnce(std::io::Error) -> ReadError + '_ {
+    move |source| ReadError::Io {
+        path: path.to_path_buf(),
+        source,
+    }
+}
+
+fn mcap_error(path: &Path) -> impl Fn(mcap::McapError) -> ReadError + '_ {
+    move |source| ReadError::Mcap {
+        path: path.to_path_buf(),
+        source,
+    }
+}
 
 /// One logged message.
 #[derive(Debug, Clone)]
@@ -46,16 +127,16 @@ impl LogContents {
 }
 
 /// Reads a complete log: messages (CRC-checked) and metadata from the summary.
-pub fn read_log(path: &Path) -> Result<LogContents, String> {
-    let bytes = std::fs::read(path).map_err(|e| format!("{}: {e}", path.display()))?;
+pub fn read_log(path: &Path) -> Result<LogContents, ReadError> {
+    let bytes = std::fs::read(path).map_err(io_error(path))?;
     let mut out = LogContents::default();
-    for m in mcap::MessageStream::new(&bytes).map_err(|e| e.to_string())? {
-        let m = m.map_err(|e| e.to_string())?;
+    for m in mcap::MessageStream::new(&bytes).map_err(mcap_error(path))? {
+        let m = m.map_err(mcap_error(path))?;
         push(&mut out, &m);
     }
-    if let Some(summary) = mcap::Summary::read(&bytes).map_err(|e| e.to_string())? {
+    if let Some(summary) = mcap::Summary::read(&bytes).map_err(mcap_error(path))? {
         for idx in &summary.metadata_indexes {
-            let md = mcap::read::metadata(&bytes, idx).map_err(|e| e.to_string())?;
+            let md = mcap::read::metadata(&bytes, idx).map_err(mcap_error(path))?;
             out.metadata.insert(md.name, md.metadata);
         }
     }
@@ -64,8 +145,8 @@ pub fn read_log(path: &Path) -> Result<LogContents, String> {
 
 /// Reads a possibly truncated log linearly, stopping at the first incomplete record;
 /// chunk CRCs are checked.
-pub fn read_truncated(path: &Path) -> Result<LogContents, String> {
-    let file = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+pub fn read_truncated(path: &Path) -> Result<LogContents, ReadError> {
+    let file = std::fs::File::open(path).map_err(io_error(path))?;
     let mut out = LogContents::default();
     let reader = mcap::io::MessageReader::new_with_options(
         BufReader::new(file),
@@ -106,7 +187,7 @@ pub type Columns = BTreeMap<String, Vec<f64>>;
 /// Field list of a `ros2msg` schema as written by the logger: `(type, name)` in order, with
 /// the header's dependent type expanded as `header.<field>`. Only the primitive types of the
 /// wire protocol are understood (`uint32`, `uint64`, `int64`, `float64`, `float64[N]`).
-pub fn schema_fields(schema: &str) -> Result<Vec<(String, String)>, String> {
+pub fn schema_fields(schema: &str) -> Result<Vec<(String, String)>, ReadError> {
     let mut sections = schema.split("\n=").collect::<Vec<_>>().into_iter();
     let main = sections.next().unwrap_or_default();
     let mut deps: BTreeMap<String, Vec<(String, String)>> = BTreeMap::new();
@@ -133,7 +214,9 @@ pub fn schema_fields(schema: &str) -> Result<Vec<(String, String)>, String> {
     Ok(out)
 }
 
-fn parse_lines<'a>(lines: impl Iterator<Item = &'a str>) -> Result<Vec<(String, String)>, String> {
+fn parse_lines<'a>(
+    lines: impl Iterator<Item = &'a str>,
+) -> Result<Vec<(String, String)>, ReadError> {
     let mut v = Vec::new();
     for l in lines {
         let l = l.trim();
@@ -142,7 +225,7 @@ fn parse_lines<'a>(lines: impl Iterator<Item = &'a str>) -> Result<Vec<(String, 
         }
         let mut it = l.split_whitespace();
         let (Some(t), Some(n)) = (it.next(), it.next()) else {
-            return Err(format!("schema line `{l}`"));
+            return Err(ReadError::SchemaLine(l.to_string()));
         };
         v.push((t.to_string(), n.to_string()));
     }
@@ -154,23 +237,28 @@ fn parse_lines<'a>(lines: impl Iterator<Item = &'a str>) -> Result<Vec<(String, 
 pub fn columns(
     log: &LogContents,
     schemas: &BTreeMap<String, String>,
-) -> Result<BTreeMap<String, Columns>, String> {
+) -> Result<BTreeMap<String, Columns>, ReadError> {
     let mut out = BTreeMap::new();
     for (topic, msgs) in &log.topics {
         let Some(first) = msgs.first() else { continue };
         let Some(text) = schemas.get(&first.schema) else {
-            return Err(format!("no schema text for `{}`", first.schema));
+            return Err(ReadError::NoSchema {
+                topic: topic.clone(),
+                schema: first.schema.clone(),
+            });
         };
         let fields = schema_fields(text)?;
         let mut cols: Columns = BTreeMap::new();
         for m in msgs {
             let mut off = 4usize;
             let b = &m.data;
-            let take = |off: &mut usize, n: usize| -> Result<[u8; 8], String> {
+            let take = |off: &mut usize, n: usize| -> Result<[u8; 8], ReadError> {
                 let mut a = [0u8; 8];
                 let s = b
                     .get(*off..*off + n)
-                    .ok_or_else(|| format!("short message on `{topic}`"))?;
+                    .ok_or_else(|| ReadError::ShortMessage {
+                        topic: topic.clone(),
+                    })?;
                 a[..n].copy_from_slice(s);
                 *off += n;
                 Ok(a)
@@ -196,15 +284,24 @@ pub fn columns(
                         cols.entry(name.clone()).or_default().push(v);
                     }
                     t if t.starts_with("float64[") && t.ends_with(']') => {
-                        let n: usize = t[8..t.len() - 1]
-                            .parse()
-                            .map_err(|_| format!("schema type `{t}`"))?;
+                        let n: usize =
+                            t[8..t.len() - 1]
+                                .parse()
+                                .map_err(|_| ReadError::SchemaType {
+                                    ty: t.to_string(),
+                                    topic: topic.clone(),
+                                })?;
                         for i in 0..n {
                             let v = f64::from_le_bytes(take(&mut off, 8)?);
                             cols.entry(format!("{name}[{i}]")).or_default().push(v);
                         }
                     }
-                    other => return Err(format!("unsupported schema type `{other}` on `{topic}`")),
+                    other => {
+                        return Err(ReadError::SchemaType {
+                            ty: other.to_string(),
+                            topic: topic.clone(),
+                        });
+                    }
                 }
             }
         }
@@ -215,15 +312,15 @@ pub fn columns(
 
 /// Reads a log (complete, or truncated after a crash) and returns every topic as columns
 /// keyed by field name, decoded with the file's own schemas.
-pub fn read_columns(path: &Path) -> Result<BTreeMap<String, Columns>, String> {
+pub fn read_columns(path: &Path) -> Result<BTreeMap<String, Columns>, ReadError> {
     let log = read_log(path).or_else(|_| read_truncated(path))?;
     let schemas = read_schemas(path)?;
     columns(&log, &schemas)
 }
 
 /// Schema name to schema text, as stored in the file.
-pub fn read_schemas(path: &Path) -> Result<BTreeMap<String, String>, String> {
-    let file = std::fs::File::open(path).map_err(|e| format!("{}: {e}", path.display()))?;
+pub fn read_schemas(path: &Path) -> Result<BTreeMap<String, String>, ReadError> {
+    let file = std::fs::File::open(path).map_err(io_error(path))?;
     let reader = mcap::io::MessageReader::new_with_options(
         BufReader::new(file),
         LinearReaderOptions::default().with_skip_end_magic(true),
@@ -280,5 +377,36 @@ mod tests {
         assert_eq!(c["xdot[0]"], vec![0.25]);
         assert_eq!(c["device_time"], vec![1.5]);
         assert_eq!(c["dof"], vec![1.0]);
+
+        // Errors name the topic, the schema or the schema line.
+        let mut short = log.clone();
+        short.topics.get_mut("t").unwrap()[0].data.truncate(10);
+        let e = columns(&short, &schemas).unwrap_err();
+        assert!(matches!(&e, ReadError::ShortMessage { topic } if topic == "t"));
+        assert_eq!(e.to_string(), "short message on `t`");
+        let e = columns(&log, &BTreeMap::new()).unwrap_err();
+        assert!(e.to_string().contains(DeviceState::SCHEMA_NAME) && e.to_string().contains("`t`"));
+        let mut odd = BTreeMap::new();
+        odd.insert(DeviceState::SCHEMA_NAME.to_string(), "float32 x\n".into());
+        let e = columns(&log, &odd).unwrap_err();
+        assert_eq!(e.to_string(), "unsupported schema type `float32` on `t`");
+        assert!(matches!(
+            schema_fields("uint32\n"),
+            Err(ReadError::SchemaLine(l)) if l == "uint32"
+        ));
+    }
+
+    #[test]
+    fn a_missing_file_is_named() {
+        let path = Path::new("/nonexistent/telerehab/session.mcap");
+        for e in [
+            read_log(path).unwrap_err(),
+            read_truncated(path).unwrap_err(),
+            read_columns(path).unwrap_err(),
+        ] {
+            assert!(matches!(&e, ReadError::Io { path: p, .. } if p == path));
+            assert!(e.to_string().starts_with("/nonexistent/telerehab/session.mcap: "));
+            assert!(std::error::Error::source(&e).is_some());
+        }
     }
 }

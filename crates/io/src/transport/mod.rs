@@ -33,19 +33,64 @@ pub const MAX_SUBSCRIBERS: usize = 4;
 /// source while the old one is being cleaned up).
 pub const MAX_PUBLISHERS: usize = 2;
 
-/// Transport errors, with the service name when one is involved.
+/// What the transport was doing when iceoryx2 refused.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TransportOp {
+    /// Checking a node name.
+    NodeName,
+    /// Creating a node.
+    Node,
+    /// Checking a service name.
+    ServiceName,
+    /// Opening or creating a service.
+    Service,
+    /// Creating a publisher.
+    Publisher,
+    /// Creating a subscriber.
+    Subscriber,
+    /// Receiving a sample.
+    Receive,
+}
+
+impl core::fmt::Display for TransportOp {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(match self {
+            TransportOp::NodeName => "node name",
+            TransportOp::Node => "node",
+            TransportOp::ServiceName => "service name",
+            TransportOp::Service => "service",
+            TransportOp::Publisher => "publisher",
+            TransportOp::Subscriber => "subscriber",
+            TransportOp::Receive => "receive on",
+        })
+    }
+}
+
+/// A transport error: the operation, the node or service name it is about, and iceoryx2's
+/// reason. Displayed as ``service `telerehab/s/patient/telemetry`: <reason>``.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct TransportError(pub String);
+pub struct TransportError {
+    /// What failed.
+    pub op: TransportOp,
+    /// The node name ([`TransportOp::NodeName`], [`TransportOp::Node`]) or service name.
+    pub name: String,
+    /// iceoryx2's error, as its debug text.
+    pub reason: String,
+}
 
 impl core::fmt::Display for TransportError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
-        f.write_str(&self.0)
+        write!(f, "{} `{}`: {}", self.op, self.name, self.reason)
     }
 }
 impl core::error::Error for TransportError {}
 
-fn err(what: &str, name: &str, e: impl core::fmt::Debug) -> TransportError {
-    TransportError(format!("{what} `{name}`: {e:?}"))
+fn err(op: TransportOp, name: &str, e: impl core::fmt::Debug) -> TransportError {
+    TransportError {
+        op,
+        name: name.to_string(),
+        reason: format!("{e:?}"),
+    }
 }
 
 /// The service names of one session. `site` is `patient` or `therapist`.
@@ -94,12 +139,12 @@ impl ServiceNames {
 /// An iceoryx2 node with the process's own signal handling (see [`shutdown`]).
 pub fn node(name: &str) -> Result<Node<Ipc>, TransportError> {
     quiet_iceoryx2_log();
-    let node_name = NodeName::new(name).map_err(|e| err("node name", name, e))?;
+    let node_name = NodeName::new(name).map_err(|e| err(TransportOp::NodeName, name, e))?;
     let node = NodeBuilder::new()
         .name(&node_name)
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()
-        .map_err(|e| err("node", name, e))?;
+        .map_err(|e| err(TransportOp::Node, name, e))?;
     // Resources of crashed earlier runs (dead nodes) are removed before we start.
     let _ = node.try_cleanup_dead_nodes();
     Ok(node)
@@ -143,7 +188,7 @@ fn open_service<S: iceoryx2::service::Service, T: Wire>(
     name: &str,
 ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>, TransportError>
 {
-    let sname: ServiceName = name.try_into().map_err(|e| err("service name", name, e))?;
+    let sname: ServiceName = name.try_into().map_err(|e| err(TransportOp::ServiceName, name, e))?;
     node.service_builder(&sname)
         .publish_subscribe::<T>()
         .enable_safe_overflow(true)
@@ -154,7 +199,7 @@ fn open_service<S: iceoryx2::service::Service, T: Wire>(
         .max_publishers(MAX_PUBLISHERS)
         .max_nodes(MAX_SUBSCRIBERS + MAX_PUBLISHERS + 2)
         .open_or_create()
-        .map_err(|e| err("service", name, e))
+        .map_err(|e| err(TransportOp::Service, name, e))
 }
 
 /// Why a publish failed: no sample could be loaned, or the send was refused. `Copy` and
@@ -211,7 +256,7 @@ impl<T: Wire> WirePublisher<T> {
             .publisher_builder()
             .max_loaned_samples(2)
             .create()
-            .map_err(|e| err("publisher", name, e))?;
+            .map_err(|e| err(TransportOp::Publisher, name, e))?;
         Ok(Self {
             port,
             name: name.to_string(),
@@ -312,7 +357,7 @@ impl<T: Wire> WireSubscriber<T> {
             .subscriber_builder()
             .buffer_size(SUBSCRIBER_BUFFER)
             .create()
-            .map_err(|e| err("subscriber", name, e))?;
+            .map_err(|e| err(TransportOp::Subscriber, name, e))?;
         Ok(Self {
             port,
             name: name.to_string(),
@@ -325,7 +370,7 @@ impl<T: Wire> WireSubscriber<T> {
         match self.port.receive() {
             Ok(Some(s)) => Ok(Some(*s.payload())),
             Ok(None) => Ok(None),
-            Err(e) => Err(err("receive on", &self.name, e)),
+            Err(e) => Err(err(TransportOp::Receive, &self.name, e)),
         }
     }
 
@@ -400,5 +445,22 @@ mod tests {
         assert_eq!(got.payload().header.seq, seq);
         assert_eq!(got.payload().header.session_id, sid);
         assert_eq!(got.payload().xdot[1], -0.25);
+    }
+
+    #[test]
+    fn errors_name_the_operation_and_the_service() {
+        let e = err(
+            TransportOp::Service,
+            "telerehab/s/patient/telemetry",
+            "IncompatibleTypes",
+        );
+        assert_eq!(e.op, TransportOp::Service);
+        assert_eq!(e.name, "telerehab/s/patient/telemetry");
+        assert_eq!(
+            e.to_string(),
+            "service `telerehab/s/patient/telemetry`: \"IncompatibleTypes\""
+        );
+        let e = err(TransportOp::Receive, "t", 3);
+        assert_eq!(e.to_string(), "receive on `t`: 3");
     }
 }
