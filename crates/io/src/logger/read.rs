@@ -405,7 +405,10 @@ mod tests {
             read_columns(path).unwrap_err(),
         ] {
             assert!(matches!(&e, ReadError::Io { path: p, .. } if p == path));
-            assert!(e.to_string().starts_with("/nonexistent/telerehab/session.mcap: "));
+            assert!(
+                e.to_string()
+                    .starts_with("/nonexistent/telerehab/session.mcap: ")
+            );
             assert!(std::error::Error::source(&e).is_some());
         }
     }

@@ -188,7 +188,9 @@ fn open_service<S: iceoryx2::service::Service, T: Wire>(
     name: &str,
 ) -> Result<iceoryx2::service::port_factory::publish_subscribe::PortFactory<S, T, ()>, TransportError>
 {
-    let sname: ServiceName = name.try_into().map_err(|e| err(TransportOp::ServiceName, name, e))?;
+    let sname: ServiceName = name
+        .try_into()
+        .map_err(|e| err(TransportOp::ServiceName, name, e))?;
     node.service_builder(&sname)
         .publish_subscribe::<T>()
         .enable_safe_overflow(true)
