@@ -1,5 +1,5 @@
 //! Reading the daemon's and the session's TOML files: a parse or type error names the
-//! dotted key it is about (`key `watchdog.ramp_ms`: invalid type ...`).
+//! dotted key it is about (`key `watchdog.ramp`: invalid type ...`).
 
 use serde::de::DeserializeOwned;
 

@@ -1,13 +1,22 @@
-//! The daemon's TOML configuration: role, loop rate, controller and its parameters (from
-//! telerehab-core), the therapy phases, the watchdog and the network emulation. Checked on
-//! load; errors name the key.
+//! The daemon's TOML configuration: role, loop rate, controller, the therapy phases, the
+//! watchdog and the network emulation. SI units without suffixes (`rate` in Hz, times in
+//! s). The controller, `[[phases]]` and `[network]` are the scenario files' pieces
+//! (`telerehab_sim::scenario::raw`), checked by the same functions (and through them the
+//! core's checks). Checked on load; errors name the key.
 
 use serde::{Deserialize, Serialize};
 
-use telerehab_core::passivity::{MtdpcConfig, StabiliserConfig, StabilizerLimits, TdpcConfig};
+use telerehab_core::ConfigError;
+use telerehab_core::error::check_range;
+use telerehab_core::passivity::StabiliserConfig;
+use telerehab_core::therapy::TherapyMode;
+use telerehab_sim::SimError;
+use telerehab_sim::network::ChannelConfig;
+use telerehab_sim::scenario::raw::{
+    PhaseSpec, RawChannel, RawController, RawPhase, channel, controller, phases,
+};
 
 use super::axes::DAEMON_MAX_DOF;
-use super::netem::NetworkConfig;
 use super::watchdog::WatchdogConfig;
 
 /// Which site a daemon runs.
@@ -37,101 +46,76 @@ impl Role {
     }
 }
 
-/// Patient-side controller.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum ControllerKind {
-    /// Modulated TDPC (seed 000, sec. VI).
-    Mtdpc,
-    /// One-port TDPC.
-    Tdpc,
-    /// No stabiliser: the received force passes (transparent two-channel).
-    None,
-}
-
-/// Patient-side controller parameters.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ControllerConfig {
-    /// Controller kind.
-    pub kind: ControllerKind,
-    /// EOP of the relaxed limb xi_p (N*s/m).
-    pub xi_p: f64,
-    /// Stability margin xi_r (N*s/m).
-    pub xi_r: f64,
-    /// Forgetting factor Gamma_w.
-    pub gamma_w: f64,
-    /// Force saturation (N); 0 = none.
-    pub max_force: f64,
-}
-
-impl Default for ControllerConfig {
-    fn default() -> Self {
-        Self {
-            kind: ControllerKind::Mtdpc,
-            xi_p: 8.05,
-            xi_r: 1.05,
-            gamma_w: 0.7,
-            max_force: 30.0,
-        }
+/// The controller of a daemon file without a `[controller]` table: the M-TDPC of [mtdpc]
+/// Table I (`xi_p = 8.05`, `xi_r = 1.05` N s/m, `gamma_w = 0.7`) with `max_force = 30` N.
+pub fn default_controller() -> RawController {
+    RawController::Mtdpc {
+        xi_p: 8.05,
+        xi_r: 1.05,
+        gamma_w: 0.7,
+        max_force: Some(30.0),
+        max_damping: None,
     }
-}
-
-impl ControllerConfig {
-    /// The core configuration of this controller at loop rate `rate_hz` (the loop owns the
-    /// sample period); errors name the key (`controller.xi_p: ...`).
-    pub fn law(&self, rate_hz: f64) -> Result<StabiliserConfig, String> {
-        if !self.max_force.is_finite() || self.max_force < 0.0 {
-            return Err("controller.max_force must be finite and >= 0 (0 = none)".into());
-        }
-        let dt = 1.0 / rate_hz;
-        let max_force = (self.max_force > 0.0).then_some(self.max_force);
-        let named = |e: telerehab_core::ConfigError| format!("controller.{}: {e}", e.parameter());
-        Ok(match self.kind {
-            ControllerKind::Mtdpc => StabiliserConfig::Mtdpc(
-                MtdpcConfig::new(dt, self.xi_p, self.xi_r, self.gamma_w)
-                    .and_then(|m| m.with_limits(StabilizerLimits::new(max_force, None)?))
-                    .map_err(named)?,
-            ),
-            ControllerKind::Tdpc => StabiliserConfig::Tdpc(
-                TdpcConfig::new(dt)
-                    .and_then(|t| t.with_gamma_w(self.gamma_w))
-                    .and_then(|t| t.with_limits(StabilizerLimits::new(max_force, None)?))
-                    .map_err(named)?,
-            ),
-            ControllerKind::None => StabiliserConfig::none(max_force).map_err(named)?,
-        })
-    }
-}
-
-/// Therapy of one phase.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum PhaseMode {
-    /// No therapy.
-    None,
-    /// Resistive therapy (gain <= 0).
-    Resistive,
-    /// Power-assistive therapy (gain >= 0).
-    PowerAssistive,
-}
-
-/// One therapy phase, from `start_s` (session time) to the next phase.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Phase {
-    /// Name in summaries.
-    pub name: String,
-    /// Start (s, session time).
-    pub start_s: f64,
-    /// Mode.
-    pub mode: PhaseMode,
-    /// Gain D_th (N*s/m).
-    pub gain: f64,
 }
 
 /// Largest number of phases.
 pub const MAX_PHASES: usize = 16;
+
+/// Largest emulated one-way delay (s): `delay` maximum + `jitter` + `reorder_delay` must
+/// stay below it, so the delay line (1 s at 1 kHz) never fills.
+pub const MAX_EMULATED_DELAY: f64 = 0.9;
+
+/// A simulator error as a daemon/session file error: `key `phases[1].gain`: ...`.
+pub fn named(e: SimError) -> String {
+    match e {
+        SimError::Scenario { key, message } => format!("key `{key}`: {message}"),
+        SimError::Config { key, error } => format!("key `{key}.{}`: {error}", error.parameter()),
+        other => other.to_string(),
+    }
+}
+
+/// A core refusal of the top-level parameter `key`: `key `rate`: ...`.
+fn core_named(key: &str) -> impl FnOnce(ConfigError) -> String + '_ {
+    move |e| format!("key `{key}`: {e}")
+}
+
+/// The emulated link of one receive direction: sim's channel checks at `key`
+/// (`network`, `network.forward`), then the daemon's bound [`MAX_EMULATED_DELAY`].
+pub fn link(raw: &RawChannel, key: &str) -> Result<ChannelConfig, String> {
+    let c = channel(raw, key).map_err(named)?;
+    let worst = c.delay.max() + c.jitter + c.reorder_delay;
+    if worst >= MAX_EMULATED_DELAY {
+        return Err(format!(
+            "key `{key}`: the largest delay + jitter + reorder_delay is {worst} s; the daemon \
+             emulates less than {MAX_EMULATED_DELAY} s"
+        ));
+    }
+    Ok(c)
+}
+
+/// The phases of a daemon file at `key`: sim's phase rules (the core's gain check: sign,
+/// `|gain| <= 1e5`, finite), at most [`MAX_PHASES`], and no coordination assistance (the
+/// daemon has no goal trajectory). `duration` (s): see [`phases`].
+pub fn daemon_phases(
+    raw: &[RawPhase],
+    key: &str,
+    duration: Option<f64>,
+) -> Result<Vec<PhaseSpec>, String> {
+    if raw.len() > MAX_PHASES {
+        return Err(format!("key `{key}`: at most {MAX_PHASES} phases"));
+    }
+    let specs = phases(raw, key, duration).map_err(named)?;
+    if let Some(i) = specs
+        .iter()
+        .position(|p| p.mode == TherapyMode::CoordinationAssistive)
+    {
+        return Err(format!(
+            "key `{key}[{i}].therapy`: coordination_assistive is not run by the daemon (none, \
+             resistive or power_assistive)"
+        ));
+    }
+    Ok(specs)
+}
 
 /// The daemon configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -141,15 +125,16 @@ pub struct DaemonConfig {
     pub session: String,
     /// Role.
     pub role: Role,
-    /// Loop rate (Hz).
+    /// Loop rate (Hz), in [10, 10000]; the sample period of every controller is `1 / rate`.
     #[serde(default = "default_rate")]
-    pub rate_hz: f64,
+    pub rate: f64,
     /// Degrees of freedom used: Cartesian axes x (1), x, y (2) or x, y, z (3), at most
     /// [`DAEMON_MAX_DOF`]. Must equal the `dof` the device publishes: a device state with
     /// another `dof` stops the daemon with an error naming `dof` (see [`super::run`]).
     #[serde(default = "default_dof")]
     pub dof: u32,
-    /// Session time origin (ns, `CLOCK_MONOTONIC`); 0 = the daemon's own start.
+    /// Session time origin: an exact `CLOCK_MONOTONIC` stamp in integer nanoseconds (written
+    /// by `telerehab session`); 0 = the daemon's own start.
     #[serde(default)]
     pub t0_ns: u64,
     /// Whether this site has a device (the virtual therapist has none).
@@ -163,18 +148,25 @@ pub struct DaemonConfig {
     /// default: the other role.
     #[serde(default)]
     pub peer_site: Option<String>,
-    /// Patient-side controller.
+    /// Patient-side controller (`[controller]`, as in a scenario's runs); without the table
+    /// [`default_controller`].
+    #[serde(default = "default_controller")]
+    pub controller: RawController,
+    /// Therapy phases `[[phases]]` (both sites: the therapist runs them, the patient reports
+    /// per phase); none: no therapy throughout.
     #[serde(default)]
-    pub controller: ControllerConfig,
-    /// Therapy phases (both sites: the therapist runs them, the patient reports per phase).
-    #[serde(default, rename = "phase")]
-    pub phases: Vec<Phase>,
+    pub phases: Vec<RawPhase>,
     /// Watchdog.
     #[serde(default)]
     pub watchdog: WatchdogConfig,
-    /// Emulated network on the packets this site receives.
+    /// Emulated network on the packets this site receives: one channel as in a scenario's
+    /// `[network.forward]` (`delay = { kind = ... }`, `jitter`, `loss`, `reorder`,
+    /// `reorder_delay`); default no delay.
     #[serde(default)]
-    pub network: NetworkConfig,
+    pub network: RawChannel,
+    /// Seed of the network emulation's random stream (sim's RNG).
+    #[serde(default = "default_seed")]
+    pub seed: u64,
     /// Where to write the stats JSON on exit.
     #[serde(default)]
     pub stats_path: Option<String>,
@@ -198,6 +190,9 @@ fn default_rate() -> f64 {
 fn default_dof() -> u32 {
     1
 }
+fn default_seed() -> u64 {
+    1
+}
 
 impl DaemonConfig {
     /// Parses and checks a TOML text; errors name the key.
@@ -212,12 +207,27 @@ impl DaemonConfig {
         self.has_device.unwrap_or(self.role == Role::Patient)
     }
 
-    /// Checks every field, naming the bad one.
+    /// The sample period (s) of the loop and its controllers.
+    pub fn dt(&self) -> f64 {
+        1.0 / self.rate
+    }
+
+    /// The patient-side stabiliser at the loop's sample period; errors name
+    /// `controller.<parameter>`.
+    pub fn stabiliser(&self) -> Result<StabiliserConfig, String> {
+        controller(&self.controller, self.dt(), "controller").map_err(named)
+    }
+
+    /// The validated emulated channel of what this site receives.
+    pub fn link(&self) -> Result<ChannelConfig, String> {
+        link(&self.network, "network")
+    }
+
+    /// Checks every field, naming the bad one (phases, controller and network by the
+    /// scenario files' functions, numbers by the core's checks).
     pub fn validate(&self) -> Result<(), String> {
         check_name("session", &self.session)?;
-        if !self.rate_hz.is_finite() || !(10.0..=10_000.0).contains(&self.rate_hz) {
-            return Err("rate_hz must be in [10, 10000]".into());
-        }
+        check_range("rate", self.rate, 10.0, 10_000.0).map_err(core_named("rate"))?;
         for (key, v) in [
             ("device_site", &self.device_site),
             ("peer_site", &self.peer_site),
@@ -232,38 +242,18 @@ impl DaemonConfig {
                 self.dof
             ));
         }
-        if self.phases.len() > MAX_PHASES {
-            return Err(format!("phase: at most {MAX_PHASES} phases"));
-        }
-        for (i, p) in self.phases.iter().enumerate() {
-            if !p.start_s.is_finite() {
-                return Err(format!("phase[{i}].start_s must be finite"));
-            }
-            if i > 0 && p.start_s < self.phases[i - 1].start_s {
-                return Err(format!(
-                    "phase[{i}].start_s must not precede the previous phase"
-                ));
-            }
-            let ok = match p.mode {
-                PhaseMode::None => p.gain.is_finite(),
-                PhaseMode::Resistive => p.gain.is_finite() && p.gain <= 0.0,
-                PhaseMode::PowerAssistive => p.gain.is_finite() && p.gain >= 0.0,
-            };
-            if !ok {
-                return Err(format!("phase[{i}].gain has the wrong sign for its mode"));
-            }
-        }
-        self.controller.law(self.rate_hz)?;
+        daemon_phases(&self.phases, "phases", None)?;
+        self.stabiliser()?;
         self.watchdog.validate()?;
-        self.network.validate()?;
+        self.link()?;
         Ok(())
     }
 
-    /// The phase index at session time `t` (0 before the first phase).
+    /// The phase index at session time `t` (s; 0 before the first phase).
     pub fn phase_at(&self, t: f64) -> usize {
         let mut idx = 0;
         for (i, p) in self.phases.iter().enumerate() {
-            if t >= p.start_s {
+            if t >= p.start {
                 idx = i;
             }
         }
@@ -275,28 +265,30 @@ impl DaemonConfig {
 mod tests {
     use super::*;
 
-    #[test]
-    fn parses_a_daemon_file_and_names_bad_keys() {
-        let text = r#"
+    const TEXT: &str = r#"
 session = "t1"
 role = "patient"
 [controller]
 kind = "mtdpc"
 xi_p = 8.05
-[[phase]]
+xi_r = 1.05
+gamma_w = 0.7
+[[phases]]
 name = "rest"
-start_s = 0.0
-mode = "none"
-gain = 0.0
-[[phase]]
+start = 0.0
+therapy = "none"
+[[phases]]
 name = "pat"
-start_s = 2.0
-mode = "power_assistive"
+start = 2.0
+therapy = "power_assistive"
 gain = 16.0
 [network]
-delay_ms = 80.0
-delay_amplitude_ms = 10.0
+delay = { kind = "sinusoidal", mean = 0.08, amplitude = 0.01, omega = 0.7853981633974483 }
 "#;
+
+    #[test]
+    fn parses_a_daemon_file_and_names_bad_keys() {
+        let text = TEXT;
         let c = DaemonConfig::from_toml(text).unwrap();
         assert_eq!(c.phase_at(1.0), 0);
         assert_eq!(c.phase_at(3.0), 1);
@@ -307,7 +299,7 @@ delay_amplitude_ms = 10.0
                 .unwrap_err()
                 .contains("controller.xi_p")
         );
-        let bad = text.replace("delay_ms = 80.0", "delay_mss = 80.0");
+        let bad = text.replace("[network]\ndelay", "[network]\nlatency = 1.0\ndelay");
         assert!(
             DaemonConfig::from_toml(&bad)
                 .unwrap_err()
@@ -330,7 +322,64 @@ delay_amplitude_ms = 10.0
         assert!(
             DaemonConfig::from_toml(&bad)
                 .unwrap_err()
-                .contains("phase[1].gain")
+                .contains("phases[1].gain")
         );
+        let bad = text.replace("mean = 0.08, amplitude = 0.01", "mean = 0.005, amplitude = 0.01");
+        assert!(
+            DaemonConfig::from_toml(&bad)
+                .unwrap_err()
+                .contains("network.delay.amplitude")
+        );
+        let bad = text.replace("mean = 0.08", "mean = 0.95");
+        assert!(DaemonConfig::from_toml(&bad).unwrap_err().contains("0.9 s"));
+        let bad = text.replace("start = 2.0", "start = 0.0");
+        assert!(
+            DaemonConfig::from_toml(&bad)
+                .unwrap_err()
+                .contains("phases[1].start")
+        );
+        let bad = text.replace("start = 0.0", "start = 1.0");
+        assert!(
+            DaemonConfig::from_toml(&bad)
+                .unwrap_err()
+                .contains("phases[0].start")
+        );
+        let bad = text.replace("role = \"patient\"", "role = \"patient\"\nrate = 5.0");
+        assert!(DaemonConfig::from_toml(&bad).unwrap_err().contains("rate"));
+    }
+
+    /// The bug of issue 10: the daemon checked a phase gain's sign by hand and skipped the
+    /// core's `|gain| <= 1e5`, so a 2e5 assistive phase was accepted (and then silently not
+    /// applied). It is refused on load, naming the key the user wrote.
+    #[test]
+    fn a_phase_gain_beyond_the_core_limit_is_refused_by_key() {
+        let bad = TEXT.replace("gain = 16.0", "gain = 2e5");
+        let e = DaemonConfig::from_toml(&bad).unwrap_err();
+        assert!(e.contains("phases[1].gain"), "{e}");
+        assert!(e.contains("100000"), "{e}");
+        let nan = TEXT.replace("gain = 16.0", "gain = nan");
+        let e = DaemonConfig::from_toml(&nan).unwrap_err();
+        assert!(
+            e.contains("phases[1].gain") && e.contains("must be finite"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_file_without_controller_or_network_gets_the_documented_defaults() {
+        let c = DaemonConfig::from_toml("session = \"d\"\nrole = \"therapist\"\n").unwrap();
+        assert_eq!(c.controller, default_controller());
+        assert_eq!(c.rate, 1000.0);
+        assert!(c.phases.is_empty());
+        let link = c.link().unwrap();
+        assert_eq!(link.delay.max(), 0.0);
+        match c.stabiliser().unwrap() {
+            StabiliserConfig::Mtdpc(m) => assert_eq!(m.dt(), 1e-3),
+            other => panic!("{other:?}"),
+        }
+        // What `telerehab session` writes for a daemon reads back identically.
+        let full = DaemonConfig::from_toml(TEXT).unwrap();
+        let back = DaemonConfig::from_toml(&toml::to_string(&full).unwrap()).unwrap();
+        assert_eq!(back, full);
     }
 }

@@ -101,12 +101,12 @@ pub struct DaemonStats {
 }
 
 /// Runs the daemon until SIGINT/SIGTERM (or [`shutdown::request`]) on absolute deadlines at
-/// `cfg.rate_hz`; returns its stats and writes them to `cfg.stats_path` when set.
+/// `cfg.rate` (Hz); returns its stats and writes them to `cfg.stats_path` when set.
 pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
     clock::tighten_timer_slack();
     let start_ns = clock::monotonic_ns();
     let mut site = Site::open(cfg, start_ns)?;
-    let period_ns = (1e9 / cfg.rate_hz) as u64;
+    let period_ns = (1e9 / cfg.rate) as u64;
     let mut schedule = clock::Schedule::new(start_ns, period_ns);
     while !shutdown::requested() {
         let deadline = schedule.next_deadline();

@@ -1,77 +1,17 @@
 //! Network emulation on the receive side of a site link: every packet that arrives over
 //! iceoryx2 is held until its emulated arrival time, its send stamp plus `delay(t) +
-//! jitter`, or dropped with probability `loss`. The receiver keeps the newest packet; an
+//! jitter` (plus `reorder_delay` with probability `reorder`), or dropped with probability
+//! `loss`. The impairments are the simulator's: a [`ChannelConfig`] (its
+//! [`DelayProfile`], the scenarios' parametrisation in seconds) and its seeded [`Rng`],
+//! drawn per packet exactly as `telerehab_sim::network::Channel::send` draws them. The receiver keeps the newest packet; an
 //! older one released after a newer one was delivered (reordered by jitter) is overtaken,
 //! and several due in the same iteration are coalesced to the newest; both are counted.
 //! Seeded, fixed capacity, no allocation after construction.
 
-use telerehab_core::ConfigError;
-use telerehab_core::error::{check_positive, check_range};
+pub use telerehab_sim::network::{ChannelConfig, DelayProfile};
+use telerehab_sim::rng::Rng;
 
 use crate::wire::SitePacket;
-
-/// Emulation parameters (all times in seconds).
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct NetworkConfig {
-    /// Mean one-way delay (ms).
-    pub delay_ms: f64,
-    /// Amplitude of the sinusoidal delay variation (ms): `delay + amp sin(2 pi t / period)`.
-    pub delay_amplitude_ms: f64,
-    /// Period of the delay variation (s). Seed 000: 80 + 10 sin(pi t / 4) ms has period 8 s.
-    pub delay_period_s: f64,
-    /// Uniform random extra delay in [0, jitter] (ms).
-    pub jitter_ms: f64,
-    /// Loss probability in [0, 1].
-    pub loss: f64,
-    /// RNG seed.
-    pub seed: u64,
-}
-
-impl Default for NetworkConfig {
-    fn default() -> Self {
-        Self {
-            delay_ms: 0.0,
-            delay_amplitude_ms: 0.0,
-            delay_period_s: 8.0,
-            jitter_ms: 0.0,
-            loss: 0.0,
-            seed: 1,
-        }
-    }
-}
-
-impl NetworkConfig {
-    /// Checks every field, naming the bad one.
-    pub fn validate(&self) -> Result<(), String> {
-        let named = |e: ConfigError| e.to_string();
-        let ms = f64::MAX;
-        check_range("network.delay_ms", self.delay_ms, 0.0, ms).map_err(named)?;
-        check_range(
-            "network.delay_amplitude_ms",
-            self.delay_amplitude_ms,
-            0.0,
-            self.delay_ms,
-        )
-        .map_err(|e| format!("{e} (it must not exceed network.delay_ms)"))?;
-        check_positive("network.delay_period_s", self.delay_period_s).map_err(named)?;
-        check_range("network.jitter_ms", self.jitter_ms, 0.0, ms).map_err(named)?;
-        check_range("network.loss", self.loss, 0.0, 1.0).map_err(named)?;
-        let max_ms = self.delay_ms + self.delay_amplitude_ms + self.jitter_ms;
-        if max_ms > 900.0 {
-            return Err("network: delay + amplitude + jitter must stay below 900 ms".into());
-        }
-        Ok(())
-    }
-
-    /// One-way delay at site time `t` (s), without jitter.
-    pub fn delay_s(&self, t: f64) -> f64 {
-        (self.delay_ms
-            + self.delay_amplitude_ms
-                * (2.0 * core::f64::consts::PI * t / self.delay_period_s).sin())
-            / 1_000.0
-    }
-}
 
 /// Capacity of the delay line (packets): 1 s at 1 kHz.
 pub const DELAY_LINE_CAPACITY: usize = 1024;
@@ -100,11 +40,11 @@ fn newer(a: &SitePacket, b: &SitePacket) -> bool {
 /// array (scanned every iteration); the packets beside them are touched only when due.
 #[derive(Debug, Clone)]
 pub struct DelayLine {
-    cfg: NetworkConfig,
+    cfg: ChannelConfig,
     release_ns: Box<[u64]>,
     held: Box<[Held]>,
     live: usize,
-    rng: u64,
+    rng: Rng,
     newest: Option<SitePacket>,
     dropped_loss: u64,
     dropped_overtaken: u64,
@@ -113,14 +53,15 @@ pub struct DelayLine {
 }
 
 impl DelayLine {
-    /// A delay line with parameters `cfg` (validated by the caller).
-    pub fn new(cfg: NetworkConfig) -> Self {
+    /// A delay line with the impairments `cfg` (validated by the caller, e.g.
+    /// [`super::config::link`]) and the random stream of `seed`.
+    pub fn new(cfg: ChannelConfig, seed: u64) -> Self {
         Self {
             cfg,
             release_ns: vec![FREE; DELAY_LINE_CAPACITY].into_boxed_slice(),
             held: vec![Held::default(); DELAY_LINE_CAPACITY].into_boxed_slice(),
             live: 0,
-            rng: cfg.seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1,
+            rng: Rng::new(seed),
             newest: None,
             dropped_loss: 0,
             dropped_overtaken: 0,
@@ -129,28 +70,22 @@ impl DelayLine {
         }
     }
 
-    fn uniform(&mut self) -> f64 {
-        // xorshift64*
-        let mut x = self.rng;
-        x ^= x >> 12;
-        x ^= x << 25;
-        x ^= x >> 27;
-        self.rng = x;
-        (x.wrapping_mul(0x2545_F491_4F6C_DD1D) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
     /// A packet sent at `sent_ns` (site time `t` s) arrived over the transport.
     pub fn push(&mut self, packet: SitePacket, sent_ns: u64, t: f64) {
-        if self.cfg.loss > 0.0 && self.uniform() < self.cfg.loss {
+        // Every random number for every packet, in sim's order (loss, jitter, reorder), so
+        // the stream does not depend on which impairments are enabled.
+        let lost = self.rng.uniform() < self.cfg.loss;
+        let jitter = self.rng.uniform() * self.cfg.jitter;
+        let reordered = self.rng.uniform() < self.cfg.reorder;
+        if lost {
             self.dropped_loss += 1;
             return;
         }
-        let jitter = if self.cfg.jitter_ms > 0.0 {
-            self.uniform() * self.cfg.jitter_ms / 1_000.0
-        } else {
-            0.0
-        };
-        let delay_s = (self.cfg.delay_s(t) + jitter).max(0.0);
+        let mut delay_s = self.cfg.delay.at(t) + jitter;
+        if reordered {
+            delay_s += self.cfg.reorder_delay;
+        }
+        let delay_s = delay_s.max(0.0);
         // Saturating, and below FREE, so a slot in use is never taken for a free one.
         let release_ns = sent_ns.saturating_add((delay_s * 1e9) as u64).min(FREE - 1);
         match self.release_ns.iter().position(|&r| r == FREE) {
@@ -220,11 +155,8 @@ mod tests {
 
     #[test]
     fn constant_delay_releases_each_packet_after_the_delay() {
-        let cfg = NetworkConfig {
-            delay_ms: 80.0,
-            ..Default::default()
-        };
-        let mut d = DelayLine::new(cfg);
+        let cfg = ChannelConfig::with_delay(DelayProfile::Constant(0.08));
+        let mut d = DelayLine::new(cfg, 1);
         d.push(p(0), 0, 0.0);
         assert!(d.pop_due(79_000_000).is_none());
         let (got, delay) = d.pop_due(80_000_000).unwrap();
@@ -234,11 +166,8 @@ mod tests {
 
     #[test]
     fn reordered_packets_are_overtaken_and_counted() {
-        let cfg = NetworkConfig {
-            delay_ms: 1.0,
-            ..Default::default()
-        };
-        let mut d = DelayLine::new(cfg);
+        let cfg = ChannelConfig::with_delay(DelayProfile::Constant(0.001));
+        let mut d = DelayLine::new(cfg, 1);
         d.push(p(1), 0, 0.0);
         d.push(p(0), 0, 0.0);
         let (got, _) = d.pop_due(2_000_000).unwrap();
@@ -251,11 +180,8 @@ mod tests {
 
     #[test]
     fn a_restarted_peer_is_delivered_although_its_sequence_starts_again() {
-        let cfg = NetworkConfig {
-            delay_ms: 1.0,
-            ..Default::default()
-        };
-        let mut d = DelayLine::new(cfg);
+        let cfg = ChannelConfig::with_delay(DelayProfile::Constant(0.001));
+        let mut d = DelayLine::new(cfg, 1);
         let mut old = p(5_000);
         old.header.epoch = 1;
         old.header.stamp_ns = 10;
@@ -279,19 +205,18 @@ mod tests {
 
     #[test]
     fn loss_is_seeded_and_close_to_its_probability() {
-        let cfg = NetworkConfig {
+        let cfg = ChannelConfig {
             loss: 0.2,
-            seed: 5,
-            ..Default::default()
+            ..ChannelConfig::with_delay(DelayProfile::Constant(0.0))
         };
-        let mut d = DelayLine::new(cfg);
+        let mut d = DelayLine::new(cfg.clone(), 5);
         for i in 0..10_000 {
             d.push(p(i), i * 1_000_000, 0.0);
             d.pop_due(i * 1_000_000);
         }
         let lost = d.dropped().0;
         assert!((1_800..2_200).contains(&lost), "lost {lost}");
-        let mut d2 = DelayLine::new(cfg);
+        let mut d2 = DelayLine::new(cfg, 5);
         for i in 0..10_000 {
             d2.push(p(i), i * 1_000_000, 0.0);
             d2.pop_due(i * 1_000_000);
@@ -301,10 +226,24 @@ mod tests {
 
     #[test]
     fn refuses_bad_parameters_by_name() {
-        let bad = NetworkConfig {
-            loss: 1.5,
-            ..Default::default()
-        };
-        assert!(bad.validate().unwrap_err().contains("network.loss"));
+        let bad = crate::daemon::config::DaemonConfig::from_toml(
+            "session = \"n\"\nrole = \"patient\"\n[network]\ndelay = { kind = \"constant\", value = 0.0 }\nloss = 1.5\n",
+        )
+        .unwrap_err();
+        assert!(bad.contains("network.loss"), "{bad}");
+    }
+
+    #[test]
+    fn the_sinusoidal_delay_is_the_scenarios_profile() {
+        // [mtdpc] Table I: 80 + 10 sin(pi t / 4) ms, in the scenarios' units (s, rad/s).
+        let cfg = ChannelConfig::with_delay(DelayProfile::Sinusoidal {
+            mean: 0.08,
+            amplitude: 0.01,
+            omega: std::f64::consts::PI / 4.0,
+        });
+        let mut d = DelayLine::new(cfg, 1);
+        d.push(p(0), 2_000_000_000, 2.0);
+        let (_, delay) = d.pop_due(2_090_000_001).unwrap();
+        assert!((delay - 0.09).abs() < 1e-15, "{delay}");
     }
 }

@@ -9,13 +9,14 @@ use std::collections::BTreeMap;
 use telerehab_core::Law;
 use telerehab_core::math::norm;
 use telerehab_core::passivity::{PassivityTelemetry, PatientStabiliser, PortInput};
+use telerehab_core::ConfigError;
 use telerehab_core::therapy::{TherapyMode, VirtualTherapist, VirtualTherapistConfig};
 
 use super::axes::{self, Axes, DAEMON_MAX_DOF};
-use super::config::{DaemonConfig, MAX_PHASES, PhaseMode, Role};
+use super::config::{DaemonConfig, MAX_PHASES, Role};
 use super::netem::DelayLine;
 use super::timing::LoopTiming;
-use super::watchdog::Watchdog;
+use super::watchdog::{Watchdog, ns};
 use super::{DaemonStats, EventRecord, PhaseFrr};
 use crate::transport::{self, IpcNode, ServiceNames, WirePublisher, WireSubscriber};
 use crate::wire::{
@@ -26,12 +27,20 @@ use crate::wire::{
 /// Capacity of the event record kept for the stats (later events are still published).
 pub const EVENT_RECORDS: usize = 1024;
 
-fn therapy_mode(m: PhaseMode) -> TherapyMode {
-    match m {
-        PhaseMode::None => TherapyMode::None,
-        PhaseMode::Resistive => TherapyMode::Resistive,
-        PhaseMode::PowerAssistive => TherapyMode::PowerAssistive,
-    }
+/// Sets the therapist's mode for a new phase. A refused mode (the core's gain check; it
+/// cannot happen after [`DaemonConfig::validate`], which runs the same check) never leaves
+/// the previous phase's mode in place: the therapist falls back to [`TherapyMode::None`]
+/// (zero force) and the refusal is returned for the caller to publish.
+pub fn apply_phase_mode<const N: usize>(
+    therapist: &mut VirtualTherapist<N>,
+    mode: TherapyMode,
+    gain: f64,
+) -> Result<(), ConfigError> {
+    therapist.set_mode(mode, gain).inspect_err(|_| {
+        // `None` with gain 0 passes every check.
+        let fallback = therapist.set_mode(TherapyMode::None, 0.0);
+        debug_assert!(fallback.is_ok());
+    })
 }
 
 /// Writes one line to stderr from the loop without allocating: formatted into a stack
@@ -115,12 +124,11 @@ impl Site {
         let device_site = cfg.device_site.as_deref().unwrap_or(site).to_string();
         let peer = cfg.peer_site.as_deref().unwrap_or(cfg.role.peer().site());
         let has_device = cfg.has_device();
-        let ms = |x: f64| (x * 1e6) as u64;
 
         let node = transport::node(&format!("telerehabd-{site}")).map_err(e)?;
         let state_sub = if has_device {
             let name = names.device_state(&device_site);
-            let timeout = ms(cfg.watchdog.device_timeout_ms);
+            let timeout = ns(cfg.watchdog.device_timeout);
             Some(WireSubscriber::new(&node, &name, sid, timeout).map_err(e)?)
         } else {
             None
@@ -132,13 +140,13 @@ impl Site {
             None
         };
         let link_pub = WirePublisher::new(&node, &names.link(site), sid).map_err(e)?;
-        let peer_timeout = ms(cfg.watchdog.peer_timeout_ms);
+        let peer_timeout = ns(cfg.watchdog.peer_timeout);
         let link_sub =
             WireSubscriber::new(&node, &names.link(peer), sid, peer_timeout).map_err(e)?;
         let tele_pub = WirePublisher::new(&node, &names.telemetry(site), sid).map_err(e)?;
         let event_pub = WirePublisher::new(&node, &names.events(site), sid).map_err(e)?;
 
-        let dt = 1.0 / cfg.rate_hz;
+        let dt = cfg.dt();
         let therapist = VirtualTherapist::new(
             VirtualTherapistConfig::new(dt, TherapyMode::None, 0.0).map_err(|x| x.to_string())?,
         );
@@ -157,11 +165,11 @@ impl Site {
             link_sub,
             tele_pub,
             event_pub,
-            controller: PatientStabiliser::new(cfg.controller.law(cfg.rate_hz)?),
+            controller: PatientStabiliser::new(cfg.stabiliser()?),
             therapist,
-            netem: DelayLine::new(cfg.network),
+            netem: DelayLine::new(cfg.link()?, cfg.seed),
             wd: Watchdog::new(&cfg.watchdog),
-            timing: LoopTiming::new((1e9 / cfg.rate_hz) as u64),
+            timing: LoopTiming::new((1e9 / cfg.rate) as u64),
             events: Vec::with_capacity(EVENT_RECORDS),
             frr_acc: [(0, 0.0, 0.0); MAX_PHASES],
             latest_state: DeviceState::default(),
@@ -328,7 +336,14 @@ impl Site {
                 let ph = self.cfg.phase_at(t);
                 if ph != self.current_phase {
                     if let Some(p) = self.cfg.phases.get(ph) {
-                        let _ = self.therapist.set_mode(therapy_mode(p.mode), p.gain);
+                        let (mode, gain) = (p.therapy.mode(), p.gain);
+                        if let Err(err) = apply_phase_mode(&mut self.therapist, mode, gain) {
+                            self.send_event(now, event_kind::MODE_REFUSED, 0, 0.0);
+                            let site = self.cfg.role.site();
+                            say(format_args!(
+                                "telerehabd[{site}]: phase {ph}: {err}: therapy off (zero force)\n"
+                            ));
+                        }
                     }
                     self.current_phase = ph;
                 }

@@ -12,18 +12,18 @@ use telerehab_core::error::{check_positive, check_range};
 
 use crate::wire::{controller_state, event_kind, watchdog_flags};
 
-/// Watchdog parameters (ms, N*s/m).
+/// Watchdog parameters (s, N s/m).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WatchdogConfig {
-    /// Device silence that trips the watchdog (ms).
-    pub device_timeout_ms: f64,
-    /// Peer silence that trips the watchdog (ms).
-    pub peer_timeout_ms: f64,
-    /// Ramp of the force to zero (ms).
-    pub ramp_ms: f64,
-    /// Ramp back up after recovery (ms).
-    pub recover_ms: f64,
+    /// Device silence that trips the watchdog (s).
+    pub device_timeout: f64,
+    /// Peer silence that trips the watchdog (s).
+    pub peer_timeout: f64,
+    /// Ramp of the force to zero (s).
+    pub ramp: f64,
+    /// Ramp back up after recovery (s).
+    pub recover: f64,
     /// Damping held by the device in the safe state (N*s/m).
     pub safe_damping: f64,
 }
@@ -31,10 +31,10 @@ pub struct WatchdogConfig {
 impl Default for WatchdogConfig {
     fn default() -> Self {
         Self {
-            device_timeout_ms: 5.0,
-            peer_timeout_ms: 50.0,
-            ramp_ms: 10.0,
-            recover_ms: 100.0,
+            device_timeout: 0.005,
+            peer_timeout: 0.05,
+            ramp: 0.01,
+            recover: 0.1,
             safe_damping: 2.0,
         }
     }
@@ -44,13 +44,18 @@ impl WatchdogConfig {
     /// Checks every field, naming the bad one.
     pub fn validate(&self) -> Result<(), String> {
         let named = |e: ConfigError| e.to_string();
-        check_positive("watchdog.device_timeout_ms", self.device_timeout_ms).map_err(named)?;
-        check_positive("watchdog.peer_timeout_ms", self.peer_timeout_ms).map_err(named)?;
-        check_positive("watchdog.ramp_ms", self.ramp_ms).map_err(named)?;
-        check_positive("watchdog.recover_ms", self.recover_ms).map_err(named)?;
+        check_positive("watchdog.device_timeout", self.device_timeout).map_err(named)?;
+        check_positive("watchdog.peer_timeout", self.peer_timeout).map_err(named)?;
+        check_positive("watchdog.ramp", self.ramp).map_err(named)?;
+        check_positive("watchdog.recover", self.recover).map_err(named)?;
         check_range("watchdog.safe_damping", self.safe_damping, 0.0, f64::MAX).map_err(named)?;
         Ok(())
     }
+}
+
+/// A duration in seconds as whole nanoseconds (rounded, so `0.005` s is exactly 5 ms).
+pub fn ns(seconds: f64) -> u64 {
+    (seconds * 1e9).round() as u64
 }
 
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -97,12 +102,11 @@ pub struct Watchdog {
 impl Watchdog {
     /// A watchdog from validated parameters, waiting for its first inputs.
     pub fn new(cfg: &WatchdogConfig) -> Self {
-        let ns = |ms: f64| (ms * 1e6) as u64;
         Self {
-            device_timeout_ns: ns(cfg.device_timeout_ms),
-            peer_timeout_ns: ns(cfg.peer_timeout_ms),
-            ramp_ns: ns(cfg.ramp_ms).max(1),
-            recover_ns: ns(cfg.recover_ms).max(1),
+            device_timeout_ns: ns(cfg.device_timeout),
+            peer_timeout_ns: ns(cfg.peer_timeout),
+            ramp_ns: ns(cfg.ramp).max(1),
+            recover_ns: ns(cfg.recover).max(1),
             safe_damping: cfg.safe_damping,
             mode: Mode::Waiting,
             scale: 0.0,

@@ -1,42 +1,50 @@
-//! The session file: what `telerehab session` runs. Checked on load; errors name the key.
+//! The session file: what `telerehab session` runs. SI units without suffixes (`duration`
+//! and `start` in s, `rate` in Hz); `[[phases]]` and `[network.forward]` /
+//! `[network.backward]` are the teleoperation scenarios' pieces, checked by the same
+//! functions. Checked on load; errors name the key.
 
 use std::path::PathBuf;
 
 use serde::{Deserialize, Serialize};
 
-use crate::daemon::config::{ControllerConfig, DaemonConfig, Phase, Role};
-use crate::daemon::netem::NetworkConfig;
+use telerehab_core::error::check_range;
+use telerehab_sim::rng::Rng;
+use telerehab_sim::scenario::raw::{RawController, RawNetwork, RawPhase};
+
+use crate::daemon::config::{DaemonConfig, Role, daemon_phases, default_controller, link};
 use crate::daemon::watchdog::WatchdogConfig;
 
-/// The shipped default session (`telerehab session --sim`): the 1-DOF LTI plant of seed
-/// 000 Table I under M-TDPC, a virtual therapist that rests, resists (D_th = -16) and
-/// assists strongly (D_th = 16), and the paper's delay 80 + 10 sin(pi t / 4) ms each way.
-pub const DEFAULT_SESSION: &str = r#"# telerehab session: simulated M-TDPC therapy (seed 000, Table I).
+/// The shipped default session (`telerehab session --sim`): the 1-DOF LTI plant of [mtdpc]
+/// Table I under M-TDPC, a virtual therapist that rests, resists (D_th = -16) and assists
+/// strongly (D_th = 16), and the paper's delay 80 + 10 sin(pi t / 4) ms each way.
+pub const DEFAULT_SESSION: &str = r#"# telerehab session: simulated M-TDPC therapy ([mtdpc] Table I).
+# SI units throughout (s, Hz, N, m), as in the scenario files.
 [session]
 name = "sim"
-duration_s = 30.0
+duration = 30.0        # s
 out_dir = "out/session"
-rate_hz = 1000.0
+rate = 1000.0          # Hz: devices and daemons
 robot = "lti1"         # lti1, handle1 (1 DOF), planar2 (2: x, y), phantom3 (3: x, y, z)
 # dof = 1              # optional: the daemons' DOF, default (and must equal) the robot's
 logger = true
+seed = 0               # network emulation (forward stream first, as in the simulator)
 
-[[phase]]
+[[phases]]
 name = "rest"
-start_s = 0.0
-mode = "none"
+start = 0.0
+therapy = "none"
 gain = 0.0
 
-[[phase]]
+[[phases]]
 name = "resistive"
-start_s = 5.0
-mode = "resistive"
+start = 5.0
+therapy = "resistive"
 gain = -16.0
 
-[[phase]]
+[[phases]]
 name = "assistive"
-start_s = 17.5
-mode = "power_assistive"
+start = 17.5
+therapy = "power_assistive"
 gain = 16.0
 
 [patient.controller]
@@ -47,19 +55,16 @@ gamma_w = 0.7
 max_force = 30.0
 
 [patient.watchdog]
-device_timeout_ms = 5.0
-peer_timeout_ms = 50.0
-ramp_ms = 10.0
+device_timeout = 0.005 # s
+peer_timeout = 0.05    # s
+ramp = 0.01            # s
 
-[patient.network]
-delay_ms = 80.0
-delay_amplitude_ms = 10.0
-delay_period_s = 8.0
+# tau(t) = 80 + 10 sin(pi t / 4) ms each way ([mtdpc] Table I).
+[network.forward]      # patient to therapist (velocity), emulated at the therapist
+delay = { kind = "sinusoidal", mean = 0.08, amplitude = 0.01, omega = 0.7853981633974483 }
 
-[therapist.network]
-delay_ms = 80.0
-delay_amplitude_ms = 10.0
-delay_period_s = 8.0
+[network.backward]     # therapist to patient (force), emulated at the patient
+delay = { kind = "sinusoidal", mean = 0.08, amplitude = 0.01, omega = 0.7853981633974483 }
 "#;
 
 /// `[session]`.
@@ -68,15 +73,16 @@ delay_period_s = 8.0
 pub struct SessionSection {
     /// Session name: services live under `telerehab/<name>/`.
     pub name: String,
-    /// Duration (s).
+    /// Duration (s), in (0, 86400]. A phase may not start at or after it (`--duration`
+    /// may shorten a run later; phases after its end then never start).
     #[serde(default = "default_duration")]
-    pub duration_s: f64,
+    pub duration: f64,
     /// Output directory (log, stats, per-process configs and logs).
     #[serde(default = "default_out")]
     pub out_dir: PathBuf,
     /// Loop rate of devices and daemons (Hz).
     #[serde(default = "default_rate")]
-    pub rate_hz: f64,
+    pub rate: f64,
     /// Simulated patient-side robot: `lti1` (1 DOF), `handle1` (1), `planar2` (2: x, y) or
     /// `phantom3` (3: x, y, z). Both daemons run on the robot's `dof` Cartesian axes.
     #[serde(default = "default_robot")]
@@ -88,6 +94,11 @@ pub struct SessionSection {
     /// Run the MCAP logger.
     #[serde(default = "default_true")]
     pub logger: bool,
+    /// Seed of the network emulation: the therapist's receive stream (`network.forward`)
+    /// gets the first draw of sim's RNG of this seed, the patient's (`network.backward`) the
+    /// second, as the simulator's runners seed their two channels.
+    #[serde(default)]
+    pub seed: u64,
 }
 
 fn default_duration() -> f64 {
@@ -107,18 +118,25 @@ fn default_true() -> bool {
 }
 
 /// One site's part of the session file.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SiteSection {
-    /// Controller (patient site).
-    #[serde(default)]
-    pub controller: ControllerConfig,
+    /// Controller (patient site; the therapist site runs none); without the table the
+    /// daemon's [`default_controller`].
+    #[serde(default = "default_controller")]
+    pub controller: RawController,
     /// Watchdog.
     #[serde(default)]
     pub watchdog: WatchdogConfig,
-    /// Network emulation on what this site receives.
-    #[serde(default)]
-    pub network: NetworkConfig,
+}
+
+impl Default for SiteSection {
+    fn default() -> Self {
+        Self {
+            controller: default_controller(),
+            watchdog: WatchdogConfig::default(),
+        }
+    }
 }
 
 /// A session file.
@@ -127,22 +145,28 @@ pub struct SiteSection {
 pub struct SessionConfig {
     /// `[session]`.
     pub session: SessionSection,
-    /// `[[phase]]`.
-    #[serde(default, rename = "phase")]
-    pub phases: Vec<Phase>,
+    /// `[[phases]]`, as in a teleoperation scenario.
+    #[serde(default)]
+    pub phases: Vec<RawPhase>,
     /// `[patient]`.
     #[serde(default)]
     pub patient: SiteSection,
     /// `[therapist]`.
     #[serde(default)]
     pub therapist: SiteSection,
+    /// `[network]`: `forward` (patient to therapist) and `backward` (therapist to
+    /// patient), as in a teleoperation scenario; default no delay.
+    #[serde(default)]
+    pub network: RawNetwork,
 }
 
 impl SessionConfig {
-    /// Parses and checks a session file; errors name the key.
+    /// Parses and checks a session file; errors name the key. On top of
+    /// [`Self::validate`], no phase may start at or after `session.duration`.
     pub fn from_toml(text: &str) -> Result<Self, String> {
         let cfg: SessionConfig = crate::toml_file::parse(text)?;
         cfg.validate()?;
+        daemon_phases(&cfg.phases, "phases", Some(cfg.session.duration))?;
         Ok(cfg)
     }
 
@@ -154,9 +178,8 @@ impl SessionConfig {
     /// Checks the session (and both daemons' configurations).
     pub fn validate(&self) -> Result<(), String> {
         let s = &self.session;
-        if !s.duration_s.is_finite() || s.duration_s <= 0.0 || s.duration_s > 86_400.0 {
-            return Err("session.duration_s must be in (0, 86400]".into());
-        }
+        check_range("session.duration", s.duration, 1e-3, 86_400.0)
+            .map_err(|e| format!("key `session.duration`: {e}"))?;
         let robot_dof =
             crate::device::plant::dof_of(&s.robot).map_err(|e| format!("session.robot: {e}"))?;
         if let Some(d) = s.dof
@@ -168,6 +191,10 @@ impl SessionConfig {
                 s.robot
             ));
         }
+        // The shared pieces first, so that errors name the keys as written here.
+        daemon_phases(&self.phases, "phases", None)?;
+        link(&self.network.forward, "network.forward")?;
+        link(&self.network.backward, "network.backward")?;
         self.daemon(Role::Patient, 0)
             .validate()
             .map_err(|e| format!("patient: {e}"))?;
@@ -185,16 +212,20 @@ impl SessionConfig {
             .unwrap_or_else(|| crate::device::plant::dof_of(&self.session.robot).unwrap_or(1))
     }
 
-    /// The daemon configuration of one site, with session time origin `t0_ns`.
+    /// The daemon configuration of one site, with session time origin `t0_ns`
+    /// (`CLOCK_MONOTONIC`, ns). A site emulates the direction it receives: the therapist
+    /// `network.forward`, the patient `network.backward`.
     pub fn daemon(&self, role: Role, t0_ns: u64) -> DaemonConfig {
-        let site = match role {
-            Role::Patient => &self.patient,
-            Role::Therapist => &self.therapist,
+        let (site, network, stream) = match role {
+            Role::Patient => (&self.patient, &self.network.backward, 1),
+            Role::Therapist => (&self.therapist, &self.network.forward, 0),
         };
+        let mut rng = Rng::new(self.session.seed);
+        let seeds = [rng.next_u64(), rng.next_u64()];
         DaemonConfig {
             session: self.session.name.clone(),
             role,
-            rate_hz: self.session.rate_hz,
+            rate: self.session.rate,
             dof: self.dof(),
             t0_ns,
             has_device: Some(role == Role::Patient),
@@ -203,7 +234,8 @@ impl SessionConfig {
             controller: site.controller,
             phases: self.phases.clone(),
             watchdog: site.watchdog,
-            network: site.network,
+            network: network.clone(),
+            seed: seeds[stream],
             stats_path: None,
         }
     }
@@ -212,12 +244,21 @@ impl SessionConfig {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use telerehab_sim::network::DelayProfile;
 
     #[test]
     fn the_shipped_session_is_valid_and_bad_keys_are_named() {
         let c = SessionConfig::default_sim();
         assert_eq!(c.phases.len(), 3);
-        assert_eq!(c.patient.network.delay_ms, 80.0);
+        let d = c.daemon(Role::Patient, 0).link().unwrap();
+        assert_eq!(
+            d.delay,
+            DelayProfile::Sinusoidal {
+                mean: 0.08,
+                amplitude: 0.01,
+                omega: std::f64::consts::FRAC_PI_4,
+            }
+        );
         let bad = DEFAULT_SESSION.replace("xi_r = 1.05", "xi_r = -1.05");
         assert!(SessionConfig::from_toml(&bad).unwrap_err().contains("xi_r"));
         let bad = DEFAULT_SESSION.replace("robot = \"lti1\"", "robot = \"nope\"");
@@ -242,11 +283,76 @@ mod tests {
             err.contains("session.dof") && err.contains("planar2"),
             "{err}"
         );
-        let bad = DEFAULT_SESSION.replace("duration_s = 30.0", "duration = 30.0");
+        // The old suffixed keys are unknown keys now.
+        for old in ["duration_s = 30.0", "rate_hz = 1000.0"] {
+            let key = old.split(" =").next().unwrap();
+            let bad = DEFAULT_SESSION.replace("logger = true", &format!("logger = true\n{old}"));
+            let err = SessionConfig::from_toml(&bad).unwrap_err();
+            assert!(err.contains("session") && err.contains(key), "{err}");
+        }
+        let bad = DEFAULT_SESSION.replace("ramp = 0.01", "ramp_ms = 10.0");
         assert!(
             SessionConfig::from_toml(&bad)
                 .unwrap_err()
-                .contains("session")
+                .contains("ramp_ms")
         );
+        let bad = DEFAULT_SESSION.replacen("mean = 0.08", "mean = 0.005", 1);
+        assert!(
+            SessionConfig::from_toml(&bad)
+                .unwrap_err()
+                .contains("network.forward.delay.amplitude")
+        );
+    }
+
+    /// The bug of issue 10: an "assistive" phase with gain 2e5 was accepted (the daemon
+    /// checked only the sign), exited 0, and the therapist kept resisting. It is refused
+    /// before anything starts, naming the key.
+    #[test]
+    fn a_phase_gain_beyond_the_core_limit_is_refused_before_anything_starts() {
+        let bad = DEFAULT_SESSION.replace("gain = 16.0", "gain = 2e5");
+        let e = SessionConfig::from_toml(&bad).unwrap_err();
+        assert!(e.starts_with("key `phases[2].gain`"), "{e}");
+        let nan = DEFAULT_SESSION.replace("gain = -16.0", "gain = nan");
+        let e = SessionConfig::from_toml(&nan).unwrap_err();
+        assert!(
+            e.starts_with("key `phases[1].gain`") && e.contains("must be finite"),
+            "{e}"
+        );
+        // The same refusal when a program builds the session (as `run` validates it).
+        let mut c = SessionConfig::default_sim();
+        c.phases[1].gain = -2e5;
+        assert!(c.validate().unwrap_err().contains("phases[1].gain"));
+    }
+
+    #[test]
+    fn phase_rules_are_the_scenarios() {
+        let late = DEFAULT_SESSION.replace("start = 17.5", "start = 30.0");
+        let e = SessionConfig::from_toml(&late).unwrap_err();
+        assert!(e.contains("phases[2].start") && e.contains("duration"), "{e}");
+        let unsorted = DEFAULT_SESSION.replace("start = 17.5", "start = 4.0");
+        assert!(
+            SessionConfig::from_toml(&unsorted)
+                .unwrap_err()
+                .contains("phases[2].start")
+        );
+        let not_zero = DEFAULT_SESSION.replace("start = 0.0", "start = 1.0");
+        assert!(
+            SessionConfig::from_toml(&not_zero)
+                .unwrap_err()
+                .contains("phases[0].start")
+        );
+        // `--duration` may shorten a valid file's run: the later phases never start.
+        let mut c = SessionConfig::default_sim();
+        c.session.duration = 3.0;
+        c.validate().unwrap();
+    }
+
+    #[test]
+    fn the_two_sites_get_the_simulators_two_streams() {
+        let c = SessionConfig::default_sim();
+        let mut rng = Rng::new(0);
+        let (fwd, bwd) = (rng.next_u64(), rng.next_u64());
+        assert_eq!(c.daemon(Role::Therapist, 0).seed, fwd);
+        assert_eq!(c.daemon(Role::Patient, 0).seed, bwd);
     }
 }

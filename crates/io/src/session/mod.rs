@@ -34,7 +34,7 @@ pub struct SessionArgs {
     /// Use the shipped default session.
     #[arg(long)]
     pub sim: bool,
-    /// Override the duration (s).
+    /// Override the duration (seconds; phases starting later never start).
     #[arg(long)]
     pub duration: Option<f64>,
     /// Override the output directory.
@@ -254,7 +254,7 @@ fn run_inner(
             "--site".into(),
             "patient".into(),
             "--rate".into(),
-            cfg.session.rate_hz.to_string(),
+            cfg.session.rate.to_string(),
             "--stats".into(),
             s(&out.join("device.json")),
         ],
@@ -284,7 +284,7 @@ fn run_inner(
     .map_err(|e| e.to_string())?;
 
     // Run until t0 + duration, with a progress line.
-    let end = t0 + (cfg.session.duration_s * 1e9) as u64;
+    let end = t0 + (cfg.session.duration * 1e9) as u64;
     let tty = std::io::stderr().is_terminal();
     let mut next_progress = clock::monotonic_ns();
     let mut early: Vec<String> = Vec::new();
@@ -308,7 +308,7 @@ fn run_inner(
             let line = format!(
                 "session {name}: {:>6.1} / {:.1} s, {running} processes",
                 t.max(0.0),
-                cfg.session.duration_s
+                cfg.session.duration
             );
             if tty {
                 eprint!("\r{line}");
@@ -367,7 +367,7 @@ fn run_inner(
     let exits: BTreeMap<&str, Option<i32>> = procs.iter().map(|p| (p.name, p.exited)).collect();
     let summary = json!({
         "session": name,
-        "duration_s": cfg.session.duration_s,
+        "duration_s": cfg.session.duration,
         "interrupted": interrupted,
         "jitter_us": {
             "p50": fmax(&|d| d.timing.p50),
@@ -471,7 +471,7 @@ pub fn cli_run(args: &SessionArgs) -> i32 {
         }
     };
     if let Some(d) = args.duration {
-        cfg.session.duration_s = d;
+        cfg.session.duration = d;
     }
     if let Some(o) = &args.out {
         cfg.session.out_dir = o.clone();

@@ -74,6 +74,9 @@ pub mod event_kind {
     pub const STARTED: u32 = 5;
     /// The daemon stopped (SIGINT/SIGTERM).
     pub const STOPPED: u32 = 6;
+    /// A phase's therapy mode was refused: the therapist fell back to no therapy (zero
+    /// force) for that phase.
+    pub const MODE_REFUSED: u32 = 7;
 }
 
 wire_message! {

@@ -39,7 +39,7 @@ impl Tremor2d {
         angle: f64,
         phase: f64,
     ) -> Result<Self, SimError> {
-        crate::scenario::check("tremor.frequency_hz", frequency_hz, 3.0, 6.0)?;
+        crate::scenario::check("tremor.frequency", frequency_hz, 3.0, 6.0)?;
         crate::scenario::check("tremor.amplitude", amplitude, 0.0, 50.0)?;
         crate::scenario::check("tremor.angle", angle, -10.0, 10.0)?;
         crate::scenario::check("tremor.phase", phase, -100.0, 100.0)?;
@@ -65,7 +65,7 @@ mod tests {
     #[test]
     fn tremor_outside_3_to_6_hz_is_refused_by_key() {
         let e = Tremor2d::single(1.0, 8.0, 0.0, 0.0).unwrap_err();
-        assert_eq!(e.key().as_deref(), Some("tremor.frequency_hz"));
+        assert_eq!(e.key().as_deref(), Some("tremor.frequency"));
     }
 
     #[test]

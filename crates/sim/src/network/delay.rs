@@ -62,6 +62,18 @@ impl DelayProfile {
         Ok(())
     }
 
+    /// The largest delay (s) the profile gives: the constant, `mean + |amplitude|`, or the
+    /// largest sampled delay (0 for an empty sample list).
+    pub fn max(&self) -> f64 {
+        match self {
+            DelayProfile::Constant(d) => *d,
+            DelayProfile::Sinusoidal {
+                mean, amplitude, ..
+            } => mean + amplitude.abs(),
+            DelayProfile::Sampled(points) => points.iter().map(|p| p.1).fold(0.0, f64::max),
+        }
+    }
+
     /// The delay (s) of a packet sent at `t` (s).
     pub fn at(&self, t: f64) -> f64 {
         match self {
@@ -101,6 +113,7 @@ mod tests {
         };
         assert!((d.at(2.0) - 0.09).abs() < 1e-15);
         assert!((d.at(6.0) - 0.07).abs() < 1e-15);
+        assert!((d.max() - 0.09).abs() < 1e-15);
     }
 
     #[test]

@@ -1,10 +1,70 @@
 //! The validated EOP-identification scenario (seed 000, sec. VI.A, Remark 6).
 
+use serde::Deserialize;
+
 use super::check;
-use super::raw::RawEop;
+use super::raw::RawTf;
 use super::teleop::impedance;
 use crate::SimError;
 use crate::plant::MechanicalImpedance;
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawPerturbation {
+    pub components: usize,
+    pub f_min: f64,
+    pub f_max: f64,
+    pub peak: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawTracking {
+    pub stiffness: f64,
+    pub damping: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawSensor {
+    #[serde(default)]
+    pub noise: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawEopLimb {
+    pub name: String,
+    pub admittance: RawTf,
+    #[serde(default)]
+    pub stiffness: f64,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawRobot {
+    pub admittance: RawTf,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawEop {
+    #[allow(dead_code)]
+    pub experiment: String,
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub duration: f64,
+    pub physics_dt: f64,
+    #[serde(default)]
+    pub seed: u64,
+    pub robot: RawRobot,
+    pub perturbation: RawPerturbation,
+    pub tracking: RawTracking,
+    #[serde(default)]
+    pub sensor: Option<RawSensor>,
+    pub limbs: Vec<RawEopLimb>,
+}
 
 /// The multisine position perturbation the robot imposes.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -12,14 +12,15 @@
 
 mod eop;
 mod projection;
-mod raw;
+pub mod raw;
 mod teleop;
 
 pub use eop::{EopScenario, LimbSpec, Perturbation};
 pub use projection::{
     NamedNetwork, ProjectionAnalysis, ProjectionRun, ProjectionScenario, ReflectionLaw,
 };
-pub use teleop::{Analysis, GoalSpec, PhaseSpec, RunSpec, TeleopScenario};
+pub use raw::{GoalSpec, PhaseSpec};
+pub use teleop::{Analysis, RunSpec, TeleopScenario};
 
 use crate::SimError;
 use crate::human::{SineTerm, VoluntaryForce};
@@ -76,10 +77,10 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
     let value = toml::Value::Table(table);
     match experiment.as_str() {
         "teleoperation" => Ok(Scenario::Teleoperation(TeleopScenario::from_raw(
-            deserialize::<raw::RawTeleop>(value)?,
+            deserialize::<teleop::RawTeleop>(value)?,
         )?)),
         "eop_identification" => Ok(Scenario::EopIdentification(EopScenario::from_raw(
-            deserialize::<raw::RawEop>(value)?,
+            deserialize::<eop::RawEop>(value)?,
         )?)),
         "htr2d" => {
             let h = deserialize::<crate::reproductions::htr::HtrScenario>(value)?;
@@ -123,41 +124,6 @@ fn deserialize<T: serde::de::DeserializeOwned>(value: toml::Value) -> Result<T, 
     })
 }
 
-/// Default of the divergence speed, tail and settle analysis keys.
-fn default_ten() -> f64 {
-    10.0
-}
-
-/// Default of the `analysis.growth` key.
-fn default_growth() -> f64 {
-    1.5
-}
-
-/// The header rules of the time-stepped schemas: `duration`, `physics_dt`, and a
-/// `controller_dt` that is an integer multiple of `physics_dt`.
-pub(crate) fn check_timing(
-    duration: f64,
-    physics_dt: f64,
-    controller_dt: f64,
-) -> Result<(), SimError> {
-    check("duration", duration, 1e-6, 1e6)?;
-    check("physics_dt", physics_dt, 1e-6, 0.1)?;
-    check("controller_dt", controller_dt, physics_dt, 1.0)?;
-    let r = controller_dt / physics_dt;
-    if (r - r.round()).abs() > 1e-6 {
-        return Err(SimError::scenario(
-            "controller_dt",
-            "must be an integer multiple of physics_dt",
-        ));
-    }
-    Ok(())
-}
-
-/// Physics steps per controller sample.
-pub(crate) fn steps_per_sample(physics_dt: f64, controller_dt: f64) -> usize {
-    (controller_dt / physics_dt).round() as usize
-}
-
 /// The voluntary force of the sines listed at `key` (`key[i].amplitude`, ...).
 pub(crate) fn voluntary(sines: &[SineTerm], key: &str) -> Result<VoluntaryForce, SimError> {
     for (i, s) in sines.iter().enumerate() {
@@ -171,14 +137,6 @@ pub(crate) fn voluntary(sines: &[SineTerm], key: &str) -> Result<VoluntaryForce,
     } else {
         VoluntaryForce::Sines(sines.to_vec())
     })
-}
-
-/// The bounded/diverged verdict keys under `analysis.`.
-pub(crate) fn check_verdict(divergence_speed: f64, tail: f64, growth: f64) -> Result<(), SimError> {
-    check("analysis.divergence_speed", divergence_speed, 1e-6, 1e6)?;
-    check("analysis.tail", tail, 1e-3, 1e6)?;
-    check("analysis.growth", growth, 1.0, 1e6)?;
-    Ok(())
 }
 
 /// Refuses the first entry of the list at `key` whose name an earlier entry already has,

@@ -12,9 +12,10 @@ use telerehab_core::reflection::{
 };
 use telerehab_core::stability::{FrequencyGrid, TransferFunction as CoreTf, hinf_norm};
 
-use super::raw::{RawChannel, RawTf};
-use super::teleop::channel;
-use super::{check, check_timing, check_unique_names, check_verdict, steps_per_sample, voluntary};
+use super::raw::analysis::{check_verdict, default_growth, default_ten};
+use super::raw::header::{check_timing, steps_per_sample};
+use super::raw::{RawChannel, RawTf, channel};
+use super::{check, check_unique_names, voluntary};
 use crate::SimError;
 use crate::human::{SineTerm, VoluntaryForce};
 use crate::network::ChannelConfig;
@@ -90,11 +91,11 @@ pub(crate) struct RawProjectionAnalysis {
     pub before: [f64; 2],
     pub after: [f64; 2],
     pub opposing_from: f64,
-    #[serde(default = "super::default_ten")]
+    #[serde(default = "default_ten")]
     pub divergence_speed: f64,
-    #[serde(default = "super::default_ten")]
+    #[serde(default = "default_ten")]
     pub tail: f64,
-    #[serde(default = "super::default_growth")]
+    #[serde(default = "default_growth")]
     pub growth: f64,
 }
 

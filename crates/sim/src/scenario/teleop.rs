@@ -1,49 +1,87 @@
 //! The validated two-site teleoperation scenario.
 
-use telerehab_core::passivity::{MtdpcConfig, StabiliserConfig, StabilizerLimits, TdpcConfig};
-use telerehab_core::therapy::TherapyMode;
+use serde::Deserialize;
+use telerehab_core::passivity::StabiliserConfig;
 
+use super::raw::analysis::{RawAnalysis, analysis, check_verdict};
+use super::raw::header::{check_timing, steps_per_sample};
 use super::raw::{
-    RawAnalysis, RawChannel, RawCompensation, RawController, RawDelay, RawPhase, RawTeleop, RawTf,
-    RawTherapy,
+    PhaseSpec, RawController, RawNetwork, RawPhase, RawTf, channels, check_phase_order,
+    controller, phases,
 };
-use super::{check, check_timing, check_unique_names, check_verdict, steps_per_sample, voluntary};
+use super::{check, check_unique_names, voluntary};
 use crate::SimError;
-use crate::human::VoluntaryForce;
-use crate::network::{ChannelConfig, DelayProfile};
+use crate::human::{SineTerm, VoluntaryForce};
+use crate::network::ChannelConfig;
 use crate::plant::{Compensation, MechanicalImpedance, TransferFunction};
 
-/// A goal trajectory for coordination assistance: `offset + amplitude sin(omega t)` (m).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct GoalSpec {
-    /// Amplitude (m).
-    pub amplitude: f64,
-    /// Angular frequency (rad/s).
-    pub omega: f64,
-    /// Offset (m).
-    pub offset: f64,
+#[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub(crate) enum RawCompensation {
+    None,
+    #[default]
+    Viscous,
+    Ideal,
 }
 
-impl GoalSpec {
-    /// The goal position at `t` (s).
-    pub fn at(&self, t: f64) -> f64 {
-        self.offset + self.amplitude * (self.omega * t).sin()
-    }
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawMaster {
+    pub admittance: RawTf,
+    #[serde(default)]
+    pub compensation: RawCompensation,
 }
 
-/// One therapy phase, from `start` (s) to the next phase's start.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PhaseSpec {
-    /// Phase name (a metrics key: `none`, `resistive`, `assistive`, ...).
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawLimb {
+    pub admittance: RawTf,
+    /// Extra stiffness (N/m) on top of the admittance.
+    #[serde(default)]
+    pub stiffness: f64,
+}
+
+#[derive(Debug, Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawVoluntary {
+    #[serde(default)]
+    pub sines: Vec<SineTerm>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawRun {
     pub name: String,
-    /// Start time (s).
-    pub start: f64,
-    /// The therapy delivered.
-    pub mode: TherapyMode,
-    /// The therapist's gain D_th (N s/m; N/m for coordination).
-    pub gain: f64,
-    /// Goal of coordination assistance.
-    pub goal: Option<GoalSpec>,
+    pub controller: RawController,
+    #[serde(default)]
+    pub phases: Option<Vec<RawPhase>>,
+}
+
+/// The teleoperation schema as written: the header keys ([`super::raw::header`]), the
+/// models, the shared network, phases and analysis pieces, and the runs.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct RawTeleop {
+    #[allow(dead_code)]
+    pub experiment: String,
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub duration: f64,
+    pub physics_dt: f64,
+    pub controller_dt: f64,
+    #[serde(default)]
+    pub seed: u64,
+    pub master: RawMaster,
+    pub limb: RawLimb,
+    #[serde(default)]
+    pub voluntary: RawVoluntary,
+    pub network: RawNetwork,
+    #[serde(default)]
+    pub phases: Vec<RawPhase>,
+    #[serde(default)]
+    pub analysis: RawAnalysis,
+    pub runs: Vec<RawRun>,
 }
 
 /// One run of a scenario: a controller and its phases.
@@ -125,7 +163,11 @@ impl TeleopScenario {
             ));
         }
         for (i, run) in self.runs.iter().enumerate() {
-            check_phases(&format!("runs[{i}].phases"), &run.phases)?;
+            let key = format!("runs[{i}].phases");
+            if run.phases.is_empty() {
+                return Err(SimError::scenario(key, "at least one phase is needed"));
+            }
+            check_phase_order(&run.phases, &key, Some(self.duration))?;
         }
         Ok(())
     }
@@ -142,12 +184,7 @@ impl TeleopScenario {
             RawCompensation::Viscous => Compensation::Viscous,
             RawCompensation::Ideal => Compensation::Ideal,
         };
-        let shared_phases = raw
-            .phases
-            .iter()
-            .enumerate()
-            .map(|(i, p)| phase(p, &format!("phases[{i}]")))
-            .collect::<Result<Vec<_>, _>>()?;
+        let shared_phases = phases(&raw.phases, "phases", Some(raw.duration))?;
         check_unique_names(
             raw.runs.iter().map(|r| r.name.as_str()),
             "runs",
@@ -157,11 +194,7 @@ impl TeleopScenario {
         for (i, r) in raw.runs.iter().enumerate() {
             let key = format!("runs[{i}]");
             let phases = match &r.phases {
-                Some(ps) => ps
-                    .iter()
-                    .enumerate()
-                    .map(|(j, p)| phase(p, &format!("{key}.phases[{j}]")))
-                    .collect::<Result<Vec<_>, _>>()?,
+                Some(ps) => phases(ps, &format!("{key}.phases"), Some(raw.duration))?,
                 None => shared_phases.clone(),
             };
             if phases.is_empty() {
@@ -176,6 +209,7 @@ impl TeleopScenario {
                 phases,
             });
         }
+        let (forward, backward) = channels(&raw.network, "network")?;
         let s = Self {
             name: raw.name,
             description: raw.description,
@@ -187,36 +221,14 @@ impl TeleopScenario {
             compensation,
             limb,
             voluntary,
-            forward: channel(&raw.network.forward, "network.forward")?,
-            backward: channel(&raw.network.backward, "network.backward")?,
+            forward,
+            backward,
             analysis: analysis(&raw.analysis),
             runs,
         };
         s.validate()?;
         Ok(s)
     }
-}
-
-fn check_phases(key: &str, phases: &[PhaseSpec]) -> Result<(), SimError> {
-    match phases.first() {
-        None => return Err(SimError::scenario(key, "at least one phase is needed")),
-        Some(p) if p.start != 0.0 => {
-            return Err(SimError::scenario(
-                format!("{key}[0].start"),
-                "the first phase must start at 0 s",
-            ));
-        }
-        _ => {}
-    }
-    for (i, w) in phases.windows(2).enumerate() {
-        if w[1].start <= w[0].start {
-            return Err(SimError::scenario(
-                format!("{key}[{}].start", i + 1),
-                "phase starts must increase",
-            ));
-        }
-    }
-    Ok(())
 }
 
 pub(crate) fn impedance(
@@ -228,102 +240,4 @@ pub(crate) fn impedance(
     let mut imp = MechanicalImpedance::from_admittance(&tf, key)?;
     imp.coefficients[0] += stiffness;
     Ok(imp)
-}
-
-fn phase(p: &RawPhase, key: &str) -> Result<PhaseSpec, SimError> {
-    let mode = match p.therapy {
-        RawTherapy::None => TherapyMode::None,
-        RawTherapy::Resistive => TherapyMode::Resistive,
-        RawTherapy::PowerAssistive => TherapyMode::PowerAssistive,
-        RawTherapy::CoordinationAssistive => TherapyMode::CoordinationAssistive,
-    };
-    check(&format!("{key}.start"), p.start, 0.0, 1e6)?;
-    mode.check_gain(p.gain).map_err(SimError::config(key))?;
-    let goal = match &p.goal {
-        Some(g) => Some(GoalSpec {
-            amplitude: check(&format!("{key}.goal.amplitude"), g.amplitude, -10.0, 10.0)?,
-            omega: check(&format!("{key}.goal.omega"), g.omega, -1e3, 1e3)?,
-            offset: check(&format!("{key}.goal.offset"), g.offset, -10.0, 10.0)?,
-        }),
-        None => None,
-    };
-    if mode == TherapyMode::CoordinationAssistive && goal.is_none() {
-        return Err(SimError::scenario(
-            format!("{key}.goal"),
-            "coordination assistance needs a goal = { amplitude, omega }",
-        ));
-    }
-    Ok(PhaseSpec {
-        name: p.name.clone(),
-        start: p.start,
-        mode,
-        gain: p.gain,
-        goal,
-    })
-}
-
-/// The patient-side stabiliser of a run from its raw table; errors name `key`.
-fn controller(c: &RawController, dt: f64, key: &str) -> Result<StabiliserConfig, SimError> {
-    Ok(match *c {
-        RawController::None { max_force } => {
-            StabiliserConfig::none(max_force).map_err(SimError::config(key))?
-        }
-        RawController::Tdpc {
-            gamma_w,
-            max_force,
-            max_damping,
-        } => StabiliserConfig::Tdpc(
-            TdpcConfig::new(dt)
-                .and_then(|c| c.with_gamma_w(gamma_w))
-                .and_then(|c| c.with_limits(StabilizerLimits::new(max_force, max_damping)?))
-                .map_err(SimError::config(key))?,
-        ),
-        RawController::Mtdpc {
-            xi_p,
-            xi_r,
-            gamma_w,
-            max_force,
-            max_damping,
-        } => StabiliserConfig::Mtdpc(
-            MtdpcConfig::new(dt, xi_p, xi_r, gamma_w)
-                .and_then(|c| c.with_limits(StabilizerLimits::new(max_force, max_damping)?))
-                .map_err(SimError::config(key))?,
-        ),
-    })
-}
-
-pub(crate) fn channel(c: &RawChannel, key: &str) -> Result<ChannelConfig, SimError> {
-    let delay = match &c.delay {
-        RawDelay::Constant { value } => DelayProfile::Constant(*value),
-        RawDelay::Sinusoidal {
-            mean,
-            amplitude,
-            omega,
-        } => DelayProfile::Sinusoidal {
-            mean: *mean,
-            amplitude: *amplitude,
-            omega: *omega,
-        },
-        RawDelay::Sampled { points } => {
-            DelayProfile::Sampled(points.iter().map(|p| (p[0], p[1])).collect())
-        }
-    };
-    let cfg = ChannelConfig {
-        delay,
-        jitter: c.jitter,
-        loss: c.loss,
-        reorder: c.reorder,
-        reorder_delay: c.reorder_delay,
-    };
-    cfg.validate(key)?;
-    Ok(cfg)
-}
-
-fn analysis(a: &RawAnalysis) -> Analysis {
-    Analysis {
-        settle: a.settle,
-        divergence_speed: a.divergence_speed,
-        tail: a.tail,
-        growth: a.growth,
-    }
 }
