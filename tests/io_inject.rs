@@ -27,7 +27,7 @@ fn injected_bad_packets_are_rejected_counted_and_never_reach_the_controller() {
 
     let stats_path = out.join("patient.json");
     let cfg = format!(
-        "session = \"{name}\"\nrole = \"patient\"\nstats_path = \"{}\"\n[controller]\nkind = \"mtdpc\"\n",
+        "session = \"{name}\"\nrole = \"patient\"\nstats_path = \"{}\"\n[controller]\nkind = \"mtdpc\"\nxi_p = 8.05\nxi_r = 1.05\ngamma_w = 0.7\nmax_force = 30.0\n",
         stats_path.display()
     );
     std::fs::write(out.join("patient.toml"), cfg).unwrap();

@@ -25,12 +25,12 @@ fn a_planar2_session_commands_force_on_both_axes_with_zero_gaps() {
     let mut text = resistive
         .replacen("robot = \"lti1\"", "robot = \"planar2\"", 1)
         .replacen(
-            "device_timeout_ms = 5.0\npeer_timeout_ms = 50.0",
-            "device_timeout_ms = 250.0\npeer_timeout_ms = 500.0",
+            "device_timeout = 0.005\npeer_timeout = 0.05",
+            "device_timeout = 0.25\npeer_timeout = 0.5",
             1,
         );
-    text.push_str("\n[therapist.watchdog]\npeer_timeout_ms = 500.0\n");
-    assert!(text.contains("planar2") && text.contains("device_timeout_ms = 250.0"));
+    text.push_str("\n[therapist.watchdog]\npeer_timeout = 0.5\n");
+    assert!(text.contains("planar2") && text.contains("device_timeout = 0.25"));
     let file = out.join("planar2.toml");
     std::fs::write(&file, text).unwrap();
     let run = Guard::spawn(&mut session_file_cmd(Some(&file), &name, &out, 2.5, &[]));

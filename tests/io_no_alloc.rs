@@ -11,7 +11,7 @@ mod common;
 use common::bytes_allocated_by;
 use std::sync::Mutex;
 use telerehab_io::daemon::config::DaemonConfig;
-use telerehab_io::daemon::netem::{DelayLine, NetworkConfig};
+use telerehab_io::daemon::netem::{ChannelConfig, DelayLine, DelayProfile};
 use telerehab_io::daemon::site::{Next, Site};
 use telerehab_io::daemon::timing::LoopTiming;
 use telerehab_io::daemon::watchdog::{Watchdog, WatchdogConfig};
@@ -45,12 +45,14 @@ fn a_loop_iteration_allocates_nothing_after_construction() {
             .unwrap();
     let mut tele_pub =
         WirePublisher::<ControllerTelemetry>::new(&node, &names.telemetry("patient"), sid).unwrap();
-    let mut netem = DelayLine::new(NetworkConfig {
-        delay_ms: 2.0,
-        jitter_ms: 1.0,
-        loss: 0.01,
-        ..Default::default()
-    });
+    let mut netem = DelayLine::new(
+        ChannelConfig {
+            jitter: 0.001,
+            loss: 0.01,
+            ..ChannelConfig::with_delay(DelayProfile::Constant(0.002))
+        },
+        1,
+    );
     let mut wd = Watchdog::new(&WatchdogConfig::default());
     let mut timing = LoopTiming::new(1_000_000);
 
@@ -139,19 +141,23 @@ role = "{role}"
 dof = 2
 [controller]
 kind = "mtdpc"
-[[phase]]
+xi_p = 8.05
+xi_r = 1.05
+gamma_w = 0.7
+max_force = 30.0
+[[phases]]
 name = "rest"
-start_s = 0.0
-mode = "none"
+start = 0.0
+therapy = "none"
 gain = 0.0
-[[phase]]
+[[phases]]
 name = "assist"
-start_s = 1.0
-mode = "power_assistive"
+start = 1.0
+therapy = "power_assistive"
 gain = 16.0
 [network]
-delay_ms = 5.0
-jitter_ms = 1.0
+delay = {{ kind = "constant", value = 0.005 }}
+jitter = 0.001
 loss = 0.01
 "#
     ))

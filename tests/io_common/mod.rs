@@ -161,8 +161,8 @@ pub fn session_cmd(name: &str, out: &Path, duration: f64, extra: &[&str]) -> Com
 /// patient-side force is non-zero at once; written to `out/session.toml`.
 pub fn resistive_session_file(out: &Path) -> PathBuf {
     let text = telerehab_io::session::DEFAULT_SESSION.replacen(
-        "mode = \"none\"\ngain = 0.0",
-        "mode = \"resistive\"\ngain = -16.0",
+        "therapy = \"none\"\ngain = 0.0",
+        "therapy = \"resistive\"\ngain = -16.0",
         1,
     );
     assert_ne!(text, telerehab_io::session::DEFAULT_SESSION);

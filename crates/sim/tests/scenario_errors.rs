@@ -57,7 +57,7 @@ fn bad_values_name_their_key() {
     );
     assert_eq!(
         key_of(&SIM2.replace("start = 60.0", "start = 130.0")),
-        "runs[0].phases[2].start"
+        "phases[2].start"
     );
     assert_eq!(
         key_of(&SIM2.replace(
@@ -110,4 +110,24 @@ fn bad_values_name_their_key() {
         key_of(&SIM2.replace("xi_r = 1.05", "xi_r = -1.0")),
         "runs[0].controller.xi_r"
     );
+}
+
+#[test]
+fn phase_rules_are_the_shared_ones() {
+    // A phase starting at or after the duration never runs: refused by the key written.
+    assert_eq!(
+        key_of(&SIM2.replace("start = 120.0", "start = 180.0")),
+        "phases[2].start"
+    );
+    assert_eq!(
+        key_of(&SIM2.replace("start = 0.0", "start = 1.0")),
+        "phases[0].start"
+    );
+    // The core's gain limit |gain| <= 1e5, and NaN reported as not finite.
+    assert_eq!(
+        key_of(&SIM2.replace("gain = 16.0", "gain = 2e5")),
+        "phases[2].gain"
+    );
+    let e = parse(&SIM2.replace("gain = 16.0", "gain = nan")).unwrap_err();
+    assert!(e.to_string().contains("must be finite"), "{e}");
 }

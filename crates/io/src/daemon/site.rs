@@ -486,3 +486,50 @@ impl Site {
         })
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::transport::clock;
+
+    #[test]
+    fn a_refused_mode_falls_back_to_no_therapy() {
+        let cfg = VirtualTherapistConfig::new(1e-3, TherapyMode::Resistive, -16.0).unwrap();
+        let mut th = VirtualTherapist::<1>::new(cfg);
+        let e = apply_phase_mode(&mut th, TherapyMode::PowerAssistive, 2e5).unwrap_err();
+        assert_eq!(e.parameter(), "gain");
+        assert_eq!(th.config().mode(), TherapyMode::None);
+        assert_eq!(th.config().gain(), 0.0);
+        let v = nalgebra::SVector::<f64, 1>::repeat(0.1);
+        assert_eq!(th.step(&v, &nalgebra::SVector::zeros())[0], 0.0);
+        apply_phase_mode(&mut th, TherapyMode::PowerAssistive, 16.0).unwrap();
+        assert_eq!(th.config().gain(), 16.0);
+    }
+
+    /// A mode change that fails at run time (validation refuses such a file, so the gain is
+    /// forced in past it here) raises `MODE_REFUSED` and switches the therapist off instead
+    /// of silently keeping the previous phase's resistance.
+    #[test]
+    fn a_site_whose_phase_mode_is_refused_records_an_event_and_stops_the_therapy() {
+        let session = format!("site_mode_{}", std::process::id());
+        let cfg = DaemonConfig::from_toml(&format!(
+            "session = \"{session}\"\nrole = \"therapist\"\n\
+             [[phases]]\nname = \"resist\"\nstart = 0.0\ntherapy = \"resistive\"\ngain = -16.0\n\
+             [[phases]]\nname = \"assist\"\nstart = 0.001\ntherapy = \"power_assistive\"\ngain = 16.0\n"
+        ))
+        .unwrap();
+        let start = clock::monotonic_ns();
+        let mut site = Site::open(&cfg, start).unwrap();
+        site.cfg.phases[1].gain = 2e5;
+        site.iterate(start, 0).unwrap();
+        assert_eq!(site.therapist.config().mode(), TherapyMode::Resistive);
+        site.iterate(start + 2_000_000, 0).unwrap();
+        assert_eq!(site.therapist.config().mode(), TherapyMode::None);
+        assert_eq!(site.therapist.config().gain(), 0.0);
+        assert!(
+            site.events
+                .iter()
+                .any(|e| e.event == event_kind::MODE_REFUSED && e.t > 0.001)
+        );
+    }
+}

@@ -54,10 +54,10 @@ xi_r = 1.05
 gamma_w = 0.7
 max_force = 30.0
 
-[patient.watchdog]
-device_timeout = 0.005 # s
-peer_timeout = 0.05    # s
-ramp = 0.01            # s
+[patient.watchdog]     # s
+device_timeout = 0.005
+peer_timeout = 0.05
+ramp = 0.01
 
 # tau(t) = 80 + 10 sin(pi t / 4) ms each way ([mtdpc] Table I).
 [network.forward]      # patient to therapist (velocity), emulated at the therapist
