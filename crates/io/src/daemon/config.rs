@@ -324,7 +324,10 @@ delay = { kind = "sinusoidal", mean = 0.08, amplitude = 0.01, omega = 0.78539816
                 .unwrap_err()
                 .contains("phases[1].gain")
         );
-        let bad = text.replace("mean = 0.08, amplitude = 0.01", "mean = 0.005, amplitude = 0.01");
+        let bad = text.replace(
+            "mean = 0.08, amplitude = 0.01",
+            "mean = 0.005, amplitude = 0.01",
+        );
         assert!(
             DaemonConfig::from_toml(&bad)
                 .unwrap_err()

@@ -6,10 +6,10 @@
 
 use std::collections::BTreeMap;
 
+use telerehab_core::ConfigError;
 use telerehab_core::Law;
 use telerehab_core::math::norm;
 use telerehab_core::passivity::{PassivityTelemetry, PatientStabiliser, PortInput};
-use telerehab_core::ConfigError;
 use telerehab_core::therapy::{TherapyMode, VirtualTherapist, VirtualTherapistConfig};
 
 use super::axes::{self, Axes, DAEMON_MAX_DOF};

@@ -67,6 +67,15 @@ delay = { kind = "sinusoidal", mean = 0.08, amplitude = 0.01, omega = 0.78539816
 delay = { kind = "sinusoidal", mean = 0.08, amplitude = 0.01, omega = 0.7853981633974483 }
 "#;
 
+/// The seeds of the two sites' network streams `[forward (therapist), backward (patient)]`
+/// from the session's `seed`: the first two draws of sim's RNG, as the simulator's runners
+/// seed their two channels, each shifted right by one bit so that the daemon file written
+/// for a site holds a TOML (signed 64-bit) integer.
+pub fn site_seeds(seed: u64) -> [u64; 2] {
+    let mut rng = Rng::new(seed);
+    [rng.next_u64() >> 1, rng.next_u64() >> 1]
+}
+
 /// `[session]`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -96,7 +105,7 @@ pub struct SessionSection {
     pub logger: bool,
     /// Seed of the network emulation: the therapist's receive stream (`network.forward`)
     /// gets the first draw of sim's RNG of this seed, the patient's (`network.backward`) the
-    /// second, as the simulator's runners seed their two channels.
+    /// second, as the simulator's runners seed their two channels (see [`site_seeds`]).
     #[serde(default)]
     pub seed: u64,
 }
@@ -220,8 +229,7 @@ impl SessionConfig {
             Role::Patient => (&self.patient, &self.network.backward, 1),
             Role::Therapist => (&self.therapist, &self.network.forward, 0),
         };
-        let mut rng = Rng::new(self.session.seed);
-        let seeds = [rng.next_u64(), rng.next_u64()];
+        let seeds = site_seeds(self.session.seed);
         DaemonConfig {
             session: self.session.name.clone(),
             role,
@@ -328,7 +336,10 @@ mod tests {
     fn phase_rules_are_the_scenarios() {
         let late = DEFAULT_SESSION.replace("start = 17.5", "start = 30.0");
         let e = SessionConfig::from_toml(&late).unwrap_err();
-        assert!(e.contains("phases[2].start") && e.contains("duration"), "{e}");
+        assert!(
+            e.contains("phases[2].start") && e.contains("duration"),
+            "{e}"
+        );
         let unsorted = DEFAULT_SESSION.replace("start = 17.5", "start = 4.0");
         assert!(
             SessionConfig::from_toml(&unsorted)
@@ -351,8 +362,9 @@ mod tests {
     fn the_two_sites_get_the_simulators_two_streams() {
         let c = SessionConfig::default_sim();
         let mut rng = Rng::new(0);
-        let (fwd, bwd) = (rng.next_u64(), rng.next_u64());
+        let (fwd, bwd) = (rng.next_u64() >> 1, rng.next_u64() >> 1);
         assert_eq!(c.daemon(Role::Therapist, 0).seed, fwd);
         assert_eq!(c.daemon(Role::Patient, 0).seed, bwd);
+        assert!(fwd <= i64::MAX as u64 && bwd <= i64::MAX as u64);
     }
 }

@@ -6,8 +6,8 @@ use telerehab_core::passivity::StabiliserConfig;
 use super::raw::analysis::{RawAnalysis, analysis, check_verdict};
 use super::raw::header::{check_timing, steps_per_sample};
 use super::raw::{
-    PhaseSpec, RawController, RawNetwork, RawPhase, RawTf, channels, check_phase_order,
-    controller, phases,
+    PhaseSpec, RawController, RawNetwork, RawPhase, RawTf, channels, check_phase_order, controller,
+    phases,
 };
 use super::{check, check_unique_names, voluntary};
 use crate::SimError;

@@ -175,7 +175,10 @@ pub fn check_phase_order(
     {
         return Err(SimError::scenario(
             format!("{key}[{i}].start"),
-            format!("the phase starts at {} s, not before the duration ({d} s)", p.start),
+            format!(
+                "the phase starts at {} s, not before the duration ({d} s)",
+                p.start
+            ),
         ));
     }
     Ok(())
