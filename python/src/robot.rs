@@ -1,8 +1,8 @@
 //! `telerehab.robot`: kinematics, mass matrix and regressors of the shipped robots.
 //!
-//! Devices: the simulator's (`Device::ALL`: `planar2`, `phantom3`, `handle1`) and
-//! `phantom3_locked` (joint 3 locked at `q3`); the models are built once from the shipped
-//! URDF files, as the simulator's are, and cached.
+//! Devices: those of the simulator's device registry ([`DeviceId::ALL`]) with a kinematic
+//! model: `planar2`, `phantom3`, `phantom3_locked` (joint 3 locked at `q3`), `handle1`; the
+//! models are built once from the shipped URDF files, as the simulator's are, and cached.
 
 use std::sync::OnceLock;
 
@@ -13,7 +13,8 @@ use pyo3::prelude::*;
 use telerehab_core::robot::{
     Handle1, KinematicError, Phantom3, Planar2, RobotModel, cartesian_dynamics, cartesian_regressor,
 };
-use telerehab_sim::robot::{Device, DeviceError, handle1_model, phantom3_model, planar2_model};
+use telerehab_sim::device::DeviceId;
+use telerehab_sim::robot::{DeviceError, handle1_model, phantom3_model, planar2_model};
 
 use crate::errors::{array_error, config_error, raise};
 
@@ -128,35 +129,15 @@ fn handle1(py: Python<'_>) -> PyResult<Handle1> {
     cached(py, &MODEL, handle1_model)
 }
 
-/// The Phantom-like device with joint 3 locked at `q3`, a robot only the bindings offer.
-const PHANTOM3_LOCKED: &str = "phantom3_locked";
-
-/// A robot of the bindings: a simulator device, or the locked Phantom.
-#[derive(Clone, Copy)]
-enum Robot {
-    Device(Device),
-    Phantom3Locked,
-}
-
-/// The robot names, the simulator's `Device::ALL` with `phantom3_locked` after `phantom3`.
+/// The robot names: the registry's devices with a kinematic model, in registry order.
 fn robot_names() -> Vec<&'static str> {
-    Device::ALL
-        .iter()
-        .flat_map(|&d| match d {
-            Device::Phantom3 => vec![d.name(), PHANTOM3_LOCKED],
-            _ => vec![d.name()],
-        })
-        .collect()
+    DeviceId::names_where(DeviceId::has_model)
 }
 
-fn robot(py: Python<'_>, name: &str) -> PyResult<Robot> {
-    if name == PHANTOM3_LOCKED {
-        return Ok(Robot::Phantom3Locked);
-    }
-    Device::ALL
+fn robot(py: Python<'_>, name: &str) -> PyResult<DeviceId> {
+    DeviceId::ALL
         .into_iter()
-        .find(|d| d.name() == name)
-        .map(Robot::Device)
+        .find(|d| d.has_model() && d.name() == name)
         .ok_or_else(|| {
             raise(
                 py,
@@ -170,26 +151,37 @@ fn robot(py: Python<'_>, name: &str) -> PyResult<Robot> {
         })
 }
 
+/// The error of a registered device without a kinematic model (`robot` refuses these first).
+fn no_model(py: Python<'_>, d: DeviceId) -> PyErr {
+    raise(
+        py,
+        "ConfigError",
+        format!("`{}` has no kinematic model", d.name()),
+        Some("device".to_string()),
+    )
+}
+
 macro_rules! dispatch {
     ($py:expr, $device:expr, $q3:expr, |$m:ident| $body:expr) => {{
         let py = $py;
         match robot(py, $device)? {
-            Robot::Device(Device::Planar2) => {
+            DeviceId::Planar2 => {
                 let $m = planar2(py)?;
                 $body
             }
-            Robot::Device(Device::Phantom3) => {
+            DeviceId::Phantom3 => {
                 let $m = phantom3(py)?;
                 $body
             }
-            Robot::Phantom3Locked => {
+            DeviceId::Phantom3Locked => {
                 let $m = phantom3(py)?.locked($q3).map_err(|e| config_error(py, e))?;
                 $body
             }
-            Robot::Device(Device::Handle1) => {
+            DeviceId::Handle1 => {
                 let $m = handle1(py)?;
                 $body
             }
+            d @ DeviceId::Lti1 => Err(no_model(py, d)),
         }
     }};
 }

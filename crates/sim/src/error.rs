@@ -73,3 +73,15 @@ impl fmt::Display for SimError {
 }
 
 impl std::error::Error for SimError {}
+
+/// A finite number within `[lo, hi]`, or an error naming `key`.
+pub(crate) fn check(key: &str, v: f64, lo: f64, hi: f64) -> Result<f64, SimError> {
+    if !v.is_finite() || v < lo || v > hi {
+        Err(SimError::scenario(
+            key,
+            format!("must be finite and in [{lo}, {hi}], got {v}"),
+        ))
+    } else {
+        Ok(v)
+    }
+}

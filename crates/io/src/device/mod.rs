@@ -1,16 +1,16 @@
 //! `telerehab device --sim ROBOT`: a simulated device with its simulated human, publishing
 //! its state and applying commands at its own 1 kHz clock, exactly as a hardware driver
-//! would. The plant sits behind [`plant::SimPlant`]; a vendor driver replaces this process.
+//! would. The simulated device (telerehab-sim's [`SimulatedDevice`], built by name from sim's
+//! device registry) is stepped by this iceoryx2 loop; a vendor driver replaces this process.
 //!
 //! The device has its own safety: a command older than `command_timeout_ms` (or none) is
 //! replaced by zero force with the last commanded damping, and the state says so.
-
-pub mod plant;
 
 use std::collections::BTreeMap;
 
 use clap::Args;
 use serde::{Deserialize, Serialize};
+use telerehab_sim::device::{self as sim_device, SimulatedDevice};
 
 use crate::daemon::timing::{LoopTiming, TimingSummary};
 use crate::transport::{self, ServiceNames, WirePublisher, WireSubscriber, clock, shutdown};
@@ -18,11 +18,27 @@ use crate::wire::{
     DeviceCommand, DeviceState, MAX_DOF, RejectCounters, command_mode, device_status, session_id,
 };
 
+// The simulated devices fill the wire's slots one for one.
+const _: () = assert!(sim_device::MAX_DOF == MAX_DOF);
+
+/// Degrees of freedom of the simulated device `name` without building it (what the device
+/// process publishes as `dof`; sim's device registry), or why it cannot be simulated.
+pub fn dof_of(name: &str) -> Result<u32, String> {
+    sim_device::simulated(name)
+        .map(|id| id.dof() as u32)
+        .map_err(|e| e.to_string())
+}
+
+/// Builds the simulated device `name` (sim's registry).
+pub fn simulated_device(name: &str) -> Result<Box<dyn SimulatedDevice>, String> {
+    sim_device::by_name(name).map_err(|e| e.to_string())
+}
+
 /// Run a simulated device.
 #[derive(Debug, Clone, Args)]
 pub struct DeviceArgs {
-    /// Simulated robot: `lti1` (1-DOF master 1/(2s+2) held by a limb 1/(s+8)), or a rapier
-    /// robot `planar2`, `phantom3`, `handle1`.
+    /// Simulated robot (sim's device registry): `lti1` (1-DOF master 1/(2s+2) held by a
+    /// limb 1/(s+8)), or a rapier robot `planar2`, `phantom3`, `handle1`.
     #[arg(long, default_value = "lti1")]
     pub sim: String,
     /// Session name.
@@ -59,7 +75,7 @@ pub struct DeviceStats {
 
 /// Runs the device until SIGINT/SIGTERM.
 pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
-    let mut plant = plant::by_name(&args.sim)?;
+    let mut plant = simulated_device(&args.sim)?;
     if !args.rate.is_finite() || !(10.0..=10_000.0).contains(&args.rate) {
         return Err("--rate must be in [10, 10000] Hz".into());
     }
@@ -175,5 +191,29 @@ pub fn cli_run(args: &DeviceArgs) -> i32 {
             eprintln!("telerehab device: {e}");
             1
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_dof_table_matches_the_built_devices() {
+        for name in ["lti1", "handle1", "planar2", "phantom3"] {
+            assert_eq!(
+                dof_of(name).unwrap() as usize,
+                simulated_device(name).unwrap().dof(),
+                "{name}"
+            );
+        }
+        assert!(dof_of("planar9").unwrap_err().contains("planar9"));
+        assert!(dof_of("phantom3_locked").is_err());
+    }
+
+    #[test]
+    fn unknown_robot_is_refused_by_name() {
+        assert!(simulated_device("lti1").is_ok());
+        assert!(simulated_device("planar9").err().unwrap().contains("planar9"));
     }
 }

@@ -158,7 +158,7 @@ impl SessionConfig {
             return Err("session.duration_s must be in (0, 86400]".into());
         }
         let robot_dof =
-            crate::device::plant::dof_of(&s.robot).map_err(|e| format!("session.robot: {e}"))?;
+            crate::device::dof_of(&s.robot).map_err(|e| format!("session.robot: {e}"))?;
         if let Some(d) = s.dof
             && d != robot_dof
         {
@@ -182,7 +182,7 @@ impl SessionConfig {
     pub fn dof(&self) -> u32 {
         self.session
             .dof
-            .unwrap_or_else(|| crate::device::plant::dof_of(&self.session.robot).unwrap_or(1))
+            .unwrap_or_else(|| crate::device::dof_of(&self.session.robot).unwrap_or(1))
     }
 
     /// The daemon configuration of one site, with session time origin `t0_ns`.

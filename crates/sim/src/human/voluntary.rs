@@ -23,6 +23,22 @@ pub enum VoluntaryForce {
 }
 
 impl VoluntaryForce {
+    /// The profile of [mtdpc] Table I: `f_p*(t) = 2 (sin 0.5t + sin t - sin 1.5t - sin 2t)`
+    /// (N, t in s), the simulated patient of the shipped scenarios and devices.
+    pub fn table_one() -> Self {
+        let sine = |amplitude, omega| SineTerm {
+            amplitude,
+            omega,
+            phase: 0.0,
+        };
+        VoluntaryForce::Sines(vec![
+            sine(2.0, 0.5),
+            sine(2.0, 1.0),
+            sine(-2.0, 1.5),
+            sine(-2.0, 2.0),
+        ])
+    }
+
     /// The force at time `t` (s).
     #[inline]
     pub fn at(&self, t: f64) -> f64 {
@@ -128,7 +144,7 @@ mod tests {
 
     #[test]
     fn table_one_profile() {
-        let f = VoluntaryForce::Sines(vec![
+        let listed = VoluntaryForce::Sines(vec![
             SineTerm {
                 amplitude: 2.0,
                 omega: 0.5,
@@ -150,6 +166,8 @@ mod tests {
                 phase: 0.0,
             },
         ]);
+        let f = VoluntaryForce::table_one();
+        assert_eq!(f, listed);
         let t = 0.7f64;
         let exact = 2.0 * ((0.5 * t).sin() + t.sin() - (1.5 * t).sin() - (2.0 * t).sin());
         assert!((f.at(t) - exact).abs() < 1e-15);

@@ -29,10 +29,10 @@ impl StiffEnvironment {
                 "at least 2 springs",
             ));
         }
-        crate::scenario::check("environment.k", k, 0.0, 1e6)?;
-        crate::scenario::check("environment.radius", radius, 1e-3, 10.0)?;
-        crate::scenario::check("environment.rest", rest, 0.0, radius)?;
-        crate::scenario::check("environment.damping", damping, 0.0, 1e4)?;
+        crate::error::check("environment.k", k, 0.0, 1e6)?;
+        crate::error::check("environment.radius", radius, 1e-3, 10.0)?;
+        crate::error::check("environment.rest", rest, 0.0, radius)?;
+        crate::error::check("environment.damping", damping, 0.0, 1e4)?;
         let springs = (0..n)
             .map(|i| {
                 let a = 2.0 * std::f64::consts::PI * i as f64 / n as f64;

@@ -66,10 +66,10 @@ impl PatientParams {
         check_spd("patient.mass", &self.mass, false)?;
         check_spd("patient.damping", &self.damping, true)?;
         check_spd("patient.stiffness", &self.stiffness, true)?;
-        crate::scenario::check("patient.rest.x", self.rest.x, -10.0, 10.0)?;
-        crate::scenario::check("patient.rest.y", self.rest.y, -10.0, 10.0)?;
-        crate::scenario::check("patient.grasp_stiffness", self.grasp_stiffness, 1.0, 1e6)?;
-        crate::scenario::check("patient.grasp_damping", self.grasp_damping, 0.0, 1e4)?;
+        crate::error::check("patient.rest.x", self.rest.x, -10.0, 10.0)?;
+        crate::error::check("patient.rest.y", self.rest.y, -10.0, 10.0)?;
+        crate::error::check("patient.grasp_stiffness", self.grasp_stiffness, 1.0, 1e6)?;
+        crate::error::check("patient.grasp_damping", self.grasp_damping, 0.0, 1e4)?;
         Ok(())
     }
 }

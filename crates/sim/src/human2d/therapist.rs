@@ -36,17 +36,17 @@ impl Intent {
         match *self {
             Intent::None => Ok(()),
             Intent::Assist(d) | Intent::Resist(d) => {
-                crate::scenario::check("therapist.gain", d, 0.0, 1e5).map(|_| ())
+                crate::error::check("therapist.gain", d, 0.0, 1e5).map(|_| ())
             }
             Intent::Guide {
                 target,
                 stiffness,
                 damping,
             } => {
-                crate::scenario::check("therapist.target.x", target.x, -10.0, 10.0)?;
-                crate::scenario::check("therapist.target.y", target.y, -10.0, 10.0)?;
-                crate::scenario::check("therapist.stiffness", stiffness, 0.0, 1e6)?;
-                crate::scenario::check("therapist.damping", damping, 0.0, 1e5)?;
+                crate::error::check("therapist.target.x", target.x, -10.0, 10.0)?;
+                crate::error::check("therapist.target.y", target.y, -10.0, 10.0)?;
+                crate::error::check("therapist.stiffness", stiffness, 0.0, 1e6)?;
+                crate::error::check("therapist.damping", damping, 0.0, 1e5)?;
                 Ok(())
             }
         }

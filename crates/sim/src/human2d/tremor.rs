@@ -39,10 +39,10 @@ impl Tremor2d {
         angle: f64,
         phase: f64,
     ) -> Result<Self, SimError> {
-        crate::scenario::check("tremor.frequency_hz", frequency_hz, 3.0, 6.0)?;
-        crate::scenario::check("tremor.amplitude", amplitude, 0.0, 50.0)?;
-        crate::scenario::check("tremor.angle", angle, -10.0, 10.0)?;
-        crate::scenario::check("tremor.phase", phase, -100.0, 100.0)?;
+        crate::error::check("tremor.frequency_hz", frequency_hz, 3.0, 6.0)?;
+        crate::error::check("tremor.amplitude", amplitude, 0.0, 50.0)?;
+        crate::error::check("tremor.angle", angle, -10.0, 10.0)?;
+        crate::error::check("tremor.phase", phase, -100.0, 100.0)?;
         let (s, c) = angle.sin_cos();
         self.components
             .push((amplitude, frequency_hz, Vector2::new(c, s), phase));

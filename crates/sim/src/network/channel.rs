@@ -49,7 +49,7 @@ impl ChannelConfig {
         self.delay.validate(&format!("{key}.delay"))?;
         // The scenario's shared range check, with the key under this channel.
         let check = |name: &str, v: f64, lo: f64, hi: f64| {
-            crate::scenario::check(&format!("{key}.{name}"), v, lo, hi).map(|_| ())
+            crate::error::check(&format!("{key}.{name}"), v, lo, hi).map(|_| ())
         };
         check("jitter", self.jitter, 0.0, 10.0)?;
         check("loss", self.loss, 0.0, 0.99)?;

@@ -9,7 +9,9 @@
 //! Dynamics: `P_m(s) x = u + f_p` (master, eq. 1) and `f_p = f_p* - P_p(s) x` (limb, eq. 2),
 //! so `(P_m + P_p)(s) x = u + f_p*`. The handle's force sensor reads `f_p`.
 
-use super::lti::{Lti, TransferFunction};
+use telerehab_core::stability::TransferFunction;
+
+use super::lti::{Lti, transfer_function};
 use crate::SimError;
 
 /// A mechanical impedance as a position polynomial, ascending coefficients:
@@ -29,18 +31,19 @@ impl MechanicalImpedance {
     }
 
     /// From an admittance transfer function velocity/force of the form `c/d(s)` or
-    /// `c s/d(s)`; `key` names it in errors. [`TransferFunction::new`] has already refused
+    /// `c s/d(s)`; `key` names it in errors. [`transfer_function`] has already refused
     /// a zero numerator, so `c` is non-zero.
     pub fn from_admittance(tf: &TransferFunction, key: &str) -> Result<Self, SimError> {
-        let c = tf.num[0];
-        let velocity_poly: Vec<f64> = match tf.num.len() {
-            1 => {
+        let (num, den) = (tf.num().coeffs(), tf.den().coeffs());
+        // Ascending: `[c]` is c/d(s), `[0, c]` is c s/d(s).
+        let velocity_poly: Vec<f64> = match num {
+            &[c] => {
                 // P(s) = s d(s) / c: ascending = [0, d_0/c, d_1/c, ...]
                 let mut p = vec![0.0];
-                p.extend(tf.den.iter().rev().map(|d| d / c));
+                p.extend(den.iter().map(|d| d / c));
                 p
             }
-            2 if tf.num[1] == 0.0 => tf.den.iter().rev().map(|d| d / c).collect(),
+            &[z, c] if z == 0.0 => den.iter().map(|d| d / c).collect(),
             _ => {
                 return Err(SimError::scenario(
                     format!("{key}.num"),
@@ -144,7 +147,7 @@ impl HandlePlant {
         }
         // 1/P(s) with P in descending powers.
         let den: Vec<f64> = total.coefficients.iter().rev().copied().collect();
-        let tf = TransferFunction::new(vec![1.0], den, "plant")?;
+        let tf = transfer_function(&[1.0], &den, "plant")?;
         let lti = Lti::new(&tf);
         let n = lti.order();
         Ok(Self {
@@ -233,12 +236,12 @@ mod tests {
 
     fn paper_plant(c: Compensation) -> HandlePlant {
         let m = MechanicalImpedance::from_admittance(
-            &TransferFunction::new(vec![1.0], vec![2.0, 2.0], "master").unwrap(),
+            &transfer_function(&[1.0], &[2.0, 2.0], "master").unwrap(),
             "master",
         )
         .unwrap();
         let p = MechanicalImpedance::from_admittance(
-            &TransferFunction::new(vec![1.0], vec![1.0, 8.0], "limb").unwrap(),
+            &transfer_function(&[1.0], &[1.0, 8.0], "limb").unwrap(),
             "limb",
         )
         .unwrap();
@@ -280,10 +283,10 @@ mod tests {
 
     #[test]
     fn non_mechanical_admittance_is_refused_naming_the_key() {
-        let tf = TransferFunction::new(vec![1.0, 2.0], vec![1.0, 3.0], "limb.admittance").unwrap();
+        let tf = transfer_function(&[1.0, 2.0], &[1.0, 3.0], "limb.admittance").unwrap();
         let e = MechanicalImpedance::from_admittance(&tf, "limb.admittance").unwrap_err();
         assert_eq!(e.key().as_deref(), Some("limb.admittance.num"));
-        let tf = TransferFunction::new(vec![1.0], vec![1.0, -8.0], "limb.admittance").unwrap();
+        let tf = transfer_function(&[1.0], &[1.0, -8.0], "limb.admittance").unwrap();
         assert!(MechanicalImpedance::from_admittance(&tf, "limb.admittance").is_err());
     }
 }

@@ -5,67 +5,52 @@
 //! of `s`, proper (`m <= n`). RK4 evaluates the input at the step's start, middle and end, so
 //! a smooth input is integrated to fourth order and a held (ZOH) input exactly as such.
 
+use telerehab_core::stability::{MAX_ORDER, TfError, TransferFunction};
+
 use crate::SimError;
 
-/// A transfer function, coefficients in descending powers of `s`.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TransferFunction {
-    /// Numerator coefficients.
-    pub num: Vec<f64>,
-    /// Denominator coefficients.
-    pub den: Vec<f64>,
-}
-
-impl TransferFunction {
-    /// Builds and checks a transfer function; `key` names it in errors.
-    pub fn new(num: Vec<f64>, den: Vec<f64>, key: &str) -> Result<Self, SimError> {
-        let num = strip_leading_zeros(num);
-        let den = strip_leading_zeros(den);
-        if num.iter().chain(den.iter()).any(|c| !c.is_finite()) {
-            return Err(SimError::scenario(key, "coefficients must be finite"));
-        }
-        if den.is_empty() {
-            return Err(SimError::scenario(
-                format!("{key}.den"),
-                "the denominator must have a non-zero coefficient",
-            ));
-        }
-        if num.is_empty() {
-            return Err(SimError::scenario(
-                format!("{key}.num"),
-                "the numerator must have a non-zero coefficient",
-            ));
-        }
-        if den.len() > MAX_ORDER + 1 {
-            return Err(SimError::scenario(
-                format!("{key}.den"),
-                format!("order above the supported {MAX_ORDER}"),
-            ));
-        }
-        if num.len() > den.len() {
-            return Err(SimError::scenario(
-                format!("{key}.num"),
-                "improper transfer function: numerator degree exceeds denominator degree",
-            ));
-        }
-        Ok(Self { num, den })
+/// Core's transfer function from coefficients in descending powers of `s`, with the
+/// refusals a simulated plant needs; `key` names it in errors (`key.num`, `key.den`).
+///
+/// Refused: an empty or all-zero numerator or denominator, a NaN or infinite coefficient
+/// (at `key`), an order above core's [`MAX_ORDER`] and an improper function (numerator
+/// degree above the denominator's, at `key.num`). Leading zeros are dropped; common factors
+/// `s^k` cancel (core's rule).
+pub fn transfer_function(num: &[f64], den: &[f64], key: &str) -> Result<TransferFunction, SimError> {
+    let nonzero = |c: &[f64]| c.iter().any(|&x| x != 0.0);
+    if num.iter().chain(den).any(|c| !c.is_finite()) {
+        return Err(SimError::scenario(key, "coefficients must be finite"));
     }
-
-    /// Degree of the denominator (the system order).
-    pub fn order(&self) -> usize {
-        self.den.len() - 1
+    if !nonzero(den) {
+        return Err(SimError::scenario(
+            format!("{key}.den"),
+            "the denominator must have a non-zero coefficient",
+        ));
     }
-}
-
-fn strip_leading_zeros(mut c: Vec<f64>) -> Vec<f64> {
-    while c.first() == Some(&0.0) {
-        c.remove(0);
+    if !nonzero(num) {
+        return Err(SimError::scenario(
+            format!("{key}.num"),
+            "the numerator must have a non-zero coefficient",
+        ));
     }
-    c
+    let tf = TransferFunction::new(num, den).map_err(|e| match e {
+        TfError::OrderTooHigh { which, .. } => SimError::scenario(
+            format!("{key}.{which}"),
+            format!("order above the supported {MAX_ORDER}"),
+        ),
+        TfError::Empty(which) | TfError::NonFinite(which) => {
+            SimError::scenario(format!("{key}.{which}"), e.to_string())
+        }
+        TfError::ZeroDenominator => SimError::scenario(format!("{key}.den"), e.to_string()),
+    })?;
+    if !tf.is_proper() {
+        return Err(SimError::scenario(
+            format!("{key}.num"),
+            "improper transfer function: numerator degree exceeds denominator degree",
+        ));
+    }
+    Ok(tf)
 }
-
-/// Largest supported system order.
-pub const MAX_ORDER: usize = 8;
 
 type State = [f64; MAX_ORDER];
 
@@ -87,19 +72,21 @@ pub struct Lti {
 }
 
 impl Lti {
-    /// The realisation of `tf`, at rest. `tf.order()` must not exceed [`MAX_ORDER`]
-    /// (checked by [`TransferFunction::new`]).
+    /// The realisation of `tf`, at rest. `tf` must be proper (as [`transfer_function`]
+    /// checks); numerator terms above the order are ignored.
     pub fn new(tf: &TransferFunction) -> Self {
+        debug_assert!(tf.is_proper(), "Lti::new needs a proper transfer function");
+        let (num, den) = (tf.num(), tf.den());
         let n = tf.order().min(MAX_ORDER);
-        let an = tf.den[0];
+        let an = den.coeff(n);
         let mut a = [0.0; MAX_ORDER];
         // w = u / D(s): w^(n) = (u - sum_i a_i w^(i)) / a_n; monic a'_i = a_i / a_n ascending.
         for (i, ai) in a.iter_mut().enumerate().take(n) {
-            *ai = tf.den[n - i] / an;
+            *ai = den.coeff(i) / an;
         }
         // y = N(s) w = sum_i b_i w^(i), numerator padded to n + 1 ascending coefficients.
         let mut b = [0.0; MAX_ORDER + 1];
-        for (i, &coef) in tf.num.iter().rev().enumerate().take(n + 1) {
+        for (i, &coef) in num.coeffs().iter().enumerate().take(n + 1) {
             b[i] = coef;
         }
         let gain = 1.0 / an;
@@ -221,7 +208,7 @@ mod tests {
     #[test]
     fn first_order_step_response_matches_the_closed_form() {
         // 1/(2s+2): y(t) = 0.5 (1 - e^{-t}) for a unit step.
-        let tf = TransferFunction::new(vec![1.0], vec![2.0, 2.0], "g").unwrap();
+        let tf = transfer_function(&[1.0], &[2.0, 2.0], "g").unwrap();
         let mut g = Lti::new(&tf);
         let h = 1e-3;
         for _ in 0..2000 {
@@ -234,7 +221,7 @@ mod tests {
     #[test]
     fn second_order_with_numerator_and_feedthrough() {
         // (s + 3)/(s^2 + 3 s + 2) = 2/(s+1) - 1/(s+2); unit step: 1.5 - 2e^{-t} + 0.5 e^{-2t}
-        let tf = TransferFunction::new(vec![1.0, 3.0], vec![1.0, 3.0, 2.0], "g").unwrap();
+        let tf = transfer_function(&[1.0, 3.0], &[1.0, 3.0, 2.0], "g").unwrap();
         let mut g = Lti::new(&tf);
         for _ in 0..1500 {
             g.step(1e-3, |_| 1.0);
@@ -243,14 +230,14 @@ mod tests {
         let exact = 1.5 - 2.0 * (-t).exp() + 0.5 * (-2.0 * t).exp();
         assert!((g.output(1.0) - exact).abs() < 1e-10);
         // Biproper: (2s + 1)/(s + 1) = 2 - 1/(s+1); at rest y = 2u.
-        let tf = TransferFunction::new(vec![2.0, 1.0], vec![1.0, 1.0], "g").unwrap();
+        let tf = transfer_function(&[2.0, 1.0], &[1.0, 1.0], "g").unwrap();
         assert_eq!(Lti::new(&tf).output(1.0), 2.0);
     }
 
     #[test]
     fn sinusoidal_input_is_fourth_order_accurate() {
         // 1/(s+8) driven by sin(t): steady amplitude 1/sqrt(65).
-        let tf = TransferFunction::new(vec![1.0], vec![1.0, 8.0], "g").unwrap();
+        let tf = transfer_function(&[1.0], &[1.0, 8.0], "g").unwrap();
         let mut g = Lti::new(&tf);
         let h = 1e-3;
         let mut peak: f64 = 0.0;
@@ -266,12 +253,12 @@ mod tests {
 
     #[test]
     fn improper_or_empty_tf_is_refused_with_its_key() {
-        let e = TransferFunction::new(vec![1.0, 0.0, 0.0], vec![1.0, 1.0], "master").unwrap_err();
+        let e = transfer_function(&[1.0, 0.0, 0.0], &[1.0, 1.0], "master").unwrap_err();
         assert_eq!(e.key().as_deref(), Some("master.num"));
-        let e = TransferFunction::new(vec![1.0], vec![0.0], "limb").unwrap_err();
+        let e = transfer_function(&[1.0], &[0.0], "limb").unwrap_err();
         assert_eq!(e.key().as_deref(), Some("limb.den"));
-        for num in [vec![], vec![0.0], vec![0.0, 0.0]] {
-            let e = TransferFunction::new(num, vec![1.0, 8.0], "limb").unwrap_err();
+        for num in [&[][..], &[0.0], &[0.0, 0.0]] {
+            let e = transfer_function(num, &[1.0, 8.0], "limb").unwrap_err();
             assert_eq!(e.key().as_deref(), Some("limb.num"));
         }
     }

@@ -4,4 +4,4 @@ pub mod handle;
 pub mod lti;
 
 pub use handle::{Compensation, HandlePlant, MechanicalImpedance};
-pub use lti::{Lti, TransferFunction};
+pub use lti::{Lti, transfer_function};

@@ -197,14 +197,4 @@ pub(crate) fn check_unique_names<'a>(
     Ok(())
 }
 
-/// A finite number within `[lo, hi]`, or an error naming `key`.
-pub(crate) fn check(key: &str, v: f64, lo: f64, hi: f64) -> Result<f64, SimError> {
-    if !v.is_finite() || v < lo || v > hi {
-        Err(SimError::scenario(
-            key,
-            format!("must be finite and in [{lo}, {hi}], got {v}"),
-        ))
-    } else {
-        Ok(v)
-    }
-}
+pub(crate) use crate::error::check;

@@ -18,7 +18,7 @@ use super::{check, check_timing, check_unique_names, check_verdict, steps_per_sa
 use crate::SimError;
 use crate::human::{SineTerm, VoluntaryForce};
 use crate::network::ChannelConfig;
-use crate::plant::TransferFunction;
+use crate::plant::transfer_function;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -194,13 +194,13 @@ pub struct ProjectionScenario {
     /// Seed of every random stream.
     pub seed: u64,
     /// Patient admittance `Z_p^{-1}` (velocity / force).
-    pub patient_admittance: TransferFunction,
+    pub patient_admittance: CoreTf,
     /// Patient impedance `Z_p` as given.
     pub patient_impedance: CoreTf,
     /// The patient's voluntary force `f_p^*`.
     pub voluntary: VoluntaryForce,
     /// Therapist `Z_th + K_th` (force / velocity).
-    pub therapist: TransferFunction,
+    pub therapist: CoreTf,
     /// When the therapist starts interacting (s); zero force before.
     pub therapist_start: f64,
     /// `H_s` of eq. (12), discretised at the controller rate.
@@ -236,9 +236,9 @@ impl ProjectionScenario {
             (raw.duration, raw.physics_dt, raw.controller_dt);
         let zp = core_tf(&raw.patient.impedance, "patient.impedance")?;
         // Z_p^{-1}: swap numerator and denominator.
-        let patient_admittance = TransferFunction::new(
-            raw.patient.impedance.den.clone(),
-            raw.patient.impedance.num.clone(),
+        let patient_admittance = transfer_function(
+            &raw.patient.impedance.den,
+            &raw.patient.impedance.num,
             "patient.impedance",
         )
         .map_err(|_| {
@@ -249,9 +249,9 @@ impl ProjectionScenario {
         })?;
         let voluntary = voluntary(&raw.patient.voluntary, "patient.voluntary")?;
         let th_core = core_tf(&raw.therapist.impedance, "therapist.impedance")?;
-        let therapist = TransferFunction::new(
-            raw.therapist.impedance.num.clone(),
-            raw.therapist.impedance.den.clone(),
+        let therapist = transfer_function(
+            &raw.therapist.impedance.num,
+            &raw.therapist.impedance.den,
             "therapist.impedance",
         )?;
         let therapist_start = check("therapist.start", raw.therapist.start, 0.0, 1e6)?;

@@ -11,7 +11,7 @@ use super::{check, check_timing, check_unique_names, check_verdict, steps_per_sa
 use crate::SimError;
 use crate::human::VoluntaryForce;
 use crate::network::{ChannelConfig, DelayProfile};
-use crate::plant::{Compensation, MechanicalImpedance, TransferFunction};
+use crate::plant::{Compensation, MechanicalImpedance, transfer_function};
 
 /// A goal trajectory for coordination assistance: `offset + amplitude sin(omega t)` (m).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -238,7 +238,7 @@ pub(crate) fn impedance(
     stiffness: f64,
     key: &str,
 ) -> Result<MechanicalImpedance, SimError> {
-    let tf = TransferFunction::new(tf.num.clone(), tf.den.clone(), key)?;
+    let tf = transfer_function(&tf.num, &tf.den, key)?;
     let mut imp = MechanicalImpedance::from_admittance(&tf, key)?;
     imp.coefficients[0] += stiffness;
     Ok(imp)
