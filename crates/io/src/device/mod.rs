@@ -214,6 +214,11 @@ mod tests {
     #[test]
     fn unknown_robot_is_refused_by_name() {
         assert!(simulated_device("lti1").is_ok());
-        assert!(simulated_device("planar9").err().unwrap().contains("planar9"));
+        assert!(
+            simulated_device("planar9")
+                .err()
+                .unwrap()
+                .contains("planar9")
+        );
     }
 }

@@ -96,7 +96,11 @@ mod tests {
         let o = p.output();
         assert!(o.wrench[0] < 0.0);
         let a = 10.0 * (-10.0f64 / 3.0).exp() / 3.0;
-        assert!((o.wrench[0] + 8.0 * exact + a).abs() < 1e-6, "{}", o.wrench[0]);
+        assert!(
+            (o.wrench[0] + 8.0 * exact + a).abs() < 1e-6,
+            "{}",
+            o.wrench[0]
+        );
     }
 
     #[test]

@@ -51,17 +51,16 @@ pub fn by_name(name: &str) -> Result<Box<dyn SimulatedDevice>, SimulatedDeviceEr
     let id = simulated(name)?;
     let voluntary = VoluntaryForce::table_one();
     Ok(match id {
-        DeviceId::Lti1 => Box::new(
-            LtiDevice::paper(voluntary).map_err(|e| SimulatedDeviceError::Plant(id, e))?,
-        ),
+        DeviceId::Lti1 => {
+            Box::new(LtiDevice::paper(voluntary).map_err(|e| SimulatedDeviceError::Plant(id, e))?)
+        }
         _ => Box::new(RapierDevice::new(id, voluntary)?),
     })
 }
 
 /// The registered device `name` if it has a simulation, without building it.
 pub fn simulated(name: &str) -> Result<DeviceId, SimulatedDeviceError> {
-    let id =
-        DeviceId::from_name(name).ok_or_else(|| SimulatedDeviceError::Unknown(name.into()))?;
+    let id = DeviceId::from_name(name).ok_or_else(|| SimulatedDeviceError::Unknown(name.into()))?;
     if !id.is_simulated() {
         return Err(SimulatedDeviceError::NotSimulated(id));
     }

@@ -108,7 +108,10 @@ mod tests {
     #[test]
     fn every_shipped_robot_is_registered() {
         for r in Device::ALL {
-            assert_eq!(DeviceId::from_name(r.name()).and_then(DeviceId::robot), Some(r));
+            assert_eq!(
+                DeviceId::from_name(r.name()).and_then(DeviceId::robot),
+                Some(r)
+            );
         }
         assert_eq!(
             DeviceId::names_where(DeviceId::has_model),

@@ -16,7 +16,11 @@ use crate::SimError;
 /// (at `key`), an order above core's [`MAX_ORDER`] and an improper function (numerator
 /// degree above the denominator's, at `key.num`). Leading zeros are dropped; common factors
 /// `s^k` cancel (core's rule).
-pub fn transfer_function(num: &[f64], den: &[f64], key: &str) -> Result<TransferFunction, SimError> {
+pub fn transfer_function(
+    num: &[f64],
+    den: &[f64],
+    key: &str,
+) -> Result<TransferFunction, SimError> {
     let nonzero = |c: &[f64]| c.iter().any(|&x| x != 0.0);
     if num.iter().chain(den).any(|c| !c.is_finite()) {
         return Err(SimError::scenario(key, "coefficients must be finite"));
