@@ -190,7 +190,7 @@ impl SessionConfig {
         check_range("session.duration", s.duration, 1e-3, 86_400.0)
             .map_err(|e| format!("key `session.duration`: {e}"))?;
         let robot_dof =
-            crate::device::plant::dof_of(&s.robot).map_err(|e| format!("session.robot: {e}"))?;
+            crate::device::dof_of(&s.robot).map_err(|e| format!("session.robot: {e}"))?;
         if let Some(d) = s.dof
             && d != robot_dof
         {
@@ -218,7 +218,7 @@ impl SessionConfig {
     pub fn dof(&self) -> u32 {
         self.session
             .dof
-            .unwrap_or_else(|| crate::device::plant::dof_of(&self.session.robot).unwrap_or(1))
+            .unwrap_or_else(|| crate::device::dof_of(&self.session.robot).unwrap_or(1))
     }
 
     /// The daemon configuration of one site, with session time origin `t0_ns`

@@ -13,7 +13,7 @@ use super::{check, check_unique_names, voluntary};
 use crate::SimError;
 use crate::human::{SineTerm, VoluntaryForce};
 use crate::network::ChannelConfig;
-use crate::plant::{Compensation, MechanicalImpedance, TransferFunction};
+use crate::plant::{Compensation, MechanicalImpedance, transfer_function};
 
 #[derive(Debug, Deserialize, Default, Clone, Copy, PartialEq, Eq)]
 #[serde(rename_all = "snake_case")]
@@ -236,7 +236,7 @@ pub(crate) fn impedance(
     stiffness: f64,
     key: &str,
 ) -> Result<MechanicalImpedance, SimError> {
-    let tf = TransferFunction::new(tf.num.clone(), tf.den.clone(), key)?;
+    let tf = transfer_function(&tf.num, &tf.den, key)?;
     let mut imp = MechanicalImpedance::from_admittance(&tf, key)?;
     imp.coefficients[0] += stiffness;
     Ok(imp)
