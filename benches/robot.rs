@@ -7,8 +7,9 @@ use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use nalgebra::{Vector2, Vector3};
 use std::hint::black_box;
 use telerehab_core::robot::RobotModel;
-use telerehab_sim::reproductions::{self, htr};
+use telerehab_sim::reproductions;
 use telerehab_sim::robot::{Device, planar2_model};
+use telerehab_sim::runner::HtrSim;
 use telerehab_sim::scenario::Scenario;
 
 fn models(c: &mut Criterion) {
@@ -69,7 +70,7 @@ fn htr_second(c: &mut Criterion) {
     g.sample_size(20);
     g.bench_function("one_simulated_second", |b| {
         b.iter_batched(
-            || htr::HtrSim::new(&s).unwrap(),
+            || HtrSim::new(&s).unwrap(),
             |mut sim| {
                 for _ in 0..steps {
                     black_box(sim.step().unwrap());

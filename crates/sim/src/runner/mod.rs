@@ -1,10 +1,12 @@
 //! Fixed-step runners. The physics rate and the controller rate are separate; controller
 //! outputs are held (zero-order hold) between controller samples.
 
+pub mod htr;
 pub mod identification;
 pub mod projection;
 pub mod teleop;
 
+pub use htr::{HtrSample, HtrSim};
 pub use identification::{IdentificationOutcome, run_identification};
 pub use projection::{ProjectionOutcome, run_projection};
 pub use teleop::{RunOutcome, run_teleop};

@@ -6,16 +6,18 @@
 //! - `"eop_identification"`: a robot perturbs relaxed limbs to identify their EOP
 //!   ([`EopScenario`]);
 //! - `"projection"`: projection-based force reflection of seed 002 ([`ProjectionScenario`]);
-//! - `"htr2d"`: the 2-DOF HTR session on the rapier robot plants (`mtdpc-htr`).
+//! - `"htr2d"`: the 2-DOF HTR session on the rapier robot plants ([`HtrScenario`]).
 //!
 //! See `crates/sim/scenarios/*.toml` for commented examples of both.
 
 mod eop;
+mod htr;
 mod projection;
 mod raw;
 mod teleop;
 
 pub use eop::{EopScenario, LimbSpec, Perturbation};
+pub use htr::{HtrController, HtrNetwork, HtrPatient, HtrPhase, HtrScenario, HtrTherapist};
 pub use projection::{
     NamedNetwork, ProjectionAnalysis, ProjectionRun, ProjectionScenario, ReflectionLaw,
 };
@@ -32,7 +34,7 @@ pub enum Scenario {
     /// EOP identification by perturbation.
     EopIdentification(EopScenario),
     /// 2-DOF human-in-the-loop tele-rehabilitation on the rapier robot plants.
-    Htr2d(crate::reproductions::htr::HtrScenario),
+    Htr2d(HtrScenario),
     /// Projection-based force reflection (seed 002); boxed, it is the largest variant.
     Projection(Box<ProjectionScenario>),
 }
@@ -81,11 +83,9 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
         "eop_identification" => Ok(Scenario::EopIdentification(EopScenario::from_raw(
             deserialize::<raw::RawEop>(value)?,
         )?)),
-        "htr2d" => {
-            let h = deserialize::<crate::reproductions::htr::HtrScenario>(value)?;
-            h.validate()?;
-            Ok(Scenario::Htr2d(h))
-        }
+        "htr2d" => Ok(Scenario::Htr2d(HtrScenario::from_raw(deserialize::<
+            htr::RawHtr,
+        >(value)?)?)),
         "projection" => Ok(Scenario::Projection(Box::new(
             ProjectionScenario::from_raw(deserialize::<projection::RawProjection>(value)?)?,
         ))),
