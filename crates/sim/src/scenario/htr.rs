@@ -1,11 +1,11 @@
 //! The validated 2-DOF human-in-the-loop tele-rehabilitation scenario ([mtdpc] sec. VIII):
 //! experiment `"htr2d"`.
 //!
-//! The file form ([`RawHtr`], serde) names the patient's grasp and each phase's therapist
+//! The file form (`RawHtr`, serde) names the patient's grasp and each phase's therapist
 //! intent as snake_case enums, so an unknown value is refused while parsing, at its key
-//! (`phases[1].intent`). [`HtrScenario::from_raw`] turns them into the models' types
-//! ([`Grasp`], [`Intent`]) and checks every value; the runner is
-//! [`crate::runner::htr`], the report and acceptance lines `crate::reproductions::htr`.
+//! (`phases[1].intent`). `HtrScenario::from_raw` turns them into the models' types
+//! ([`Grasp`], [`Intent`]) and checks every value. The session runs in `runner/htr.rs`;
+//! its report and acceptance lines are in `reproductions/htr.rs`.
 
 use nalgebra::Vector2;
 use serde::Deserialize;
