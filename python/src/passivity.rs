@@ -254,7 +254,7 @@ macro_rules! port_class {
     };
 }
 
-/// Modulated time-domain passivity control (seed 000, eqs. 28-40).
+/// Modulated time-domain passivity control ([mtdpc], eqs. 28-40).
 #[pyclass(name = "MTDPC", module = "telerehab._telerehab")]
 pub struct PyMtdpc {
     state: PortState,

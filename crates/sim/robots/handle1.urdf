@@ -1,16 +1,16 @@
 <?xml version="1.0"?>
 <!--
-  telerehab handle1: a 1-DOF rotary handle, the actuated link of seed 004's screwdriver task
+  telerehab handle1: a 1-DOF rotary handle, the actuated link of [lar]'s screwdriver task
   (sec. V.A): one vertical revolute axis, a lever to the handle's centre, horizontal plane.
 
-  Kinematics: seed 004 eq. (47): the handle moves along Y, p = l sin(theta), J = l cos(theta).
+  Kinematics: [lar] eq. (47): the handle moves along Y, p = l sin(theta), J = l cos(theta).
 
   Values and their source or reason:
-  - lever l = 0.267 m: seed 004 Table I (l_m).
-  - inertia about the axis 0.052 kg m^2: seed 004 Table I (M_m), identified on the device and
+  - lever l = 0.267 m: [lar] Table I (l_m).
+  - inertia about the axis 0.052 kg m^2: [lar] Table I (M_m), identified on the device and
     so including the rotor: here m lc^2 + Izz = 0.6 * 0.2^2 + 0.028 = 0.052 with no armature.
     Mass 0.6 kg with COM at 0.2 m: chosen to match that inertia.
-  - damping 0.01 N m s/rad, no Coulomb friction: seed 004 ignores this link's friction; a
+  - damping 0.01 N m s/rad, no Coulomb friction: [lar] ignores this link's friction; a
     small damping keeps the simulation physical.
   - limits +-0.6 rad (the small-angle region in which the task is "along Y"); effort 10 N m.
 -->

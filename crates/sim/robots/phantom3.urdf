@@ -1,13 +1,13 @@
 <?xml version="1.0"?>
 <!--
   telerehab phantom3: a 3-DOF Phantom-Premium-1.5-like spatial haptic device (the therapist
-  side of seed 003 sec. 6), usable with joint 3 locked (then a 2-DOF device whose task
+  side of [aan] sec. 6), usable with joint 3 locked (then a 2-DOF device whose task
   coordinates are the horizontal x-y position of the tip).
 
   Kinematics (Z up, gravity -Z): joint1 yaw about +Z; joint2 shoulder pitch and joint3 elbow
   pitch about -Y of their frames, so positive angles raise the arm. At q = 0 the upper arm is
   horizontal along +X and the forearm points straight down: the home posture of the Phantom
-  (Cavusoglu, Feygin, Tendick 2002, seed 003 ref. [56]), there with the absolute forearm angle
+  (Cavusoglu, Feygin, Tendick 2002, [aan] ref. [56]), there with the absolute forearm angle
   theta3 = q2 + q3. Tip: r = l1 cos q2 + l2 sin(q2 + q3), z = l1 sin q2 - l2 cos(q2 + q3),
   x = r cos q1, y = r sin q1. The real device drives the forearm by a cable capstan and a
   parallelogram with counterweights; this tree (serial) chain keeps its geometry, masses of
@@ -25,7 +25,7 @@
   - limits: yaw +-1.0 rad, q2 in [-0.5, 1.2] rad, q3 in [-0.9, 0.9] rad (the forearm never
     aligns with the upper arm, the singularity q3 = -pi/2 +- pi); effort 8 N m, i.e. ~37 N
     at the tip (the Premium 1.5 High Force's 37.5 N peak), enough to cancel a therapist's
-    push as the two-channel architecture requires (seed 000 eq. 10).
+    push as the two-channel architecture requires ([mtdpc] eq. 10).
 -->
 <robot name="phantom3">
   <link name="base_link"/>

@@ -3,7 +3,7 @@
   telerehab planar2: a 2-DOF planar upper-limb rehabilitation robot (the patient-side device of
   seeds 000/003, a Quanser-Rehab-like arm), moving in the horizontal plane.
 
-  Kinematics: seed 004 eq. (56): at q = 0 link 1 points along +Y and link 2 along +X (links
+  Kinematics: [lar] eq. (56): at q = 0 link 1 points along +Y and link 2 along +X (links
   perpendicular, far from the singularities at q2 = +-pi/2); both joint axes are vertical (+Z),
   so gravity (-Z) does no work and G(q) = 0.
   Serial (tree) chain with relative joint angles, as URDF and reduced-coordinate multibodies
@@ -11,10 +11,10 @@
   theta_2m = q1 + q2 (eq. 51).
 
   Values and their source or reason:
-  - link lengths l1 = 0.254 m, l2 = 0.2667 m: seed 004 sec. V.B ("l1s = l1m = 0.254 m",
+  - link lengths l1 = 0.254 m, l2 = 0.2667 m: [lar] sec. V.B ("l1s = l1m = 0.254 m",
     "l2s = l2m = 0.2667 m").
   - link 2 + handle: inertia about joint 2 incl. motor armature = m2 lc2^2 + I2 + Ir2
-    = 1.2 * 0.16^2 + 0.0052 + 0.0161 = 0.0520 kg m^2: seed 004 Table I (M_m = 0.052 kg m^2
+    = 1.2 * 0.16^2 + 0.0052 + 0.0161 = 0.0520 kg m^2: [lar] Table I (M_m = 0.052 kg m^2
     for the actuated link of this robot). Mass 1.2 kg and COM at 0.16 m (the handle and
     F/T sensor sit at the tip): chosen to be consistent with that inertia.
   - link 1: aluminium link of 1.5 kg, COM at mid-length, I = m l^2/12 = 0.00806 kg m^2:
@@ -22,11 +22,11 @@
   - armature (reflected rotor inertia) 0.0161 kg m^2 per joint: rest of Table I's M_m after
     the link; the same motor on both joints. Not a URDF element: given to the loader and the
     analytic model as a parameter (telerehab_sim::robot::RobotSpec).
-  - damping 0.05 N m s/rad, Coulomb friction 0.02 N m: small (seed 004 chooses to ignore the
+  - damping 0.05 N m s/rad, Coulomb friction 0.02 N m: small ([lar] chooses to ignore the
     friction of this device's actuated link); non-zero so friction paths are exercised.
   - limits: q1 in [-1.0, 1.0] rad, q2 in [-1.3, 1.3] rad keep the handle in a ~0.5 m wide
     workspace and at least 0.27 rad from the singular q2 = +-pi/2; effort 20 N m gives > 30 N
-    at the handle (the force saturation of seed 000 sec. VIII); velocity 10 rad/s.
+    at the handle (the force saturation of [mtdpc] sec. VIII); velocity 10 rad/s.
 -->
 <robot name="planar2">
   <link name="base_link"/>

@@ -1,4 +1,4 @@
-//! The modelling note of REPRODUCTIONS.md (sim3): whether the master's inertia stays in the
+//! The modelling note of docs/reproductions.md (sim3): whether the master's inertia stays in the
 //! loop decides where the observer's stored energy goes.
 
 use telerehab_core::passivity::StabiliserConfig;

@@ -1,4 +1,4 @@
-//! Every reproduction's acceptance lines (REPRODUCTIONS.md) hold.
+//! Every reproduction's acceptance lines (docs/reproductions.md) hold.
 
 use telerehab_sim::reproductions::{self, find};
 

@@ -101,7 +101,7 @@ fn analytic_models_built_from_the_urdf_match_the_documented_defaults() {
         .unwrap()
         .parameters();
     assert!((a - b).amax() < 1e-12, "{a} vs {b}");
-    // Seed 004 Table I: the handle's inertia 0.052 kg m^2, lever 0.267 m.
+    // [lar] Table I: the handle's inertia 0.052 kg m^2, lever 0.267 m.
     let h = handle1_model().unwrap();
     assert!((h.params().inertia - 0.052).abs() < 1e-12);
     assert_eq!(h.params().lever, 0.267);

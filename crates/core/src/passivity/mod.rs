@@ -1,6 +1,6 @@
 //! The passivity family: energy observers and the controllers built on them.
 //!
-//! Sign conventions (seed 000, sec. III-V):
+//! Sign conventions ([mtdpc], sec. III-V):
 //! - `v_p` is the patient's hand velocity (m/s), measured at the master robot.
 //! - `f_th_hat` is the therapist force received at the patient side (N): the force the
 //!   master applies to the patient's hand. With the transparent two-channel architecture the
@@ -10,7 +10,7 @@
 //!   (resistive therapy) has a non-negative integral; assistive therapy makes it negative.
 //! - The controllers add a variable damper on the patient side: the modified force is
 //!   `f_th_mod = f_th_hat - alpha * v_p`. The minus sign is derived from energy (see
-//!   DESIGN.md, Known pitfalls): with `f_p = -f_th_mod` the damper adds `alpha |v_p|^2 >= 0`
+//!   docs/references.md): with `f_p = -f_th_mod` the damper adds `alpha |v_p|^2 >= 0`
 //!   to the power into the terminal, i.e. it dissipates. Eq. (35) prints a plus because its
 //!   sign convention for `f_th` differs; tests check the dissipation directly.
 

@@ -1,7 +1,7 @@
-//! Windowed energy observer of the passivity controllers, eq. (40) of seed 000.
+//! Windowed energy observer of the passivity controllers, eq. (40) of [mtdpc].
 //!
 //! `LOP_obs(n) = G_w * LOP_obs(n-1) + [P_L(n) + G_w * alpha(n-1) |v(n-1)|^2] * dT`
-//! (the bracket as DESIGN.md reads the garbled conversion). `G_w = 1` is the energy-domain
+//! (the bracket as docs/references.md reads the garbled conversion). `G_w = 1` is the energy-domain
 //! observer of eq. (37); `G_w = 0` keeps only the current power packet (power domain).
 
 use crate::error::{ConfigError, check_positive, check_range};
@@ -45,7 +45,7 @@ impl WindowedEnergyObserver {
     #[inline]
     pub fn observe(&mut self, p_l: f64) -> f64 {
         let g = self.gamma_w;
-        // eq. (40), seed 000
+        // eq. (40), [mtdpc]
         self.lop = g * self.lop + (p_l + g * self.last_dissipation) * self.dt;
         self.lop
     }

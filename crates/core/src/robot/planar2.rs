@@ -1,6 +1,6 @@
 //! The 2-DOF planar upper-limb rehabilitation robot (patient side; `robots/planar2.urdf`).
 //!
-//! Kinematics of seed 004 eq. (56) (serial, relative angles): at `q = 0` link 1 points along
+//! Kinematics of [lar] eq. (56) (serial, relative angles): at `q = 0` link 1 points along
 //! +y and link 2 along +x. In the base frame (origin on joint 1)
 //! `x = -l1 sin q1 + l2 cos(q1 + q2)`, `y = l1 cos q1 + l2 sin(q1 + q2)`; eq. (56)'s `p_s` is
 //! `fk(q) - fk(0)`. The Jacobian is eq. (58); `det J = -l1 l2 cos q2`, singular at
@@ -12,7 +12,7 @@
 //! device, whose axes are vertical). With `s2 = sin q2`, `c2 = cos q2`:
 //! `M11 = d1 + 2 d3 s2`, `M12 = d2 + d3 s2`, `M22 = d4`, `C = d3 c2 [[qd2, qd1+qd2], [-qd1, 0]]`.
 //!
-//! Parameter vector `delta` (P = 10) of the regressor (Property 1, eq. 6, seed 003):
+//! Parameter vector `delta` (P = 10) of the regressor (Property 1, eq. 6, [aan]):
 //! 1. `d1 = I1 + m1 lc1^2 + m2 l1^2 + I2 + m2 lc2^2 + Ir1` (kg m^2)
 //! 2. `d2 = I2 + m2 lc2^2` (kg m^2)
 //! 3. `d3 = m2 l1 lc2` (kg m^2)
@@ -113,7 +113,7 @@ impl Planar2 {
     }
 
     /// Jacobian in the device's absolute angles `(theta_1m, theta_2m)` of a parallelogram
-    /// drive, seed 004 eq. (57), with `theta_2m = q1 + q2` (eq. 51); equals
+    /// drive, [lar] eq. (57), with `theta_2m = q1 + q2` (eq. 51); equals
     /// `J(q) [[1, 0], [-1, 1]]` (the inverse of eq. 54's change of angles).
     pub fn absolute_jacobian(&self, theta: &Vector2<f64>) -> Matrix2<f64> {
         let [l1, l2] = self.p.length;
@@ -126,7 +126,7 @@ impl Planar2 {
 impl RobotModel<2, 10> for Planar2 {
     #[inline]
     fn fk(&self, q: &Vector2<f64>) -> Vector2<f64> {
-        // eq. (56), seed 004, without the home offset
+        // eq. (56), [lar], without the home offset
         let [l1, l2] = self.p.length;
         let (s1, c1) = libm::sincos(q[0]);
         let (s12, c12) = libm::sincos(q[0] + q[1]);
@@ -135,7 +135,7 @@ impl RobotModel<2, 10> for Planar2 {
 
     #[inline]
     fn jacobian(&self, q: &Vector2<f64>) -> Matrix2<f64> {
-        // eq. (58), seed 004
+        // eq. (58), [lar]
         let [l1, l2] = self.p.length;
         let (s1, c1) = libm::sincos(q[0]);
         let (s12, c12) = libm::sincos(q[0] + q[1]);
@@ -328,7 +328,7 @@ mod tests {
 
     #[test]
     fn inertia_about_joint_2_is_seed_004s_table_i_value() {
-        // M22 = m2 lc2^2 + I2 + Ir2 = 0.052 kg m^2 (M_m of Table I, seed 004)
+        // M22 = m2 lc2^2 + I2 + Ir2 = 0.052 kg m^2 (M_m of Table I, [lar])
         assert!((robot().mass_matrix(&Vector2::zeros())[(1, 1)] - 0.052).abs() < 1e-4);
     }
 

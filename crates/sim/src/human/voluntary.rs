@@ -1,4 +1,4 @@
-//! The patient's voluntary force `f_p*(t)` (N), eq. (2) of seed 000.
+//! The patient's voluntary force `f_p*(t)` (N), eq. (2) of [mtdpc].
 
 /// One sinusoid `amplitude * sin(omega t + phase)`.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]

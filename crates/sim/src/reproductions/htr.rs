@@ -75,7 +75,7 @@ pub fn run(s: &Scenario) -> Result<Report, SimError> {
     Ok(report)
 }
 
-/// The acceptance lines of REPRODUCTIONS.md `mtdpc-htr`.
+/// The acceptance lines of docs/reproductions.md `mtdpc-htr`.
 pub fn accept(r: &Report) -> Vec<Check> {
     let a = num(r, "mean_abs_v.assistive");
     let res = num(r, "mean_abs_v.resistive");

@@ -1,5 +1,5 @@
-//! Reproductions of seed 000 (M-TDPC): `mtdpc-eop`, `mtdpc-sim1`, `mtdpc-sim2`,
-//! `mtdpc-sim3`. Acceptance lines are REPRODUCTIONS.md's.
+//! Reproductions of [mtdpc] (M-TDPC): `mtdpc-eop`, `mtdpc-sim1`, `mtdpc-sim2`,
+//! `mtdpc-sim3`. Acceptance lines are docs/reproductions.md's.
 
 use telerehab_core::passivity::{StabiliserConfig, predicted_reflection_ratio, strong_passivity};
 

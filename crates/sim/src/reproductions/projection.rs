@@ -1,5 +1,5 @@
-//! Reproductions of seed 002 (projection-based force reflection): `projection-experiment`
-//! and `projection-task-inversion`. Acceptance lines are REPRODUCTIONS.md's.
+//! Reproductions of [projection] (projection-based force reflection): `projection-experiment`
+//! and `projection-task-inversion`. Acceptance lines are docs/reproductions.md's.
 //!
 //! Generic keys of a projection scenario (`<run>` and `<net>` are the scenario's names):
 //! - `ratio.<run>.<net>`: mean |v_p| over `analysis.after` / mean |v_p| over
@@ -143,7 +143,7 @@ pub fn task_inversion(s: &Scenario) -> Result<Report, SimError> {
     projection_report(projection_scenario(s, "projection-task-inversion")?)
 }
 
-/// The two delay readings of REPRODUCTIONS.md.
+/// The two delay readings of docs/reproductions.md.
 pub const TASK_INVERSION_DELAYS: [&str; 2] = ["rtt_2s", "oneway_2s"];
 
 /// Acceptance of `projection-task-inversion`, for both delays.

@@ -20,7 +20,7 @@ use telerehab_core::{Fault, Law};
 
 use crate::SimError;
 use crate::human2d::{Intent, PatientArm2d, PatientParams, Therapist2d, Tremor2d, Voluntary2d};
-use crate::network::{Channel, ChannelConfig};
+use crate::network::Channel;
 use crate::robot::models::{phantom3_params, planar2_params};
 use crate::robot::{Device, FtSensor, FtSensorConfig, MultibodyArm};
 use crate::scenario::HtrScenario;
@@ -125,7 +125,12 @@ impl HtrSim {
             damping: s.patient.command_damping,
         };
         let tremor = if s.patient.tremor_amplitude > 0.0 {
-            Tremor2d::single(s.patient.tremor_amplitude, s.patient.tremor_hz, 0.0, 0.0)?
+            Tremor2d::single(
+                s.patient.tremor_amplitude,
+                s.patient.tremor_frequency,
+                0.0,
+                0.0,
+            )?
         } else {
             Tremor2d::none()
         };
@@ -140,11 +145,10 @@ impl HtrSim {
         let sensor = FtSensor::new(FtSensorConfig {
             bias: [0.0; 3],
             noise_std: s.therapist.sensor_noise,
-            bandwidth_hz: Some(s.therapist.sensor_bandwidth_hz),
+            bandwidth_hz: Some(s.therapist.sensor_bandwidth),
             seed: s.seed,
         });
         let cfg = s.mtdpc_config()?;
-        let delay = s.network.delay();
         let mut sim = Self {
             master,
             master_model,
@@ -158,8 +162,8 @@ impl HtrSim {
                 StabiliserConfig::none(Some(s.controller.max_force))
                     .map_err(SimError::config("controller"))?,
             ),
-            to_slave: Channel::new(ChannelConfig::with_delay(delay.clone()), s.seed ^ 0x51),
-            to_master: Channel::new(ChannelConfig::with_delay(delay), s.seed ^ 0xa7),
+            to_slave: Channel::new(s.network.forward.clone(), s.seed ^ 0x51),
+            to_master: Channel::new(s.network.backward.clone(), s.seed ^ 0xa7),
             home_m,
             home_s,
             x_ref_s: Vector2::zeros(),

@@ -11,34 +11,20 @@ use nalgebra::Vector2;
 use serde::Deserialize;
 use telerehab_core::passivity::MtdpcConfig;
 
+use super::raw::{RawNetwork, channels, check_phase_starts};
 use super::{check, check_unique_names};
 use crate::SimError;
 use crate::human2d::{Grasp, Intent};
-use crate::network::DelayProfile;
+use crate::network::ChannelConfig;
 
-/// Network of the scenario: both channels carry the same sinusoidal one-way delay
-/// `delay_mean + delay_amplitude sin(delay_omega t)` ([mtdpc] sec. VIII: 80 + 10 sin(pi t / 4)
-/// ms).
-#[derive(Debug, Clone, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
+/// Network of the scenario: the shared channel piece in each direction ([mtdpc] sec. VIII:
+/// 80 + 10 sin(pi t / 4) ms each way in the shipped file).
+#[derive(Debug, Clone, PartialEq)]
 pub struct HtrNetwork {
-    /// Mean one-way delay (s).
-    pub delay_mean: f64,
-    /// Delay amplitude (s).
-    pub delay_amplitude: f64,
-    /// Delay angular frequency (rad/s).
-    pub delay_omega: f64,
-}
-
-impl HtrNetwork {
-    /// The delay profile of each channel.
-    pub fn delay(&self) -> DelayProfile {
-        DelayProfile::Sinusoidal {
-            mean: self.delay_mean,
-            amplitude: self.delay_amplitude,
-            omega: self.delay_omega,
-        }
-    }
+    /// Patient to therapist (carries the hand velocity).
+    pub forward: ChannelConfig,
+    /// Therapist to patient (carries the force).
+    pub backward: ChannelConfig,
 }
 
 /// M-TDPC parameters ([mtdpc] sec. VI).
@@ -70,7 +56,7 @@ pub struct HtrTherapist {
     /// F/T sensor noise standard deviation (N).
     pub sensor_noise: f64,
     /// F/T sensor bandwidth (Hz).
-    pub sensor_bandwidth_hz: f64,
+    pub sensor_bandwidth: f64,
 }
 
 /// The patient.
@@ -93,7 +79,7 @@ pub struct HtrPatient {
     /// Tremor amplitude (N), 0 for none.
     pub tremor_amplitude: f64,
     /// Tremor frequency (Hz, 3-6).
-    pub tremor_hz: f64,
+    pub tremor_frequency: f64,
 }
 
 /// A phase of the session, from `start` to `end` (s).
@@ -164,7 +150,7 @@ pub(crate) struct RawHtrPatient {
     pub command_stiffness: f64,
     pub command_damping: f64,
     pub tremor_amplitude: f64,
-    pub tremor_hz: f64,
+    pub tremor_frequency: f64,
 }
 
 #[derive(Debug, Deserialize)]
@@ -189,7 +175,7 @@ pub(crate) struct RawHtr {
     pub dt: f64,
     pub seed: u64,
     pub settle: f64,
-    pub network: HtrNetwork,
+    pub network: RawNetwork,
     pub controller: HtrController,
     pub patient: RawHtrPatient,
     pub therapist: HtrTherapist,
@@ -211,7 +197,7 @@ impl HtrScenario {
             command_stiffness: p.command_stiffness,
             command_damping: p.command_damping,
             tremor_amplitude: p.tremor_amplitude,
-            tremor_hz: p.tremor_hz,
+            tremor_frequency: p.tremor_frequency,
         };
         let phases = raw
             .phases
@@ -233,7 +219,10 @@ impl HtrScenario {
             dt: raw.dt,
             seed: raw.seed,
             settle: raw.settle,
-            network: raw.network,
+            network: {
+                let (forward, backward) = channels(&raw.network, "network")?;
+                HtrNetwork { forward, backward }
+            },
             controller: raw.controller,
             patient,
             therapist: raw.therapist,
@@ -248,14 +237,8 @@ impl HtrScenario {
     pub fn validate(&self) -> Result<(), SimError> {
         check("dt", self.dt, 1e-4, 0.01)?;
         check("settle", self.settle, 0.0, 100.0)?;
-        check("network.delay_mean", self.network.delay_mean, 0.0, 2.0)?;
-        check(
-            "network.delay_amplitude",
-            self.network.delay_amplitude,
-            0.0,
-            self.network.delay_mean,
-        )?;
-        check("network.delay_omega", self.network.delay_omega, 0.0, 1e3)?;
+        self.network.forward.validate("network.forward")?;
+        self.network.backward.validate("network.backward")?;
         check("controller.max_force", self.controller.max_force, 1.0, 1e3)?;
         check(
             "patient.stiffness_scale",
@@ -285,7 +268,12 @@ impl HtrScenario {
             50.0,
         )?;
         if self.patient.tremor_amplitude > 0.0 {
-            check("patient.tremor_hz", self.patient.tremor_hz, 3.0, 6.0)?;
+            check(
+                "patient.tremor_frequency",
+                self.patient.tremor_frequency,
+                3.0,
+                6.0,
+            )?;
         }
         check("therapist.kp", self.therapist.kp, 0.0, 1e5)?;
         check("therapist.kv", self.therapist.kv, 0.0, 1e4)?;
@@ -296,8 +284,8 @@ impl HtrScenario {
             10.0,
         )?;
         check(
-            "therapist.sensor_bandwidth_hz",
-            self.therapist.sensor_bandwidth_hz,
+            "therapist.sensor_bandwidth",
+            self.therapist.sensor_bandwidth,
             1.0,
             1e5,
         )?;
@@ -310,16 +298,11 @@ impl HtrScenario {
     /// increasing), plus this schema's own: each phase ends after it starts and before the
     /// next starts, and names (report keys) are unique.
     fn check_phases(&self) -> Result<(), SimError> {
-        match self.phases.first() {
-            None => return Err(SimError::scenario("phases", "at least one phase")),
-            Some(p) if p.start != 0.0 => {
-                return Err(SimError::scenario(
-                    "phases[0].start",
-                    "the first phase must start at 0 s",
-                ));
-            }
-            _ => {}
+        if self.phases.is_empty() {
+            return Err(SimError::scenario("phases", "at least one phase"));
         }
+        let starts: Vec<f64> = self.phases.iter().map(|p| p.start).collect();
+        check_phase_starts(&starts, "phases", None)?;
         let mut t = 0.0;
         for (i, p) in self.phases.iter().enumerate() {
             check(&format!("phases[{i}].start"), p.start, t, 1e4)?;
@@ -432,8 +415,8 @@ mod tests {
     fn errors_name_the_offending_key() {
         assert_eq!(key_of(&HTR.replace("dt = 0.001", "dt = 1.0")), "dt");
         assert_eq!(
-            key_of(&HTR.replace("delay_amplitude = 0.01", "delay_amplitude = 0.5")),
-            "network.delay_amplitude"
+            key_of(&HTR.replacen("amplitude = 0.01", "amplitude = 0.5", 1)),
+            "network.forward.delay.amplitude"
         );
         assert_eq!(
             key_of(&HTR.replace("gamma_w = 0.7", "gamma_w = 1.5")),
@@ -446,9 +429,9 @@ mod tests {
         assert_eq!(
             key_of(
                 &HTR.replace("tremor_amplitude = 0.0", "tremor_amplitude = 1.0")
-                    .replace("tremor_hz = 4.0", "tremor_hz = 10.0")
+                    .replace("tremor_frequency = 4.0", "tremor_frequency = 10.0")
             ),
-            "patient.tremor_hz"
+            "patient.tremor_frequency"
         );
         assert_eq!(
             key_of(&HTR.replace("kv = 20.0", "kvv = 20.0")),

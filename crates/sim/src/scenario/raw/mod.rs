@@ -21,7 +21,10 @@ use serde::Deserialize;
 
 pub use controller::{RawController, controller};
 pub use network::{RawChannel, RawDelay, RawNetwork, channel, channels};
-pub use phases::{GoalSpec, PhaseSpec, RawGoal, RawPhase, RawTherapy, check_phase_order, phases};
+pub use phases::{
+    GoalSpec, PhaseSpec, RawGoal, RawPhase, RawTherapy, check_phase_order, check_phase_starts,
+    phases,
+};
 
 /// A transfer function `num(s) / den(s)`, coefficients in descending powers of s.
 #[derive(Debug, Deserialize)]

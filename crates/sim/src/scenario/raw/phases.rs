@@ -146,24 +146,34 @@ pub fn phases(
     Ok(specs)
 }
 
-/// The phase rules of every schema: the first phase starts at 0 s, starts increase
-/// strictly, and with a `duration` (s) no phase starts at or after it. Errors name
-/// `key[i].start`.
+/// The phase rules of every schema (over any phase type): see [`check_phase_starts`].
 pub fn check_phase_order(
     phases: &[PhaseSpec],
     key: &str,
     duration: Option<f64>,
 ) -> Result<(), SimError> {
-    if let Some(p) = phases.first()
-        && p.start != 0.0
+    let starts: Vec<f64> = phases.iter().map(|p| p.start).collect();
+    check_phase_starts(&starts, key, duration)
+}
+
+/// The phase rules of every schema, on the phases' start times (s): the first phase starts
+/// at 0 s, starts increase strictly, and with a `duration` (s) no phase starts at or after
+/// it. Errors name `key[i].start`.
+pub fn check_phase_starts(
+    starts: &[f64],
+    key: &str,
+    duration: Option<f64>,
+) -> Result<(), SimError> {
+    if let Some(&first) = starts.first()
+        && first != 0.0
     {
         return Err(SimError::scenario(
             format!("{key}[0].start"),
             "the first phase must start at 0 s",
         ));
     }
-    for (i, w) in phases.windows(2).enumerate() {
-        if w[1].start <= w[0].start || w[1].start.is_nan() {
+    for (i, w) in starts.windows(2).enumerate() {
+        if w[1] <= w[0] || w[1].is_nan() {
             return Err(SimError::scenario(
                 format!("{key}[{}].start", i + 1),
                 "phase starts must increase",
@@ -171,14 +181,11 @@ pub fn check_phase_order(
         }
     }
     if let Some(d) = duration
-        && let Some((i, p)) = phases.iter().enumerate().find(|(_, p)| p.start >= d)
+        && let Some((i, start)) = starts.iter().enumerate().find(|(_, s)| **s >= d)
     {
         return Err(SimError::scenario(
             format!("{key}[{i}].start"),
-            format!(
-                "the phase starts at {} s, not before the duration ({d} s)",
-                p.start
-            ),
+            format!("the phase starts at {start} s, not before the duration ({d} s)"),
         ));
     }
     Ok(())
