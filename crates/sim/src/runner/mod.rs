@@ -3,10 +3,10 @@
 
 pub mod htr;
 pub mod identification;
-pub mod projection;
+pub mod task_inversion;
 pub mod teleop;
 
 pub use htr::{HtrSample, HtrSim};
 pub use identification::{IdentificationOutcome, run_identification};
-pub use projection::{ProjectionOutcome, run_projection};
+pub use task_inversion::{ProjectionOutcome, run_projection};
 pub use teleop::{RunOutcome, run_teleop};

@@ -12,16 +12,16 @@
 
 mod eop;
 mod htr;
-mod projection;
 pub mod raw;
+mod task_inversion;
 mod teleop;
 
 pub use eop::{EopScenario, LimbSpec, Perturbation};
 pub use htr::{HtrController, HtrNetwork, HtrPatient, HtrPhase, HtrScenario, HtrTherapist};
-pub use projection::{
+pub use raw::{GoalSpec, PhaseSpec};
+pub use task_inversion::{
     NamedNetwork, ProjectionAnalysis, ProjectionRun, ProjectionScenario, ReflectionLaw,
 };
-pub use raw::{GoalSpec, PhaseSpec};
 pub use teleop::{Analysis, RunSpec, TeleopScenario};
 
 use crate::SimError;
@@ -88,7 +88,7 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
             htr::RawHtr,
         >(value)?)?)),
         "projection" => Ok(Scenario::Projection(Box::new(
-            ProjectionScenario::from_raw(deserialize::<projection::RawProjection>(value)?)?,
+            ProjectionScenario::from_raw(deserialize::<task_inversion::RawProjection>(value)?)?,
         ))),
         other => Err(SimError::scenario(
             "experiment",

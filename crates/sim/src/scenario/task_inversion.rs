@@ -443,15 +443,4 @@ mod tests {
             key_of(&TASK.replace("kind = \"projection\"", "kind = \"magic\"")).contains("runs")
         );
     }
-
-    #[test]
-    fn same_scenario_and_seed_give_bit_identical_traces() {
-        let Scenario::Projection(p) = parse(TASK).unwrap() else {
-            panic!("not a projection scenario");
-        };
-        let a = crate::runner::run_projection(&p, &p.runs[2], &p.networks[0]).unwrap();
-        let b = crate::runner::run_projection(&p, &p.runs[2], &p.networks[0]).unwrap();
-        assert_eq!(a.trace.column("f_r"), b.trace.column("f_r"));
-        assert_eq!(a.trace.column("v_p"), b.trace.column("v_p"));
-    }
 }

@@ -198,4 +198,18 @@ mod tests {
         // ... and it does act once the delayed force turns resistive.
         assert!(a.contains(&1.0));
     }
+
+    #[test]
+    fn same_scenario_and_seed_give_bit_identical_traces() {
+        let Scenario::Projection(p) = parse(include_str!(
+            "../../scenarios/projection-task-inversion.toml"
+        ))
+        .unwrap() else {
+            panic!("not a projection scenario");
+        };
+        let a = run_projection(&p, &p.runs[2], &p.networks[0]).unwrap();
+        let b = run_projection(&p, &p.runs[2], &p.networks[0]).unwrap();
+        assert_eq!(a.trace.column("f_r"), b.trace.column("f_r"));
+        assert_eq!(a.trace.column("v_p"), b.trace.column("v_p"));
+    }
 }
