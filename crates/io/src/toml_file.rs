@@ -6,7 +6,7 @@ use serde::de::DeserializeOwned;
 /// Why a TOML file was refused.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum TomlError {
-    /// Not TOML: the parser's message, with line and column.
+    /// Not TOML: `line L, column C: <the parser's message>` (one line).
     Syntax(String),
     /// A key has the wrong type or value, or is unknown.
     Key {
@@ -45,12 +45,33 @@ impl From<TomlError> for String {
     }
 }
 
-/// Parses `text` into `T`; errors name the key.
+/// The parser's message as one line (its `Display` adds a multi-line source snippet).
+fn one_line(message: &str) -> String {
+    message
+        .lines()
+        .map(str::trim)
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join("; ")
+}
+
+/// Parses `text` into `T`; errors name the key, each in one line.
 pub fn parse<T: DeserializeOwned>(text: &str) -> Result<T, TomlError> {
-    let de = toml::Deserializer::parse(text).map_err(|e| TomlError::Syntax(e.to_string()))?;
+    let de = toml::Deserializer::parse(text).map_err(|e| {
+        let msg = one_line(e.message());
+        TomlError::Syntax(match e.span() {
+            Some(span) => {
+                let before = &text[..span.start.min(text.len())];
+                let line = before.matches('\n').count() + 1;
+                let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+                format!("TOML syntax, line {line}, column {column}: {msg}")
+            }
+            None => format!("TOML syntax: {msg}"),
+        })
+    })?;
     serde_path_to_error::deserialize(de).map_err(|e| TomlError::Key {
         key: e.path().to_string(),
-        message: e.inner().to_string(),
+        message: one_line(e.inner().message()),
     })
 }
 
@@ -76,8 +97,16 @@ mod tests {
         let text = e.to_string();
         assert!(text.starts_with("key `watchdog.ramp_ms`: "), "{text}");
         assert_eq!(String::from(e.clone()), text);
+        assert!(!text.contains('\n'), "{text}");
         let e = parse::<File>("[watchdog\n").unwrap_err();
         assert!(matches!(e, TomlError::Syntax(_)) && e.key().is_none());
+        let text = e.to_string();
+        assert!(
+            text.starts_with("TOML syntax, line 1, column ") && !text.contains('\n'),
+            "{text}"
+        );
+        let e = parse::<File>("[watchdog]\nramp_ms = [1, 2]\n").unwrap_err();
+        assert!(!e.to_string().contains('\n'), "{e}");
         assert!(parse::<File>("[watchdog]\nramp_ms = 2.0\n").is_ok());
     }
 }

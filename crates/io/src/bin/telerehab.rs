@@ -4,12 +4,14 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
-use telerehab_io::cli::{CliError, ProcessCommand, loop_probe, simulate, stability};
+use telerehab_io::cli::{
+    CliError, EXIT_CODES_HELP, ProcessCommand, clap_error, loop_probe, simulate, stability,
+};
 
 /// Haptics-enabled tele-rehabilitation: reproduce the papers' experiments, run scenario
 /// files. Units are SI (s, m, N); JSON numbers are fractions, not percent.
 #[derive(Parser)]
-#[command(name = "telerehab", version, about, long_about = None)]
+#[command(name = "telerehab", version, about, long_about = None, after_help = EXIT_CODES_HELP)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -18,12 +20,14 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// List the reproductions and the shipped scenario files.
+    #[command(after_help = EXIT_CODES_HELP)]
     List {
         /// Print one JSON object instead of text.
         #[arg(long)]
         json: bool,
     },
     /// Run a named reproduction of a paper's experiment and check its acceptance lines.
+    #[command(after_help = EXIT_CODES_HELP)]
     Reproduce {
         /// Reproduction name, e.g. mtdpc-sim2 (see `telerehab list`).
         name: String,
@@ -31,6 +35,7 @@ enum Command {
         output: OutputArgs,
     },
     /// Run a scenario file (TOML) and print its per-run, per-phase metrics.
+    #[command(after_help = EXIT_CODES_HELP)]
     Run {
         /// The scenario file, e.g. crates/sim/scenarios/mtdpc-sim2.toml.
         file: PathBuf,
@@ -42,6 +47,7 @@ enum Command {
     Process(ProcessCommand),
     /// Measure this machine's timing floor: an empty loop sleeping to absolute deadlines,
     /// reported like a daemon's jitter (run it beside a session to compare).
+    #[command(after_help = EXIT_CODES_HELP)]
     LoopProbe {
         /// Loop rate (Hz).
         #[arg(long, default_value_t = 1000.0)]
@@ -55,6 +61,7 @@ enum Command {
         json: bool,
     },
     /// Stability tools: L1 norms and the small-gain test of seed 002, eq. (15).
+    #[command(after_help = EXIT_CODES_HELP)]
     Stability {
         #[command(subcommand)]
         command: StabilityCommand,
@@ -65,6 +72,7 @@ enum Command {
 enum StabilityCommand {
     /// The L1 norm int |h| of a proper rational transfer function num(s)/den(s), certified;
     /// `bounded: false` for integrators, unstable or improper systems.
+    #[command(after_help = EXIT_CODES_HELP)]
     L1 {
         /// Numerator coefficients in descending powers of s, e.g. "1 0".
         #[arg(long, allow_hyphen_values = true)]
@@ -77,6 +85,7 @@ enum StabilityCommand {
         json: bool,
     },
     /// Small-gain test ||H_s||_1 ||Z_p^-1||_1 < 1 (eq. (15)); Z_p is the patient's impedance.
+    #[command(after_help = EXIT_CODES_HELP)]
     SmallGain {
         /// H_s numerator, descending powers of s, e.g. "35 2".
         #[arg(long, allow_hyphen_values = true)]
@@ -142,7 +151,10 @@ fn run(cli: Cli) -> Result<String, CliError> {
 }
 
 fn main() -> ExitCode {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => return ExitCode::from(clap_error(&e).clamp(0, 255) as u8),
+    };
     // The process commands (issue 5) run until stopped and print their own output.
     if let Command::Process(p) = &cli.command {
         return ExitCode::from(p.run().clamp(0, 255) as u8);
@@ -153,7 +165,10 @@ fn main() -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(e) => {
-            eprintln!("telerehab: error: {}", e.message);
+            eprintln!(
+                "telerehab: error: {}",
+                telerehab_io::cli::first_line(&e.message)
+            );
             ExitCode::from(e.code.clamp(1, 255) as u8)
         }
     }

@@ -7,14 +7,15 @@
 //! needs only this binary.
 
 use clap::Parser;
-use telerehab_io::cli::ProcessCommand;
+use telerehab_io::cli::{EXIT_CODES_HELP, ProcessCommand, clap_error};
 use telerehab_io::daemon::cli::DaemonArgs;
 
 #[derive(Debug, Parser)]
 #[command(
     name = "telerehabd",
     version,
-    about = "telerehab real-time controller daemon (the same as `telerehab daemon`)"
+    about = "telerehab real-time controller daemon (the same as `telerehab daemon`)",
+    after_help = EXIT_CODES_HELP
 )]
 #[command(args_conflicts_with_subcommands = true)]
 struct Cli {
@@ -25,7 +26,10 @@ struct Cli {
 }
 
 fn main() {
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => std::process::exit(clap_error(&e)),
+    };
     let code = match &cli.command {
         Some(p) => p.run(),
         None => telerehab_io::daemon::cli::run(&cli.daemon),

@@ -28,12 +28,12 @@ pub struct ProbeReport {
 /// SIGINT/SIGTERM).
 pub fn probe(rate_hz: f64, duration_s: f64) -> Result<ProbeReport, CliError> {
     if !(rate_hz.is_finite() && (1.0..=100_000.0).contains(&rate_hz)) {
-        return Err(CliError::new(format!(
+        return Err(CliError::usage(format!(
             "--rate: {rate_hz} Hz is outside 1..=100000"
         )));
     }
     if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= 86_400.0) {
-        return Err(CliError::new(format!(
+        return Err(CliError::usage(format!(
             "--duration: {duration_s} s is outside (0, 86400]"
         )));
     }

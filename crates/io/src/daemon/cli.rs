@@ -32,29 +32,30 @@ impl DaemonArgs {
     }
 }
 
-/// Runs the daemon; returns the process exit code (2: no or unreadable configuration,
-/// 1: the daemon failed).
+/// Runs the daemon; returns the process exit code ([`crate::cli::exit`]: 2 no
+/// configuration given, 3 configuration missing, unreadable or invalid, 1 the daemon
+/// failed), printing one `telerehabd: error: ...` line (`telerehab:` as `telerehab daemon`).
 pub fn run(args: &DaemonArgs) -> i32 {
+    use crate::cli::{exit, fail};
     let Some(path) = args.config_path() else {
-        eprintln!(
-            "telerehabd: a configuration file is required: CONFIG.toml or --config CONFIG.toml (see --help)"
+        return fail(
+            exit::USAGE,
+            "a configuration file is required: CONFIG.toml or --config CONFIG.toml (see --help)",
         );
-        return 2;
     };
     shutdown::install();
     let text = match std::fs::read_to_string(path) {
         Ok(t) => t,
         Err(e) => {
-            eprintln!("telerehabd: cannot read {}: {e}", path.display());
-            return 2;
+            return fail(
+                exit::INPUT,
+                &format!("cannot read `{}`: {e}", path.display()),
+            );
         }
     };
     let mut cfg = match DaemonConfig::from_toml(&text) {
         Ok(c) => c,
-        Err(e) => {
-            eprintln!("telerehabd: {}: {e}", path.display());
-            return 2;
-        }
+        Err(e) => return fail(exit::INPUT, &format!("{}: {e}", path.display())),
     };
     if let Some(s) = &args.stats {
         cfg.stats_path = Some(s.clone());
@@ -64,11 +65,8 @@ pub fn run(args: &DaemonArgs) -> i32 {
             if args.json {
                 println!("{}", serde_json::to_string(&stats).unwrap_or_default());
             }
-            0
+            exit::OK
         }
-        Err(e) => {
-            eprintln!("telerehabd: {e}");
-            1
-        }
+        Err(e) => fail(exit::RUNTIME, &e),
     }
 }

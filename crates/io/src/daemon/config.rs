@@ -173,7 +173,7 @@ pub struct DaemonConfig {
 }
 
 /// A session or site name: non-empty `[A-Za-z0-9_-]` (it becomes part of service names).
-fn check_name(key: &str, v: &str) -> Result<(), String> {
+pub(crate) fn check_name(key: &str, v: &str) -> Result<(), String> {
     let ok = !v.is_empty()
         && v.chars()
             .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');

@@ -28,6 +28,7 @@ pub mod site;
 pub mod timing;
 pub mod watchdog;
 
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
@@ -49,18 +50,35 @@ pub const LINGER_MS: u64 = 150;
 pub struct PhaseFrr {
     /// Phase name.
     pub phase: String,
-    /// Iterations counted.
+    /// Iterations counted (0: the phase never ran, e.g. cut off by `--duration`).
     pub samples: u64,
-    /// mean ||f_th_hat|| (N).
-    pub mean_f_received: f64,
-    /// mean ||f_th_mod|| (N).
-    pub mean_f_commanded: f64,
-    /// FRR (NaN-free: 0 when nothing was received).
-    pub frr: f64,
+    /// mean ||f_th_hat|| (N); `None` (JSON `null`) when the phase never ran.
+    pub mean_f_received: Option<f64>,
+    /// mean ||f_th_mod|| (N); `None` (JSON `null`) when the phase never ran.
+    pub mean_f_commanded: Option<f64>,
+    /// FRR; `None` (JSON `null`) when it is 0/0: the phase never ran, or nothing was
+    /// received in it (a phase without therapy).
+    pub frr: Option<f64>,
+}
+
+impl PhaseFrr {
+    /// The FRR of phase `phase` from its accumulators: `samples` iterations, the sums of
+    /// ||f_th_hat|| and ||f_th_mod|| (N).
+    pub fn from_sums(phase: String, samples: u64, sum_received: f64, sum_commanded: f64) -> Self {
+        let ran = samples > 0;
+        let n = samples as f64;
+        Self {
+            phase,
+            samples,
+            mean_f_received: ran.then(|| sum_received / n),
+            mean_f_commanded: ran.then(|| sum_commanded / n),
+            frr: (ran && sum_received > 0.0).then(|| sum_commanded / sum_received),
+        }
+    }
 }
 
 /// One event in the stats.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EventRecord {
     /// Site time (s).
     pub t: f64,
@@ -68,6 +86,63 @@ pub struct EventRecord {
     pub event: u32,
     /// Watchdog bits.
     pub watchdog: u32,
+    /// What happened, one of [`event_text`]'s names (`tripped`, `recovered`, `engaged`,
+    /// ...).
+    #[serde(default)]
+    pub name: Cow<'static, str>,
+    /// Why, in words (`peer silent longer than watchdog.peer_timeout`, ...).
+    #[serde(default)]
+    pub reason: Cow<'static, str>,
+    /// Time since the last device state at the event (s; -1: none yet).
+    #[serde(default)]
+    pub device_silence: f64,
+    /// Time since the last peer packet at the event (s; -1: none yet).
+    #[serde(default)]
+    pub peer_silence: f64,
+}
+
+impl EventRecord {
+    /// Whether a person reading a session summary should see it: not the loop's start and
+    /// stop, nor the start-up ramp (`engaging`, `engaged`), which happen every run.
+    pub fn notable(&self) -> bool {
+        !matches!(
+            self.name.as_ref(),
+            "started" | "stopped" | "engaging" | "engaged"
+        )
+    }
+}
+
+/// The name and reason of an event of kind `event` with watchdog bits `flags`, raised
+/// after `trips` watchdog trips (counting this one). A ramp-up before any trip is the
+/// start-up ramp (`engaging`, `engaged`), not a recovery.
+pub fn event_text(event: u32, flags: u32, trips: u64) -> (&'static str, &'static str) {
+    use crate::wire::{event_kind as k, watchdog_flags as w};
+    match event {
+        k::TRIPPED => {
+            let device = flags & w::DEVICE_SILENT != 0;
+            let peer = flags & w::PEER_SILENT != 0;
+            (
+                "tripped",
+                match (device, peer) {
+                    (true, true) => "device and peer silent (watchdog.device_timeout, watchdog.peer_timeout)",
+                    (true, false) => "device silent longer than watchdog.device_timeout",
+                    _ => "peer silent longer than watchdog.peer_timeout",
+                },
+            )
+        }
+        k::SAFE_REACHED => ("safe_reached", "force ramped to zero, damping held"),
+        k::RECOVERING if trips == 0 => ("engaging", "device and peer present: force ramping up"),
+        k::RECOVERING => ("recovering", "device and peer back: force ramping up"),
+        k::RECOVERED if trips == 0 => ("engaged", "start-up ramp done: normal operation"),
+        k::RECOVERED => ("recovered", "ramp-up done: normal operation"),
+        k::STARTED => ("started", "loop started"),
+        k::STOPPED => ("stopped", "loop stopped"),
+        k::MODE_REFUSED => (
+            "mode_refused",
+            "the phase's therapy mode was refused (the core's gain check): therapy off",
+        ),
+        _ => ("unknown", "unknown event kind"),
+    }
 }
 
 /// What a daemon reports on exit (written as JSON to `stats_path`).
@@ -130,4 +205,78 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
         std::fs::write(path, text).map_err(|x| format!("writing {path}: {x}"))?;
     }
     Ok(stats)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::daemon::watchdog::{Watchdog, WatchdogConfig};
+    use crate::wire::event_kind;
+
+    const MS: u64 = 1_000_000;
+
+    /// Issue 11: `watchdog: recovered at t=-0.006 s` was printed at every start. The
+    /// start-up ramp is `engaging`/`engaged`; `recovered` only follows a trip.
+    #[test]
+    fn the_start_up_ramp_is_not_a_recovery_and_a_trip_names_its_reason() {
+        let mut w = Watchdog::new(&WatchdogConfig::default());
+        let mut names = Vec::new();
+        let mut t = 0;
+        let mut step = |w: &mut Watchdog, t: u64, peer: u64, names: &mut Vec<_>| {
+            let o = w.update(t, true, Some(t), Some(peer));
+            if o.event != 0 {
+                names.push(event_text(o.event, o.flags, w.trips()));
+            }
+        };
+        for _ in 0..200 {
+            t += MS;
+            step(&mut w, t, t, &mut names);
+        }
+        assert_eq!(
+            names.iter().map(|n| n.0).collect::<Vec<_>>(),
+            ["engaging", "engaged"]
+        );
+        let last = t;
+        for _ in 0..100 {
+            t += MS;
+            step(&mut w, t, last, &mut names);
+        }
+        for _ in 0..200 {
+            t += MS;
+            step(&mut w, t, t, &mut names);
+        }
+        let got: Vec<_> = names.iter().map(|n| n.0).collect();
+        assert_eq!(
+            got,
+            ["engaging", "engaged", "tripped", "safe_reached", "recovering", "recovered"]
+        );
+        assert_eq!(names[2].1, "peer silent longer than watchdog.peer_timeout");
+        let rec = |name: &'static str| EventRecord {
+            t: 0.0,
+            event: event_kind::RECOVERED,
+            watchdog: 0,
+            name: name.into(),
+            reason: "".into(),
+            device_silence: 0.0,
+            peer_silence: 0.0,
+        };
+        assert!(!rec("engaged").notable() && rec("recovered").notable());
+    }
+
+    #[test]
+    fn a_phase_that_never_ran_or_had_no_therapy_has_no_frr() {
+        let never = PhaseFrr::from_sums("late".into(), 0, 0.0, 0.0);
+        assert_eq!(
+            (never.frr, never.mean_f_received, never.mean_f_commanded),
+            (None, None, None)
+        );
+        let rest = PhaseFrr::from_sums("rest".into(), 100, 0.0, 0.0);
+        assert_eq!(rest.frr, None);
+        assert_eq!(rest.mean_f_received, Some(0.0));
+        let p = PhaseFrr::from_sums("assist".into(), 4, 2.0, 1.0);
+        assert_eq!(p.frr, Some(0.5));
+        assert_eq!(p.mean_f_received, Some(0.5));
+        let v = serde_json::to_value(&never).unwrap();
+        assert!(v["frr"].is_null() && v["mean_f_received"].is_null(), "{v}");
+    }
 }

@@ -17,7 +17,7 @@ use super::config::{DaemonConfig, MAX_PHASES, Role};
 use super::netem::DelayLine;
 use super::timing::LoopTiming;
 use super::watchdog::{Watchdog, ns};
-use super::{DaemonStats, EventRecord, PhaseFrr};
+use super::{DaemonStats, EventRecord, PhaseFrr, event_text};
 use crate::transport::{self, IpcNode, ServiceNames, WirePublisher, WireSubscriber};
 use crate::wire::{
     ControllerTelemetry, DeviceCommand, DeviceState, SitePacket, WatchdogEvent, command_mode,
@@ -216,10 +216,16 @@ impl Site {
         };
         let _ = self.event_pub.publish(&ev);
         if self.events.len() < self.events.capacity() {
+            // Static texts: no allocation in the loop.
+            let (name, reason) = event_text(event, flags, self.wd.trips());
             self.events.push(EventRecord {
                 t: ev.site_time,
                 event,
                 watchdog: flags,
+                name: name.into(),
+                reason: reason.into(),
+                device_silence: ev.device_silence,
+                peer_silence: ev.peer_silence,
             });
         }
     }
@@ -393,7 +399,8 @@ impl Site {
                 say(format_args!(
                     "telerehabd[{site}]: watchdog: {why} at t={t:.3} s: safe state (force ramped to zero, damping held)\n"
                 ));
-            } else if w.event == event_kind::RECOVERED {
+            } else if w.event == event_kind::RECOVERED && self.wd.trips() > 0 {
+                // Before any trip this is the end of the start-up ramp, not a recovery.
                 say(format_args!(
                     "telerehabd[{site}]: watchdog: recovered at t={t:.3} s\n"
                 ));
@@ -448,18 +455,12 @@ impl Site {
             (0..self.cfg.phases.len().max(1))
                 .map(|i| {
                     let (n, fr, fc) = self.frr_acc[i];
-                    let nf = n.max(1) as f64;
-                    PhaseFrr {
-                        phase: self
-                            .cfg
-                            .phases
-                            .get(i)
-                            .map_or_else(|| "all".to_string(), |p| p.name.clone()),
-                        samples: n,
-                        mean_f_received: fr / nf,
-                        mean_f_commanded: fc / nf,
-                        frr: if fr > 0.0 { fc / fr } else { 0.0 },
-                    }
+                    let name = self
+                        .cfg
+                        .phases
+                        .get(i)
+                        .map_or_else(|| "all".to_string(), |p| p.name.clone());
+                    PhaseFrr::from_sums(name, n, fr, fc)
                 })
                 .collect()
         } else {

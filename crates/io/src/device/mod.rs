@@ -182,15 +182,23 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
     Ok(stats)
 }
 
-/// CLI entry: runs the device; returns the exit code.
+/// CLI entry: runs the device; returns the exit code ([`crate::cli::exit`]: 2 for a bad
+/// `--sim` or `--rate`, 1 for a run-time failure), printing one `telerehab: error:` line.
 pub fn cli_run(args: &DeviceArgs) -> i32 {
+    use crate::cli::{exit, fail};
+    if let Err(e) = dof_of(&args.sim) {
+        return fail(exit::USAGE, &format!("--sim: {e}"));
+    }
+    if !args.rate.is_finite() || !(10.0..=10_000.0).contains(&args.rate) {
+        return fail(
+            exit::USAGE,
+            &format!("--rate: {} Hz is outside [10, 10000]", args.rate),
+        );
+    }
     shutdown::install();
     match run(args) {
-        Ok(_) => 0,
-        Err(e) => {
-            eprintln!("telerehab device: {e}");
-            1
-        }
+        Ok(_) => exit::OK,
+        Err(e) => fail(exit::RUNTIME, &e),
     }
 }
 

@@ -427,9 +427,6 @@ pub fn cli_run(args: &LogArgs) -> i32 {
             );
             0
         }
-        Err(e) => {
-            eprintln!("telerehab log: {e}");
-            1
-        }
+        Err(e) => crate::cli::fail(crate::cli::exit::RUNTIME, &e.to_string()),
     }
 }

@@ -22,7 +22,7 @@ pub const DEFAULT_SESSION: &str = r#"# telerehab session: simulated M-TDPC thera
 [session]
 name = "sim"
 duration = 30.0        # s
-out_dir = "out/session"
+# out_dir = "out/session"  # default: a new directory $TMPDIR/telerehab/session-<name>-<pid>
 rate = 1000.0          # Hz: devices and daemons
 robot = "lti1"         # lti1, handle1 (1 DOF), planar2 (2: x, y), phantom3 (3: x, y, z)
 # dof = 1              # optional: the daemons' DOF, default (and must equal) the robot's
@@ -86,9 +86,11 @@ pub struct SessionSection {
     /// may shorten a run later; phases after its end then never start).
     #[serde(default = "default_duration")]
     pub duration: f64,
-    /// Output directory (log, stats, per-process configs and logs).
-    #[serde(default = "default_out")]
-    pub out_dir: PathBuf,
+    /// Output directory (log, stats, per-process configs and logs); relative to the
+    /// working directory. Default (`None`): a new directory under the system's temporary
+    /// directory, [`default_out_dir`].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub out_dir: Option<PathBuf>,
     /// Loop rate of devices and daemons (Hz).
     #[serde(default = "default_rate")]
     pub rate: f64,
@@ -113,8 +115,13 @@ pub struct SessionSection {
 fn default_duration() -> f64 {
     30.0
 }
-fn default_out() -> PathBuf {
-    PathBuf::from("out/session")
+/// The default output directory of session `name`: `<temp>/telerehab/session-<name>-<pid>`
+/// under the system's temporary directory (`$TMPDIR`, else `/tmp`), so that a run never
+/// writes into the source tree unless asked (`--out`, `out_dir`).
+pub fn default_out_dir(name: &str) -> PathBuf {
+    std::env::temp_dir()
+        .join("telerehab")
+        .join(format!("session-{name}-{}", std::process::id()))
 }
 fn default_rate() -> f64 {
     1000.0
@@ -211,6 +218,24 @@ impl SessionConfig {
             .validate()
             .map_err(|e| format!("therapist: {e}"))?;
         Ok(())
+    }
+
+    /// The output directory: `session.out_dir`, else [`default_out_dir`].
+    pub fn out_dir(&self) -> PathBuf {
+        self.session
+            .out_dir
+            .clone()
+            .unwrap_or_else(|| default_out_dir(&self.session.name))
+    }
+
+    /// The phases that never start because they start at or after `session.duration`
+    /// (possible after `--duration` shortened a valid file): `(name, start in s)`.
+    pub fn cut_phases(&self) -> Vec<(String, f64)> {
+        self.phases
+            .iter()
+            .filter(|p| p.start >= self.session.duration)
+            .map(|p| (p.name.clone(), p.start))
+            .collect()
     }
 
     /// The daemons' `dof`: `session.dof`, else the robot's (1 for an unknown robot, which
@@ -354,8 +379,31 @@ mod tests {
         );
         // `--duration` may shorten a valid file's run: the later phases never start.
         let mut c = SessionConfig::default_sim();
+        assert!(c.cut_phases().is_empty());
         c.session.duration = 3.0;
         c.validate().unwrap();
+        assert_eq!(
+            c.cut_phases(),
+            [("resistive".to_string(), 5.0), ("assistive".to_string(), 17.5)]
+        );
+        c.session.duration = 5.0;
+        assert_eq!(c.cut_phases().len(), 2, "a phase starting at the end never runs");
+    }
+
+    #[test]
+    fn the_default_output_is_a_fresh_directory_under_the_temp_dir() {
+        let c = SessionConfig::default_sim();
+        assert_eq!(c.session.out_dir, None);
+        let d = c.out_dir();
+        assert!(d.starts_with(std::env::temp_dir()), "{}", d.display());
+        assert!(
+            d.ends_with(format!("telerehab/session-sim-{}", std::process::id())),
+            "{}",
+            d.display()
+        );
+        let text = DEFAULT_SESSION.replace("duration = 30.0", "duration = 30.0\nout_dir = \"x/y\"");
+        let c = SessionConfig::from_toml(&text).unwrap();
+        assert_eq!(c.out_dir(), PathBuf::from("x/y"));
     }
 
     #[test]

@@ -25,7 +25,7 @@ use crate::daemon::config::Role;
 use crate::device::DeviceStats;
 use crate::logger::LogStats;
 use crate::transport::{self, clock, shutdown};
-pub use config::{DEFAULT_SESSION, SessionConfig};
+pub use config::{DEFAULT_SESSION, SessionConfig, default_out_dir};
 
 /// Run a simulated therapy session.
 #[derive(Debug, Clone, Args)]
@@ -35,11 +35,13 @@ pub struct SessionArgs {
     /// Use the shipped default session.
     #[arg(long)]
     pub sim: bool,
-    /// Override the duration (seconds; phases starting later never start).
-    #[arg(long)]
+    /// Run time (s), in [0.001, 86400] [default: the file's `session.duration`; 30 s for
+    /// --sim]. Phases starting at or after it never run (a warning names them).
+    #[arg(long, value_name = "SECONDS")]
     pub duration: Option<f64>,
-    /// Override the output directory.
-    #[arg(long)]
+    /// Output directory [default: the file's `out_dir`, else a new directory
+    /// $TMPDIR/telerehab/session-<name>-<pid> (printed at the end)].
+    #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Override the session name (services `telerehab/<name>/...`).
     #[arg(long)]
@@ -160,8 +162,9 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
 pub fn run(cfg: &SessionConfig, json_progress: bool) -> Result<Value, String> {
     cfg.validate()?;
     let bin = child_executable()?;
-    let out = cfg.session.out_dir.clone();
-    std::fs::create_dir_all(&out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let out = cfg.out_dir();
+    std::fs::create_dir_all(&out)
+        .map_err(|e| format!("cannot create the output directory `{}`: {e}", out.display()))?;
     let name = cfg.session.name.clone();
     let cleaned = transport::cleanup_stale_resources();
 
@@ -288,11 +291,13 @@ fn run_inner(
         }
         for p in procs.iter_mut() {
             if p.exited.is_none() && poll(p) {
-                early.push(format!("{} exited early with {:?}", p.name, p.exited));
-                eprintln!(
-                    "telerehab session: {} exited early ({:?})",
-                    p.name, p.exited
-                );
+                let code = p.exited.unwrap_or(-1);
+                early.push(format!("{} exited early with {code}", p.name));
+                crate::cli::warn(&format!(
+                    "session: {} exited early with {code} (see {})",
+                    p.name,
+                    s(&out.join(format!("{}.log", p.name)))
+                ));
             }
         }
         if now >= next_progress && !quiet {
@@ -358,6 +363,7 @@ fn run_inner(
     let overruns: u64 = daemons.iter().map(|d| d.timing.overruns).sum::<u64>() + skipped;
     let deadlines = iterations + skipped;
     let exits: BTreeMap<&str, Option<i32>> = procs.iter().map(|p| (p.name, p.exited)).collect();
+    let events = notable_events(&[("patient", patient.as_ref()), ("therapist", therapist.as_ref())]);
     let summary = json!({
         "session": name,
         "duration_s": cfg.session.duration,
@@ -372,6 +378,9 @@ fn run_inner(
         "overrun_fraction": if deadlines > 0 { overruns as f64 / deadlines as f64 } else { 0.0 },
         "loop_iterations": iterations,
         "watchdog_events": daemons.iter().map(|d| d.watchdog_events).sum::<u64>(),
+        "events": events,
+        "cut_phases": cfg.cut_phases().iter().map(|(n, t)| json!({"phase": n, "start": t})).collect::<Vec<_>>(),
+        "out_dir": s(out),
         "messages": {
             "published": published,
             "logged": logged,
@@ -398,13 +407,49 @@ fn run_inner(
     Ok(summary)
 }
 
+/// The events of both daemons worth a reader's attention ([`EventRecord::notable`]: trips,
+/// the force reaching zero, recoveries, refused modes), by time: `{site, t, event, reason,
+/// watchdog, device_silence, peer_silence}` (s).
+///
+/// [`EventRecord::notable`]: crate::daemon::EventRecord::notable
+pub fn notable_events(sites: &[(&str, Option<&DaemonStats>)]) -> Vec<Value> {
+    let mut all: Vec<(&str, &crate::daemon::EventRecord)> = sites
+        .iter()
+        .filter_map(|(site, d)| d.map(|d| (*site, d)))
+        .flat_map(|(site, d)| d.events.iter().filter(|e| e.notable()).map(move |e| (site, e)))
+        .collect();
+    all.sort_by(|a, b| a.1.t.total_cmp(&b.1.t));
+    all.into_iter()
+        .map(|(site, e)| {
+            json!({
+                "site": site,
+                "t": e.t,
+                "event": e.name,
+                "reason": e.reason,
+                "watchdog": e.watchdog,
+                "device_silence": e.device_silence,
+                "peer_silence": e.peer_silence,
+            })
+        })
+        .collect()
+}
+
+/// Events listed in the text summary (all are in `summary.json` and `--json`).
+const EVENTS_SHOWN: usize = 20;
+
+/// A number of the summary with `digits` decimals, `-` for `null` (never ran, 0/0).
+fn num(v: &Value, digits: usize) -> String {
+    v.as_f64()
+        .map_or_else(|| "-".to_string(), |x| format!("{x:.digits$}"))
+}
+
 /// The human-readable summary.
 pub fn format_summary(v: &Value) -> String {
     let mut s = String::new();
     let g = |p: &str| v.pointer(p).cloned().unwrap_or(Value::Null);
     s.push_str(&format!(
         "session {}: {} s\n",
-        g("/session"),
+        g("/session").as_str().unwrap_or("?"),
         g("/duration_s")
     ));
     s.push_str(&format!(
@@ -416,7 +461,27 @@ pub fn format_summary(v: &Value) -> String {
         g("/skipped_deadlines"),
         g("/loop_iterations")
     ));
-    s.push_str(&format!("  watchdog events {}\n", g("/watchdog_events")));
+    let events = v.get("events").and_then(Value::as_array);
+    s.push_str(&format!(
+        "  watchdog trips {}, events {}\n",
+        g("/watchdog_events"),
+        events.map_or(0, Vec::len)
+    ));
+    for e in events.into_iter().flatten().take(EVENTS_SHOWN) {
+        s.push_str(&format!(
+            "    t = {} s  {:<9}  {:<12}  {}\n",
+            num(&e["t"], 3),
+            e["site"].as_str().unwrap_or("?"),
+            e["event"].as_str().unwrap_or("?"),
+            e["reason"].as_str().unwrap_or("")
+        ));
+    }
+    if let Some(n) = events.map(Vec::len).filter(|n| *n > EVENTS_SHOWN) {
+        s.push_str(&format!(
+            "    ... {} more in summary.json\n",
+            n - EVENTS_SHOWN
+        ));
+    }
     s.push_str(&format!(
         "  messages published {}, logged {}, lost {} (gaps {})\n",
         g("/messages/published"),
@@ -427,54 +492,98 @@ pub fn format_summary(v: &Value) -> String {
     if let Some(frr) = v.get("frr").and_then(Value::as_array) {
         for p in frr {
             s.push_str(&format!(
-                "  phase {:<10} FRR {:.3} (mean |f_th_hat| {:.3} N, mean |f_th_mod| {:.3} N, {} samples)\n",
+                "  phase {:<10} FRR {} (mean |f_th_hat| {} N, mean |f_th_mod| {} N, {} samples)\n",
                 p["phase"].as_str().unwrap_or("?"),
-                p["frr"].as_f64().unwrap_or(0.0),
-                p["mean_f_received"].as_f64().unwrap_or(0.0),
-                p["mean_f_commanded"].as_f64().unwrap_or(0.0),
+                num(&p["frr"], 3),
+                num(&p["mean_f_received"], 3),
+                num(&p["mean_f_commanded"], 3),
                 p["samples"]
             ));
         }
     }
-    s.push_str(&format!("  log {}\n", g("/log_path")));
+    match g("/log_path").as_str() {
+        Some(l) => s.push_str(&format!("  log {l}\n")),
+        None => s.push_str("  log none (--no-logger)\n"),
+    }
+    if let Some(o) = g("/out_dir").as_str() {
+        s.push_str(&format!("  output {o}\n"));
+    }
     s
 }
 
-/// CLI entry; returns the exit code.
-pub fn cli_run(args: &SessionArgs) -> i32 {
-    if args.print_default {
-        print!("{DEFAULT_SESSION}");
-        return 0;
-    }
-    shutdown::install();
-    let cfg = match (&args.file, args.sim) {
-        (Some(f), _) => std::fs::read_to_string(f)
-            .map_err(|e| format!("{}: {e}", f.display()))
-            .and_then(|t| {
-                SessionConfig::from_toml(&t).map_err(|e| format!("{}: {e}", f.display()))
-            }),
-        (None, true) => Ok(SessionConfig::default_sim()),
-        (None, false) => Err("give a SESSION.toml or --sim".to_string()),
-    };
-    let mut cfg = match cfg {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("telerehab session: {e}");
-            return 2;
+/// Reads the session file (or the shipped one for `--sim`) and applies the flags; an
+/// error is `(exit code, one-line message)`, naming the flag or the file key as written.
+pub fn load(args: &SessionArgs) -> Result<SessionConfig, (i32, String)> {
+    use crate::cli::exit;
+    let mut cfg = match (&args.file, args.sim) {
+        (Some(f), _) => {
+            let text = std::fs::read_to_string(f)
+                .map_err(|e| (exit::INPUT, format!("cannot read `{}`: {e}", f.display())))?;
+            SessionConfig::from_toml(&text)
+                .map_err(|e| (exit::INPUT, format!("{}: {e}", f.display())))?
+        }
+        (None, true) => SessionConfig::default_sim(),
+        (None, false) => {
+            return Err((
+                exit::USAGE,
+                "give a SESSION.toml or --sim (see --help)".to_string(),
+            ));
         }
     };
+    let usage = |e: String| (exit::USAGE, e);
     if let Some(d) = args.duration {
+        telerehab_core::error::check_range("--duration", d, 1e-3, 86_400.0)
+            .map_err(|e| usage(format!("{e} (s)")))?;
         cfg.session.duration = d;
     }
     if let Some(o) = &args.out {
-        cfg.session.out_dir = o.clone();
+        cfg.session.out_dir = Some(o.clone());
     }
     if let Some(n) = &args.name {
+        crate::daemon::config::check_name("--name", n).map_err(usage)?;
         cfg.session.name = n.clone();
     }
     if args.no_logger {
         cfg.session.logger = false;
     }
+    // Anything else the flags broke (they are checked above; this is a backstop).
+    cfg.validate().map_err(usage)?;
+    Ok(cfg)
+}
+
+/// The warning for phases that `duration` cuts off, if any.
+pub fn cut_warning(cfg: &SessionConfig) -> Option<String> {
+    let cut = cfg.cut_phases();
+    if cut.is_empty() {
+        return None;
+    }
+    let list: Vec<String> = cut
+        .iter()
+        .map(|(n, t)| format!("`{n}` (starts at {t} s)"))
+        .collect();
+    Some(format!(
+        "the duration {} s ends before phase {} starts: it never runs (FRR null)",
+        cfg.session.duration,
+        list.join(", ")
+    ))
+}
+
+/// CLI entry; returns the exit code ([`crate::cli::exit`]: 2 bad flags, 3 bad session
+/// file, 1 run-time failure), printing one `telerehab: error: ...` line on failure.
+pub fn cli_run(args: &SessionArgs) -> i32 {
+    use crate::cli::{exit, fail, warn};
+    if args.print_default {
+        print!("{DEFAULT_SESSION}");
+        return exit::OK;
+    }
+    let cfg = match load(args) {
+        Ok(c) => c,
+        Err((code, e)) => return fail(code, &e),
+    };
+    if let Some(w) = cut_warning(&cfg) {
+        warn(&w);
+    }
+    shutdown::install();
     match run(&cfg, args.json) {
         Ok(v) => {
             if args.json {
@@ -482,11 +591,100 @@ pub fn cli_run(args: &SessionArgs) -> i32 {
             } else {
                 print!("{}", format_summary(&v));
             }
-            0
+            exit::OK
         }
-        Err(e) => {
-            eprintln!("telerehab session: {e}");
-            1
+        Err(e) => fail(exit::RUNTIME, &e),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Args as _;
+
+    fn args(extra: &[&str]) -> SessionArgs {
+        #[derive(clap::Parser)]
+        struct P {
+            #[command(flatten)]
+            a: SessionArgs,
         }
+        let mut v = vec!["session"];
+        v.extend_from_slice(extra);
+        <P as clap::Parser>::try_parse_from(v).unwrap().a
+    }
+
+    #[test]
+    fn flags_are_named_as_written_and_get_the_usage_code() {
+        let (code, e) = load(&args(&["--sim", "--duration", "0"])).unwrap_err();
+        assert_eq!(code, crate::cli::exit::USAGE);
+        assert!(e.starts_with("--duration") && !e.contains("session."), "{e}");
+        let (code, e) = load(&args(&["--sim", "--name", "a b"])).unwrap_err();
+        assert_eq!(code, crate::cli::exit::USAGE);
+        assert!(e.starts_with("--name"), "{e}");
+        let (code, _) = load(&args(&[])).unwrap_err();
+        assert_eq!(code, crate::cli::exit::USAGE);
+        let (code, e) = load(&args(&["/nonexistent/s.toml"])).unwrap_err();
+        assert_eq!(code, crate::cli::exit::INPUT);
+        assert!(e.contains("cannot read `/nonexistent/s.toml`"), "{e}");
+        let c = load(&args(&["--sim", "--duration", "3"])).unwrap();
+        assert_eq!(c.session.duration, 3.0);
+        let w = cut_warning(&c).unwrap();
+        assert!(w.contains("`resistive`") && w.contains("`assistive`") && !w.contains('\n'));
+        assert!(cut_warning(&load(&args(&["--sim"])).unwrap()).is_none());
+    }
+
+    #[test]
+    fn a_bad_file_key_is_one_line_with_the_input_code() {
+        let dir = std::env::temp_dir().join(format!("telerehab-sess-unit-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let f = dir.join("bad.toml");
+        for (from, to, key) in [
+            ("ramp = 0.01", "ramp = \"x\"", "patient.watchdog.ramp"),
+            ("seed = 0 ", "sed = 0 ", "sed"),
+            ("[session]", "[session", "line 3"),
+        ] {
+            std::fs::write(&f, DEFAULT_SESSION.replace(from, to)).unwrap();
+            let (code, e) = load(&args(&[f.to_str().unwrap()])).unwrap_err();
+            assert_eq!(code, crate::cli::exit::INPUT, "{e}");
+            assert!(e.contains(key) && !e.contains('\n'), "{key}: {e}");
+        }
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn help_shows_the_defaults() {
+        let cmd = SessionArgs::augment_args(clap::Command::new("session"));
+        let mut cmd = cmd.after_help(crate::cli::SESSION_AFTER_HELP);
+        let help = cmd.render_long_help().to_string();
+        assert!(help.contains("30 s"), "{help}");
+        assert!(help.contains("$TMPDIR/telerehab/session-<name>-<pid>"), "{help}");
+        assert!(help.contains("Exit status"), "{help}");
+    }
+
+    #[test]
+    fn the_summary_lists_events_and_prints_a_dash_for_no_frr() {
+        let v = json!({
+            "session": "s", "duration_s": 3.0,
+            "watchdog_events": 1,
+            "events": [{"site": "patient", "t": 1.25, "event": "tripped",
+                        "reason": "peer silent longer than watchdog.peer_timeout"}],
+            "frr": [
+                {"phase": "rest", "frr": null, "mean_f_received": 0.0, "mean_f_commanded": 0.0, "samples": 10},
+                {"phase": "late", "frr": null, "mean_f_received": null, "mean_f_commanded": null, "samples": 0},
+                {"phase": "assist", "frr": 0.5, "mean_f_received": 1.0, "mean_f_commanded": 0.5, "samples": 10},
+            ],
+            "log_path": "/x/s.mcap",
+            "out_dir": "/x",
+        });
+        let text = format_summary(&v);
+        assert!(
+            text.contains("t = 1.250 s  patient    tripped       peer silent longer than watchdog.peer_timeout"),
+            "{text}"
+        );
+        assert!(text.contains("phase rest       FRR - (mean |f_th_hat| 0.000 N"), "{text}");
+        assert!(text.contains("phase late       FRR - (mean |f_th_hat| - N"), "{text}");
+        assert!(text.contains("FRR 0.500"), "{text}");
+        assert!(!text.contains("FRR 0.000"), "{text}");
+        assert!(text.contains("  output /x"), "{text}");
     }
 }
