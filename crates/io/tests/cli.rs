@@ -81,6 +81,7 @@ fn assert_one_line_error(out: &std::process::Output, needle: &str) {
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(err.starts_with("telerehab: error: "), "{err}");
     assert!(err.contains(needle), "`{needle}` in: {err}");
     assert!(!err.contains("panicked"), "{err}");
 }

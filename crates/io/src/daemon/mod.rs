@@ -222,7 +222,7 @@ mod tests {
         let mut w = Watchdog::new(&WatchdogConfig::default());
         let mut names = Vec::new();
         let mut t = 0;
-        let mut step = |w: &mut Watchdog, t: u64, peer: u64, names: &mut Vec<_>| {
+        let step = |w: &mut Watchdog, t: u64, peer: u64, names: &mut Vec<_>| {
             let o = w.update(t, true, Some(t), Some(peer));
             if o.event != 0 {
                 names.push(event_text(o.event, o.flags, w.trips()));

@@ -37,7 +37,7 @@ pub struct SessionArgs {
     pub sim: bool,
     /// Run time (s), in [0.001, 86400] [default: the file's `session.duration`; 30 s for
     /// --sim]. Phases starting at or after it never run (a warning names them).
-    #[arg(long, value_name = "SECONDS")]
+    #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub duration: Option<f64>,
     /// Output directory [default: the file's `out_dir`, else a new directory
     /// $TMPDIR/telerehab/session-<name>-<pid> (printed at the end)].
@@ -532,8 +532,11 @@ pub fn load(args: &SessionArgs) -> Result<SessionConfig, (i32, String)> {
     };
     let usage = |e: String| (exit::USAGE, e);
     if let Some(d) = args.duration {
-        telerehab_core::error::check_range("--duration", d, 1e-3, 86_400.0)
-            .map_err(|e| usage(format!("{e} (s)")))?;
+        if !(d.is_finite() && (1e-3..=86_400.0).contains(&d)) {
+            return Err(usage(format!(
+                "--duration: {d} s is outside [0.001, 86400] s"
+            )));
+        }
         cfg.session.duration = d;
     }
     if let Some(o) = &args.out {
@@ -600,7 +603,6 @@ pub fn cli_run(args: &SessionArgs) -> i32 {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use clap::Args as _;
 
     fn args(extra: &[&str]) -> SessionArgs {
         #[derive(clap::Parser)]
