@@ -102,7 +102,7 @@ fn a_planar2_session_commands_force_on_both_axes_with_zero_gaps() {
     let frr = v["frr"].as_array().unwrap();
     assert!(
         frr.iter()
-            .any(|p| p["mean_f_received"].as_f64().unwrap() > 0.0)
+            .any(|p| p["mean_f_received"].as_f64().is_some_and(|m| m > 0.0))
     );
 }
 

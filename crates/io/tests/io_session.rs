@@ -109,3 +109,40 @@ fn children_never_outlive_an_interrupted_or_killed_session() {
         }
     }
 }
+
+/// Issue 11: a `--duration` shorter than the phases warns in one line, the phases that never
+/// ran (and the one without therapy, 0/0) have FRR `null`, nothing tripped so no event is
+/// listed, and the start-up ramp prints no `recovered`.
+#[test]
+fn a_short_duration_warns_and_reports_no_frr_for_phases_that_never_ran() {
+    let name = unique("sess_short");
+    let out = out_dir(&name);
+    let run = Guard::spawn(&mut session_cmd(&name, &out, 1.0, &["--no-logger"]));
+    let o = run.wait_output(Duration::from_secs(60));
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    let warnings: Vec<&str> = stderr.lines().filter(|l| l.contains("warning")).collect();
+    assert_eq!(warnings.len(), 1, "{stderr}");
+    assert!(
+        warnings[0].starts_with("telerehab")
+            && warnings[0].contains("`resistive`")
+            && warnings[0].contains("`assistive`"),
+        "{stderr}"
+    );
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    let frr = v["frr"].as_array().unwrap();
+    assert_eq!(frr.len(), 3, "{v}");
+    for p in frr {
+        assert!(p["frr"].is_null(), "rest has no therapy, the others never ran: {p}");
+    }
+    assert!(frr[0]["samples"].as_u64().unwrap() > 0);
+    assert_eq!(frr[1]["samples"], 0);
+    assert!(frr[1]["mean_f_received"].is_null());
+    assert_eq!(v["cut_phases"].as_array().unwrap().len(), 2);
+    assert_eq!(v["events"].as_array().unwrap().len(), 0, "{v}");
+    assert_eq!(v["out_dir"], out.display().to_string());
+    let patient = std::fs::read_to_string(out.join("patient.log")).unwrap();
+    assert!(!patient.contains("recovered"), "{patient}");
+    let text = telerehab_io::session::format_summary(&v);
+    assert!(text.contains("phase resistive  FRR - "), "{text}");
+}

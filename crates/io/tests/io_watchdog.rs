@@ -86,6 +86,24 @@ fn killing_the_therapist_zeroes_the_patient_force_within_peer_timeout_plus_ramp(
     assert!(stderr.contains("peer silent"), "{stderr}");
     assert!(v["watchdog_events"].as_u64().unwrap() >= 1);
     assert!(v["exit_codes"]["therapist"].as_i64().unwrap() != 0);
+    // Issue 11: the summary says when, where and why; the start-up ramp is no recovery.
+    let listed = v["events"].as_array().unwrap();
+    let trip = listed
+        .iter()
+        .find(|e| e["event"] == "tripped")
+        .unwrap_or_else(|| panic!("no trip in the summary: {v}"));
+    assert_eq!(trip["site"], "patient");
+    assert!(trip["t"].as_f64().unwrap() > 1.0, "{trip}");
+    assert!(
+        trip["reason"].as_str().unwrap().contains("peer silent"),
+        "{trip}"
+    );
+    assert!(!stderr.contains("recovered"), "{stderr}");
+    let text = telerehab_io::session::format_summary(&v);
+    assert!(
+        text.contains("tripped") && text.contains("peer silent longer than watchdog.peer_timeout"),
+        "{text}"
+    );
 }
 
 #[test]

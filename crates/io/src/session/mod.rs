@@ -564,8 +564,9 @@ pub fn cut_warning(cfg: &SessionConfig) -> Option<String> {
         .iter()
         .map(|(n, t)| format!("`{n}` (starts at {t} s)"))
         .collect();
+    let (n, s) = (cut.len(), if cut.len() == 1 { "" } else { "s" });
     Some(format!(
-        "the duration {} s ends before phase {} starts: it never runs (FRR null)",
+        "the duration {} s cuts off {n} phase{s}, never run (FRR null): {}",
         cfg.session.duration,
         list.join(", ")
     ))
