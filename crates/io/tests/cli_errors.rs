@@ -112,11 +112,17 @@ fn a_missing_file_is_a_one_line_input_error() {
 fn a_bad_key_is_a_one_line_input_error_naming_the_key() {
     let session = telerehab_io::session::DEFAULT_SESSION;
     // A mistyped value: serde/toml's message has a multi-line source snippet.
-    let f = temp_file("session_type", &session.replace("ramp = 0.01", "ramp = \"fast\""));
+    let f = temp_file(
+        "session_type",
+        &session.replace("ramp = 0.01", "ramp = \"fast\""),
+    );
     let out = telerehab(&["session", f.to_str().unwrap()]);
     assert_error(&out, "telerehab", INPUT, &["patient.watchdog.ramp"]);
     // An unknown key.
-    let f = temp_file("session_unknown", &session.replace("seed = 0 ", "sede = 0 "));
+    let f = temp_file(
+        "session_unknown",
+        &session.replace("seed = 0 ", "sede = 0 "),
+    );
     let out = telerehab(&["session", f.to_str().unwrap()]);
     assert_error(&out, "telerehab", INPUT, &["sede"]);
     // Not TOML.
@@ -124,7 +130,10 @@ fn a_bad_key_is_a_one_line_input_error_naming_the_key() {
     let out = telerehab(&["session", f.to_str().unwrap()]);
     assert_error(&out, "telerehab", INPUT, &["line 3"]);
     // A value out of range.
-    let f = temp_file("session_range", &session.replace("gain = 16.0", "gain = 2e5"));
+    let f = temp_file(
+        "session_range",
+        &session.replace("gain = 16.0", "gain = 2e5"),
+    );
     let out = telerehab(&["session", f.to_str().unwrap()]);
     assert_error(&out, "telerehab", INPUT, &["phases[2].gain"]);
     // The daemon's file.
@@ -166,5 +175,8 @@ fn every_help_documents_the_exit_codes() {
     assert!(String::from_utf8_lossy(&out.stdout).contains("3 bad input file"));
     let out = telerehab(&["session", "--help"]);
     let text = String::from_utf8_lossy(&out.stdout);
-    assert!(text.contains("30 s") && text.contains("$TMPDIR/telerehab"), "{text}");
+    assert!(
+        text.contains("30 s") && text.contains("$TMPDIR/telerehab"),
+        "{text}"
+    );
 }

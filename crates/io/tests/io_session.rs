@@ -133,7 +133,10 @@ fn a_short_duration_warns_and_reports_no_frr_for_phases_that_never_ran() {
     let frr = v["frr"].as_array().unwrap();
     assert_eq!(frr.len(), 3, "{v}");
     for p in frr {
-        assert!(p["frr"].is_null(), "rest has no therapy, the others never ran: {p}");
+        assert!(
+            p["frr"].is_null(),
+            "rest has no therapy, the others never ran: {p}"
+        );
     }
     assert!(frr[0]["samples"].as_u64().unwrap() > 0);
     assert_eq!(frr[1]["samples"], 0);

@@ -208,7 +208,10 @@ mod tests {
 
     #[test]
     fn messages_become_one_line_and_sim_errors_get_their_class() {
-        assert_eq!(first_line("\n  key `a`: bad\n  |\n1 | a = 1\n"), "key `a`: bad");
+        assert_eq!(
+            first_line("\n  key `a`: bad\n  |\n1 | a = 1\n"),
+            "key `a`: bad"
+        );
         let e = CliError::from(telerehab_sim::SimError::UnknownReproduction("x".into()));
         assert_eq!(e.code, exit::USAGE);
         let e = CliError::from(telerehab_sim::SimError::scenario("runs[0].dt", "bad"));

@@ -124,7 +124,9 @@ pub fn event_text(event: u32, flags: u32, trips: u64) -> (&'static str, &'static
             (
                 "tripped",
                 match (device, peer) {
-                    (true, true) => "device and peer silent (watchdog.device_timeout, watchdog.peer_timeout)",
+                    (true, true) => {
+                        "device and peer silent (watchdog.device_timeout, watchdog.peer_timeout)"
+                    }
                     (true, false) => "device silent longer than watchdog.device_timeout",
                     _ => "peer silent longer than watchdog.peer_timeout",
                 },
@@ -248,7 +250,14 @@ mod tests {
         let got: Vec<_> = names.iter().map(|n| n.0).collect();
         assert_eq!(
             got,
-            ["engaging", "engaged", "tripped", "safe_reached", "recovering", "recovered"]
+            [
+                "engaging",
+                "engaged",
+                "tripped",
+                "safe_reached",
+                "recovering",
+                "recovered"
+            ]
         );
         assert_eq!(names[2].1, "peer silent longer than watchdog.peer_timeout");
         let rec = |name: &'static str| EventRecord {

@@ -384,10 +384,17 @@ mod tests {
         c.validate().unwrap();
         assert_eq!(
             c.cut_phases(),
-            [("resistive".to_string(), 5.0), ("assistive".to_string(), 17.5)]
+            [
+                ("resistive".to_string(), 5.0),
+                ("assistive".to_string(), 17.5)
+            ]
         );
         c.session.duration = 5.0;
-        assert_eq!(c.cut_phases().len(), 2, "a phase starting at the end never runs");
+        assert_eq!(
+            c.cut_phases().len(),
+            2,
+            "a phase starting at the end never runs"
+        );
     }
 
     #[test]

@@ -163,8 +163,12 @@ pub fn run(cfg: &SessionConfig, json_progress: bool) -> Result<Value, String> {
     cfg.validate()?;
     let bin = child_executable()?;
     let out = cfg.out_dir();
-    std::fs::create_dir_all(&out)
-        .map_err(|e| format!("cannot create the output directory `{}`: {e}", out.display()))?;
+    std::fs::create_dir_all(&out).map_err(|e| {
+        format!(
+            "cannot create the output directory `{}`: {e}",
+            out.display()
+        )
+    })?;
     let name = cfg.session.name.clone();
     let cleaned = transport::cleanup_stale_resources();
 
@@ -363,7 +367,10 @@ fn run_inner(
     let overruns: u64 = daemons.iter().map(|d| d.timing.overruns).sum::<u64>() + skipped;
     let deadlines = iterations + skipped;
     let exits: BTreeMap<&str, Option<i32>> = procs.iter().map(|p| (p.name, p.exited)).collect();
-    let events = notable_events(&[("patient", patient.as_ref()), ("therapist", therapist.as_ref())]);
+    let events = notable_events(&[
+        ("patient", patient.as_ref()),
+        ("therapist", therapist.as_ref()),
+    ]);
     let summary = json!({
         "session": name,
         "duration_s": cfg.session.duration,
@@ -416,7 +423,12 @@ pub fn notable_events(sites: &[(&str, Option<&DaemonStats>)]) -> Vec<Value> {
     let mut all: Vec<(&str, &crate::daemon::EventRecord)> = sites
         .iter()
         .filter_map(|(site, d)| d.map(|d| (*site, d)))
-        .flat_map(|(site, d)| d.events.iter().filter(|e| e.notable()).map(move |e| (site, e)))
+        .flat_map(|(site, d)| {
+            d.events
+                .iter()
+                .filter(|e| e.notable())
+                .map(move |e| (site, e))
+        })
         .collect();
     all.sort_by(|a, b| a.1.t.total_cmp(&b.1.t));
     all.into_iter()
@@ -620,7 +632,10 @@ mod tests {
     fn flags_are_named_as_written_and_get_the_usage_code() {
         let (code, e) = load(&args(&["--sim", "--duration", "0"])).unwrap_err();
         assert_eq!(code, crate::cli::exit::USAGE);
-        assert!(e.starts_with("--duration") && !e.contains("session."), "{e}");
+        assert!(
+            e.starts_with("--duration") && !e.contains("session."),
+            "{e}"
+        );
         let (code, e) = load(&args(&["--sim", "--name", "a b"])).unwrap_err();
         assert_eq!(code, crate::cli::exit::USAGE);
         assert!(e.starts_with("--name"), "{e}");
@@ -660,7 +675,10 @@ mod tests {
         let mut cmd = cmd.after_help(crate::cli::SESSION_AFTER_HELP);
         let help = cmd.render_long_help().to_string();
         assert!(help.contains("30 s"), "{help}");
-        assert!(help.contains("$TMPDIR/telerehab/session-<name>-<pid>"), "{help}");
+        assert!(
+            help.contains("$TMPDIR/telerehab/session-<name>-<pid>"),
+            "{help}"
+        );
         assert!(help.contains("Exit status"), "{help}");
     }
 
@@ -684,8 +702,14 @@ mod tests {
             text.contains("t = 1.250 s  patient    tripped       peer silent longer than watchdog.peer_timeout"),
             "{text}"
         );
-        assert!(text.contains("phase rest       FRR - (mean |f_th_hat| 0.000 N"), "{text}");
-        assert!(text.contains("phase late       FRR - (mean |f_th_hat| - N"), "{text}");
+        assert!(
+            text.contains("phase rest       FRR - (mean |f_th_hat| 0.000 N"),
+            "{text}"
+        );
+        assert!(
+            text.contains("phase late       FRR - (mean |f_th_hat| - N"),
+            "{text}"
+        );
         assert!(text.contains("FRR 0.500"), "{text}");
         assert!(!text.contains("FRR 0.000"), "{text}");
         assert!(text.contains("  output /x"), "{text}");
