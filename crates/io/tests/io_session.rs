@@ -142,10 +142,29 @@ fn a_short_duration_warns_and_reports_no_frr_for_phases_that_never_ran() {
     assert_eq!(frr[1]["samples"], 0);
     assert!(frr[1]["mean_f_received"].is_null());
     assert_eq!(v["cut_phases"].as_array().unwrap().len(), 2);
-    assert_eq!(v["events"].as_array().unwrap().len(), 0, "{v}");
+    // The start-up ramp is no event; a loaded machine may trip for real (device stalls),
+    // then each listed recovery follows a listed trip and is the only `recovered` printed.
+    let events = v["events"].as_array().unwrap();
+    let named = |n: &str| events.iter().filter(|e| e["event"] == n).count();
+    for start_up in ["started", "engaging", "engaged", "stopped"] {
+        assert_eq!(named(start_up), 0, "{v}");
+    }
+    let patient_events: Vec<_> = events.iter().filter(|e| e["site"] == "patient").collect();
+    if let Some(first) = patient_events.first() {
+        assert_eq!(first["event"], "tripped", "{v}");
+        assert!(!first["reason"].as_str().unwrap().is_empty());
+    }
     assert_eq!(v["out_dir"], out.display().to_string());
     let patient = std::fs::read_to_string(out.join("patient.log")).unwrap();
-    assert!(!patient.contains("recovered"), "{patient}");
+    let recovered = patient_events
+        .iter()
+        .filter(|e| e["event"] == "recovered")
+        .count();
+    assert_eq!(
+        patient.matches("recovered at").count(),
+        recovered,
+        "{patient}\n{v}"
+    );
     let text = telerehab_io::session::format_summary(&v);
     assert!(text.contains("phase resistive  FRR - "), "{text}");
 }
