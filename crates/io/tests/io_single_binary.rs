@@ -96,11 +96,19 @@ fn telerehab_daemon_and_telerehabd_read_the_same_configuration() {
             .unwrap()
     })
     .collect();
-    let first = String::from_utf8_lossy(&runs[0].stderr).to_string();
+    // The same message after the program's name (`telerehab: error: ` or `telerehabd:
+    // error: `), and the bad-input-file exit code 3 (issue 11; it was 2, now the usage code).
+    let message = |o: &std::process::Output| {
+        let e = String::from_utf8_lossy(&o.stderr).to_string();
+        let (prog, rest) = e.split_once(": error: ").expect("`<prog>: error: ...`");
+        assert!(prog == "telerehab" || prog == "telerehabd", "{e}");
+        rest.to_string()
+    };
+    let first = message(&runs[0]);
     assert!(first.contains("bad.toml"), "{first}");
     for o in &runs {
-        assert_eq!(o.status.code(), Some(2));
-        assert_eq!(String::from_utf8_lossy(&o.stderr), first);
+        assert_eq!(o.status.code(), Some(3));
+        assert_eq!(message(o), first);
     }
 }
 
