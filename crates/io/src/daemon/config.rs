@@ -46,7 +46,7 @@ impl Role {
     }
 }
 
-/// The controller of a daemon file without a `[controller]` table: the M-TDPC of [mtdpc]
+/// The controller of a daemon file without a `[controller]` table: the M-TDPC of \[mtdpc\]
 /// Table I (`xi_p = 8.05`, `xi_r = 1.05` N s/m, `gamma_w = 0.7`) with `max_force = 30` N.
 pub fn default_controller() -> RawController {
     RawController::Mtdpc {
@@ -65,7 +65,7 @@ pub const MAX_PHASES: usize = 16;
 /// stay below it, so the delay line (1 s at 1 kHz) never fills.
 pub const MAX_EMULATED_DELAY: f64 = 0.9;
 
-/// A simulator error as a daemon/session file error: `key `phases[1].gain`: ...`.
+/// A simulator error as a daemon/session file error: ``key `phases[1].gain`: ...``.
 pub fn named(e: SimError) -> String {
     match e {
         SimError::Scenario { key, message } => format!("key `{key}`: {message}"),
@@ -95,7 +95,7 @@ pub fn link(raw: &RawChannel, key: &str) -> Result<ChannelConfig, String> {
 
 /// The phases of a daemon file at `key`: sim's phase rules (the core's gain check: sign,
 /// `|gain| <= 1e5`, finite), at most [`MAX_PHASES`], and no coordination assistance (the
-/// daemon has no goal trajectory). `duration` (s): see [`phases`].
+/// daemon has no goal trajectory). `duration` (s): see [`phases()`].
 pub fn daemon_phases(
     raw: &[RawPhase],
     key: &str,

@@ -14,7 +14,7 @@ use telerehab_sim::scenario::raw::{RawController, RawNetwork, RawPhase};
 use crate::daemon::config::{DaemonConfig, Role, daemon_phases, default_controller, link};
 use crate::daemon::watchdog::WatchdogConfig;
 
-/// The shipped default session (`telerehab session --sim`): the 1-DOF LTI plant of [mtdpc]
+/// The shipped default session (`telerehab session --sim`): the 1-DOF LTI plant of \[mtdpc\]
 /// Table I under M-TDPC, a virtual therapist that rests, resists (D_th = -16) and assists
 /// strongly (D_th = 16), and the paper's delay 80 + 10 sin(pi t / 4) ms each way.
 pub const DEFAULT_SESSION: &str = r#"# telerehab session: simulated M-TDPC therapy ([mtdpc] Table I).

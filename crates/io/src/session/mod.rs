@@ -35,12 +35,12 @@ pub struct SessionArgs {
     /// Use the shipped default session.
     #[arg(long)]
     pub sim: bool,
-    /// Run time (s), in [0.001, 86400] [default: the file's `session.duration`; 30 s for
-    /// --sim]. Phases starting at or after it never run (a warning names them).
+    /// Run time (s), in [0.001, 86400] (default: the file's `session.duration`; 30 s for
+    /// --sim). Phases starting at or after it never run (a warning names them).
     #[arg(long, value_name = "SECONDS", allow_negative_numbers = true)]
     pub duration: Option<f64>,
-    /// Output directory [default: the file's `out_dir`, else a new directory
-    /// $TMPDIR/telerehab/session-<name>-<pid> (printed at the end)].
+    /// Output directory (default: the file's `out_dir`, else a new directory
+    /// `$TMPDIR/telerehab/session-<name>-<pid>`, printed at the end).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Override the session name (services `telerehab/<name>/...`).
