@@ -196,6 +196,18 @@ impl PortState {
     }
 }
 
+/// The optional constructor arguments of a `repr` (`, max_force=30.0`), empty when unset.
+fn limits_repr(l: StabilizerLimits) -> String {
+    let mut s = String::new();
+    if let Some(f) = l.max_force {
+        s.push_str(&format!(", max_force={f:?}"));
+    }
+    if let Some(d) = l.max_damping {
+        s.push_str(&format!(", max_damping={d:?}"));
+    }
+    s
+}
+
 /// The `#[pymethods]` of a port stabiliser class: its constructor and extra getters from
 /// the caller, the shared `step`, `run`, `reset`, `telemetry` and `dof` here.
 macro_rules! port_class {
@@ -296,14 +308,16 @@ port_class!(PyMtdpc, {
         self.config.xi_r()
     }
 
+    /// `MTDPC(dt=0.01, xi_p=8.05, xi_r=1.05, gamma_w=0.7, dof=1)`, plus the limits when set.
     fn __repr__(&self) -> String {
         format!(
-            "MTDPC(dt={}, xi_p={}, xi_r={}, gamma_w={}, dof={})",
+            "MTDPC(dt={:?}, xi_p={:?}, xi_r={:?}, gamma_w={:?}, dof={}{})",
             self.config.dt(),
             self.config.xi_p(),
             self.config.xi_r(),
             self.config.gamma_w(),
-            self.state.dof
+            self.state.dof,
+            limits_repr(self.config.limits())
         )
     }
 });
@@ -338,12 +352,14 @@ port_class!(PyTdpc, {
         })
     }
 
+    /// `TDPC(dt=0.01, gamma_w=1.0, dof=1)`, plus the limits when set.
     fn __repr__(&self) -> String {
         format!(
-            "TDPC(dt={}, gamma_w={}, dof={})",
+            "TDPC(dt={:?}, gamma_w={:?}, dof={}{})",
             self.config.dt(),
             self.config.gamma_w(),
-            self.state.dof
+            self.state.dof,
+            limits_repr(self.config.limits())
         )
     }
 });
@@ -383,6 +399,17 @@ impl PyObserver {
     /// Back to rest.
     fn reset(&mut self) {
         self.inner.reset();
+    }
+
+    /// `WindowedEnergyObserver(gamma_w=0.7, dt=0.01, observed=...)`: the constructor's
+    /// arguments and LOP_obs of the last observation (J).
+    fn __repr__(&self) -> String {
+        format!(
+            "WindowedEnergyObserver(gamma_w={:?}, dt={:?}, observed={:?})",
+            self.inner.gamma_w(),
+            self.inner.dt(),
+            self.inner.observed()
+        )
     }
 }
 

@@ -40,13 +40,18 @@ fn mat<'py, const R: usize, const C: usize>(
 }
 
 fn kin_error(py: Python<'_>, e: KinematicError) -> PyErr {
-    raise(py, "SingularConfigurationError", e.to_string(), None)
+    raise(
+        py,
+        "SingularConfigurationError",
+        e.to_string(),
+        Some("q".to_string()),
+    )
 }
 
 /// A shipped model the simulator could not build (URDF, plant or parameters refused):
 /// `ModelError`, as `telerehab.errors` documents.
 fn model_error(py: Python<'_>, e: DeviceError) -> PyErr {
-    raise(py, "ModelError", e.to_string(), None)
+    raise(py, "ModelError", e.to_string(), Some("device".to_string()))
 }
 
 /// What to compute.

@@ -181,6 +181,18 @@ impl PyVirtualTherapist {
     fn dof(&self) -> usize {
         self.dof
     }
+
+    /// `VirtualTherapist(dt=0.01, mode='power_assistive', gain=16.0, dof=1)`.
+    fn __repr__(&self) -> String {
+        let c = self.inner.config();
+        format!(
+            "VirtualTherapist(dt={:?}, mode='{}', gain={:?}, dof={})",
+            c.dt(),
+            mode_name(c.mode()),
+            c.gain(),
+            self.dof
+        )
+    }
 }
 
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {

@@ -20,6 +20,7 @@ import numpy as np
 from . import _telerehab
 from .reflection import Reflection, Reflector, filter_hs, reflect
 from .stability import (
+    HinfNorm,
     L1Norm,
     SmallGain,
     hinf_norm,
@@ -35,7 +36,6 @@ from ._telerehab import (
     WindowedEnergyObserver,
     eop,
     predicted_reflection_ratio,
-    read_mcap,
     sop,
     strong_passivity,
 )
@@ -59,6 +59,7 @@ __all__ = [
     "TDPC",
     "ArrayError",
     "ConfigError",
+    "HinfNorm",
     "L1Norm",
     "Reflection",
     "Reflector",
@@ -91,13 +92,14 @@ __all__ = [
 ]
 
 
-@dataclass
+@dataclass(repr=False)
 class Result:
     """Metrics and traces of a reproduction or scenario run.
 
     ``metrics`` is the nested dict printed by the CLI's ``--json`` (fractions, SI units);
     ``traces[run][signal]`` is a float64 array sampled at the controller rate, with
     ``units[signal]`` its unit; ``acceptance`` lists the reproduction's acceptance lines.
+    ``repr(result)`` summarises it (runs, samples, metric names, acceptance) without the data.
     """
 
     name: str
@@ -122,6 +124,18 @@ class Result:
             raise ImportError("Result.to_dataframe needs pandas: pip install pandas") from e
         return pd.DataFrame(self.traces[run])
 
+    def __repr__(self) -> str:
+        runs = []
+        for run, cols in self.traces.items():
+            n = len(next(iter(cols.values()))) if cols else 0
+            runs.append(f"{run!r}: {n} samples x {len(cols)} signals")
+        metrics = [k for k in self.metrics if k != "acceptance"]
+        parts = [repr(self.name), "runs={" + ", ".join(runs) + "}", f"metrics={metrics}"]
+        if self.acceptance:
+            ok = sum(1 for c in self.acceptance if c["passed"])
+            parts.append(f"acceptance={ok}/{len(self.acceptance)} passed")
+        return f"Result({', '.join(parts)})"
+
 
 def _result(raw: dict[str, Any]) -> Result:
     metrics = json.loads(raw["metrics_json"])
@@ -134,19 +148,59 @@ def reproductions() -> list[str]:
 
 
 def reproduce(name: str) -> Result:
-    """Runs a named reproduction, e.g. ``"mtdpc-sim2"``."""
-    return _result(_telerehab.reproduce(name))
+    """Runs a named reproduction, e.g. ``"mtdpc-sim2"``.
+
+    Raises :class:`UnknownReproductionError` (``key == "name"``) for a name not in
+    :func:`reproductions`.
+    """
+    try:
+        raw = _telerehab.reproduce(name)
+    except TelerehabError as e:
+        if e.key is None:
+            e.key = "name"
+        raise
+    return _result(raw)
 
 
 def run_scenario(path_or_toml: str | os.PathLike[str]) -> Result:
-    """Runs a scenario from a TOML file path or from TOML text."""
+    """Runs a scenario from a TOML file path or from TOML text.
+
+    A path that cannot be read raises :class:`TelerehabIOError` with ``key ==
+    "path_or_toml"`` and ``filename`` the path; a refused scenario raises
+    :class:`ScenarioError` or :class:`ConfigError` keyed by the scenario key.
+    """
     text = os.fspath(path_or_toml)
     if "\n" not in text and os.path.exists(text):
         try:
             with open(text, encoding="utf-8") as fh:
                 text = fh.read()
         except OSError as e:
-            raise TelerehabIOError(f"cannot read `{path_or_toml}`: {e}") from e
+            raise TelerehabIOError(
+                f"cannot read `{path_or_toml}`: {e.strerror or e}", "path_or_toml", text
+            ) from e
     elif "\n" not in text and "=" not in text:
-        raise TelerehabIOError(f"cannot read `{path_or_toml}`: no such file")
-    return _result(_telerehab.run_scenario_text(text))
+        raise TelerehabIOError(
+            f"cannot read `{path_or_toml}`: no such file", "path_or_toml", text
+        )
+    try:
+        raw = _telerehab.run_scenario_text(text)
+    except TelerehabError as e:
+        if e.key is None:
+            e.key = "path_or_toml"
+        raise
+    return _result(raw)
+
+
+def read_mcap(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarray]]:
+    """Reads a session log written by ``telerehab log`` (complete, or cut short by a crash):
+    ``{topic: {field: float64 array}}``, decoded with the schemas stored in the file.
+
+    A file that cannot be read or decoded raises :class:`TelerehabIOError` with ``key ==
+    "path"`` and ``filename`` the path.
+    """
+    try:
+        return _telerehab.read_mcap(path)
+    except TelerehabIOError as e:
+        e.key = "path"
+        e.filename = os.fspath(path)
+        raise

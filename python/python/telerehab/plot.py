@@ -2,14 +2,19 @@
 
 matplotlib is optional (``pip install 'telerehab[plot]'``); without it every function
 raises ImportError saying so. Each function returns the matplotlib Figure; ``save(result,
-path)`` picks the right one by the reproduction's name and writes the image.
+path)`` picks the right one by the reproduction's name, writes the image and returns the path
+it wrote.
 """
 
 from __future__ import annotations
 
-from typing import Any
+import os
+import pathlib
+from typing import Any, Sequence
 
 import numpy as np
+
+from .errors import TelerehabIOError
 
 
 def _pyplot() -> Any:
@@ -29,10 +34,21 @@ def _pyplot() -> Any:
     return plt
 
 
-def _phase_lines(ax: Any, t: np.ndarray, phase: np.ndarray) -> None:
-    switches = t[1:][np.diff(phase) != 0]
-    for s in switches:
-        ax.axvline(s, color="0.6", lw=0.8, ls="--")
+def _phase_lines(
+    ax: Any, t: np.ndarray, phase: np.ndarray, names: Sequence[str] | None = None
+) -> None:
+    """Dashed lines at the phase switches; with ``names`` (indexed by the trace's ``phase``
+    column), each phase is also labelled at its start, inside the top of the axes."""
+    changed = np.flatnonzero(np.diff(phase) != 0) + 1
+    for i in changed:
+        ax.axvline(t[i], color="0.6", lw=0.8, ls="--")
+    if names is None or len(t) == 0:
+        return
+    for i in np.concatenate(([0], changed)):
+        k = int(phase[i])
+        label = names[k] if 0 <= k < len(names) else f"phase {k}"
+        ax.text(t[i], 0.97, " " + label, transform=ax.get_xaxis_transform(), ha="left",
+                va="top", fontsize=8, color="0.3")
 
 
 def mtdpc_eop(result: Any) -> Any:
@@ -67,8 +83,15 @@ def mtdpc_sim1(result: Any) -> Any:
     return fig
 
 
+#: The phases of mtdpc-sim2 in the order of its scenario (the traces' ``phase`` index).
+SIM2_PHASES = ("no therapy", "resistive, D_th = -16", "power-assistive, D_th = +16")
+
+
 def mtdpc_sim2(result: Any) -> Any:
-    """Velocity, force modulation and FRR bars for TDPC and M-TDPC (Figs. 9-11, Table II)."""
+    """Velocity, force modulation and FRR bars for TDPC and M-TDPC (Figs. 9-11, Table II).
+
+    The time series share the time axis (s) and mark the phase switches at 60 s and 120 s,
+    each phase labelled (:data:`SIM2_PHASES`)."""
     plt = _pyplot()
     fig, axes = plt.subplots(3, 2, figsize=(12, 9))
     for col, run in enumerate(["tdpc", "mtdpc"]):
@@ -76,12 +99,15 @@ def mtdpc_sim2(result: Any) -> Any:
         t = tr["t"]
         axes[0, col].plot(t, tr["v_p"], lw=0.6)
         axes[0, col].set(title=f"{run.upper()}: velocity", ylabel="v_p [m/s]")
+        axes[0, col].sharex(axes[1, col])
+        axes[0, col].tick_params(labelbottom=False)
         axes[1, col].plot(t, tr["f_th"], lw=0.6, label="f_th (generated)")
         axes[1, col].plot(t, tr["f_th_mod"], lw=0.6, label="f_th_mod (reflected)")
-        axes[1, col].set(ylabel="force [N]")
-        axes[1, col].legend(loc="upper left")
+        axes[1, col].set(title=f"{run.upper()}: therapist force", xlabel="t [s]",
+                         ylabel="force [N]")
+        axes[1, col].legend(loc="lower left", fontsize=8)
         for ax in axes[:2, col]:
-            _phase_lines(ax, t, tr["phase"])
+            _phase_lines(ax, t, tr["phase"], SIM2_PHASES)
     frr = result.metrics["frr"]
     labels = ["resistive", "assistive"]
     x = np.arange(len(labels))
@@ -98,6 +124,8 @@ def mtdpc_sim2(result: Any) -> Any:
     axes[2, 1].set_xticks(x + 0.2, phases)
     axes[2, 1].set(ylabel="mean |v| [m/s]", title="velocity per phase")
     axes[2, 1].legend()
+    fig.suptitle("M-TDPC Simulation II: one-port TDPC against M-TDPC "
+                 "(no therapy, resistive, power-assistive)")
     fig.tight_layout()
     return fig
 
@@ -217,8 +245,23 @@ def figure(result: Any) -> Any:
     return draw(result)
 
 
-def save(result: Any, path: str) -> None:
-    """Draws ``result``'s figure and writes it to ``path`` (format from the extension)."""
+def save(result: Any, path: str | os.PathLike[str]) -> pathlib.Path:
+    """Draws ``result``'s figure, writes it to ``path`` (format from the extension: png, pdf,
+    svg, ...) and returns the path written.
+
+    A path that cannot be written (missing folder, no permission, unknown format) raises
+    :class:`telerehab.TelerehabIOError` with ``key == "path"`` and a one-line message.
+    """
     fig = figure(result)
-    fig.savefig(path, dpi=100)
-    _pyplot().close(fig)
+    try:
+        fig.savefig(path, dpi=100)
+    except (OSError, ValueError) as e:
+        reason = (e.strerror if isinstance(e, OSError) and e.strerror else str(e)).splitlines()
+        raise TelerehabIOError(
+            f"cannot write the figure `{os.fspath(path)}`: {reason[0] if reason else e!r}",
+            "path",
+            os.fspath(path),
+        ) from e
+    finally:
+        _pyplot().close(fig)
+    return pathlib.Path(path)

@@ -23,9 +23,13 @@ from . import _telerehab
 __all__ = ["Reflection", "Reflector", "filter_hs", "reflect"]
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class Reflection:
-    """Output of :func:`reflect`: ``f_r`` in the input's shape, per-sample telemetry."""
+    """Output of :func:`reflect`: ``f_r`` in the input's shape, per-sample telemetry.
+
+    ``repr`` gives the shapes and counts (saturated, augmented and faulty samples), not the
+    data; print the fields for the values.
+    """
 
     f_r: np.ndarray
     ratio: np.ndarray
@@ -33,6 +37,14 @@ class Reflection:
     saturated: np.ndarray
     augmented: np.ndarray
     fault: np.ndarray
+
+    def __repr__(self) -> str:
+        return (
+            f"Reflection(f_r: shape {self.f_r.shape}, samples={len(self.ratio)}, "
+            f"saturated={int(np.count_nonzero(self.saturated))}, "
+            f"augmented={int(np.count_nonzero(self.augmented))}, "
+            f"faults={int(np.count_nonzero(self.fault))})"
+        )
 
 
 def _as_2d(x: np.ndarray | Sequence[float] | float, name: str) -> tuple[np.ndarray, tuple[int, ...]]:
@@ -87,6 +99,9 @@ class Reflector:
         self.telemetry: dict[str, float | bool | int] = {}
         # Validate now, not at the first step.
         reflect(0.0, 0.0, therapy, self.epsilon, self.beta)
+
+    def __repr__(self) -> str:
+        return f"Reflector({self.therapy!r}, epsilon={self.epsilon!r}, beta={self.beta!r})"
 
     def step(self, f_th_hat, f_v):
         a = np.asarray(f_th_hat, dtype=np.float64)

@@ -12,11 +12,11 @@ descending powers of s, as for ``telerehab stability``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import NamedTuple, Sequence
 
 from . import _telerehab
 
-__all__ = ["L1Norm", "SmallGain", "hinf_norm", "is_positive_real", "l1_norm", "small_gain"]
+__all__ = ["HinfNorm", "L1Norm", "SmallGain", "hinf_norm", "is_positive_real", "l1_norm", "small_gain"]
 
 Coefficients = Sequence[float]
 
@@ -53,6 +53,15 @@ class SmallGain:
         return self.verdict == "stable"
 
 
+class HinfNorm(NamedTuple):
+    """Result of :func:`hinf_norm`; still unpacks as ``peak, omega = hinf_norm(...)``."""
+
+    #: ``max |H(j omega)|`` over the grid, in the unit of H (e.g. N s/m for an impedance).
+    peak: float
+    #: The angular frequency of the peak (rad/s), inside ``[w_min, w_max]``.
+    omega: float
+
+
 def l1_norm(num: Coefficients, den: Coefficients) -> L1Norm:
     """The L1 norm ``int |h(t)| dt`` (plus the feed-through) of ``num(s)/den(s)``."""
     return L1Norm(**_telerehab.l1_norm_dict(_c(num), _c(den)))
@@ -80,6 +89,15 @@ def positive_real_reason(num: Coefficients, den: Coefficients) -> str | None:
 def hinf_norm(
     num: Coefficients, den: Coefficients, w_min: float = 1e-4, w_max: float = 1e5,
     points: int = 2000,
-) -> tuple[float, float]:
-    """``(peak, omega)``: ``max |H(j omega)|`` on a log grid refined around the peak."""
-    return _telerehab.hinf_norm_grid(_c(num), _c(den), w_min, w_max, points)
+) -> HinfNorm:
+    """The H-infinity norm of ``num(s)/den(s)`` as :class:`HinfNorm` ``(peak, omega)``:
+    ``peak = max |H(j omega)|`` (unit of H) over ``points`` log-spaced angular frequencies in
+    ``[w_min, w_max]`` rad/s, refined around the largest, and ``omega`` where it occurs (rad/s).
+    A system with no finite norm (a pole on the imaginary axis, unstable, improper) raises
+    :class:`telerehab.ConfigError` with ``key == "h"``.
+
+        >>> telerehab.hinf_norm([-400, -25], [80, 5])
+        HinfNorm(peak=5.0..., omega=...)
+    """
+    peak, omega = _telerehab.hinf_norm_grid(_c(num), _c(den), w_min, w_max, points)
+    return HinfNorm(peak, omega)
