@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Builds the Python package as a wheel: `maturin build --release`, written to dist/
+# Builds the Python package as a wheel: `maturin build --release --strip`, written to dist/
 # (git-ignored). The wheel holds the compiled extension (abi3, CPython >= 3.11), so it installs
 # with `pip install dist/telerehab-*.whl` on a machine of the same OS and architecture without
 # a Rust toolchain. Needs Rust here; maturin comes from the project's venv (.venv/, or
@@ -20,5 +20,5 @@ mkdir -p dist
 # Only this version's wheel in dist/, so `dist/telerehab-*.whl` names one file.
 rm -f dist/telerehab-*.whl
 "$VENV/bin/maturin" build --release --locked --manifest-path python/Cargo.toml \
-    --interpreter "$VENV/bin/python" --out dist
+    --interpreter "$VENV/bin/python" --strip --out dist
 ls dist/telerehab-*.whl

@@ -14,5 +14,4 @@ for check in result.acceptance:
 frr = result.metrics["frr"]
 print(f"assistive FRR: M-TDPC {frr['mtdpc']['assistive']:.3f}, TDPC {frr['tdpc']['assistive']:.3f}")
 out = sys.argv[1] if len(sys.argv) > 1 else "mtdpc-sim2.png"
-plot.save(result, out)
-print("figure written to", out)
+print("figure written to", plot.save(result, out))

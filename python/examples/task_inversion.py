@@ -21,8 +21,7 @@ for alg in ("baseline", "projection", "augmented"):
         f"{m['ratio'][alg]['oneway_2s']:.3f} (2 s each way)"
     )
 out = sys.argv[1] if len(sys.argv) > 1 else "projection-task-inversion.png"
-plot.save(result, out)
-print("figure written to", out)
+print("figure written to", plot.save(result, out))
 
 # The same law over recorded arrays: the baseline run's received therapist force and the
 # patient's f_v = H_s v_p, re-reflected with eq. (17) and a stronger virtual therapist.

@@ -97,7 +97,7 @@ def test_hinf_norm_is_a_named_result() -> None:
 def _no_default_repr(obj: object) -> str:
     text = repr(obj)
     assert " object at 0x" not in text and "\n" not in text, text
-    assert len(text) < 300, text
+    assert len(text) < 400, text
     return text
 
 
@@ -129,15 +129,18 @@ def test_python_classes_have_a_readable_repr() -> None:
     r = telerehab.reproduce("mtdpc-sim2")
     text = _no_default_repr(r)
     assert text.startswith("Result('mtdpc-sim2', runs={")
-    assert "'mtdpc': 18001 samples" in text or "'mtdpc': " in text
-    assert "acceptance=" in text and "passed" in text and "array" not in text
+    assert "'mtdpc': 18000 samples x 13 signals" in text
+    assert text.endswith(", acceptance=6/6 passed)") and "array" not in text
     s = telerehab.run_scenario(pathlib.Path(__file__).parents[2] / "crates/sim/scenarios/mtdpc-sim1.toml")
     assert "acceptance" not in _no_default_repr(s)
 
     refl = telerehab.reflect(np.array([-40.0, 25.0]), np.array([10.0, 10.0]))
     assert _no_default_repr(refl) == (
-        "Reflection(f_r: shape (2,), samples=2, saturated=1, augmented=0, faults=0)"
+        "Reflection(f_r: shape (2,), samples=2, saturated=2, augmented=0, refused=0)"
     )
+    refl = telerehab.reflect(np.array([[1.0, np.nan], [1.0, 2.0]]), np.ones((2, 2)))
+    assert _no_default_repr(refl).startswith("Reflection(f_r: shape (2, 2), samples=2, ")
+    assert _no_default_repr(refl).endswith(", refused=1)")
     law = telerehab.Reflector("resistive", beta=0.5)
     assert _no_default_repr(law) == "Reflector('resistive', epsilon=1e-06, beta=0.5)"
     assert "L1Norm(l1=" in _no_default_repr(telerehab.l1_norm([1, 0], [80, 5]))

@@ -83,9 +83,8 @@ def test_sim2_figure_has_time_axis_phase_labels_and_title(sim2: telerehab.Result
             switches = sorted(line.get_xdata()[0] for line in ax.get_lines()
                               if line.get_linestyle() == "--")
             assert switches == pytest.approx([60.0, 120.0])
-            labels = [(t.get_position()[0], t.get_text().strip()) for t in ax.texts]
-            assert labels == [(0.0, plot.SIM2_PHASES[0]), (60.0, plot.SIM2_PHASES[1]),
-                              (120.0, plot.SIM2_PHASES[2])]
+            assert [t.get_text().strip() for t in ax.texts] == list(plot.SIM2_PHASES)
+            assert [t.get_position()[0] for t in ax.texts] == pytest.approx([0.0, 60.0, 120.0])
     finally:
         plt.close(fig)
 

@@ -256,9 +256,10 @@ def save(result: Any, path: str | os.PathLike[str]) -> pathlib.Path:
     try:
         fig.savefig(path, dpi=100)
     except (OSError, ValueError) as e:
-        reason = (e.strerror if isinstance(e, OSError) and e.strerror else str(e)).splitlines()
+        lines = (e.strerror if isinstance(e, OSError) and e.strerror else str(e)).splitlines()
+        reason = lines[0] if lines else type(e).__name__
         raise TelerehabIOError(
-            f"cannot write the figure `{os.fspath(path)}`: {reason[0] if reason else e!r}",
+            f"cannot write the figure `{os.fspath(path)}`: {reason}",
             "path",
             os.fspath(path),
         ) from e

@@ -27,8 +27,9 @@ __all__ = ["Reflection", "Reflector", "filter_hs", "reflect"]
 class Reflection:
     """Output of :func:`reflect`: ``f_r`` in the input's shape, per-sample telemetry.
 
-    ``repr`` gives the shapes and counts (saturated, augmented and faulty samples), not the
-    data; print the fields for the values.
+    ``fault`` holds the core's fault bits per sample (1 non-finite input, 2 input out of
+    range, 4 saturated). ``repr`` gives the shape and counts, not the data: saturated and
+    augmented samples, and ``refused`` samples (non-finite or out-of-range input).
     """
 
     f_r: np.ndarray
@@ -43,7 +44,7 @@ class Reflection:
             f"Reflection(f_r: shape {self.f_r.shape}, samples={len(self.ratio)}, "
             f"saturated={int(np.count_nonzero(self.saturated))}, "
             f"augmented={int(np.count_nonzero(self.augmented))}, "
-            f"faults={int(np.count_nonzero(self.fault))})"
+            f"refused={int(np.count_nonzero(np.asarray(self.fault) & 3))})"
         )
 
 
