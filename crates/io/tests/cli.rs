@@ -116,3 +116,98 @@ fn unreadable_file_is_one_clear_line() {
     let out = telerehab(&["run", "/nonexistent/scenario.toml"]);
     assert_one_line_error(&out, "cannot read `/nonexistent/scenario.toml`");
 }
+
+#[test]
+fn tables_carry_units_integer_counts_and_no_debug_text() {
+    let out = telerehab(&["reproduce", "mtdpc-sim2"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let line = |key: &str| {
+        text.lines()
+            .find(|l| l.split_whitespace().next() == Some(key))
+            .unwrap_or_else(|| panic!("`{key}` in:\n{text}"))
+            .to_string()
+    };
+    assert!(line("mean_abs_v.mtdpc.assistive").ends_with("[m/s]"));
+    assert!(line("frr.mtdpc.assistive").contains("0.4392 [1]"));
+    assert!(line("sop.mtdpc.resistive").ends_with("[N s/m]"));
+    assert!(line("min_patient_energy.mtdpc").ends_with("[J]"));
+    // Counts are integers, without a unit.
+    assert!(line("packets.mtdpc.forward.sent").ends_with(" 18000"));
+    // One format: 4 significant digits, no 6-decimal padding.
+    assert!(!text.contains("0.000000"), "{text}");
+
+    let out = telerehab(&["reproduce", "projection-experiment"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(!text.contains("Some("), "{text}");
+    assert!(text.contains("(diverged at 5.37 s)"), "{text}");
+    assert!(text.contains("opposing_samples.projection_on"));
+    assert!(
+        text.lines()
+            .any(|l| l.starts_with("  opposing_samples.projection_on") && l.ends_with(" 1350")),
+        "{text}"
+    );
+    assert!(text.contains("small_gain.verdict") && !text.contains("\"stable\""));
+}
+
+#[test]
+fn out_says_what_it_wrote_on_stderr_and_json_stays_one_object() {
+    let dir = temp_dir("wrote");
+    let out = telerehab(&[
+        "reproduce",
+        "mtdpc-sim3",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let _: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let err = String::from_utf8_lossy(&out.stderr);
+    let wrote: Vec<&str> = err.lines().filter(|l| l.starts_with("wrote ")).collect();
+    assert_eq!(wrote.len(), 3, "metrics.json and two CSV files: {err}");
+    assert!(wrote[0].ends_with("metrics.json"), "{err}");
+    for l in wrote {
+        assert!(std::path::Path::new(&l["wrote ".len()..]).is_file(), "{l}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
+fn list_names_the_papers_by_key_and_title_in_aligned_columns() {
+    let out = telerehab(&["list"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(!text.contains("seed 0"), "{text}");
+    assert!(text.contains("[mtdpc] Modulated time-domain passivity control"));
+    assert!(text.contains("[projection] Projection-based force reflection"));
+    // The place in the paper starts in the same column on every reproduction's line.
+    let cols: Vec<usize> = text
+        .lines()
+        .filter(|l| l.starts_with("    mtdpc-") || l.starts_with("    projection-"))
+        .map(|l| l.find("sec. ").expect("a place in the paper"))
+        .collect();
+    assert_eq!(cols.len(), 7, "{text}");
+    assert!(cols.iter().all(|&c| c == cols[0]), "{text}");
+
+    let v: serde_json::Value =
+        serde_json::from_slice(&telerehab(&["list", "--json"]).stdout).expect("one JSON object");
+    let first = &v["reproductions"][0];
+    for key in ["name", "source", "scenario", "description"] {
+        assert!(first[key].is_string(), "`{key}` kept: {first}");
+    }
+    assert_eq!(first["paper"], "mtdpc");
+}
+
+#[test]
+fn top_level_help_describes_the_tool() {
+    let out = telerehab(&["--help"]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("tele-rehabilitation"), "{text}");
+    assert!(
+        !text.contains("I/O for"),
+        "not the crate's description: {text}"
+    );
+    for word in ["reproduce", "session", "stability", "README.md"] {
+        assert!(text.contains(word), "`{word}` in: {text}");
+    }
+}

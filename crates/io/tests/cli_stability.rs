@@ -126,3 +126,36 @@ fn malformed_coefficient_lists_give_one_line_and_a_non_zero_exit() {
         assert!(!err.contains("panicked"), "{err}");
     }
 }
+
+#[test]
+fn l1_text_leads_with_the_certified_enclosure() {
+    let out = telerehab(&["stability", "l1", "--num", "1 0", "--den", "80 5"]);
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    let rest = text
+        .strip_prefix("||H||_1 in [")
+        .unwrap_or_else(|| panic!("enclosure first: {text}"));
+    let (lo, rest) = rest.split_once(", ").unwrap();
+    let (hi, _) = rest.split_once(']').unwrap();
+    let (lo, hi): (f64, f64) = (lo.parse().unwrap(), hi.parse().unwrap());
+    // The exact norm of s / (80 s + 5) is 1/40.
+    assert!(lo <= 0.025 && 0.025 <= hi && hi - lo < 1e-3, "{text}");
+    assert!(text.len() < 120, "readable numbers: {text}");
+
+    let out = telerehab(&[
+        "stability",
+        "small-gain",
+        "--hs-num",
+        "35",
+        "--hs-den",
+        "1",
+        "--zp-num",
+        "80 5",
+        "--zp-den",
+        "1 0",
+    ]);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("product in ["), "{text}");
+    assert!(text.contains("stable ([projection] eq. (15))"), "{text}");
+    assert!(!text.contains("seed"), "{text}");
+}

@@ -6,10 +6,22 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 use telerehab_io::cli::{CliError, ProcessCommand, loop_probe, simulate, stability};
 
-/// Haptics-enabled tele-rehabilitation: reproduce the papers' experiments, run scenario
-/// files. Units are SI (s, m, N); JSON numbers are fractions, not percent.
+/// telerehab: haptics-enabled tele-rehabilitation, in simulation and live
+///
+/// A therapist's robot and a patient's robot coupled over a delayed network, kept stable by
+/// passivity control (M-TDPC) and projection-based force reflection. This command
+/// reproduces the papers' experiments in simulation (list, reproduce, run), checks
+/// stability (stability l1, small-gain), and runs sessions: a device, the two site
+/// daemons and an MCAP logger (session, or daemon, device, log one by one).
 #[derive(Parser)]
-#[command(name = "telerehab", version, about, long_about = None)]
+#[command(
+    name = "telerehab",
+    version,
+    verbatim_doc_comment,
+    after_help = "Units are SI (s, m, N, J); JSON numbers are fractions, not percent.\n\
+                  Start with `telerehab list`, then `telerehab reproduce mtdpc-sim2`.\n\
+                  Docs: README.md, docs/ (architecture, devices, references) in the repository."
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -54,7 +66,7 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Stability tools: L1 norms and the small-gain test of seed 002, eq. (15).
+    /// Stability tools: L1 norms and the small-gain test of [projection] eq. (15).
     Stability {
         #[command(subcommand)]
         command: StabilityCommand,

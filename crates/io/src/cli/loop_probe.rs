@@ -5,7 +5,10 @@
 
 use serde::Serialize;
 
+use telerehab_core::error::Readable;
+
 use crate::cli::CliError;
+use crate::cli::output::number;
 use crate::daemon::timing::{LoopTiming, TimingSummary};
 use crate::transport::{clock, shutdown};
 
@@ -29,12 +32,14 @@ pub struct ProbeReport {
 pub fn probe(rate_hz: f64, duration_s: f64) -> Result<ProbeReport, CliError> {
     if !(rate_hz.is_finite() && (1.0..=100_000.0).contains(&rate_hz)) {
         return Err(CliError::new(format!(
-            "--rate: {rate_hz} Hz is outside 1..=100000"
+            "--rate: {} Hz is outside [1, 100000]",
+            Readable(rate_hz)
         )));
     }
     if !(duration_s.is_finite() && duration_s > 0.0 && duration_s <= 86_400.0) {
         return Err(CliError::new(format!(
-            "--duration: {duration_s} s is outside (0, 86400]"
+            "--duration: {} s is outside (0, 86400]",
+            Readable(duration_s)
         )));
     }
     shutdown::install();
@@ -75,17 +80,17 @@ pub fn render(r: &ProbeReport, json: bool) -> String {
     }
     let j = &r.jitter_us;
     format!(
-        "empty loop at {} Hz for {} s: wake-up lateness p50 {:.0} us, p99 {:.0} us, max {:.0} us; \
-         overruns (late > half a period) {} of {} iterations, {} deadlines skipped ({:.3} %)",
-        r.rate_hz,
-        r.duration_s,
-        j.p50,
-        j.p99,
-        j.max,
+        "empty loop at {} Hz for {} s: wake-up lateness p50 {} us, p99 {} us, max {} us; \
+         overruns (late > half a period) {} of {} iterations, {} deadlines skipped ({} %)",
+        number(r.rate_hz),
+        number(r.duration_s),
+        number(j.p50),
+        number(j.p99),
+        number(j.max),
         j.overruns,
         j.iterations,
         r.skipped_deadlines,
-        100.0 * r.overrun_fraction
+        number(100.0 * r.overrun_fraction)
     )
 }
 

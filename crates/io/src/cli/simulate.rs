@@ -7,7 +7,7 @@ use telerehab_sim::reproductions;
 use telerehab_sim::{Report, scenario};
 
 use super::CliError;
-use super::output::{table, write_out};
+use super::output::{table, write_out, wrote_lines};
 
 /// How to print a result.
 #[derive(Debug, Clone, Default)]
@@ -18,7 +18,8 @@ pub struct OutputOptions {
     pub out: Option<PathBuf>,
 }
 
-/// The shipped scenario files (`crates/sim/scenarios`), by reproduction.
+/// The reproductions: name, paper key and short title with the place in the paper, and
+/// the shipped scenario file (`crates/sim/scenarios`) that `telerehab run` takes.
 pub fn list(json_out: bool) -> String {
     if json_out {
         let items: Vec<_> = reproductions::all()
@@ -34,9 +35,15 @@ pub fn list(json_out: bool) -> String {
                         scenario::Scenario::Projection(p) => p.description,
                     })
                     .unwrap_or_default();
+                // `source` is "[key] short title, place in the paper".
+                let (paper, place) = r.source.split_once(", ").unwrap_or((r.source, ""));
+                let (key, title) = paper.split_once("] ").unwrap_or(("", paper));
                 json!({
                     "name": r.name,
                     "source": r.source,
+                    "paper": key.trim_start_matches('['),
+                    "title": title,
+                    "place": place,
                     "scenario": format!("crates/sim/scenarios/{}.toml", r.name),
                     "description": description,
                 })
@@ -44,12 +51,24 @@ pub fn list(json_out: bool) -> String {
             .collect();
         return json!({ "reproductions": items }).to_string();
     }
-    let mut out = String::from("reproductions (telerehab reproduce NAME):\n");
-    for r in reproductions::all() {
-        out.push_str(&format!("  {:<12}  {}\n", r.name, r.source));
+    let all = reproductions::all();
+    // `source` is "[key] short title, place in the paper".
+    let split = |src: &'static str| src.split_once(", ").unwrap_or((src, ""));
+    let nw = all.iter().map(|r| r.name.len()).max().unwrap_or(0);
+    let mut out = String::from(
+        "reproductions (telerehab reproduce NAME), by paper (titles in docs/references.md):\n",
+    );
+    let mut paper = "";
+    for r in all {
+        let (p, place) = split(r.source);
+        if p != paper {
+            out.push_str(&format!("  {p}\n"));
+            paper = p;
+        }
+        out.push_str(&format!("    {:<nw$}  {place}\n", r.name));
     }
     out.push_str("shipped scenarios (telerehab run FILE.toml):\n");
-    for r in reproductions::all() {
+    for r in all {
         out.push_str(&format!("  crates/sim/scenarios/{}.toml\n", r.name));
     }
     out
@@ -57,7 +76,8 @@ pub fn list(json_out: bool) -> String {
 
 fn emit(report: &Report, opts: &OutputOptions) -> Result<String, CliError> {
     if let Some(dir) = &opts.out {
-        write_out(dir, report)?;
+        // On stderr, so that stdout stays the table or the one JSON object.
+        eprint!("{}", wrote_lines(&write_out(dir, report)?));
     }
     Ok(if opts.json {
         report.to_json().to_string()

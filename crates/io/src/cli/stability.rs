@@ -1,5 +1,5 @@
 //! `telerehab stability l1` and `telerehab stability small-gain`: the L1 norm of a rational
-//! transfer function and the small-gain test of seed 002, eq. (15).
+//! transfer function and the small-gain test of [projection] eq. (15).
 //!
 //! Coefficients are given in descending powers of `s`, separated by spaces or commas:
 //! `--num "1 0" --den "80 5"` is `s / (80 s + 5)`.
@@ -8,6 +8,7 @@ use telerehab_core::stability::{L1Norm, TransferFunction, Verdict, l1_norm, smal
 use telerehab_sim::report::stability::{l1_json, small_gain_json};
 
 use super::CliError;
+use super::output::{enclosure, number};
 
 /// Exit code of a malformed coefficient list (a usage error, as clap's).
 pub const USAGE: i32 = 2;
@@ -66,10 +67,10 @@ pub fn l1(num: &str, den: &str, json_out: bool) -> Result<String, CliError> {
     }
     Ok(match r {
         Ok(n) => format!(
-            "||H||_1 = {:.12} (certified: within [{:.12}, {:.12}])",
-            n.value,
-            n.value,
-            n.upper()
+            "||H||_1 in {} (certified enclosure; estimate {}, width {})",
+            enclosure(n.value, n.upper()),
+            number(n.value),
+            number(n.error_bound)
         ),
         Err(u) => format!("||H||_1 is unbounded: {u}"),
     })
@@ -90,18 +91,27 @@ pub fn small_gain_cmd(
     if json_out {
         return Ok(small_gain_json(&r).to_string());
     }
-    let fmt = |x: Option<L1Norm>| x.map_or("unbounded".to_string(), |n| format!("{:.9}", n.value));
+    let fmt = |x: Option<L1Norm>| {
+        x.map_or("is unbounded".to_string(), |n| {
+            format!("in {}", enclosure(n.value, n.upper()))
+        })
+    };
     let head = format!(
-        "||H_s||_1 = {}, ||Z_p^-1||_1 = {}",
+        "||H_s||_1 {}, ||Z_p^-1||_1 {}",
         fmt(r.hs_l1),
         fmt(r.zp_inv_l1)
     );
+    let product = match (r.product, r.product_upper) {
+        (Some(lo), Some(hi)) => enclosure(lo, hi),
+        _ => "-".to_string(),
+    };
     Ok(match r.verdict {
-        Verdict::Stable => format!(
-            "{head}\nproduct {:.9} < 1: stable (eq. (15), seed 002)",
-            r.product.unwrap_or(f64::NAN)
-        ),
-        Verdict::NotProvable(why) => format!("{head}\nnot provable by eq. (15): {why}"),
+        Verdict::Stable => {
+            format!("{head}\nproduct in {product} < 1: stable ([projection] eq. (15))")
+        }
+        Verdict::NotProvable(why) => {
+            format!("{head}\nnot provable by [projection] eq. (15): {why}")
+        }
     })
 }
 

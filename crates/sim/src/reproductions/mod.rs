@@ -28,7 +28,7 @@ fn flag(r: &Report, key: &str) -> bool {
 pub struct Reproduction {
     /// Name (`mtdpc-sim2`).
     pub name: &'static str,
-    /// Paper and section.
+    /// `[key] short title, place in the paper` (keys and titles: docs/references.md).
     pub source: &'static str,
     /// The scenario file's text.
     pub scenario: &'static str,
@@ -65,49 +65,49 @@ pub fn all() -> &'static [Reproduction] {
 static REPRODUCTIONS: [Reproduction; 7] = [
     Reproduction {
         name: "mtdpc-eop",
-        source: "seed 000 sec. VI.A, Remark 6, eq. (31)",
+        source: "[mtdpc] Modulated time-domain passivity control (M-TDPC), sec. VI.A, Remark 6, eq. (31)",
         scenario: include_str!("../../scenarios/mtdpc-eop.toml"),
         run: mtdpc::eop,
         accept: mtdpc::accept_eop,
     },
     Reproduction {
         name: "mtdpc-sim1",
-        source: "seed 000 sec. VII.A, Table I, Fig. 8",
+        source: "[mtdpc] Modulated time-domain passivity control (M-TDPC), sec. VII.A, Table I, Fig. 8",
         scenario: include_str!("../../scenarios/mtdpc-sim1.toml"),
         run: mtdpc::sim1,
         accept: mtdpc::accept_sim1,
     },
     Reproduction {
         name: "mtdpc-sim2",
-        source: "seed 000 sec. VII.B, Table II, Fig. 9-11",
+        source: "[mtdpc] Modulated time-domain passivity control (M-TDPC), sec. VII.B, Table II, Fig. 9-11",
         scenario: include_str!("../../scenarios/mtdpc-sim2.toml"),
         run: mtdpc::sim2,
         accept: mtdpc::accept_sim2,
     },
     Reproduction {
         name: "mtdpc-sim3",
-        source: "seed 000 sec. VII.C, Fig. 12",
+        source: "[mtdpc] Modulated time-domain passivity control (M-TDPC), sec. VII.C, Fig. 12",
         scenario: include_str!("../../scenarios/mtdpc-sim3.toml"),
         run: mtdpc::sim3,
         accept: mtdpc::accept_sim3,
     },
     Reproduction {
         name: "mtdpc-htr",
-        source: "seed 000 sec. VIII, Figs. 13-15 (as a 2-DOF simulation)",
+        source: "[mtdpc] Modulated time-domain passivity control (M-TDPC), sec. VIII, Figs. 13-15 (as a 2-DOF simulation)",
         scenario: include_str!("../../scenarios/mtdpc-htr.toml"),
         run: htr::run,
         accept: htr::accept,
     },
     Reproduction {
         name: "projection-experiment",
-        source: "seed 002 sec. VI, Fig. 1-2",
+        source: "[projection] Projection-based force reflection, sec. VI, Fig. 1-2",
         scenario: include_str!("../../scenarios/projection-experiment.toml"),
         run: projection::experiment,
         accept: projection::accept_experiment,
     },
     Reproduction {
         name: "projection-task-inversion",
-        source: "seed 002 sec. VI, Fig. 3-5",
+        source: "[projection] Projection-based force reflection, sec. VI, Fig. 3-5",
         scenario: include_str!("../../scenarios/projection-task-inversion.toml"),
         run: projection::task_inversion,
         accept: projection::accept_task_inversion,

@@ -274,9 +274,10 @@ pub fn accept_experiment(r: &Report) -> Vec<Check> {
         Check::new(
             flag(r, "diverged_after_off"),
             format!(
-                "divergent after the projection is switched off at {} s (diverged at {:?} s)",
+                "divergent after the projection is switched off at {} s ({})",
                 num(r, "switch_off_at"),
                 r.number("diverged_at.switch_off")
+                    .map_or("bounded".to_string(), |t| format!("diverged at {t} s"))
             ),
         ),
     ]
