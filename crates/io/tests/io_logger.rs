@@ -48,3 +48,97 @@ fn a_logger_killed_with_sigkill_leaves_every_complete_chunk_readable() {
             .any(|e| e.as_str().unwrap().contains("logger"))
     );
 }
+
+/// The file a logger writes (run alone, no session: its services exist, nothing publishes)
+/// has the `ros2` header profile, `ros2msg` schemas whose fields carry their units as `#`
+/// comments, and the `offered_qos_profiles` channel metadata of that profile.
+#[test]
+fn the_log_has_the_ros2_profile_and_units_in_its_schemas() {
+    let name = unique("logprofile");
+    let out = out_dir(&name);
+    std::fs::create_dir_all(&out).unwrap();
+    let path = out.join("profile.mcap");
+    let ready = out.join("logger.ready");
+    let logger = Guard::spawn(
+        std::process::Command::new(telerehab())
+            .args(["log", "--session", &name, "--out"])
+            .arg(&path)
+            .arg("--ready-file")
+            .arg(&ready)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped()),
+    );
+    let until = std::time::Instant::now() + Duration::from_secs(30);
+    while !ready.exists() {
+        assert!(std::time::Instant::now() < until, "logger not ready");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    logger.signal(Signal::Terminate);
+    let o = logger.wait_output(Duration::from_secs(30));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+
+    let bytes = std::fs::read(&path).unwrap();
+    let header = mcap::read::LinearReader::new(&bytes)
+        .unwrap()
+        .find_map(|r| match r.unwrap() {
+            mcap::records::Record::Header(h) => Some(h),
+            _ => None,
+        })
+        .expect("a header record");
+    assert_eq!(header.profile, "ros2");
+    assert_eq!(header.profile, telerehab_io::logger::PROFILE);
+
+    let summary = mcap::read::Summary::read(&bytes)
+        .unwrap()
+        .expect("a summary");
+    let schemas: std::collections::BTreeMap<String, String> = summary
+        .schemas
+        .values()
+        .map(|s| {
+            assert_eq!(s.encoding, "ros2msg");
+            (s.name.clone(), String::from_utf8(s.data.to_vec()).unwrap())
+        })
+        .collect();
+    let state = &schemas["telerehab_msgs/msg/DeviceState"];
+    assert!(
+        state.contains("float64[6] xdot  # Handle velocity (m/s).\n"),
+        "{state}"
+    );
+    assert!(
+        state
+            .contains("float64[6] wrench  # Force/torque the human applies at the handle (N, N*m)"),
+        "{state}"
+    );
+    assert!(
+        state.contains("uint64 stamp_ns  # Send time (ns"),
+        "{state}"
+    );
+    let tele = &schemas["telerehab_msgs/msg/ControllerTelemetry"];
+    assert!(
+        tele.contains("alpha  # Injected damping alpha (N*s/m)."),
+        "{tele}"
+    );
+    // Every field line of every schema carries a comment.
+    for (name, text) in &schemas {
+        for line in text.lines() {
+            let l = line.trim();
+            if l.is_empty() || l.starts_with('=') || l.starts_with("MSG:") || l.starts_with('#') {
+                continue;
+            }
+            if l.starts_with("telerehab_msgs/WireHeader header") {
+                continue;
+            }
+            assert!(l.contains("  # "), "{name}: `{l}` without a comment");
+        }
+    }
+    assert!(!summary.channels.is_empty());
+    for c in summary.channels.values() {
+        assert_eq!(c.message_encoding, "cdr");
+        assert!(
+            c.metadata["offered_qos_profiles"].contains("depth: "),
+            "{}",
+            c.topic
+        );
+    }
+    let _ = std::fs::remove_dir_all(&out);
+}

@@ -1,8 +1,9 @@
 //! `telerehab log`: subscribes to every state, command, packet, telemetry and event
 //! service of a session and writes one MCAP file: chunked, zstd-compressed, chunk and data
-//! CRCs on, one `ros2msg` schema per payload type with `cdr` messages (the payload bytes,
-//! see [`crate::wire`]), decodable to named fields by the official mcap readers and
-//! Foxglove.
+//! CRCs on, header profile `ros2` ([`PROFILE`]), one `ros2msg` schema per payload type
+//! (each field with its meaning and unit as a `#` comment) with `cdr` messages (the
+//! payload bytes, see [`crate::wire`]), decodable to named fields by the official mcap
+//! readers, ROS 2 tools and Foxglove.
 //!
 //! The loggers' subscribers hold two seconds of messages and the logger drains them every
 //! [`POLL_MS`] ms, sleeping in between; the publishing loops never wait for it. Every chunk
@@ -33,6 +34,23 @@ pub const POLL_MS: u64 = 2;
 pub const FLUSH_MS: u64 = 200;
 /// Target uncompressed chunk size (bytes).
 pub const CHUNK_SIZE: u64 = 512 * 1024;
+/// The file's header profile: MCAP's well-known `ros2` profile (`ros2msg` schemas, `cdr`
+/// messages, `offered_qos_profiles` channel metadata), so ROS 2 tools and Foxglove read the
+/// file as a ROS 2 recording.
+pub const PROFILE: &str = "ros2";
+/// The `offered_qos_profiles` channel metadata of the `ros2` profile (rosbag2's YAML):
+/// keep last (the subscribers' buffer, [`transport::SUBSCRIBER_BUFFER`] messages),
+/// reliable, volatile, no deadline or lifespan, automatic liveliness. The transport is
+/// iceoryx2 shared memory, not DDS; this describes its behaviour to ROS tools.
+pub fn offered_qos_profiles() -> String {
+    let never = "\n    sec: 9223372036\n    nsec: 854775807";
+    format!(
+        "- history: 1\n  depth: {}\n  reliability: 1\n  durability: 2\n  deadline:{never}\n  \
+         lifespan:{never}\n  liveliness: 1\n  liveliness_lease_duration:{never}\n  \
+         avoid_ros_namespace_conventions: false\n",
+        transport::SUBSCRIBER_BUFFER
+    )
+}
 
 /// Why the logger stopped: names the service or the file.
 #[derive(Debug)]
@@ -255,6 +273,7 @@ fn add_channel<T: Wire>(
     let mut meta = BTreeMap::new();
     meta.insert("protocol_version".to_string(), PROTOCOL_VERSION.to_string());
     meta.insert("payload_type".to_string(), T::SCHEMA_NAME.to_string());
+    meta.insert("offered_qos_profiles".to_string(), offered_qos_profiles());
     let channel_id = w
         .add_channel(schema_id, topic, "cdr", &meta)
         .map_err(mcap_error(out))?;
@@ -286,7 +305,7 @@ pub fn run(args: &LogArgs) -> Result<LogStats, LogError> {
         .calculate_chunk_crcs(true)
         .calculate_data_section_crc(true)
         .calculate_summary_section_crc(true)
-        .profile("")
+        .profile(PROFILE)
         .library(format!("telerehab-io {}", env!("CARGO_PKG_VERSION")));
     let mut w = opts
         .create(BufWriter::with_capacity(1 << 20, file))

@@ -113,9 +113,36 @@ impl WireField for [f64; MAX_DOF] {
     }
 }
 
-/// ROS 2 msg definition of [`Header`], as a dependent type of every schema.
-pub const HEADER_MSG: &str = "uint32 version\nuint32 kind\nuint64 session_id\nuint64 epoch\n\
-uint64 seq\nuint64 stamp_ns\nuint64 reserved\n";
+/// ROS 2 msg definition of [`Header`], as a dependent type of every schema; each field's
+/// meaning and unit as a `#` comment.
+pub const HEADER_MSG: &str = "\
+uint32 version  # Protocol version (PROTOCOL_VERSION).
+uint32 kind  # Message kind.
+uint64 session_id  # Session id: 64-bit FNV-1a of the session name.
+uint64 epoch  # Publisher epoch: random per publisher instance.
+uint64 seq  # Sequence number per publisher, from 0, +1 per message.
+uint64 stamp_ns  # Send time (ns, CLOCK_MONOTONIC).
+uint64 reserved  # Reserved, zero.
+";
+
+/// A field's doc comment as a one-line `ros2msg` comment (`  # Handle velocity (m/s).`):
+/// the lines joined, rustdoc link markup removed. Empty for an undocumented field.
+pub fn schema_comment(doc: &[&str]) -> String {
+    let text = doc
+        .iter()
+        .map(|l| l.trim())
+        .filter(|l| !l.is_empty())
+        .collect::<Vec<_>>()
+        .join(" ")
+        .replace("[`", "")
+        .replace("`]", "")
+        .replace('`', "");
+    if text.is_empty() {
+        String::new()
+    } else {
+        format!("  # {text}")
+    }
+}
 
 /// The 4-byte CDR encapsulation header (little-endian plain CDR) that precedes a payload
 /// stored in MCAP with `message_encoding = "cdr"`.
@@ -196,7 +223,7 @@ macro_rules! wire_message {
     (
         $(#[$meta:meta])*
         pub struct $name:ident : kind = $kind:expr, schema = $schema:literal {
-            $( $(#[$fmeta:meta])* pub $field:ident : $ty:ty, )*
+            $( $(#[doc = $doc:literal])* pub $field:ident : $ty:ty, )*
         }
         malformed($s:ident) $malformed:block
     ) => {
@@ -207,7 +234,7 @@ macro_rules! wire_message {
         pub struct $name {
             /// Header.
             pub header: $crate::wire::Header,
-            $( $(#[$fmeta])* pub $field: $ty, )*
+            $( $(#[doc = $doc])* pub $field: $ty, )*
         }
 
         // No padding: the size is the sum of the field sizes.
@@ -239,6 +266,8 @@ macro_rules! wire_message {
                     s.push_str(<$ty as $crate::wire::WireField>::ROS_TYPE);
                     s.push(' ');
                     s.push_str(stringify!($field));
+                    // The field's doc comment (meaning and unit) as a `#` comment.
+                    s.push_str(&$crate::wire::schema_comment(&[$($doc),*]));
                     s.push('\n');
                 )*
                 s

@@ -280,7 +280,10 @@ mod tests {
         assert_eq!(buf.len(), 4 + core::mem::size_of::<DeviceState>());
         assert_eq!(DeviceState::from_cdr(&buf), Some(s));
         assert_eq!(DeviceState::from_cdr(&buf[1..]), None);
-        assert!(DeviceState::ros2msg_schema().contains("float64[6] xdot\n"));
+        // Each field line carries its doc comment (meaning and unit) as a `#` comment.
+        assert!(
+            DeviceState::ros2msg_schema().contains("float64[6] xdot  # Handle velocity (m/s).\n")
+        );
         assert!(DeviceState::ros2msg_schema().contains("MSG: telerehab_msgs/WireHeader\n"));
     }
 }
