@@ -8,10 +8,30 @@ use telerehab_io::cli::{
     CliError, EXIT_CODES_HELP, ProcessCommand, clap_error, loop_probe, simulate, stability,
 };
 
-/// Haptics-enabled tele-rehabilitation: reproduce the papers' experiments, run scenario
-/// files. Units are SI (s, m, N); JSON numbers are fractions, not percent.
+/// telerehab: haptics-enabled tele-rehabilitation, in simulation and live
+///
+/// A therapist's robot and a patient's robot coupled over a delayed network, kept stable by
+/// passivity control (M-TDPC) and projection-based force reflection. This command
+/// reproduces the papers' experiments in simulation (list, reproduce, run), checks
+/// stability (stability l1, small-gain), and runs sessions: a device, the two site
+/// daemons and an MCAP logger (session, or daemon, device, log one by one).
+/// After the top-level help: where to start, then the error convention.
+fn top_help() -> String {
+    format!(
+        "Units are SI (s, m, N, J); JSON numbers are fractions, not percent.\n\
+         Start with `telerehab list`, then `telerehab reproduce mtdpc-sim2`.\n\
+         Docs: README.md, docs/ (architecture, devices, references) in the repository.\n\n\
+         {EXIT_CODES_HELP}"
+    )
+}
+
 #[derive(Parser)]
-#[command(name = "telerehab", version, about, long_about = None, after_help = EXIT_CODES_HELP)]
+#[command(
+    name = "telerehab",
+    version,
+    verbatim_doc_comment,
+    after_help = top_help()
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -60,7 +80,7 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Stability tools: L1 norms and the small-gain test of seed 002, eq. (15).
+    /// Stability tools: L1 norms and the small-gain test of [projection] eq. (15).
     #[command(after_help = EXIT_CODES_HELP)]
     Stability {
         #[command(subcommand)]
@@ -161,8 +181,17 @@ fn main() -> ExitCode {
     }
     match run(cli) {
         Ok(text) => {
-            println!("{}", text.trim_end());
-            ExitCode::SUCCESS
+            // A reader that closed the pipe early (`telerehab list | head`) is not an
+            // error: stop quietly instead of panicking in `println!`.
+            use std::io::Write;
+            let mut out = std::io::stdout().lock();
+            match writeln!(out, "{}", text.trim_end()).and_then(|()| out.flush()) {
+                Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+                    eprintln!("telerehab: error: writing the output: {e}");
+                    ExitCode::from(1)
+                }
+                _ => ExitCode::SUCCESS,
+            }
         }
         Err(e) => {
             eprintln!(

@@ -37,13 +37,14 @@ impl MechanicalImpedance {
         let (num, den) = (tf.num().coeffs(), tf.den().coeffs());
         // Ascending: `[c]` is c/d(s), `[0, c]` is c s/d(s).
         let velocity_poly: Vec<f64> = match num {
-            &[c] => {
+            [c] => {
+                let c = *c;
                 // P(s) = s d(s) / c: ascending = [0, d_0/c, d_1/c, ...]
                 let mut p = vec![0.0];
                 p.extend(den.iter().map(|d| d / c));
                 p
             }
-            &[z, c] if z == 0.0 => den.iter().map(|d| d / c).collect(),
+            [0.0, c] => den.iter().map(|d| d / c).collect(),
             _ => {
                 return Err(SimError::scenario(
                     format!("{key}.num"),
