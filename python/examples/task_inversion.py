@@ -1,4 +1,4 @@
-"""Seed 002's task-inversion study: small-gain baseline, projection and augmented projection
+"""[projection]'s task-inversion study: small-gain baseline, projection and augmented projection
 under a 2 s delay, then the projection law applied offline to a recorded pair of signals.
 
     python python/examples/task_inversion.py [out.png]

@@ -1,4 +1,4 @@
-"""telerehab.reflect / Reflector / filter_hs: the projection laws of seed 002 from Python."""
+"""telerehab.reflect / Reflector / filter_hs: the projection laws of [projection] from Python."""
 
 from __future__ import annotations
 

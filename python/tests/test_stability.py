@@ -1,4 +1,4 @@
-"""telerehab.l1_norm / small_gain / is_positive_real / hinf_norm (seed 002, eq. (15))."""
+"""telerehab.l1_norm / small_gain / is_positive_real / hinf_norm ([projection], eq. (15))."""
 
 from __future__ import annotations
 

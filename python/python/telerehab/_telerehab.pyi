@@ -60,7 +60,7 @@ def robot_regressor(
 
 @final
 class MTDPC:
-    """Modulated time-domain passivity control (seed 000, eqs. 28-40)."""
+    """Modulated time-domain passivity control ([mtdpc], eqs. 28-40)."""
 
     def __new__(
         cls,
@@ -136,7 +136,7 @@ class WindowedEnergyObserver:
 
 @final
 class VirtualTherapist:
-    """A programmed virtual therapist (seed 000, eqs. 6-8)."""
+    """A programmed virtual therapist ([mtdpc], eqs. 6-8)."""
 
     def __new__(cls, *, dt: float, mode: str, gain: float, dof: int = 1) -> VirtualTherapist: ...
     def set_mode(self, mode: str, gain: float) -> None: ...

@@ -146,7 +146,7 @@ def mtdpc_sim3(result: Any) -> Any:
 
 
 def projection_experiment(result: Any) -> Any:
-    """Seed 002, Fig. 1-2: received therapist force vs reflected force (projection on), and
+    """[projection], Fig. 1-2: received therapist force vs reflected force (projection on), and
     the velocity diverging once the projection is switched off."""
     plt = _pyplot()
     fig, axes = plt.subplots(2, 1, figsize=(10, 6))
@@ -170,7 +170,7 @@ def projection_experiment(result: Any) -> Any:
 
 
 def projection_task_inversion(result: Any) -> Any:
-    """Seed 002, Fig. 3-5: velocity and reflected force of the small-gain baseline, the
+    """[projection], Fig. 3-5: velocity and reflected force of the small-gain baseline, the
     projection and the augmented projection, for both delay readings."""
     plt = _pyplot()
     algs = ["baseline", "projection", "augmented"]

@@ -1,4 +1,4 @@
-"""Projection-based force reflection (seed 002, eqs. (12)-(17)), step by step or over arrays.
+"""Projection-based force reflection ([projection], eqs. (12)-(17)), step by step or over arrays.
 
 Sign convention: ``f_r`` is the force reflected to the master's motors; the patient feels
 ``-f_r``, so ``f_r . v_p > 0`` resists the motion. ``f_v = H_s v_p`` with ``H_s`` positive

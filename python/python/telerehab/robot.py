@@ -6,7 +6,7 @@ task coordinates: horizontal x-y of the tip), ``"handle1"`` (1-DOF rotary handle
 are built from the URDF files under ``crates/sim/robots``. SI units, angles in rad.
 
 The regressor satisfies ``regressor(d, q, qd, xi1, xi2) @ parameters(d) ==
-M(q) xi1 + C(q, qd) xi2 + G(q) + F(qd)`` (seed 003 Property 1, eq. 6); with
+M(q) xi1 + C(q, qd) xi2 + G(q) + F(qd)`` ([aan] Property 1, eq. 6); with
 ``cartesian=True`` the same identity holds for the Cartesian M_x, C_x, G_x, F_x of eq. (A4).
 Near a singularity the Cartesian functions raise :class:`SingularConfigurationError`.
 """

@@ -1,4 +1,4 @@
-"""Stability tools (seed 002): L1 norms, the small-gain test of eq. (15), positive realness
+"""Stability tools ([projection]): L1 norms, the small-gain test of eq. (15), positive realness
 and the H-infinity norm. Transfer functions are ``(num, den)`` coefficient lists in
 descending powers of s, as for ``telerehab stability``.
 

@@ -14,6 +14,34 @@
 //!   to the power into the terminal, i.e. it dissipates. Eq. (35) prints a plus because its
 //!   sign convention for `f_th` differs; tests check the dissipation directly.
 
+/// The [`Law`](crate::law::Law) impl of a port stabiliser with inherent `step(v_p, f_th_hat)`,
+/// `telemetry()` and `reset()`: input [`PortInput`], output the force (N), telemetry
+/// [`PassivityTelemetry`].
+macro_rules! port_law {
+    ($law:ident) => {
+        impl<const N: usize> $crate::law::Law for $law<N> {
+            type Input = $crate::passivity::PortInput<N>;
+            type Output = nalgebra::SVector<f64, N>;
+            type Telemetry = $crate::passivity::PassivityTelemetry;
+
+            #[inline]
+            fn step(&mut self, input: &Self::Input) -> Self::Output {
+                $law::step(self, &input.v_p, &input.f_th_hat)
+            }
+            fn telemetry(&self) -> Self::Telemetry {
+                $law::telemetry(self)
+            }
+            fn fault(&self) -> $crate::Fault {
+                $law::telemetry(self).fault
+            }
+            fn reset(&mut self) {
+                $law::reset(self)
+            }
+        }
+    };
+}
+pub(crate) use port_law;
+
 pub mod condition;
 pub mod eop;
 pub mod mtdpc;

@@ -119,25 +119,7 @@ impl<const N: usize> Mtdpc<N> {
     }
 }
 
-impl<const N: usize> crate::law::Law for Mtdpc<N> {
-    type Input = super::PortInput<N>;
-    type Output = SVector<f64, N>;
-    type Telemetry = PassivityTelemetry;
-
-    #[inline]
-    fn step(&mut self, input: &super::PortInput<N>) -> SVector<f64, N> {
-        Mtdpc::step(self, &input.v_p, &input.f_th_hat)
-    }
-    fn telemetry(&self) -> PassivityTelemetry {
-        Mtdpc::telemetry(self)
-    }
-    fn fault(&self) -> crate::Fault {
-        Mtdpc::telemetry(self).fault
-    }
-    fn reset(&mut self) {
-        Mtdpc::reset(self)
-    }
-}
+super::port_law!(Mtdpc);
 
 #[cfg(test)]
 mod tests {

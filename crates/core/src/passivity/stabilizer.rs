@@ -230,22 +230,4 @@ impl<const N: usize> PassivityStabilizer<N> {
     }
 }
 
-impl<const N: usize> crate::law::Law for PassivityStabilizer<N> {
-    type Input = super::PortInput<N>;
-    type Output = SVector<f64, N>;
-    type Telemetry = PassivityTelemetry;
-
-    #[inline]
-    fn step(&mut self, input: &super::PortInput<N>) -> SVector<f64, N> {
-        PassivityStabilizer::step(self, &input.v_p, &input.f_th_hat)
-    }
-    fn telemetry(&self) -> PassivityTelemetry {
-        PassivityStabilizer::telemetry(self)
-    }
-    fn fault(&self) -> crate::Fault {
-        PassivityStabilizer::telemetry(self).fault
-    }
-    fn reset(&mut self) {
-        PassivityStabilizer::reset(self)
-    }
-}
+super::port_law!(PassivityStabilizer);

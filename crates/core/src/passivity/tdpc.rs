@@ -96,25 +96,7 @@ impl<const N: usize> Tdpc<N> {
     }
 }
 
-impl<const N: usize> crate::law::Law for Tdpc<N> {
-    type Input = super::PortInput<N>;
-    type Output = SVector<f64, N>;
-    type Telemetry = PassivityTelemetry;
-
-    #[inline]
-    fn step(&mut self, input: &super::PortInput<N>) -> SVector<f64, N> {
-        Tdpc::step(self, &input.v_p, &input.f_th_hat)
-    }
-    fn telemetry(&self) -> PassivityTelemetry {
-        Tdpc::telemetry(self)
-    }
-    fn fault(&self) -> crate::Fault {
-        Tdpc::telemetry(self).fault
-    }
-    fn reset(&mut self) {
-        Tdpc::reset(self)
-    }
-}
+super::port_law!(Tdpc);
 
 #[cfg(test)]
 mod tests {

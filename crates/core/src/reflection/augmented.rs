@@ -84,26 +84,7 @@ impl<const N: usize> AugmentedReflector<N> {
     }
 }
 
-impl<const N: usize> crate::law::Law for AugmentedReflector<N> {
-    type Input = super::ReflectionInput<N>;
-    type Output = SVector<f64, N>;
-    type Telemetry = ReflectionTelemetry;
-
-    #[inline]
-    fn step(&mut self, input: &super::ReflectionInput<N>) -> SVector<f64, N> {
-        AugmentedReflector::step(self, &input.f_th_hat, &input.f_v)
-    }
-    fn telemetry(&self) -> ReflectionTelemetry {
-        self.telemetry
-    }
-    fn fault(&self) -> crate::Fault {
-        self.telemetry.fault
-    }
-    /// Stateless law: only the telemetry of the last step is cleared.
-    fn reset(&mut self) {
-        self.telemetry = ReflectionTelemetry::default();
-    }
-}
+super::reflection_law!(AugmentedReflector);
 
 #[cfg(test)]
 mod tests {

@@ -17,6 +17,34 @@
 //!   whose coefficient is `-beta` or `+beta` with `beta <= 1`, within the seed's
 //!   `(1 + beta) |f_v|` bound).
 
+/// The [`Law`](crate::law::Law) impl of a (stateless) reflection law with an inherent
+/// `step(f_th_hat, f_v)` and a `telemetry` field: input [`ReflectionInput`], output `f_r` (N).
+macro_rules! reflection_law {
+    ($law:ident) => {
+        impl<const N: usize> $crate::law::Law for $law<N> {
+            type Input = $crate::reflection::ReflectionInput<N>;
+            type Output = nalgebra::SVector<f64, N>;
+            type Telemetry = $crate::reflection::ReflectionTelemetry;
+
+            #[inline]
+            fn step(&mut self, input: &Self::Input) -> Self::Output {
+                $law::step(self, &input.f_th_hat, &input.f_v)
+            }
+            fn telemetry(&self) -> Self::Telemetry {
+                self.telemetry
+            }
+            fn fault(&self) -> $crate::Fault {
+                self.telemetry.fault
+            }
+            /// Stateless law: only the telemetry of the last step is cleared.
+            fn reset(&mut self) {
+                self.telemetry = Self::Telemetry::default();
+            }
+        }
+    };
+}
+pub(crate) use reflection_law;
+
 pub mod augmented;
 pub mod positive_real_filter;
 pub mod projection;

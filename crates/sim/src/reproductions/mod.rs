@@ -2,7 +2,7 @@
 //!
 //! A reproduction is a shipped scenario file (`crates/sim/scenarios/NAME.toml`, embedded in
 //! the binary) plus the analysis that turns its runs into the paper's numbers, and the
-//! acceptance lines of REPRODUCTIONS.md checked against them.
+//! acceptance lines of docs/reproductions.md checked against them.
 
 pub mod analysis;
 pub mod htr;
@@ -35,7 +35,7 @@ pub struct Reproduction {
     /// Runs the scenario and computes the paper's metrics (without acceptance lines:
     /// [`reproduce`] adds them).
     pub run: fn(&Scenario) -> Result<Report, SimError>,
-    /// The acceptance lines of REPRODUCTIONS.md against a report ([`reproduce`] stores
+    /// The acceptance lines of docs/reproductions.md against a report ([`reproduce`] stores
     /// them in [`Report::acceptance`]).
     pub accept: fn(&Report) -> Vec<Check>,
 }
@@ -57,7 +57,7 @@ impl Reproduction {
     }
 }
 
-/// Every reproduction, in the order of REPRODUCTIONS.md.
+/// Every reproduction, in the order of docs/reproductions.md.
 pub fn all() -> &'static [Reproduction] {
     &REPRODUCTIONS
 }
