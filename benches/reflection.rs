@@ -1,4 +1,4 @@
-//! Loop latency of the projection-based reflection laws ([projection], eqs. (13)-(17)) and of
+//! Loop latency of the projection-based reflection laws (\[projection\], eqs. (13)-(17)) and of
 //! the L1 norm used by the small-gain test (eq. (15)).
 
 use std::hint::black_box;

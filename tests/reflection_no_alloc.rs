@@ -1,4 +1,4 @@
-//! The reflection laws' steps, the H_s filter and the stability functions ([projection])
+//! The reflection laws' steps, the H_s filter and the stability functions (\[projection\])
 //! allocate nothing: a counting global allocator armed around the calls.
 
 mod common;

@@ -266,7 +266,7 @@ macro_rules! port_class {
     };
 }
 
-/// Modulated time-domain passivity control ([mtdpc], eqs. 28-40).
+/// Modulated time-domain passivity control (\[mtdpc\], eqs. 28-40).
 #[pyclass(name = "MTDPC", module = "telerehab._telerehab")]
 pub struct PyMtdpc {
     state: PortState,

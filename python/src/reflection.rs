@@ -1,4 +1,4 @@
-//! Bindings of `telerehab_core::reflection` ([projection]): the projection laws (13), (14), the
+//! Bindings of `telerehab_core::reflection` (\[projection\]): the projection laws (13), (14), the
 //! augmented laws (16), (17) and the `H_s` filter of eq. (12), over whole numpy arrays.
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArrayMethods};

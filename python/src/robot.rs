@@ -232,7 +232,7 @@ query_fn!(
     robot_mass_matrix => Query::MassMatrix
 );
 query_fn!(
-    /// Cartesian mass matrix (kg), eq. (A4) of [aan].
+    /// Cartesian mass matrix (kg), eq. (A4) of \[aan\].
     robot_cartesian_mass => Query::CartesianMass
 );
 
@@ -243,7 +243,7 @@ fn robot_parameters<'py>(py: Python<'py>, device: &str, q3: f64) -> PyResult<Bou
     run_query(py, device, Query::Parameters, None, q3)
 }
 
-/// Regressor `R(xi1, xi2, q, qd)` in joint (or Cartesian) space, eq. (6) of [aan].
+/// Regressor `R(xi1, xi2, q, qd)` in joint (or Cartesian) space, eq. (6) of \[aan\].
 #[pyfunction]
 #[pyo3(signature = (device, q, qd, xi1, xi2, cartesian=false, q3=0.0))]
 #[allow(clippy::too_many_arguments)]

@@ -1,4 +1,4 @@
-//! Bindings of `telerehab_core::stability`: the L1 norm, the small-gain test of [projection],
+//! Bindings of `telerehab_core::stability`: the L1 norm, the small-gain test of \[projection\],
 //! eq. (15), positive realness and the grid H-infinity norm. Dict keys match the CLI's
 //! `telerehab stability ... --json`.
 

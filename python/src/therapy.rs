@@ -1,4 +1,4 @@
-//! Virtual therapists ([mtdpc], eqs. 6-8).
+//! Virtual therapists (\[mtdpc\], eqs. 6-8).
 
 use nalgebra::SVector;
 use pyo3::prelude::*;

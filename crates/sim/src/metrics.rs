@@ -49,7 +49,7 @@ pub fn peak_abs(t: &[f64], x: &[f64], w: Window) -> Option<f64> {
     p
 }
 
-/// Force reflection ratio `mean|f_mod| / mean|f_th|` ([mtdpc], Table II, as docs/references.md
+/// Force reflection ratio `mean|f_mod| / mean|f_th|` (\[mtdpc\], Table II, as docs/references.md
 /// reads the mangled formula).
 pub fn force_reflection_ratio(t: &[f64], f_mod: &[f64], f_th: &[f64], w: Window) -> Option<f64> {
     let num = mean_abs(t, f_mod, w)?;

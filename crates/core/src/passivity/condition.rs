@@ -1,4 +1,4 @@
-//! The strong-passivity stability condition, [mtdpc] eq. (27):
+//! The strong-passivity stability condition, \[mtdpc\] eq. (27):
 //! `xi_p + delta_th - xi_r >= 0`. The limb's excess of passivity `xi_p` must cover the
 //! therapy terminal's shortage `delta_th <= 0` with the margin `xi_r`.
 
@@ -27,7 +27,7 @@ pub fn strong_passivity(xi_p: f64, delta_th: f64, xi_r: f64) -> StrongPassivity 
 }
 
 /// The force reflection ratio the M-TDPC is expected to reach against a non-passive
-/// terminal: `(xi_p - xi_r) / |delta_th|`, clamped to [0, 1] ([mtdpc], sec. VII.B).
+/// terminal: `(xi_p - xi_r) / |delta_th|`, clamped to [0, 1] (\[mtdpc\], sec. VII.B).
 pub fn predicted_reflection_ratio(xi_p: f64, xi_r: f64, delta_th: f64) -> f64 {
     let d = libm::fabs(delta_th);
     if d.is_nan() || d == 0.0 || !xi_p.is_finite() || !xi_r.is_finite() {

@@ -1,4 +1,4 @@
-//! Streaming estimators of excess and shortage of passivity ([mtdpc], sec. V-VI).
+//! Streaming estimators of excess and shortage of passivity (\[mtdpc\], sec. V-VI).
 //!
 //! Both are ratios of two passivity integrals over a record:
 //! - EOP of the limb's reaction admittance Sigma_3 (output passivity, eqs. 25, 31):

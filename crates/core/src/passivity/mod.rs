@@ -1,6 +1,6 @@
 //! The passivity family: energy observers and the controllers built on them.
 //!
-//! Sign conventions ([mtdpc], sec. III-V):
+//! Sign conventions (\[mtdpc\], sec. III-V):
 //! - `v_p` is the patient's hand velocity (m/s), measured at the master robot.
 //! - `f_th_hat` is the therapist force received at the patient side (N): the force the
 //!   master applies to the patient's hand. With the transparent two-channel architecture the

@@ -1,4 +1,4 @@
-//! Modulated time-domain passivity control (M-TDPC), [mtdpc] sec. VI, eqs. (28)-(40).
+//! Modulated time-domain passivity control (M-TDPC), \[mtdpc\] sec. VI, eqs. (28)-(40).
 //!
 //! The passivity differential `PD = E_p + E_th` (eqs. 28-29, 33) credits the patient's limb
 //! with the energy `(xi_p - xi_r) int |v_p|^2` that its excess of passivity can absorb; only

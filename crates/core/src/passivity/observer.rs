@@ -1,4 +1,4 @@
-//! Windowed energy observer of the passivity controllers, eq. (40) of [mtdpc].
+//! Windowed energy observer of the passivity controllers, eq. (40) of \[mtdpc\].
 //!
 //! `LOP_obs(n) = G_w * LOP_obs(n-1) + [P_L(n) + G_w * alpha(n-1) |v(n-1)|^2] * dT`
 //! (the bracket as docs/references.md reads the garbled conversion). `G_w = 1` is the energy-domain

@@ -26,9 +26,9 @@ pub enum StabiliserConfig {
         /// Force saturation (N); `None` = no limit.
         max_force: Option<f64>,
     },
-    /// One-port TDPC ([mtdpc] sec. VII.B comparison law).
+    /// One-port TDPC (\[mtdpc\] sec. VII.B comparison law).
     Tdpc(TdpcConfig),
-    /// Modulated TDPC ([mtdpc] sec. VI).
+    /// Modulated TDPC (\[mtdpc\] sec. VI).
     Mtdpc(MtdpcConfig),
 }
 

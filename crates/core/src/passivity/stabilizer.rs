@@ -1,6 +1,6 @@
 //! The variable-damper port stabiliser shared by the one-port TDPC and the M-TDPC.
 //!
-//! One sample ([mtdpc], eqs. 38-41, with the limb credit `c = xi_p - xi_r`; `c = 0` is the
+//! One sample (\[mtdpc\], eqs. 38-41, with the limb credit `c = xi_p - xi_r`; `c = 0` is the
 //! one-port TDPC):
 //! 1. port power `P_L(n) = c |v_p|^2 + f_p . v_p` with `f_p = -f_th_hat` (eq. 41, 11);
 //! 2. observer `LOP_obs(n)` (eq. 40, see [`WindowedEnergyObserver`]);

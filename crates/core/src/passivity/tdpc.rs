@@ -1,4 +1,4 @@
-//! One-port time-domain passivity control (Hannaford and Ryu), as used by [mtdpc]'s
+//! One-port time-domain passivity control (Hannaford and Ryu), as used by \[mtdpc\]'s
 //! Simulation II for comparison: an energy observer on the therapy terminal's port and a
 //! variable damper on the patient side, with no credit for the patient's limb. Assistive
 //! energy is therefore treated as non-passive and damped out.

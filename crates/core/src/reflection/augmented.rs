@@ -1,4 +1,4 @@
-//! Augmented projection-based reflection, [projection] eqs. (16) (resistive) and (17)
+//! Augmented projection-based reflection, \[projection\] eqs. (16) (resistive) and (17)
 //! (assistive): where the projection cancels the therapist's force because the delay turned
 //! it into the opposite therapy, a local, delay-free virtual therapist of gain
 //! `beta in [0, 1]` substitutes `+beta f_v` (resistive) or `-beta f_v` (assistive).

@@ -1,8 +1,8 @@
-//! Projection-based force reflection for assistive and resistive tele-therapy ([projection],
+//! Projection-based force reflection for assistive and resistive tele-therapy (\[projection\],
 //! secs. IV-V): the filter `f_v = H_s(s) v_p` of eq. (12), the projections (13), (14) and the
 //! augmented laws (16), (17) with a local, delay-free virtual therapist of gain `beta`.
 //!
-//! Sign conventions ([projection], eqs. (1)-(10)):
+//! Sign conventions (\[projection\], eqs. (1)-(10)):
 //! - `v_p` is the patient's hand velocity (m/s), measured at the master robot.
 //! - `f_r` is the force reflected to the master's motors (N); the patient's hand moves by
 //!   `V_p = Z_p^{-1} (F_p^* - F_r)` (eq. 9), so `f_r . v_p > 0` *resists* the patient and
@@ -57,7 +57,7 @@ pub use projection::{ProjectionConfig, ProjectionReflector, projection_ratio};
 
 pub use crate::law::Law;
 
-/// The type of therapy a law is built for ([projection], sec. III).
+/// The type of therapy a law is built for (\[projection\], sec. III).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Therapy {
     /// The therapist resists the patient's motion: eq. (13), `Sat[0, 1]`; augmented eq. (16).
@@ -92,7 +92,7 @@ impl ReflectionTelemetry {
 }
 
 /// One sample at a reflection law: the input of the projection laws'
-/// [`Law::step`](crate::law::Law::step).
+/// [`Law::step`].
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReflectionInput<const N: usize> {
     /// Therapist force as received at the patient site, `f_th_hat` (N).

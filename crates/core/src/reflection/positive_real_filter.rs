@@ -1,4 +1,4 @@
-//! The filter `f_v = H_s(s) v_p` of [projection], eq. (12), as a discrete filter applied to each
+//! The filter `f_v = H_s(s) v_p` of \[projection\], eq. (12), as a discrete filter applied to each
 //! degree of freedom. `H_s` must be positive real (refused with [`HsError::NotPositiveReal`]
 //! otherwise) and proper; it is discretised by the bilinear (Tustin) map
 //! `s = (2 / dt) (z - 1) / (z + 1)`, which maps the closed left half-plane onto the closed

@@ -1,4 +1,4 @@
-//! Projection-based force reflection, [projection] eqs. (13) (resistive, `Sat[0, 1]`) and (14)
+//! Projection-based force reflection, \[projection\] eqs. (13) (resistive, `Sat[0, 1]`) and (14)
 //! (assistive, `Sat[-1, 0]`): `f_r = Sat{ f_th_hat . f_v / max(|f_v|^2, epsilon) } f_v`.
 
 use nalgebra::SVector;

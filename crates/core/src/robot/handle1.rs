@@ -1,7 +1,7 @@
-//! The 1-DOF rotary handle of [lar]'s screwdriver task (`robots/handle1.urdf`).
+//! The 1-DOF rotary handle of \[lar\]'s screwdriver task (`robots/handle1.urdf`).
 //!
 //! Kinematics: the handle at lever `l` moves along y: `p = l sin(theta)`, `J = l cos(theta)`
-//! ([lar] eq. 47; eq. 48 for the patient side), singular at `theta = +-pi/2`.
+//! (\[lar\] eq. 47; eq. 48 for the patient side), singular at `theta = +-pi/2`.
 //! Dynamics: `I theta_dd + F(theta_d) = tau + J f`, no Coriolis term, no gravity (vertical
 //! axis). Parameter vector `delta` (P = 3): `[I (kg m^2), b (N m s/rad), fc (N m)]`.
 
@@ -28,7 +28,7 @@ pub struct Handle1Params {
 }
 
 impl Handle1Params {
-    /// The shipped handle: [lar] Table I (M_m = 0.052 kg m^2, l_m = 0.267 m).
+    /// The shipped handle: \[lar\] Table I (M_m = 0.052 kg m^2, l_m = 0.267 m).
     pub fn screwdriver_handle() -> Self {
         Self {
             lever: 0.267,

@@ -1,15 +1,15 @@
 //! Robot models: kinematics, joint-space and Cartesian-space dynamics, and the
 //! linear-in-parameters regressor of the shipped rehabilitation devices.
 //!
-//! Conventions ([aan] sec. 3 and appendix; [lar] sec. II):
+//! Conventions (\[aan\] sec. 3 and appendix; \[lar\] sec. II):
 //! - Joint space, eq. (A1): `M(q) qdd + C(q, qd) qd + G(q) + F(qd) = tau + tau_ext`, with
 //!   `tau` the motor torques (N m) and `tau_ext = J^T f_ext` the torques of the force `f_ext`
-//!   (N) that the human applies at the end effector ([lar] eqs. 5-6).
+//!   (N) that the human applies at the end effector (\[lar\] eqs. 5-6).
 //! - `C` is built from the Christoffel symbols of `M`, so `Mdot - 2 C` is skew-symmetric
 //!   (Property 2).
 //! - Friction is viscous plus smoothed Coulomb, per joint:
 //!   `F_i(qd) = b_i qd_i + fc_i tanh(qd_i / v_c)`, with the smoothing velocity `v_c` (rad/s)
-//!   a model parameter ([aan] replaces sgn() by tanh() in its experiments too).
+//!   a model parameter (\[aan\] replaces sgn() by tanh() in its experiments too).
 //! - Task space, eqs. (3) and (A3)-(A4): `x = Omega(q)`, `xd = J qd`,
 //!   `xdd = J qdd + Jdot qd`, `M_x = J^-T M J^-1`, `C_x = J^-T (C - M J^-1 Jdot) J^-1`,
 //!   `G_x = J^-T G`, `F_x = J^-T F`. The Jacobian is square (N task coordinates for N joints).
@@ -300,7 +300,7 @@ where
     Ok(j_inv.transpose() * model.regressor(q, qd, &a, &v))
 }
 
-/// Joint torques `J^T f` (N m) of an end-effector force `f` (N), [lar] eqs. (5)-(6).
+/// Joint torques `J^T f` (N m) of an end-effector force `f` (N), \[lar\] eqs. (5)-(6).
 pub fn joint_torques_of_force<R, const N: usize, const P: usize>(
     model: &R,
     q: &SVector<f64, N>,

@@ -3,7 +3,7 @@
 //!
 //! Kinematics (z up, gravity -z): joint 1 yaw about z; joints 2 and 3 pitch, positive
 //! raising. At `q = 0` the upper arm (l1) is horizontal along +x and the forearm (l2) points
-//! down, the Phantom's home posture (Cavusoglu et al. 2002, [aan] ref. \[56\], with its
+//! down, the Phantom's home posture (Cavusoglu et al. 2002, \[aan\] ref. \[56\], with its
 //! absolute forearm angle `theta3 = q2 + q3`). With `r = l1 c2 + l2 s23` (horizontal reach):
 //! `x = r c1`, `y = r s1`, `z = l1 s2 - l2 c23`; `det J = r l1 l2 cos q3`, singular when the
 //! tip is on the yaw axis (`r = 0`) or the forearm is aligned with the upper arm.
@@ -15,7 +15,7 @@
 //! - `M22 = d5 + d6 + 2 d4 s3`, `M23 = d6 + d4 s3`, `M33 = d6 + d7`
 //! - `V = g (d8 s2 - d9 c23)`, `G = (0, g (d8 c2 + d9 s23), g d9 s23)`.
 //!
-//! Parameter vector `delta` (P = 15) of the regressor (Property 1, eq. 6, [aan]):
+//! Parameter vector `delta` (P = 15) of the regressor (Property 1, eq. 6, \[aan\]):
 //! 1. `d1 = Izz_0 + I_a2 + I_a3 + Ir1`
 //! 2. `d2 = m2 lc2^2 + I_n2 - I_a2 + m3 l1^2`
 //! 3. `d3 = m3 lc3^2 + I_n3 - I_a3`
@@ -393,7 +393,7 @@ impl RobotModel<3, 15> for Phantom3 {
 
 /// The Phantom-like device with joint 3 locked at a fixed angle: 2 joints (yaw `q1`, pitch
 /// `q2`) and the horizontal tip position `(x, y)` as task coordinates (the x-y plane in which
-/// [aan]'s slave works). The tip's height still changes with `q2`. Singular when `r = 0`
+/// \[aan\]'s slave works). The tip's height still changes with `q2`. Singular when `r = 0`
 /// or `dr/dq2 = 0` (`det J = -r dr/dq2`). The parameter vector is the 3-DOF one (P = 15);
 /// the columns of `d7`, `b3` and `fc3` are zero.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,6 +1,6 @@
 //! The 2-DOF planar upper-limb rehabilitation robot (patient side; `robots/planar2.urdf`).
 //!
-//! Kinematics of [lar] eq. (56) (serial, relative angles): at `q = 0` link 1 points along
+//! Kinematics of \[lar\] eq. (56) (serial, relative angles): at `q = 0` link 1 points along
 //! +y and link 2 along +x. In the base frame (origin on joint 1)
 //! `x = -l1 sin q1 + l2 cos(q1 + q2)`, `y = l1 cos q1 + l2 sin(q1 + q2)`; eq. (56)'s `p_s` is
 //! `fk(q) - fk(0)`. The Jacobian is eq. (58); `det J = -l1 l2 cos q2`, singular at
@@ -12,7 +12,7 @@
 //! device, whose axes are vertical). With `s2 = sin q2`, `c2 = cos q2`:
 //! `M11 = d1 + 2 d3 s2`, `M12 = d2 + d3 s2`, `M22 = d4`, `C = d3 c2 [[qd2, qd1+qd2], [-qd1, 0]]`.
 //!
-//! Parameter vector `delta` (P = 10) of the regressor (Property 1, eq. 6, [aan]):
+//! Parameter vector `delta` (P = 10) of the regressor (Property 1, eq. 6, \[aan\]):
 //! 1. `d1 = I1 + m1 lc1^2 + m2 l1^2 + I2 + m2 lc2^2 + Ir1` (kg m^2)
 //! 2. `d2 = I2 + m2 lc2^2` (kg m^2)
 //! 3. `d3 = m2 l1 lc2` (kg m^2)
@@ -113,7 +113,7 @@ impl Planar2 {
     }
 
     /// Jacobian in the device's absolute angles `(theta_1m, theta_2m)` of a parallelogram
-    /// drive, [lar] eq. (57), with `theta_2m = q1 + q2` (eq. 51); equals
+    /// drive, \[lar\] eq. (57), with `theta_2m = q1 + q2` (eq. 51); equals
     /// `J(q) [[1, 0], [-1, 1]]` (the inverse of eq. 54's change of angles).
     pub fn absolute_jacobian(&self, theta: &Vector2<f64>) -> Matrix2<f64> {
         let [l1, l2] = self.p.length;

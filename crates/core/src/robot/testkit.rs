@@ -1,5 +1,5 @@
 //! Checks shared by the robot models' tests: each asserts one property that makes a model
-//! right (Property 1 and 2 of [aan], derivatives against finite differences, energy).
+//! right (Property 1 and 2 of \[aan\], derivatives against finite differences, energy).
 
 use nalgebra::{SMatrix, SVector};
 

@@ -1,5 +1,5 @@
 //! The L1 norm of a proper rational transfer function, `||H||_1 = |D| + int_0^inf |h(t)| dt`
-//! ([projection], the norm of eq. (15); `D` is the direct feed-through, the weight of the Dirac
+//! (\[projection\], the norm of eq. (15); `D` is the direct feed-through, the weight of the Dirac
 //! impulse in the impulse response). It is the induced L_inf -> L_inf gain of the system.
 //!
 //! Method (no allocation, order at most [`MAX_ORDER`]):

@@ -2,12 +2,12 @@
 //! functions without allocation on rational transfer functions of order at most
 //! [`MAX_ORDER`].
 //!
-//! - [`l1`]: the L1 norm `||H||_1 = int |h|` with a certified error bound ([projection], the norm
+//! - [`l1`]: the L1 norm `||H||_1 = int |h|` with a certified error bound (\[projection\], the norm
 //!   of eq. (15)), [`Unbounded`] for integrators, unstable or improper systems;
-//! - [`small_gain`](mod@small_gain): the small-gain test of [projection], eq. (15),
+//! - [`small_gain`](mod@small_gain): the small-gain test of \[projection\], eq. (15),
 //!   `||H_s||_1 ||Z_p^{-1}||_1 < 1`;
 //! - [`hinf`]: the H-infinity norm estimated on a frequency grid;
-//! - [`positive_real`]: positive-realness of `H(s)` ([projection], sec. II), used to validate the
+//! - [`positive_real`]: positive-realness of `H(s)` (\[projection\], sec. II), used to validate the
 //!   projection filter `H_s` of eq. (12).
 //!
 //! Coefficients enter in descending powers of `s` ([`TransferFunction::new`]), as on the

@@ -1,4 +1,4 @@
-//! Positive realness of a rational transfer function ([projection], sec. II: `H(s)` is positive
+//! Positive realness of a rational transfer function (\[projection\], sec. II: `H(s)` is positive
 //! real when it is analytic in `Re s > 0` and `Re H(j omega) >= 0`; passivity of an LTI
 //! system is equivalent to it). For real-rational `H = n / d` the test used is the standard
 //! one: no poles in `Re s > 0`; poles on the imaginary axis simple with positive residue;

@@ -1,4 +1,4 @@
-//! The small-gain condition of [projection], eq. (15): the teleoperated rehabilitation system
+//! The small-gain condition of \[projection\], eq. (15): the teleoperated rehabilitation system
 //! with projection-based reflection (12)-(14) or the augmented laws (16), (17) is bounded and
 //! convergent for delays satisfying Assumption 1 if `||H_s||_1 ||Z_p^{-1}||_1 < 1`
 //! (Theorems 1 and 2). `Z_p` is the patient's hand impedance of eq. (3).
@@ -49,7 +49,7 @@ impl fmt::Display for NotProvable {
 /// The verdict of eq. (15).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Verdict {
-    /// `||H_s||_1 ||Z_p^{-1}||_1 < 1`: bounded and convergent (Theorems 1, 2 of [projection]).
+    /// `||H_s||_1 ||Z_p^{-1}||_1 < 1`: bounded and convergent (Theorems 1, 2 of \[projection\]).
     Stable,
     /// Not provable by eq. (15), with the reason.
     NotProvable(NotProvable),

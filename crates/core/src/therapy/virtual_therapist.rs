@@ -1,4 +1,4 @@
-//! Programmed virtual therapists, [mtdpc] eqs. (6)-(8).
+//! Programmed virtual therapists, \[mtdpc\] eqs. (6)-(8).
 //!
 //! The therapist side receives the patient's velocity `v_th = v_p_hat` (m/s) and returns the
 //! therapeutic force `f_th` (N):

@@ -80,7 +80,7 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Stability tools: L1 norms and the small-gain test of [projection] eq. (15).
+    /// Stability tools: L1 norms and the small-gain test of \[projection\] eq. (15).
     #[command(after_help = EXIT_CODES_HELP)]
     Stability {
         #[command(subcommand)]

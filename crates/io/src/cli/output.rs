@@ -26,7 +26,7 @@ pub enum Unit {
 /// The units of the metric keys, by segment name. A key's unit is the one of its innermost
 /// segment found here (`packets.mtdpc.forward.lost` -> `lost`, `frr.mtdpc.assistive` ->
 /// `frr`, `parameters.max_force` -> `max_force`). Sources: sim's reproductions and metrics
-/// ([mtdpc], [projection]).
+/// (\[mtdpc\], \[projection\]).
 pub const UNITS: &[(&str, Unit)] = &[
     // Velocities (m/s).
     ("mean_abs_v", Unit::Si("m/s")),

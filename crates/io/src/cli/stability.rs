@@ -1,5 +1,5 @@
 //! `telerehab stability l1` and `telerehab stability small-gain`: the L1 norm of a rational
-//! transfer function and the small-gain test of [projection] eq. (15).
+//! transfer function and the small-gain test of \[projection\] eq. (15).
 //!
 //! Coefficients are given in descending powers of `s`, separated by spaces or commas:
 //! `--num "1 0" --den "80 5"` is `s / (80 s + 5)`.

@@ -7,7 +7,7 @@
 //! command, the packet to the peer, the telemetry and any event. Telemetry leaves over
 //! iceoryx2 (non-blocking, safe overflow); the logger is another process.
 //!
-//! Patient site (two-channel architecture, [mtdpc]): sends its hand velocity `v_p`,
+//! Patient site (two-channel architecture, \[mtdpc\]): sends its hand velocity `v_p`,
 //! receives the therapist force `f_th_hat`, commands `f_th_mod = controller(v_p, f_th_hat)`.
 //! Therapist site: a virtual therapist turns the received velocity into `f_th` per phase.
 //!
@@ -43,7 +43,7 @@ use timing::TimingSummary;
 /// Time the ports stay open after the loop stopped, so observers drain the last messages.
 pub const LINGER_MS: u64 = 150;
 
-/// Force reflection of one phase: FRR = mean ||f_th_mod|| / mean ||f_th_hat|| ([mtdpc]
+/// Force reflection of one phase: FRR = mean ||f_th_mod|| / mean ||f_th_hat|| (\[mtdpc\]
 /// Table II), with `||.||` the Euclidean norm across the `dof` axes (the absolute value for
 /// `dof = 1`), over the iterations in normal operation.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

@@ -26,7 +26,7 @@ impl LtiDevice {
         }
     }
 
-    /// The plant of [mtdpc] Table I: master `V/F = 1/(2s + 2)`, limb `V/F = 1/(s + 8)`,
+    /// The plant of \[mtdpc\] Table I: master `V/F = 1/(2s + 2)`, limb `V/F = 1/(s + 8)`,
     /// the voluntary force `voluntary` (N).
     pub fn paper(voluntary: VoluntaryForce) -> Result<Self, SimError> {
         let admittance = |den: &[f64], key: &str| {

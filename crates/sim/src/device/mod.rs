@@ -2,7 +2,7 @@
 //! one trait, so the daemon's device process runs any of them like a hardware driver.
 //!
 //! Each device is named once in the [`DeviceId`] registry; [`by_name`] builds the simulated
-//! ones with the patient's voluntary force of [mtdpc] Table I.
+//! ones with the patient's voluntary force of \[mtdpc\] Table I.
 
 pub mod error;
 pub mod lti;
@@ -46,7 +46,7 @@ pub trait SimulatedDevice: Send {
 }
 
 /// Builds the simulated device `name` (a [`DeviceId`] name or alias) with the voluntary
-/// force of [mtdpc] Table I.
+/// force of \[mtdpc\] Table I.
 pub fn by_name(name: &str) -> Result<Box<dyn SimulatedDevice>, SimulatedDeviceError> {
     let id = simulated(name)?;
     let voluntary = VoluntaryForce::table_one();

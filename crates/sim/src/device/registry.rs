@@ -14,9 +14,9 @@ pub enum DeviceId {
     /// The Phantom-like device with joint 3 locked at an angle `q3` (rad): an analytic
     /// model only (the bindings' kinematics), no simulated device.
     Phantom3Locked,
-    /// The 1-DOF rotary handle of [lar], `handle1.urdf` (drive axis y).
+    /// The 1-DOF rotary handle of \[lar\], `handle1.urdf` (drive axis y).
     Handle1,
-    /// The 1-DOF LTI plant of [mtdpc] Table I: master `V/F = 1/(2s + 2)` held by the limb
+    /// The 1-DOF LTI plant of \[mtdpc\] Table I: master `V/F = 1/(2s + 2)` held by the limb
     /// `V/F = 1/(s + 8)`; no URDF and no kinematic model.
     Lti1,
 }

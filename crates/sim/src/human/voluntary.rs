@@ -1,4 +1,4 @@
-//! The patient's voluntary force `f_p*(t)` (N), eq. (2) of [mtdpc].
+//! The patient's voluntary force `f_p*(t)` (N), eq. (2) of \[mtdpc\].
 
 /// One sinusoid `amplitude * sin(omega t + phase)`.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Deserialize, serde::Serialize)]
@@ -23,7 +23,7 @@ pub enum VoluntaryForce {
 }
 
 impl VoluntaryForce {
-    /// The profile of [mtdpc] Table I: `f_p*(t) = 2 (sin 0.5t + sin t - sin 1.5t - sin 2t)`
+    /// The profile of \[mtdpc\] Table I: `f_p*(t) = 2 (sin 0.5t + sin t - sin 1.5t - sin 2t)`
     /// (N, t in s), the simulated patient of the shipped scenarios and devices.
     pub fn table_one() -> Self {
         let sine = |amplitude, omega| SineTerm {

@@ -1,4 +1,4 @@
-//! The "stiff environment" patient of [aan] sec. 6.1: springs between fixed anchors and
+//! The "stiff environment" patient of \[aan\] sec. 6.1: springs between fixed anchors and
 //! the handle pull it toward a centre, like a patient who cannot leave a rest posture.
 
 use nalgebra::Vector2;
@@ -42,7 +42,7 @@ impl StiffEnvironment {
         Ok(Self { springs, damping })
     }
 
-    /// [aan] sec. 6.1 / docs/reproductions.md `aan-levels`: pulls ~4.4 N toward the centre at
+    /// \[aan\] sec. 6.1 / docs/reproductions.md `aan-levels`: pulls ~4.4 N toward the centre at
     /// 0.1 m from it (four zero-rest-length springs of 11 N/m: 44 N/m in total).
     pub fn seed003(centre: Vector2<f64>) -> Self {
         Self::ring(centre, 4, 11.0, 0.3, 0.0, 0.5).expect("valid preset")

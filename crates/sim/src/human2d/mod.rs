@@ -9,7 +9,7 @@
 //!   profile ([`Voluntary2d`]: sinusoids, minimum-jerk target reaching, switching targets)
 //!   plus an additive tremor ([`Tremor2d`], 3-6 Hz).
 //! - [`StiffEnvironment`]: a "patient" made of springs pulling the handle to a centre
-//!   ([aan] sec. 6.1).
+//!   (\[aan\] sec. 6.1).
 //! - [`Therapist2d`]: a therapist's hand impedance plus an intent (assist, resist, guide to a
 //!   target).
 

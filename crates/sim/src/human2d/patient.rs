@@ -10,7 +10,7 @@ use nalgebra::{Matrix2, Vector2};
 use super::{Tremor2d, Voluntary2d, anisotropic, check_spd};
 use crate::SimError;
 
-/// How firmly the patient holds the handle ([mtdpc] Remark 8: the EOP of a hand rises from
+/// How firmly the patient holds the handle (\[mtdpc\] Remark 8: the EOP of a hand rises from
 /// 5.56 N s/m relaxed to 25.06 N s/m with a rigid grasp).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Grasp {
@@ -41,8 +41,8 @@ impl PatientParams {
     /// Typical adult arm values for a grasp. Stiffness: 300 N/m along the forearm (y, toward
     /// the shoulder) and 120 N/m across it, anisotropy ratio ~2.5 (Mussa-Ivaldi et al. 1985;
     /// Perreault et al. 2004 report 200-700 N/m relaxed); mass 1.5 kg (endpoint mass of
-    /// forearm and hand); damping 5.56 N s/m relaxed ([mtdpc] sec. VIII, the identified
-    /// EOP). Rigid: stiffness x3, damping 25.06 N s/m ([mtdpc] Remark 8), a stiffer grasp.
+    /// forearm and hand); damping 5.56 N s/m relaxed (\[mtdpc\] sec. VIII, the identified
+    /// EOP). Rigid: stiffness x3, damping 25.06 N s/m (\[mtdpc\] Remark 8), a stiffer grasp.
     pub fn typical(grasp: Grasp, rest: Vector2<f64>) -> Self {
         let (k_scale, b, kg, bg) = match grasp {
             Grasp::Relaxed => (1.0, 5.56, 1500.0, 10.0),

@@ -1,7 +1,7 @@
 //! A therapist in 2-D: the hand's impedance on the device's handle plus an intent.
 //!
 //! The force on the handle is `f = f_intent(x, v) - B_h v - K_h (x - x_rest)`; intents
-//! ([mtdpc] eqs. 6-8 as a human would deliver them):
+//! (\[mtdpc\] eqs. 6-8 as a human would deliver them):
 //! - assist (power-assistive): `f_intent = D v`, pushing along the motion it feels;
 //! - resist: `f_intent = -D v`;
 //! - guide to a target: `f_intent = K (x_target - x) - B v`.

@@ -1,5 +1,5 @@
-//! Additive tremor force in the 3-6 Hz band of post-stroke and parkinsonian tremor ([aan]
-//! sec. 2.4 and 6.2; [lar] sec. V.C uses ~3 Hz).
+//! Additive tremor force in the 3-6 Hz band of post-stroke and parkinsonian tremor (\[aan\]
+//! sec. 2.4 and 6.2; \[lar\] sec. V.C uses ~3 Hz).
 
 use nalgebra::Vector2;
 

@@ -7,7 +7,7 @@ use crate::SimError;
 pub enum DelayProfile {
     /// A constant delay (s).
     Constant(f64),
-    /// `mean + amplitude sin(omega t)` (s), e.g. [mtdpc]'s 80 + 10 sin(pi t / 4) ms.
+    /// `mean + amplitude sin(omega t)` (s), e.g. \[mtdpc\]'s 80 + 10 sin(pi t / 4) ms.
     Sinusoidal {
         /// Mean delay (s).
         mean: f64,

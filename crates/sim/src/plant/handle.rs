@@ -1,5 +1,5 @@
 //! The patient's hand on the master robot's handle: the master's admittance and the limb's
-//! admittance share one velocity (rigid grasp), [mtdpc] eqs. (1)-(3).
+//! admittance share one velocity (rigid grasp), \[mtdpc\] eqs. (1)-(3).
 //!
 //! Both are *mechanical impedances* acting on the handle position `x`: the force to move the
 //! master is `P_m(s) x`, the limb's reaction is `f_react = P_p(s) x`. An admittance

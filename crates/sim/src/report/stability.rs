@@ -26,7 +26,7 @@ pub fn l1_json(r: &Result<L1Norm, Unbounded>) -> Value {
 }
 
 /// `{"product", "product_upper", "verdict": "stable" | "not_provable", "reason", "hs_l1",
-/// "zp_inv_l1"}` for the small-gain test of [projection] eq. (15): `product` is
+/// "zp_inv_l1"}` for the small-gain test of \[projection\] eq. (15): `product` is
 /// `||H_s||_1 ||Z_p^-1||_1`, `product_upper` its certified upper bound, numbers `null` when
 /// a norm is unbounded, `reason` why stability is not provable.
 pub fn small_gain_json(r: &SmallGain) -> Value {

@@ -1,4 +1,4 @@
-//! `mtdpc-htr`: [mtdpc] sec. VIII, the human-in-the-loop tele-rehabilitation experiment as
+//! `mtdpc-htr`: \[mtdpc\] sec. VIII, the human-in-the-loop tele-rehabilitation experiment as
 //! a 2-DOF simulation: the report of the session and its acceptance lines.
 //!
 //! The session (both rapier plants, the patient and therapist models, the two-channel link

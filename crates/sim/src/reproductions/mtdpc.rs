@@ -1,4 +1,4 @@
-//! Reproductions of [mtdpc] (M-TDPC): `mtdpc-eop`, `mtdpc-sim1`, `mtdpc-sim2`,
+//! Reproductions of \[mtdpc\] (M-TDPC): `mtdpc-eop`, `mtdpc-sim1`, `mtdpc-sim2`,
 //! `mtdpc-sim3`. Acceptance lines are docs/reproductions.md's.
 
 use telerehab_core::passivity::{StabiliserConfig, predicted_reflection_ratio, strong_passivity};

@@ -1,4 +1,4 @@
-//! Reproductions of [projection] (projection-based force reflection): `projection-experiment`
+//! Reproductions of \[projection\] (projection-based force reflection): `projection-experiment`
 //! and `projection-task-inversion`. Acceptance lines are docs/reproductions.md's.
 //!
 //! Generic keys of a projection scenario (`<run>` and `<net>` are the scenario's names):

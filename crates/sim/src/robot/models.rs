@@ -16,7 +16,7 @@ pub enum Device {
     Planar2,
     /// The 3-DOF Phantom-like device (therapist side), `phantom3.urdf`.
     Phantom3,
-    /// The 1-DOF rotary handle of [lar], `handle1.urdf`.
+    /// The 1-DOF rotary handle of \[lar\], `handle1.urdf`.
     Handle1,
 }
 

@@ -1,15 +1,15 @@
-//! The 2-DOF human-in-the-loop tele-rehabilitation session of [mtdpc] sec. VIII on the
+//! The 2-DOF human-in-the-loop tele-rehabilitation session of \[mtdpc\] sec. VIII on the
 //! rapier robot plants, stepped at the scenario's `dt` (physics and controller rate).
 //!
 //! Patient site: the planar 2-DOF robot (rapier plant from `planar2.urdf`), held by a
 //! patient arm (`human2d`) who tracks a target switching every period; the master applies
 //! the (modulated) therapist force through `J^T` and compensates its own Coriolis, gravity
-//! and friction with the analytic model ([mtdpc] eq. (9), the robot's inertia stays in the
+//! and friction with the analytic model (\[mtdpc\] eq. (9), the robot's inertia stays in the
 //! loop). Therapist site: the Phantom-like device with joint 3 locked (rapier plant from
-//! `phantom3.urdf`) tracks the delayed patient velocity ([mtdpc] eq. (12)) with a Cartesian
-//! PD and cancels the therapist's measured force ([mtdpc] eq. (10)); a simulated therapist
+//! `phantom3.urdf`) tracks the delayed patient velocity (\[mtdpc\] eq. (12)) with a Cartesian
+//! PD and cancels the therapist's measured force (\[mtdpc\] eq. (10)); a simulated therapist
 //! (hand impedance and intent) assists or resists. The F/T sensor reading at the stylus is
-//! sent back ([mtdpc] eq. (11)). The patient-side M-TDPC runs in the phases with the
+//! sent back (\[mtdpc\] eq. (11)). The patient-side M-TDPC runs in the phases with the
 //! controller on; otherwise the received force is reflected directly, saturated at the same
 //! `max_force`.
 

@@ -1,4 +1,4 @@
-//! EOP identification ([mtdpc], sec. VI.A, Remark 6): the robot imposes a multisine
+//! EOP identification (\[mtdpc\], sec. VI.A, Remark 6): the robot imposes a multisine
 //! position perturbation on a relaxed limb (no voluntary force) and the EOP is estimated
 //! from the measured handle force and velocity by eq. (31).
 //!

@@ -1,4 +1,4 @@
-//! The projection-reflection teleoperation of [projection] (sec. II, VI), one DOF.
+//! The projection-reflection teleoperation of \[projection\] (sec. II, VI), one DOF.
 //!
 //! Each controller sample `n` (period `controller_dt`):
 //! 1. patient site: measure `v_p` (the output of `Z_p^{-1}` with the force held since the

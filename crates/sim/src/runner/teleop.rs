@@ -1,4 +1,4 @@
-//! The two-site delayed teleoperation of [mtdpc] (Fig. 3-4, 7), one DOF.
+//! The two-site delayed teleoperation of \[mtdpc\] (Fig. 3-4, 7), one DOF.
 //!
 //! Each controller sample `n` (period `controller_dt`):
 //! 1. patient site: measure `v_p`, take the newest received therapist force `f_th_hat`,

@@ -1,4 +1,4 @@
-//! The validated EOP-identification scenario ([mtdpc], sec. VI.A, Remark 6).
+//! The validated EOP-identification scenario (\[mtdpc\], sec. VI.A, Remark 6).
 
 use serde::Deserialize;
 

@@ -1,4 +1,4 @@
-//! The validated 2-DOF human-in-the-loop tele-rehabilitation scenario ([mtdpc] sec. VIII):
+//! The validated 2-DOF human-in-the-loop tele-rehabilitation scenario (\[mtdpc\] sec. VIII):
 //! experiment `"htr2d"`.
 //!
 //! The file form (`RawHtr`, serde) names the patient's grasp and each phase's therapist
@@ -17,7 +17,7 @@ use crate::SimError;
 use crate::human2d::{Grasp, Intent};
 use crate::network::ChannelConfig;
 
-/// Network of the scenario: the shared channel piece in each direction ([mtdpc] sec. VIII:
+/// Network of the scenario: the shared channel piece in each direction (\[mtdpc\] sec. VIII:
 /// 80 + 10 sin(pi t / 4) ms each way in the shipped file).
 #[derive(Debug, Clone, PartialEq)]
 pub struct HtrNetwork {
@@ -27,7 +27,7 @@ pub struct HtrNetwork {
     pub backward: ChannelConfig,
 }
 
-/// M-TDPC parameters ([mtdpc] sec. VI).
+/// M-TDPC parameters (\[mtdpc\] sec. VI).
 #[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HtrController {

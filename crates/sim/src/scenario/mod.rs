@@ -2,10 +2,10 @@
 //! (`runs[0].controller.gamma_w`); unknown keys are errors.
 //!
 //! The top-level key `experiment` selects the schema:
-//! - `"teleoperation"`: the two-site delayed interconnection of [mtdpc] ([`TeleopScenario`]);
+//! - `"teleoperation"`: the two-site delayed interconnection of \[mtdpc\] ([`TeleopScenario`]);
 //! - `"eop_identification"`: a robot perturbs relaxed limbs to identify their EOP
 //!   ([`EopScenario`]);
-//! - `"projection"`: projection-based force reflection of [projection] ([`ProjectionScenario`]);
+//! - `"projection"`: projection-based force reflection of \[projection\] ([`ProjectionScenario`]);
 //! - `"htr2d"`: the 2-DOF HTR session on the rapier robot plants ([`HtrScenario`]).
 //!
 //! See `crates/sim/scenarios/*.toml` for commented examples of both.
@@ -36,7 +36,7 @@ pub enum Scenario {
     EopIdentification(EopScenario),
     /// 2-DOF human-in-the-loop tele-rehabilitation on the rapier robot plants.
     Htr2d(HtrScenario),
-    /// Projection-based force reflection ([projection]); boxed, it is the largest variant.
+    /// Projection-based force reflection (\[projection\]); boxed, it is the largest variant.
     Projection(Box<ProjectionScenario>),
 }
 

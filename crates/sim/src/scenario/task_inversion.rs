@@ -1,4 +1,4 @@
-//! The validated projection-reflection scenario ([projection], sec. VI): experiment
+//! The validated projection-reflection scenario (\[projection\], sec. VI): experiment
 //! `"projection"`.
 //!
 //! The patient site closes eq. (9), `V_p = Z_p^{-1} (F_p^* - F_r)` (the master's own

@@ -99,7 +99,7 @@ pub struct RunSpec {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Analysis {
     /// Seconds after each phase switch left out of the per-phase statistics (the switch
-    /// transient; [mtdpc] excludes it from Table II).
+    /// transient; \[mtdpc\] excludes it from Table II).
     pub settle: f64,
     /// Speed (m/s) beyond which a run counts as diverged and stops.
     pub divergence_speed: f64,

@@ -33,7 +33,7 @@ pub enum RawController {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         max_damping: Option<f64>,
     },
-    /// The modulated TDPC ([mtdpc] sec. VI).
+    /// The modulated TDPC (\[mtdpc\] sec. VI).
     Mtdpc {
         /// EOP of the relaxed limb xi_p (N s/m).
         xi_p: f64,

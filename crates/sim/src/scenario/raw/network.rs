@@ -19,7 +19,7 @@ pub enum RawDelay {
         /// Delay (s).
         value: f64,
     },
-    /// `mean + amplitude sin(omega t)`, e.g. [mtdpc] Table I: 80 + 10 sin(pi t / 4) ms is
+    /// `mean + amplitude sin(omega t)`, e.g. \[mtdpc\] Table I: 80 + 10 sin(pi t / 4) ms is
     /// `mean = 0.08, amplitude = 0.01, omega = 0.7853981633974483`.
     Sinusoidal {
         /// Mean delay (s).
