@@ -8,13 +8,6 @@ use telerehab_io::cli::{
     CliError, EXIT_CODES_HELP, ProcessCommand, clap_error, loop_probe, simulate, stability,
 };
 
-/// telerehab: haptics-enabled tele-rehabilitation, in simulation and live
-///
-/// A therapist's robot and a patient's robot coupled over a delayed network, kept stable by
-/// passivity control (M-TDPC) and projection-based force reflection. This command
-/// reproduces the papers' experiments in simulation (list, reproduce, run), checks
-/// stability (stability l1, small-gain), and runs sessions: a device, the two site
-/// daemons and an MCAP logger (session, or daemon, device, log one by one).
 /// After the top-level help: where to start, then the error convention.
 fn top_help() -> String {
     format!(
@@ -25,6 +18,13 @@ fn top_help() -> String {
     )
 }
 
+/// telerehab: haptics-enabled tele-rehabilitation, in simulation and live
+///
+/// A therapist's robot and a patient's robot coupled over a delayed network, kept stable by
+/// passivity control (M-TDPC) and projection-based force reflection. This command
+/// reproduces the papers' experiments in simulation (list, reproduce, run), checks
+/// stability (stability l1, small-gain), and runs sessions: a device, the two site
+/// daemons and an MCAP logger (session, or daemon, device, log one by one).
 #[derive(Parser)]
 #[command(
     name = "telerehab",
