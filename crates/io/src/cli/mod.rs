@@ -143,7 +143,7 @@ impl ProcessCommand {
         match self {
             ProcessCommand::Daemon(a) => crate::daemon::cli::run(a),
             ProcessCommand::Device(a) => crate::device::cli_run(a),
-            ProcessCommand::Log(a) => crate::logger::cli_run(a),
+            ProcessCommand::Log(a) => log_run(a),
             ProcessCommand::Session(a) => crate::session::cli_run(a),
         }
     }
@@ -199,6 +199,22 @@ impl From<telerehab_sim::SimError> for CliError {
             message: first_line(&e.to_string()).to_string(),
             code,
         }
+    }
+}
+
+/// `telerehab log`: runs the logger (the library's [`crate::logger::run`]); returns the exit
+/// code.
+fn log_run(args: &crate::logger::LogArgs) -> i32 {
+    crate::transport::shutdown::install();
+    match crate::logger::run(args) {
+        Ok(s) => {
+            eprintln!(
+                "telerehab log: {} messages logged, {} gaps -> {}",
+                s.logged, s.gaps, s.path
+            );
+            0
+        }
+        Err(e) => fail(exit::RUNTIME, &e.to_string()),
     }
 }
 

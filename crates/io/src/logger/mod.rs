@@ -434,18 +434,3 @@ pub fn run(args: &LogArgs) -> Result<LogStats, LogError> {
     }
     Ok(stats)
 }
-
-/// CLI entry: runs the logger; returns the exit code.
-pub fn cli_run(args: &LogArgs) -> i32 {
-    shutdown::install();
-    match run(args) {
-        Ok(s) => {
-            eprintln!(
-                "telerehab log: {} messages logged, {} gaps -> {}",
-                s.logged, s.gaps, s.path
-            );
-            0
-        }
-        Err(e) => crate::cli::fail(crate::cli::exit::RUNTIME, &e.to_string()),
-    }
-}
