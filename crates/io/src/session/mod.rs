@@ -55,6 +55,12 @@ pub struct SessionArgs {
     /// Print the shipped default session file and exit.
     #[arg(long)]
     pub print_default: bool,
+    /// Serve the session live over the Foxglove WebSocket protocol on ADDR (default
+    /// 127.0.0.1:8765; in Foxglove: Open connection > Foxglove WebSocket). Slow viewers
+    /// lose samples (counted in the summary); the session never waits for them.
+    #[arg(long, value_name = "ADDR", num_args = 0..=1,
+          default_missing_value = crate::live::DEFAULT_ADDR)]
+    pub live: Option<String>,
 }
 
 /// The executable a session starts its children with (as its `device`, `daemon` and `log`
@@ -160,6 +166,16 @@ fn read_json<T: serde::de::DeserializeOwned>(path: &Path) -> Option<T> {
 
 /// Runs a session and returns its summary (the `--json` object).
 pub fn run(cfg: &SessionConfig, json_progress: bool) -> Result<Value, String> {
+    run_with_live(cfg, json_progress, None)
+}
+
+/// [`run`], with the live view ([`crate::live`]) on `live` when given; the summary's
+/// `live` object has its stats (`null` without).
+pub fn run_with_live(
+    cfg: &SessionConfig,
+    json_progress: bool,
+    live: Option<std::net::SocketAddr>,
+) -> Result<Value, String> {
     cfg.validate()?;
     let bin = child_executable()?;
     let out = cfg.out_dir();
@@ -172,14 +188,34 @@ pub fn run(cfg: &SessionConfig, json_progress: bool) -> Result<Value, String> {
     let name = cfg.session.name.clone();
     let cleaned = transport::cleanup_stale_resources();
 
+    // The live view subscribes before any publisher starts.
+    let live = match live {
+        Some(addr) => Some(start_live(&name, addr)?),
+        None => None,
+    };
     let mut procs: Vec<Proc> = Vec::new();
-    let result = run_inner(cfg, &bin, &out, &name, &mut procs, json_progress);
+    let result = run_inner(cfg, &bin, &out, &name, &mut procs, json_progress, live);
     // Whatever happened, no child outlives us.
     let mut refs: Vec<&mut Proc> = procs.iter_mut().collect();
     stop(&mut refs, Duration::from_secs(3));
     let mut summary = result?;
     summary["stale_nodes_cleaned"] = json!(cleaned);
     Ok(summary)
+}
+
+/// Starts the live view of session `name` on `addr` and says where it is.
+fn start_live(name: &str, addr: std::net::SocketAddr) -> Result<crate::live::LiveServer, String> {
+    let opts = crate::live::LiveOptions {
+        session: name.to_string(),
+        device_sites: vec!["patient".to_string()],
+        addr,
+    };
+    let server = crate::live::LiveServer::start(&opts).map_err(|e| format!("--live: {e}"))?;
+    eprintln!(
+        "session {name}: live view on {} (Foxglove: Open connection > Foxglove WebSocket)",
+        server.url()
+    );
+    Ok(server)
 }
 
 fn run_inner(
@@ -189,6 +225,7 @@ fn run_inner(
     name: &str,
     procs: &mut Vec<Proc>,
     quiet: bool,
+    live: Option<crate::live::LiveServer>,
 ) -> Result<Value, String> {
     let s = |p: &Path| p.display().to_string();
     let log_path = out.join(format!("{name}.mcap"));
@@ -335,6 +372,7 @@ fn run_inner(
         let mut lg: Vec<&mut Proc> = procs.iter_mut().filter(|p| p.name == "logger").collect();
         stop(&mut lg, Duration::from_secs(10));
     }
+    let live = live.map(crate::live::LiveServer::stop);
 
     let patient: Option<DaemonStats> = read_json(&out.join("patient.json"));
     let therapist: Option<DaemonStats> = read_json(&out.join("therapist.json"));
@@ -405,6 +443,7 @@ fn run_inner(
         },
         "exit_codes": exits,
         "early_exits": early,
+        "live": live,
     });
     std::fs::write(
         out.join("summary.json"),
@@ -513,6 +552,12 @@ pub fn format_summary(v: &Value) -> String {
             ));
         }
     }
+    if let Some(l) = v
+        .get("live")
+        .and_then(|l| serde_json::from_value::<crate::live::LiveStats>(l.clone()).ok())
+    {
+        s.push_str(&format!("  {}\n", crate::live::summary_line(&l)));
+    }
     match g("/log_path").as_str() {
         Some(l) => s.push_str(&format!("  log {l}\n")),
         None => s.push_str("  log none (--no-logger)\n"),
@@ -599,8 +644,12 @@ pub fn cli_run(args: &SessionArgs) -> i32 {
     if let Some(w) = cut_warning(&cfg) {
         warn(&w);
     }
+    let live = match args.live.as_deref().map(crate::live::parse_addr).transpose() {
+        Ok(a) => a,
+        Err(e) => return fail(exit::USAGE, &format!("--live: {e}")),
+    };
     shutdown::install();
-    match run(&cfg, args.json) {
+    match run_with_live(&cfg, args.json, live) {
         Ok(v) => {
             if args.json {
                 println!("{v}");
