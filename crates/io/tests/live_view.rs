@@ -174,7 +174,10 @@ fn a_foxglove_client_subscribes_and_receives_the_sessions_samples_while_it_runs(
         match ws.read() {
             Ok(Message::Binary(b)) => {
                 let (sub, stamp, payload) = parse_message_data(&b).expect("a message-data frame");
-                frames.entry(sub).or_default().push((stamp, payload.to_vec()));
+                frames
+                    .entry(sub)
+                    .or_default()
+                    .push((stamp, payload.to_vec()));
                 during_run += 1;
             }
             Ok(Message::Text(t)) => panic!("unexpected status while subscribed: {t}"),
@@ -200,12 +203,19 @@ fn a_foxglove_client_subscribes_and_receives_the_sessions_samples_while_it_runs(
     for w in tele.windows(2) {
         assert!(w[1].0 > w[0].0, "timestamps must increase");
     }
-    assert!(tele.iter().all(|(t, _)| t.abs_diff(now_ns) < 600_000_000_000));
+    assert!(
+        tele.iter()
+            .all(|(t, _)| t.abs_diff(now_ns) < 600_000_000_000)
+    );
     for w in decoded.windows(2) {
         assert!(w[1].header.seq > w[0].header.seq);
     }
     assert!(decoded.iter().all(|t| t.all_finite()));
-    assert!(decoded.iter().all(|t| t.role == telerehab_io::wire::role::PATIENT));
+    assert!(
+        decoded
+            .iter()
+            .all(|t| t.role == telerehab_io::wire::role::PATIENT)
+    );
     let states: Vec<DeviceState> = frames[&9]
         .iter()
         .map(|(_, p)| DeviceState::from_cdr(p).expect("CDR of DeviceState"))
@@ -280,8 +290,15 @@ fn a_viewer_that_never_reads_does_not_stall_the_session_and_its_drops_are_counte
     assert_eq!(m["published"], m["logged"], "{m}");
     let live = &v["live"];
     assert_eq!(live["viewers"], 1, "{live}");
+    // The feed did not wait for the viewer either: it missed nothing of the session (a
+    // feed that blocked on the stalled socket would overflow its subscriber buffers).
+    assert_eq!(live["gaps"], 0, "{live}");
+    assert!(live["received"].as_u64().unwrap() >= m["logged"].as_u64().unwrap());
     let dropped = live["dropped"].as_u64().unwrap();
-    assert!(dropped > 0, "a viewer that never reads must lose frames: {live}");
+    assert!(
+        dropped > 0,
+        "a viewer that never reads must lose frames: {live}"
+    );
     let pv = &live["per_viewer"][0];
     assert_eq!(pv["subscriptions"].as_u64().unwrap() as usize, all.len());
     assert_eq!(
@@ -295,4 +312,177 @@ fn a_viewer_that_never_reads_does_not_stall_the_session_and_its_drops_are_counte
         text.contains("1 viewer,") && text.contains(&format!("{dropped} dropped")),
         "{text}"
     );
+}
+
+/// The shipped Foxglove layout (`docs/foxglove/session-layout.json`) plots fields that
+/// exist: every message path names a topic the live view (and the log) of the default
+/// session has, and a field of its schema, with the array index in range.
+#[test]
+fn the_shipped_layout_plots_fields_the_live_view_serves() {
+    let path =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/foxglove/session-layout.json");
+    let layout: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    let session = telerehab_io::session::SessionConfig::default_sim()
+        .session
+        .name;
+    let n = ServiceNames::new(&session);
+    let mut schemas: BTreeMap<String, String> = BTreeMap::new();
+    schemas.insert(n.device_state("patient"), DeviceState::ros2msg_schema());
+    schemas.insert(n.device_command("patient"), DeviceCommand::ros2msg_schema());
+    for site in ["patient", "therapist"] {
+        schemas.insert(n.link(site), SitePacket::ros2msg_schema());
+        schemas.insert(n.telemetry(site), ControllerTelemetry::ros2msg_schema());
+        schemas.insert(n.events(site), WatchdogEvent::ros2msg_schema());
+    }
+    let mut paths: Vec<String> = Vec::new();
+    let mut topics: Vec<String> = Vec::new();
+    for (id, panel) in layout["configById"].as_object().unwrap() {
+        for p in panel["paths"].as_array().into_iter().flatten() {
+            paths.push(p["value"].as_str().unwrap().to_string());
+        }
+        if let Some(t) = panel["topicPath"].as_str() {
+            topics.push(t.to_string());
+        }
+        assert!(
+            layout.to_string().contains(&format!("\"{id}\"")),
+            "{id} is placed"
+        );
+    }
+    for t in &topics {
+        assert!(schemas.contains_key(t), "layout topic {t} is not served");
+    }
+    for p in &paths {
+        let (topic, field) = p.split_once('.').unwrap();
+        let schema = schemas
+            .get(topic)
+            .unwrap_or_else(|| panic!("{p}: topic {topic} is not served"));
+        let (name, index) = match field.split_once('[') {
+            Some((name, rest)) => (
+                name,
+                Some(rest.trim_end_matches(']').parse::<usize>().unwrap()),
+            ),
+            None => (field, None),
+        };
+        let fields = telerehab_io::logger::read::schema_fields(schema).unwrap();
+        let (ty, _) = fields
+            .iter()
+            .find(|(_, f)| f == name)
+            .unwrap_or_else(|| panic!("{p}: no field {name} in {topic}"));
+        match (ty.split_once('['), index) {
+            (Some((_, len)), Some(i)) => {
+                let len: usize = len.trim_end_matches(']').parse().unwrap();
+                assert!(i < len, "{p}: index {i} out of {len}");
+            }
+            (None, None) => {}
+            _ => panic!("{p}: array index does not match the type {ty}"),
+        }
+    }
+    // It shows what a researcher watches: velocity, the three forces, damping, energies,
+    // watchdog state and events.
+    for wanted in [
+        format!("{}.xdot[0]", n.device_state("patient")),
+        format!("{}.force_in[0]", n.telemetry("therapist")),
+        format!("{}.force_in[0]", n.telemetry("patient")),
+        format!("{}.force_out[0]", n.telemetry("patient")),
+        format!("{}.alpha", n.telemetry("patient")),
+        format!("{}.observed_energy", n.telemetry("patient")),
+        format!("{}.watchdog", n.telemetry("patient")),
+    ] {
+        assert!(paths.contains(&wanted), "the layout lacks {wanted}");
+    }
+    assert!(topics.contains(&n.events("patient")));
+}
+
+/// The server on its own, fed by a publisher in this process: subscribe, receive, and
+/// requests it refuses answered by a `status` warning rather than silence or a dropped
+/// connection.
+#[test]
+fn the_server_serves_one_publisher_and_answers_bad_requests_with_a_status() {
+    use telerehab_io::live::{LiveOptions, LiveServer};
+    use telerehab_io::transport::{WirePublisher, node};
+    let name = unique("liveunit");
+    let server = LiveServer::start(&LiveOptions {
+        session: name.clone(),
+        device_sites: vec!["patient".into()],
+        addr: "127.0.0.1:0".parse().unwrap(),
+    })
+    .unwrap();
+    let n = ServiceNames::new(&name);
+    let pnode = node("live-test-pub").unwrap();
+    let mut publ = WirePublisher::<ControllerTelemetry>::new(
+        &pnode,
+        &n.telemetry("patient"),
+        telerehab_io::wire::session_id(&name),
+    )
+    .unwrap();
+
+    let mut ws = connect(server.local_addr(), Some(SUBPROTOCOL)).unwrap();
+    let channels = hello(&mut ws, &name);
+    let tele = channels[&n.telemetry("patient")]["id"].as_u64().unwrap();
+    let send =
+        |ws: &mut WebSocket<TcpStream>, v: Value| ws.send(Message::text(v.to_string())).unwrap();
+    send(
+        &mut ws,
+        serde_json::json!({"op": "subscribe", "subscriptions": [{"id": 3, "channelId": 999}]}),
+    );
+    let st = read_json(&mut ws);
+    assert_eq!(st["op"], "status");
+    assert_eq!(st["level"], 1);
+    assert!(
+        st["message"].as_str().unwrap().contains("channel 999"),
+        "{st}"
+    );
+    send(
+        &mut ws,
+        serde_json::json!({"op": "getParameters", "parameterNames": []}),
+    );
+    let st = read_json(&mut ws);
+    assert!(
+        st["message"].as_str().unwrap().contains("getParameters"),
+        "{st}"
+    );
+    subscribe(&mut ws, &[(3, tele)]);
+    // The same subscription id again is refused.
+    subscribe(&mut ws, &[(3, tele + 1)]);
+    let st = read_json(&mut ws);
+    assert!(
+        st["message"].as_str().unwrap().contains("already in use"),
+        "{st}"
+    );
+
+    // Published until the viewer has received 50 (the subscription takes effect
+    // asynchronously; the bound keeps the loop finite).
+    let mut got: Vec<(u64, ControllerTelemetry)> = Vec::new();
+    let mut i = 0u64;
+    while got.len() < 50 {
+        assert!(i < 100_000, "no samples arrived");
+        let t = ControllerTelemetry {
+            iteration: i,
+            alpha: 0.5 * i as f64,
+            ..Default::default()
+        };
+        publ.publish(&t).unwrap();
+        i += 1;
+        std::thread::sleep(Duration::from_millis(1));
+        ws.get_mut().set_nonblocking(true).unwrap();
+        while let Ok(m) = ws.read() {
+            if let Message::Binary(b) = m {
+                let (sub, stamp, p) = parse_message_data(&b).unwrap();
+                assert_eq!(sub, 3);
+                got.push((stamp, ControllerTelemetry::from_cdr(p).unwrap()));
+            }
+        }
+        ws.get_mut().set_nonblocking(false).unwrap();
+    }
+    for w in got.windows(2) {
+        assert!(w[1].0 > w[0].0);
+        // Consecutive: nothing is dropped for a viewer that keeps up.
+        assert_eq!(w[1].1.iteration, w[0].1.iteration + 1);
+        assert_eq!(w[1].1.alpha, 0.5 * w[1].1.iteration as f64);
+    }
+    drop(ws);
+    let stats = server.stop();
+    assert_eq!(stats.viewers, 1);
+    assert_eq!(stats.gaps, 0);
+    assert!(stats.received >= got.len() as u64);
 }

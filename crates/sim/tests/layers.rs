@@ -1,7 +1,7 @@
 //! The layering rules of the workspace, checked on the sources: models never import the
 //! file schemas, runners or reproductions; schemas never import runners or reproductions;
 //! runners never import reproductions; sim never imports io; io's library (wire, transport,
-//! logger, toml_file) never imports its applications (cli, daemon, device, session); the
+//! logger, live, toml_file) never imports its applications (cli, daemon, device, session); the
 //! Python extension uses io only for MCAP reading.
 
 use std::path::{Path, PathBuf};
@@ -102,7 +102,7 @@ fn sim_does_not_depend_on_io() {
 #[test]
 fn io_library_knows_no_application() {
     let io = workspace().join("crates/io/src");
-    let library = ["wire", "transport", "logger", "toml_file.rs"];
+    let library = ["wire", "transport", "logger", "live", "toml_file.rs"];
     let apps = [
         "crate::cli",
         "crate::daemon",

@@ -48,7 +48,12 @@ pub fn run(args: &DaemonArgs) -> i32 {
             "a configuration file is required: CONFIG.toml or --config CONFIG.toml (see --help)",
         );
     };
-    let live_addr = match args.live.as_deref().map(crate::live::parse_addr).transpose() {
+    let live_addr = match args
+        .live
+        .as_deref()
+        .map(crate::live::parse_addr)
+        .transpose()
+    {
         Ok(a) => a,
         Err(e) => return fail(exit::USAGE, &format!("--live: {e}")),
     };
@@ -75,7 +80,11 @@ pub fn run(args: &DaemonArgs) -> i32 {
     };
     let result = super::run(&cfg);
     if let Some(l) = live {
-        eprintln!("{}: {}", crate::cli::prog(), crate::live::summary_line(&l.stop()));
+        eprintln!(
+            "{}: {}",
+            crate::cli::prog(),
+            crate::live::summary_line(&l.stop())
+        );
     }
     match result {
         Ok(stats) => {

@@ -116,10 +116,7 @@ pub enum ClientOp {
 /// Parses a client's text frame; the error says what is wrong with it.
 pub fn parse_client_op(text: &str) -> Result<ClientOp, String> {
     let v: Value = serde_json::from_str(text).map_err(|e| format!("not JSON: {e}"))?;
-    let op = v
-        .get("op")
-        .and_then(Value::as_str)
-        .ok_or("no `op` field")?;
+    let op = v.get("op").and_then(Value::as_str).ok_or("no `op` field")?;
     let id = |x: &Value, key: &str| -> Result<u32, String> {
         x.get(key)
             .and_then(Value::as_u64)

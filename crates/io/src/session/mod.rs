@@ -644,7 +644,12 @@ pub fn cli_run(args: &SessionArgs) -> i32 {
     if let Some(w) = cut_warning(&cfg) {
         warn(&w);
     }
-    let live = match args.live.as_deref().map(crate::live::parse_addr).transpose() {
+    let live = match args
+        .live
+        .as_deref()
+        .map(crate::live::parse_addr)
+        .transpose()
+    {
         Ok(a) => a,
         Err(e) => return fail(exit::USAGE, &format!("--live: {e}")),
     };
