@@ -89,6 +89,9 @@ fn sub<T: Wire>(
     }))
 }
 
+/// The sources of a session and their advertised channels, in the same order.
+pub type Opened = (Vec<Box<dyn Source>>, Vec<ChannelInfo>);
+
 /// The session's services as the MCAP logger lists them: per device site its state and
 /// command, per site its link packets, telemetry and events. Returns the sources and their
 /// channels (ids from 1, in the same order).
@@ -96,7 +99,7 @@ pub fn open(
     node: &crate::transport::IpcNode,
     session: &str,
     device_sites: &[String],
-) -> Result<(Vec<Box<dyn Source>>, Vec<ChannelInfo>), TransportError> {
+) -> Result<Opened, TransportError> {
     let names = ServiceNames::new(session);
     let sid = crate::wire::session_id(session);
     let mut sources = Vec::new();

@@ -144,10 +144,10 @@ fn handle_op(text: &str, viewer: &Viewer, n_channels: u32) -> Option<String> {
                     refused.push(format!("channel {chan} is not advertised"));
                 } else if st.subs.values().any(|s| *s == sub) {
                     refused.push(format!("subscription id {sub} is already in use"));
-                } else if st.subs.contains_key(&chan) {
-                    refused.push(format!("channel {chan} is already subscribed"));
+                } else if let std::collections::btree_map::Entry::Vacant(e) = st.subs.entry(chan) {
+                    e.insert(sub);
                 } else {
-                    st.subs.insert(chan, sub);
+                    refused.push(format!("channel {chan} is already subscribed"));
                 }
             }
             (!refused.is_empty()).then(|| {
