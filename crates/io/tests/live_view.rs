@@ -486,3 +486,56 @@ fn the_server_serves_one_publisher_and_answers_bad_requests_with_a_status() {
     assert_eq!(stats.gaps, 0);
     assert!(stats.received >= got.len() as u64);
 }
+
+/// `telerehab daemon CONFIG --live ADDR`: a daemon on its own (here with a simulated
+/// device and no peer) serves its site live, and reports its viewers when stopped.
+#[test]
+fn a_daemon_on_its_own_serves_its_site_live() {
+    let name = unique("livedaemon");
+    let out = out_dir(&name);
+    let cfg = out.join("patient.toml");
+    std::fs::write(&cfg, format!("session = \"{name}\"\nrole = \"patient\"\n")).unwrap();
+    let port = free_port();
+    let _dev = spawn_device(&name);
+    let daemon = Guard::spawn(
+        Command::new(telerehab())
+            .arg("daemon")
+            .arg(&cfg)
+            .args(["--live", &format!("127.0.0.1:{port}")])
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped()),
+    );
+    let addr: SocketAddr = format!("127.0.0.1:{port}").parse().unwrap();
+    let mut ws = connect(addr, Some(SUBPROTOCOL)).expect("handshake");
+    let channels = hello(&mut ws, &name);
+    let n = ServiceNames::new(&name);
+    assert!(channels.contains_key(&n.device_state("patient")));
+    assert!(channels.contains_key(&n.telemetry("patient")));
+    let tele = channels[&n.telemetry("patient")]["id"].as_u64().unwrap();
+    subscribe(&mut ws, &[(1, tele)]);
+    let mut got: Vec<ControllerTelemetry> = Vec::new();
+    while got.len() < 200 {
+        match ws.read().expect("frames while the daemon runs") {
+            Message::Binary(b) => {
+                let (_, _, p) = parse_message_data(&b).unwrap();
+                got.push(ControllerTelemetry::from_cdr(p).unwrap());
+            }
+            Message::Text(t) => panic!("unexpected status: {t}"),
+            _ => {}
+        }
+    }
+    assert!(got.iter().all(|t| t.all_finite()));
+    for w in got.windows(2) {
+        assert!(w[1].header.seq > w[0].header.seq);
+    }
+    daemon.signal(Signal::Terminate);
+    let o = daemon.wait_output(Duration::from_secs(30));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains(&format!("live view on ws://127.0.0.1:{port}"))
+            && err.contains(&format!("live view ws://127.0.0.1:{port}: 1 viewer,")),
+        "{err}"
+    );
+}
