@@ -539,3 +539,42 @@ fn a_daemon_on_its_own_serves_its_site_live() {
         "{err}"
     );
 }
+
+/// `--live` errors are one line naming the flag: a bad address is a usage error (2), an
+/// address already taken a run-time failure (1), and neither starts a session.
+#[test]
+fn live_errors_name_the_flag_and_use_the_documented_codes() {
+    let out = out_dir(&unique("liveerr"));
+    let o = Command::new(telerehab())
+        .args(["session", "--sim", "--duration", "1", "--live", "nonsense"])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.starts_with("telerehab: error: --live: `nonsense` is not an address HOST:PORT"),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
+
+    let taken = TcpListener::bind("127.0.0.1:0").unwrap();
+    let port = taken.local_addr().unwrap().port();
+    let o = Command::new(telerehab())
+        .args(["session", "--sim", "--duration", "1"])
+        .args(["--live", &format!("127.0.0.1:{port}")])
+        .arg("--out")
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains(&format!(
+            "telerehab: error: --live: cannot listen on 127.0.0.1:{port}"
+        )),
+        "{err}"
+    );
+    assert!(!out.join("pids.json").exists(), "no process was started");
+}

@@ -637,13 +637,6 @@ pub fn cli_run(args: &SessionArgs) -> i32 {
         print!("{DEFAULT_SESSION}");
         return exit::OK;
     }
-    let cfg = match load(args) {
-        Ok(c) => c,
-        Err((code, e)) => return fail(code, &e),
-    };
-    if let Some(w) = cut_warning(&cfg) {
-        warn(&w);
-    }
     let live = match args
         .live
         .as_deref()
@@ -653,6 +646,13 @@ pub fn cli_run(args: &SessionArgs) -> i32 {
         Ok(a) => a,
         Err(e) => return fail(exit::USAGE, &format!("--live: {e}")),
     };
+    let cfg = match load(args) {
+        Ok(c) => c,
+        Err((code, e)) => return fail(code, &e),
+    };
+    if let Some(w) = cut_warning(&cfg) {
+        warn(&w);
+    }
     shutdown::install();
     match run_with_live(&cfg, args.json, live) {
         Ok(v) => {
