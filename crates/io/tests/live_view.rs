@@ -225,8 +225,46 @@ fn a_foxglove_client_subscribes_and_receives_the_sessions_samples_while_it_runs(
     // The patient moves in the simulation: the live view shows motion, not zeros.
     assert!(states.iter().any(|s| s.xdot[0].abs() > 1e-3));
 
+    // The live view advertises exactly the recorded file's channels: same topics, message
+    // encoding, schema names and schema texts (a service logged but not served, or served
+    // with another schema, fails here).
+    let log_path = Path::new(v["log_path"].as_str().unwrap());
+    let file = std::fs::read(log_path).unwrap();
+    let mcap_summary = mcap::Summary::read(&file)
+        .unwrap()
+        .expect("a summary section");
+    let recorded: BTreeMap<String, (String, String, String)> = mcap_summary
+        .channels
+        .values()
+        .map(|c| {
+            let s = c.schema.as_ref().expect("a schema");
+            (
+                c.topic.clone(),
+                (
+                    c.message_encoding.clone(),
+                    s.name.clone(),
+                    String::from_utf8_lossy(&s.data).into_owned(),
+                ),
+            )
+        })
+        .collect();
+    let served: BTreeMap<String, (String, String, String)> = channels
+        .iter()
+        .map(|(t, c)| {
+            (
+                t.clone(),
+                (
+                    c["encoding"].as_str().unwrap().to_string(),
+                    c["schemaName"].as_str().unwrap().to_string(),
+                    c["schema"].as_str().unwrap().to_string(),
+                ),
+            )
+        })
+        .collect();
+    assert_eq!(served, recorded);
+
     // The live view and the recorded file carry the same bytes for the same message.
-    let log = read_log(Path::new(v["log_path"].as_str().unwrap())).unwrap();
+    let log = read_log(log_path).unwrap();
     let logged: BTreeMap<u32, &Vec<u8>> = log.topics[&tele_topic]
         .iter()
         .map(|m| (m.sequence, &m.data))
