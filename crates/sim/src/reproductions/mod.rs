@@ -4,6 +4,7 @@
 //! the binary) plus the analysis that turns its runs into the paper's numbers, and the
 //! acceptance lines of docs/reproductions.md checked against them.
 
+pub mod aan;
 pub mod analysis;
 pub mod htr;
 pub mod mtdpc;
@@ -62,7 +63,7 @@ pub fn all() -> &'static [Reproduction] {
     &REPRODUCTIONS
 }
 
-static REPRODUCTIONS: [Reproduction; 7] = [
+static REPRODUCTIONS: [Reproduction; 11] = [
     Reproduction {
         name: "mtdpc-eop",
         source: "[mtdpc] Modulated time-domain passivity control (M-TDPC), sec. VI.A, Remark 6, eq. (31)",
@@ -112,6 +113,34 @@ static REPRODUCTIONS: [Reproduction; 7] = [
         run: projection::task_inversion,
         accept: projection::accept_task_inversion,
     },
+    Reproduction {
+        name: "aan-levels",
+        source: "[aan] Assist-as-needed with therapist supervision, sec. 6.1.1, Table 1, Figs. 7-12",
+        scenario: include_str!("../../scenarios/aan-levels.toml"),
+        run: aan::run,
+        accept: aan::accept_levels,
+    },
+    Reproduction {
+        name: "aan-nt-mapping",
+        source: "[aan] Assist-as-needed with therapist supervision, sec. 6.1.2, Figs. 13-14",
+        scenario: include_str!("../../scenarios/aan-nt-mapping.toml"),
+        run: aan::run,
+        accept: aan::accept_nt,
+    },
+    Reproduction {
+        name: "aan-tremor",
+        source: "[aan] Assist-as-needed with therapist supervision, sec. 6.2, Table 3, Figs. 16-20",
+        scenario: include_str!("../../scenarios/aan-tremor.toml"),
+        run: aan::run,
+        accept: aan::accept_tremor,
+    },
+    Reproduction {
+        name: "aan-adaptive-robustness",
+        source: "[aan] Assist-as-needed with therapist supervision, sec. 4-5, Fig. 10",
+        scenario: include_str!("../../scenarios/aan-adaptive-robustness.toml"),
+        run: aan::run,
+        accept: aan::accept_robustness,
+    },
 ];
 
 /// The reproduction called `name`.
@@ -137,5 +166,6 @@ pub fn run_scenario(s: &Scenario) -> Result<Report, SimError> {
         Scenario::EopIdentification(_) => mtdpc::eop(s),
         Scenario::Htr2d(_) => htr::run(s),
         Scenario::Projection(p) => projection::projection_report(p),
+        Scenario::Aan(_) => aan::scenario_report(s),
     }
 }

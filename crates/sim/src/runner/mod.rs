@@ -1,6 +1,7 @@
 //! Fixed-step runners. The physics rate and the controller rate are separate; controller
 //! outputs are held (zero-order hold) between controller samples.
 
+pub mod aan;
 pub mod htr;
 pub mod identification;
 pub mod task_inversion;

@@ -6,16 +6,22 @@
 //! - `"eop_identification"`: a robot perturbs relaxed limbs to identify their EOP
 //!   ([`EopScenario`]);
 //! - `"projection"`: projection-based force reflection of \[projection\] ([`ProjectionScenario`]);
-//! - `"htr2d"`: the 2-DOF HTR session on the rapier robot plants ([`HtrScenario`]).
+//! - `"htr2d"`: the 2-DOF HTR session on the rapier robot plants ([`HtrScenario`]);
+//! - `"aan"`: the assist-as-needed sessions of \[aan\] ([`AanScenario`]).
 //!
 //! See `crates/sim/scenarios/*.toml` for commented examples of both.
 
+mod aan;
 mod eop;
 mod htr;
 pub mod raw;
 mod task_inversion;
 mod teleop;
 
+pub use aan::{
+    AanAnalysis, AanControl, AanDirection, AanMapping, AanPatient, AanRun, AanScenario,
+    AanTarget, AanTherapist, AanWindows,
+};
 pub use eop::{EopScenario, LimbSpec, Perturbation};
 pub use htr::{HtrController, HtrNetwork, HtrPatient, HtrPhase, HtrScenario, HtrTherapist};
 pub use raw::{GoalSpec, PhaseSpec};
@@ -38,6 +44,8 @@ pub enum Scenario {
     Htr2d(HtrScenario),
     /// Projection-based force reflection (\[projection\]); boxed, it is the largest variant.
     Projection(Box<ProjectionScenario>),
+    /// Assist-as-needed with therapist supervision (\[aan\]); boxed.
+    Aan(Box<AanScenario>),
 }
 
 impl Scenario {
@@ -48,6 +56,7 @@ impl Scenario {
             Scenario::EopIdentification(s) => &s.name,
             Scenario::Htr2d(s) => &s.name,
             Scenario::Projection(s) => &s.name,
+            Scenario::Aan(s) => &s.name,
         }
     }
 }
@@ -72,7 +81,7 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
         None => {
             return Err(SimError::scenario(
                 "experiment",
-                "missing; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\"",
+                "missing; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\", \"aan\"",
             ));
         }
     };
@@ -90,10 +99,11 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
         "projection" => Ok(Scenario::Projection(Box::new(
             ProjectionScenario::from_raw(deserialize::<task_inversion::RawProjection>(value)?)?,
         ))),
+        "aan" => Ok(Scenario::Aan(Box::new(aan::from_value(value)?))),
         other => Err(SimError::scenario(
             "experiment",
             format!(
-                "unknown experiment `{other}`; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\""
+                "unknown experiment `{other}`; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\", \"aan\""
             ),
         )),
     }

@@ -1,0 +1,41 @@
+//! The four \[aan\] reproductions pass their acceptance lines (docs/reproductions.md), and
+//! the runs are deterministic.
+
+use telerehab_sim::reproductions::{self, find};
+
+fn assert_accepted(name: &str) {
+    let report = reproductions::reproduce(name).expect("reproduction runs");
+    let checks = report
+        .acceptance
+        .as_deref()
+        .expect("a reproduction's report carries its acceptance lines");
+    for c in checks {
+        println!("[{}] {}", if c.passed { "ok" } else { "FAIL" }, c.line);
+    }
+    println!("{}", serde_json::to_string_pretty(&report.metrics).unwrap());
+    assert!(!checks.is_empty());
+    assert_eq!(checks, (find(name).unwrap().accept)(&report).as_slice());
+    let failed: Vec<_> = checks.iter().filter(|c| !c.passed).collect();
+    assert!(failed.is_empty(), "{name}: failed acceptance lines: {failed:#?}");
+    assert_eq!(report.name, name);
+}
+
+#[test]
+fn aan_levels_acceptance() {
+    assert_accepted("aan-levels");
+}
+
+#[test]
+fn aan_nt_mapping_acceptance() {
+    assert_accepted("aan-nt-mapping");
+}
+
+#[test]
+fn aan_tremor_acceptance() {
+    assert_accepted("aan-tremor");
+}
+
+#[test]
+fn aan_adaptive_robustness_acceptance() {
+    assert_accepted("aan-adaptive-robustness");
+}
