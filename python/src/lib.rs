@@ -4,6 +4,7 @@
 
 use pyo3::prelude::*;
 
+mod aan;
 mod arrays;
 mod errors;
 mod mcap;
@@ -25,5 +26,6 @@ fn _telerehab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     stability::register(m)?;
     robot::register(m)?;
     mcap::register(m)?;
+    aan::register(m)?;
     Ok(())
 }

@@ -11,9 +11,10 @@
 //! `xs_mean_{x,y}_mm`, `xs_std_mm`, `xs_speed_mm_s` (5 ms increments), all over `pre`;
 //! `dev_post_ratio`, `fpa_post_N`, `resid_post_ratio = mean |f_pa - alpha_f f_th,Map| /
 //! mean |f_pa|`, `fth_std_post_N` over `post`; `rms_x{m,s}_{early,late}_mm` the RMS of
-//! `|x_tilde|`. Tremor amplitudes: the Hann-windowed amplitude of each component at the tremor
-//! frequency (a lock-in; for the single-frequency tremor it equals `sqrt(2) x RMS` of the
-//! band-passed vector norm), `sqrt(A_x^2 + A_y^2)`.
+//! `|x_tilde|`. Tremor amplitudes: each component band-passed by a zero-phase 4th-order
+//! Butterworth [0.7 f0, 1.4 f0] over the whole record (2 s at each end of the record
+//! dropped), then `sqrt(2) x RMS` of the vector norm over the window (so a deviation that the
+//! N-T frame rotates keeps its amplitude).
 
 use std::f64::consts::PI;
 
@@ -80,29 +81,99 @@ fn rms(v: impl Iterator<Item = f64>) -> f64 {
     mean(v.map(|x| x * x)).sqrt()
 }
 
-/// Amplitude (same unit) of the component at `f0` (Hz) of a vector signal sampled at `t`:
-/// Hann-windowed single-bin DFT of each component, `sqrt(A_x^2 + A_y^2)`.
-fn tone_amplitude(t: &[f64], v: &[[f64; 2]], f0: f64) -> f64 {
-    let n = t.len();
-    if n < 16 {
-        return f64::NAN;
-    }
-    let w = 2.0 * PI * f0;
-    let mut amp2 = 0.0;
-    for c in 0..2 {
-        let m = mean(v.iter().map(|x| x[c]));
-        let (mut re, mut im, mut ws) = (0.0, 0.0, 0.0);
-        for k in 0..n {
-            let h = 0.5 - 0.5 * (2.0 * PI * k as f64 / (n - 1) as f64).cos();
-            let x = (v[k][c] - m) * h;
-            re += x * (w * t[k]).cos();
-            im += x * (w * t[k]).sin();
-            ws += h;
+/// A zero-phase Butterworth band-pass: `order`-th order prototype (scipy's `butter(order,
+/// [lo, hi], 'band')`, 2 x order poles), bilinear transform with pre-warping, second-order
+/// sections, run forward then backward.
+struct BandPass {
+    /// Second-order sections `(b0, b1, b2, a1, a2)` (a0 = 1).
+    sos: Vec<[f64; 5]>,
+}
+
+impl BandPass {
+    fn new(order: usize, lo_hz: f64, hi_hz: f64, dt: f64) -> Self {
+        use nalgebra::Complex;
+        let warp = |f: f64| 2.0 / dt * (PI * f * dt).tan();
+        let (w1, w2) = (warp(lo_hz), warp(hi_hz));
+        let (w0sq, bw) = (w1 * w2, w2 - w1);
+        let mut sos = Vec::new();
+        for k in 0..order {
+            let th = PI * (2 * k + order + 1) as f64 / (2 * order) as f64;
+            let p = Complex::new(th.cos(), th.sin());
+            if p.im <= 0.0 {
+                continue; // each conjugate pair once
+            }
+            // s^2 - p B s + w0^2 = 0
+            let pb = p * bw;
+            let disc = (pb * pb - Complex::new(4.0 * w0sq, 0.0)).sqrt();
+            for s_pole in [(pb + disc) * 0.5, (pb - disc) * 0.5] {
+                // bilinear z = (1 + s dt / 2) / (1 - s dt / 2)
+                let h = s_pole * (dt / 2.0);
+                let z = (Complex::new(1.0, 0.0) + h) / (Complex::new(1.0, 0.0) - h);
+                sos.push([1.0, 0.0, -1.0, -2.0 * z.re, z.norm_sqr()]);
+            }
         }
-        let a = 2.0 * (re * re + im * im).sqrt() / ws;
-        amp2 += a * a;
+        // unit gain at the centre frequency
+        let wc = 2.0 * (w0sq.sqrt() * dt / 2.0).atan();
+        let zc = Complex::new(0.0, wc).exp();
+        let mut g = Complex::new(1.0, 0.0);
+        for c in &sos {
+            let num = zc * zc * c[0] + zc * c[1] + c[2];
+            let den = zc * zc + zc * c[3] + c[4];
+            g *= num / den;
+        }
+        let scale = 1.0 / g.norm();
+        if let Some(first) = sos.first_mut() {
+            for v in first.iter_mut().take(3) {
+                *v *= scale;
+            }
+        }
+        Self { sos }
     }
-    amp2.sqrt()
+
+    fn pass(&self, x: &mut [f64]) {
+        for c in &self.sos {
+            let (mut s1, mut s2) = (0.0, 0.0);
+            for v in x.iter_mut() {
+                // transposed direct form II
+                let y = c[0] * *v + s1;
+                s1 = c[1] * *v - c[3] * y + s2;
+                s2 = c[2] * *v - c[4] * y;
+                *v = y;
+            }
+        }
+    }
+
+    /// Zero-phase filtering (forward, then backward).
+    fn filtfilt(&self, x: &[f64]) -> Vec<f64> {
+        let mut y = x.to_vec();
+        self.pass(&mut y);
+        y.reverse();
+        self.pass(&mut y);
+        y.reverse();
+        y
+    }
+}
+
+/// Tremor amplitude (same unit) of a vector signal over the window `w`: each component
+/// band-passed over the whole record with a zero-phase 4th-order Butterworth
+/// [0.7 f0, 1.4 f0], samples within 2 s of the record's ends dropped, then
+/// `sqrt(2) x RMS` of the vector norm.
+fn tremor_amplitude(r: &AanRunResult, dt: f64, f0: f64, w: [f64; 2], f: &dyn Fn(&AanSample) -> [f64; 2]) -> f64 {
+    let bp = BandPass::new(4, 0.7 * f0, 1.4 * f0, dt);
+    let xs: Vec<f64> = r.samples.iter().map(|s| f(s)[0]).collect();
+    let ys: Vec<f64> = r.samples.iter().map(|s| f(s)[1]).collect();
+    let (fx, fy) = (bp.filtfilt(&xs), bp.filtfilt(&ys));
+    let (t0, t1) = match (r.samples.first(), r.samples.last()) {
+        (Some(a), Some(b)) => (a.t + 2.0, b.t - 2.0),
+        _ => return f64::NAN,
+    };
+    let norms = r
+        .samples
+        .iter()
+        .zip(fx.iter().zip(&fy))
+        .filter(|(s, _)| s.t >= w[0] - 1e-9 && s.t < w[1] - 1e-9 && s.t >= t0 && s.t <= t1)
+        .map(|(_, (x, y))| (x * x + y * y).sqrt());
+    2f64.sqrt() * rms(norms)
 }
 
 fn xtilde_s(s: &AanSample) -> f64 {
@@ -173,19 +244,12 @@ fn run_metrics(report: &mut Report, prefix: &str, sc: &AanScenario, run: &AanRun
     report.set(&key("t_end"), r.t_end);
     if run.tremor {
         let f0 = sc.patient.tremor_frequency;
-        let tp = win(r, w.tremor_pre);
-        let tq = win(r, w.tremor_post);
-        let t: Vec<f64> = tp.iter().map(|s| s.t).collect();
-        let amp = |f: &dyn Fn(&AanSample) -> [f64; 2], ws: &[&AanSample], t: &[f64]| {
-            let v: Vec<[f64; 2]> = ws.iter().map(|s| f(s)).collect();
-            tone_amplitude(t, &v, f0)
-        };
-        let dev = amp(&|s| [d(s).x, d(s).y], &tp, &t);
-        let slave = amp(&|s| [s.x_s.x, s.x_s.y], &tp, &t);
-        let err = amp(&|s| [s.x_s.x - s.x_des_s.x, s.x_s.y - s.x_des_s.y], &tp, &t);
-        let tq_t: Vec<f64> = tq.iter().map(|s| s.t).collect();
+        let amp = |wdw: [f64; 2], f: &dyn Fn(&AanSample) -> [f64; 2]| tremor_amplitude(r, sc.dt, f0, wdw, f);
+        let dev = amp(w.tremor_pre, &|s| [d(s).x, d(s).y]);
+        let slave = amp(w.tremor_pre, &|s| [s.x_s.x, s.x_s.y]);
+        let err = amp(w.tremor_pre, &|s| [s.x_s.x - s.x_des_s.x, s.x_s.y - s.x_des_s.y]);
         let af = sc.alpha_f;
-        let fth = amp(&|s| [af * s.f_th_map.x, af * s.f_th_map.y], &tq, &tq_t);
+        let fth = amp(w.tremor_post, &|s| [af * s.f_th_map.x, af * s.f_th_map.y]);
         report.set_opt(&key("trem_dev_mm"), Some(dev * 1e3));
         report.set_opt(&key("trem_slave_mm"), Some(slave * 1e3));
         report.set_opt(&key("trem_slave_over_dev"), Some(slave / dev));
@@ -437,4 +501,25 @@ pub fn accept_robustness(r: &Report) -> Vec<Check> {
     let (v, inc) = (num(r, "lyapunov.v1_ratio_20s"), num(r, "lyapunov.max_increase_rel"));
     c.push(Check::new(v < 0.5 && inc < 0.01, format!("lyapunov: V1(20 s) / V1(0) {v:.3} < 0.5, largest increase {inc:.4} V1(0) < 0.01")));
     c
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_band_pass_keeps_the_tremor_and_removes_the_circle() {
+        let dt = 1e-3;
+        let bp = BandPass::new(4, 3.5, 7.0, dt);
+        let t: Vec<f64> = (0..20_000).map(|k| k as f64 * dt).collect();
+        let tone = |f: f64| -> f64 {
+            let x: Vec<f64> = t.iter().map(|t| (2.0 * PI * f * t).sin()).collect();
+            let y = bp.filtfilt(&x);
+            2f64.sqrt() * rms(y[5000..15000].iter().copied())
+        };
+        // zero phase: the gain is the squared magnitude of the one-way filter
+        assert!((tone(5.0) - 1.0).abs() < 0.02, "{}", tone(5.0));
+        assert!(tone(0.08) < 1e-6, "{}", tone(0.08));
+        assert!(tone(20.0) < 1e-3, "{}", tone(20.0));
+    }
 }
