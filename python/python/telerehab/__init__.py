@@ -30,6 +30,9 @@ from .stability import (
     small_gain,
 )
 from ._telerehab import (
+    AanMaster,
+    AanSlave,
+    CircleTarget,
     MTDPC,
     TDPC,
     VirtualTherapist,
@@ -55,6 +58,9 @@ from . import robot  # noqa: E402  (needs _telerehab loaded)
 __version__: str = _telerehab.__version__
 
 __all__ = [
+    "AanMaster",
+    "AanSlave",
+    "CircleTarget",
     "MTDPC",
     "TDPC",
     "ArrayError",

@@ -153,6 +153,50 @@ class VirtualTherapist:
     @property
     def dof(self) -> int: ...
 
+class CircleTarget:
+    """The circle target of [aan] sec. 6.1 with its speed ramp."""
+
+    def __new__(
+        cls, *, centre: tuple[float, float] = (0.2, 0.3), radius: float = 0.1,
+        speed: float = 0.05, start_angle: float = 0.0, clockwise: bool = False,
+        ramp: float = 5.0,
+    ) -> CircleTarget: ...
+    def frame(self, t: float) -> _Array: ...
+    def __repr__(self) -> str:
+        """``CircleTarget(radius=0.1, omega=0.5)``."""
+
+class AanMaster:
+    """The master (patient) controller of [aan] on planar2: eqs. (2), (9), (20), (22)."""
+
+    def __new__(
+        cls, *, dt: float = 0.001, k: float = 400.0, c: float = 37.33, m: float = 1.78,
+        alpha_f: float = 4.0, mapping: str = "cartesian", model_error: float = 0.3,
+        safeguards: bool = True,
+    ) -> AanMaster: ...
+    def step(
+        self, q: _Sample, qd: _Sample, f_pa: _Sample, f_th: _Sample, target: _Sample
+    ) -> _Array: ...
+    def telemetry(self) -> dict[str, Any]: ...
+    def delta_hat(self) -> _Array: ...
+    def reset(self) -> None: ...
+    def __repr__(self) -> str:
+        """``AanMaster(k=400.0, c=37.33, m=1.78)``."""
+
+class AanSlave:
+    """The slave (therapist) controller of [aan] on phantom3: eqs. (10), (20), (22)."""
+
+    def __new__(
+        cls, *, dt: float = 0.001, alpha_x: float = 3.0, mapping: str = "cartesian",
+        model_error: float = 0.3, safeguards: bool = True, gamma_max: float = 0.2,
+    ) -> AanSlave: ...
+    def step(
+        self, q: _Sample, qd: _Sample, f_h: _Sample, master: _Sample, target: _Sample
+    ) -> _Array: ...
+    def telemetry(self) -> dict[str, Any]: ...
+    def reset(self) -> None: ...
+    def __repr__(self) -> str:
+        """``AanSlave(origin=[...])``."""
+
 def eop(f_react: _Array, v: _Array, dt: float = 0.001) -> float | None: ...
 def sop(f_p: _Array, v: _Array, dt: float = 0.001) -> float | None: ...
 def strong_passivity(xi_p: float, delta_th: float, xi_r: float) -> dict[str, Any]: ...

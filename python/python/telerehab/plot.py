@@ -225,6 +225,85 @@ def mtdpc_htr(result: Any) -> Any:
     return fig
 
 
+def _aan_dev(tr: dict[str, np.ndarray]) -> np.ndarray:
+    return np.hypot(tr["x_m_x"] - tr["x_tar_x"], tr["x_m_y"] - tr["x_tar_y"])
+
+
+def aan_levels(result: Any) -> Any:
+    """[aan] Figs. 7-12: the patient's deviation per level, the slave against alpha_x times
+    the deviation, and the force balance f_pa - alpha_f f_th (therapist from 50 s)."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(3, 1, figsize=(10, 9), sharex=True)
+    for name, tr in result.traces.items():
+        t = tr["t"]
+        axes[0].plot(t, 1e3 * _aan_dev(tr), lw=0.7, label=name)
+        axes[1].plot(t, 1e3 * tr["x_s_x"], lw=0.7, label=f"{name} x_s")
+        axes[2].plot(t, np.hypot(tr["f_pa_x"], tr["f_pa_y"]), lw=0.7, label=f"{name} |f_pa|")
+    axes[0].set(ylabel="|x_m - x_tar| [mm]", title="deviation from the target")
+    axes[1].set(ylabel="x_s,x [mm]", title="slave (alpha_x times the deviation)")
+    axes[2].set(xlabel="t [s]", ylabel="force [N]", title="patient force")
+    for ax in axes:
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def aan_nt_mapping(result: Any) -> Any:
+    """[aan] Figs. 13-14: the slave's path with the N-T and the Cartesian mapping."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4.5))
+    for name, tr in result.traces.items():
+        axes[0].plot(1e3 * tr["x_s_x"], 1e3 * tr["x_s_y"], lw=0.6, label=name)
+        axes[1].plot(tr["t"], 1e3 * _aan_dev(tr), lw=0.7, label=name)
+    axes[0].set(xlabel="x_s [mm]", ylabel="y_s [mm]", title="slave path")
+    axes[0].set_aspect("equal", adjustable="datalim")
+    axes[1].set(xlabel="t [s]", ylabel="|x_m - x_tar| [mm]", title="deviation")
+    for ax in axes:
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def aan_tremor(result: Any) -> Any:
+    """[aan] Figs. 16-20: amplitude spectra of the deviation before the therapist acts,
+    filtering (Table 3) against reflection (omega_n = 40 rad/s)."""
+    plt = _pyplot()
+    fig, ax = plt.subplots(figsize=(8, 4.5))
+    for name, tr in result.traces.items():
+        t = tr["t"]
+        m = (t >= 35.0) & (t < 49.0)
+        if m.sum() < 16:
+            continue
+        x = tr["x_m_x"][m] - tr["x_tar_x"][m]
+        x = (x - x.mean()) * np.hanning(len(x))
+        dt = float(t[1] - t[0])
+        f = np.fft.rfftfreq(len(x), dt)
+        a = 2.0 * np.abs(np.fft.rfft(x)) / np.hanning(len(x)).sum()
+        ax.semilogy(f, 1e3 * np.maximum(a, 1e-12), lw=0.8, label=name)
+    ax.axvspan(3.0, 6.0, color="0.9", label="tremor band")
+    ax.set(xlabel="f [Hz]", ylabel="deviation x amplitude [mm]", xlim=(0.0, 15.0),
+           title="tremor filtered or reflected")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def aan_adaptive_robustness(result: Any) -> Any:
+    """[aan] Fig. 10: tracking error of the master and robust gains per run."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
+    for name, tr in result.traces.items():
+        e = np.hypot(tr["x_m_x"] - tr["x_des_m_x"], tr["x_m_y"] - tr["x_des_m_y"])
+        axes[0].semilogy(tr["t"], 1e3 * np.maximum(e, 1e-9), lw=0.6, label=name)
+        axes[1].plot(tr["t"], tr["gamma_m"], lw=0.7, label=f"{name} master")
+    axes[0].set(ylabel="|x_tilde_m| [mm]", title="master tracking error")
+    axes[1].set(xlabel="t [s]", ylabel="gamma_hat [N]", title="robust gain")
+    for ax in axes:
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
 FIGURES = {
     "mtdpc-htr": mtdpc_htr,
     "mtdpc-eop": mtdpc_eop,
@@ -233,6 +312,10 @@ FIGURES = {
     "mtdpc-sim3": mtdpc_sim3,
     "projection-experiment": projection_experiment,
     "projection-task-inversion": projection_task_inversion,
+    "aan-levels": aan_levels,
+    "aan-nt-mapping": aan_nt_mapping,
+    "aan-tremor": aan_tremor,
+    "aan-adaptive-robustness": aan_adaptive_robustness,
 }
 
 
