@@ -19,8 +19,8 @@ use telerehab_core::therapy::{
 };
 use telerehab_sim::robot::{phantom3_model, planar2_model};
 
-use crate::errors::{config_error, raise};
 use crate::arrays::sample;
+use crate::errors::{config_error, raise};
 
 fn mapping(py: Python<'_>, name: &str) -> PyResult<DeviationMap> {
     match name {
@@ -29,7 +29,9 @@ fn mapping(py: Python<'_>, name: &str) -> PyResult<DeviationMap> {
         other => Err(raise(
             py,
             "ConfigError",
-            format!("parameter `mapping` = {other:?}: expected \"cartesian\" or \"normal_tangential\""),
+            format!(
+                "parameter `mapping` = {other:?}: expected \"cartesian\" or \"normal_tangential\""
+            ),
             Some("mapping".into()),
         )),
     }
@@ -92,8 +94,15 @@ impl PyCircleTarget {
         } else {
             TravelDirection::CounterClockwise
         };
-        let inner = CircleTarget::new(Vector2::new(centre.0, centre.1), radius, speed, start_angle, dir, ramp)
-            .map_err(|e| config_error(py, e))?;
+        let inner = CircleTarget::new(
+            Vector2::new(centre.0, centre.1),
+            radius,
+            speed,
+            start_angle,
+            dir,
+            ramp,
+        )
+        .map_err(|e| config_error(py, e))?;
         Ok(Self { inner })
     }
 
@@ -105,7 +114,11 @@ impl PyCircleTarget {
 
     /// `CircleTarget(radius=0.1, omega=0.5)`.
     fn __repr__(&self) -> String {
-        format!("CircleTarget(radius={:?}, omega={:?})", self.inner.radius(), self.inner.omega())
+        format!(
+            "CircleTarget(radius={:?}, omega={:?})",
+            self.inner.radius(),
+            self.inner.omega()
+        )
     }
 }
 
@@ -133,11 +146,13 @@ impl PyAanMaster {
     ) -> PyResult<Self> {
         let map = self::mapping(py, mapping)?;
         let model = planar2_model().map_err(|e| model_err(py, e))?;
-        let mut p = AanRobotParams::paper_master(off_by(model.parameters(), check_error(py, model_error)?));
+        let mut p =
+            AanRobotParams::paper_master(off_by(model.parameters(), check_error(py, model_error)?));
         p.dt = dt;
         p.safeguards = safeguards;
         let cfg = AanRobotConfig::new(p).map_err(|e| config_error(py, e))?;
-        let imp = ReferenceImpedanceConfig::new(dt, m, c, k, alpha_f).map_err(|e| config_error(py, e))?;
+        let imp =
+            ReferenceImpedanceConfig::new(dt, m, c, k, alpha_f).map_err(|e| config_error(py, e))?;
         Ok(Self {
             inner: AanMaster::new(model, cfg, imp, map),
         })
@@ -164,14 +179,18 @@ impl PyAanMaster {
             q: v2("q", q)?,
             qd: v2("qd", qd)?,
             f_pa: v2("f_pa", f_pa)?,
-            from_slave: SlaveToMaster { f_th: v2("f_th", f_th)? },
+            from_slave: SlaveToMaster {
+                f_th: v2("f_th", f_th)?,
+            },
             target: frame_of(py, target)?,
         };
         let o = self.inner.step(&input);
         let m = o.to_slave;
         Ok(PyArray1::from_slice(
             py,
-            &[o.tau.x, o.tau.y, m.x_m.x, m.x_m.y, m.xd_m.x, m.xd_m.y, m.e_dd.x, m.e_dd.y],
+            &[
+                o.tau.x, o.tau.y, m.x_m.x, m.x_m.y, m.xd_m.x, m.xd_m.y, m.e_dd.x, m.e_dd.y,
+            ],
         ))
     }
 
@@ -181,11 +200,17 @@ impl PyAanMaster {
         let t = self.inner.telemetry();
         let d = PyDict::new(py);
         d.set_item("x_des", PyArray1::from_slice(py, t.robot.x_des.as_slice()))?;
-        d.set_item("x_tilde", PyArray1::from_slice(py, t.robot.x_tilde.as_slice()))?;
+        d.set_item(
+            "x_tilde",
+            PyArray1::from_slice(py, t.robot.x_tilde.as_slice()),
+        )?;
         d.set_item("eps", PyArray1::from_slice(py, t.robot.eps.as_slice()))?;
         d.set_item("e", PyArray1::from_slice(py, t.impedance.e.as_slice()))?;
         d.set_item("e_d", PyArray1::from_slice(py, t.impedance.e_d.as_slice()))?;
-        d.set_item("e_dd", PyArray1::from_slice(py, t.impedance.e_dd.as_slice()))?;
+        d.set_item(
+            "e_dd",
+            PyArray1::from_slice(py, t.impedance.e_dd.as_slice()),
+        )?;
         d.set_item("f_th_map", PyArray1::from_slice(py, t.f_th_map.as_slice()))?;
         d.set_item("gamma_hat", t.robot.gamma_hat)?;
         d.set_item("delta_drift", t.robot.delta_drift)?;
@@ -209,7 +234,12 @@ impl PyAanMaster {
     /// `AanMaster(k=400.0, c=37.33, m=1.78)`.
     fn __repr__(&self) -> String {
         let c = self.inner.impedance().config();
-        format!("AanMaster(k={:?}, c={:?}, m={:?})", c.k()[0], c.c()[0], c.m()[0])
+        format!(
+            "AanMaster(k={:?}, c={:?}, m={:?})",
+            c.k()[0],
+            c.c()[0],
+            c.m()[0]
+        )
     }
 }
 
@@ -234,13 +264,15 @@ impl PyAanSlave {
     ) -> PyResult<Self> {
         let map = self::mapping(py, mapping)?;
         let model = phantom3_model().map_err(|e| model_err(py, e))?;
-        let mut p = AanRobotParams::paper_slave(off_by(model.parameters(), check_error(py, model_error)?));
+        let mut p =
+            AanRobotParams::paper_slave(off_by(model.parameters(), check_error(py, model_error)?));
         p.dt = dt;
         p.safeguards = safeguards;
         p.gamma_max = gamma_max;
         let cfg = AanRobotConfig::new(p).map_err(|e| config_error(py, e))?;
         let origin = model.fk(&Vector3::zeros());
-        let inner = AanSlave::new(model, cfg, origin, alpha_x, map).map_err(|e| config_error(py, e))?;
+        let inner =
+            AanSlave::new(model, cfg, origin, alpha_x, map).map_err(|e| config_error(py, e))?;
         Ok(Self { inner })
     }
 
@@ -275,7 +307,13 @@ impl PyAanSlave {
         });
         Ok(PyArray1::from_slice(
             py,
-            &[o.tau.x, o.tau.y, o.tau.z, o.to_master.f_th.x, o.to_master.f_th.y],
+            &[
+                o.tau.x,
+                o.tau.y,
+                o.tau.z,
+                o.to_master.f_th.x,
+                o.to_master.f_th.y,
+            ],
         ))
     }
 
@@ -286,7 +324,10 @@ impl PyAanSlave {
         let d = PyDict::new(py);
         d.set_item("x", PyArray1::from_slice(py, t.robot.x.as_slice()))?;
         d.set_item("x_des", PyArray1::from_slice(py, t.robot.x_des.as_slice()))?;
-        d.set_item("x_tilde", PyArray1::from_slice(py, t.robot.x_tilde.as_slice()))?;
+        d.set_item(
+            "x_tilde",
+            PyArray1::from_slice(py, t.robot.x_tilde.as_slice()),
+        )?;
         d.set_item("eps", PyArray1::from_slice(py, t.robot.eps.as_slice()))?;
         d.set_item("gamma_hat", t.robot.gamma_hat)?;
         d.set_item("delta_drift", t.robot.delta_drift)?;

@@ -16,7 +16,10 @@ fn assert_accepted(name: &str) {
     assert!(!checks.is_empty());
     assert_eq!(checks, (find(name).unwrap().accept)(&report).as_slice());
     let failed: Vec<_> = checks.iter().filter(|c| !c.passed).collect();
-    assert!(failed.is_empty(), "{name}: failed acceptance lines: {failed:#?}");
+    assert!(
+        failed.is_empty(),
+        "{name}: failed acceptance lines: {failed:#?}"
+    );
     assert_eq!(report.name, name);
 }
 

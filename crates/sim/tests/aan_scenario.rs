@@ -29,7 +29,9 @@ fn errors_name_the_key() {
     assert!(e.key().unwrap().starts_with("runs[0].mapping"), "{e}");
     // a gain the core refuses is named by the core's parameter
     let bad = text.replace("b3_master = 240.0", "b3_master = 2000.0");
-    let Scenario::Aan(s) = scenario::parse(&bad).unwrap() else { panic!() };
+    let Scenario::Aan(s) = scenario::parse(&bad).unwrap() else {
+        panic!()
+    };
     let e = simulate_run(&s, &s.runs[0]).unwrap_err();
     assert_eq!(e.key().as_deref(), Some("control.master.b3"));
 }
@@ -85,7 +87,10 @@ fn the_robust_gain_caps_lie_below_the_discrete_limits_of_the_shipped_robots() {
         })
         .collect();
     let lm = lambda_min(&m, &pts, Vector2::new(0.3, 0.2));
-    assert!(s.control.gamma_max_master * beta * dt < 2.0 * lm, "master: lambda_min {lm}");
+    assert!(
+        s.control.gamma_max_master * beta * dt < 2.0 * lm,
+        "master: lambda_min {lm}"
+    );
     let sm = phantom3_model().unwrap();
     let o = sm.fk(&Vector3::zeros());
     let pts: Vec<Vector3<f64>> = [-0.1, 0.0, 0.1]
@@ -93,7 +98,10 @@ fn the_robust_gain_caps_lie_below_the_discrete_limits_of_the_shipped_robots() {
         .flat_map(|&dx| [-0.1, 0.0, 0.1].map(|dy| o + Vector3::new(dx, dy, 0.0)))
         .collect();
     let ls = lambda_min(&sm, &pts, Vector3::zeros());
-    assert!(s.control.gamma_max_slave * beta * dt < 2.0 * ls, "slave: lambda_min {ls}");
+    assert!(
+        s.control.gamma_max_slave * beta * dt < 2.0 * ls,
+        "slave: lambda_min {ls}"
+    );
     // the specification's 0.4 N would not be (phantom3 is lighter than its planar slave)
     assert!(0.4 * beta * dt > 2.0 * ls, "lambda_min {ls}");
     // and the caps exceed the disturbances' bounds (0.8 N, 0.15 N), as the proof needs

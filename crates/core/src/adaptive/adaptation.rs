@@ -189,7 +189,13 @@ mod tests {
     #[test]
     fn the_adaptation_moves_against_the_gradient() {
         // Named wrong implementation: `+ dt Psi R^T eps` would move up here.
-        let mut est = ParameterEstimate::new(SVector::<f64, 2>::new(1.0, -1.0), SVector::repeat(10.0), 0.5, 2.0, true);
+        let mut est = ParameterEstimate::new(
+            SVector::<f64, 2>::new(1.0, -1.0),
+            SVector::repeat(10.0),
+            0.5,
+            2.0,
+            true,
+        );
         est.update(1e-3, &SVector::<f64, 2>::new(1.0, 1.0));
         assert!((est.delta_hat()[0] - 0.99).abs() < 1e-12);
         assert!((est.delta_hat()[1] + 1.01).abs() < 1e-12);
@@ -203,7 +209,13 @@ mod tests {
 
     #[test]
     fn without_projection_the_estimate_leaves_the_box() {
-        let mut est = ParameterEstimate::new(SVector::<f64, 1>::new(1.0), SVector::repeat(10.0), 0.5, 2.0, false);
+        let mut est = ParameterEstimate::new(
+            SVector::<f64, 1>::new(1.0),
+            SVector::repeat(10.0),
+            0.5,
+            2.0,
+            false,
+        );
         est.update(1.0, &SVector::<f64, 1>::new(1.0));
         assert!(!est.in_box());
     }

@@ -88,7 +88,12 @@ impl<const P: usize> AanRobotConfig<P> {
     /// Checks every parameter; the error names it (`b3`, `psi`, `gamma_max`, ...).
     pub fn new(p: AanRobotParams<P>) -> Result<Self, ConfigError> {
         check_range("dt", check_positive("dt", p.dt)?, 0.0, 1.0)?;
-        for (name, v) in [("b1", p.b1), ("b2", p.b2), ("b3", p.b3), ("beta_tanh", p.beta_tanh)] {
+        for (name, v) in [
+            ("b1", p.b1),
+            ("b2", p.b2),
+            ("b3", p.b3),
+            ("beta_tanh", p.beta_tanh),
+        ] {
             check_range(name, check_positive(name, v)?, 0.0, MAX_GAIN)?;
         }
         // the discrete sliding-variable damping factor 1 - b3 dt stays in (0, 1)
@@ -128,11 +133,29 @@ mod tests {
             (AanRobotParams { b1: 0.0, ..ok }, "b1"),
             (AanRobotParams { b2: -1.0, ..ok }, "b2"),
             (AanRobotParams { b3: 2000.0, ..ok }, "b3"),
-            (AanRobotParams { beta_tanh: f64::NAN, ..ok }, "beta_tanh"),
-            (AanRobotParams { psi: SVector::repeat(-1.0), ..ok }, "psi"),
+            (
+                AanRobotParams {
+                    beta_tanh: f64::NAN,
+                    ..ok
+                },
+                "beta_tanh",
+            ),
+            (
+                AanRobotParams {
+                    psi: SVector::repeat(-1.0),
+                    ..ok
+                },
+                "psi",
+            ),
             (AanRobotParams { rho: -0.1, ..ok }, "rho"),
             (AanRobotParams { gamma0: 0.0, ..ok }, "gamma0"),
-            (AanRobotParams { gamma_max: 0.1, ..ok }, "gamma_max"),
+            (
+                AanRobotParams {
+                    gamma_max: 0.1,
+                    ..ok
+                },
+                "gamma_max",
+            ),
             (AanRobotParams { box_lo: 1.5, ..ok }, "box_lo"),
         ];
         for (p, name) in cases {

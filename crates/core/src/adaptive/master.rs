@@ -11,7 +11,9 @@ use super::bilateral::{MasterToSlave, SlaveToMaster};
 use super::config::AanRobotConfig;
 use super::robot_side::{RobotSide, RobotTelemetry};
 use crate::robot::{KinematicError, RobotModel};
-use crate::therapy::{DeviationMap, ImpedanceState, ReferenceImpedance, ReferenceImpedanceConfig, TargetFrame};
+use crate::therapy::{
+    DeviationMap, ImpedanceState, ReferenceImpedance, ReferenceImpedanceConfig, TargetFrame,
+};
 use crate::{Fault, Law};
 
 /// Largest accepted force input (N); beyond it the step takes the fallback.
@@ -109,7 +111,10 @@ impl<R: RobotModel<2, P>, const P: usize> AanMaster<R, P> {
     fn input_fault(i: &MasterInput) -> Fault {
         let mut f = crate::math::check_input(&i.f_pa, FORCE_SANITY);
         f |= crate::math::check_input(&i.from_slave.f_th, FORCE_SANITY);
-        if !(crate::math::all_finite(&i.q) && crate::math::all_finite(&i.qd) && i.target.is_finite()) {
+        if !(crate::math::all_finite(&i.q)
+            && crate::math::all_finite(&i.qd)
+            && i.target.is_finite())
+        {
             f |= Fault::NON_FINITE_INPUT;
         }
         f
@@ -152,9 +157,9 @@ impl<R: RobotModel<2, P>, const P: usize> Law for AanMaster<R, P> {
             .evaluate(&i.f_pa, &f_th_map, &i.target.x, &i.target.xd, &i.target.xdd);
         // [aan] eq. (9): the feed-forward -f_pa cancels the +f_pa of eq. (3)
         let ff: SVector<f64, 2> = -i.f_pa;
-        let Some((tau, robot)) =
-            self.side
-                .control(&i.q, &i.qd, &ts, &ts.x, &des.x, &des.xd, &des.xdd, &ff)
+        let Some((tau, robot)) = self
+            .side
+            .control(&i.q, &i.qd, &ts, &ts.x, &des.x, &des.xd, &des.xdd, &ff)
         else {
             self.model = before;
             return self.fallback(&i.qd, Fault::NON_FINITE_INPUT, false);

@@ -88,7 +88,11 @@ impl<R: RobotModel<N, P>, const N: usize, const P: usize> AanSlave<R, N, P> {
             map,
             tel: SlaveTelemetry {
                 robot: RobotTelemetry::at_rest(gamma0),
-                desired: SlaveDesired { x: z, xd: z, xdd: z },
+                desired: SlaveDesired {
+                    x: z,
+                    xd: z,
+                    xdd: z,
+                },
             },
             fault: Fault::NONE,
         })
@@ -195,7 +199,11 @@ impl<R: RobotModel<N, P>, const N: usize, const P: usize> Law for AanSlave<R, N,
         self.side.reset();
         self.tel.robot = RobotTelemetry::at_rest(self.side.gamma());
         let z = Vector2::zeros();
-        self.tel.desired = SlaveDesired { x: z, xd: z, xdd: z };
+        self.tel.desired = SlaveDesired {
+            x: z,
+            xd: z,
+            xdd: z,
+        };
         self.fault = Fault::NONE;
     }
 }

@@ -35,7 +35,10 @@ fn off_by_30<const P: usize>(d: SVector<f64, P>) -> SVector<f64, P> {
 struct Lcg(u64);
 impl Lcg {
     fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
         ((self.0 >> 11) as f64) / ((1u64 << 53) as f64) * 2.0 - 1.0
     }
     fn vec<const N: usize>(&mut self, s: f64) -> SVector<f64, N> {
@@ -60,7 +63,10 @@ fn ik<R: RobotModel<N, P>, const N: usize, const P: usize>(
 
 #[test]
 fn the_regressor_form_equals_the_hatted_model_form_and_tau_is_j_transpose_f() {
-    fn check<R: RobotModel<N, P> + Copy, const N: usize, const P: usize>(m: R, q0: SVector<f64, N>) {
+    fn check<R: RobotModel<N, P> + Copy, const N: usize, const P: usize>(
+        m: R,
+        q0: SVector<f64, N>,
+    ) {
         let mut rng = Lcg(7);
         for _ in 0..30 {
             let q = q0 + rng.vec::<N>(0.3);
@@ -89,7 +95,9 @@ fn the_regressor_form_equals_the_hatted_model_form_and_tau_is_j_transpose_f() {
         let (xd, xdd) = (rng.vec::<N>(0.1), rng.vec::<N>(0.5));
         let x_des = ts.x + rng.vec::<N>(0.01);
         let f_ff = rng.vec::<N>(3.0);
-        let (tau, tel) = side.control(&q, &qd, &ts, &ts.x, &x_des, &xd, &xdd, &f_ff).unwrap();
+        let (tau, tel) = side
+            .control(&q, &qd, &ts, &ts.x, &x_des, &xd, &xdd, &f_ff)
+            .unwrap();
         let x_tilde = ts.x - x_des;
         let xd_tilde = ts.xd - xd;
         let eps = xd_tilde + x_tilde * p.b1;
@@ -99,7 +107,11 @@ fn the_regressor_form_equals_the_hatted_model_form_and_tau_is_j_transpose_f() {
         let cd = cartesian_dynamics::<R, N, P>(&m, &q, &qd).unwrap();
         let f = cd.m_x * xi1 + cd.c_x * xd_ref + cd.g_x + cd.f_x + f_ff
             - eps.map(|e| libm::tanh(p.beta_tanh * e)) * p.gamma0;
-        assert!((tel.force - f).amax() < 1e-9 * (1.0 + f.amax()), "{} vs {f}", tel.force);
+        assert!(
+            (tel.force - f).amax() < 1e-9 * (1.0 + f.amax()),
+            "{} vs {f}",
+            tel.force
+        );
         assert!((tau - ts.j.transpose() * tel.force).amax() < 1e-12 * (1.0 + tau.amax()));
     }
     check::<_, 2, 10>(planar2(), Vector2::new(0.3, 0.2));
@@ -124,15 +136,28 @@ impl<R: RobotModel<N, P>, const N: usize, const P: usize> Plant<R, N, P> {
 }
 
 fn circle() -> CircleTarget {
-    CircleTarget::new(Vector2::new(0.2, 0.3), 0.1, 0.05, 0.0, TravelDirection::CounterClockwise, 5.0)
-        .unwrap()
+    CircleTarget::new(
+        Vector2::new(0.2, 0.3),
+        0.1,
+        0.05,
+        0.0,
+        TravelDirection::CounterClockwise,
+        5.0,
+    )
+    .unwrap()
 }
 
 fn impedance() -> ReferenceImpedanceConfig<2> {
     ReferenceImpedanceConfig::new(1e-3, 1.78, 37.33, 400.0, 4.0).unwrap()
 }
 
-fn master_input(q: Vector2<f64>, qd: Vector2<f64>, f_pa: Vector2<f64>, f_th: Vector2<f64>, target: TargetFrame) -> MasterInput {
+fn master_input(
+    q: Vector2<f64>,
+    qd: Vector2<f64>,
+    f_pa: Vector2<f64>,
+    f_th: Vector2<f64>,
+    target: TargetFrame,
+) -> MasterInput {
     MasterInput {
         q,
         qd,
@@ -150,15 +175,30 @@ fn a_kick_of_the_sliding_variable_decays_at_b3_master_and_slave() {
     p.psi = SVector::zeros();
     p.rho = 0.0;
     p.gamma0 = 1e-12;
-    let mut master = AanMaster::new(m, AanRobotConfig::new(p).unwrap(), impedance(), DeviationMap::Cartesian);
+    let mut master = AanMaster::new(
+        m,
+        AanRobotConfig::new(p).unwrap(),
+        impedance(),
+        DeviationMap::Cartesian,
+    );
     let c = circle();
     let q0 = ik(&m, &c.frame(0.0).x, Vector2::new(0.2, 0.2));
-    let mut plant = Plant { m, q: q0, qd: Vector2::new(0.2, -0.3) };
+    let mut plant = Plant {
+        m,
+        q: q0,
+        qd: Vector2::new(0.2, -0.3),
+    };
     let mut kick = 0.0;
     let mut last = 0.0;
     for k in 0..25 {
         let t = k as f64 * 1e-3;
-        let out = master.step(&master_input(plant.q, plant.qd, Vector2::zeros(), Vector2::zeros(), c.frame(t)));
+        let out = master.step(&master_input(
+            plant.q,
+            plant.qd,
+            Vector2::zeros(),
+            Vector2::zeros(),
+            c.frame(t),
+        ));
         let e = master.telemetry().robot.eps.norm();
         if k == 0 {
             kick = e;
@@ -166,7 +206,10 @@ fn a_kick_of_the_sliding_variable_decays_at_b3_master_and_slave() {
         last = e;
         plant.step(&out.tau, &Vector2::zeros(), 1e-3);
     }
-    assert!(kick > 0.01 && last < 0.01 * kick, "master: {last} of {kick}");
+    assert!(
+        kick > 0.01 && last < 0.01 * kick,
+        "master: {last} of {kick}"
+    );
 
     // the slave (phantom3, gravity on), b3 = 70: below 1 % within 80 ms
     let s = phantom3();
@@ -175,12 +218,28 @@ fn a_kick_of_the_sliding_variable_decays_at_b3_master_and_slave() {
     p.rho = 0.0;
     p.gamma0 = 1e-12;
     let origin = s.fk(&Vector3::zeros());
-    let mut slave = AanSlave::new(s, AanRobotConfig::new(p).unwrap(), origin, 3.0, DeviationMap::Cartesian).unwrap();
-    let mut plant = Plant { m: s, q: Vector3::zeros(), qd: Vector3::new(0.3, -0.2, 0.4) };
+    let mut slave = AanSlave::new(
+        s,
+        AanRobotConfig::new(p).unwrap(),
+        origin,
+        3.0,
+        DeviationMap::Cartesian,
+    )
+    .unwrap();
+    let mut plant = Plant {
+        m: s,
+        q: Vector3::zeros(),
+        qd: Vector3::new(0.3, -0.2, 0.4),
+    };
     let msg = MasterToSlave::at_rest(TargetFrame::at_rest(Vector2::new(0.3, 0.3)));
     let (mut kick, mut last) = (0.0, 0.0);
     for k in 0..80 {
-        let out = slave.step(&SlaveInput { q: plant.q, qd: plant.qd, f_h: Vector3::zeros(), from_master: msg });
+        let out = slave.step(&SlaveInput {
+            q: plant.q,
+            qd: plant.qd,
+            f_h: Vector3::zeros(),
+            from_master: msg,
+        });
         let e = slave.telemetry().robot.eps.norm();
         if k == 0 {
             kick = e;
@@ -204,7 +263,12 @@ fn lyapunov_run_with(flip_adaptation: bool, k_e: f64) -> (f64, f64, f64, bool) {
     let mut p = AanRobotParams::paper_master(off_by_30(truth));
     p.rho = 0.0;
     p.safeguards = false;
-    let mut master = AanMaster::new(m, AanRobotConfig::new(p).unwrap(), impedance(), DeviationMap::Cartesian);
+    let mut master = AanMaster::new(
+        m,
+        AanRobotConfig::new(p).unwrap(),
+        impedance(),
+        DeviationMap::Cartesian,
+    );
     if flip_adaptation {
         // Named wrong implementation: delta_hat_dot = +Psi R^T eps (a negative Psi cannot be
         // configured, so the test flips it inside).
@@ -212,7 +276,11 @@ fn lyapunov_run_with(flip_adaptation: bool, k_e: f64) -> (f64, f64, f64, bool) {
     }
     let c = circle();
     let q0 = ik(&m, &c.frame(0.0).x, Vector2::new(0.2, 0.2));
-    let mut plant = Plant { m, q: q0, qd: Vector2::zeros() };
+    let mut plant = Plant {
+        m,
+        q: q0,
+        qd: Vector2::zeros(),
+    };
     let mut v = Vec::new();
     let mut finite = true;
     for k in 0..20_000 {
@@ -259,7 +327,11 @@ fn the_lyapunov_function_of_15_to_20_does_not_increase() {
     let (v0, v20, inc, finite) = lyapunov_run_with(false, 49.44);
     assert!(finite);
     assert!(v20 < 0.5 * v0, "V1(20 s) {v20:e} vs V1(0) {v0:e}");
-    assert!(inc < 0.01 * v0, "largest increase {inc:e} = {} V1(0)", inc / v0);
+    assert!(
+        inc < 0.01 * v0,
+        "largest increase {inc:e} = {} V1(0)",
+        inc / v0
+    );
     // The plain circle (no patient): V1 never increases beyond rounding.
     let (v0, _, inc, finite) = lyapunov_run(false);
     assert!(finite && inc < 1e-9 * v0, "{inc:e}");
@@ -282,15 +354,32 @@ fn a_push_on_the_slave_handle_moves_the_deviation_with_the_push() {
     // deviation is +x (Cartesian) or inward (N-T) by alpha_f / k per newton.
     let m = planar2();
     let p = AanRobotParams::paper_master(m.parameters());
-    let c = CircleTarget::new(Vector2::new(0.2, 0.3), 0.1, 0.0, 0.7, TravelDirection::Clockwise, 0.0).unwrap();
+    let c = CircleTarget::new(
+        Vector2::new(0.2, 0.3),
+        0.1,
+        0.0,
+        0.7,
+        TravelDirection::Clockwise,
+        0.0,
+    )
+    .unwrap();
     let f = c.frame(0.0);
     let q = ik(&m, &f.x, Vector2::new(0.2, 0.2));
     let f_h = Vector3::new(1.0, 0.0, 0.0);
-    for (map, dir) in [(DeviationMap::Cartesian, Vector2::new(1.0, 0.0)), (DeviationMap::NormalTangential, f.n)] {
+    for (map, dir) in [
+        (DeviationMap::Cartesian, Vector2::new(1.0, 0.0)),
+        (DeviationMap::NormalTangential, f.n),
+    ] {
         let mut master = AanMaster::new(m, AanRobotConfig::new(p).unwrap(), impedance(), map);
         let run = |master: &mut AanMaster<Planar2, 10>, f_th: Vector2<f64>| {
             for _ in 0..5000 {
-                master.step(&master_input(q, Vector2::zeros(), Vector2::zeros(), f_th, f));
+                master.step(&master_input(
+                    q,
+                    Vector2::zeros(),
+                    Vector2::zeros(),
+                    f_th,
+                    f,
+                ));
             }
             master.impedance().state().e
         };
@@ -308,28 +397,71 @@ fn a_push_on_the_slave_handle_moves_the_deviation_with_the_push() {
 fn non_finite_input_and_a_singular_arm_give_the_damped_fallback() {
     let m = planar2();
     let p = AanRobotParams::paper_master(m.parameters());
-    let mut master = AanMaster::new(m, AanRobotConfig::new(p).unwrap(), impedance(), DeviationMap::Cartesian);
+    let mut master = AanMaster::new(
+        m,
+        AanRobotConfig::new(p).unwrap(),
+        impedance(),
+        DeviationMap::Cartesian,
+    );
     let f = circle().frame(0.0);
     let q = ik(&m, &f.x, Vector2::new(0.2, 0.2));
     let qd = Vector2::new(0.1, -0.2);
-    master.step(&master_input(q, qd, Vector2::new(1.0, 0.0), Vector2::zeros(), f));
-    let before = (*master.side().estimate().delta_hat(), master.impedance().state(), master.side().gamma());
-    let out = master.step(&master_input(q, qd, Vector2::new(f64::NAN, 0.0), Vector2::zeros(), f));
+    master.step(&master_input(
+        q,
+        qd,
+        Vector2::new(1.0, 0.0),
+        Vector2::zeros(),
+        f,
+    ));
+    let before = (
+        *master.side().estimate().delta_hat(),
+        master.impedance().state(),
+        master.side().gamma(),
+    );
+    let out = master.step(&master_input(
+        q,
+        qd,
+        Vector2::new(f64::NAN, 0.0),
+        Vector2::zeros(),
+        f,
+    ));
     assert_eq!(out.tau, -qd * 0.5);
     assert!(master.fault().contains(Fault::NON_FINITE_INPUT));
-    let after = (*master.side().estimate().delta_hat(), master.impedance().state(), master.side().gamma());
+    let after = (
+        *master.side().estimate().delta_hat(),
+        master.impedance().state(),
+        master.side().gamma(),
+    );
     assert_eq!(before, after, "states held");
     // q2 = pi/2: the arm is stretched, det J = 0
-    let out = master.step(&master_input(Vector2::new(0.1, core::f64::consts::FRAC_PI_2), qd, Vector2::zeros(), Vector2::zeros(), f));
+    let out = master.step(&master_input(
+        Vector2::new(0.1, core::f64::consts::FRAC_PI_2),
+        qd,
+        Vector2::zeros(),
+        Vector2::zeros(),
+        f,
+    ));
     assert_eq!(out.tau, -qd * 0.5);
     assert!(master.telemetry().robot.singular && !master.fault().is_none());
     let out = master.step(&master_input(q, qd, Vector2::zeros(), Vector2::zeros(), f));
     assert!(master.fault().is_none() && out.tau.iter().all(|t| t.is_finite()));
 
     let s = phantom3();
-    let mut slave = AanSlave::new(s, AanRobotConfig::new(AanRobotParams::paper_slave(s.parameters())).unwrap(), s.fk(&Vector3::zeros()), 3.0, DeviationMap::Cartesian).unwrap();
+    let mut slave = AanSlave::new(
+        s,
+        AanRobotConfig::new(AanRobotParams::paper_slave(s.parameters())).unwrap(),
+        s.fk(&Vector3::zeros()),
+        3.0,
+        DeviationMap::Cartesian,
+    )
+    .unwrap();
     let msg = MasterToSlave::at_rest(f);
-    let out = slave.step(&SlaveInput { q: Vector3::zeros(), qd: Vector3::new(f64::INFINITY, 0.0, 0.0), f_h: Vector3::zeros(), from_master: msg });
+    let out = slave.step(&SlaveInput {
+        q: Vector3::zeros(),
+        qd: Vector3::new(f64::INFINITY, 0.0, 0.0),
+        f_h: Vector3::zeros(),
+        from_master: msg,
+    });
     assert_eq!(out.tau, Vector3::zeros());
     assert!(slave.fault().contains(Fault::NON_FINITE_INPUT));
 }

@@ -152,7 +152,10 @@ mod tests {
         (
             Vector2::new(a * libm::sin(w1 * t), b * libm::cos(w2 * t) + 0.003),
             Vector2::new(a * w1 * libm::cos(w1 * t), -b * w2 * libm::sin(w2 * t)),
-            Vector2::new(-a * w1 * w1 * libm::sin(w1 * t), -b * w2 * w2 * libm::cos(w2 * t)),
+            Vector2::new(
+                -a * w1 * w1 * libm::sin(w1 * t),
+                -b * w2 * w2 * libm::cos(w2 * t),
+            ),
         )
     }
 
@@ -164,7 +167,10 @@ mod tests {
     #[test]
     fn mapped_derivatives_are_the_finite_differences_of_the_mapped_position_both_directions() {
         let h = 1e-4;
-        for dir in [TravelDirection::CounterClockwise, TravelDirection::Clockwise] {
+        for dir in [
+            TravelDirection::CounterClockwise,
+            TravelDirection::Clockwise,
+        ] {
             let c = circle(dir);
             for map in [DeviationMap::Cartesian, DeviationMap::NormalTangential] {
                 // inside the speed ramp and after it
@@ -176,7 +182,10 @@ mod tests {
                     let rel_v = (fd_v - s.xd).norm() / s.xd.norm().max(1e-3);
                     let rel_a = (fd_a - s.xdd).norm() / s.xdd.norm().max(1e-3);
                     assert!(rel_v < 1e-6, "{dir:?} {map:?} t {t}: velocity {rel_v:e}");
-                    assert!(rel_a < 1e-6, "{dir:?} {map:?} t {t}: acceleration {rel_a:e}");
+                    assert!(
+                        rel_a < 1e-6,
+                        "{dir:?} {map:?} t {t}: acceleration {rel_a:e}"
+                    );
                 }
             }
         }
@@ -198,12 +207,18 @@ mod tests {
             - desired(&c, DeviationMap::NormalTangential, t - h).x)
             / (2.0 * h);
         assert!((fd - right).norm() < 1e-6 * fd.norm().max(1e-3));
-        assert!((fd - wrong).norm() > 1e-3 * fd.norm(), "the test must see the difference");
+        assert!(
+            (fd - wrong).norm() > 1e-3 * fd.norm(),
+            "the test must see the difference"
+        );
     }
 
     #[test]
     fn inward_deviation_maps_to_plus_x_and_forward_to_plus_y_for_either_direction() {
-        for dir in [TravelDirection::CounterClockwise, TravelDirection::Clockwise] {
+        for dir in [
+            TravelDirection::CounterClockwise,
+            TravelDirection::Clockwise,
+        ] {
             let c = circle(dir);
             for t in [1.0, 6.0, 9.5] {
                 let f = c.frame(t);
@@ -222,7 +237,10 @@ mod tests {
 
     #[test]
     fn forces_map_with_t_positions_with_t_transposed_and_power_is_kept() {
-        for dir in [TravelDirection::CounterClockwise, TravelDirection::Clockwise] {
+        for dir in [
+            TravelDirection::CounterClockwise,
+            TravelDirection::Clockwise,
+        ] {
             let c = circle(dir);
             let f = c.frame(7.7);
             let m = DeviationMap::NormalTangential;

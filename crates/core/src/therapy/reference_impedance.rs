@@ -161,7 +161,11 @@ impl<const N: usize> ReferenceImpedance<N> {
     }
 
     /// The model's input force `f_pa - alpha_f f_th,Map` (N), eq. (2)'s right side.
-    pub fn input_force(&self, f_pa: &SVector<f64, N>, f_th_map: &SVector<f64, N>) -> SVector<f64, N> {
+    pub fn input_force(
+        &self,
+        f_pa: &SVector<f64, N>,
+        f_th_map: &SVector<f64, N>,
+    ) -> SVector<f64, N> {
         f_pa - f_th_map * self.cfg.alpha_f
     }
 
@@ -259,7 +263,11 @@ mod tests {
     }
 
     /// Table 1 level 1, Table 3 level 1, the reflection set of \[aan\] sec. 6.
-    const SETS: [(f64, f64, f64); 3] = [(400.0, 37.33, 1.78), (200.0, 140.0, 50.0), (100.0, 3.5, 0.0625)];
+    const SETS: [(f64, f64, f64); 3] = [
+        (400.0, 37.33, 1.78),
+        (200.0, 140.0, 50.0),
+        (100.0, 3.5, 0.0625),
+    ];
 
     #[test]
     fn a_step_force_settles_at_f_over_k_with_the_overshoot_of_zeta_0_7() {
@@ -275,7 +283,10 @@ mod tests {
             peak = peak.max(d.x.x);
         }
         let e = z_.state().e;
-        assert!((e.x - 4.4 / k).abs() < 1e-7 && (e.y + 2.0 / k).abs() < 1e-7, "{e}");
+        assert!(
+            (e.x - 4.4 / k).abs() < 1e-7 && (e.y + 2.0 / k).abs() < 1e-7,
+            "{e}"
+        );
         let overshoot = peak / (4.4 / k) - 1.0;
         assert!((overshoot - 0.046).abs() < 0.004, "overshoot {overshoot}");
     }
@@ -331,7 +342,11 @@ mod tests {
         for _ in 0..3000 {
             m.step(&z(), &Vector2::new(-1.0, 0.0), &z(), &z(), &z());
         }
-        assert!((m.state().e.x - 4.0 / 400.0).abs() < 1e-8, "{}", m.state().e);
+        assert!(
+            (m.state().e.x - 4.0 / 400.0).abs() < 1e-8,
+            "{}",
+            m.state().e
+        );
     }
 
     #[test]
@@ -340,6 +355,9 @@ mod tests {
         let mag = libm::sqrt(re * re + im * im);
         // 11.00 mm inward, 0.41 mm ahead (spec's reference numbers)
         assert!((mag * 1e3 - 11.00).abs() < 0.01, "{mag}");
-        assert!(re < 0.0 && im > 0.0 && (im * 1e3 - 0.407).abs() < 0.005, "{re} {im}");
+        assert!(
+            re < 0.0 && im > 0.0 && (im * 1e3 - 0.407).abs() < 0.005,
+            "{re} {im}"
+        );
     }
 }

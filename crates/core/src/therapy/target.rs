@@ -128,7 +128,10 @@ mod tests {
 
     #[test]
     fn the_frame_is_the_derivative_of_the_path_in_both_directions() {
-        for dir in [TravelDirection::CounterClockwise, TravelDirection::Clockwise] {
+        for dir in [
+            TravelDirection::CounterClockwise,
+            TravelDirection::Clockwise,
+        ] {
             let c = CircleTarget::new(Vector2::new(0.2, 0.3), 0.1, 0.05, 0.3, dir, 5.0).unwrap();
             let h = 1e-5;
             for t in [0.5, 2.5, 4.9, 5.1, 9.0] {

@@ -158,7 +158,13 @@ impl BandPass {
 /// band-passed over the whole record with a zero-phase 4th-order Butterworth
 /// [0.7 f0, 1.4 f0], samples within 2 s of the record's ends dropped, then
 /// `sqrt(2) x RMS` of the vector norm.
-fn tremor_amplitude(r: &AanRunResult, dt: f64, f0: f64, w: [f64; 2], f: &dyn Fn(&AanSample) -> [f64; 2]) -> f64 {
+fn tremor_amplitude(
+    r: &AanRunResult,
+    dt: f64,
+    f0: f64,
+    w: [f64; 2],
+    f: &dyn Fn(&AanSample) -> [f64; 2],
+) -> f64 {
     let bp = BandPass::new(4, 0.7 * f0, 1.4 * f0, dt);
     let xs: Vec<f64> = r.samples.iter().map(|s| f(s)[0]).collect();
     let ys: Vec<f64> = r.samples.iter().map(|s| f(s)[1]).collect();
@@ -182,7 +188,13 @@ fn xtilde_s(s: &AanSample) -> f64 {
 }
 
 /// Every metric of one run into `report` under `prefix`.
-fn run_metrics(report: &mut Report, prefix: &str, sc: &AanScenario, run: &AanRun, r: &AanRunResult) {
+fn run_metrics(
+    report: &mut Report,
+    prefix: &str,
+    sc: &AanScenario,
+    run: &AanRun,
+    r: &AanRunResult,
+) {
     let w = &sc.windows;
     let key = |k: &str| format!("{prefix}.{k}");
     let pre = win(r, w.pre);
@@ -190,17 +202,35 @@ fn run_metrics(report: &mut Report, prefix: &str, sc: &AanScenario, run: &AanRun
     let d = |s: &AanSample| s.x_m - s.x_tar;
     let dev_pre = mean(pre.iter().map(|s| d(s).norm()));
     let fpa_pre = mean(pre.iter().map(|s| s.f_pa.norm()));
-    report.set_opt(&key("dev_max_x_mm"), Some(max(pre.iter().map(|s| d(s).x.abs())) * 1e3));
+    report.set_opt(
+        &key("dev_max_x_mm"),
+        Some(max(pre.iter().map(|s| d(s).x.abs())) * 1e3),
+    );
     report.set_opt(&key("dev_mean_mm"), Some(dev_pre * 1e3));
     report.set_opt(&key("fpa_pre_N"), Some(fpa_pre));
     report.set_opt(&key("k_dev_over_fpa"), Some(run.k * dev_pre / fpa_pre));
-    report.set_opt(&key("slave_gain"), Some(mean(pre.iter().map(|s| s.x_s.norm())) / dev_pre));
-    report.set_opt(&key("xs_max_mm"), Some(max(pre.iter().map(|s| s.x_s.x.abs())) * 1e3));
-    report.set_opt(&key("dev_n_mm"), Some(mean(pre.iter().map(|s| s.n.dot(&d(s)))) * 1e3));
-    report.set_opt(&key("dev_t_mm"), Some(mean(pre.iter().map(|s| s.tan.dot(&d(s)))) * 1e3));
+    report.set_opt(
+        &key("slave_gain"),
+        Some(mean(pre.iter().map(|s| s.x_s.norm())) / dev_pre),
+    );
+    report.set_opt(
+        &key("xs_max_mm"),
+        Some(max(pre.iter().map(|s| s.x_s.x.abs())) * 1e3),
+    );
+    report.set_opt(
+        &key("dev_n_mm"),
+        Some(mean(pre.iter().map(|s| s.n.dot(&d(s)))) * 1e3),
+    );
+    report.set_opt(
+        &key("dev_t_mm"),
+        Some(mean(pre.iter().map(|s| s.tan.dot(&d(s)))) * 1e3),
+    );
     let mx = mean(pre.iter().map(|s| s.x_s.x));
     let my = mean(pre.iter().map(|s| s.x_s.y));
-    let var = mean(pre.iter().map(|s| (s.x_s.x - mx).powi(2) + (s.x_s.y - my).powi(2)));
+    let var = mean(
+        pre.iter()
+            .map(|s| (s.x_s.x - mx).powi(2) + (s.x_s.y - my).powi(2)),
+    );
     report.set_opt(&key("xs_mean_x_mm"), Some(mx * 1e3));
     report.set_opt(&key("xs_mean_y_mm"), Some(my * 1e3));
     report.set_opt(&key("xs_std_mm"), Some(var.sqrt() * 1e3));
@@ -216,11 +246,17 @@ fn run_metrics(report: &mut Report, prefix: &str, sc: &AanScenario, run: &AanRun
     report.set_opt(&key("dev_post_mm"), Some(dev_post * 1e3));
     report.set_opt(&key("dev_post_ratio"), Some(dev_post / dev_pre));
     report.set_opt(&key("fpa_post_N"), Some(fpa_post));
-    let resid = mean(post.iter().map(|s| (s.f_pa - s.f_th_map * sc.alpha_f).norm()));
+    let resid = mean(
+        post.iter()
+            .map(|s| (s.f_pa - s.f_th_map * sc.alpha_f).norm()),
+    );
     report.set_opt(&key("resid_post_ratio"), Some(resid / fpa_post));
     let fx = mean(post.iter().map(|s| s.f_th.x));
     let fy = mean(post.iter().map(|s| s.f_th.y));
-    let fvar = mean(post.iter().map(|s| (s.f_th.x - fx).powi(2) + (s.f_th.y - fy).powi(2)));
+    let fvar = mean(
+        post.iter()
+            .map(|s| (s.f_th.x - fx).powi(2) + (s.f_th.y - fy).powi(2)),
+    );
     report.set_opt(&key("fth_std_post_N"), Some(fvar.sqrt()));
     for (name, wdw) in [("early", w.early), ("late", w.late)] {
         let ws = win(r, wdw);
@@ -234,7 +270,10 @@ fn run_metrics(report: &mut Report, prefix: &str, sc: &AanScenario, run: &AanRun
         );
     }
     let early = win(r, w.early);
-    report.set_opt(&key("max_xs_err_early_mm"), Some(max(early.iter().map(|s| xtilde_s(s))) * 1e3));
+    report.set_opt(
+        &key("max_xs_err_early_mm"),
+        Some(max(early.iter().map(|s| xtilde_s(s))) * 1e3),
+    );
     let last = r.samples.last();
     report.set_opt(&key("gamma_m"), last.map(|s| s.gamma_m));
     report.set_opt(&key("gamma_s"), last.map(|s| s.gamma_s));
@@ -244,10 +283,14 @@ fn run_metrics(report: &mut Report, prefix: &str, sc: &AanScenario, run: &AanRun
     report.set(&key("t_end"), r.t_end);
     if run.tremor {
         let f0 = sc.patient.tremor_frequency;
-        let amp = |wdw: [f64; 2], f: &dyn Fn(&AanSample) -> [f64; 2]| tremor_amplitude(r, sc.dt, f0, wdw, f);
+        let amp = |wdw: [f64; 2], f: &dyn Fn(&AanSample) -> [f64; 2]| {
+            tremor_amplitude(r, sc.dt, f0, wdw, f)
+        };
         let dev = amp(w.tremor_pre, &|s| [d(s).x, d(s).y]);
         let slave = amp(w.tremor_pre, &|s| [s.x_s.x, s.x_s.y]);
-        let err = amp(w.tremor_pre, &|s| [s.x_s.x - s.x_des_s.x, s.x_s.y - s.x_des_s.y]);
+        let err = amp(w.tremor_pre, &|s| {
+            [s.x_s.x - s.x_des_s.x, s.x_s.y - s.x_des_s.y]
+        });
         let af = sc.alpha_f;
         let fth = amp(w.tremor_post, &|s| [af * s.f_th_map.x, af * s.f_th_map.y]);
         report.set_opt(&key("trem_dev_mm"), Some(dev * 1e3));
@@ -277,14 +320,28 @@ fn run_metrics(report: &mut Report, prefix: &str, sc: &AanScenario, run: &AanRun
 fn analytic(sc: &AanScenario, run: &AanRun) -> (f64, f64, f64) {
     let p = &sc.patient;
     let w = sc.target.speed / sc.target.radius;
-    let (re, im) = circle_steady_deviation(run.k, run.c, run.m, p.stiffness, p.damping, sc.target.radius, w);
+    let (re, im) = circle_steady_deviation(
+        run.k,
+        run.c,
+        run.m,
+        p.stiffness,
+        p.damping,
+        sc.target.radius,
+        w,
+    );
     ((re * re + im * im).sqrt(), -re, im)
 }
 
 /// The tremor gain (m/N) with the springs attached: `1 / |k + K_e - m w^2 + i w (c + b_e)|`.
 fn tremor_gain(sc: &AanScenario, run: &AanRun) -> f64 {
     let p = &sc.patient;
-    match ReferenceImpedanceConfig::<1>::new(sc.dt, run.m, run.c + p.damping, run.k + p.stiffness, 1.0) {
+    match ReferenceImpedanceConfig::<1>::new(
+        sc.dt,
+        run.m,
+        run.c + p.damping,
+        run.k + p.stiffness,
+        1.0,
+    ) {
         Ok(c) => c.gain_at(0, 2.0 * PI * p.tremor_frequency),
         Err(_) => f64::NAN,
     }
@@ -299,7 +356,10 @@ fn report_of(sc: &AanScenario, results: &[AanRunResult]) -> Report {
         report.set(&format!("analytic.{}.dev_n_mm", run.name), inward * 1e3);
         report.set(&format!("analytic.{}.dev_t_mm", run.name), forward * 1e3);
         if run.tremor {
-            report.set(&format!("analytic.{}.trem_mm_per_N", run.name), tremor_gain(sc, run) * 1e3);
+            report.set(
+                &format!("analytic.{}.trem_mm_per_N", run.name),
+                tremor_gain(sc, run) * 1e3,
+            );
         }
         report.traces.push(trace(r, sc.dt));
     }
@@ -327,7 +387,11 @@ fn levels_extra(r: &mut Report) {
 }
 
 fn nt_extra(r: &mut Report, sc: &AanScenario) {
-    if let Some(run) = sc.runs.iter().find(|x| x.mapping == AanMapping::NormalTangential) {
+    if let Some(run) = sc
+        .runs
+        .iter()
+        .find(|x| x.mapping == AanMapping::NormalTangential)
+    {
         let (_, inward, forward) = analytic(sc, run);
         r.set("analytic.dev_n_mm", inward * 1e3);
         r.set("analytic.dev_t_mm", forward * 1e3);
@@ -374,39 +438,79 @@ pub fn accept_levels(r: &Report) -> Vec<Check> {
     let mut c = Vec::new();
     for (lvl, lo, hi) in [(1, 10.0, 12.2), (2, 18.0, 21.5), (3, 30.5, 35.5)] {
         let v = num(r, &format!("level{lvl}.dev_max_x_mm"));
-        c.push(Check::new(within(v, lo, hi), format!("level{lvl}.dev_max_x_mm {v:.2} in [{lo}, {hi}] (reference {})", [11.14, 19.94, 33.18][lvl - 1])));
+        c.push(Check::new(
+            within(v, lo, hi),
+            format!(
+                "level{lvl}.dev_max_x_mm {v:.2} in [{lo}, {hi}] (reference {})",
+                [11.14, 19.94, 33.18][lvl - 1]
+            ),
+        ));
     }
     for lvl in 1..=3 {
         let v = num(r, &format!("level{lvl}.dev_mean_mm"));
         let a = num(r, &format!("analytic.level{lvl}.dev_mm"));
-        c.push(Check::new(rel(v, a) <= 0.03, format!("level{lvl}.dev_mean_mm {v:.2} within 3 % of the closed form {a:.2}")));
+        c.push(Check::new(
+            rel(v, a) <= 0.03,
+            format!("level{lvl}.dev_mean_mm {v:.2} within 3 % of the closed form {a:.2}"),
+        ));
         let k = num(r, &format!("level{lvl}.k_dev_over_fpa"));
-        c.push(Check::new(within(k, 0.97, 1.03), format!("level{lvl}.k_dev_over_fpa {k:.4} in [0.97, 1.03]")));
+        c.push(Check::new(
+            within(k, 0.97, 1.03),
+            format!("level{lvl}.k_dev_over_fpa {k:.4} in [0.97, 1.03]"),
+        ));
     }
-    let f: Vec<f64> = (1..=3).map(|l| num(r, &format!("level{l}.fpa_pre_N"))).collect();
+    let f: Vec<f64> = (1..=3)
+        .map(|l| num(r, &format!("level{l}.fpa_pre_N")))
+        .collect();
     c.push(Check::new(
         within(f[0], 4.2, 4.6) && f[0] > f[1] && f[1] > f[2],
         format!("level1.fpa_pre_N {:.3} in [4.2, 4.6] (paper 4.4) and L1 > L2 > L3 ({:.3}, {:.3}, {:.3})", f[0], f[0], f[1], f[2]),
     ));
     let (r2, r3) = (num(r, "ratio_l2_l1"), num(r, "ratio_l3_l1"));
-    c.push(Check::new(within(r2, 1.70, 1.90) && within(r3, 2.85, 3.15), format!("ratio_l2_l1 {r2:.3} in [1.70, 1.90], ratio_l3_l1 {r3:.3} in [2.85, 3.15]")));
-    for lvl in 1..=3 {
-        let g = num(r, &format!("level{lvl}.slave_gain"));
-        c.push(Check::new(within(g, 2.9, 3.1), format!("level{lvl}.slave_gain {g:.4} in [2.9, 3.1]")));
-    }
-    let xs = num(r, "level1.xs_max_mm");
-    c.push(Check::new(within(xs, 30.0, 36.5), format!("level1.xs_max_mm {xs:.2} in [30, 36.5] (paper 33)")));
-    let dp: Vec<f64> = (1..=3).map(|l| num(r, &format!("level{l}.dev_post_ratio"))).collect();
     c.push(Check::new(
-        dp.iter().all(|v| *v < 0.5) && dp[0] > dp[1] && dp[1] > dp[2],
-        format!("dev_post_ratio {:.3}, {:.3}, {:.3} < 0.5 each, decreasing with the level", dp[0], dp[1], dp[2]),
+        within(r2, 1.70, 1.90) && within(r3, 2.85, 3.15),
+        format!("ratio_l2_l1 {r2:.3} in [1.70, 1.90], ratio_l3_l1 {r3:.3} in [2.85, 3.15]"),
     ));
     for lvl in 1..=3 {
-        let (post, pre) = (num(r, &format!("level{lvl}.fpa_post_N")), num(r, &format!("level{lvl}.fpa_pre_N")));
-        c.push(Check::new(post > pre, format!("level{lvl}.fpa_post_N {post:.3} > fpa_pre_N {pre:.3}")));
+        let g = num(r, &format!("level{lvl}.slave_gain"));
+        c.push(Check::new(
+            within(g, 2.9, 3.1),
+            format!("level{lvl}.slave_gain {g:.4} in [2.9, 3.1]"),
+        ));
+    }
+    let xs = num(r, "level1.xs_max_mm");
+    c.push(Check::new(
+        within(xs, 30.0, 36.5),
+        format!("level1.xs_max_mm {xs:.2} in [30, 36.5] (paper 33)"),
+    ));
+    let dp: Vec<f64> = (1..=3)
+        .map(|l| num(r, &format!("level{l}.dev_post_ratio")))
+        .collect();
+    c.push(Check::new(
+        dp.iter().all(|v| *v < 0.5) && dp[0] > dp[1] && dp[1] > dp[2],
+        format!(
+            "dev_post_ratio {:.3}, {:.3}, {:.3} < 0.5 each, decreasing with the level",
+            dp[0], dp[1], dp[2]
+        ),
+    ));
+    for lvl in 1..=3 {
+        let (post, pre) = (
+            num(r, &format!("level{lvl}.fpa_post_N")),
+            num(r, &format!("level{lvl}.fpa_pre_N")),
+        );
+        c.push(Check::new(
+            post > pre,
+            format!("level{lvl}.fpa_post_N {post:.3} > fpa_pre_N {pre:.3}"),
+        ));
         let res = num(r, &format!("level{lvl}.resid_post_ratio"));
-        c.push(Check::new(res < 0.45, format!("level{lvl}.resid_post_ratio {res:.3} < 0.45")));
-        let (m, s) = (num(r, &format!("level{lvl}.rms_xm_late_mm")), num(r, &format!("level{lvl}.rms_xs_late_mm")));
+        c.push(Check::new(
+            res < 0.45,
+            format!("level{lvl}.resid_post_ratio {res:.3} < 0.45"),
+        ));
+        let (m, s) = (
+            num(r, &format!("level{lvl}.rms_xm_late_mm")),
+            num(r, &format!("level{lvl}.rms_xs_late_mm")),
+        );
         let se = num(r, &format!("level{lvl}.rms_xs_early_mm"));
         c.push(Check::new(m < 1.0 && s < 1.5 && s < se, format!("level{lvl}: rms_xm_late_mm {m:.3} < 1.0, rms_xs_late_mm {s:.3} < 1.5 and < early {se:.3}")));
         c.push(run_flags(r, &format!("level{lvl}")));
@@ -418,28 +522,79 @@ pub fn accept_levels(r: &Report) -> Vec<Check> {
 pub fn accept_nt(r: &Report) -> Vec<Check> {
     let mut c = Vec::new();
     let (n, a) = (num(r, "nt.dev_n_mm"), num(r, "analytic.dev_n_mm"));
-    c.push(Check::new(rel(n, a) <= 0.04, format!("nt.dev_n_mm {n:.3} within 4 % of the closed form {a:.3}")));
+    c.push(Check::new(
+        rel(n, a) <= 0.04,
+        format!("nt.dev_n_mm {n:.3} within 4 % of the closed form {a:.3}"),
+    ));
     let t = num(r, "nt.dev_t_mm");
-    c.push(Check::new(within(t, 0.2, 1.2), format!("nt.dev_t_mm {t:.3} in [0.2, 1.2] (closed form {:.3})", num(r, "analytic.dev_t_mm"))));
+    c.push(Check::new(
+        within(t, 0.2, 1.2),
+        format!(
+            "nt.dev_t_mm {t:.3} in [0.2, 1.2] (closed form {:.3})",
+            num(r, "analytic.dev_t_mm")
+        ),
+    ));
     let x = num(r, "nt.xs_mean_x_mm");
-    c.push(Check::new(within(x, 55.0, 63.0), format!("nt.xs_mean_x_mm {x:.2} in [55, 63] (inward shows as +x)")));
+    c.push(Check::new(
+        within(x, 55.0, 63.0),
+        format!("nt.xs_mean_x_mm {x:.2} in [55, 63] (inward shows as +x)"),
+    ));
     let y = num(r, "nt.xs_mean_y_mm");
-    c.push(Check::new(within(y, 0.0, 4.0), format!("nt.xs_mean_y_mm {y:.3} in [0, 4]")));
+    c.push(Check::new(
+        within(y, 0.0, 4.0),
+        format!("nt.xs_mean_y_mm {y:.3} in [0, 4]"),
+    ));
     let sd = num(r, "nt.xs_std_mm");
-    c.push(Check::new(sd < 5.0, format!("nt.xs_std_mm {sd:.3} < 5 (the slave stays still)")));
-    let (cs, ns) = (num(r, "cartesian.xs_speed_mm_s"), num(r, "nt.xs_speed_mm_s"));
-    c.push(Check::new(within(cs, 27.0, 32.5), format!("cartesian.xs_speed_mm_s {cs:.2} in [27, 32.5]")));
-    c.push(Check::new(ns < 0.25 * cs, format!("nt.xs_speed_mm_s {ns:.3} < 0.25 x cartesian {cs:.2}")));
-    let (nd, cd) = (num(r, "nt.dev_post_ratio"), num(r, "cartesian.dev_post_ratio"));
-    c.push(Check::new(nd < 0.05 && nd < 0.5 * cd, format!("nt.dev_post_ratio {nd:.4} < 0.05 and < 0.5 x cartesian {cd:.4}")));
+    c.push(Check::new(
+        sd < 5.0,
+        format!("nt.xs_std_mm {sd:.3} < 5 (the slave stays still)"),
+    ));
+    let (cs, ns) = (
+        num(r, "cartesian.xs_speed_mm_s"),
+        num(r, "nt.xs_speed_mm_s"),
+    );
+    c.push(Check::new(
+        within(cs, 27.0, 32.5),
+        format!("cartesian.xs_speed_mm_s {cs:.2} in [27, 32.5]"),
+    ));
+    c.push(Check::new(
+        ns < 0.25 * cs,
+        format!("nt.xs_speed_mm_s {ns:.3} < 0.25 x cartesian {cs:.2}"),
+    ));
+    let (nd, cd) = (
+        num(r, "nt.dev_post_ratio"),
+        num(r, "cartesian.dev_post_ratio"),
+    );
+    c.push(Check::new(
+        nd < 0.05 && nd < 0.5 * cd,
+        format!("nt.dev_post_ratio {nd:.4} < 0.05 and < 0.5 x cartesian {cd:.4}"),
+    ));
     let res = num(r, "nt.resid_post_ratio");
-    c.push(Check::new(res < 0.05, format!("nt.resid_post_ratio {res:.4} < 0.05")));
-    let (nf, cf) = (num(r, "nt.fth_std_post_N"), num(r, "cartesian.fth_std_post_N"));
-    c.push(Check::new(nf < 0.2 * cf, format!("nt.fth_std_post_N {nf:.4} < 0.2 x cartesian {cf:.4}")));
-    let (re, me) = (num(r, "nt.rms_xs_early_mm"), num(r, "nt.max_xs_err_early_mm"));
-    c.push(Check::new(re < 3.0 && me < 6.0, format!("nt.rms_xs_early_mm {re:.3} < 3, nt.max_xs_err_early_mm {me:.3} < 6")));
+    c.push(Check::new(
+        res < 0.05,
+        format!("nt.resid_post_ratio {res:.4} < 0.05"),
+    ));
+    let (nf, cf) = (
+        num(r, "nt.fth_std_post_N"),
+        num(r, "cartesian.fth_std_post_N"),
+    );
+    c.push(Check::new(
+        nf < 0.2 * cf,
+        format!("nt.fth_std_post_N {nf:.4} < 0.2 x cartesian {cf:.4}"),
+    ));
+    let (re, me) = (
+        num(r, "nt.rms_xs_early_mm"),
+        num(r, "nt.max_xs_err_early_mm"),
+    );
+    c.push(Check::new(
+        re < 3.0 && me < 6.0,
+        format!("nt.rms_xs_early_mm {re:.3} < 3, nt.max_xs_err_early_mm {me:.3} < 6"),
+    ));
     let rl = num(r, "nt.rms_xs_late_mm");
-    c.push(Check::new(rl < 1.5, format!("nt.rms_xs_late_mm {rl:.3} < 1.5")));
+    c.push(Check::new(
+        rl < 1.5,
+        format!("nt.rms_xs_late_mm {rl:.3} < 1.5"),
+    ));
     c.push(run_flags(r, "nt"));
     c.push(run_flags(r, "cartesian"));
     c
@@ -448,30 +603,70 @@ pub fn accept_nt(r: &Report) -> Vec<Check> {
 /// The acceptance lines of docs/reproductions.md `aan-tremor`.
 pub fn accept_tremor(r: &Report) -> Vec<Check> {
     let mut c = Vec::new();
-    for (run, lo, hi) in [("filter1", 0.015, 0.026), ("filter2", 0.030, 0.052), ("reflect", 5.6, 7.4)] {
+    for (run, lo, hi) in [
+        ("filter1", 0.015, 0.026),
+        ("filter2", 0.030, 0.052),
+        ("reflect", 5.6, 7.4),
+    ] {
         let v = num(r, &format!("{run}.trem_dev_mm"));
-        c.push(Check::new(within(v, lo, hi), format!("{run}.trem_dev_mm {v:.4} in [{lo}, {hi}] (closed form {:.4})", num(r, &format!("analytic.{run}.trem_mm_per_N")))));
+        c.push(Check::new(
+            within(v, lo, hi),
+            format!(
+                "{run}.trem_dev_mm {v:.4} in [{lo}, {hi}] (closed form {:.4})",
+                num(r, &format!("analytic.{run}.trem_mm_per_N"))
+            ),
+        ));
     }
     let ro = num(r, "reflect_over_filter2");
-    c.push(Check::new(ro >= 100.0, format!("reflect_over_filter2 {ro:.1} >= 100")));
+    c.push(Check::new(
+        ro >= 100.0,
+        format!("reflect_over_filter2 {ro:.1} >= 100"),
+    ));
     let ff = num(r, "filter2_over_filter1");
-    c.push(Check::new(within(ff, 1.8, 2.2), format!("filter2_over_filter1 {ff:.3} in [1.8, 2.2]")));
+    c.push(Check::new(
+        within(ff, 1.8, 2.2),
+        format!("filter2_over_filter1 {ff:.3} in [1.8, 2.2]"),
+    ));
     let so = num(r, "reflect.trem_slave_over_dev");
-    c.push(Check::new(within(so, 2.8, 3.2), format!("reflect.trem_slave_over_dev {so:.3} in [2.8, 3.2]")));
+    c.push(Check::new(
+        within(so, 2.8, 3.2),
+        format!("reflect.trem_slave_over_dev {so:.3} in [2.8, 3.2]"),
+    ));
     for run in ["filter1", "filter2"] {
         let v = num(r, &format!("{run}.trem_slave_mm"));
-        c.push(Check::new(v < 0.25, format!("{run}.trem_slave_mm {v:.4} < 0.25")));
+        c.push(Check::new(
+            v < 0.25,
+            format!("{run}.trem_slave_mm {v:.4} < 0.25"),
+        ));
     }
     let er = num(r, "reflect.trem_slave_err_ratio");
-    c.push(Check::new(er < 0.10, format!("reflect.trem_slave_err_ratio {er:.4} < 0.10")));
-    let (fr, f1) = (num(r, "reflect.trem_af_fth_post_N"), num(r, "filter1.trem_af_fth_post_N"));
-    c.push(Check::new(fr >= 10.0 * f1, format!("reflect.trem_af_fth_post_N {fr:.4} >= 10 x filter1 {f1:.4}")));
+    c.push(Check::new(
+        er < 0.10,
+        format!("reflect.trem_slave_err_ratio {er:.4} < 0.10"),
+    ));
+    let (fr, f1) = (
+        num(r, "reflect.trem_af_fth_post_N"),
+        num(r, "filter1.trem_af_fth_post_N"),
+    );
+    c.push(Check::new(
+        fr >= 10.0 * f1,
+        format!("reflect.trem_af_fth_post_N {fr:.4} >= 10 x filter1 {f1:.4}"),
+    ));
     for run in ["filter1", "filter2", "reflect"] {
-        let (v, a) = (num(r, &format!("{run}.dev_mean_mm")), num(r, &format!("analytic.{run}.dev_mm")));
-        c.push(Check::new(rel(v, a) <= 0.04, format!("{run}.dev_mean_mm {v:.2} within 4 % of the closed form {a:.2}")));
+        let (v, a) = (
+            num(r, &format!("{run}.dev_mean_mm")),
+            num(r, &format!("analytic.{run}.dev_mm")),
+        );
+        c.push(Check::new(
+            rel(v, a) <= 0.04,
+            format!("{run}.dev_mean_mm {v:.2} within 4 % of the closed form {a:.2}"),
+        ));
     }
     let dp = num(r, "filter1.dev_post_ratio");
-    c.push(Check::new(dp < 0.35, format!("filter1.dev_post_ratio {dp:.3} < 0.35 (paper ~0.2)")));
+    c.push(Check::new(
+        dp < 0.35,
+        format!("filter1.dev_post_ratio {dp:.3} < 0.35 (paper ~0.2)"),
+    ));
     for run in ["filter1", "filter2", "reflect"] {
         let b = flag(r, &format!("{run}.bounded"));
         c.push(Check::new(b, format!("{run}.bounded {b}")));
@@ -483,23 +678,73 @@ pub fn accept_tremor(r: &Report) -> Vec<Check> {
 pub fn accept_robustness(r: &Report) -> Vec<Check> {
     let mut c = Vec::new();
     let g = |run: &str, k: &str| num(r, &format!("{run}.{k}"));
-    let (m, s) = (g("adaptive", "rms_xm_late_mm"), g("adaptive", "rms_xs_late_mm"));
-    c.push(Check::new(m < 1.0 && s < 1.5, format!("adaptive.rms_xm_late_mm {m:.3} < 1.0, rms_xs_late_mm {s:.3} < 1.5")));
-    let (me, se) = (g("adaptive", "rms_xm_early_mm"), g("adaptive", "rms_xs_early_mm"));
-    c.push(Check::new(m <= me && s <= se, format!("adaptive late <= early: master {m:.3} <= {me:.3}, slave {s:.3} <= {se:.3}")));
+    let (m, s) = (
+        g("adaptive", "rms_xm_late_mm"),
+        g("adaptive", "rms_xs_late_mm"),
+    );
+    c.push(Check::new(
+        m < 1.0 && s < 1.5,
+        format!("adaptive.rms_xm_late_mm {m:.3} < 1.0, rms_xs_late_mm {s:.3} < 1.5"),
+    ));
+    let (me, se) = (
+        g("adaptive", "rms_xm_early_mm"),
+        g("adaptive", "rms_xs_early_mm"),
+    );
+    c.push(Check::new(
+        m <= me && s <= se,
+        format!("adaptive late <= early: master {m:.3} <= {me:.3}, slave {s:.3} <= {se:.3}"),
+    ));
     let (fm, fs) = (g("fixed", "rms_xm_late_mm"), g("fixed", "rms_xs_late_mm"));
-    c.push(Check::new(m / fm <= 0.7 && s / fs <= 0.7, format!("adaptive / fixed late: master {:.3}, slave {:.3} <= 0.7", m / fm, s / fs)));
+    c.push(Check::new(
+        m / fm <= 0.7 && s / fs <= 0.7,
+        format!(
+            "adaptive / fixed late: master {:.3}, slave {:.3} <= 0.7",
+            m / fm,
+            s / fs
+        ),
+    ));
     let em = g("exact", "rms_xm_late_mm");
-    c.push(Check::new(m <= 1.5 * em, format!("adaptive master late {m:.3} <= 1.5 x exact {em:.3}")));
-    let (nm, ns) = (g("adaptive_no_dist", "rms_xm_late_mm"), g("adaptive_no_dist", "rms_xs_late_mm"));
-    c.push(Check::new(nm < 0.05 && ns < 0.08, format!("adaptive_no_dist late: master {nm:.4} < 0.05, slave {ns:.4} < 0.08")));
-    let (fnm, fns) = (g("fixed_no_dist", "rms_xm_late_mm"), g("fixed_no_dist", "rms_xs_late_mm"));
-    c.push(Check::new(nm / fnm <= 0.3 && ns / fns <= 0.3, format!("adaptive_no_dist / fixed_no_dist late: master {:.3}, slave {:.3} <= 0.3", nm / fnm, ns / fns)));
-    for run in ["adaptive", "exact", "fixed", "adaptive_no_dist", "fixed_no_dist"] {
+    c.push(Check::new(
+        m <= 1.5 * em,
+        format!("adaptive master late {m:.3} <= 1.5 x exact {em:.3}"),
+    ));
+    let (nm, ns) = (
+        g("adaptive_no_dist", "rms_xm_late_mm"),
+        g("adaptive_no_dist", "rms_xs_late_mm"),
+    );
+    c.push(Check::new(
+        nm < 0.05 && ns < 0.08,
+        format!("adaptive_no_dist late: master {nm:.4} < 0.05, slave {ns:.4} < 0.08"),
+    ));
+    let (fnm, fns) = (
+        g("fixed_no_dist", "rms_xm_late_mm"),
+        g("fixed_no_dist", "rms_xs_late_mm"),
+    );
+    c.push(Check::new(
+        nm / fnm <= 0.3 && ns / fns <= 0.3,
+        format!(
+            "adaptive_no_dist / fixed_no_dist late: master {:.3}, slave {:.3} <= 0.3",
+            nm / fnm,
+            ns / fns
+        ),
+    ));
+    for run in [
+        "adaptive",
+        "exact",
+        "fixed",
+        "adaptive_no_dist",
+        "fixed_no_dist",
+    ] {
         c.push(run_flags(r, run));
     }
-    let (v, inc) = (num(r, "lyapunov.v1_ratio_20s"), num(r, "lyapunov.max_increase_rel"));
-    c.push(Check::new(v < 0.5 && inc < 0.01, format!("lyapunov: V1(20 s) / V1(0) {v:.3} < 0.5, largest increase {inc:.4} V1(0) < 0.01")));
+    let (v, inc) = (
+        num(r, "lyapunov.v1_ratio_20s"),
+        num(r, "lyapunov.max_increase_rel"),
+    );
+    c.push(Check::new(
+        v < 0.5 && inc < 0.01,
+        format!("lyapunov: V1(20 s) / V1(0) {v:.3} < 0.5, largest increase {inc:.4} V1(0) < 0.01"),
+    ));
     c
 }
 

@@ -197,11 +197,9 @@ pub fn simulate_run(s: &AanScenario, run: &AanRun) -> Result<AanRunResult, SimEr
     let dm = Device::Planar2;
     let mut opts_m = dm.plant_options();
     opts_m.dt = dt;
-    let mut master_plant = MultibodyArm::new(
-        &dm.description(&[]).map_err(|e| dev("master", e))?,
-        opts_m,
-    )
-    .map_err(|e| dev("master", e))?;
+    let mut master_plant =
+        MultibodyArm::new(&dm.description(&[]).map_err(|e| dev("master", e))?, opts_m)
+            .map_err(|e| dev("master", e))?;
     let ds = Device::Phantom3;
     let mut opts_s = ds.plant_options();
     opts_s.dt = dt;

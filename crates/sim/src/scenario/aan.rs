@@ -270,7 +270,12 @@ impl AanScenario {
         check("patient.anchor_radius", p.anchor_radius, 1e-3, 10.0)?;
         check("patient.tremor_amplitude", p.tremor_amplitude, 0.0, 50.0)?;
         check("patient.tremor_frequency", p.tremor_frequency, 3.0, 6.0)?;
-        check("patient.tremor_angle_deg", p.tremor_angle_deg, -360.0, 360.0)?;
+        check(
+            "patient.tremor_angle_deg",
+            p.tremor_angle_deg,
+            -360.0,
+            360.0,
+        )?;
         let h = &self.therapist;
         check("therapist.start", h.start, 0.0, 1e4)?;
         check("therapist.ramp", h.ramp, 0.0, 100.0)?;

@@ -19,8 +19,8 @@ mod task_inversion;
 mod teleop;
 
 pub use aan::{
-    AanAnalysis, AanControl, AanDirection, AanMapping, AanPatient, AanRun, AanScenario,
-    AanTarget, AanTherapist, AanWindows,
+    AanAnalysis, AanControl, AanDirection, AanMapping, AanPatient, AanRun, AanScenario, AanTarget,
+    AanTherapist, AanWindows,
 };
 pub use eop::{EopScenario, LimbSpec, Perturbation};
 pub use htr::{HtrController, HtrNetwork, HtrPatient, HtrPhase, HtrScenario, HtrTherapist};
