@@ -11,6 +11,7 @@
 
 pub mod error;
 pub mod fault;
+pub mod ident;
 pub mod law;
 pub mod math;
 pub mod passivity;
