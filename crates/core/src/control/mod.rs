@@ -7,4 +7,6 @@
 //! - [`ndob`]: the nonlinear disturbance observer (A.1)-(A.8), discretised for 1 kHz;
 //! - [`replay_impedance`]: the impedance law (37)-(43, corrected) that displays `M_d, B_d, K_d`.
 
+pub mod dfr;
 pub mod hybrid;
+pub mod ndob;

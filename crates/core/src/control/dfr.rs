@@ -1,0 +1,245 @@
+//! Direct force reflection (DFR) teleoperation, \[lar\] sec. II, eqs. (11), (17), (18).
+//!
+//! Conventions (\[lar\] spec sec. 2, 3.1):
+//! - Joint space: `M theta'' + C theta' + G + F = tau + J^T f_ext`.
+//! - Slave (patient side), eq. (17) with (11):
+//!   `tau_s = K_v (Q theta_m' - theta_s') + K_p (Q theta_m - theta_s)` (N m), i.e.
+//!   `T_s = K_s (Q Theta_m' - Theta_s')` with `K_s = diag(K_v + K_p / s)`; `theta_m`,
+//!   `theta_m'` are the master's joint angle (rad) and velocity (rad/s) as received.
+//! - Master (therapist side), eq. (18): `tau_m = J_m^T K_f f_p` (N m) with `f_p` the patient's
+//!   force on the slave end effector (N) as received and `K_f = diag(K_f,i)`.
+//! - Non-finite input: zero torque on that side and [`Fault::NON_FINITE_INPUT`].
+
+use nalgebra::{SMatrix, SVector};
+
+use crate::Fault;
+use crate::error::{ConfigError, check_range};
+use crate::law::Law;
+
+/// Largest accepted gain (N m/rad, N m s/rad or dimensionless).
+pub const MAX_DFR_GAIN: f64 = 1e7;
+
+/// Validated DFR gains.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DfrConfig<const N: usize> {
+    k_f: SVector<f64, N>,
+    k_p: SVector<f64, N>,
+    k_v: SVector<f64, N>,
+    q: SMatrix<f64, N, N>,
+}
+
+impl<const N: usize> DfrConfig<N> {
+    /// `k_f` force-reflection gains, `k_p` (N m/rad) and `k_v` (N m s/rad) slave PD gains (each
+    /// finite and >= 0), `q` the joint map (finite).
+    pub fn new(
+        k_f: SVector<f64, N>,
+        k_p: SVector<f64, N>,
+        k_v: SVector<f64, N>,
+        q: SMatrix<f64, N, N>,
+    ) -> Result<Self, ConfigError> {
+        for i in 0..N {
+            check_range("k_f", k_f[i], 0.0, MAX_DFR_GAIN)?;
+            check_range("k_p", k_p[i], 0.0, MAX_DFR_GAIN)?;
+            check_range("k_v", k_v[i], 0.0, MAX_DFR_GAIN)?;
+        }
+        if q.iter().any(|x| !x.is_finite()) {
+            return Err(ConfigError::NonFinite("q"));
+        }
+        Ok(Self { k_f, k_p, k_v, q })
+    }
+
+    /// The joint map `Q`.
+    pub fn q(&self) -> &SMatrix<f64, N, N> {
+        &self.q
+    }
+}
+
+/// One sample of both sites.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DfrInput<const N: usize> {
+    /// Master joint angles as received by the slave (rad).
+    pub theta_m: SVector<f64, N>,
+    /// Master joint velocities as received by the slave (rad/s).
+    pub omega_m: SVector<f64, N>,
+    /// Slave joint angles (rad).
+    pub theta_s: SVector<f64, N>,
+    /// Slave joint velocities (rad/s).
+    pub omega_s: SVector<f64, N>,
+    /// Patient force on the slave end effector as received by the master (N).
+    pub f_p: SVector<f64, N>,
+    /// Master Jacobian `J_m(theta_m)` at the master (m/rad).
+    pub j_m: SMatrix<f64, N, N>,
+}
+
+/// The torques of both sites (N m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DfrOutput<const N: usize> {
+    /// Master motor torques `tau_m` (N m).
+    pub tau_m: SVector<f64, N>,
+    /// Slave motor torques `tau_s` (N m).
+    pub tau_s: SVector<f64, N>,
+}
+
+/// Telemetry: the last torques and the joint position error `Q theta_m - theta_s` (rad).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DfrTelemetry<const N: usize> {
+    /// Last output.
+    pub torques: DfrOutput<N>,
+    /// `Q theta_m - theta_s` (rad).
+    pub position_error: SVector<f64, N>,
+}
+
+/// The DFR teleoperator's two laws.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Dfr<const N: usize> {
+    cfg: DfrConfig<N>,
+    tel: DfrTelemetry<N>,
+    fault: Fault,
+}
+
+fn finite<const R: usize, const C: usize>(x: &SMatrix<f64, R, C>) -> bool {
+    x.iter().all(|v| v.is_finite())
+}
+
+impl<const N: usize> Dfr<N> {
+    /// A teleoperator with gains `cfg`.
+    pub fn new(cfg: DfrConfig<N>) -> Self {
+        Self {
+            cfg,
+            tel: DfrTelemetry {
+                torques: DfrOutput {
+                    tau_m: SVector::zeros(),
+                    tau_s: SVector::zeros(),
+                },
+                position_error: SVector::zeros(),
+            },
+            fault: Fault::NONE,
+        }
+    }
+
+    /// Master torque (18) `tau_m = J_m^T K_f f_p` (N m); zero and a fault for non-finite input.
+    pub fn master_torque(
+        &mut self,
+        j_m: &SMatrix<f64, N, N>,
+        f_p_remote: &SVector<f64, N>,
+    ) -> SVector<f64, N> {
+        let tau = if finite(j_m) && finite(f_p_remote) {
+            // [lar] eq. (18)
+            j_m.transpose() * self.cfg.k_f.component_mul(f_p_remote)
+        } else {
+            self.fault |= Fault::NON_FINITE_INPUT;
+            SVector::zeros()
+        };
+        self.tel.torques.tau_m = tau;
+        tau
+    }
+
+    /// Slave torque (17) with (11) (N m); zero and a fault for non-finite input.
+    pub fn slave_torque(
+        &mut self,
+        theta_m_remote: &SVector<f64, N>,
+        omega_m_remote: &SVector<f64, N>,
+        theta_s: &SVector<f64, N>,
+        omega_s: &SVector<f64, N>,
+    ) -> SVector<f64, N> {
+        let ok = finite(theta_m_remote) && finite(omega_m_remote) && finite(theta_s) && finite(omega_s);
+        let tau = if ok {
+            let e = self.cfg.q * theta_m_remote - theta_s;
+            let ed = self.cfg.q * omega_m_remote - omega_s;
+            self.tel.position_error = e;
+            // [lar] eqs. (11), (17)
+            self.cfg.k_v.component_mul(&ed) + self.cfg.k_p.component_mul(&e)
+        } else {
+            self.fault |= Fault::NON_FINITE_INPUT;
+            SVector::zeros()
+        };
+        self.tel.torques.tau_s = tau;
+        tau
+    }
+}
+
+impl<const N: usize> Law for Dfr<N> {
+    type Input = DfrInput<N>;
+    type Output = DfrOutput<N>;
+    type Telemetry = DfrTelemetry<N>;
+
+    fn step(&mut self, i: &DfrInput<N>) -> DfrOutput<N> {
+        self.fault = Fault::NONE;
+        let tau_m = self.master_torque(&i.j_m, &i.f_p);
+        let tau_s = self.slave_torque(&i.theta_m, &i.omega_m, &i.theta_s, &i.omega_s);
+        DfrOutput { tau_m, tau_s }
+    }
+    fn telemetry(&self) -> DfrTelemetry<N> {
+        self.tel
+    }
+    fn fault(&self) -> Fault {
+        self.fault
+    }
+    fn reset(&mut self) {
+        *self = Self::new(self.cfg);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::{Matrix2, Vector2};
+
+    fn planar() -> Dfr<2> {
+        Dfr::new(
+            DfrConfig::new(
+                Vector2::new(0.3, 0.3),
+                Vector2::new(4629.5, 1468.61),
+                Vector2::new(57.87, 18.36),
+                Matrix2::new(1.0, 0.0, -1.0, 1.0),
+            )
+            .unwrap(),
+        )
+    }
+
+    #[test]
+    fn slave_pulls_toward_q_theta_m_and_master_reflects_along_j_transpose() {
+        let mut d = planar();
+        let out = d.step(&DfrInput {
+            theta_m: Vector2::new(0.1, 0.3),
+            omega_m: Vector2::zeros(),
+            theta_s: Vector2::new(0.1, 0.2),
+            omega_s: Vector2::zeros(),
+            f_p: Vector2::new(10.0, 0.0),
+            j_m: Matrix2::new(-0.254, 0.0, 0.0, 0.2667),
+        });
+        // Q theta_m = (0.1, 0.2): no error, no torque (a wrong Q = I would give K_p2 * 0.1).
+        assert!(out.tau_s.norm() < 1e-12, "{}", out.tau_s);
+        // tau_m = J^T K_f f: the reflected force pushes the handle along the patient's force:
+        // the hand must hold -K_f f = -3 N along x, tau_m1 = -0.254 * 3.
+        assert!((out.tau_m[0] + 0.254 * 3.0).abs() < 1e-12);
+        assert!(d.fault().is_none());
+        let out = d.step(&DfrInput {
+            theta_m: Vector2::new(0.0, 0.0),
+            omega_m: Vector2::new(0.0, 1.0),
+            theta_s: Vector2::new(0.0, 0.0),
+            omega_s: Vector2::zeros(),
+            f_p: Vector2::zeros(),
+            j_m: Matrix2::identity(),
+        });
+        // A master joint-2 velocity maps to slave joint 2 only (Q row 2 = [-1, 1]).
+        assert!(out.tau_s[0].abs() < 1e-12 && (out.tau_s[1] - 18.36).abs() < 1e-12);
+    }
+
+    #[test]
+    fn non_finite_input_gives_zero_torque_and_a_flag() {
+        let mut d = planar();
+        let out = d.step(&DfrInput {
+            theta_m: Vector2::new(f64::NAN, 0.0),
+            omega_m: Vector2::zeros(),
+            theta_s: Vector2::zeros(),
+            omega_s: Vector2::zeros(),
+            f_p: Vector2::new(f64::INFINITY, 0.0),
+            j_m: Matrix2::identity(),
+        });
+        assert_eq!(out.tau_s, Vector2::zeros());
+        assert_eq!(out.tau_m, Vector2::zeros());
+        assert!(d.fault().contains(Fault::NON_FINITE_INPUT));
+        assert!(DfrConfig::new(Vector2::new(-1.0, 0.0), Vector2::zeros(), Vector2::zeros(), Matrix2::identity()).is_err());
+    }
+}
