@@ -10,3 +10,4 @@
 pub mod dfr;
 pub mod hybrid;
 pub mod ndob;
+pub mod replay_impedance;
