@@ -6,6 +6,7 @@
 
 pub mod analysis;
 pub mod htr;
+pub mod lar;
 pub mod mtdpc;
 pub mod projection;
 
@@ -62,7 +63,7 @@ pub fn all() -> &'static [Reproduction] {
     &REPRODUCTIONS
 }
 
-static REPRODUCTIONS: [Reproduction; 7] = [
+static REPRODUCTIONS: [Reproduction; 10] = [
     Reproduction {
         name: "mtdpc-eop",
         source: "[mtdpc] Modulated time-domain passivity control (M-TDPC), sec. VI.A, Remark 6, eq. (31)",
@@ -112,6 +113,27 @@ static REPRODUCTIONS: [Reproduction; 7] = [
         run: projection::task_inversion,
         accept: projection::accept_task_inversion,
     },
+    Reproduction {
+        name: "lar-displayed-impedance",
+        source: "[lar] Learn and replay, sec. IV.B, V.A eq. (49), V.B-C eqs. (62)-(67)",
+        scenario: include_str!("../../scenarios/lar-displayed-impedance.toml"),
+        run: lar::displayed_impedance,
+        accept: lar::accept_displayed_impedance,
+    },
+    Reproduction {
+        name: "lar-1dof",
+        source: "[lar] Learn and replay, sec. III, V.A, Table II",
+        scenario: include_str!("../../scenarios/lar-1dof.toml"),
+        run: lar::one_dof,
+        accept: lar::accept_one_dof,
+    },
+    Reproduction {
+        name: "lar-replay",
+        source: "[lar] Learn and replay, sec. IV.A, V.A, Fig. 6",
+        scenario: include_str!("../../scenarios/lar-replay.toml"),
+        run: lar::replay,
+        accept: lar::accept_replay,
+    },
 ];
 
 /// The reproduction called `name`.
@@ -137,5 +159,10 @@ pub fn run_scenario(s: &Scenario) -> Result<Report, SimError> {
         Scenario::EopIdentification(_) => mtdpc::eop(s),
         Scenario::Htr2d(_) => htr::run(s),
         Scenario::Projection(p) => projection::projection_report(p),
+        Scenario::Lar(l) => match l.study {
+            scenario::LarStudy::DisplayedImpedance => lar::displayed_impedance(s),
+            scenario::LarStudy::OneDof => lar::one_dof(s),
+            scenario::LarStudy::Replay => lar::replay(s),
+        },
     }
 }

@@ -3,6 +3,7 @@
 
 pub mod htr;
 pub mod identification;
+pub mod lar;
 pub mod task_inversion;
 pub mod teleop;
 

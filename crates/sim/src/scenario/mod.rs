@@ -12,11 +12,16 @@
 
 mod eop;
 mod htr;
+mod lar;
 pub mod raw;
 mod task_inversion;
 mod teleop;
 
 pub use eop::{EopScenario, LimbSpec, Perturbation};
+pub use lar::{
+    LarIdent, LarPatient, LarReplay, LarScenario, LarSensors, LarSessions, LarStudy, LarTeleop,
+    LarTherapist,
+};
 pub use htr::{HtrController, HtrNetwork, HtrPatient, HtrPhase, HtrScenario, HtrTherapist};
 pub use raw::{GoalSpec, PhaseSpec};
 pub use task_inversion::{
@@ -38,6 +43,8 @@ pub enum Scenario {
     Htr2d(HtrScenario),
     /// Projection-based force reflection (\[projection\]); boxed, it is the largest variant.
     Projection(Box<ProjectionScenario>),
+    /// Learn and replay (\[lar\]): DFR teleoperation, identification, replay; boxed.
+    Lar(Box<LarScenario>),
 }
 
 impl Scenario {
@@ -48,6 +55,7 @@ impl Scenario {
             Scenario::EopIdentification(s) => &s.name,
             Scenario::Htr2d(s) => &s.name,
             Scenario::Projection(s) => &s.name,
+            Scenario::Lar(s) => &s.name,
         }
     }
 }
@@ -72,7 +80,7 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
         None => {
             return Err(SimError::scenario(
                 "experiment",
-                "missing; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\"",
+                "missing; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\", \"lar\"",
             ));
         }
     };
@@ -90,10 +98,13 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
         "projection" => Ok(Scenario::Projection(Box::new(
             ProjectionScenario::from_raw(deserialize::<task_inversion::RawProjection>(value)?)?,
         ))),
+        "lar" => Ok(Scenario::Lar(Box::new(
+            deserialize::<LarScenario>(value)?.validated()?,
+        ))),
         other => Err(SimError::scenario(
             "experiment",
             format!(
-                "unknown experiment `{other}`; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\""
+                "unknown experiment `{other}`; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\", \"lar\""
             ),
         )),
     }

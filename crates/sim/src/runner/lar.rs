@@ -1,0 +1,610 @@
+//! The \[lar\] simulations: the N-DOF DFR teleoperator with the therapist's arm and the
+//! patient's hand (interactive phase), the identifier run on its measured signals, and the
+//! 1-DOF standalone replay on a joint with stiction.
+//!
+//! Models (choices of the \[lar\] spec sec. 3, 6.5, 7.2, stated in the scenario files):
+//! - Plants linear in joint space at home (`Z_m = M_m s + B_m`, `Z_s = M_s s + B_s`), Cartesian
+//!   positions `p = J theta` with the Jacobians at home: the teleoperator is then exactly the
+//!   linear two-port of eqs. (19)-(25), so its measured impedance tests eq. (45).
+//! - The therapist's arm is rigidly on the handle: `f_th = f*_th - (M p_m'' + B p_m' + K p_m)`;
+//!   the patient's hand (mass, damping) is on the plate outside the sensor:
+//!   `f_p = F*_p - (m_h p_s'' + b_h p_s')`. Force sensors sample the state at the end of the
+//!   last interval (before the new torque), with white noise.
+//! - Encoders quantise the angles; velocities by backward difference; one-sample network
+//!   delay each way; torques zero-order held; RK4 substeps within a sample.
+//! - Replay joint: inertia `M_s + m_h l^2`, viscous `B_s + b_h l^2`, Stribeck friction
+//!   `sign(w) [F_c + (F_s - F_c) exp(-(w/v_s)^2)]` with Karnopp sticking, semi-implicit Euler
+//!   substeps; kinematics `p = l sin theta`.
+
+use std::collections::VecDeque;
+
+use nalgebra::{Matrix1, SMatrix, SVector, Vector1};
+use telerehab_core::Law;
+use telerehab_core::control::dfr::{Dfr, DfrConfig};
+use telerehab_core::control::ndob::{Discretisation, NdobConfig};
+use telerehab_core::control::replay_impedance::{ReplayConfig, ReplayImpedance, ReplayInput};
+use telerehab_core::ident::{
+    AxisIdentification, Butterworth2, IdentConfig, IdentError, IdentScratch, OnsetConfig,
+    identify_axis,
+};
+use telerehab_core::robot::{Handle1, Handle1Params};
+
+use crate::SimError;
+use crate::rng::Rng;
+use crate::scenario::{LarIdent, LarPatient, LarReplay};
+
+/// The linear N-DOF teleoperator with its humans.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DfrPlant<const N: usize> {
+    /// Master Jacobian at home (m/rad).
+    pub j_m: SMatrix<f64, N, N>,
+    /// Slave Jacobian at home (m/rad).
+    pub j_s: SMatrix<f64, N, N>,
+    /// Joint map.
+    pub q: SMatrix<f64, N, N>,
+    /// Force-reflection gains.
+    pub k_f: SVector<f64, N>,
+    /// Slave position gains (N m/rad).
+    pub k_p: SVector<f64, N>,
+    /// Slave velocity gains (N m s/rad).
+    pub k_v: SVector<f64, N>,
+    /// Master inertia (kg m^2).
+    pub m_m: SMatrix<f64, N, N>,
+    /// Master damping (N m s/rad).
+    pub b_m: SMatrix<f64, N, N>,
+    /// Slave inertia (kg m^2).
+    pub m_s: SMatrix<f64, N, N>,
+    /// Slave damping (N m s/rad).
+    pub b_s: SMatrix<f64, N, N>,
+    /// Therapist arm mass, damping, stiffness (diagonal, Cartesian).
+    pub arm: [SVector<f64, N>; 3],
+    /// Patient hand mass and damping (diagonal, Cartesian).
+    pub hand: [SVector<f64, N>; 2],
+    /// Sample period (s).
+    pub dt: f64,
+    /// Network delay each way (samples).
+    pub delay: usize,
+    /// RK4 substeps per sample.
+    pub substeps: usize,
+    /// Force-sensor noise SD (N).
+    pub force_noise: f64,
+    /// Encoder counts per revolution (0: none).
+    pub encoder_counts: f64,
+}
+
+/// What the two sites measured, per sample.
+#[derive(Debug, Clone, Default)]
+pub struct DfrRecord<const N: usize> {
+    /// Time (s).
+    pub t: Vec<f64>,
+    /// Master position `J_m theta_m` from the encoder (m).
+    pub p_m: Vec<SVector<f64, N>>,
+    /// Measured hand force on the master handle (N).
+    pub f_th: Vec<SVector<f64, N>>,
+    /// Slave position `J_s theta_s` from the encoder (m).
+    pub p_s: Vec<SVector<f64, N>>,
+    /// Measured patient force on the slave (N).
+    pub f_p: Vec<SVector<f64, N>>,
+}
+
+fn quantise(x: f64, counts: f64) -> f64 {
+    if counts > 0.0 {
+        let step = 2.0 * std::f64::consts::PI / counts;
+        (x / step).round() * step
+    } else {
+        x
+    }
+}
+
+fn diag<const N: usize>(v: &SVector<f64, N>) -> SMatrix<f64, N, N> {
+    SMatrix::from_diagonal(v)
+}
+
+impl<const N: usize> DfrPlant<N> {
+    /// Runs the teleoperator with the patient's force `f_star_p[k]` and the therapist's
+    /// voluntary force `f_star_th[k]` (N, held over sample k); `rng` draws the sensor noise.
+    pub fn run(
+        &self,
+        f_star_p: &[SVector<f64, N>],
+        f_star_th: &[SVector<f64, N>],
+        rng: &mut Rng,
+    ) -> Result<DfrRecord<N>, SimError> {
+        let cfg = DfrConfig::new(self.k_f, self.k_p, self.k_v, self.q)
+            .map_err(SimError::config("teleop"))?;
+        let mut dfr = Dfr::new(cfg);
+        let n = f_star_p.len().min(f_star_th.len());
+        let (jm, js) = (self.j_m, self.j_s);
+        let [am, ab, ak] = [diag(&self.arm[0]), diag(&self.arm[1]), diag(&self.arm[2])];
+        let [hm, hb] = [diag(&self.hand[0]), diag(&self.hand[1])];
+        // Joint-space totals: master with the arm, slave with the hand.
+        let mm = self.m_m + jm.transpose() * am * jm;
+        let bm = self.b_m + jm.transpose() * ab * jm;
+        let km = jm.transpose() * ak * jm;
+        let ms = self.m_s + js.transpose() * hm * js;
+        let bs = self.b_s + js.transpose() * hb * js;
+        let mm_inv = mm
+            .try_inverse()
+            .ok_or_else(|| SimError::scenario("teleop.m_m", "singular master inertia"))?;
+        let ms_inv = ms
+            .try_inverse()
+            .ok_or_else(|| SimError::scenario("teleop.m_s", "singular slave inertia"))?;
+        let acc_m = |th: &SVector<f64, N>, w: &SVector<f64, N>, u: &SVector<f64, N>| {
+            mm_inv * (u - bm * w - km * th)
+        };
+        let acc_s = |w: &SVector<f64, N>, u: &SVector<f64, N>| ms_inv * (u - bs * w);
+        let z = SVector::<f64, N>::zeros();
+        let (mut th_m, mut w_m, mut th_s, mut w_s) = (z, z, z, z);
+        let (mut tau_m, mut tau_s) = (z, z);
+        let mut prev_qm: Option<SVector<f64, N>> = None;
+        let mut prev_qs: Option<SVector<f64, N>> = None;
+        let mut to_slave: VecDeque<(SVector<f64, N>, SVector<f64, N>)> = VecDeque::new();
+        let mut to_master: VecDeque<SVector<f64, N>> = VecDeque::new();
+        for _ in 0..self.delay {
+            to_slave.push_back((z, z));
+            to_master.push_back(z);
+        }
+        let mut rec = DfrRecord::<N> {
+            t: Vec::with_capacity(n),
+            p_m: Vec::with_capacity(n),
+            f_th: Vec::with_capacity(n),
+            p_s: Vec::with_capacity(n),
+            f_p: Vec::with_capacity(n),
+        };
+        let h = self.dt / self.substeps as f64;
+        for k in 0..n {
+            let (fth_star, fp_star) = (f_star_th[k], f_star_p[k]);
+            // Sensors: the state at the end of the last interval, before the new torque.
+            let u_m = tau_m + jm.transpose() * fth_star;
+            let a_m = acc_m(&th_m, &w_m, &u_m);
+            let (pm, vm, am_c) = (jm * th_m, jm * w_m, jm * a_m);
+            let mut f_th = fth_star - (am * am_c + ab * vm + ak * pm);
+            let u_s = tau_s + js.transpose() * fp_star;
+            let a_s = acc_s(&w_s, &u_s);
+            let mut f_p = fp_star - (hm * (js * a_s) + hb * (js * w_s));
+            for i in 0..N {
+                f_th[i] += self.force_noise * rng.normal();
+                f_p[i] += self.force_noise * rng.normal();
+            }
+            let qm = th_m.map(|x| quantise(x, self.encoder_counts));
+            let qs = th_s.map(|x| quantise(x, self.encoder_counts));
+            let om = prev_qm.map_or(z, |p| (qm - p) / self.dt);
+            let os = prev_qs.map_or(z, |p| (qs - p) / self.dt);
+            prev_qm = Some(qm);
+            prev_qs = Some(qs);
+            rec.t.push(k as f64 * self.dt);
+            rec.p_m.push(jm * qm);
+            rec.f_th.push(f_th);
+            rec.p_s.push(js * qs);
+            rec.f_p.push(f_p);
+            // Network.
+            to_slave.push_back((qm, om));
+            to_master.push_back(f_p);
+            let (rm, rw) = to_slave.pop_front().unwrap_or((z, z));
+            let rf = to_master.pop_front().unwrap_or(z);
+            tau_s = dfr.slave_torque(&rm, &rw, &qs, &os);
+            tau_m = dfr.master_torque(&jm, &rf);
+            // Physics over the sample, torques and human forces held (RK4).
+            let u_m = tau_m + jm.transpose() * fth_star;
+            let u_s = tau_s + js.transpose() * fp_star;
+            for _ in 0..self.substeps {
+                let f = |th: &SVector<f64, N>, w: &SVector<f64, N>| (*w, acc_m(th, w, &u_m));
+                let (k1x, k1v) = f(&th_m, &w_m);
+                let (k2x, k2v) = f(&(th_m + k1x * (h / 2.0)), &(w_m + k1v * (h / 2.0)));
+                let (k3x, k3v) = f(&(th_m + k2x * (h / 2.0)), &(w_m + k2v * (h / 2.0)));
+                let (k4x, k4v) = f(&(th_m + k3x * h), &(w_m + k3v * h));
+                th_m += (k1x + k2x * 2.0 + k3x * 2.0 + k4x) * (h / 6.0);
+                w_m += (k1v + k2v * 2.0 + k3v * 2.0 + k4v) * (h / 6.0);
+                let g = |w: &SVector<f64, N>| (*w, acc_s(w, &u_s));
+                let (k1x, k1v) = g(&w_s);
+                let (k2x, k2v) = g(&(w_s + k1v * (h / 2.0)));
+                let (k3x, k3v) = g(&(w_s + k2v * (h / 2.0)));
+                let (k4x, k4v) = g(&(w_s + k3v * h));
+                th_s += (k1x + k2x * 2.0 + k3x * 2.0 + k4x) * (h / 6.0);
+                w_s += (k1v + k2v * 2.0 + k3v * 2.0 + k4v) * (h / 6.0);
+            }
+        }
+        Ok(rec)
+    }
+}
+
+/// One push of the patient: raised-cosine rise, hold, raised-cosine fall.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Push {
+    /// Start (s).
+    pub start: f64,
+    /// Rise time (s).
+    pub rise: f64,
+    /// Hold time (s).
+    pub hold: f64,
+    /// Fall time (s).
+    pub fall: f64,
+    /// Peak force (N).
+    pub force: f64,
+}
+
+impl Push {
+    /// The force at `t` (N).
+    pub fn at(&self, t: f64) -> f64 {
+        let x = t - self.start;
+        let pi = std::f64::consts::PI;
+        if x <= 0.0 {
+            0.0
+        } else if x < self.rise {
+            self.force * 0.5 * (1.0 - (pi * x / self.rise).cos())
+        } else if x < self.rise + self.hold {
+            self.force
+        } else if x < self.rise + self.hold + self.fall {
+            let y = x - self.rise - self.hold;
+            self.force * 0.5 * (1.0 + (pi * y / self.fall).cos())
+        } else {
+            0.0
+        }
+    }
+}
+
+fn draw(rng: &mut Rng, r: [f64; 2]) -> f64 {
+    r[0] + (r[1] - r[0]) * rng.uniform()
+}
+
+/// The pushes of one session of `duration` s (each ends before the record does).
+pub fn pushes(p: &LarPatient, duration: f64, seed: u64) -> Vec<Push> {
+    let mut rng = Rng::new(seed).fork(0x5055_5348);
+    let mut out = Vec::new();
+    let mut t = draw(&mut rng, p.first);
+    loop {
+        let push = Push {
+            start: t,
+            rise: draw(&mut rng, p.rise),
+            hold: draw(&mut rng, p.hold),
+            fall: draw(&mut rng, p.fall),
+            force: draw(&mut rng, p.force),
+        };
+        if push.start + push.rise + push.hold + push.fall >= duration {
+            break;
+        }
+        out.push(push);
+        t += draw(&mut rng, p.gap);
+    }
+    out
+}
+
+/// The sum of the pushes, sampled every `dt` for `n` samples.
+pub fn push_force(pushes: &[Push], dt: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|k| pushes.iter().map(|p| p.at(k as f64 * dt)).sum())
+        .collect()
+}
+
+/// The therapist's voluntary force: white noise through a 2nd-order Butterworth low-pass at
+/// `fc` (Hz), scaled to `rms` (N) over the record.
+pub fn voluntary_force(rms: f64, fc: f64, dt: f64, n: usize, seed: u64) -> Vec<f64> {
+    if rms == 0.0 || n == 0 {
+        return vec![0.0; n];
+    }
+    let mut rng = Rng::new(seed).fork(0x564F_4C55);
+    let Ok(f) = Butterworth2::low_pass(fc, dt) else {
+        return vec![0.0; n];
+    };
+    let (mut z0, mut z1) = (0.0, 0.0);
+    let mut out: Vec<f64> = (0..n)
+        .map(|_| {
+            let x = rng.normal();
+            let y = f.b[0] * x + z0;
+            z0 = f.b[1] * x - f.a[0] * y + z1;
+            z1 = f.b[2] * x - f.a[1] * y;
+            y
+        })
+        .collect();
+    let m = out.iter().sum::<f64>() / n as f64;
+    let r = (out.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / n as f64).sqrt();
+    if r > 0.0 {
+        for x in &mut out {
+            *x = (*x - m) * rms / r;
+        }
+    }
+    out
+}
+
+/// The identifier's configuration from the scenario table.
+pub fn ident_config(i: &LarIdent, dt: f64) -> Result<IdentConfig, SimError> {
+    let base = IdentConfig::paper(dt).map_err(SimError::config("ident"))?;
+    IdentConfig {
+        fc: (i.fc > 0.0).then_some(i.fc),
+        onset: OnsetConfig::new(i.p_on, i.e_min, i.t_ref).map_err(SimError::config("ident"))?,
+        vaf_min: i.vaf_min,
+        ..base
+    }
+    .validated()
+    .map_err(SimError::config("ident"))
+}
+
+/// One axis identified, with the onset indices.
+#[derive(Debug, Clone)]
+pub struct AxisResult {
+    /// The identification (or why it failed).
+    pub result: Result<AxisIdentification, IdentError>,
+    /// Onset indices found (as many as fit in 256).
+    pub onsets: Vec<usize>,
+    /// Absorbed power of the filtered signals (W).
+    pub power: Vec<f64>,
+}
+
+/// Runs the core identifier on one axis' recorded `p` (m) and `f` (N).
+pub fn identify(p: &[f64], f: &[f64], cfg: &IdentConfig) -> AxisResult {
+    let n = p.len();
+    let (mut a, mut b, mut c, mut d, mut e) = (
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+        vec![0.0; n],
+    );
+    let mut onsets = vec![0usize; 256];
+    let result = {
+        let mut s = IdentScratch {
+            p: &mut a,
+            f: &mut b,
+            v: &mut c,
+            a: &mut d,
+            power: &mut e,
+            onsets: &mut onsets,
+        };
+        identify_axis(p, f, cfg, &mut s)
+    };
+    let found = match &result {
+        Ok(r) => r.onsets.min(256),
+        Err(_) => {
+            // Count the onsets again for the report.
+            let mut out = vec![0usize; 256];
+            telerehab_core::ident::detect_onsets(&e, cfg.dt, &cfg.onset, &mut out)
+                .map(|(w, _)| w)
+                .unwrap_or(0)
+        }
+    };
+    onsets.truncate(found);
+    AxisResult {
+        result,
+        onsets,
+        power: e,
+    }
+}
+
+/// The standalone replay controller of a run.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ReplayMode {
+    /// The impedance law with the NDOB of the given discretisation.
+    Dob(Discretisation),
+    /// The impedance law, no disturbance compensation.
+    None,
+    /// The impedance law plus model compensation `B_s w + F_c sign(w)` instead of the NDOB.
+    CoulombViscous,
+}
+
+/// The 1-DOF replay robot.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReplayPlant {
+    /// Lever (m).
+    pub l: f64,
+    /// Joint inertia without the hand (kg m^2).
+    pub inertia: f64,
+    /// Viscous friction (N m s/rad).
+    pub b_s: f64,
+    /// Hand mass (kg) and damping (N s/m), outside the sensor.
+    pub hand: [f64; 2],
+    /// Stribeck/Karnopp friction.
+    pub friction: LarReplay,
+    /// Force-sensor noise (N).
+    pub force_noise: f64,
+    /// Encoder counts per revolution (0: none).
+    pub encoder_counts: f64,
+    /// Sample period (s).
+    pub dt: f64,
+}
+
+/// What a replay run recorded, per sample.
+#[derive(Debug, Clone, Default)]
+pub struct ReplayRecord {
+    /// Time (s).
+    pub t: Vec<f64>,
+    /// Plate travel `l sin theta` (m), true.
+    pub p_s: Vec<f64>,
+    /// Measured patient force (N).
+    pub f_p: Vec<f64>,
+    /// Joint torque (N m).
+    pub tau_s: Vec<f64>,
+    /// Estimated disturbance (N m).
+    pub tau_d_hat: Vec<f64>,
+    /// 1 while the joint sticks.
+    pub stuck: Vec<f64>,
+}
+
+impl ReplayPlant {
+    /// Runs the replay of `(m_d, b_d, k_d)` with controller `mode` under the patient's force
+    /// `f_star[k]` (N, held over sample k).
+    pub fn run(
+        &self,
+        zd: (f64, f64, f64),
+        mode: ReplayMode,
+        f_star: &[f64],
+        rng: &mut Rng,
+    ) -> Result<ReplayRecord, SimError> {
+        let r = &self.friction;
+        let dob = match mode {
+            ReplayMode::Dob(d) => Some(
+                NdobConfig::from_bounds(r.zeta, r.beta, r.m_hat, self.dt)
+                    .map_err(SimError::config("replay"))?
+                    .with_discretisation(d),
+            ),
+            _ => None,
+        };
+        let cfg = ReplayConfig::new(
+            Matrix1::new(zd.0),
+            Matrix1::new(zd.1),
+            Matrix1::new(zd.2),
+            self.dt,
+            r.fallback_damping,
+            Vector1::zeros(),
+            dob,
+        )
+        .map_err(SimError::config("replay"))?;
+        let model = Handle1::new(Handle1Params {
+            lever: self.l,
+            inertia: r.m_hat,
+            damping: 0.0,
+            coulomb: 0.0,
+            v_coulomb: 0.01,
+            min_dexterity: 1e-3,
+        })
+        .map_err(SimError::config("replay"))?;
+        let mut law = ReplayImpedance::new(cfg, model);
+        let [hm, hb] = self.hand;
+        let sub = r.substeps;
+        let h = self.dt / sub as f64;
+        let (mut th, mut w) = (0.0f64, 0.0f64);
+        let mut a_last = 0.0;
+        let mut prev_q: Option<f64> = None;
+        let mut stuck = true;
+        let mut rec = ReplayRecord::default();
+        for (k, &fs) in f_star.iter().enumerate() {
+            let j = self.l * th.cos();
+            let jd = -self.l * th.sin() * w;
+            // Sensor: the hand's force through the sensor at the end of the last interval.
+            let p_dd = j * a_last + jd * w;
+            let f_p = fs - (hm * p_dd + hb * j * w) + self.force_noise * rng.normal();
+            let q = quantise(th, self.encoder_counts);
+            let wq = prev_q.map_or(0.0, |p| (q - p) / self.dt);
+            prev_q = Some(q);
+            let mut tau = law.step(&ReplayInput {
+                theta: Vector1::new(q),
+                f_p: Vector1::new(f_p),
+            })[0];
+            if mode == ReplayMode::CoulombViscous {
+                tau += self.b_s * wq + r.f_c * wq.signum() * f64::from(wq != 0.0);
+            }
+            rec.t.push(k as f64 * self.dt);
+            rec.p_s.push(self.l * th.sin());
+            rec.f_p.push(f_p);
+            rec.tau_s.push(tau);
+            rec.tau_d_hat.push(law.telemetry().tau_d_hat[0]);
+            rec.stuck.push(f64::from(stuck));
+            for _ in 0..sub {
+                let j = self.l * th.cos();
+                let jd = -self.l * th.sin() * w;
+                let i_eff = self.inertia + hm * j * j;
+                let applied = tau + j * fs - hm * j * jd * w - (self.b_s + hb * j * j) * w;
+                if w == 0.0 && applied.abs() <= r.f_s {
+                    stuck = true;
+                    a_last = 0.0;
+                    continue;
+                }
+                stuck = false;
+                let dir = if w != 0.0 { w.signum() } else { applied.signum() };
+                let fr = dir * (r.f_c + (r.f_s - r.f_c) * (-(w / r.v_s).powi(2)).exp());
+                let a = (applied - fr) / i_eff;
+                let w_new = w + h * a;
+                if w != 0.0 && w_new.signum() != w.signum() {
+                    // Crossing zero within the step: stop there (Karnopp).
+                    a_last = -w / h;
+                    w = 0.0;
+                } else {
+                    a_last = a;
+                    w = w_new;
+                }
+                th += h * w;
+            }
+        }
+        Ok(rec)
+    }
+}
+
+/// The ideal response `M_d p'' + B_d p' + K_d p = f(t)` of the target to `f[k]` (linear
+/// interpolation between samples, RK4 with 10 substeps), sampled like `f`.
+pub fn ideal_response(zd: (f64, f64, f64), f: &[f64], dt: f64) -> Vec<f64> {
+    let (m, b, k) = zd;
+    let sub = 10;
+    let h = dt / sub as f64;
+    let (mut x, mut v) = (0.0f64, 0.0f64);
+    let mut out = Vec::with_capacity(f.len());
+    for i in 0..f.len() {
+        out.push(x);
+        let f0 = f[i];
+        let f1 = *f.get(i + 1).unwrap_or(&f0);
+        for s in 0..sub {
+            let force = |tau: f64| f0 + (f1 - f0) * tau;
+            let t0 = s as f64 / sub as f64;
+            let acc = |tau: f64, x: f64, v: f64| (force(tau) - b * v - k * x) / m;
+            let dtau = 1.0 / sub as f64;
+            let k1 = (v, acc(t0, x, v));
+            let k2 = (v + 0.5 * h * k1.1, acc(t0 + 0.5 * dtau, x + 0.5 * h * k1.0, v + 0.5 * h * k1.1));
+            let k3 = (v + 0.5 * h * k2.1, acc(t0 + 0.5 * dtau, x + 0.5 * h * k2.0, v + 0.5 * h * k2.1));
+            let k4 = (v + h * k3.1, acc(t0 + dtau, x + h * k3.0, v + h * k3.1));
+            x += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+            v += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+        }
+    }
+    out
+}
+
+/// The spectral radius of the linearised standalone 1-DOF loop (frictionless, viscous
+/// `b_s`, inertia `inertia`, target `zd`, the law with the NDOB of `disc`), estimated from the
+/// decay (or growth) of a perturbation of the real law's closed loop: the mean per-sample
+/// factor of the state norm over samples 1000-3000 (or up to where it leaves 1e-280..1e280).
+pub fn replay_spectral_radius(
+    plant: &ReplayPlant,
+    zd: (f64, f64, f64),
+    disc: Discretisation,
+) -> Result<f64, SimError> {
+    let r = &plant.friction;
+    let dob = NdobConfig::from_bounds(r.zeta, r.beta, r.m_hat, plant.dt)
+        .map_err(SimError::config("replay"))?
+        .with_discretisation(disc);
+    let cfg = ReplayConfig::new(
+        Matrix1::new(zd.0),
+        Matrix1::new(zd.1),
+        Matrix1::new(zd.2),
+        plant.dt,
+        0.0,
+        Vector1::zeros(),
+        Some(dob),
+    )
+    .map_err(SimError::config("replay"))?;
+    let model = Handle1::new(Handle1Params {
+        lever: plant.l,
+        inertia: r.m_hat,
+        damping: 0.0,
+        coulomb: 0.0,
+        v_coulomb: 0.01,
+        min_dexterity: 1e-6,
+    })
+    .map_err(SimError::config("replay"))?;
+    let mut law = ReplayImpedance::new(cfg, model);
+    // Linear plant: (I) th'' + b th' = tau, exact ZOH; small angles, so sin/cos are linear
+    // to 1e-12 relative at the 1e-6 rad perturbation (and it only decays or grows).
+    let i_eff = plant.inertia + plant.hand[0] * plant.l * plant.l;
+    let b = plant.b_s + plant.hand[1] * plant.l * plant.l;
+    let a = b / i_eff;
+    let e = (-a * plant.dt).exp();
+    let (mut th, mut w) = (1e-9f64, 0.0f64);
+    let mut norms = Vec::new();
+    for _ in 0..3000 {
+        let tau = law.step(&ReplayInput {
+            theta: Vector1::new(th),
+            f_p: Vector1::new(0.0),
+        })[0];
+        let wf = tau / b;
+        let th_new = th + (w - wf) * (1.0 - e) / a + wf * plant.dt;
+        w = wf + (w - wf) * e;
+        th = th_new;
+        let n = (th * th + (w * plant.dt).powi(2)).sqrt();
+        norms.push(n);
+        if !(1e-280..1e280).contains(&n) {
+            break;
+        }
+    }
+    let last = norms.len() - 1;
+    let first = 1000.min(last / 2);
+    if last <= first {
+        return Ok(f64::NAN);
+    }
+    Ok((norms[last] / norms[first]).powf(1.0 / (last - first) as f64))
+}
