@@ -15,9 +15,9 @@
 //! `z_k = E z_k-1 + (I - E)(N^ - tbar_k-1 - Y_d w_k-1)`, `tau^_d,k = z_k + Y_d w_k`. It is exact
 //! for a rigid body under zero-order-held torque with sampled angles (a perfect model and no
 //! disturbance estimate zero) and tends to (A.1) as `dt -> 0`.
-//! [`Discretisation::Naive`] (for comparison only): forward Euler of (A.1) with `Y` itself and
-//! the torque about to be applied, `z_k+1 = z_k + dt L (N^ - u_k - Y w_k - z_k)`; its 1 kHz loop
-//! is unstable at the paper's 2-DOF gains.
+//! [`Discretisation::Naive`] (for comparison only): forward Euler of (A.1) with `Y` itself,
+//! `z_k = z_k-1 + dt L (N^ - u_k-1 - Y w_k-1 - z_k-1)`; it invents a disturbance on a perfect
+//! model at 1 kHz.
 //!
 //! Use per sample: [`Ndob::estimate`] (before the torque is computed), then [`Ndob::applied`]
 //! with the total torque `u_k` that was applied.
@@ -32,7 +32,7 @@ pub enum Discretisation {
     /// The spec's sec. 6.4 form (exact for a rigid body under ZOH torque).
     #[default]
     ZohExact,
-    /// Forward Euler of (A.1) with `Y` and the torque about to be applied.
+    /// Forward Euler of (A.1) with `Y` over the last interval.
     Naive,
 }
 
@@ -118,8 +118,6 @@ pub struct Ndob<const N: usize> {
     w_prev: SVector<f64, N>,
     u1: SVector<f64, N>,
     u2: SVector<f64, N>,
-    /// (Naive) the values of the last estimate, for the update in `applied`.
-    last: Option<(SMatrix<f64, N, N>, SVector<f64, N>, SVector<f64, N>)>,
     started: bool,
     tau_hat: SVector<f64, N>,
 }
@@ -133,7 +131,6 @@ impl<const N: usize> Ndob<N> {
             w_prev: SVector::zeros(),
             u1: SVector::zeros(),
             u2: SVector::zeros(),
-            last: None,
             started: false,
             tau_hat: SVector::zeros(),
         }
@@ -192,9 +189,12 @@ impl<const N: usize> Ndob<N> {
                 if !self.started {
                     self.z = -(w * y);
                     self.started = true;
+                } else {
+                    // forward Euler of (A.1) over the last interval: its velocity and torque
+                    let l = m_inv * y;
+                    self.z += l * (n_hat - self.u1 - self.w_prev * y - self.z) * self.cfg.dt;
                 }
                 self.tau_hat = self.z + w * y;
-                self.last = Some((m_inv * y, *n_hat, *w));
             }
         }
         self.w_prev = *w;
@@ -209,11 +209,6 @@ impl<const N: usize> Ndob<N> {
         } else {
             SVector::zeros()
         };
-        if let (Discretisation::Naive, Some((l, n_hat, w))) = (self.cfg.discretisation, self.last) {
-            // forward Euler of (A.1)
-            let y = self.cfg.y;
-            self.z += l * (n_hat - u - w * y - self.z) * self.cfg.dt;
-        }
         self.u2 = self.u1;
         self.u1 = u;
     }
@@ -343,5 +338,37 @@ mod tests {
         assert!(ob.estimate(&Matrix1::new(0.0), &Vector1::zeros(), &Vector1::zeros()).is_none());
         assert!(NdobConfig::new(-1.0, 1e-3).is_err());
         assert_eq!(NdobConfig::from_bounds(0.0, 1050.0, 0.15, 1e-3).unwrap().y(), 157.5);
+    }
+}
+
+#[cfg(test)]
+mod naive_tests {
+    use super::*;
+    use nalgebra::{Matrix1, Vector1};
+
+    #[test]
+    fn the_naive_form_invents_a_disturbance_on_a_perfect_model() {
+        let dt = 1e-3;
+        let m = 0.15;
+        let exact = NdobConfig::from_bounds(0.0, 1050.0, m, dt).unwrap();
+        let naive = exact.with_discretisation(Discretisation::Naive);
+        let (mut a, mut b) = (Ndob::<1>::new(exact), Ndob::<1>::new(naive));
+        let (mut th, mut w, mut prev) = (0.0f64, 0.0f64, 0.0f64);
+        let (mut ea, mut eb) = (0.0f64, 0.0f64);
+        for k in 0..500 {
+            let wq = (th - prev) / dt;
+            let ta = a.estimate(&Matrix1::new(m), &Vector1::zeros(), &Vector1::new(wq)).unwrap();
+            let tb = b.estimate(&Matrix1::new(m), &Vector1::zeros(), &Vector1::new(wq)).unwrap();
+            ea = ea.max(ta[0].abs());
+            eb = eb.max(tb[0].abs());
+            let u = (k as f64 * 0.02).sin();
+            a.applied(&Vector1::new(u));
+            b.applied(&Vector1::new(u));
+            prev = th;
+            th += w * dt + u / m * dt * dt / 2.0;
+            w += u / m * dt;
+        }
+        assert!(ea < 1e-9, "{ea}");
+        assert!(eb > 1e-3, "{eb}");
     }
 }

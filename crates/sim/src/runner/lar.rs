@@ -378,6 +378,8 @@ pub enum ReplayMode {
     None,
     /// The impedance law plus model compensation `B_s w + F_c sign(w)` instead of the NDOB.
     CoulombViscous,
+    /// The law with (43) as printed (no `-J^T f_p`) and the ZOH-exact NDOB: for comparison.
+    DobPrinted43,
 }
 
 /// The 1-DOF replay robot.
@@ -435,6 +437,10 @@ impl ReplayPlant {
                     .map_err(SimError::config("replay"))?
                     .with_discretisation(d),
             ),
+            ReplayMode::DobPrinted43 => Some(
+                NdobConfig::from_bounds(r.zeta, r.beta, r.m_hat, self.dt)
+                    .map_err(SimError::config("replay"))?,
+            ),
             _ => None,
         };
         let cfg = ReplayConfig::new(
@@ -447,6 +453,11 @@ impl ReplayPlant {
             dob,
         )
         .map_err(SimError::config("replay"))?;
+        let cfg = if mode == ReplayMode::DobPrinted43 {
+            cfg.without_force_feedforward()
+        } else {
+            cfg
+        };
         let model = Handle1::new(Handle1Params {
             lever: self.l,
             inertia: r.m_hat,
@@ -596,15 +607,16 @@ pub fn replay_spectral_radius(
         w = wf + (w - wf) * e;
         th = th_new;
         let n = (th * th + (w * plant.dt).powi(2)).sqrt();
-        norms.push(n);
         if !(1e-280..1e280).contains(&n) {
             break;
         }
+        norms.push(n);
+    }
+    if norms.len() < 20 {
+        return Ok(f64::NAN);
     }
     let last = norms.len() - 1;
     let first = 1000.min(last / 2);
-    if last <= first {
-        return Ok(f64::NAN);
-    }
     Ok((norms[last] / norms[first]).powf(1.0 / (last - first) as f64))
 }
+
