@@ -93,7 +93,11 @@ fn the_identifier_allocates_nothing_beyond_its_scratch() {
     let p: Vec<f64> = (0..len)
         .map(|k| {
             let t = (k % 2500) as f64 * 1e-3;
-            if t > 0.5 { 0.01 * (-(t - 0.5) * 5.0).exp() * (t - 0.5).sin() } else { 0.0 }
+            if t > 0.5 {
+                0.01 * (-(t - 0.5) * 5.0).exp() * (t - 0.5).sin()
+            } else {
+                0.0
+            }
         })
         .collect();
     let f: Vec<f64> = p.iter().map(|x| -1000.0 * x).collect();

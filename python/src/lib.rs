@@ -6,6 +6,7 @@ use pyo3::prelude::*;
 
 mod arrays;
 mod errors;
+mod lar;
 mod mcap;
 mod passivity;
 mod reflection;
@@ -25,5 +26,6 @@ fn _telerehab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     stability::register(m)?;
     robot::register(m)?;
     mcap::register(m)?;
+    lar::register(m)?;
     Ok(())
 }

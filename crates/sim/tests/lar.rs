@@ -9,7 +9,7 @@ use telerehab_core::ident::IdentConfig;
 use telerehab_sim::reproductions;
 use telerehab_sim::rng::Rng;
 use telerehab_sim::runner::lar::{
-    DfrPlant, Push, ReplayMode, ReplayPlant, identify, ideal_response, push_force,
+    DfrPlant, Push, ReplayMode, ReplayPlant, ideal_response, identify, push_force,
     replay_spectral_radius,
 };
 use telerehab_sim::scenario::LarReplay;
@@ -89,10 +89,17 @@ fn dfr_static_stiffness_is_the_consistent_k_d_1dof() {
             Vector1::new(u(&mut rng, 300.0, 3000.0)),
         ];
         let th = Mbk::diagonal(arm[0], arm[1], arm[2]);
-        let kd = lin.fit_low_frequency(&th, Convention::Consistent, 1.0).unwrap().k[(0, 0)];
+        let kd = lin
+            .fit_low_frequency(&th, Convention::Consistent, 1.0)
+            .unwrap()
+            .k[(0, 0)];
         let n = 15000;
-        let f: Vec<Vector1<f64>> = (0..n).map(|k| Vector1::new(20.0 * step_force(k, 1e-3))).collect();
-        let rec = plant(&lin, arm).run(&f, &vec![Vector1::zeros(); n], &mut rng).unwrap();
+        let f: Vec<Vector1<f64>> = (0..n)
+            .map(|k| Vector1::new(20.0 * step_force(k, 1e-3)))
+            .collect();
+        let rec = plant(&lin, arm)
+            .run(&f, &vec![Vector1::zeros(); n], &mut rng)
+            .unwrap();
         let k_sim = rec.f_p[n - 1][0] / rec.p_s[n - 1][0];
         assert!((k_sim / kd - 1.0).abs() < 1e-6, "{k_sim} {kd}");
         if let Ok(p) = lin.fit_low_frequency(&th, Convention::AsPrinted, 1.0) {
@@ -110,7 +117,11 @@ fn dfr_static_stiffness_is_the_consistent_k_d_2dof() {
         Vector2::new(294.599, 194.156),
     ];
     let kd = lin
-        .fit_low_frequency(&Mbk::diagonal(arm[0], arm[1], arm[2]), Convention::Consistent, 1.0)
+        .fit_low_frequency(
+            &Mbk::diagonal(arm[0], arm[1], arm[2]),
+            Convention::Consistent,
+            1.0,
+        )
         .unwrap()
         .k;
     let mut c = Matrix2::zeros();
@@ -120,7 +131,9 @@ fn dfr_static_stiffness_is_the_consistent_k_d_2dof() {
         let mut dir = Vector2::zeros();
         dir[col] = 10.0;
         let f: Vec<Vector2<f64>> = (0..n).map(|k| dir * step_force(k, 1e-3)).collect();
-        let rec = plant(&lin, arm).run(&f, &vec![Vector2::zeros(); n], &mut rng).unwrap();
+        let rec = plant(&lin, arm)
+            .run(&f, &vec![Vector2::zeros(); n], &mut rng)
+            .unwrap();
         c.set_column(col, &(rec.p_s[n - 1] / rec.f_p[n - 1][col]));
     }
     let k_sim = c.try_inverse().unwrap();
@@ -166,9 +179,16 @@ fn perfect_model_replay_tracks_the_ideal_and_printed_43_does_not() {
     }];
     let f = push_force(&push, 1e-3, 2000);
     let mut rng = Rng::new(3);
-    let rec = p.run(zd, ReplayMode::Dob(Discretisation::ZohExact), &f, &mut rng).unwrap();
+    let rec = p
+        .run(zd, ReplayMode::Dob(Discretisation::ZohExact), &f, &mut rng)
+        .unwrap();
     let ideal = ideal_response(zd, &rec.f_p, 1e-3);
-    let rms = (rec.p_s.iter().zip(&ideal).map(|(a, b)| (a - b).powi(2)).sum::<f64>()
+    let rms = (rec
+        .p_s
+        .iter()
+        .zip(&ideal)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
         / ideal.len() as f64)
         .sqrt();
     let peak = rec.p_s.iter().fold(0.0f64, |m, x| m.max(x.abs()));
@@ -193,7 +213,9 @@ fn without_the_observer_the_stiction_robot_does_not_move() {
     let mut rng = Rng::new(3);
     let none = p.run(zd, ReplayMode::None, &f, &mut rng).unwrap();
     assert!(none.p_s.iter().all(|x| x.abs() < 1e-9));
-    let dob = p.run(zd, ReplayMode::Dob(Discretisation::ZohExact), &f, &mut rng).unwrap();
+    let dob = p
+        .run(zd, ReplayMode::Dob(Discretisation::ZohExact), &f, &mut rng)
+        .unwrap();
     let peak = dob.p_s.iter().fold(0.0f64, |m, x| m.max(x.abs()));
     assert!((peak / (30.0 / zd.2) - 1.0).abs() < 0.15, "{peak}");
 }
@@ -220,9 +242,14 @@ fn identify_noise_free(m: f64, b: f64, k: f64) -> [f64; 3] {
         })
         .collect();
     let n = 17000;
-    let f: Vec<Vector1<f64>> = push_force(&pushes, 1e-3, n).into_iter().map(Vector1::new).collect();
+    let f: Vec<Vector1<f64>> = push_force(&pushes, 1e-3, n)
+        .into_iter()
+        .map(Vector1::new)
+        .collect();
     let mut rng = Rng::new(5);
-    let rec = plant(&lin, arm).run(&f, &vec![Vector1::zeros(); n], &mut rng).unwrap();
+    let rec = plant(&lin, arm)
+        .run(&f, &vec![Vector1::zeros(); n], &mut rng)
+        .unwrap();
     let p: Vec<f64> = rec.p_m.iter().map(|v| v[0]).collect();
     let fth: Vec<f64> = rec.f_th.iter().map(|v| v[0]).collect();
     let out = identify(&p, &fth, &IdentConfig::paper(1e-3).unwrap());

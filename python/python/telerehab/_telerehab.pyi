@@ -34,6 +34,8 @@ __all__ = [
     "positive_real_reason",
     "hinf_norm_grid",
     "read_mcap",
+    "lar_identify_impedance",
+    "lar_displayed_impedance",
 ]
 
 _Array = npt.NDArray[np.float64]
@@ -174,3 +176,17 @@ def hinf_norm_grid(
     """``(peak, omega)``; :func:`telerehab.hinf_norm` returns it as ``HinfNorm``."""
 
 def read_mcap(path: str | os.PathLike[str]) -> dict[str, dict[str, npt.NDArray[np.float64]]]: ...
+
+def lar_identify_impedance(
+    p: npt.ArrayLike,
+    f: npt.ArrayLike,
+    dt: float,
+    fc: float | None = 20.0,
+    p_on: float = 1e-3,
+    e_min: float = 5e-3,
+    t_ref: float = 1.0,
+    vaf_min: float = 95.0,
+) -> dict[str, Any]: ...
+def lar_displayed_impedance(
+    m: list[float], b: list[float], k: list[float], convention: str = "consistent"
+) -> dict[str, Any]: ...

@@ -142,7 +142,8 @@ impl<const N: usize> Dfr<N> {
         theta_s: &SVector<f64, N>,
         omega_s: &SVector<f64, N>,
     ) -> SVector<f64, N> {
-        let ok = finite(theta_m_remote) && finite(omega_m_remote) && finite(theta_s) && finite(omega_s);
+        let ok =
+            finite(theta_m_remote) && finite(omega_m_remote) && finite(theta_s) && finite(omega_s);
         let tau = if ok {
             let e = self.cfg.q * theta_m_remote - theta_s;
             let ed = self.cfg.q * omega_m_remote - omega_s;
@@ -240,6 +241,14 @@ mod tests {
         assert_eq!(out.tau_s, Vector2::zeros());
         assert_eq!(out.tau_m, Vector2::zeros());
         assert!(d.fault().contains(Fault::NON_FINITE_INPUT));
-        assert!(DfrConfig::new(Vector2::new(-1.0, 0.0), Vector2::zeros(), Vector2::zeros(), Matrix2::identity()).is_err());
+        assert!(
+            DfrConfig::new(
+                Vector2::new(-1.0, 0.0),
+                Vector2::zeros(),
+                Vector2::zeros(),
+                Matrix2::identity()
+            )
+            .is_err()
+        );
     }
 }

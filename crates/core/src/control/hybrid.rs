@@ -93,7 +93,9 @@ impl<const N: usize> Mbk<N> {
         let mut z = CMat::<N>::zeros();
         for i in 0..N {
             for j in 0..N {
-                z[(i, j)] = s * self.m[(i, j)] + C::new(self.b[(i, j)], 0.0) + C::new(self.k[(i, j)], 0.0) / s;
+                z[(i, j)] = s * self.m[(i, j)]
+                    + C::new(self.b[(i, j)], 0.0)
+                    + C::new(self.k[(i, j)], 0.0) / s;
             }
         }
         z
@@ -251,7 +253,7 @@ impl<const N: usize> DfrLinear<N> {
             let d = (x - y).iter().fold(0.0f64, |m, v| m.max(libm::fabs(*v)));
             change = change.max(if scale > 0.0 { d / scale } else { d });
         }
-        if !(change <= 1e-9) {
+        if change.is_nan() || change > 1e-9 {
             return Err(ZdError::NotAnalytic { change });
         }
         Ok(a)
@@ -289,7 +291,7 @@ impl<const N: usize> DfrLinear<N> {
         }
         // [[sww, s1], [s1, s11]] [M; K] = [rhs_m; rhs_k]
         let det = sww * s11 - s1 * s1;
-        if !(det > 0.0) {
+        if det.is_nan() || det <= 0.0 {
             return Err(ZdError::Config(ConfigError::Invalid {
                 name: "points",
                 reason: "the frequency grid does not determine M and K",
@@ -349,7 +351,11 @@ mod tests {
     use nalgebra::{Vector1, Vector2};
 
     fn table2() -> Mbk<1> {
-        Mbk::diagonal(Vector1::new(1.92), Vector1::new(55.54), Vector1::new(1454.52))
+        Mbk::diagonal(
+            Vector1::new(1.92),
+            Vector1::new(55.54),
+            Vector1::new(1454.52),
+        )
     }
 
     fn ab(z: C) -> f64 {
@@ -379,8 +385,12 @@ mod tests {
             let zt = table2().at(s)[(0, 0)];
             let zc = (zs + ks) * (zt + want11) / (ks * kf + (zt + want11) * l * l);
             let zp = (zs + ks) * (zt - want11) / (ks * kf - (zt - want11) * l * l);
-            let gc = d.displayed_impedance(&table2(), s, Convention::Consistent).unwrap();
-            let gp = d.displayed_impedance(&table2(), s, Convention::AsPrinted).unwrap();
+            let gc = d
+                .displayed_impedance(&table2(), s, Convention::Consistent)
+                .unwrap();
+            let gp = d
+                .displayed_impedance(&table2(), s, Convention::AsPrinted)
+                .unwrap();
             assert!(ab(gc[(0, 0)] - zc) < 1e-12 * ab(zc));
             assert!(ab(gp[(0, 0)] - zp) < 1e-12 * ab(zp));
         }
@@ -389,12 +399,16 @@ mod tests {
     #[test]
     fn low_frequency_fit_reproduces_eq_49_and_the_static_stiffness() {
         let d = DfrLinear::<1>::lar_table1();
-        let p = d.fit_low_frequency(&table2(), Convention::AsPrinted, 1.0).unwrap();
+        let p = d
+            .fit_low_frequency(&table2(), Convention::AsPrinted, 1.0)
+            .unwrap();
         // Paper (49): 3.89, 160.14, 3467.36.
         assert!(rel(p.k[(0, 0)], 3467.36) < 2e-4, "{}", p.k[(0, 0)]);
         assert!(rel(p.b[(0, 0)], 160.14) < 5e-3, "{}", p.b[(0, 0)]);
         assert!(rel(p.m[(0, 0)], 3.89) < 2e-2, "{}", p.m[(0, 0)]);
-        let c = d.fit_low_frequency(&table2(), Convention::Consistent, 1.0).unwrap();
+        let c = d
+            .fit_low_frequency(&table2(), Convention::Consistent, 1.0)
+            .unwrap();
         // Static check: K_d = 1 / (K_f / K + l^2 / K_p).
         let kd = 1.0 / (0.5 / 1454.52 + 0.2667 * 0.2667 / 1285.03);
         assert!(rel(c.k[(0, 0)], kd) < 1e-9, "{} {kd}", c.k[(0, 0)]);
@@ -430,14 +444,22 @@ mod tests {
         // K at the printed pole K_f K_p / l^2.
         let k = 0.5 * 1285.03 / (0.2667 * 0.2667);
         let th = Mbk::diagonal(Vector1::new(1.92), Vector1::new(55.54), Vector1::new(k));
-        assert!(d.fit_low_frequency(&th, Convention::AsPrinted, 1.0).is_err());
-        assert!(d.fit_low_frequency(&th, Convention::Consistent, 1.0).is_ok());
+        assert!(
+            d.fit_low_frequency(&th, Convention::AsPrinted, 1.0)
+                .is_err()
+        );
+        assert!(
+            d.fit_low_frequency(&th, Convention::Consistent, 1.0)
+                .is_ok()
+        );
     }
 
     #[test]
     fn band_fit_is_close_to_the_low_frequency_fit() {
         let d = DfrLinear::<1>::lar_table1();
-        let b = d.fit_band(&table2(), Convention::AsPrinted, 0.01, 20.0, 200).unwrap();
+        let b = d
+            .fit_band(&table2(), Convention::AsPrinted, 0.01, 20.0, 200)
+            .unwrap();
         // Spec 5.3: (3.911, 159.429, 3467.357).
         assert!(rel(b.k[(0, 0)], 3467.357) < 1e-3, "{}", b.k[(0, 0)]);
         assert!(rel(b.b[(0, 0)], 159.429) < 1e-2, "{}", b.b[(0, 0)]);
@@ -451,7 +473,9 @@ mod tests {
             Vector2::new(25.15, 12.96),
             Vector2::new(980.552, 112.617),
         );
-        let c = d.fit_low_frequency(&th, Convention::Consistent, 1.0).unwrap();
+        let c = d
+            .fit_low_frequency(&th, Convention::Consistent, 1.0)
+            .unwrap();
         // Spec 5.3 (reference): K_d diag (3126.9, 366.7), off-diagonal 16.8.
         assert!(libm::fabs(c.k[(0, 0)] - 3126.9) < 0.5, "{}", c.k);
         assert!(libm::fabs(c.k[(1, 1)] - 366.7) < 0.5, "{}", c.k);

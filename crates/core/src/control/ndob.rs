@@ -147,7 +147,10 @@ impl<const N: usize> Ndob<N> {
     }
 
     /// `E = expm(-L dt)` and `Y_d` for the model inertia `m_hat`; `None` when `m_hat` is singular.
-    fn discrete(&self, m_hat: &SMatrix<f64, N, N>) -> Option<(SMatrix<f64, N, N>, SMatrix<f64, N, N>)> {
+    fn discrete(
+        &self,
+        m_hat: &SMatrix<f64, N, N>,
+    ) -> Option<(SMatrix<f64, N, N>, SMatrix<f64, N, N>)> {
         let m_inv = m_hat.try_inverse()?;
         // [lar] eq. (A.4)-(A.5): L = Y M^^-1
         let l = m_inv * self.cfg.y;
@@ -165,7 +168,11 @@ impl<const N: usize> Ndob<N> {
         n_hat: &SVector<f64, N>,
         w: &SVector<f64, N>,
     ) -> Option<SVector<f64, N>> {
-        let finite = m_hat.iter().chain(n_hat.iter()).chain(w.iter()).all(|x| x.is_finite());
+        let finite = m_hat
+            .iter()
+            .chain(n_hat.iter())
+            .chain(w.iter())
+            .all(|x| x.is_finite());
         if !finite {
             return None;
         }
@@ -294,7 +301,9 @@ mod tests {
         let k_check = k_on + libm::ceil(5.0 / beta / dt) as usize;
         for k in 0..=k_check {
             let w = (body.theta - prev) / dt;
-            let est = ob.estimate(&Matrix1::new(m), &Vector1::zeros(), &w).unwrap();
+            let est = ob
+                .estimate(&Matrix1::new(m), &Vector1::zeros(), &w)
+                .unwrap();
             // Cancel the estimate (as the law does) so the body stays near rest.
             let u = -est;
             ob.applied(&u);
@@ -322,7 +331,9 @@ mod tests {
         let mut est = Vector1::zeros();
         for _ in 0..200 {
             let w = (body.theta - prev) / dt;
-            est = ob.estimate(&Matrix1::new(m), &Vector1::zeros(), &w).unwrap();
+            est = ob
+                .estimate(&Matrix1::new(m), &Vector1::zeros(), &w)
+                .unwrap();
             let u = Vector1::new(1.0);
             ob.applied(&(-u));
             prev = body.theta;
@@ -334,10 +345,25 @@ mod tests {
     #[test]
     fn bad_input_and_config() {
         let mut ob = Ndob::<1>::new(NdobConfig::new(157.5, 1e-3).unwrap());
-        assert!(ob.estimate(&Matrix1::new(0.15), &Vector1::zeros(), &Vector1::new(f64::NAN)).is_none());
-        assert!(ob.estimate(&Matrix1::new(0.0), &Vector1::zeros(), &Vector1::zeros()).is_none());
+        assert!(
+            ob.estimate(
+                &Matrix1::new(0.15),
+                &Vector1::zeros(),
+                &Vector1::new(f64::NAN)
+            )
+            .is_none()
+        );
+        assert!(
+            ob.estimate(&Matrix1::new(0.0), &Vector1::zeros(), &Vector1::zeros())
+                .is_none()
+        );
         assert!(NdobConfig::new(-1.0, 1e-3).is_err());
-        assert_eq!(NdobConfig::from_bounds(0.0, 1050.0, 0.15, 1e-3).unwrap().y(), 157.5);
+        assert_eq!(
+            NdobConfig::from_bounds(0.0, 1050.0, 0.15, 1e-3)
+                .unwrap()
+                .y(),
+            157.5
+        );
     }
 }
 
@@ -357,8 +383,12 @@ mod naive_tests {
         let (mut ea, mut eb) = (0.0f64, 0.0f64);
         for k in 0..500 {
             let wq = (th - prev) / dt;
-            let ta = a.estimate(&Matrix1::new(m), &Vector1::zeros(), &Vector1::new(wq)).unwrap();
-            let tb = b.estimate(&Matrix1::new(m), &Vector1::zeros(), &Vector1::new(wq)).unwrap();
+            let ta = a
+                .estimate(&Matrix1::new(m), &Vector1::zeros(), &Vector1::new(wq))
+                .unwrap();
+            let tb = b
+                .estimate(&Matrix1::new(m), &Vector1::zeros(), &Vector1::new(wq))
+                .unwrap();
             ea = ea.max(ta[0].abs());
             eb = eb.max(tb[0].abs());
             let u = (k as f64 * 0.02).sin();

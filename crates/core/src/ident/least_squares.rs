@@ -113,8 +113,7 @@ impl MbkAccumulator {
             return None;
         }
         let theta = dm * inv * (dm * self.aty);
-        let sum_r2 =
-            self.sum_y2 - 2.0 * theta.dot(&self.aty) + theta.dot(&(self.ata * theta));
+        let sum_r2 = self.sum_y2 - 2.0 * theta.dot(&self.aty) + theta.dot(&(self.ata * theta));
         let sum_r = self.sum_y - theta.dot(&self.sum_phi);
         Some(MbkFit {
             theta: [theta[0], theta[1], theta[2]],
@@ -182,7 +181,11 @@ mod tests {
             r2 += r * r;
             r1 += r;
         }
-        assert!((fit.sum_r2 - r2).abs() <= 1e-9 * r2.max(1.0), "{} {r2}", fit.sum_r2);
+        assert!(
+            (fit.sum_r2 - r2).abs() <= 1e-9 * r2.max(1.0),
+            "{} {r2}",
+            fit.sum_r2
+        );
         assert!((fit.sum_r - r1).abs() <= 1e-9 * fit.sum_y.abs().max(1.0));
     }
 

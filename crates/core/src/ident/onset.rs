@@ -151,7 +151,9 @@ mod tests {
         let mut p = [0.0; 5000];
         let mut s = 12345u64;
         for (k, x) in p.iter_mut().enumerate() {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             let u = (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
             *x = 0.8e-3 * u + 0.1e-3 * libm::sin(k as f64 * 1e-3);
         }

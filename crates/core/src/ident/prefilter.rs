@@ -181,8 +181,8 @@ mod tests {
         let x: Vec<f64> = (0..20).map(|k| (k as f64 * dt).powi(2)).collect();
         let mut v = std::vec![0.0; 20];
         assert!(central_difference(&x, dt, &mut v));
-        for k in 1..19 {
-            assert!((v[k] - 2.0 * k as f64 * dt).abs() < 1e-12);
+        for (k, vk) in v.iter().enumerate().take(19).skip(1) {
+            assert!((vk - 2.0 * k as f64 * dt).abs() < 1e-12);
         }
         assert!(!central_difference(&x, 0.0, &mut v));
     }

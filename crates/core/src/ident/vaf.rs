@@ -11,7 +11,7 @@ pub fn vaf(fit: &MbkFit) -> f64 {
     }
     let var_y = fit.sum_y2 / n - (fit.sum_y / n) * (fit.sum_y / n);
     let var_r = fit.sum_r2 / n - (fit.sum_r / n) * (fit.sum_r / n);
-    if !(var_y > 0.0) {
+    if var_y.is_nan() || var_y <= 0.0 {
         return f64::NAN;
     }
     100.0 * (1.0 - var_r.max(0.0) / var_y)

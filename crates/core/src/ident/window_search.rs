@@ -166,7 +166,11 @@ impl core::fmt::Display for IdentError {
                 "position, force and scratch slices must have the record's length"
             ),
             IdentError::NoOnset => write!(f, "no perturbation onset with a complete window"),
-            IdentError::NoFeasibleWindow { t_w, nb_pos, vaf_avg } => write!(
+            IdentError::NoFeasibleWindow {
+                t_w,
+                nb_pos,
+                vaf_avg,
+            } => write!(
                 f,
                 "no feasible window (Nb_pos >= 1 and VAF_avg > threshold); best: T_w = {:.0} ms, Nb_pos = {nb_pos}, VAF_avg = {vaf_avg:.1} %",
                 t_w * 1e3
@@ -235,7 +239,14 @@ pub fn identify_axis(
 ) -> Result<AxisIdentification, IdentError> {
     let cfg = cfg.validated()?;
     let n = p.len();
-    let lens = [f.len(), s.p.len(), s.f.len(), s.v.len(), s.a.len(), s.power.len()];
+    let lens = [
+        f.len(),
+        s.p.len(),
+        s.f.len(),
+        s.v.len(),
+        s.a.len(),
+        s.power.len(),
+    ];
     if lens.iter().any(|&l| l != n) || s.onsets.is_empty() || n < 3 {
         return Err(IdentError::LengthMismatch);
     }
@@ -298,9 +309,17 @@ pub fn identify_axis(
         let c = nb_pos[j] as f64;
         row.t_w = cfg.window(j);
         row.nb_pos = nb_pos[j];
-        row.vaf_avg = if nb_pos[j] > 0 { vaf_sum[j] / c } else { f64::NAN };
+        row.vaf_avg = if nb_pos[j] > 0 {
+            vaf_sum[j] / c
+        } else {
+            f64::NAN
+        };
         for i in 0..3 {
-            let m = if nb_pos[j] > 0 { sum[j][i] / c } else { f64::NAN };
+            let m = if nb_pos[j] > 0 {
+                sum[j][i] / c
+            } else {
+                f64::NAN
+            };
             row.mean[i] = m;
             row.sd[i] = if nb_pos[j] > 1 {
                 libm::sqrt(((sum2[j][i] - c * m * m) / (c - 1.0)).max(0.0))
@@ -346,7 +365,11 @@ mod tests {
         assert_eq!(choose_window(&rows, 95.0), Ok(1));
         // Wrong implementation "best VAF" would pick row 3: guard the rule.
         assert_ne!(choose_window(&rows, 95.0), Ok(3));
-        let bad = [row(0.1, 3, 90.0), row(0.11, 4, 95.0), row(0.12, 0, f64::NAN)];
+        let bad = [
+            row(0.1, 3, 90.0),
+            row(0.11, 4, 95.0),
+            row(0.12, 0, f64::NAN),
+        ];
         assert_eq!(
             choose_window(&bad, 95.0),
             Err(IdentError::NoFeasibleWindow {
@@ -384,8 +407,14 @@ mod tests {
             f.push(-(m * a + b * v + k * x));
             for _ in 0..sub {
                 let k1 = (v, acc(t, x, v));
-                let k2 = (v + 0.5 * h * k1.1, acc(t + 0.5 * h, x + 0.5 * h * k1.0, v + 0.5 * h * k1.1));
-                let k3 = (v + 0.5 * h * k2.1, acc(t + 0.5 * h, x + 0.5 * h * k2.0, v + 0.5 * h * k2.1));
+                let k2 = (
+                    v + 0.5 * h * k1.1,
+                    acc(t + 0.5 * h, x + 0.5 * h * k1.0, v + 0.5 * h * k1.1),
+                );
+                let k3 = (
+                    v + 0.5 * h * k2.1,
+                    acc(t + 0.5 * h, x + 0.5 * h * k2.0, v + 0.5 * h * k2.1),
+                );
                 let k4 = (v + h * k3.1, acc(t + h, x + h * k3.0, v + h * k3.1));
                 x += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
                 v += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
@@ -397,8 +426,13 @@ mod tests {
 
     fn run(p: &[f64], f: &[f64], cfg: &IdentConfig) -> Result<AxisIdentification, IdentError> {
         let n = p.len();
-        let (mut a, mut b, mut c, mut d, mut e) =
-            (vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let (mut a, mut b, mut c, mut d, mut e) = (
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n],
+        );
         let mut onsets = vec![0usize; 64];
         let mut s = IdentScratch {
             p: &mut a,

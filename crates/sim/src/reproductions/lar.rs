@@ -14,7 +14,7 @@ use crate::SimError;
 use crate::report::Report;
 use crate::rng::Rng;
 use crate::runner::lar::{
-    DfrPlant, Push, ReplayMode, ReplayPlant, identify, ideal_response, ident_config, push_force,
+    DfrPlant, Push, ReplayMode, ReplayPlant, ideal_response, ident_config, identify, push_force,
     pushes, replay_spectral_radius, voluntary_force,
 };
 use crate::scenario::{LarScenario, LarStudy, Scenario};
@@ -294,12 +294,18 @@ pub fn displayed_impedance(sc: &Scenario) -> Result<Report, SimError> {
             Vector2::new(25.15, 12.96),
             Vector2::new(980.552, 112.617),
         ],
-        [Vector2::new(s.patient.m, s.patient.m), Vector2::new(s.patient.b, s.patient.b)],
+        [
+            Vector2::new(s.patient.m, s.patient.m),
+            Vector2::new(s.patient.b, s.patient.b),
+        ],
         s,
         false,
     );
     let mut compliance = Matrix2::zeros();
-    for (col, dir) in [(0usize, Vector2::new(20.0, 0.0)), (1, Vector2::new(0.0, 5.0))] {
+    for (col, dir) in [
+        (0usize, Vector2::new(20.0, 0.0)),
+        (1, Vector2::new(0.0, 5.0)),
+    ] {
         let n = (10.0 / dt) as usize;
         let fp: Vec<Vector2<f64>> = (0..n)
             .map(|k| dir * raised_step(k as f64 * dt, 0.1, 0.2))
@@ -370,11 +376,16 @@ pub fn accept_displayed_impedance(r: &Report) -> Vec<Check> {
         ),
         Check::new(
             rel(sk, ck) <= 5e-3,
-            format!("simulated static stiffness {sk:.2} N/m within 0.5 % of the consistent K_d {ck:.2}"),
+            format!(
+                "simulated static stiffness {sk:.2} N/m within 0.5 % of the consistent K_d {ck:.2}"
+            ),
         ),
         Check::new(
             sk / pk <= 0.8,
-            format!("the printed reading disagrees: simulated / printed = {:.3} <= 0.8", sk / pk),
+            format!(
+                "the printed reading disagrees: simulated / printed = {:.3} <= 0.8",
+                sk / pk
+            ),
         ),
     ];
     for key in ["hz_0_5", "hz_1", "hz_2"] {
@@ -395,7 +406,10 @@ pub fn accept_displayed_impedance(r: &Report) -> Vec<Check> {
     let kd2 = r.get("zd2.v_b.consistent.k").and_then(Value::as_array);
     let ok2 = match (sim2, kd2) {
         (Some(a), Some(b)) if a.len() == 4 && b.len() == 4 => a.iter().zip(b).all(|(x, y)| {
-            let (x, y) = (x.as_f64().unwrap_or(f64::NAN), y.as_f64().unwrap_or(f64::NAN));
+            let (x, y) = (
+                x.as_f64().unwrap_or(f64::NAN),
+                y.as_f64().unwrap_or(f64::NAN),
+            );
             y.abs() <= 50.0 || rel(x, y) <= 0.01
         }),
         _ => false,
@@ -435,11 +449,19 @@ struct Session {
     peak_ps: f64,
 }
 
-fn session(s: &LarScenario, seed: u64, duration: f64, cfg_fc_off: bool) -> Result<Session, SimError> {
+fn session(
+    s: &LarScenario,
+    seed: u64,
+    duration: f64,
+    cfg_fc_off: bool,
+) -> Result<Session, SimError> {
     let dt = s.teleop.dt;
     let n = (duration / dt) as usize;
     let ps = pushes(&s.patient, duration, seed);
-    let f_star: Vec<Vector1<f64>> = push_force(&ps, dt, n).into_iter().map(Vector1::new).collect();
+    let f_star: Vec<Vector1<f64>> = push_force(&ps, dt, n)
+        .into_iter()
+        .map(Vector1::new)
+        .collect();
     let vol: Vec<Vector1<f64>> = voluntary_force(
         s.therapist.voluntary_rms,
         s.therapist.voluntary_fc,
@@ -491,7 +513,13 @@ fn sessions_report(s: &LarScenario, r: &mut Report) -> Result<Option<(f64, f64, 
                 .iter()
                 .map(|&k| k as f64 * dt - p.start)
                 .filter(|l| (-0.02..=0.06).contains(l))
-                .fold(f64::NAN, |a: f64, b| if a.is_nan() || b.abs() < a.abs() { b } else { a });
+                .fold(f64::NAN, |a: f64, b| {
+                    if a.is_nan() || b.abs() < a.abs() {
+                        b
+                    } else {
+                        a
+                    }
+                });
             if best.is_finite() {
                 matched += 1;
                 lags.push(best * 1e3);
@@ -499,13 +527,22 @@ fn sessions_report(s: &LarScenario, r: &mut Report) -> Result<Option<(f64, f64, 
         }
         lags.sort_by(f64::total_cmp);
         r.set(&format!("{key}.matched"), matched);
-        r.set_opt(&format!("{key}.lag_ms_median"), lags.get(lags.len() / 2).copied());
+        r.set_opt(
+            &format!("{key}.lag_ms_median"),
+            lags.get(lags.len() / 2).copied(),
+        );
         r.set_opt(&format!("{key}.lag_ms_max"), lags.last().copied());
         r.set(&format!("{key}.peak_ps_mm"), ses.peak_ps * 1e3);
         let mut e = 0.0;
         let mut tr = Trace::with_columns(
             &format!("session{i}"),
-            &[("t", "s"), ("p_m", "m"), ("f_th", "N"), ("P_abs", "W"), ("E_abs", "J")],
+            &[
+                ("t", "s"),
+                ("p_m", "m"),
+                ("f_th", "N"),
+                ("P_abs", "W"),
+                ("E_abs", "J"),
+            ],
         );
         for k in 0..ses.rec_t.len() {
             e += ses.power[k] * dt;
@@ -525,10 +562,24 @@ fn sessions_report(s: &LarScenario, r: &mut Report) -> Result<Option<(f64, f64, 
                 r.set(&format!("{key}.sd"), json!(b.sd));
                 let mut tw = Trace::with_columns(
                     &format!("session{i}_windows"),
-                    &[("t_w", "s"), ("nb_pos", "1"), ("mean_vaf", "%"), ("m", "kg"), ("b", "N s/m"), ("k", "N/m")],
+                    &[
+                        ("t_w", "s"),
+                        ("nb_pos", "1"),
+                        ("mean_vaf", "%"),
+                        ("m", "kg"),
+                        ("b", "N s/m"),
+                        ("k", "N/m"),
+                    ],
                 );
                 for row in &id.table[..id.n_windows] {
-                    tw.push(&[row.t_w, row.nb_pos as f64, row.vaf_avg, row.mean[0], row.mean[1], row.mean[2]]);
+                    tw.push(&[
+                        row.t_w,
+                        row.nb_pos as f64,
+                        row.vaf_avg,
+                        row.mean[0],
+                        row.mean[1],
+                        row.mean[2],
+                    ]);
                 }
                 r.traces.push(tw);
                 for (j, v) in b.mean.iter().enumerate() {
@@ -561,7 +612,11 @@ pub fn one_dof(sc: &Scenario) -> Result<Report, SimError> {
         set_mbk(
             &mut r,
             "identified_error",
-            (id.0 / truth.0 - 1.0, id.1 / truth.1 - 1.0, id.2 / truth.2 - 1.0),
+            (
+                id.0 / truth.0 - 1.0,
+                id.1 / truth.1 - 1.0,
+                id.2 / truth.2 - 1.0,
+            ),
         );
         let zi = fit(&lin, &therapist1(id.0, id.1, id.2), Convention::Consistent)?;
         set_mbk(&mut r, "zd_identified", zi);
@@ -578,7 +633,10 @@ pub fn one_dof(sc: &Scenario) -> Result<Report, SimError> {
     r.set("paper.table2.b", json!([60.87, 52.48, 53.23]));
     r.set("paper.table2.k", json!([1085.80, 1733.83, 1543.95]));
     r.set("paper.table2.t_w_ms", json!([420, 530, 860]));
-    r.set("paper.table2.average", json!({"m": 1.92, "b": 55.54, "k": 1454.52}));
+    r.set(
+        "paper.table2.average",
+        json!({"m": 1.92, "b": 55.54, "k": 1454.52}),
+    );
     Ok(r)
 }
 
@@ -596,7 +654,9 @@ pub fn accept_one_dof(r: &Report) -> Vec<Check> {
         let (np, nt, vaf, tw) = (k("nb_pos"), k("nb_tot"), k("mean_vaf"), k("t_w_ms"));
         checks.push(Check::new(
             np / nt >= 0.9 && vaf > 95.0 && tw <= 200.0,
-            format!("session {i}: Nb_pos/Nb_tot {np}/{nt} >= 0.9, VAF {vaf:.2} > 95, T_w {tw} ms <= 200"),
+            format!(
+                "session {i}: Nb_pos/Nb_tot {np}/{nt} >= 0.9, VAF {vaf:.2} > 95, T_w {tw} ms <= 200"
+            ),
         ));
         let errs = [
             k("m") / num(r, "true.m") - 1.0,
@@ -631,7 +691,8 @@ pub fn accept_one_dof(r: &Report) -> Vec<Check> {
             e[2] * 1e2
         ),
     ));
-    let z = ["m", "b", "k"].map(|x| num(r, &format!("zd_identified.{x}")) / num(r, &format!("zd_true.{x}")) - 1.0);
+    let z = ["m", "b", "k"]
+        .map(|x| num(r, &format!("zd_identified.{x}")) / num(r, &format!("zd_true.{x}")) - 1.0);
     checks.push(Check::new(
         z.iter().all(|x| x.abs() <= 0.10),
         format!(
@@ -684,16 +745,11 @@ pub fn replay(sc: &Scenario) -> Result<Report, SimError> {
     let f_star = push_force(&ps, dt, n);
     // The interactive phase with the same patient force.
     let fv: Vec<Vector1<f64>> = f_star.iter().map(|&x| Vector1::new(x)).collect();
-    let vol: Vec<Vector1<f64>> = voluntary_force(
-        h.voluntary_rms,
-        h.voluntary_fc,
-        dt,
-        n,
-        s.replay.seed,
-    )
-    .into_iter()
-    .map(Vector1::new)
-    .collect();
+    let vol: Vec<Vector1<f64>> =
+        voluntary_force(h.voluntary_rms, h.voluntary_fc, dt, n, s.replay.seed)
+            .into_iter()
+            .map(Vector1::new)
+            .collect();
     let mut rng = Rng::new(s.replay.seed).fork(1);
     let inter = plant1(s, true).run(&fv, &vol, &mut rng)?;
     let peak_inter = inter.p_s.iter().map(|v| v[0].abs()).fold(0.0, f64::max);
@@ -704,7 +760,11 @@ pub fn replay(sc: &Scenario) -> Result<Report, SimError> {
         ("none", zd_id, ReplayMode::None),
         ("coulomb_viscous", zd_id, ReplayMode::CoulombViscous),
         ("dob_naive", zd_id, ReplayMode::Dob(Discretisation::Naive)),
-        ("dob_true_zd", zd_true, ReplayMode::Dob(Discretisation::ZohExact)),
+        (
+            "dob_true_zd",
+            zd_true,
+            ReplayMode::Dob(Discretisation::ZohExact),
+        ),
         (
             "dob_true_zd_printed",
             zd_printed,
@@ -716,9 +776,20 @@ pub fn replay(sc: &Scenario) -> Result<Report, SimError> {
         let rec = plant.run(zd, mode, &f_star, &mut rng)?;
         let ideal = ideal_response(zd, &rec.f_p, dt);
         let m = rec.p_s.len() as f64;
-        let err2 = rec.p_s.iter().zip(&ideal).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / m;
+        let err2 = rec
+            .p_s
+            .iter()
+            .zip(&ideal)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            / m;
         let ideal2 = ideal.iter().map(|x| x * x).sum::<f64>() / m;
-        let max_err = rec.p_s.iter().zip(&ideal).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
+        let max_err = rec
+            .p_s
+            .iter()
+            .zip(&ideal)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
         let peak = rec.p_s.iter().map(|x| x.abs()).fold(0.0, f64::max);
         let key = format!("replay.{name}");
         r.set(&format!("{key}.rms_mm"), err2.sqrt() * 1e3);
@@ -739,11 +810,11 @@ pub fn replay(sc: &Scenario) -> Result<Report, SimError> {
                     ("stuck", "1"),
                 ],
             );
-            for k in 0..rec.t.len() {
+            for (k, ideal_k) in ideal.iter().enumerate() {
                 tr.push(&[
                     rec.t[k],
                     rec.p_s[k],
-                    ideal[k],
+                    *ideal_k,
                     rec.f_p[k],
                     rec.tau_s[k],
                     rec.tau_d_hat[k],
@@ -774,7 +845,9 @@ pub fn accept_replay(r: &Report) -> Vec<Check> {
     vec![
         Check::new(
             rms < 1.0 && relr < 0.15 && maxe < 2.0,
-            format!("dob: RMS {rms:.3} mm < 1 (paper 0.655), rel {relr:.3} < 0.15, max {maxe:.2} mm < 2"),
+            format!(
+                "dob: RMS {rms:.3} mm < 1 (paper 0.655), rel {relr:.3} < 0.15, max {maxe:.2} mm < 2"
+            ),
         ),
         Check::new(
             none >= 5.0 * rms,

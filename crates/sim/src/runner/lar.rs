@@ -509,7 +509,11 @@ impl ReplayPlant {
                     continue;
                 }
                 stuck = false;
-                let dir = if w != 0.0 { w.signum() } else { applied.signum() };
+                let dir = if w != 0.0 {
+                    w.signum()
+                } else {
+                    applied.signum()
+                };
                 let fr = dir * (r.f_c + (r.f_s - r.f_c) * (-(w / r.v_s).powi(2)).exp());
                 let a = (applied - fr) / i_eff;
                 let w_new = w + h * a;
@@ -546,8 +550,14 @@ pub fn ideal_response(zd: (f64, f64, f64), f: &[f64], dt: f64) -> Vec<f64> {
             let acc = |tau: f64, x: f64, v: f64| (force(tau) - b * v - k * x) / m;
             let dtau = 1.0 / sub as f64;
             let k1 = (v, acc(t0, x, v));
-            let k2 = (v + 0.5 * h * k1.1, acc(t0 + 0.5 * dtau, x + 0.5 * h * k1.0, v + 0.5 * h * k1.1));
-            let k3 = (v + 0.5 * h * k2.1, acc(t0 + 0.5 * dtau, x + 0.5 * h * k2.0, v + 0.5 * h * k2.1));
+            let k2 = (
+                v + 0.5 * h * k1.1,
+                acc(t0 + 0.5 * dtau, x + 0.5 * h * k1.0, v + 0.5 * h * k1.1),
+            );
+            let k3 = (
+                v + 0.5 * h * k2.1,
+                acc(t0 + 0.5 * dtau, x + 0.5 * h * k2.0, v + 0.5 * h * k2.1),
+            );
             let k4 = (v + h * k3.1, acc(t0 + dtau, x + h * k3.0, v + h * k3.1));
             x += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
             v += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
@@ -619,4 +629,3 @@ pub fn replay_spectral_radius(
     let first = 1000.min(last / 2);
     Ok((norms[last] / norms[first]).powf(1.0 / (last - first) as f64))
 }
-

@@ -316,7 +316,12 @@ impl LarScenario {
         range("patient.gap", p.gap, 1e-2, 100.0)?;
         range("patient.first", p.first, 0.0, 100.0)?;
         check("sensors.force_noise", self.sensors.force_noise, 0.0, 100.0)?;
-        check("sensors.encoder_counts", self.sensors.encoder_counts, 0.0, 1e12)?;
+        check(
+            "sensors.encoder_counts",
+            self.sensors.encoder_counts,
+            0.0,
+            1e12,
+        )?;
         let i = &self.ident;
         check("ident.fc", i.fc, 0.0, 0.5 / t.dt)?;
         check("ident.p_on", i.p_on, 0.0, 1e3)?;
@@ -324,7 +329,10 @@ impl LarScenario {
         check("ident.t_ref", i.t_ref, 0.0, 100.0)?;
         check("ident.vaf_min", i.vaf_min, -1e3, 100.0)?;
         if self.sessions.seeds.is_empty() {
-            return Err(SimError::scenario("sessions.seeds", "needs at least one seed"));
+            return Err(SimError::scenario(
+                "sessions.seeds",
+                "needs at least one seed",
+            ));
         }
         check("sessions.duration", self.sessions.duration, 2.0, 3600.0)?;
         let r = &self.replay;

@@ -18,11 +18,11 @@ mod task_inversion;
 mod teleop;
 
 pub use eop::{EopScenario, LimbSpec, Perturbation};
+pub use htr::{HtrController, HtrNetwork, HtrPatient, HtrPhase, HtrScenario, HtrTherapist};
 pub use lar::{
     LarIdent, LarPatient, LarReplay, LarScenario, LarSensors, LarSessions, LarStudy, LarTeleop,
     LarTherapist,
 };
-pub use htr::{HtrController, HtrNetwork, HtrPatient, HtrPhase, HtrScenario, HtrTherapist};
 pub use raw::{GoalSpec, PhaseSpec};
 pub use task_inversion::{
     NamedNetwork, ProjectionAnalysis, ProjectionRun, ProjectionScenario, ReflectionLaw,
