@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 mod aan;
 mod arrays;
 mod errors;
+mod lar;
 mod mcap;
 mod passivity;
 mod reflection;
@@ -27,5 +28,6 @@ fn _telerehab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     robot::register(m)?;
     mcap::register(m)?;
     aan::register(m)?;
+    lar::register(m)?;
     Ok(())
 }

@@ -10,8 +10,10 @@
 #![warn(missing_docs)]
 
 pub mod adaptive;
+pub mod control;
 pub mod error;
 pub mod fault;
+pub mod ident;
 pub mod law;
 pub mod math;
 pub mod passivity;

@@ -34,6 +34,7 @@ pub fn list(json_out: bool) -> String {
                         scenario::Scenario::Htr2d(h) => h.description,
                         scenario::Scenario::Projection(p) => p.description,
                         scenario::Scenario::Aan(a) => a.description,
+                        scenario::Scenario::Lar(l) => l.description,
                     })
                     .unwrap_or_default();
                 // `source` is "[key] short title, place in the paper".

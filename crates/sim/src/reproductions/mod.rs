@@ -7,6 +7,7 @@
 pub mod aan;
 pub mod analysis;
 pub mod htr;
+pub mod lar;
 pub mod mtdpc;
 pub mod projection;
 
@@ -63,7 +64,7 @@ pub fn all() -> &'static [Reproduction] {
     &REPRODUCTIONS
 }
 
-static REPRODUCTIONS: [Reproduction; 11] = [
+static REPRODUCTIONS: [Reproduction; 14] = [
     Reproduction {
         name: "mtdpc-eop",
         source: "[mtdpc] Modulated time-domain passivity control (M-TDPC), sec. VI.A, Remark 6, eq. (31)",
@@ -140,6 +141,25 @@ static REPRODUCTIONS: [Reproduction; 11] = [
         scenario: include_str!("../../scenarios/aan-adaptive-robustness.toml"),
         run: aan::run,
         accept: aan::accept_robustness,
+        name: "lar-displayed-impedance",
+        source: "[lar] Learn and replay, sec. IV.B, V.A eq. (49), V.B-C eqs. (62)-(67)",
+        scenario: include_str!("../../scenarios/lar-displayed-impedance.toml"),
+        run: lar::displayed_impedance,
+        accept: lar::accept_displayed_impedance,
+    },
+    Reproduction {
+        name: "lar-1dof",
+        source: "[lar] Learn and replay, sec. III, V.A, Table II",
+        scenario: include_str!("../../scenarios/lar-1dof.toml"),
+        run: lar::one_dof,
+        accept: lar::accept_one_dof,
+    },
+    Reproduction {
+        name: "lar-replay",
+        source: "[lar] Learn and replay, sec. IV.A, V.A, Fig. 6",
+        scenario: include_str!("../../scenarios/lar-replay.toml"),
+        run: lar::replay,
+        accept: lar::accept_replay,
     },
 ];
 
@@ -167,5 +187,10 @@ pub fn run_scenario(s: &Scenario) -> Result<Report, SimError> {
         Scenario::Htr2d(_) => htr::run(s),
         Scenario::Projection(p) => projection::projection_report(p),
         Scenario::Aan(_) => aan::scenario_report(s),
+        Scenario::Lar(l) => match l.study {
+            scenario::LarStudy::DisplayedImpedance => lar::displayed_impedance(s),
+            scenario::LarStudy::OneDof => lar::one_dof(s),
+            scenario::LarStudy::Replay => lar::replay(s),
+        },
     }
 }

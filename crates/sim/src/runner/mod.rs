@@ -4,6 +4,7 @@
 pub mod aan;
 pub mod htr;
 pub mod identification;
+pub mod lar;
 pub mod task_inversion;
 pub mod teleop;
 

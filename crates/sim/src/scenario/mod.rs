@@ -14,6 +14,7 @@
 mod aan;
 mod eop;
 mod htr;
+mod lar;
 pub mod raw;
 mod task_inversion;
 mod teleop;
@@ -24,6 +25,10 @@ pub use aan::{
 };
 pub use eop::{EopScenario, LimbSpec, Perturbation};
 pub use htr::{HtrController, HtrNetwork, HtrPatient, HtrPhase, HtrScenario, HtrTherapist};
+pub use lar::{
+    LarIdent, LarPatient, LarReplay, LarScenario, LarSensors, LarSessions, LarStudy, LarTeleop,
+    LarTherapist,
+};
 pub use raw::{GoalSpec, PhaseSpec};
 pub use task_inversion::{
     NamedNetwork, ProjectionAnalysis, ProjectionRun, ProjectionScenario, ReflectionLaw,
@@ -46,6 +51,8 @@ pub enum Scenario {
     Projection(Box<ProjectionScenario>),
     /// Assist-as-needed with therapist supervision (\[aan\]); boxed.
     Aan(Box<AanScenario>),
+    /// Learn and replay (\[lar\]): DFR teleoperation, identification, replay; boxed.
+    Lar(Box<LarScenario>),
 }
 
 impl Scenario {
@@ -57,6 +64,7 @@ impl Scenario {
             Scenario::Htr2d(s) => &s.name,
             Scenario::Projection(s) => &s.name,
             Scenario::Aan(s) => &s.name,
+            Scenario::Lar(s) => &s.name,
         }
     }
 }
@@ -81,7 +89,7 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
         None => {
             return Err(SimError::scenario(
                 "experiment",
-                "missing; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\", \"aan\"",
+                format!("missing; one of {}", experiment_list()),
             ));
         }
     };
@@ -100,13 +108,33 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
             ProjectionScenario::from_raw(deserialize::<task_inversion::RawProjection>(value)?)?,
         ))),
         "aan" => Ok(Scenario::Aan(Box::new(aan::from_value(value)?))),
+        "lar" => Ok(Scenario::Lar(Box::new(
+            deserialize::<LarScenario>(value)?.validated()?,
+        ))),
         other => Err(SimError::scenario(
             "experiment",
-            format!(
-                "unknown experiment `{other}`; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\", \"aan\""
-            ),
+            format!("unknown experiment `{other}`; one of {}", experiment_list()),
         )),
     }
+}
+
+/// The values of a scenario's `experiment` key, one per schema.
+pub const EXPERIMENTS: &[&str] = &[
+    "teleoperation",
+    "eop_identification",
+    "projection",
+    "htr2d",
+    "aan",
+    "lar",
+];
+
+/// `"teleoperation", "eop_identification", ...` for error messages.
+fn experiment_list() -> String {
+    EXPERIMENTS
+        .iter()
+        .map(|e| format!("\"{e}\""))
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn syntax_key(e: &toml::de::Error, text: &str) -> String {
