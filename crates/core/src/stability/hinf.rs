@@ -43,6 +43,11 @@ impl FrequencyGrid {
         })
     }
 
+    /// The grid's frequencies (rad/s), increasing.
+    pub fn points(&self) -> impl Iterator<Item = f64> + '_ {
+        (0..self.points).map(|i| self.at(i))
+    }
+
     fn at(&self, i: usize) -> f64 {
         let u = i as f64 / (self.points - 1) as f64;
         self.w_min * libm::pow(self.w_max / self.w_min, u)
