@@ -33,6 +33,7 @@ pub fn list(json_out: bool) -> String {
                         scenario::Scenario::EopIdentification(e) => e.description,
                         scenario::Scenario::Htr2d(h) => h.description,
                         scenario::Scenario::Projection(p) => p.description,
+                        scenario::Scenario::Mirror(m) => m.description,
                     })
                     .unwrap_or_default();
                 // `source` is "[key] short title, place in the paper".

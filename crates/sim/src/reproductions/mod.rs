@@ -6,6 +6,7 @@
 
 pub mod analysis;
 pub mod htr;
+pub mod mirror;
 pub mod mtdpc;
 pub mod projection;
 
@@ -62,7 +63,7 @@ pub fn all() -> &'static [Reproduction] {
     &REPRODUCTIONS
 }
 
-static REPRODUCTIONS: [Reproduction; 7] = [
+static REPRODUCTIONS: [Reproduction; 10] = [
     Reproduction {
         name: "mtdpc-eop",
         source: "[mtdpc] Modulated time-domain passivity control (M-TDPC), sec. VI.A, Remark 6, eq. (31)",
@@ -112,6 +113,27 @@ static REPRODUCTIONS: [Reproduction; 7] = [
         run: projection::task_inversion,
         accept: projection::accept_task_inversion,
     },
+    Reproduction {
+        name: "mirror-til",
+        source: "[mirror] Therapist-in-the-loop mirror therapy, sec. IV scenario 1, Figs. 8-10",
+        scenario: include_str!("../../scenarios/mirror-til.toml"),
+        run: mirror::til,
+        accept: mirror::accept_til,
+    },
+    Reproduction {
+        name: "mirror-gvf",
+        source: "[mirror] Therapist-in-the-loop mirror therapy, sec. IV scenario 2, Figs. 11-13",
+        scenario: include_str!("../../scenarios/mirror-gvf.toml"),
+        run: mirror::gvf,
+        accept: mirror::accept_gvf,
+    },
+    Reproduction {
+        name: "mirror-stability",
+        source: "[mirror] Therapist-in-the-loop mirror therapy, sec. III, eqs. (21)-(27) against simulation",
+        scenario: include_str!("../../scenarios/mirror-stability.toml"),
+        run: mirror::stability,
+        accept: mirror::accept_stability,
+    },
 ];
 
 /// The reproduction called `name`.
@@ -137,5 +159,10 @@ pub fn run_scenario(s: &Scenario) -> Result<Report, SimError> {
         Scenario::EopIdentification(_) => mtdpc::eop(s),
         Scenario::Htr2d(_) => htr::run(s),
         Scenario::Projection(p) => projection::projection_report(p),
+        Scenario::Mirror(m) => match m.kind {
+            scenario::MirrorKind::Til => mirror::til(s),
+            scenario::MirrorKind::Gvf => mirror::gvf(s),
+            scenario::MirrorKind::Stability => mirror::stability(s),
+        },
     }
 }

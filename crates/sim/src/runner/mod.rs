@@ -3,10 +3,12 @@
 
 pub mod htr;
 pub mod identification;
+pub mod mirror;
 pub mod task_inversion;
 pub mod teleop;
 
 pub use htr::{HtrSample, HtrSim};
 pub use identification::{IdentificationOutcome, run_identification};
+pub use mirror::{MirrorOutcome, MirrorSim, run_mirror};
 pub use task_inversion::{ProjectionOutcome, run_projection};
 pub use teleop::{RunOutcome, run_teleop};

@@ -6,18 +6,24 @@
 //! - `"eop_identification"`: a robot perturbs relaxed limbs to identify their EOP
 //!   ([`EopScenario`]);
 //! - `"projection"`: projection-based force reflection of \[projection\] ([`ProjectionScenario`]);
-//! - `"htr2d"`: the 2-DOF HTR session on the rapier robot plants ([`HtrScenario`]).
+//! - `"htr2d"`: the 2-DOF HTR session on the rapier robot plants ([`HtrScenario`]);
+//! - `"mirror"`: the trilateral mirror therapy of \[mirror\] ([`MirrorScenario`]).
 //!
 //! See `crates/sim/scenarios/*.toml` for commented examples of both.
 
 mod eop;
 mod htr;
+mod mirror;
 pub mod raw;
 mod task_inversion;
 mod teleop;
 
 pub use eop::{EopScenario, LimbSpec, Perturbation};
 pub use htr::{HtrController, HtrNetwork, HtrPatient, HtrPhase, HtrScenario, HtrTherapist};
+pub use mirror::{
+    GvfSpec, MirrorKind, MirrorScenario, PilLimb, SpringArray, Square, StabilitySpec,
+    StiffnessProfile,
+};
 pub use raw::{GoalSpec, PhaseSpec};
 pub use task_inversion::{
     NamedNetwork, ProjectionAnalysis, ProjectionRun, ProjectionScenario, ReflectionLaw,
@@ -38,6 +44,8 @@ pub enum Scenario {
     Htr2d(HtrScenario),
     /// Projection-based force reflection (\[projection\]); boxed, it is the largest variant.
     Projection(Box<ProjectionScenario>),
+    /// Trilateral mirror therapy (\[mirror\]).
+    Mirror(Box<MirrorScenario>),
 }
 
 impl Scenario {
@@ -48,6 +56,7 @@ impl Scenario {
             Scenario::EopIdentification(s) => &s.name,
             Scenario::Htr2d(s) => &s.name,
             Scenario::Projection(s) => &s.name,
+            Scenario::Mirror(s) => &s.name,
         }
     }
 }
@@ -72,7 +81,7 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
         None => {
             return Err(SimError::scenario(
                 "experiment",
-                "missing; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\"",
+                "missing; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\", \"mirror\"",
             ));
         }
     };
@@ -90,10 +99,13 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
         "projection" => Ok(Scenario::Projection(Box::new(
             ProjectionScenario::from_raw(deserialize::<task_inversion::RawProjection>(value)?)?,
         ))),
+        "mirror" => Ok(Scenario::Mirror(Box::new(MirrorScenario::from_raw(
+            deserialize::<mirror::RawMirror>(value)?,
+        )?))),
         other => Err(SimError::scenario(
             "experiment",
             format!(
-                "unknown experiment `{other}`; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\""
+                "unknown experiment `{other}`; one of \"teleoperation\", \"eop_identification\", \"projection\", \"htr2d\", \"mirror\""
             ),
         )),
     }
