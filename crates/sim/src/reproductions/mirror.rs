@@ -701,6 +701,13 @@ pub fn stability(s: &Scenario) -> Result<Report, SimError> {
             r.set(&format!("{key}.slow_growth"), slow);
         }
     }
+    // Printed (25) read pointwise does not imply (24): the specification's counterexample.
+    let cx = telerehab_core::stability::TransferFunction::new(&[400.0], &[1.5, 35.85, 425.0])
+        .map_err(|e| SimError::scenario("stability", e.to_string()))?;
+    let hinf = telerehab_core::stability::hinf_norm(&cx, Default::default()).map(|h| h.peak);
+    let l1 = telerehab_core::stability::l1_norm(&cx).map(|n| n.value);
+    r.set_opt("counterexample_25.hinf", hinf.ok());
+    r.set_opt("counterexample_25.l1", l1.ok());
     r.set("rtt", rtt);
     Ok(r)
 }
@@ -781,14 +788,19 @@ pub fn accept_stability(r: &Report) -> Vec<Check> {
             bad.push(set);
         }
     }
+    let (cx_h, cx_l) = (n("counterexample_25.hinf"), n("counterexample_25.l1"));
+    let cx_ok = cx_h <= 1.0
+        && cx_l > 1.0
+        && (cx_h - 0.9412).abs() <= 0.005 * 0.9412
+        && (cx_l - 1.0239).abs() <= 0.005 * 1.0239;
     let m3 = n("lowdamp_b3.lti.delay_margin_rtt");
     let m2 = n("lowdamp_b2.lti.delay_margin_rtt");
     let margins_ok = (m3 - 0.07939).abs() <= 0.02 * 0.07939 && (m2 - 0.03582).abs() <= 0.02 * 0.03582;
     c.push(line(
         "stability 1",
-        worst.0 <= 1.0 && verdicts_ok && margins_ok,
+        worst.0 <= 1.0 && verdicts_ok && margins_ok && cx_ok,
         format!(
-            "analytic numbers within 0.5 % of the reference (worst: {}, {:.2} of the tolerance), verdicts identical (differ: {bad:?}), delay margins b3 {m3:.5} s (ref 0.07939), b2 {m2:.5} s (ref 0.03582) within 2 %",
+            "analytic numbers within 0.5 % of the reference (worst: {}, {:.2} of the tolerance), verdicts identical (differ: {bad:?}), delay margins b3 {m3:.5} s (ref 0.07939), b2 {m2:.5} s (ref 0.03582) within 2 %; printed (25) not sufficient: sup {cx_h:.4} <= 1 < L1 {cx_l:.4} (ref 0.9412, 1.0239)",
             worst.1, worst.0
         ),
     ));
