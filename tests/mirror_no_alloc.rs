@@ -10,8 +10,8 @@ use telerehab_core::Law;
 use telerehab_core::stability::{TrilateralParams, trilateral_check};
 use telerehab_core::therapy::{
     DeadZone, FunctionalSite, FunctionalSiteConfig, GuidanceFixture, GvfConfig, GvfInput,
-    Impedance, ImpairedSite, ImpairedSiteConfig, MirrorMap, SiteInput, SitePacket,
-    TherapistSite, TherapistSiteConfig,
+    ImpairedSite, ImpairedSiteConfig, Impedance, MirrorMap, SiteInput, SitePacket, TherapistSite,
+    TherapistSiteConfig,
 };
 
 fn z(m: f64, b: f64, k: f64) -> Impedance {
@@ -38,17 +38,28 @@ fn mirror_laws_allocate_nothing_per_step() {
     ];
     let rest = SitePacket::at_rest(Vector2::zeros());
     let mut t = TherapistSite::new(
-        TherapistSiteConfig { local: z(0.5, 20.0, 20.0), feedback: z(0.1, 10.0, 150.0) },
+        TherapistSiteConfig {
+            local: z(0.5, 20.0, 20.0),
+            feedback: z(0.1, 10.0, 150.0),
+        },
         Vector2::zeros(),
         rest,
     );
     let mut f = FunctionalSite::new(
-        FunctionalSiteConfig { local: z(0.5, 20.0, 10.0), coupling: z(0.1, 20.0, 250.0), mirror: beta },
+        FunctionalSiteConfig {
+            local: z(0.5, 20.0, 10.0),
+            coupling: z(0.1, 20.0, 250.0),
+            mirror: beta,
+        },
         Vector2::zeros(),
         rest,
     );
     let mut p = ImpairedSite::new(
-        ImpairedSiteConfig { local: z(0.5, 45.0, 5.0), mirror: beta, gvf },
+        ImpairedSiteConfig {
+            local: z(0.5, 45.0, 5.0),
+            mirror: beta,
+            gvf,
+        },
         Vector2::zeros(),
         rest,
     );
@@ -57,7 +68,11 @@ fn mirror_laws_allocate_nothing_per_step() {
             let s = k as f64 * 1e-3;
             let x = Vector2::new(0.05 * s.sin(), 0.05 * s.cos());
             let bad = if k % 97 == 0 { f64::NAN } else { 1.0 };
-            let g = GvfInput { x_des: x * 0.5, x: x * bad, kappa_request: 300.0 + 0.02 * k as f64 };
+            let g = GvfInput {
+                x_des: x * 0.5,
+                x: x * bad,
+                kappa_request: 300.0 + 0.02 * k as f64,
+            };
             for fx in fixtures.iter_mut() {
                 std::hint::black_box(Law::step(fx, &g));
                 std::hint::black_box(Law::telemetry(fx));

@@ -20,7 +20,10 @@ fn assert_accepted(name: &str) -> Report {
     assert!(!checks.is_empty());
     assert_eq!(checks, (find(name).unwrap().accept)(&report));
     let failed: Vec<_> = checks.iter().filter(|c| !c.passed).collect();
-    assert!(failed.is_empty(), "{name}: failed acceptance lines: {failed:#?}");
+    assert!(
+        failed.is_empty(),
+        "{name}: failed acceptance lines: {failed:#?}"
+    );
     assert_eq!(report.name, name);
     report
 }
@@ -57,7 +60,20 @@ fn has(failed: &[String], tags: &[&str]) -> bool {
 fn mirror_til_acceptance() {
     let r = assert_accepted("mirror-til");
     let t = r.trace("til").unwrap();
-    for c in ["t", "x_t", "x_pfl", "x_pil", "x_des", "e", "fx_gvf", "kappa", "clamped", "fx_phi", "x_t_recv", "x_pil_recv"] {
+    for c in [
+        "t",
+        "x_t",
+        "x_pfl",
+        "x_pil",
+        "x_des",
+        "e",
+        "fx_gvf",
+        "kappa",
+        "clamped",
+        "fx_phi",
+        "x_t_recv",
+        "x_pil_recv",
+    ] {
         assert!(t.column(c).is_some(), "trace column {c}");
     }
 }
@@ -100,7 +116,10 @@ fn no_dead_zone_fails_til_7_and_gvf_6() {
     let s = scenario("mirror-gvf");
     let mut sim = MirrorSim::from_scenario(&s);
     sim.radius = 0.0;
-    let ad = MirrorSim { stiffness: Stiffness::Adaptive(5000.0), ..sim.clone() };
+    let ad = MirrorSim {
+        stiffness: Stiffness::Adaptive(5000.0),
+        ..sim.clone()
+    };
     let r = gvf_report(&s, &sim, &ad).unwrap();
     let f = failing(&accept_gvf(&r));
     assert!(has(&f, &["gvf 6"]), "{f:?}");
@@ -117,7 +136,10 @@ fn unprojected_stiffness_fails_gvf_7() {
     let s = scenario("mirror-gvf");
     let sim = MirrorSim::from_scenario(&s);
     // The same law without the projection's upper bound (kappa_max out of reach).
-    let mut ad = MirrorSim { stiffness: Stiffness::Adaptive(5000.0), ..sim.clone() };
+    let mut ad = MirrorSim {
+        stiffness: Stiffness::Adaptive(5000.0),
+        ..sim.clone()
+    };
     ad.kappa[1] = 1e12;
     let r = gvf_report(&s, &sim, &ad).unwrap();
     let f = failing(&accept_gvf(&r));
@@ -127,37 +149,61 @@ fn unprojected_stiffness_fails_gvf_7() {
 
 #[test]
 fn eq6_as_printed_fails_til_4() {
-    let f = til_with(|s| s.wrong = Wrong { eq6_as_printed: true, ..Wrong::default() });
+    let f = til_with(|s| {
+        s.wrong = Wrong {
+            eq6_as_printed: true,
+            ..Wrong::default()
+        }
+    });
     assert!(has(&f, &["til 4"]), "{f:?}");
 }
 
 #[test]
 fn a_reversed_feedback_sign_fails_til_6() {
-    let f = til_with(|s| s.wrong = Wrong { feedback_sign_reversed: true, ..Wrong::default() });
+    let f = til_with(|s| {
+        s.wrong = Wrong {
+            feedback_sign_reversed: true,
+            ..Wrong::default()
+        }
+    });
     assert!(has(&f, &["til 6"]), "{f:?}");
 }
 
 #[test]
 fn printed_eqs_21_22_and_25_fail_stability_1() {
     let r = reproductions::reproduce("mirror-stability").unwrap();
-    let line1 = |r: &Report| failing(&accept_stability(r)).iter().any(|t| t == "stability 1");
+    let line1 = |r: &Report| {
+        failing(&accept_stability(r))
+            .iter()
+            .any(|t| t == "stability 1")
+    };
     assert!(!line1(&r));
     // (22) as printed: Z_th,PFL in Xi_7.
     let mut w = r.clone();
-    let printed = r.number("nominal_s1_relaxed.small_gain.l1_xi7_printed_22").unwrap();
+    let printed = r
+        .number("nominal_s1_relaxed.small_gain.l1_xi7_printed_22")
+        .unwrap();
     assert!((printed - 1.2684).abs() < 1e-3, "{printed}");
     w.set("nominal_s1_relaxed.small_gain.l1_xi7", printed);
     assert!(line1(&w));
     // (21) as printed: its verdict replaces the corrected one.
     let mut w = r.clone();
-    for set in ["lowdamp_b2", "lowdamp_b3", "lowdamp_b6", "nominal_s1_relaxed"] {
+    for set in [
+        "lowdamp_b2",
+        "lowdamp_b3",
+        "lowdamp_b6",
+        "nominal_s1_relaxed",
+    ] {
         let p = r.flag(&format!("{set}.circle.printed_21")).unwrap();
         w.set(&format!("{set}.circle.paper.holds"), p);
     }
     assert!(line1(&w));
     // (25)-(27) read as sup norms: the sup replaces the L1 norm of the counterexample.
     let mut w = r.clone();
-    w.set("counterexample_25.l1", r.number("counterexample_25.hinf").unwrap());
+    w.set(
+        "counterexample_25.l1",
+        r.number("counterexample_25.hinf").unwrap(),
+    );
     assert!(line1(&w));
 }
 
@@ -167,9 +213,15 @@ fn scenario_errors_name_the_key() {
     let bad = text.replace("beta = [-1.0, 1.0]", "beta = [-1.0, 0.5]");
     assert_eq!(parse(&bad).unwrap_err().key().as_deref(), Some("beta[1]"));
     let bad = text.replace("arm = [1.0, 10.0, 300.0]", "arm = [0.0, 10.0, 300.0]");
-    assert_eq!(parse(&bad).unwrap_err().key().as_deref(), Some("therapist.arm.m"));
+    assert_eq!(
+        parse(&bad).unwrap_err().key().as_deref(),
+        Some("therapist.arm.m")
+    );
     let bad = text.replace("kappa_max = 400.0", "kappa_max = 300.0");
-    assert_eq!(parse(&bad).unwrap_err().key().as_deref(), Some("gvf.kappa_max"));
+    assert_eq!(
+        parse(&bad).unwrap_err().key().as_deref(),
+        Some("gvf.kappa_max")
+    );
     let bad = text.replace("radius = 0.005", "radius = 0.005\nspeed = 1.0");
     assert!(parse(&bad).unwrap_err().key().unwrap().contains("gvf"));
 }

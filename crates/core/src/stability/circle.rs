@@ -128,7 +128,11 @@ pub fn check_spr(h: &TransferFunction, grid: FrequencyGrid) -> Spr {
         return fail("improper", f64::NAN, f64::NAN);
     }
     if h.den().hurwitz() != Hurwitz::Strict {
-        return fail("poles not strictly in the left half-plane", f64::NAN, f64::NAN);
+        return fail(
+            "poles not strictly in the left half-plane",
+            f64::NAN,
+            f64::NAN,
+        );
     }
     let mut min_re = h.eval_jw(0.0).0;
     let mut omega_at_min = 0.0;
@@ -194,7 +198,11 @@ mod tests {
             let by_grid = grid_min(m, b, k, lo, hi) > 0.0;
             assert_eq!(c.paper.holds, by_grid, "{m} {b} {k} [{lo}, {hi}]");
             let z = circle_transfer_function(m, b, k, lo, hi).unwrap();
-            assert_eq!(check_spr(&z, grid).holds, c.paper.holds, "{m} {b} {k} [{lo}, {hi}]");
+            assert_eq!(
+                check_spr(&z, grid).holds,
+                c.paper.holds,
+                "{m} {b} {k} [{lo}, {hi}]"
+            );
         }
     }
 
@@ -216,8 +224,18 @@ mod tests {
         let c = circle_criterion(1.0, 47.0, 20.0, 1.0, 400.0).unwrap();
         assert!((c.paper.b_required - 15.91).abs() < 1e-2);
         assert!((c.dead_zone.b_required - 16.02).abs() < 1e-2);
-        assert_eq!(circle_criterion(0.0, 1.0, 1.0, 1.0, 2.0).unwrap_err().parameter(), "m_y");
-        assert_eq!(circle_criterion(1.0, 1.0, 1.0, 3.0, 2.0).unwrap_err().parameter(), "kappa_max");
+        assert_eq!(
+            circle_criterion(0.0, 1.0, 1.0, 1.0, 2.0)
+                .unwrap_err()
+                .parameter(),
+            "m_y"
+        );
+        assert_eq!(
+            circle_criterion(1.0, 1.0, 1.0, 3.0, 2.0)
+                .unwrap_err()
+                .parameter(),
+            "kappa_max"
+        );
     }
 
     #[test]

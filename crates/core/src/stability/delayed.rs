@@ -41,7 +41,10 @@ impl fmt::Display for DelayedLoopError {
             DelayedLoopError::NotStrictlyProper => write!(f, "L is not strictly proper"),
             DelayedLoopError::BadDelay => write!(f, "the delay must be finite and >= 0"),
             DelayedLoopError::RootOnAxis(w) => {
-                write!(f, "a root of 1 - L e^(-sT) lies on the imaginary axis at w = {w} rad/s")
+                write!(
+                    f,
+                    "a root of 1 - L e^(-sT) lies on the imaginary axis at w = {w} rad/s"
+                )
             }
         }
     }
@@ -92,10 +95,7 @@ pub fn rhp_roots(l: &TransferFunction, delay: f64) -> Result<usize, DelayedLoopE
         step = step.min(w_end - w).max(h_min);
         let next = f_at(l, w + step, delay);
         // Principal increment of arg F between the two samples.
-        let inc = libm::atan2(
-            fz.0 * next.1 - fz.1 * next.0,
-            fz.0 * next.0 + fz.1 * next.1,
-        );
+        let inc = libm::atan2(fz.0 * next.1 - fz.1 * next.0, fz.0 * next.0 + fz.1 * next.1);
         if libm::fabs(inc) > max_phase && step > h_min {
             h = step * 0.5;
             continue;

@@ -30,13 +30,13 @@ pub mod trilateral;
 /// Largest supported degree of a numerator or denominator.
 pub const MAX_ORDER: usize = 8;
 
+pub use circle::{CircleCriterion, CircleReading, Spr, check_spr, circle_criterion};
+pub use delayed::{DelayedLoopError, delay_margin, rhp_roots};
 pub use hinf::{FrequencyGrid, HinfNorm, hinf_norm};
 pub use l1::{L1Norm, L1Options, Unbounded, bibo_stable, l1_norm, l1_norm_with};
 pub use positive_real::{NotPositiveReal, check_positive_real, is_positive_real};
 pub use small_gain::{NotProvable, SmallGain, Verdict, small_gain};
 pub use tf::{TfError, TransferFunction};
-pub use circle::{CircleCriterion, CircleReading, Spr, check_spr, circle_criterion};
-pub use delayed::{DelayedLoopError, delay_margin, rhp_roots};
 pub use trilateral::{
     LtiReport, SmallGainReport, TrilateralError, TrilateralParams, TrilateralReport,
     trilateral_check,

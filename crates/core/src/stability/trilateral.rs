@@ -209,7 +209,10 @@ fn hinf(h: &TransferFunction, what: &'static str) -> Result<f64, TrilateralError
 }
 
 /// The checker: every reading for `p` with the round-trip delay `rtt` (s, >= 0).
-pub fn trilateral_check(p: &TrilateralParams, rtt: f64) -> Result<TrilateralReport, TrilateralError> {
+pub fn trilateral_check(
+    p: &TrilateralParams,
+    rtt: f64,
+) -> Result<TrilateralReport, TrilateralError> {
     p.validate().map_err(TrilateralError::Config)?;
     check_range("rtt", rtt, 0.0, 1e3).map_err(TrilateralError::Config)?;
     let y = p.z_y();
@@ -323,42 +326,75 @@ mod tests {
         assert!(close(s.l1_xi7.value, 0.9412, 5e-4), "{}", s.l1_xi7.value);
         assert!(close(s.l1_xi1.value, 0.8929, 5e-4), "{}", s.l1_xi1.value);
         assert!(close(s.l1_xi3.value, 0.3746, 5e-4), "{}", s.l1_xi3.value);
-        assert!(close(s.l1_sigma1.value, 0.8403, 5e-4), "{}", s.l1_sigma1.value);
+        assert!(
+            close(s.l1_sigma1.value, 0.8403, 5e-4),
+            "{}",
+            s.l1_sigma1.value
+        );
         assert!(close(s.product, 0.3148, 5e-4), "{}", s.product);
         assert!(s.holds && s.factorwise_holds && s.printed_25_27_holds);
         assert!(close(s.l1_xi7_kappa_min.value, 0.9333, 5e-4));
-        assert!(close(s.l1_xi7_printed_22, 1.2684, 5e-4), "{}", s.l1_xi7_printed_22);
+        assert!(
+            close(s.l1_xi7_printed_22, 1.2684, 5e-4),
+            "{}",
+            s.l1_xi7_printed_22
+        );
         assert!(close(r.lti.hinf_loop_kappa_max, 0.2682, 5e-3));
         assert_eq!(r.lti.rhp_roots_kappa_max, Some(0));
         assert_eq!(r.lti.delay_margin_rtt, None);
         assert!(r.paper_conditions_hold);
         // The resisting phase-II arm: product 0.1728.
         let r = trilateral_check(&set(None, z(1.0, 20.0, 250.0)), 0.2).unwrap();
-        assert!(close(r.small_gain.product, 0.1728, 5e-4), "{}", r.small_gain.product);
+        assert!(
+            close(r.small_gain.product, 0.1728, 5e-4),
+            "{}",
+            r.small_gain.product
+        );
     }
 
     #[test]
     fn low_damping_sets_sufficient_not_necessary_and_a_real_delay_margin() {
         // b = 6: (24) fails, yet sup|L| < 1: stable at every delay.
         let r = trilateral_check(&set(Some(6.0), z(1.0, 6.0, 20.0)), 0.2).unwrap();
-        assert!(close(r.small_gain.product, 1.3283, 5e-4), "{}", r.small_gain.product);
+        assert!(
+            close(r.small_gain.product, 1.3283, 5e-4),
+            "{}",
+            r.small_gain.product
+        );
         assert!(!r.small_gain.holds && !r.small_gain.factorwise_holds);
         assert!(!r.small_gain.printed_25_27_holds);
-        assert!(close(r.lti.hinf_loop_kappa_max, 0.8142, 5e-3), "{}", r.lti.hinf_loop_kappa_max);
+        assert!(
+            close(r.lti.hinf_loop_kappa_max, 0.8142, 5e-3),
+            "{}",
+            r.lti.hinf_loop_kappa_max
+        );
         assert!(close(r.lti.hinf_loop_kappa_min, 0.8252, 5e-3));
         assert_eq!(r.lti.delay_margin_rtt, None);
         assert_eq!(r.lti.rhp_roots_kappa_max, Some(0));
         // b = 2: two roots at 0.05 and 0.2 s, none without delay, margin 0.0358 s.
         let p = set(Some(2.0), z(1.0, 6.0, 20.0));
         let r = trilateral_check(&p, 0.2).unwrap();
-        assert!(close(r.small_gain.product, 3.6289, 5e-4), "{}", r.small_gain.product);
+        assert!(
+            close(r.small_gain.product, 3.6289, 5e-4),
+            "{}",
+            r.small_gain.product
+        );
         assert_eq!(r.lti.rhp_roots_no_delay, Some(0));
         assert_eq!(r.lti.rhp_roots_kappa_max, Some(2));
         assert_eq!(r.lti.rhp_roots_kappa_min, Some(2));
         let tc = r.lti.delay_margin_rtt.unwrap();
         assert!(close(tc, 0.03582, 0.02), "{tc}");
-        assert_eq!(trilateral_check(&p, 0.05).unwrap().lti.rhp_roots_kappa_max, Some(2));
-        assert_eq!(trilateral_check(&p, 0.9 * tc).unwrap().lti.rhp_roots_kappa_max, Some(0));
+        assert_eq!(
+            trilateral_check(&p, 0.05).unwrap().lti.rhp_roots_kappa_max,
+            Some(2)
+        );
+        assert_eq!(
+            trilateral_check(&p, 0.9 * tc)
+                .unwrap()
+                .lti
+                .rhp_roots_kappa_max,
+            Some(0)
+        );
         // (21) holds for this set (8 > 1.53) in the paper's sector: only (24) sees it.
         assert!(r.circle.paper.holds && !r.circle.dead_zone.holds && !r.circle.printed_21);
         // b = 3: margin 0.0794 s.
@@ -373,12 +409,18 @@ mod tests {
         let h = TransferFunction::new(&[400.0], &[1.5, 35.85, 425.0]).unwrap();
         let sup = hinf_norm(&h, FrequencyGrid::default()).unwrap().peak;
         let n = l1_norm(&h).unwrap().value;
-        assert!(close(sup, 0.9412, 1e-3) && close(n, 1.0239, 1e-3), "{sup} {n}");
+        assert!(
+            close(sup, 0.9412, 1e-3) && close(n, 1.0239, 1e-3),
+            "{sup} {n}"
+        );
         let mut p = set(None, z(1.0, 6.0, 20.0));
         p.pil_local = z(0.5, 29.85, 5.0);
         let r = trilateral_check(&p, 0.2).unwrap();
         assert!(r.small_gain.printed_25_27_holds && !r.small_gain.factorwise_holds);
-        assert!(r.small_gain.holds, "the product still holds: factor-wise is only sufficient");
+        assert!(
+            r.small_gain.holds,
+            "the product still holds: factor-wise is only sufficient"
+        );
     }
 
     #[test]

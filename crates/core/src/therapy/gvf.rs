@@ -286,16 +286,32 @@ mod tests {
     use proptest::prelude::*;
 
     fn gvf(dz: DeadZone) -> GuidanceFixture<2> {
-        GuidanceFixture::new(GvfConfig::new(0.005, 350.0, 400.0).unwrap().with_dead_zone(dz))
+        GuidanceFixture::new(
+            GvfConfig::new(0.005, 350.0, 400.0)
+                .unwrap()
+                .with_dead_zone(dz),
+        )
     }
 
     #[test]
     fn refuses_bad_bounds_by_name() {
-        assert_eq!(GvfConfig::new(-1.0, 1.0, 2.0).unwrap_err().parameter(), "radius");
-        assert_eq!(GvfConfig::new(0.0, 0.0, 2.0).unwrap_err().parameter(), "kappa_min");
-        assert_eq!(GvfConfig::new(0.0, 3.0, 2.0).unwrap_err().parameter(), "kappa_max");
+        assert_eq!(
+            GvfConfig::new(-1.0, 1.0, 2.0).unwrap_err().parameter(),
+            "radius"
+        );
+        assert_eq!(
+            GvfConfig::new(0.0, 0.0, 2.0).unwrap_err().parameter(),
+            "kappa_min"
+        );
+        assert_eq!(
+            GvfConfig::new(0.0, 3.0, 2.0).unwrap_err().parameter(),
+            "kappa_max"
+        );
         let c = GvfConfig::new(0.0, 1.0, 2.0).unwrap();
-        assert_eq!(c.with_adaptation(-1.0, 0.001).unwrap_err().parameter(), "gamma");
+        assert_eq!(
+            c.with_adaptation(-1.0, 0.001).unwrap_err().parameter(),
+            "gamma"
+        );
     }
 
     #[test]
@@ -303,10 +319,16 @@ mod tests {
         let mut g = gvf(DeadZone::Hard);
         let x_des = Vector2::new(0.01, -0.02);
         // Inside (|e| = 4 mm) and on the boundary (|e| = R): no force.
-        assert_eq!(g.step(&x_des, &(x_des - Vector2::new(0.004, 0.0)), 375.0), Vector2::zeros());
+        assert_eq!(
+            g.step(&x_des, &(x_des - Vector2::new(0.004, 0.0)), 375.0),
+            Vector2::zeros()
+        );
         assert!(!g.telemetry().active);
         let origin = Vector2::zeros();
-        assert_eq!(g.step(&origin, &Vector2::new(0.0, -0.005), 375.0), Vector2::zeros());
+        assert_eq!(
+            g.step(&origin, &Vector2::new(0.0, -0.005), 375.0),
+            Vector2::zeros()
+        );
         // Outside: exactly K e, pointing from the limb to the target.
         let x_out = x_des - Vector2::new(0.003, 0.0045);
         let e = x_des - x_out;

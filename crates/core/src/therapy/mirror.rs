@@ -109,6 +109,9 @@ mod tests {
         assert_eq!(x_star, Vector2::new(-0.03, -0.04));
         assert_eq!(m.desired(&x_star), x_t);
         // A wrong map (beta = I) would leave the lateral axis unreflected: the test sees it.
-        assert_ne!(MirrorMap::<2>::identity().desired(&x_pfl), m.desired(&x_pfl));
+        assert_ne!(
+            MirrorMap::<2>::identity().desired(&x_pfl),
+            m.desired(&x_pfl)
+        );
     }
 }

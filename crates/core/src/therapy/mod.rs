@@ -11,8 +11,8 @@ pub use gvf::{DeadZone, GuidanceFixture, GvfConfig, GvfInput, GvfTelemetry, Stif
 pub use impedance::Impedance;
 pub use mirror::MirrorMap;
 pub use trilateral::{
-    FunctionalSite, FunctionalSiteConfig, ImpairedSite, ImpairedSiteConfig, SiteInput,
-    SiteOutput, SitePacket, SiteTelemetry, Surface, TherapistSite, TherapistSiteConfig,
+    FunctionalSite, FunctionalSiteConfig, ImpairedSite, ImpairedSiteConfig, SiteInput, SiteOutput,
+    SitePacket, SiteTelemetry, Surface, TherapistSite, TherapistSiteConfig,
 };
 pub use virtual_therapist::{
     TherapistInput, TherapistTelemetry, TherapyMode, VirtualTherapist, VirtualTherapistConfig,

@@ -128,7 +128,11 @@ fn coupling<const N: usize>(
 
 /// `- B_th v - K_th x`: the local terms of a surface without the inertia.
 #[inline]
-fn local<const N: usize>(z: &Impedance, x: &SVector<f64, N>, v: &SVector<f64, N>) -> SVector<f64, N> {
+fn local<const N: usize>(
+    z: &Impedance,
+    x: &SVector<f64, N>,
+    v: &SVector<f64, N>,
+) -> SVector<f64, N> {
     -(v * z.b) - x * z.k
 }
 
@@ -248,7 +252,12 @@ impl<const N: usize> TherapistSite<N> {
     }
 
     /// \[mirror\] eq. (8) with (7) on the delayed PIL state `pil`.
-    pub fn surface(&self, x: &SVector<f64, N>, v: &SVector<f64, N>, pil: &SitePacket<N>) -> Surface<N> {
+    pub fn surface(
+        &self,
+        x: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+        pil: &SitePacket<N>,
+    ) -> Surface<N> {
         let (zl, zf) = (&self.config.local, &self.config.feedback);
         // [mirror] eq. (7): F_phi,T = M_phi (a_PIL,d - a) + B_phi (v_PIL,d - v) + K_phi (x_PIL,d - x)
         let c = coupling(zf, x, v, pil);
@@ -267,7 +276,8 @@ impl<const N: usize> TherapistSite<N> {
             return self.common.refuse(fault, GvfTelemetry::default());
         }
         let s = self.surface(&input.x, &input.v, &self.common.remote);
-        self.common.finish(input, &s, fault, GvfTelemetry::default())
+        self.common
+            .finish(input, &s, fault, GvfTelemetry::default())
     }
 }
 
@@ -306,8 +316,17 @@ impl<const N: usize> FunctionalSite<N> {
     }
 
     /// \[mirror\] eq. (6, corrected) with (4) on the received therapist state `t`.
-    pub fn surface(&self, x: &SVector<f64, N>, v: &SVector<f64, N>, t: &SitePacket<N>) -> Surface<N> {
-        let (zl, zd, m) = (&self.config.local, &self.config.coupling, &self.config.mirror);
+    pub fn surface(
+        &self,
+        x: &SVector<f64, N>,
+        v: &SVector<f64, N>,
+        t: &SitePacket<N>,
+    ) -> Surface<N> {
+        let (zl, zd, m) = (
+            &self.config.local,
+            &self.config.coupling,
+            &self.config.mirror,
+        );
         let star = SitePacket {
             x: m.command(&t.x),
             v: m.command(&t.v),
@@ -331,7 +350,8 @@ impl<const N: usize> FunctionalSite<N> {
             return self.common.refuse(fault, GvfTelemetry::default());
         }
         let s = self.surface(&input.x, &input.v, &self.common.remote);
-        self.common.finish(input, &s, fault, GvfTelemetry::default())
+        self.common
+            .finish(input, &s, fault, GvfTelemetry::default())
     }
 }
 
@@ -459,18 +479,43 @@ mod tests {
     fn beta() -> MirrorMap<2> {
         MirrorMap::new([-1.0, 1.0]).unwrap()
     }
-    fn input(x: Vector2<f64>, v: Vector2<f64>, f_h: Vector2<f64>, remote: SitePacket<2>) -> SiteInput<2> {
-        SiteInput { x, v, f_h, remote, kappa_request: 400.0 }
+    fn input(
+        x: Vector2<f64>,
+        v: Vector2<f64>,
+        f_h: Vector2<f64>,
+        remote: SitePacket<2>,
+    ) -> SiteInput<2> {
+        SiteInput {
+            x,
+            v,
+            f_h,
+            remote,
+            kappa_request: 400.0,
+        }
     }
 
     #[test]
     fn the_pfl_is_pulled_to_the_mirrored_command_and_its_local_terms_act_on_its_own_position() {
-        let cfg = FunctionalSiteConfig { local: z(0.5, 20.0, 10.0), coupling: z(0.1, 20.0, 250.0), mirror: beta() };
-        let mut s = FunctionalSite::new(cfg, Vector2::zeros(), SitePacket::at_rest(Vector2::zeros()));
+        let cfg = FunctionalSiteConfig {
+            local: z(0.5, 20.0, 10.0),
+            coupling: z(0.1, 20.0, 250.0),
+            mirror: beta(),
+        };
+        let mut s =
+            FunctionalSite::new(cfg, Vector2::zeros(), SitePacket::at_rest(Vector2::zeros()));
         // Therapist at (+3 cm, +1 cm), PFL at rest at the origin: x*_T = (-3, +1) cm.
         let t = SitePacket::at_rest(Vector2::new(0.03, 0.01));
-        let out = s.step(&input(Vector2::zeros(), Vector2::zeros(), Vector2::zeros(), t));
-        assert!(out.accel[0] < 0.0 && out.accel[1] > 0.0, "toward beta x_T: {:?}", out.accel);
+        let out = s.step(&input(
+            Vector2::zeros(),
+            Vector2::zeros(),
+            Vector2::zeros(),
+            t,
+        ));
+        assert!(
+            out.accel[0] < 0.0 && out.accel[1] > 0.0,
+            "toward beta x_T: {:?}",
+            out.accel
+        );
         assert!((out.accel[0] - 250.0 * -0.03 / 0.6).abs() < 1e-12);
         // Static equilibrium of the surface alone: (K_th + K_des) x = K_des beta x_T. The
         // printed eq. (6) (K_th on x_T) would give (K_des beta - K_th) x_T / K_des instead.
@@ -487,8 +532,12 @@ mod tests {
 
     #[test]
     fn the_therapist_is_pulled_toward_the_delayed_pil() {
-        let cfg = TherapistSiteConfig { local: z(0.5, 20.0, 20.0), feedback: z(0.1, 10.0, 150.0) };
-        let mut s = TherapistSite::new(cfg, Vector2::zeros(), SitePacket::at_rest(Vector2::zeros()));
+        let cfg = TherapistSiteConfig {
+            local: z(0.5, 20.0, 20.0),
+            feedback: z(0.1, 10.0, 150.0),
+        };
+        let mut s =
+            TherapistSite::new(cfg, Vector2::zeros(), SitePacket::at_rest(Vector2::zeros()));
         // The PIL lags at half the therapist's excursion: the feedback pulls back, toward it.
         let x = Vector2::new(0.04, 0.0);
         let pil = SitePacket::at_rest(Vector2::new(0.02, 0.0));
@@ -513,7 +562,12 @@ mod tests {
         };
         let mut s = ImpairedSite::new(cfg, Vector2::zeros(), SitePacket::at_rest(Vector2::zeros()));
         let pfl = SitePacket::at_rest(Vector2::new(0.03, 0.02));
-        let out = s.step(&input(Vector2::zeros(), Vector2::zeros(), Vector2::zeros(), pfl));
+        let out = s.step(&input(
+            Vector2::zeros(),
+            Vector2::zeros(),
+            Vector2::zeros(),
+            pfl,
+        ));
         // x_des = (-3, +2) cm: the GVF pulls -x, +y; F = K e exactly at the requested 400.
         let t = Law::telemetry(&s);
         assert_eq!(t.gvf.kappa, 400.0);
@@ -527,10 +581,24 @@ mod tests {
 
     #[test]
     fn non_finite_input_gives_the_safe_output_and_a_fault() {
-        let cfg = TherapistSiteConfig { local: z(0.5, 20.0, 20.0), feedback: z(0.1, 10.0, 150.0) };
-        let mut s = TherapistSite::new(cfg, Vector2::zeros(), SitePacket::at_rest(Vector2::zeros()));
-        let good = s.step(&input(Vector2::new(0.01, 0.0), Vector2::zeros(), Vector2::zeros(), SitePacket::at_rest(Vector2::zeros())));
-        let out = s.step(&input(Vector2::new(f64::NAN, 0.0), Vector2::zeros(), Vector2::zeros(), SitePacket::at_rest(Vector2::zeros())));
+        let cfg = TherapistSiteConfig {
+            local: z(0.5, 20.0, 20.0),
+            feedback: z(0.1, 10.0, 150.0),
+        };
+        let mut s =
+            TherapistSite::new(cfg, Vector2::zeros(), SitePacket::at_rest(Vector2::zeros()));
+        let good = s.step(&input(
+            Vector2::new(0.01, 0.0),
+            Vector2::zeros(),
+            Vector2::zeros(),
+            SitePacket::at_rest(Vector2::zeros()),
+        ));
+        let out = s.step(&input(
+            Vector2::new(f64::NAN, 0.0),
+            Vector2::zeros(),
+            Vector2::zeros(),
+            SitePacket::at_rest(Vector2::zeros()),
+        ));
         assert_eq!(out.accel, Vector2::zeros());
         assert_eq!(out.force_to_human, Vector2::zeros());
         assert_eq!(out.packet, good.packet);
@@ -538,7 +606,12 @@ mod tests {
         // A bad packet is ignored: the last good one is used.
         let mut bad = SitePacket::at_rest(Vector2::zeros());
         bad.v[1] = f64::INFINITY;
-        let out = s.step(&input(Vector2::new(0.01, 0.0), Vector2::zeros(), Vector2::zeros(), bad));
+        let out = s.step(&input(
+            Vector2::new(0.01, 0.0),
+            Vector2::zeros(),
+            Vector2::zeros(),
+            bad,
+        ));
         assert_eq!(out.accel, good.accel);
         assert!(Law::fault(&s).contains(Fault::NON_FINITE_INPUT));
         Law::reset(&mut s);

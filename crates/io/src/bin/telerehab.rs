@@ -80,7 +80,8 @@ enum Command {
         #[arg(long)]
         json: bool,
     },
-    /// Stability tools: L1 norms and the small-gain test of \[projection\] eq. (15).
+    /// Stability tools: L1 norms, the small-gain test of \[projection\] eq. (15), the circle
+    /// criterion and the trilateral checker of \[mirror\].
     #[command(after_help = EXIT_CODES_HELP)]
     Stability {
         #[command(subcommand)]
@@ -120,6 +121,46 @@ enum StabilityCommand {
         #[arg(long, allow_hyphen_values = true)]
         zp_den: String,
         /// Print {"product": number or null, "verdict": "stable" | "not_provable", "reason"}.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Circle criterion of \[mirror\] eq. (21), corrected: B_Y > sqrt(M_Y)(sqrt(K_Y +
+    /// kappa_max) - sqrt(K_Y + kappa_min)) for the GVF loop with Z_Y = M s^2 + B s + K.
+    #[command(after_help = EXIT_CODES_HELP)]
+    Circle {
+        /// M_Y (kg): PIL robot's local mass plus the limb's.
+        #[arg(long)]
+        m: f64,
+        /// B_Y (N s/m).
+        #[arg(long)]
+        b: f64,
+        /// K_Y (N/m).
+        #[arg(long)]
+        k: f64,
+        /// Lower GVF stiffness bound (N/m).
+        #[arg(long)]
+        kappa_min: f64,
+        /// Upper GVF stiffness bound (N/m).
+        #[arg(long)]
+        kappa_max: f64,
+        /// Judge by the dead-zone sector [0, kappa_max] (the fixture with its dead zone).
+        #[arg(long)]
+        dead_zone: bool,
+        /// Print {"paper", "dead_zone": {"b_y", "b_required", "margin", "holds"}, "holds", ...}.
+        #[arg(long)]
+        json: bool,
+    },
+    /// The trilateral checker of \[mirror\] sec. III on every per-DOF set of a mirror scenario:
+    /// (21), small gain (24) with the certified L1 norm, (25')-(27'), the printed readings, and
+    /// the exact delayed loop (RHP roots, delay margin).
+    #[command(after_help = EXIT_CODES_HELP)]
+    Trilateral {
+        /// A scenario file with experiment = "mirror".
+        file: PathBuf,
+        /// Round-trip delay (s); default tau1 + tau2 of the file.
+        #[arg(long)]
+        rtt: Option<f64>,
+        /// Print {"rtt", "sets": {name: {circle, small_gain, lti, ...}}}.
         #[arg(long)]
         json: bool,
     },
@@ -163,6 +204,18 @@ fn run(cli: Cli) -> Result<String, CliError> {
                 zp_den,
                 json,
             } => stability::small_gain_cmd(&hs_num, &hs_den, &zp_num, &zp_den, json),
+            StabilityCommand::Circle {
+                m,
+                b,
+                k,
+                kappa_min,
+                kappa_max,
+                dead_zone,
+                json,
+            } => stability::circle_cmd(m, b, k, kappa_min, kappa_max, dead_zone, json),
+            StabilityCommand::Trilateral { file, rtt, json } => {
+                stability::trilateral_cmd(&file, rtt, json)
+            }
         },
         Command::Process(_) => {
             unreachable!("process commands are dispatched in main")

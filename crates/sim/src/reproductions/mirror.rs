@@ -11,7 +11,9 @@ use telerehab_core::therapy::{DeadZone, Impedance};
 use super::{Check, flag, num};
 use crate::SimError;
 use crate::report::Report;
-use crate::runner::mirror::{LoopStiffness, MirrorOutcome, MirrorSim, Stiffness, run_gvf_loop, run_mirror};
+use crate::runner::mirror::{
+    LoopStiffness, MirrorOutcome, MirrorSim, Stiffness, run_gvf_loop, run_mirror,
+};
 use crate::scenario::{MirrorKind, MirrorScenario, PilLimb, Scenario, StiffnessProfile};
 use crate::trace::Trace;
 
@@ -35,7 +37,11 @@ fn mirror_scenario<'a>(
 
 /// Sample indices of `[a, b)` (s), clipped to the run.
 fn window(out: &MirrorOutcome, a: f64, b: f64) -> std::ops::Range<usize> {
-    let dt = if out.t.len() > 1 { out.t[1] - out.t[0] } else { 1.0 };
+    let dt = if out.t.len() > 1 {
+        out.t[1] - out.t[0]
+    } else {
+        1.0
+    };
     let lo = ((a / dt).round() as usize).min(out.t.len());
     let hi = ((b / dt).round() as usize).min(out.t.len());
     lo..hi.max(lo)
@@ -71,7 +77,9 @@ fn axis(x: &[V2], i: usize) -> Vec<f64> {
 fn ptp(x: &[f64]) -> f64 {
     let (lo, hi) = x
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| (l.min(v), h.max(v)));
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &v| {
+            (l.min(v), h.max(v))
+        });
     hi - lo
 }
 
@@ -110,12 +118,20 @@ fn linear_map(x: &[V2], y: &[V2]) -> Matrix2<f64> {
 }
 
 fn angle_deg(a: &V2, b: &V2) -> f64 {
-    (a.dot(b) / (a.norm() * b.norm())).clamp(-1.0, 1.0).acos().to_degrees()
+    (a.dot(b) / (a.norm() * b.norm()))
+        .clamp(-1.0, 1.0)
+        .acos()
+        .to_degrees()
 }
 
 fn gvf_keys(report: &mut Report, s: &MirrorScenario, out: &MirrorOutcome) {
     let n = out.f_gvf.len().max(1) as f64;
-    let off = out.f_gvf.iter().filter(|f| f.x == 0.0 && f.y == 0.0).count() as f64 / n;
+    let off = out
+        .f_gvf
+        .iter()
+        .filter(|f| f.x == 0.0 && f.y == 0.0)
+        .count() as f64
+        / n;
     let in_dz = out
         .f_gvf
         .iter()
@@ -135,7 +151,9 @@ fn gvf_keys(report: &mut Report, s: &MirrorScenario, out: &MirrorOutcome) {
 fn kappa_seen(out: &MirrorOutcome) -> (f64, f64) {
     out.kappa
         .iter()
-        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &k| (l.min(k), h.max(k)))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), &k| {
+            (l.min(k), h.max(k))
+        })
 }
 
 /// The session's trace at 100 Hz: `t, x/y of T, PFL, PIL, x_des, e, F_GVF, kappa, clamped,
@@ -214,7 +232,11 @@ pub fn til_report(s: &MirrorScenario, sim: &MirrorSim) -> Result<Report, SimErro
     for (p, w) in s.windows.iter().take(2).enumerate() {
         let ph = names[p];
         let ix = window(&out, w[0], w[1]);
-        let (xt, xf, xp) = (&out.x_t[ix.clone()], &out.x_pfl[ix.clone()], &out.x_pil[ix.clone()]);
+        let (xt, xf, xp) = (
+            &out.x_t[ix.clone()],
+            &out.x_pfl[ix.clone()],
+            &out.x_pil[ix.clone()],
+        );
         let (at, af, ap) = (amplitude(xt), amplitude(xf), amplitude(xp));
         amp[p] = [at, af, ap];
         r.set(&format!("amplitude.tct.{ph}"), at);
@@ -225,7 +247,10 @@ pub fn til_report(s: &MirrorScenario, sim: &MirrorSim) -> Result<Report, SimErro
         r.set(&format!("ratio.pil_pfl.{ph}"), ap / af);
         for (i, a) in ["x", "y"].iter().enumerate() {
             let (t_i, f_i, p_i) = (axis(xt, i), axis(xf, i), axis(xp, i));
-            r.set(&format!("axis_ratio.pfl_tct.{a}.{ph}"), ptp(&f_i) / ptp(&t_i));
+            r.set(
+                &format!("axis_ratio.pfl_tct.{a}.{ph}"),
+                ptp(&f_i) / ptp(&t_i),
+            );
             r.set(&format!("mirror.corr.{a}.{ph}"), corr(&p_i, &f_i));
             r.set(&format!("direction.pil_tct.{a}.{ph}"), corr(&p_i, &t_i));
             if i == 0 {
@@ -248,7 +273,13 @@ pub fn til_report(s: &MirrorScenario, sim: &MirrorSim) -> Result<Report, SimErro
         let radial = fphi
             .iter()
             .zip(xt)
-            .map(|(f, x)| if x.norm() > 0.0 { f.dot(x) / x.norm() } else { 0.0 })
+            .map(|(f, x)| {
+                if x.norm() > 0.0 {
+                    f.dot(x) / x.norm()
+                } else {
+                    0.0
+                }
+            })
             .sum::<f64>()
             / fphi.len().max(1) as f64;
         for i in ix.clone() {
@@ -299,15 +330,29 @@ pub fn accept_til(r: &Report) -> Vec<Check> {
     c.push(line(
         "til 1",
         flag(r, "bounded") && klo >= 350.0 && khi <= 400.0,
-        format!("bounded ({}) and kappa seen [{klo:.4}, {khi:.4}] within [350, 400] N/m", flag(r, "bounded")),
+        format!(
+            "bounded ({}) and kappa seen [{klo:.4}, {khi:.4}] within [350, 400] N/m",
+            flag(r, "bounded")
+        ),
     ));
     let mut ok2 = true;
     let mut t2 = String::new();
     for p in ph {
-        let (cx, cy) = (n(&format!("mirror.corr.x.{p}")), n(&format!("mirror.corr.y.{p}")));
+        let (cx, cy) = (
+            n(&format!("mirror.corr.x.{p}")),
+            n(&format!("mirror.corr.y.{p}")),
+        );
         let e = n(&format!("mirror.rms_error.{p}"));
-        let (opfl, opil) = (n(&format!("orientation.pfl.{p}")), n(&format!("orientation.pil.{p}")));
-        ok2 &= cx <= -0.98 && cy >= 0.98 && e >= 0.8 * radius && e <= 1.3 * radius && opfl < 0.0 && opil > 0.0;
+        let (opfl, opil) = (
+            n(&format!("orientation.pfl.{p}")),
+            n(&format!("orientation.pil.{p}")),
+        );
+        ok2 &= cx <= -0.98
+            && cy >= 0.98
+            && e >= 0.8 * radius
+            && e <= 1.3 * radius
+            && opfl < 0.0
+            && opil > 0.0;
         t2 += &format!(
             "{p}: corr x {cx:.4} <= -0.98, y {cy:.4} >= 0.98, rms error {:.2} mm in [0.8, 1.3] R, orientation pfl {opfl:.3} < 0 < pil {opil:.3}; ",
             e * 1e3
@@ -317,18 +362,28 @@ pub fn accept_til(r: &Report) -> Vec<Check> {
     let mut ok3 = true;
     let mut t3 = String::new();
     for p in ph {
-        let (dx, dy) = (n(&format!("direction.pil_tct.x.{p}")), n(&format!("direction.pil_tct.y.{p}")));
+        let (dx, dy) = (
+            n(&format!("direction.pil_tct.x.{p}")),
+            n(&format!("direction.pil_tct.y.{p}")),
+        );
         let fx = n(&format!("direction.pfl_tct.x.{p}"));
         ok3 &= dx >= 0.95 && dy >= 0.95 && fx <= -0.95;
         t3 += &format!("{p}: pil/tct x {dx:.4}, y {dy:.4} >= 0.95, pfl/tct x {fx:.4} <= -0.95; ");
     }
-    c.push(line("til 3", ok3, format!("PIL in the therapist's direction: {t3}")));
+    c.push(line(
+        "til 3",
+        ok3,
+        format!("PIL in the therapist's direction: {t3}"),
+    ));
     let mut ok4 = true;
     let mut t4 = String::new();
     for (p, band) in ph.iter().zip([(0.88, 0.95), (0.76, 0.87)]) {
         let g = n(&format!("parameters.static_gain_pfl.{p}"));
         let rp = n(&format!("ratio.pfl_tct.{p}"));
-        let (ax, ay) = (n(&format!("axis_ratio.pfl_tct.x.{p}")), n(&format!("axis_ratio.pfl_tct.y.{p}")));
+        let (ax, ay) = (
+            n(&format!("axis_ratio.pfl_tct.x.{p}")),
+            n(&format!("axis_ratio.pfl_tct.y.{p}")),
+        );
         let rpp = n(&format!("ratio.pil_pfl.{p}"));
         ok4 &= (rp - g).abs() <= 0.03 && (ax - ay).abs() <= 0.01 && rpp >= band.0 && rpp <= band.1;
         t4 += &format!(
@@ -341,10 +396,18 @@ pub fn accept_til(r: &Report) -> Vec<Check> {
     c.push(line(
         "til 5",
         (0.42..=0.52).contains(&mp) && mi >= mp - 0.10 && mi <= mp + 0.02,
-        format!("modification pfl {mp:.4} in [0.42, 0.52], pil {mi:.4} in [pfl - 0.10, pfl + 0.02]"),
+        format!(
+            "modification pfl {mp:.4} in [0.42, 0.52], pil {mi:.4} in [pfl - 0.10, pfl + 0.02]"
+        ),
     ));
-    let (rh, rr) = (n("therapist_force.ratio.hold"), n("therapist_force.ratio.rms"));
-    let (r2, r1) = (n("therapist_force.radial.phase2"), n("therapist_force.radial.phase1"));
+    let (rh, rr) = (
+        n("therapist_force.ratio.hold"),
+        n("therapist_force.ratio.rms"),
+    );
+    let (r2, r1) = (
+        n("therapist_force.radial.phase2"),
+        n("therapist_force.radial.phase1"),
+    );
     let h2 = n("therapist_force.hold.phase2");
     c.push(line(
         "til 6",
@@ -389,7 +452,13 @@ fn loop_stats(s: &MirrorScenario, out: &MirrorOutcome, w: [f64; 2]) -> serde_jso
     let side = angle_deg(&(a * V2::x()), &V2::x()).max(angle_deg(&(a * V2::y()), &V2::y()));
     let _ = s;
     let k = &out.kappa[ix.clone()];
-    let num = |x: f64| if x.is_finite() { serde_json::Value::from(x) } else { serde_json::Value::Null };
+    let num = |x: f64| {
+        if x.is_finite() {
+            serde_json::Value::from(x)
+        } else {
+            serde_json::Value::Null
+        }
+    };
     serde_json::json!({
         "kappa_start": num(k.first().copied().unwrap_or(f64::NAN)),
         "kappa_end": num(k.last().copied().unwrap_or(f64::NAN)),
@@ -403,12 +472,21 @@ fn loop_stats(s: &MirrorScenario, out: &MirrorOutcome, w: [f64; 2]) -> serde_jso
 }
 
 /// The `mirror-gvf` keys of a scheduled session and an adaptive one.
-pub fn gvf_report(s: &MirrorScenario, sim: &MirrorSim, adaptive: &MirrorSim) -> Result<Report, SimError> {
+pub fn gvf_report(
+    s: &MirrorScenario,
+    sim: &MirrorSim,
+    adaptive: &MirrorSim,
+) -> Result<Report, SimError> {
     let out = run_mirror(sim)?;
     let mut r = Report::new(&s.name);
     gvf_keys(&mut r, s, &out);
     let loops: Vec<_> = s.windows.iter().map(|w| loop_stats(s, &out, *w)).collect();
-    let e = |j: usize| loops.get(j).and_then(|l| l["err_des"].as_f64()).unwrap_or(f64::NAN);
+    let e = |j: usize| {
+        loops
+            .get(j)
+            .and_then(|l| l["err_des"].as_f64())
+            .unwrap_or(f64::NAN)
+    };
     r.set("err_ratio", e(loops.len().saturating_sub(1)) / e(1));
     r.set("loops", serde_json::Value::Array(loops));
     r.traces.push(trace("gvf", &out));
@@ -416,10 +494,19 @@ pub fn gvf_report(s: &MirrorScenario, sim: &MirrorSim, adaptive: &MirrorSim) -> 
     let (lo, hi) = kappa_seen(&ad);
     r.set("adaptive.kappa_min_seen", lo);
     r.set("adaptive.kappa_max_seen", hi);
-    let reached = ad.kappa.iter().position(|&k| k >= sim.kappa[1]).map(|i| ad.t[i]);
+    let reached = ad
+        .kappa
+        .iter()
+        .position(|&k| k >= sim.kappa[1])
+        .map(|i| ad.t[i]);
     r.set_opt("adaptive.kappa_reached_max_at", reached);
     let last = s.windows.last().copied().unwrap_or([0.0, s.duration]);
-    r.set("adaptive.err_des_last", loop_stats(s, &ad, last)["err_des"].as_f64().unwrap_or(f64::NAN));
+    r.set(
+        "adaptive.err_des_last",
+        loop_stats(s, &ad, last)["err_des"]
+            .as_f64()
+            .unwrap_or(f64::NAN),
+    );
     r.set("adaptive.bounded", ad.diverged_at.is_none());
     r.set("parameters.kappa_max", sim.kappa[1]);
     r.set("parameters.kappa_min", sim.kappa[0]);
@@ -442,7 +529,10 @@ pub fn accept_gvf(r: &Report) -> Vec<Check> {
     c.push(line(
         "gvf 1",
         flag(r, "bounded") && klo >= kmin && khi <= kmax,
-        format!("bounded ({}), kappa seen [{klo:.4}, {khi:.4}] within [{kmin}, {kmax}] N/m", flag(r, "bounded")),
+        format!(
+            "bounded ({}), kappa seen [{klo:.4}, {khi:.4}] within [{kmin}, {kmax}] N/m",
+            flag(r, "bounded")
+        ),
     ));
     let (g0, g1, e0) = (lp(0, "gain_des"), lp(1, "gain_des"), lp(0, "err_des"));
     c.push(line(
@@ -465,11 +555,21 @@ pub fn accept_gvf(r: &Report) -> Vec<Check> {
     let mut t4 = String::new();
     for j in 7..10 {
         let (g, e, gt) = (lp(j, "gain_des"), lp(j, "err_des"), lp(j, "gain_tct"));
-        ok4 &= (0.86..=0.93).contains(&g) && (0.005..=0.0075).contains(&e) && (0.76..=0.84).contains(&gt);
-        t4 += &format!("loop {j}: gain {g:.4}, err {:.2} mm, gain/tct {gt:.4}; ", e * 1e3);
+        ok4 &= (0.86..=0.93).contains(&g)
+            && (0.005..=0.0075).contains(&e)
+            && (0.76..=0.84).contains(&gt);
+        t4 += &format!(
+            "loop {j}: gain {g:.4}, err {:.2} mm, gain/tct {gt:.4}; ",
+            e * 1e3
+        );
     }
     c.push(line("gvf 4", ok4, format!("full assistance (gain in [0.86, 0.93], err in [5.0, 7.5] mm, gain/tct in [0.76, 0.84]): {t4}")));
-    let (a1, a9, o0, o9) = (lp(1, "side_angle"), lp(9, "side_angle"), lp(0, "offset"), lp(9, "offset"));
+    let (a1, a9, o0, o9) = (
+        lp(1, "side_angle"),
+        lp(9, "side_angle"),
+        lp(0, "offset"),
+        lp(9, "offset"),
+    );
     c.push(line(
         "gvf 5",
         a1 >= 20.0 && a9 <= 7.0 && o0 >= 0.004 && o9 <= 0.0015,
@@ -518,7 +618,10 @@ pub struct StabilitySet {
 }
 
 fn with_b(z: Impedance, b: Option<f64>) -> Impedance {
-    Impedance { b: b.unwrap_or(z.b), ..z }
+    Impedance {
+        b: b.unwrap_or(z.b),
+        ..z
+    }
 }
 
 /// The sets of the stability reproduction, from the scenario.
@@ -528,7 +631,10 @@ pub fn stability_sets(s: &MirrorScenario) -> Result<Vec<StabilitySet>, SimError>
         .as_ref()
         .ok_or_else(|| SimError::scenario("stability", "missing"))?;
     let PilLimb::Arm(pil_arm) = s.pil_limb else {
-        return Err(SimError::scenario("impaired.limb", "mirror-stability needs limb = \"arm\""));
+        return Err(SimError::scenario(
+            "impaired.limb",
+            "mirror-stability needs limb = \"arm\"",
+        ));
     };
     let base = |b: Option<f64>, pfl_arm: Impedance| TrilateralParams {
         therapist_arm: s.therapist_arm,
@@ -558,7 +664,8 @@ pub fn stability_sets(s: &MirrorScenario) -> Result<Vec<StabilitySet>, SimError>
     let mut ks = a.k_eigen;
     ks.sort_by(f64::total_cmp);
     for k in ks {
-        let arm = Impedance::mbk(a.mass, a.damping, k).map_err(SimError::config("stability.array"))?;
+        let arm =
+            Impedance::mbk(a.mass, a.damping, k).map_err(SimError::config("stability.array"))?;
         let mut p = base(None, s.pfl_arm);
         p.pil_arm = arm;
         p.kappa_min = st.array_kappa[0];
@@ -587,7 +694,13 @@ fn fmt_key(x: f64) -> String {
 
 /// The scenario-1 session with every damping of the set (`b`), the relaxed PFL throughout,
 /// `duration` s, round trip `rtt` split evenly, with or without the dead zone.
-pub fn s1_session(s: &MirrorScenario, b: Option<f64>, duration: f64, rtt: f64, dead_zone: Option<DeadZone>) -> MirrorSim {
+pub fn s1_session(
+    s: &MirrorScenario,
+    b: Option<f64>,
+    duration: f64,
+    rtt: f64,
+    dead_zone: Option<DeadZone>,
+) -> MirrorSim {
     let mut sim = MirrorSim::from_scenario(s);
     sim.duration = duration;
     sim.tau1 = rtt / 2.0;
@@ -605,8 +718,83 @@ pub fn s1_session(s: &MirrorScenario, b: Option<f64>, duration: f64, rtt: f64, d
     sim
 }
 
+/// The per-DOF sets of any mirror scenario: those of `mirror-stability` when it has a
+/// `[stability]` table, else the relaxed (and resisting) functional arm with a passive impaired
+/// arm, or one set per eigen-channel of a spring array; kappa from the GVF bounds.
+pub fn scenario_sets(s: &MirrorScenario) -> Result<Vec<(String, TrilateralParams)>, SimError> {
+    if s.stability.is_some() {
+        return Ok(stability_sets(s)?
+            .into_iter()
+            .map(|x| (x.name, x.params))
+            .collect());
+    }
+    let base = |pfl_arm: Impedance, pil_arm: Impedance| TrilateralParams {
+        therapist_arm: s.therapist_arm,
+        therapist_local: s.therapist_local,
+        feedback: s.feedback,
+        pfl_arm,
+        pfl_local: s.pfl_local,
+        pfl_coupling: s.pfl_coupling,
+        pil_arm,
+        pil_local: s.pil_local,
+        kappa_min: s.gvf.kappa_min,
+        kappa_max: s.gvf.kappa_max,
+    };
+    let mut out = Vec::new();
+    match s.pil_limb {
+        PilLimb::Arm(pil) => {
+            out.push(("relaxed".to_string(), base(s.pfl_arm, pil)));
+            if let Some((_, z)) = s.pfl_resisting {
+                out.push(("resisting".to_string(), base(z, pil)));
+            }
+        }
+        PilLimb::SpringArray(a) => {
+            let mut ks = a.k_eigen;
+            ks.sort_by(f64::total_cmp);
+            for k in ks {
+                let pil = Impedance::mbk(a.mass, a.damping, k)
+                    .map_err(SimError::config("impaired.spring_array"))?;
+                out.push((format!("channel_k{}", k.round()), base(s.pfl_arm, pil)));
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// The checker's readings as JSON, with the keys of a `mirror-stability` set:
+/// `circle.<paper|dead_zone>.<b_y|b_required|holds>`, `circle.printed_21`, `small_gain.*`,
+/// `lti.*` (`lti.rhp_roots_kappa_max` / `_kappa_min` at `lti.rtt`).
+pub fn checker_json(c: &TrilateralReport) -> serde_json::Value {
+    let mut r = Report::new("");
+    set_checker(&mut r, "", c);
+    let opt = |x: Option<usize>| x.map_or(serde_json::Value::Null, serde_json::Value::from);
+    r.set("lti.rtt", c.lti.rtt);
+    r.set("lti.rhp_roots_kappa_max", opt(c.lti.rhp_roots_kappa_max));
+    r.set(
+        "lti.rhp_roots_kappa_min_at_rtt",
+        opt(c.lti.rhp_roots_kappa_min),
+    );
+    r.set_opt(
+        "lti.delay_margin_rtt_kappa_min",
+        c.lti.delay_margin_rtt_kappa_min,
+    );
+    r.set("lti.stable_at_rtt", c.lti.stable_at_rtt);
+    r.set("paper_conditions_hold", c.paper_conditions_hold);
+    r.set("small_gain.product_upper", c.small_gain.product_upper);
+    for (reading, v) in [("paper", c.circle.paper), ("dead_zone", c.circle.dead_zone)] {
+        r.set(&format!("circle.{reading}.margin"), v.margin);
+    }
+    r.metrics
+}
+
 fn set_checker(r: &mut Report, name: &str, c: &TrilateralReport) {
-    let k = |x: &str| format!("{name}.{x}");
+    let k = |x: &str| {
+        if name.is_empty() {
+            x.to_string()
+        } else {
+            format!("{name}.{x}")
+        }
+    };
     for (reading, v) in [("paper", c.circle.paper), ("dead_zone", c.circle.dead_zone)] {
         r.set(&k(&format!("circle.{reading}.b_y")), v.b_y);
         r.set(&k(&format!("circle.{reading}.b_required")), v.b_required);
@@ -625,24 +813,41 @@ fn set_checker(r: &mut Report, name: &str, c: &TrilateralReport) {
     r.set(&k("small_gain.printed_25_27_holds"), s.printed_25_27_holds);
     r.set(&k("small_gain.l1_xi7_kappa_min"), s.l1_xi7_kappa_min.value);
     r.set(&k("small_gain.l1_xi7_printed_22"), s.l1_xi7_printed_22);
-    r.set(&k("small_gain.reason"), s.reason.map_or(serde_json::Value::Null, serde_json::Value::from));
+    r.set(
+        &k("small_gain.reason"),
+        s.reason
+            .map_or(serde_json::Value::Null, serde_json::Value::from),
+    );
     r.set(&k("lti.hinf_loop_kappa_max"), c.lti.hinf_loop_kappa_max);
     r.set(&k("lti.hinf_loop_kappa_min"), c.lti.hinf_loop_kappa_min);
     r.set_opt(&k("lti.delay_margin_rtt"), c.lti.delay_margin_rtt);
-    r.set(&k("lti.rhp_roots_kappa_min.rtt_0_2"), c.lti.rhp_roots_kappa_min.map_or(serde_json::Value::Null, serde_json::Value::from));
+    r.set(
+        &k("lti.rhp_roots_kappa_min.rtt_0_2"),
+        c.lti
+            .rhp_roots_kappa_min
+            .map_or(serde_json::Value::Null, serde_json::Value::from),
+    );
 }
 
 /// `mirror-stability`: the checker on every set, the simulations and the GVF-loop runs.
 pub fn stability(s: &Scenario) -> Result<Report, SimError> {
     let m = mirror_scenario(s, MirrorKind::Stability, "mirror-stability")?;
-    let st = m.stability.as_ref().ok_or_else(|| SimError::scenario("stability", "missing"))?;
+    let st = m
+        .stability
+        .as_ref()
+        .ok_or_else(|| SimError::scenario("stability", "missing"))?;
     let rtt = m.tau1 + m.tau2;
     let mut r = Report::new(&m.name);
-    let err = |e: telerehab_core::stability::TrilateralError| SimError::scenario("stability", e.to_string());
+    let err = |e: telerehab_core::stability::TrilateralError| {
+        SimError::scenario("stability", e.to_string())
+    };
     for set in stability_sets(m)? {
         let c = trilateral_check(&set.params, rtt).map_err(err)?;
         set_checker(&mut r, &set.name, &c);
-        let l = set.params.loop_gain(set.params.kappa_max).map_err(|e| SimError::scenario("stability", e.to_string()))?;
+        let l = set
+            .params
+            .loop_gain(set.params.kappa_max)
+            .map_err(|e| SimError::scenario("stability", e.to_string()))?;
         for &t in &st.rtts {
             let n = rhp_roots(&l, t).ok();
             r.set(
@@ -653,28 +858,58 @@ pub fn stability(s: &Scenario) -> Result<Report, SimError> {
         if let Some(b) = set.s1_damping {
             for (key, dz) in [("dead_zone", Some(DeadZone::Hard)), ("no_dead_zone", None)] {
                 let out = run_mirror(&s1_session(m, b, st.sim_duration, rtt, dz))?;
-                r.set(&format!("{}.sim.{key}.bounded", set.name), out.diverged_at.is_none());
-                r.set_opt(&format!("{}.sim.{key}.diverged_at", set.name), out.diverged_at);
+                r.set(
+                    &format!("{}.sim.{key}.bounded", set.name),
+                    out.diverged_at.is_none(),
+                );
+                r.set_opt(
+                    &format!("{}.sim.{key}.diverged_at", set.name),
+                    out.diverged_at,
+                );
             }
         }
     }
     // The b = 2 set (the last low-damped one) at the short round trip, and the sweep.
     if let Some(&b) = st.lowdamp.iter().find(|&&b| b == 2.0).or(st.lowdamp.last()) {
         let name = format!("lowdamp_b{}", fmt_key(b));
-        let out = run_mirror(&s1_session(m, Some(b), st.sim_duration, st.short_rtt, Some(DeadZone::Hard)))?;
-        r.set(&format!("sim_{name}_rtt_{}.bounded", fmt_key(st.short_rtt)), out.diverged_at.is_none());
+        let out = run_mirror(&s1_session(
+            m,
+            Some(b),
+            st.sim_duration,
+            st.short_rtt,
+            Some(DeadZone::Hard),
+        ))?;
+        r.set(
+            &format!("sim_{name}_rtt_{}.bounded", fmt_key(st.short_rtt)),
+            out.diverged_at.is_none(),
+        );
         let out = run_mirror(&s1_session(m, Some(b), st.sim_duration, st.short_rtt, None))?;
-        r.set(&format!("sim_{name}_rtt_{}.no_dead_zone_bounded", fmt_key(st.short_rtt)), out.diverged_at.is_none());
+        r.set(
+            &format!(
+                "sim_{name}_rtt_{}.no_dead_zone_bounded",
+                fmt_key(st.short_rtt)
+            ),
+            out.diverged_at.is_none(),
+        );
         for &t in &st.rtt_sweep {
             for (key, dz) in [("dead_zone", Some(DeadZone::Hard)), ("no_dead_zone", None)] {
                 let out = run_mirror(&s1_session(m, Some(b), st.sim_duration, t, dz))?;
-                r.set_opt(&format!("sweep_{name}.{key}.rtt_{}.diverged_at", fmt_key(t)), out.diverged_at);
+                r.set_opt(
+                    &format!("sweep_{name}.{key}.rtt_{}.diverged_at", fmt_key(t)),
+                    out.diverged_at,
+                );
             }
         }
     }
     // b = 3 with the soft dead zone (reported).
     if st.lowdamp.contains(&3.0) {
-        let out = run_mirror(&s1_session(m, Some(3.0), st.sim_duration, rtt, Some(DeadZone::Soft)))?;
+        let out = run_mirror(&s1_session(
+            m,
+            Some(3.0),
+            st.sim_duration,
+            rtt,
+            Some(DeadZone::Soft),
+        ))?;
         r.set_opt("lowdamp_b3.sim.soft_dead_zone.diverged_at", out.diverged_at);
     }
     // The GVF loop alone.
@@ -683,21 +918,49 @@ pub fn stability(s: &Scenario) -> Result<Report, SimError> {
         let local = Impedance::mbk(m.pil_local.m, b_y - a.damping, m.pil_local.k)
             .map_err(SimError::config("stability.gvf_loop.b_y"))?;
         for range in &st.gvf_loop_kappa {
-            let key = format!("gvf_loop.b_y_{}.k{}_{}", fmt_key(b_y), fmt_key(range[0]), fmt_key(range[1]));
+            let key = format!(
+                "gvf_loop.b_y_{}.k{}_{}",
+                fmt_key(b_y),
+                fmt_key(range[0]),
+                fmt_key(range[1])
+            );
             // The worst channel of (21): the smallest eigen-stiffness.
             let k_y = local.k + a.k_eigen[0].min(a.k_eigen[1]);
-            let c = telerehab_core::stability::circle_criterion(m.pil_local.m + a.mass, b_y, k_y, range[0], range[1])
-                .map_err(SimError::config("stability.gvf_loop"))?;
+            let c = telerehab_core::stability::circle_criterion(
+                m.pil_local.m + a.mass,
+                b_y,
+                k_y,
+                range[0],
+                range[1],
+            )
+            .map_err(SimError::config("stability.gvf_loop"))?;
             r.set(&format!("{key}.circle_holds"), c.paper.holds);
             r.set(&format!("{key}.circle_dead_zone_holds"), c.dead_zone.holds);
             r.set(&format!("{key}.b_required"), c.paper.b_required);
             let run = |stiff| {
-                run_gvf_loop(local, a, m.gvf.radius, *range, stiff, st.gvf_loop_duration, st.gvf_loop_offset, st.gvf_loop_last, m.dt)
+                run_gvf_loop(
+                    local,
+                    a,
+                    m.gvf.radius,
+                    *range,
+                    stiff,
+                    st.gvf_loop_duration,
+                    st.gvf_loop_offset,
+                    st.gvf_loop_last,
+                    m.dt,
+                )
             };
             let adv = run(LoopStiffness::Adversarial)?;
-            let slow = run(LoopStiffness::Profile(StiffnessProfile::Rise { start: 1.0, end: 400.0, rise_time: 110.0 }))?;
+            let slow = run(LoopStiffness::Profile(StiffnessProfile::Rise {
+                start: 1.0,
+                end: 400.0,
+                rise_time: 110.0,
+            }))?;
             r.set(&format!("{key}.adversarial_growth"), adv);
-            r.set(&format!("{key}.adversarial_bounded"), adv.is_finite() && adv < 1.0);
+            r.set(
+                &format!("{key}.adversarial_bounded"),
+                adv.is_finite() && adv < 1.0,
+            );
             r.set(&format!("{key}.slow_growth"), slow);
         }
     }
@@ -716,13 +979,48 @@ pub fn stability(s: &Scenario) -> Result<Report, SimError> {
 /// `l1_xi3`, `l1_sigma1`, `hinf_loop_kappa_max`, `hinf_loop_kappa_min`,
 /// `circle.paper.b_required`, `circle.dead_zone.b_required`, `l1_xi7_kappa_min`.
 const REFERENCE: [(&str, [f64; 10]); 7] = [
-    ("nominal_s1_relaxed", [0.3148, 0.9412, 0.8929, 0.3746, 0.8403, 0.2682, 0.2660, 1.532, 19.13, 0.9333]),
-    ("nominal_s1_resisting", [0.1728, 0.9412, 0.4902, 0.3746, 0.4614, 0.1472, 0.1460, 1.532, 19.13, 0.9333]),
-    ("nominal_s2_k15", [0.3185, 0.9524, 0.8929, 0.3746, 0.8503, 0.2714, 0.0136, 15.91, 16.02, 0.0476]),
-    ("nominal_s2_k60", [0.2877, 0.8602, 0.8929, 0.3746, 0.7680, 0.2451, 0.0043, 13.44, 13.5, 0.0152]),
-    ("lowdamp_b6", [1.3283, 2.5686, 1.4069, 0.5420, 2.4509, 0.8142, 0.8252, 1.532, 19.13, 2.3987]),
-    ("lowdamp_b3", [2.6464, 3.3968, 1.9868, 0.6528, 4.0541, 1.5207, 1.6018, 1.532, 19.13, 3.1686]),
-    ("lowdamp_b2", [3.6289, 3.8131, 2.3462, 0.7218, 5.0277, 2.0236, 2.1784, 1.532, 19.13, 3.5558]),
+    (
+        "nominal_s1_relaxed",
+        [
+            0.3148, 0.9412, 0.8929, 0.3746, 0.8403, 0.2682, 0.2660, 1.532, 19.13, 0.9333,
+        ],
+    ),
+    (
+        "nominal_s1_resisting",
+        [
+            0.1728, 0.9412, 0.4902, 0.3746, 0.4614, 0.1472, 0.1460, 1.532, 19.13, 0.9333,
+        ],
+    ),
+    (
+        "nominal_s2_k15",
+        [
+            0.3185, 0.9524, 0.8929, 0.3746, 0.8503, 0.2714, 0.0136, 15.91, 16.02, 0.0476,
+        ],
+    ),
+    (
+        "nominal_s2_k60",
+        [
+            0.2877, 0.8602, 0.8929, 0.3746, 0.7680, 0.2451, 0.0043, 13.44, 13.5, 0.0152,
+        ],
+    ),
+    (
+        "lowdamp_b6",
+        [
+            1.3283, 2.5686, 1.4069, 0.5420, 2.4509, 0.8142, 0.8252, 1.532, 19.13, 2.3987,
+        ],
+    ),
+    (
+        "lowdamp_b3",
+        [
+            2.6464, 3.3968, 1.9868, 0.6528, 4.0541, 1.5207, 1.6018, 1.532, 19.13, 3.1686,
+        ],
+    ),
+    (
+        "lowdamp_b2",
+        [
+            3.6289, 3.8131, 2.3462, 0.7218, 5.0277, 2.0236, 2.1784, 1.532, 19.13, 3.5558,
+        ],
+    ),
 ];
 const REFERENCE_KEYS: [&str; 10] = [
     "small_gain.product",
@@ -739,13 +1037,41 @@ const REFERENCE_KEYS: [&str; 10] = [
 /// Reference verdicts: (21) paper, (21) dead zone, printed (21), (24), (25')-(27'),
 /// printed (25)-(27), roots at rtt 0 / 0.05 / 0.2, roots at kappa_min rtt 0.2.
 const VERDICTS: [(&str, [bool; 6], [u64; 4]); 7] = [
-    ("nominal_s1_relaxed", [true, true, true, true, true, true], [0, 0, 0, 0]),
-    ("nominal_s1_resisting", [true, true, true, true, true, true], [0, 0, 0, 0]),
-    ("nominal_s2_k15", [true, true, true, true, true, true], [0, 0, 0, 0]),
-    ("nominal_s2_k60", [true, true, true, true, true, true], [0, 0, 0, 0]),
-    ("lowdamp_b6", [true, false, true, false, false, false], [0, 0, 0, 0]),
-    ("lowdamp_b3", [true, false, true, false, false, false], [0, 0, 2, 2]),
-    ("lowdamp_b2", [true, false, false, false, false, false], [0, 2, 2, 2]),
+    (
+        "nominal_s1_relaxed",
+        [true, true, true, true, true, true],
+        [0, 0, 0, 0],
+    ),
+    (
+        "nominal_s1_resisting",
+        [true, true, true, true, true, true],
+        [0, 0, 0, 0],
+    ),
+    (
+        "nominal_s2_k15",
+        [true, true, true, true, true, true],
+        [0, 0, 0, 0],
+    ),
+    (
+        "nominal_s2_k60",
+        [true, true, true, true, true, true],
+        [0, 0, 0, 0],
+    ),
+    (
+        "lowdamp_b6",
+        [true, false, true, false, false, false],
+        [0, 0, 0, 0],
+    ),
+    (
+        "lowdamp_b3",
+        [true, false, true, false, false, false],
+        [0, 0, 2, 2],
+    ),
+    (
+        "lowdamp_b2",
+        [true, false, false, false, false, false],
+        [0, 2, 2, 2],
+    ),
 ];
 
 /// The acceptance lines of `mirror-stability`.
@@ -761,8 +1087,11 @@ pub fn accept_stability(r: &Report) -> Vec<Check> {
             let v = n(&format!("{set}.{key}"));
             // 0.5 %, or half a unit of the reference's 4th decimal for tiny values.
             let dev = (v - reference).abs() / (0.005 * reference.abs()).max(0.5e-4);
-            if !(dev <= worst.0) {
-                worst = (if dev.is_nan() { f64::INFINITY } else { dev }, format!("{set}.{key} = {v:.5} (ref {reference})"));
+            if dev.is_nan() || dev > worst.0 {
+                worst = (
+                    if dev.is_nan() { f64::INFINITY } else { dev },
+                    format!("{set}.{key} = {v:.5} (ref {reference})"),
+                );
             }
         }
     }
@@ -795,7 +1124,8 @@ pub fn accept_stability(r: &Report) -> Vec<Check> {
         && (cx_l - 1.0239).abs() <= 0.005 * 1.0239;
     let m3 = n("lowdamp_b3.lti.delay_margin_rtt");
     let m2 = n("lowdamp_b2.lti.delay_margin_rtt");
-    let margins_ok = (m3 - 0.07939).abs() <= 0.02 * 0.07939 && (m2 - 0.03582).abs() <= 0.02 * 0.03582;
+    let margins_ok =
+        (m3 - 0.07939).abs() <= 0.02 * 0.07939 && (m2 - 0.03582).abs() <= 0.02 * 0.03582;
     c.push(line(
         "stability 1",
         worst.0 <= 1.0 && verdicts_ok && margins_ok && cx_ok,
@@ -805,7 +1135,12 @@ pub fn accept_stability(r: &Report) -> Vec<Check> {
         ),
     ));
     // 2. Nominal sets.
-    let nominal = ["nominal_s1_relaxed", "nominal_s1_resisting", "nominal_s2_k15", "nominal_s2_k60"];
+    let nominal = [
+        "nominal_s1_relaxed",
+        "nominal_s1_resisting",
+        "nominal_s2_k15",
+        "nominal_s2_k60",
+    ];
     let mut ok2 = true;
     let mut t2 = String::new();
     for set in nominal {
@@ -818,7 +1153,8 @@ pub fn accept_stability(r: &Report) -> Vec<Check> {
         ok2 &= ok;
         t2 += &format!("{set} product {p:.4}; ");
     }
-    let sim_ok = f("nominal_s1_relaxed.sim.dead_zone.bounded") && f("nominal_s1_relaxed.sim.no_dead_zone.bounded");
+    let sim_ok = f("nominal_s1_relaxed.sim.dead_zone.bounded")
+        && f("nominal_s1_relaxed.sim.no_dead_zone.bounded");
     c.push(line(
         "stability 2",
         ok2 && sim_ok,
@@ -898,6 +1234,10 @@ pub fn accept_stability(r: &Report) -> Vec<Check> {
             }
         }
     }
-    c.push(line("stability 6", ok6, "no set for which (21) and (24) both hold diverges".to_string()));
+    c.push(line(
+        "stability 6",
+        ok6,
+        "no set for which (21) and (24) both hold diverges".to_string(),
+    ));
     c
 }

@@ -16,8 +16,8 @@
 
 use nalgebra::Vector2;
 use telerehab_core::therapy::{
-    DeadZone, FunctionalSite, FunctionalSiteConfig, GvfConfig, Impedance, ImpairedSite,
-    ImpairedSiteConfig, MirrorMap, SitePacket, Surface, TherapistSite, TherapistSiteConfig,
+    DeadZone, FunctionalSite, FunctionalSiteConfig, GvfConfig, ImpairedSite, ImpairedSiteConfig,
+    Impedance, MirrorMap, SitePacket, Surface, TherapistSite, TherapistSiteConfig,
 };
 
 use crate::SimError;
@@ -341,8 +341,16 @@ pub fn run_mirror(sim: &MirrorSim) -> Result<MirrorOutcome, SimError> {
         out.clamped.push(gt.clamped);
         out.e_norm.push(gt.error_norm);
         out.f_phi.push(s_t.coupling - at * s_t.coupling_mass);
-        to_patient.push(SitePacket { x: xt, v: vt, a: at });
-        to_therapist.push(SitePacket { x: xp, v: vp, a: ap });
+        to_patient.push(SitePacket {
+            x: xt,
+            v: vt,
+            a: at,
+        });
+        to_therapist.push(SitePacket {
+            x: xp,
+            v: vp,
+            a: ap,
+        });
         vt += at * sim.dt;
         xt += vt * sim.dt;
         vf += af * sim.dt;
@@ -350,7 +358,7 @@ pub fn run_mirror(sim: &MirrorSim) -> Result<MirrorOutcome, SimError> {
         vp += ap * sim.dt;
         xp += vp * sim.dt;
         let size = xp.abs().sum() + xt.abs().sum();
-        if !(size <= sim.diverge_limit) {
+        if size.is_nan() || size > sim.diverge_limit {
             out.diverged_at = Some(t + sim.dt);
             break;
         }
@@ -421,7 +429,7 @@ pub fn run_gvf_loop(
         let a = (s.force + f) / (s.mass + m);
         v += a * dt;
         x += v * dt;
-        if !(x.norm() <= 1.0) {
+        if x.norm().is_nan() || x.norm() > 1.0 {
             return Ok(f64::INFINITY);
         }
         if k >= from {

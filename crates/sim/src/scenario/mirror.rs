@@ -376,19 +376,28 @@ impl MirrorScenario {
                 imp("functional.resisting_arm", z)?,
             )),
             (None, None) => None,
-            (Some(_), None) => return Err(SimError::scenario("functional.resisting_from", "missing")),
-            (None, Some(_)) => return Err(SimError::scenario("functional.resisting_arm", "missing")),
+            (Some(_), None) => {
+                return Err(SimError::scenario("functional.resisting_from", "missing"));
+            }
+            (None, Some(_)) => {
+                return Err(SimError::scenario("functional.resisting_arm", "missing"));
+            }
         };
         let i = &raw.impaired;
         let pil_limb = match i.limb {
             RawLimbKind::Arm => PilLimb::Arm(imp(
                 "impaired.arm",
-                i.arm.ok_or_else(|| SimError::scenario("impaired.arm", "missing for limb = \"arm\""))?,
+                i.arm.ok_or_else(|| {
+                    SimError::scenario("impaired.arm", "missing for limb = \"arm\"")
+                })?,
             )?),
             RawLimbKind::SpringArray => PilLimb::SpringArray(array(
                 "impaired.spring_array",
                 i.spring_array.as_ref().ok_or_else(|| {
-                    SimError::scenario("impaired.spring_array", "missing for limb = \"spring_array\"")
+                    SimError::scenario(
+                        "impaired.spring_array",
+                        "missing for limb = \"spring_array\"",
+                    )
                 })?,
             )?),
         };
@@ -399,13 +408,23 @@ impl MirrorScenario {
         let profile = match g.profile {
             RawProfile::Sine => StiffnessProfile::Sine {
                 mean: check("gvf.mean", need("gvf.mean", g.mean)?, 0.0, 1e12)?,
-                amplitude: check("gvf.amplitude", need("gvf.amplitude", g.amplitude)?, -1e12, 1e12)?,
+                amplitude: check(
+                    "gvf.amplitude",
+                    need("gvf.amplitude", g.amplitude)?,
+                    -1e12,
+                    1e12,
+                )?,
                 period: check("gvf.period", need("gvf.period", g.period)?, 1e-3, 1e6)?,
             },
             RawProfile::Rise => StiffnessProfile::Rise {
                 start: check("gvf.start", need("gvf.start", g.start)?, 0.0, 1e12)?,
                 end: check("gvf.end", need("gvf.end", g.end)?, 0.0, 1e12)?,
-                rise_time: check("gvf.rise_time", need("gvf.rise_time", g.rise_time)?, 1e-3, 1e6)?,
+                rise_time: check(
+                    "gvf.rise_time",
+                    need("gvf.rise_time", g.rise_time)?,
+                    1e-3,
+                    1e6,
+                )?,
             },
         };
         if let Some(gamma) = g.adaptive_gamma {
@@ -417,7 +436,12 @@ impl MirrorScenario {
         check("square.hold_time", sq.hold_time, 0.0, 100.0)?;
         for (k, w) in raw.windows.iter().enumerate() {
             check(&format!("windows[{k}][0]"), w[0], 0.0, raw.duration)?;
-            check(&format!("windows[{k}][1]"), w[1], w[0] + raw.dt, raw.duration + 1e-9)?;
+            check(
+                &format!("windows[{k}][1]"),
+                w[1],
+                w[0] + raw.dt,
+                raw.duration + 1e-9,
+            )?;
         }
         if raw.windows.is_empty() && raw.kind != MirrorKind::Stability {
             return Err(SimError::scenario("windows", "at least one window"));
@@ -433,7 +457,12 @@ impl MirrorScenario {
                 check("stability.sim_duration", s.sim_duration, 1.0, 1e4)?;
                 check("stability.short_rtt", s.short_rtt, 2.0 * raw.dt, 10.0)?;
                 check("stability.array_kappa[0]", s.array_kappa[0], 1e-6, 1e7)?;
-                check("stability.array_kappa[1]", s.array_kappa[1], s.array_kappa[0], 1e7)?;
+                check(
+                    "stability.array_kappa[1]",
+                    s.array_kappa[1],
+                    s.array_kappa[0],
+                    1e7,
+                )?;
                 let l = &s.gvf_loop;
                 check("stability.gvf_loop.duration", l.duration, 1.0, 1e4)?;
                 check("stability.gvf_loop.offset", l.offset, 1e-4, 1.0)?;
@@ -442,8 +471,18 @@ impl MirrorScenario {
                     check(&format!("stability.gvf_loop.b_y[{k}]"), *b, 1e-3, 1e4)?;
                 }
                 for (k, r) in l.kappa.iter().enumerate() {
-                    check(&format!("stability.gvf_loop.kappa[{k}][0]"), r[0], 1e-6, 1e7)?;
-                    check(&format!("stability.gvf_loop.kappa[{k}][1]"), r[1], r[0], 1e7)?;
+                    check(
+                        &format!("stability.gvf_loop.kappa[{k}][0]"),
+                        r[0],
+                        1e-6,
+                        1e7,
+                    )?;
+                    check(
+                        &format!("stability.gvf_loop.kappa[{k}][1]"),
+                        r[1],
+                        r[0],
+                        1e7,
+                    )?;
                 }
                 Some(StabilitySpec {
                     lowdamp: s.lowdamp.clone(),
@@ -461,7 +500,10 @@ impl MirrorScenario {
                 })
             }
             (None, MirrorKind::Stability) => {
-                return Err(SimError::scenario("stability", "missing for kind = \"stability\""));
+                return Err(SimError::scenario(
+                    "stability",
+                    "missing for kind = \"stability\"",
+                ));
             }
             (None, _) => None,
         };
