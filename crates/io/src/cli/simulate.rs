@@ -35,6 +35,7 @@ pub fn list(json_out: bool) -> String {
                         scenario::Scenario::Projection(p) => p.description,
                         scenario::Scenario::Aan(a) => a.description,
                         scenario::Scenario::Lar(l) => l.description,
+                        scenario::Scenario::Mirror(m) => m.description,
                     })
                     .unwrap_or_default();
                 // `source` is "[key] short title, place in the paper".

@@ -8,6 +8,7 @@ pub mod aan;
 pub mod analysis;
 pub mod htr;
 pub mod lar;
+pub mod mirror;
 pub mod mtdpc;
 pub mod projection;
 
@@ -64,7 +65,7 @@ pub fn all() -> &'static [Reproduction] {
     &REPRODUCTIONS
 }
 
-static REPRODUCTIONS: [Reproduction; 14] = [
+static REPRODUCTIONS: [Reproduction; 17] = [
     Reproduction {
         name: "mtdpc-eop",
         source: "[mtdpc] Modulated time-domain passivity control (M-TDPC), sec. VI.A, Remark 6, eq. (31)",
@@ -141,6 +142,8 @@ static REPRODUCTIONS: [Reproduction; 14] = [
         scenario: include_str!("../../scenarios/aan-adaptive-robustness.toml"),
         run: aan::run,
         accept: aan::accept_robustness,
+    },
+    Reproduction {
         name: "lar-displayed-impedance",
         source: "[lar] Learn and replay, sec. IV.B, V.A eq. (49), V.B-C eqs. (62)-(67)",
         scenario: include_str!("../../scenarios/lar-displayed-impedance.toml"),
@@ -160,6 +163,27 @@ static REPRODUCTIONS: [Reproduction; 14] = [
         scenario: include_str!("../../scenarios/lar-replay.toml"),
         run: lar::replay,
         accept: lar::accept_replay,
+    },
+    Reproduction {
+        name: "mirror-til",
+        source: "[mirror] Therapist-in-the-loop mirror therapy, sec. IV scenario 1, Figs. 8-10",
+        scenario: include_str!("../../scenarios/mirror-til.toml"),
+        run: mirror::til,
+        accept: mirror::accept_til,
+    },
+    Reproduction {
+        name: "mirror-gvf",
+        source: "[mirror] Therapist-in-the-loop mirror therapy, sec. IV scenario 2, Figs. 11-13",
+        scenario: include_str!("../../scenarios/mirror-gvf.toml"),
+        run: mirror::gvf,
+        accept: mirror::accept_gvf,
+    },
+    Reproduction {
+        name: "mirror-stability",
+        source: "[mirror] Therapist-in-the-loop mirror therapy, sec. III, eqs. (21)-(27) against simulation",
+        scenario: include_str!("../../scenarios/mirror-stability.toml"),
+        run: mirror::stability,
+        accept: mirror::accept_stability,
     },
 ];
 
@@ -191,6 +215,11 @@ pub fn run_scenario(s: &Scenario) -> Result<Report, SimError> {
             scenario::LarStudy::DisplayedImpedance => lar::displayed_impedance(s),
             scenario::LarStudy::OneDof => lar::one_dof(s),
             scenario::LarStudy::Replay => lar::replay(s),
+        },
+        Scenario::Mirror(m) => match m.kind {
+            scenario::MirrorKind::Til => mirror::til(s),
+            scenario::MirrorKind::Gvf => mirror::gvf(s),
+            scenario::MirrorKind::Stability => mirror::stability(s),
         },
     }
 }

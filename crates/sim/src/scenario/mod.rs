@@ -7,14 +7,17 @@
 //!   ([`EopScenario`]);
 //! - `"projection"`: projection-based force reflection of \[projection\] ([`ProjectionScenario`]);
 //! - `"htr2d"`: the 2-DOF HTR session on the rapier robot plants ([`HtrScenario`]);
-//! - `"aan"`: the assist-as-needed sessions of \[aan\] ([`AanScenario`]).
+//! - `"aan"`: the assist-as-needed sessions of \[aan\] ([`AanScenario`]);
+//! - `"lar"`: the learn-and-replay studies of \[lar\] ([`LarScenario`]);
+//! - `"mirror"`: the trilateral mirror therapy of \[mirror\] ([`MirrorScenario`]).
 //!
-//! See `crates/sim/scenarios/*.toml` for commented examples of both.
+//! See `crates/sim/scenarios/*.toml` for commented examples of each.
 
 mod aan;
 mod eop;
 mod htr;
 mod lar;
+mod mirror;
 pub mod raw;
 mod task_inversion;
 mod teleop;
@@ -28,6 +31,10 @@ pub use htr::{HtrController, HtrNetwork, HtrPatient, HtrPhase, HtrScenario, HtrT
 pub use lar::{
     LarIdent, LarPatient, LarReplay, LarScenario, LarSensors, LarSessions, LarStudy, LarTeleop,
     LarTherapist,
+};
+pub use mirror::{
+    GvfSpec, MirrorKind, MirrorScenario, PilLimb, SpringArray, Square, StabilitySpec,
+    StiffnessProfile,
 };
 pub use raw::{GoalSpec, PhaseSpec};
 pub use task_inversion::{
@@ -53,6 +60,8 @@ pub enum Scenario {
     Aan(Box<AanScenario>),
     /// Learn and replay (\[lar\]): DFR teleoperation, identification, replay; boxed.
     Lar(Box<LarScenario>),
+    /// Trilateral mirror therapy (\[mirror\]).
+    Mirror(Box<MirrorScenario>),
 }
 
 impl Scenario {
@@ -65,6 +74,7 @@ impl Scenario {
             Scenario::Projection(s) => &s.name,
             Scenario::Aan(s) => &s.name,
             Scenario::Lar(s) => &s.name,
+            Scenario::Mirror(s) => &s.name,
         }
     }
 }
@@ -111,6 +121,9 @@ pub fn parse(text: &str) -> Result<Scenario, SimError> {
         "lar" => Ok(Scenario::Lar(Box::new(
             deserialize::<LarScenario>(value)?.validated()?,
         ))),
+        "mirror" => Ok(Scenario::Mirror(Box::new(MirrorScenario::from_raw(
+            deserialize::<mirror::RawMirror>(value)?,
+        )?))),
         other => Err(SimError::scenario(
             "experiment",
             format!("unknown experiment `{other}`; one of {}", experiment_list()),
@@ -126,6 +139,7 @@ pub const EXPERIMENTS: &[&str] = &[
     "htr2d",
     "aan",
     "lar",
+    "mirror",
 ];
 
 /// `"teleoperation", "eop_identification", ...` for error messages.
