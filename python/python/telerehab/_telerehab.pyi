@@ -34,6 +34,9 @@ __all__ = [
     "positive_real_reason",
     "hinf_norm_grid",
     "read_mcap",
+    "CircleTarget",
+    "AanMaster",
+    "AanSlave",
 ]
 
 _Array = npt.NDArray[np.float64]
@@ -153,11 +156,12 @@ class VirtualTherapist:
     @property
     def dof(self) -> int: ...
 
+@final
 class CircleTarget:
     """The circle target of [aan] sec. 6.1 with its speed ramp."""
 
     def __new__(
-        cls, *, centre: tuple[float, float] = (0.2, 0.3), radius: float = 0.1,
+        cls, *, centre: tuple[float, float] = ..., radius: float = 0.1,
         speed: float = 0.05, start_angle: float = 0.0, clockwise: bool = False,
         ramp: float = 5.0,
     ) -> CircleTarget: ...
@@ -165,6 +169,7 @@ class CircleTarget:
     def __repr__(self) -> str:
         """``CircleTarget(radius=0.1, omega=0.5)``."""
 
+@final
 class AanMaster:
     """The master (patient) controller of [aan] on planar2: eqs. (2), (9), (20), (22)."""
 
@@ -182,6 +187,7 @@ class AanMaster:
     def __repr__(self) -> str:
         """``AanMaster(k=400.0, c=37.33, m=1.78)``."""
 
+@final
 class AanSlave:
     """The slave (therapist) controller of [aan] on phantom3: eqs. (10), (20), (22)."""
 
