@@ -232,8 +232,8 @@ impl<const N: usize> ReferenceImpedance<N> {
 }
 
 /// Steady deviation of the model on a circle of radius `r` (m) travelled at `w` (rad/s,
-/// > 0 either direction) with a spring patient `f_pa = -K_e (x_m - c) - b_e xd_m` that holds
-/// the handle (\[aan\] spec sec. 2.2's closed form): the deviation rotates with the target as
+/// positive for either direction) with a spring patient `f_pa = -K_e (x_m - c) - b_e xd_m`
+/// that holds the handle (the closed form of the \[aan\] reproductions): the deviation rotates with the target as
 /// `E u(t)` (u the outward radial unit vector),
 /// `E = -(K_e + i w b_e) r / (k + K_e - m w^2 + i w (c + b_e))`. Returns `(Re E, Im E)` (m):
 /// the outward part and the part ahead of the target.

@@ -57,7 +57,7 @@ fn run_all(s: &AanScenario) -> Result<Vec<AanRunResult>, SimError> {
     Ok(out)
 }
 
-fn win<'a>(r: &'a AanRunResult, w: [f64; 2]) -> Vec<&'a AanSample> {
+fn win(r: &AanRunResult, w: [f64; 2]) -> Vec<&AanSample> {
     r.samples
         .iter()
         .filter(|s| s.t >= w[0] - 1e-9 && s.t < w[1] - 1e-9)
