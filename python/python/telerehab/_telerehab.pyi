@@ -36,6 +36,9 @@ __all__ = [
     "read_mcap",
     "lar_identify_impedance",
     "lar_displayed_impedance",
+    "CircleTarget",
+    "AanMaster",
+    "AanSlave",
 ]
 
 _Array = npt.NDArray[np.float64]
@@ -155,11 +158,12 @@ class VirtualTherapist:
     @property
     def dof(self) -> int: ...
 
+@final
 class CircleTarget:
     """The circle target of [aan] sec. 6.1 with its speed ramp."""
 
     def __new__(
-        cls, *, centre: tuple[float, float] = (0.2, 0.3), radius: float = 0.1,
+        cls, *, centre: tuple[float, float] = ..., radius: float = 0.1,
         speed: float = 0.05, start_angle: float = 0.0, clockwise: bool = False,
         ramp: float = 5.0,
     ) -> CircleTarget: ...
@@ -167,6 +171,7 @@ class CircleTarget:
     def __repr__(self) -> str:
         """``CircleTarget(radius=0.1, omega=0.5)``."""
 
+@final
 class AanMaster:
     """The master (patient) controller of [aan] on planar2: eqs. (2), (9), (20), (22)."""
 
@@ -184,6 +189,7 @@ class AanMaster:
     def __repr__(self) -> str:
         """``AanMaster(k=400.0, c=37.33, m=1.78)``."""
 
+@final
 class AanSlave:
     """The slave (therapist) controller of [aan] on phantom3: eqs. (10), (20), (22)."""
 
