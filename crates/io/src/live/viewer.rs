@@ -292,3 +292,65 @@ pub fn serve(stream: TcpStream, shared: Arc<Shared>) -> Option<ViewerStats> {
         connected_s: connected.elapsed().as_secs_f64(),
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn viewer() -> Viewer {
+        Viewer {
+            peer: "127.0.0.1:1".parse().unwrap(),
+            state: Mutex::new(ViewerState {
+                subs: BTreeMap::new(),
+                outbox: Outbox::new(4),
+            }),
+            wake: Condvar::new(),
+        }
+    }
+
+    #[test]
+    fn subscriptions_follow_the_requests_and_refusals_say_why() {
+        let v = viewer();
+        let sub = |pairs: &str| format!(r#"{{"op":"subscribe","subscriptions":[{pairs}]}}"#);
+        assert_eq!(
+            handle_op(
+                &sub(r#"{"id":5,"channelId":1},{"id":6,"channelId":2}"#),
+                &v,
+                3
+            ),
+            None
+        );
+        assert_eq!(v.lock().subs, BTreeMap::from([(1, 5), (2, 6)]));
+        // Channel 0 and 4 are not advertised (3 channels, ids from 1); id 5 is taken;
+        // channel 2 is subscribed already. Nothing changes, each refusal is named.
+        for (req, why) in [
+            (r#"{"id":7,"channelId":0}"#, "channel 0 is not advertised"),
+            (r#"{"id":7,"channelId":4}"#, "channel 4 is not advertised"),
+            (
+                r#"{"id":5,"channelId":3}"#,
+                "subscription id 5 is already in use",
+            ),
+            (
+                r#"{"id":7,"channelId":2}"#,
+                "channel 2 is already subscribed",
+            ),
+        ] {
+            let reply = handle_op(&sub(req), &v, 3).expect("a status");
+            assert!(
+                reply.contains(why) && reply.contains("\"level\":1"),
+                "{reply}"
+            );
+        }
+        assert_eq!(v.lock().subs, BTreeMap::from([(1, 5), (2, 6)]));
+        assert_eq!(
+            handle_op(r#"{"op":"unsubscribe","subscriptionIds":[5,99]}"#, &v, 3),
+            None
+        );
+        assert_eq!(v.lock().subs, BTreeMap::from([(2, 6)]));
+        assert!(
+            handle_op("not json", &v, 3)
+                .unwrap()
+                .contains("ignored a request")
+        );
+    }
+}
