@@ -12,13 +12,19 @@ import pytest
 
 import telerehab
 
+# The whole set runs in the project venv; the clean-venv check of the same wheel
+# (scripts/test-wheel.sh) runs one, to show the installed package works, not the physics again.
+NAMES = (
+    ["mtdpc-sim2"] if os.environ.get("TELEREHAB_WHEEL_TEST") == "1" else telerehab.reproductions()
+)
+
 matplotlib = pytest.importorskip("matplotlib")
 matplotlib.use("Agg")
 
 from telerehab import plot  # noqa: E402
 
 
-@pytest.mark.parametrize("name", telerehab.reproductions())
+@pytest.mark.parametrize("name", NAMES)
 def test_every_reproduction_has_a_figure(name: str, tmp_path: pathlib.Path) -> None:
     out = tmp_path / f"{name}.png"
     plot.save(telerehab.reproduce(name), str(out))

@@ -3,12 +3,19 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 
 import numpy as np
 import pytest
 
 import telerehab
+
+# The whole set runs in the project venv; the clean-venv check of the same wheel
+# (scripts/test-wheel.sh) runs one, to show the installed package works, not the physics again.
+NAMES = (
+    ["mtdpc-sim2"] if os.environ.get("TELEREHAB_WHEEL_TEST") == "1" else telerehab.reproductions()
+)
 
 # Acceptance lines measured to fail, by reproduction (each explained in docs/reproductions.md;
 # the Rust tests carry the same list). A known miss must still fail: when it passes, remove it.
@@ -25,7 +32,7 @@ def assert_accepted(name: str, r: telerehab.Result) -> None:
         )
 
 
-@pytest.mark.parametrize("name", telerehab.reproductions())
+@pytest.mark.parametrize("name", NAMES)
 def test_reproduce_equals_the_cli_json(name: str, telerehab_cli: str) -> None:
     r = telerehab.reproduce(name)
     cli = json.loads(
@@ -57,11 +64,14 @@ def test_traces_are_float64_arrays_with_units() -> None:
     assert f_mod / f_th == pytest.approx(r.metrics["frr"]["mtdpc"]["assistive"], rel=0.05)
 
 
-def test_every_reproduction_is_accepted() -> None:
+def test_every_paper_has_its_reproductions() -> None:
     names = telerehab.reproductions()
     assert {"mtdpc-eop", "mtdpc-sim1", "mtdpc-sim2", "mtdpc-sim3"} <= set(names)
-    for name in names:
-        assert_accepted(name, telerehab.reproduce(name))
+    # Each one's acceptance is checked by test_reproduce_equals_the_cli_json; here the
+    # registry: every paper has its reproductions, and names are unique.
+    assert len(names) == len(set(names))
+    for prefix in ("mtdpc-", "projection-", "aan-", "lar-", "mirror-"):
+        assert any(n.startswith(prefix) for n in names), prefix
 
 
 def test_run_scenario_from_path_and_text(scenarios_dir) -> None:
