@@ -319,12 +319,34 @@ FIGURES = {
 }
 
 
+def traces_overview(result: Any, most: int = 4) -> Any:
+    """A generic figure: for each trace (at most three), its first ``most`` signals against
+    time, one panel per trace, each line labelled with its unit. Used for a reproduction or
+    scenario that has no figure of its own in :data:`FIGURES`.
+    """
+    plt = _pyplot()
+    runs = [r for r in result.traces if len(result.traces[r]) > 1][:3]
+    if not runs:
+        raise KeyError(f"`{result.name}` has no traces to draw")
+    fig, axes = plt.subplots(len(runs), 1, figsize=(9, 2.8 * len(runs)), squeeze=False)
+    for ax, run in zip(axes[:, 0], runs):
+        tr = result.traces[run]
+        x_name = "t" if "t" in tr else next(iter(tr))
+        x = tr[x_name]
+        for sig in [k for k in tr if k != x_name][:most]:
+            ax.plot(x, tr[sig], lw=0.8, label=f"{sig} [{result.units.get(sig, '?')}]")
+        ax.set_title(run, fontsize=9)
+        ax.set_xlabel(f"{x_name} [{result.units.get(x_name, 's')}]")
+        ax.legend(fontsize=7, loc="upper right")
+    fig.suptitle(result.name)
+    fig.tight_layout()
+    return fig
+
+
 def figure(result: Any) -> Any:
-    """The figure of ``result``'s reproduction."""
-    try:
-        draw = FIGURES[result.name]
-    except KeyError:
-        raise KeyError(f"no figure for `{result.name}`; available: {sorted(FIGURES)}") from None
+    """The figure of ``result``'s reproduction: its own from :data:`FIGURES`, or
+    :func:`traces_overview` for one without."""
+    draw = FIGURES.get(result.name, traces_overview)
     return draw(result)
 
 
