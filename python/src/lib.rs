@@ -7,6 +7,7 @@ use pyo3::prelude::*;
 mod arrays;
 mod errors;
 mod mcap;
+mod mirror;
 mod passivity;
 mod reflection;
 mod robot;
@@ -25,5 +26,6 @@ fn _telerehab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     stability::register(m)?;
     robot::register(m)?;
     mcap::register(m)?;
+    mirror::register(m)?;
     Ok(())
 }

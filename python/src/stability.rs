@@ -59,7 +59,7 @@ fn json_to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
 }
 
 /// A JSON object (the CLI's `--json`, built by sim) as a dict.
-fn json_dict<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyDict>> {
+pub fn json_dict<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyDict>> {
     Ok(json_to_py(py, v)?.cast_into::<PyDict>()?)
 }
 

@@ -19,6 +19,7 @@ import numpy as np
 
 from . import _telerehab
 from .reflection import Reflection, Reflector, filter_hs, reflect
+from .mirror import GuidanceFixture, circle_criterion, trilateral_stability
 from .stability import (
     HinfNorm,
     L1Norm,
@@ -65,6 +66,9 @@ __all__ = [
     "Reflector",
     "SmallGain",
     "filter_hs",
+    "GuidanceFixture",
+    "circle_criterion",
+    "trilateral_stability",
     "hinf_norm",
     "is_positive_real",
     "l1_norm",

@@ -27,6 +27,9 @@ __all__ = [
     "strong_passivity",
     "predicted_reflection_ratio",
     "VirtualTherapist",
+    "GuidanceFixture",
+    "circle_criterion_dict",
+    "trilateral_stability_dict",
     "reflect_array",
     "filter_hs",
     "l1_norm_dict",
@@ -153,6 +156,51 @@ class VirtualTherapist:
     @property
     def dof(self) -> int: ...
 
+@final
+class GuidanceFixture:
+    """The guidance virtual fixture of [mirror] eq. (2), stiffness projected on its bounds."""
+
+    def __new__(
+        cls,
+        *,
+        radius: float,
+        kappa_min: float,
+        kappa_max: float,
+        dead_zone: str = "hard",
+        gamma: float | None = None,
+        dt: float | None = None,
+        dof: int = 2,
+    ) -> GuidanceFixture: ...
+    def step(self, x_des: _Sample, x: _Sample, kappa: float = ...) -> Any: ...
+    def run(self, x_des: _Array, x: _Array, kappa: Any = None) -> _Array: ...
+    def reset(self) -> None: ...
+    def __repr__(self) -> str:
+        """``GuidanceFixture(radius=0.005, kappa_min=350.0, kappa_max=400.0, dead_zone='hard', dof=2)``."""
+
+    @property
+    def telemetry(self) -> dict[str, Any]: ...
+    @property
+    def kappa(self) -> float: ...
+    @property
+    def dof(self) -> int: ...
+
+def circle_criterion_dict(
+    m_y: float, b_y: float, k_y: float, kappa_min: float, kappa_max: float, dead_zone: bool = False
+) -> dict[str, Any]: ...
+def trilateral_stability_dict(
+    *,
+    therapist_arm: tuple[float, float, float] | list[float],
+    therapist_local: tuple[float, float, float] | list[float],
+    feedback: tuple[float, float, float] | list[float],
+    pfl_arm: tuple[float, float, float] | list[float],
+    pfl_local: tuple[float, float, float] | list[float],
+    pfl_coupling: tuple[float, float, float] | list[float],
+    pil_arm: tuple[float, float, float] | list[float],
+    pil_local: tuple[float, float, float] | list[float],
+    kappa_min: float,
+    kappa_max: float,
+    rtt: float,
+) -> dict[str, Any]: ...
 def eop(f_react: _Array, v: _Array, dt: float = 0.001) -> float | None: ...
 def sop(f_p: _Array, v: _Array, dt: float = 0.001) -> float | None: ...
 def strong_passivity(xi_p: float, delta_th: float, xi_r: float) -> dict[str, Any]: ...

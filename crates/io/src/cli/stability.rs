@@ -137,23 +137,7 @@ pub fn circle_cmd(
     })?;
     let chosen = if dead_zone { c.dead_zone } else { c.paper };
     if json_out {
-        let reading = |r: telerehab_core::stability::CircleReading| {
-            serde_json::json!({
-                "sector": [r.sector_min, r.sector_max],
-                "b_y": r.b_y,
-                "b_required": r.b_required,
-                "margin": r.margin,
-                "holds": r.holds,
-            })
-        };
-        return Ok(serde_json::json!({
-            "paper": reading(c.paper),
-            "dead_zone": reading(c.dead_zone),
-            "printed_21": c.printed_21,
-            "holds": chosen.holds,
-            "reading": if dead_zone { "dead_zone" } else { "paper" },
-        })
-        .to_string());
+        return Ok(telerehab_sim::reproductions::mirror::circle_json(&c, dead_zone).to_string());
     }
     let line = |name: &str, r: telerehab_core::stability::CircleReading| {
         format!(

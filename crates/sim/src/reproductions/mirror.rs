@@ -761,6 +761,32 @@ pub fn scenario_sets(s: &MirrorScenario) -> Result<Vec<(String, TrilateralParams
     Ok(out)
 }
 
+/// `{"paper", "dead_zone": {"sector", "b_y", "b_required", "margin", "holds"},
+/// "printed_21", "holds", "reading"}` for eq. (21): `holds` is the verdict of the chosen
+/// reading (`dead_zone` or the paper's sector); the object of `telerehab stability circle
+/// --json` and of Python's `circle_criterion`.
+pub fn circle_json(
+    c: &telerehab_core::stability::CircleCriterion,
+    dead_zone: bool,
+) -> serde_json::Value {
+    let reading = |r: telerehab_core::stability::CircleReading| {
+        serde_json::json!({
+            "sector": [r.sector_min, r.sector_max],
+            "b_y": r.b_y,
+            "b_required": r.b_required,
+            "margin": r.margin,
+            "holds": r.holds,
+        })
+    };
+    serde_json::json!({
+        "paper": reading(c.paper),
+        "dead_zone": reading(c.dead_zone),
+        "printed_21": c.printed_21,
+        "holds": if dead_zone { c.dead_zone.holds } else { c.paper.holds },
+        "reading": if dead_zone { "dead_zone" } else { "paper" },
+    })
+}
+
 /// The checker's readings as JSON, with the keys of a `mirror-stability` set:
 /// `circle.<paper|dead_zone>.<b_y|b_required|holds>`, `circle.printed_21`, `small_gain.*`,
 /// `lti.*` (`lti.rhp_roots_kappa_max` / `_kappa_min` at `lti.rtt`).
