@@ -195,9 +195,9 @@ impl PyGuidanceFixture {
         let mut inner = self.inner;
         let (out, inner) = py.detach(move || {
             let mut out = vec![0.0; n * dof];
-            for i in 0..n {
+            for (i, &k) in ks.iter().enumerate().take(n) {
                 let r = i * dof..(i + 1) * dof;
-                inner.step(&a[r.clone()], &b[r.clone()], ks[i], &mut out[r]);
+                inner.step(&a[r.clone()], &b[r.clone()], k, &mut out[r]);
             }
             (out, inner)
         });

@@ -225,6 +225,132 @@ def mtdpc_htr(result: Any) -> Any:
     return fig
 
 
+def _dead_zone(ax: Any, x: np.ndarray, y: np.ndarray, radius: float, every: int) -> None:
+    """Circles of the GVF dead zone (radius ``radius``) about every ``every``-th target."""
+    plt = _pyplot()
+    for i in range(0, len(x), every):
+        ax.add_patch(plt.Circle((x[i], y[i]), radius, fill=False, color="0.7", lw=0.5))
+
+
+def mirror_til(result: Any) -> Any:
+    """[mirror] scenario 1, Figs. 8-10: the therapist's, functional and impaired limbs' paths
+    per phase (the dead zone drawn about x_des), the mirroring axis against time, and the
+    haptic feedback to the therapist."""
+    plt = _pyplot()
+    tr = result.traces["til"]
+    t = tr["t"]
+    r = result.metrics.get("parameters", {}).get("radius", 0.005)
+    fig, axes = plt.subplots(2, 2, figsize=(11, 9))
+    for ax, (name, a, b) in zip(axes[0], [("phase I (relaxed PFL)", 16.0, 80.0),
+                                          ("phase II (resisting PFL)", 96.0, 160.0)]):
+        m = (t >= a) & (t < b)
+        _dead_zone(ax, tr["x_des"][m], tr["y_des"][m], r, 200)
+        ax.plot(tr["x_t"][m], tr["y_t"][m], "k", lw=0.8, label="therapist (TCT)")
+        ax.plot(tr["x_pfl"][m], tr["y_pfl"][m], "b", lw=0.8, label="functional limb")
+        ax.plot(tr["x_pil"][m], tr["y_pil"][m], "r", lw=0.8, label="impaired limb")
+        ax.set(xlabel="x (lateral) [m]", ylabel="y (anterior) [m]", title=name, aspect="equal")
+        ax.legend(fontsize=8)
+    ax = axes[1, 0]
+    ax.plot(t, tr["x_t"], "k", lw=0.6, label="therapist")
+    ax.plot(t, tr["x_pfl"], "b", lw=0.6, label="functional")
+    ax.plot(t, tr["x_pil"], "r", lw=0.6, label="impaired")
+    ax.axvline(80.0, color="0.6", ls="--", lw=0.8)
+    ax.set(xlabel="t [s]", ylabel="x (mirroring axis) [m]", title="along the mirroring axis (Fig. 9)")
+    ax.legend(fontsize=8)
+    ax = axes[1, 1]
+    ax.plot(t, np.hypot(tr["fx_phi"], tr["fy_phi"]), lw=0.6)
+    ax.axvline(80.0, color="0.6", ls="--", lw=0.8)
+    ratio = result.metrics["therapist_force"]["ratio"]["hold"]
+    ax.set(xlabel="t [s]", ylabel="|F_phi,T| [N]",
+           title=f"haptic feedback to the therapist (Fig. 10), II/I at holds {ratio:.2f}")
+    fig.tight_layout()
+    return fig
+
+
+def mirror_gvf(result: Any) -> Any:
+    """[mirror] scenario 2, Figs. 12-13: the impaired limb against its target while the GVF
+    stiffness rises, its path per loop, and the tracking error against the stiffness."""
+    plt = _pyplot()
+    tr = result.traces["gvf"]
+    t = tr["t"]
+    fig, axes = plt.subplots(2, 2, figsize=(11, 9))
+    ax = axes[0, 0]
+    ax.plot(t, tr["x_des"], "0.5", lw=0.6, label="x_des")
+    ax.plot(t, tr["x_pil"], "r", lw=0.6, label="x_PIL")
+    ax.plot(t, tr["y_des"] + 0.15, "0.5", lw=0.6, label="y_des (+0.15)")
+    ax.plot(t, tr["y_pil"] + 0.15, "b", lw=0.6, label="y_PIL (+0.15)")
+    ax.set(xlabel="t [s]", ylabel="position [m]", title="impaired limb vs target (Fig. 12)")
+    ax.legend(fontsize=7)
+    ax2 = ax.twinx()
+    ax2.plot(t, tr["kappa"], "g", lw=0.8)
+    ax2.set_ylabel("kappa [N/m]", color="g")
+    ax = axes[0, 1]
+    loops = result.metrics["loops"]
+    cmap = plt.get_cmap("viridis")
+    for j in range(len(loops)):
+        m = (t >= 16.0 * j) & (t < 16.0 * (j + 1))
+        ax.plot(tr["x_pil"][m], tr["y_pil"][m], color=cmap(j / max(len(loops) - 1, 1)), lw=0.7,
+                label=f"loop {j}" if j in (0, len(loops) - 1) else None)
+    m = t >= 144.0
+    ax.plot(tr["x_des"][m], tr["y_des"][m], "k--", lw=0.6, label="x_des")
+    ax.set(xlabel="x [m]", ylabel="y [m]", title="paths per loop (Fig. 13)", aspect="equal")
+    ax.legend(fontsize=7)
+    ax = axes[1, 0]
+    k = [0.5 * (lp["kappa_start"] + lp["kappa_end"]) for lp in loops]
+    ax.plot(k, [1e3 * lp["err_des"] for lp in loops], "o-", label="err vs x_des")
+    ax.plot(k, [1e3 * lp["err_tct"] for lp in loops], "s-", label="err vs TCT")
+    ax.set(xlabel="mean kappa of the loop [N/m]", ylabel="RMS error [mm]", title="error vs stiffness")
+    ax.legend(fontsize=8)
+    ax = axes[1, 1]
+    ax.plot(k, [lp["side_angle"] for lp in loops], "o-")
+    ax.set(xlabel="mean kappa of the loop [N/m]", ylabel="side angle [deg]", title="rotation corrected")
+    fig.tight_layout()
+    return fig
+
+
+def mirror_stability(result: Any) -> Any:
+    """[mirror] sec. III: the small-gain product (24), sup|L| of the delayed loop and the
+    circle-criterion margin per parameter set, and both against a swept damping b (the
+    section-5 parameters with every local, feedback and coupling damping set to b)."""
+    from .mirror import trilateral_stability
+
+    plt = _pyplot()
+    m = result.metrics
+    sets = [k for k in m if isinstance(m[k], dict) and "small_gain" in m[k]]
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    ax = axes[0]
+    x = np.arange(len(sets))
+    ax.bar(x - 0.2, [m[s]["small_gain"]["product"] for s in sets], 0.4, label="(24) product")
+    ax.bar(x + 0.2, [m[s]["lti"]["hinf_loop_kappa_max"] for s in sets], 0.4, label="sup|L|")
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.set_xticks(x, sets, rotation=30, ha="right", fontsize=8)
+    ax.set(ylabel="gain [1]", title="sufficient (24) vs exact sup|L|")
+    ax.legend(fontsize=8)
+    bs = np.linspace(1.5, 30.0, 30)
+    prod, hinf, margin = [], [], []
+    for b in bs:
+        r = trilateral_stability(
+            therapist_arm=(1.0, 10.0, 300.0), therapist_local=(0.5, b, 20.0),
+            feedback=(0.1, b, 150.0), pfl_arm=(1.0, 6.0, 20.0), pfl_local=(0.5, b, 10.0),
+            pfl_coupling=(0.1, b, 250.0), pil_arm=(1.0, 6.0, 20.0), pil_local=(0.5, b, 5.0),
+            kappa_min=350.0, kappa_max=400.0, rtt=m.get("rtt", 0.2),
+        )
+        prod.append(r["small_gain"]["product"])
+        hinf.append(r["lti"]["hinf_loop_kappa_max"])
+        margin.append(r["lti"]["delay_margin_rtt"] or np.nan)
+    ax = axes[1]
+    ax.semilogy(bs, prod, label="(24) product")
+    ax.semilogy(bs, hinf, label="sup|L|")
+    ax.axhline(1.0, color="k", lw=0.8)
+    ax.set(xlabel="b [N s/m]", ylabel="gain [1]", title="against the damping b")
+    ax2 = ax.twinx()
+    ax2.plot(bs, margin, "r.", label="delay margin")
+    ax2.set_ylabel("delay margin (RTT) [s]", color="r")
+    ax.legend(fontsize=8, loc="upper right")
+    fig.tight_layout()
+    return fig
+
+
 FIGURES = {
     "mtdpc-htr": mtdpc_htr,
     "mtdpc-eop": mtdpc_eop,
@@ -233,6 +359,9 @@ FIGURES = {
     "mtdpc-sim3": mtdpc_sim3,
     "projection-experiment": projection_experiment,
     "projection-task-inversion": projection_task_inversion,
+    "mirror-til": mirror_til,
+    "mirror-gvf": mirror_gvf,
+    "mirror-stability": mirror_stability,
 }
 
 
