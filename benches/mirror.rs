@@ -7,8 +7,8 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector2;
 use telerehab_core::stability::{TrilateralParams, trilateral_check};
 use telerehab_core::therapy::{
-    GuidanceFixture, GvfConfig, Impedance, ImpairedSite, ImpairedSiteConfig, MirrorMap,
-    SiteInput, SitePacket,
+    GuidanceFixture, GvfConfig, ImpairedSite, ImpairedSiteConfig, Impedance, MirrorMap, SiteInput,
+    SitePacket,
 };
 use telerehab_sim::reproductions::find;
 use telerehab_sim::runner::mirror::{MirrorSim, run_mirror};
@@ -21,7 +21,10 @@ fn z(m: f64, b: f64, k: f64) -> Impedance {
 fn laws(c: &mut Criterion) {
     let inputs: [(Vector2<f64>, Vector2<f64>); 8] = core::array::from_fn(|k| {
         let s = k as f64;
-        (Vector2::new(0.01 * s, -0.005 * s), Vector2::new(0.012 * s - 0.02, 0.004))
+        (
+            Vector2::new(0.01 * s, -0.005 * s),
+            Vector2::new(0.012 * s - 0.02, 0.004),
+        )
     });
     let mut g = GuidanceFixture::<2>::new(GvfConfig::new(0.005, 350.0, 400.0).unwrap());
     let mut k = 0usize;
