@@ -9,6 +9,7 @@ mod arrays;
 mod errors;
 mod lar;
 mod mcap;
+mod mirror;
 mod passivity;
 mod reflection;
 mod robot;
@@ -29,5 +30,6 @@ fn _telerehab(m: &Bound<'_, PyModule>) -> PyResult<()> {
     mcap::register(m)?;
     aan::register(m)?;
     lar::register(m)?;
+    mirror::register(m)?;
     Ok(())
 }
