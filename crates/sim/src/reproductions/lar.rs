@@ -867,3 +867,218 @@ pub fn accept_replay(r: &Report) -> Vec<Check> {
         ),
     ]
 }
+
+// ---------------------------------------------------------------------------------------------
+// lar-2dof
+
+/// Onsets matched to pushes (-20..+60 ms), their lags (ms, sorted).
+fn match_onsets(pushes: &[Push], onsets: &[usize], dt: f64) -> (usize, Vec<f64>) {
+    let mut lags = Vec::new();
+    for p in pushes {
+        let best = onsets
+            .iter()
+            .map(|&k| k as f64 * dt - p.start)
+            .filter(|l| (-0.02..=0.06).contains(l))
+            .fold(f64::NAN, |a: f64, b| if a.is_nan() || b.abs() < a.abs() { b } else { a });
+        if best.is_finite() {
+            lags.push(best * 1e3);
+        }
+    }
+    lags.sort_by(f64::total_cmp);
+    (lags.len(), lags)
+}
+
+/// `lar-2dof`: three peg-in-hole sessions on the 2-DOF teleoperator (linear at home),
+/// identification per axis, `Z_d` (2x2, consistent), and the standalone replay of its
+/// diagonals on the (61) robot with per-joint stiction, with and without the NDOB.
+pub fn two_dof(sc: &Scenario) -> Result<Report, SimError> {
+    let s = lar(sc, LarStudy::TwoDof, "lar-2dof")?;
+    let d = &s.two_dof;
+    let mut r = Report::new(&s.name);
+    let dt = s.teleop.dt;
+    let lin = DfrLinear::<2>::lar_planar();
+    let arm = [
+        Vector2::new(d.therapist_x[0], d.therapist_y[0]),
+        Vector2::new(d.therapist_x[1], d.therapist_y[1]),
+        Vector2::new(d.therapist_x[2], d.therapist_y[2]),
+    ];
+    let plant = plant_of(
+        &lin,
+        arm,
+        [Vector2::new(s.patient.m, s.patient.m), Vector2::new(s.patient.b, s.patient.b)],
+        s,
+        true,
+    );
+    let icfg = ident_config(&s.ident, dt)?;
+    let mut sums = [[0.0f64; 3]; 2];
+    let mut ok = true;
+    for (i, &seed) in d.seeds.iter().enumerate() {
+        let (f_star, xs, ys) = crate::runner::lar::peg_in_hole(d, &s.patient, d.duration, seed, dt);
+        let n = f_star.len();
+        let vx = voluntary_force(s.therapist.voluntary_rms, s.therapist.voluntary_fc, dt, n, seed);
+        let vy = voluntary_force(
+            s.therapist.voluntary_rms,
+            s.therapist.voluntary_fc,
+            dt,
+            n,
+            seed ^ 0xFFFF,
+        );
+        let vol: Vec<Vector2<f64>> = vx.iter().zip(&vy).map(|(&a, &b)| Vector2::new(a, b)).collect();
+        let mut rng = Rng::new(seed).fork(0x5345_4E53);
+        let rec = plant.run(&f_star, &vol, &mut rng)?;
+        for (axis, name, pushes) in [(0usize, "x", &xs), (1, "y", &ys)] {
+            let p: Vec<f64> = rec.p_m.iter().map(|v| v[axis]).collect();
+            let f: Vec<f64> = rec.f_th.iter().map(|v| v[axis]).collect();
+            let out = identify(&p, &f, &icfg);
+            let key = format!("sessions.{i}.{name}");
+            let (matched, lags) = match_onsets(pushes, &out.onsets, dt);
+            r.set(&format!("{key}.pushes"), pushes.len());
+            r.set(&format!("{key}.onsets"), out.onsets.len());
+            r.set(&format!("{key}.matched"), matched);
+            r.set_opt(&format!("{key}.lag_ms_median"), lags.get(lags.len() / 2).copied());
+            r.set_opt(&format!("{key}.lag_ms_max"), lags.last().copied());
+            match &out.result {
+                Ok(id) => {
+                    let b = id.best();
+                    r.set(&format!("{key}.t_w_ms"), b.t_w * 1e3);
+                    r.set(&format!("{key}.nb_pos"), b.nb_pos);
+                    r.set(&format!("{key}.nb_tot"), id.nb_tot);
+                    r.set(&format!("{key}.mean_vaf"), b.vaf_avg);
+                    r.set(&format!("{key}.m"), b.mean[0]);
+                    r.set(&format!("{key}.b"), b.mean[1]);
+                    r.set(&format!("{key}.k"), b.mean[2]);
+                    for j in 0..3 {
+                        sums[axis][j] += b.mean[j];
+                    }
+                }
+                Err(e) => {
+                    ok = false;
+                    r.set(&format!("{key}.error"), e.to_string());
+                }
+            }
+        }
+    }
+    if !ok {
+        return Ok(r);
+    }
+    let ns = d.seeds.len() as f64;
+    let truth = [d.therapist_x, d.therapist_y];
+    let mut id = [[0.0; 3]; 2];
+    for axis in 0..2 {
+        let name = ["x", "y"][axis];
+        for (j, q) in ["m", "b", "k"].iter().enumerate() {
+            id[axis][j] = sums[axis][j] / ns;
+            r.set(&format!("identified.{name}.{q}"), id[axis][j]);
+            r.set(&format!("true.{name}.{q}"), truth[axis][j]);
+            r.set(
+                &format!("identified_error.{name}.{q}"),
+                id[axis][j] / truth[axis][j] - 1.0,
+            );
+        }
+    }
+    let th = Mbk::diagonal(
+        Vector2::new(id[0][0], id[1][0]),
+        Vector2::new(id[0][1], id[1][1]),
+        Vector2::new(id[0][2], id[1][2]),
+    );
+    let z = lin
+        .fit_low_frequency(&th, Convention::Consistent, 1.0)
+        .map_err(|e| SimError::scenario("two_dof", e.to_string()))?;
+    r.set("zd.m", row_major(&z.m));
+    r.set("zd.b", row_major(&z.b));
+    r.set("zd.k", row_major(&z.k));
+    let zd = [z.m.diagonal(), z.b.diagonal(), z.k.diagonal()];
+    // Standalone phase.
+    let rp = crate::runner::lar::PlanarReplayPlant {
+        model: crate::runner::lar::PlanarSlaveModel {
+            l: [0.254, 0.2667],
+            m_hat: lin.m_s,
+        },
+        m_s: lin.m_s,
+        b_s: lin.b_s,
+        hand: [s.patient.m, s.patient.b],
+        friction: s.replay,
+        ndob: d.ndob,
+        force_noise: s.sensors.force_noise,
+        encoder_counts: s.sensors.encoder_counts,
+        dt,
+    };
+    let (f_star, _, _) =
+        crate::runner::lar::peg_in_hole(d, &s.patient, d.replay_duration, d.replay_seed, dt);
+    let mut rms = [[0.0f64; 2]; 2];
+    for (ri, (name, dob)) in [("dob", true), ("none", false)].into_iter().enumerate() {
+        let mut rng = Rng::new(d.replay_seed).fork(2);
+        let rec = rp.run(zd, dob, &f_star, &mut rng)?;
+        for axis in 0..2 {
+            let an = ["x", "y"][axis];
+            let f: Vec<f64> = rec.f_p.iter().map(|v| v[axis]).collect();
+            let p: Vec<f64> = rec.p_s.iter().map(|v| v[axis]).collect();
+            let ideal = ideal_response((zd[0][axis], zd[1][axis], zd[2][axis]), &f, dt);
+            let m = p.len() as f64;
+            let e2 = p.iter().zip(&ideal).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / m;
+            let i2 = ideal.iter().map(|x| x * x).sum::<f64>() / m;
+            rms[ri][axis] = e2.sqrt();
+            r.set(&format!("replay.{name}.{an}.rms_mm"), e2.sqrt() * 1e3);
+            r.set(&format!("replay.{name}.{an}.rel_rms"), (e2 / i2).sqrt());
+            r.set(
+                &format!("replay.{name}.{an}.peak_mm"),
+                p.iter().fold(0.0f64, |a, x| a.max(x.abs())) * 1e3,
+            );
+        }
+    }
+    r.set("replay.dob_benefit.x", rms[1][0] / rms[0][0]);
+    r.set("replay.dob_benefit.y", rms[1][1] / rms[0][1]);
+    r.set("paper.t_w_ms", json!({"x": 960, "y": 170}));
+    r.set("paper.identified.x", json!([3.379, 25.15, 980.552]));
+    r.set("paper.identified.y", json!([0.518, 12.96, 112.617]));
+    r.set("paper.zd.m", json!([9.77, 1.23]));
+    r.set("paper.zd.b", json!([180.56, 60.82]));
+    r.set("paper.zd.k", json!([2316.20, 360.233]));
+    r.set("paper.rms_mm", json!({"x": 1.1946, "y": 3.2927}));
+    Ok(r)
+}
+
+/// Acceptance of `lar-2dof` (the replay lines are the spec's provisional ceilings).
+pub fn accept_two_dof(r: &Report) -> Vec<Check> {
+    let mut checks = Vec::new();
+    let mut i = 0;
+    while r.get(&format!("sessions.{i}")).is_some() {
+        for a in ["x", "y"] {
+            let k = |x: &str| num(r, &format!("sessions.{i}.{a}.{x}"));
+            let (np, nt, on, pu) = (k("nb_pos"), k("nb_tot"), k("onsets"), k("pushes"));
+            checks.push(Check::new(
+                np / nt >= 0.9 && on == pu,
+                format!("session {i} {a}: Nb_pos/Nb_tot {np}/{nt} >= 0.9, onsets {on} == pushes {pu}"),
+            ));
+        }
+        i += 1;
+    }
+    let e = |a: &str, q: &str| num(r, &format!("identified_error.{a}.{q}"));
+    checks.push(Check::new(
+        e("x", "m").abs() <= 0.10 && e("x", "k").abs() <= 0.15 && e("x", "b").abs() <= 0.35,
+        format!(
+            "X 3-session mean: M {:+.1} % (10), B {:+.1} % (35), K {:+.1} % (15)",
+            e("x", "m") * 1e2,
+            e("x", "b") * 1e2,
+            e("x", "k") * 1e2
+        ),
+    ));
+    checks.push(Check::new(
+        ["m", "b", "k"].iter().all(|q| e("y", q).abs() <= 0.15),
+        format!(
+            "Y 3-session mean within 15 %: M {:+.1}, B {:+.1}, K {:+.1} %",
+            e("y", "m") * 1e2,
+            e("y", "b") * 1e2,
+            e("y", "k") * 1e2
+        ),
+    ));
+    for a in ["x", "y"] {
+        let rel_rms = num(r, &format!("replay.dob.{a}.rel_rms"));
+        let benefit = num(r, &format!("replay.dob_benefit.{a}"));
+        checks.push(Check::new(
+            rel_rms < 0.2 && benefit >= 3.0,
+            format!("replay {a} (provisional): dob rel RMS {rel_rms:.3} < 0.2, no-DOB / DOB {benefit:.1} >= 3"),
+        ));
+    }
+    checks
+}

@@ -63,7 +63,7 @@ pub fn all() -> &'static [Reproduction] {
     &REPRODUCTIONS
 }
 
-static REPRODUCTIONS: [Reproduction; 10] = [
+static REPRODUCTIONS: [Reproduction; 11] = [
     Reproduction {
         name: "mtdpc-eop",
         source: "[mtdpc] Modulated time-domain passivity control (M-TDPC), sec. VI.A, Remark 6, eq. (31)",
@@ -134,6 +134,13 @@ static REPRODUCTIONS: [Reproduction; 10] = [
         run: lar::replay,
         accept: lar::accept_replay,
     },
+    Reproduction {
+        name: "lar-2dof",
+        source: "[lar] Learn and replay, sec. V.B, Figs. 9-10",
+        scenario: include_str!("../../scenarios/lar-2dof.toml"),
+        run: lar::two_dof,
+        accept: lar::accept_two_dof,
+    },
 ];
 
 /// The reproduction called `name`.
@@ -163,6 +170,7 @@ pub fn run_scenario(s: &Scenario) -> Result<Report, SimError> {
             scenario::LarStudy::DisplayedImpedance => lar::displayed_impedance(s),
             scenario::LarStudy::OneDof => lar::one_dof(s),
             scenario::LarStudy::Replay => lar::replay(s),
+            scenario::LarStudy::TwoDof => lar::two_dof(s),
         },
     }
 }

@@ -18,7 +18,7 @@
 
 use std::collections::VecDeque;
 
-use nalgebra::{Matrix1, SMatrix, SVector, Vector1};
+use nalgebra::{Matrix1, Matrix2, SMatrix, SVector, Vector1, Vector2};
 use telerehab_core::Law;
 use telerehab_core::control::dfr::{Dfr, DfrConfig};
 use telerehab_core::control::ndob::{Discretisation, NdobConfig};
@@ -27,7 +27,7 @@ use telerehab_core::ident::{
     AxisIdentification, Butterworth2, IdentConfig, IdentError, IdentScratch, OnsetConfig,
     identify_axis,
 };
-use telerehab_core::robot::{Handle1, Handle1Params};
+use telerehab_core::robot::{Handle1, Handle1Params, RobotModel};
 
 use crate::SimError;
 use crate::rng::Rng;
@@ -628,4 +628,258 @@ pub fn replay_spectral_radius(
     let last = norms.len() - 1;
     let first = 1000.min(last / 2);
     Ok((norms[last] / norms[first]).powf(1.0 / (last - first) as f64))
+}
+
+/// The 2-DOF patient-side robot of \[lar\] sec. V.B as the replay law's model: kinematics (56),
+/// Jacobian (58) (relative angles, `p = fk(q) - fk(0)` by the law), the constant mass matrix
+/// `M^_s` (61), no Coriolis or gravity (the paper's linearisation at home).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanarSlaveModel {
+    /// Link lengths `l_1`, `l_2` (m).
+    pub l: [f64; 2],
+    /// The constant model inertia (kg m^2).
+    pub m_hat: Matrix2<f64>,
+}
+
+impl RobotModel<2, 3> for PlanarSlaveModel {
+    fn fk(&self, q: &Vector2<f64>) -> Vector2<f64> {
+        let [l1, l2] = self.l;
+        let a = q[0] + q[1];
+        Vector2::new(-l1 * q[0].sin() + l2 * a.cos(), l1 * q[0].cos() + l2 * a.sin())
+    }
+    fn jacobian(&self, q: &Vector2<f64>) -> Matrix2<f64> {
+        let [l1, l2] = self.l;
+        let a = q[0] + q[1];
+        // [lar] eq. (58)
+        Matrix2::new(
+            -l1 * q[0].cos() - l2 * a.sin(),
+            -l2 * a.sin(),
+            -l1 * q[0].sin() + l2 * a.cos(),
+            l2 * a.cos(),
+        )
+    }
+    fn jacobian_dot(&self, q: &Vector2<f64>, qd: &Vector2<f64>) -> Matrix2<f64> {
+        let [l1, l2] = self.l;
+        let a = q[0] + q[1];
+        let ad = qd[0] + qd[1];
+        Matrix2::new(
+            l1 * q[0].sin() * qd[0] - l2 * a.cos() * ad,
+            -l2 * a.cos() * ad,
+            -l1 * q[0].cos() * qd[0] - l2 * a.sin() * ad,
+            -l2 * a.sin() * ad,
+        )
+    }
+    fn mass_matrix(&self, _q: &Vector2<f64>) -> Matrix2<f64> {
+        self.m_hat
+    }
+    fn coriolis(&self, _q: &Vector2<f64>, _qd: &Vector2<f64>) -> Matrix2<f64> {
+        Matrix2::zeros()
+    }
+    fn gravity(&self, _q: &Vector2<f64>) -> Vector2<f64> {
+        Vector2::zeros()
+    }
+    fn potential_energy(&self, _q: &Vector2<f64>) -> f64 {
+        0.0
+    }
+    fn friction(&self, _qd: &Vector2<f64>) -> Vector2<f64> {
+        Vector2::zeros()
+    }
+    fn regressor(
+        &self,
+        _q: &Vector2<f64>,
+        _qd: &Vector2<f64>,
+        xi1: &Vector2<f64>,
+        _xi2: &Vector2<f64>,
+    ) -> SMatrix<f64, 2, 3> {
+        // delta = [M11, M12, M22]
+        SMatrix::<f64, 2, 3>::new(xi1[0], xi1[1], 0.0, 0.0, xi1[0], xi1[1])
+    }
+    fn parameters(&self) -> SVector<f64, 3> {
+        SVector::<f64, 3>::new(self.m_hat[(0, 0)], self.m_hat[(0, 1)], self.m_hat[(1, 1)])
+    }
+    fn reach(&self) -> f64 {
+        self.l[0] + self.l[1]
+    }
+}
+
+/// The 2-DOF replay robot: joint inertia and viscous friction (61), per-joint Stribeck friction
+/// with Karnopp sticking (the constraint torque of a stuck joint is checked against `F_s`), the
+/// hand on the plate outside the sensor, kinematics (56).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlanarReplayPlant {
+    /// Kinematics and the law's model.
+    pub model: PlanarSlaveModel,
+    /// True joint inertia (kg m^2).
+    pub m_s: Matrix2<f64>,
+    /// True joint viscous friction (N m s/rad).
+    pub b_s: Matrix2<f64>,
+    /// Hand mass (kg) and damping (N s/m) per axis.
+    pub hand: [f64; 2],
+    /// Friction (`f_s`, `f_c`, `v_s`, `substeps` used) per joint.
+    pub friction: LarReplay,
+    /// NDOB `(zeta, beta, sigma2)`.
+    pub ndob: [f64; 3],
+    /// Force-sensor noise (N).
+    pub force_noise: f64,
+    /// Encoder counts per revolution (0: none).
+    pub encoder_counts: f64,
+    /// Sample period (s).
+    pub dt: f64,
+}
+
+/// What a 2-DOF replay recorded per sample: travel from home (m) and measured force (N).
+#[derive(Debug, Clone, Default)]
+pub struct PlanarReplayRecord {
+    /// Travel `fk(q) - fk(0)` (m).
+    pub p_s: Vec<Vector2<f64>>,
+    /// Measured patient force (N).
+    pub f_p: Vec<Vector2<f64>>,
+}
+
+impl PlanarReplayPlant {
+    /// Runs the replay of the diagonal target `zd = (M_d, B_d, K_d)` (per axis), with the NDOB
+    /// (`dob`) or without, under the patient's force `f_star[k]` (N).
+    pub fn run(
+        &self,
+        zd: [Vector2<f64>; 3],
+        dob: bool,
+        f_star: &[Vector2<f64>],
+        rng: &mut Rng,
+    ) -> Result<PlanarReplayRecord, SimError> {
+        let [zeta, beta, sigma2] = self.ndob;
+        let ob = if dob {
+            Some(
+                NdobConfig::from_bounds(zeta, beta, sigma2, self.dt)
+                    .map_err(SimError::config("two_dof.ndob"))?,
+            )
+        } else {
+            None
+        };
+        let cfg = ReplayConfig::new(
+            Matrix2::from_diagonal(&zd[0]),
+            Matrix2::from_diagonal(&zd[1]),
+            Matrix2::from_diagonal(&zd[2]),
+            self.dt,
+            self.friction.fallback_damping,
+            Vector2::zeros(),
+            ob,
+        )
+        .map_err(SimError::config("replay"))?;
+        let mut law = ReplayImpedance::new(cfg, self.model);
+        let r = &self.friction;
+        let hm = Matrix2::from_diagonal(&Vector2::new(self.hand[0], self.hand[0]));
+        let hb = Matrix2::from_diagonal(&Vector2::new(self.hand[1], self.hand[1]));
+        let sub = r.substeps;
+        let h = self.dt / sub as f64;
+        let home = self.model.fk(&Vector2::zeros());
+        let (mut q, mut w) = (Vector2::<f64>::zeros(), Vector2::<f64>::zeros());
+        let mut a_last = Vector2::zeros();
+        let mut rec = PlanarReplayRecord::default();
+        let fric = |wi: f64, dir: f64| dir * (r.f_c + (r.f_s - r.f_c) * (-(wi / r.v_s).powi(2)).exp());
+        for fs in f_star {
+            let j = self.model.jacobian(&q);
+            let jd = self.model.jacobian_dot(&q, &w);
+            let p_dd = j * a_last + jd * w;
+            let mut f_p = fs - (hm * p_dd + hb * (j * w));
+            for i in 0..2 {
+                f_p[i] += self.force_noise * rng.normal();
+            }
+            let qq = q.map(|x| quantise(x, self.encoder_counts));
+            let tau = law.step(&ReplayInput {
+                theta: qq,
+                f_p,
+            });
+            rec.p_s.push(self.model.fk(&q) - home);
+            rec.f_p.push(f_p);
+            for _ in 0..sub {
+                let j = self.model.jacobian(&q);
+                let jd = self.model.jacobian_dot(&q, &w);
+                let m_eff = self.m_s + j.transpose() * hm * j;
+                let applied = tau + j.transpose() * (fs - hm * (jd * w) - hb * (j * w)) - self.b_s * w;
+                // Which joints stick: try the stuck set {i : w_i = 0}, release a joint whose
+                // constraint torque exceeds F_s.
+                let mut stuck = [w[0] == 0.0, w[1] == 0.0];
+                let mut acc = Vector2::zeros();
+                for _ in 0..3 {
+                    let mut fr = Vector2::zeros();
+                    for i in 0..2 {
+                        if !stuck[i] {
+                            let dir = if w[i] != 0.0 { w[i].signum() } else { applied[i].signum() };
+                            fr[i] = fric(w[i], dir);
+                        }
+                    }
+                    let rhs = applied - fr;
+                    acc = match stuck {
+                        [true, true] => Vector2::zeros(),
+                        [true, false] => Vector2::new(0.0, rhs[1] / m_eff[(1, 1)]),
+                        [false, true] => Vector2::new(rhs[0] / m_eff[(0, 0)], 0.0),
+                        [false, false] => m_eff.try_inverse().map_or(Vector2::zeros(), |mi| mi * rhs),
+                    };
+                    // Constraint torque of each stuck joint: what holds it at zero acceleration.
+                    let hold = rhs - m_eff * acc;
+                    let mut changed = false;
+                    for i in 0..2 {
+                        if stuck[i] && hold[i].abs() > r.f_s {
+                            stuck[i] = false;
+                            changed = true;
+                        }
+                    }
+                    if !changed {
+                        break;
+                    }
+                }
+                a_last = acc;
+                for i in 0..2 {
+                    let w_new = w[i] + h * acc[i];
+                    if w[i] != 0.0 && w_new.signum() != w[i].signum() {
+                        w[i] = 0.0;
+                    } else {
+                        w[i] = w_new;
+                    }
+                }
+                q += w * h;
+            }
+        }
+        Ok(rec)
+    }
+}
+
+/// The peg-in-hole patient force of sec. V.B (per task: three Y wiggles alternating in sign,
+/// 1.1 s apart, then an X push), `(force samples, X pushes, Y pushes)`.
+pub fn peg_in_hole(
+    d: &crate::scenario::LarTwoDof,
+    p: &LarPatient,
+    duration: f64,
+    seed: u64,
+    dt: f64,
+) -> (Vec<Vector2<f64>>, Vec<Push>, Vec<Push>) {
+    let mut rng = Rng::new(seed).fork(0x5045_4748);
+    let (mut xs, mut ys) = (Vec::new(), Vec::new());
+    let mut t0 = d.first;
+    let mut sign = 1.0;
+    while t0 + d.task_period <= duration {
+        for i in 0..3 {
+            ys.push(Push {
+                start: t0 + 1.1 * i as f64,
+                rise: draw(&mut rng, p.rise),
+                hold: draw(&mut rng, d.y_hold),
+                fall: draw(&mut rng, d.y_fall),
+                force: sign * draw(&mut rng, d.y_force),
+            });
+            sign = -sign;
+        }
+        xs.push(Push {
+            start: t0 + d.x_push_at,
+            rise: draw(&mut rng, p.rise),
+            hold: draw(&mut rng, p.hold),
+            fall: draw(&mut rng, p.fall),
+            force: draw(&mut rng, d.x_force),
+        });
+        t0 += d.task_period;
+    }
+    let n = (duration / dt) as usize;
+    let fx = push_force(&xs, dt, n);
+    let fy = push_force(&ys, dt, n);
+    let f = fx.iter().zip(&fy).map(|(&a, &b)| Vector2::new(a, b)).collect();
+    (f, xs, ys)
 }

@@ -21,6 +21,63 @@ pub enum LarStudy {
     OneDof,
     /// `lar-replay`: standalone phase with the disturbance observer.
     Replay,
+    /// `lar-2dof`: the 2-DOF peg-in-hole sessions, identification per axis and replay.
+    TwoDof,
+}
+
+/// The 2-DOF study (sec. V.B): therapist per axis, peg-in-hole pushes, the NDOB gains.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LarTwoDof {
+    /// Therapist X `[M, B, K]` (kg, N s/m, N/m).
+    pub therapist_x: [f64; 3],
+    /// Therapist Y `[M, B, K]`.
+    pub therapist_y: [f64; 3],
+    /// One seed per session.
+    pub seeds: Vec<u64>,
+    /// Session length (s).
+    pub duration: f64,
+    /// Task period (s): three Y wiggles 1.1 s apart, then an X push at `x_push_at`.
+    pub task_period: f64,
+    /// First task start (s).
+    pub first: f64,
+    /// Y wiggle peak force range (N); signs alternate.
+    pub y_force: [f64; 2],
+    /// Y wiggle hold range (s).
+    pub y_hold: [f64; 2],
+    /// Y wiggle fall range (s).
+    pub y_fall: [f64; 2],
+    /// Time of the X push within a task (s).
+    pub x_push_at: f64,
+    /// X push peak force range (N).
+    pub x_force: [f64; 2],
+    /// NDOB `(zeta, beta, sigma2)` of the replay.
+    pub ndob: [f64; 3],
+    /// Replay push seed.
+    pub replay_seed: u64,
+    /// Replay length (s).
+    pub replay_duration: f64,
+}
+
+impl Default for LarTwoDof {
+    fn default() -> Self {
+        Self {
+            therapist_x: [3.379, 25.15, 980.552],
+            therapist_y: [0.518, 12.96, 112.617],
+            seeds: vec![21, 22, 23],
+            duration: 61.0,
+            task_period: 5.5,
+            first: 1.0,
+            y_force: [5.0, 10.0],
+            y_hold: [0.1, 0.3],
+            y_fall: [0.15, 0.3],
+            x_push_at: 3.2,
+            x_force: [15.0, 30.0],
+            ndob: [10.0, 50.0, 10.0],
+            replay_seed: 31,
+            replay_duration: 40.0,
+        }
+    }
 }
 
 /// The 1-DOF teleoperator (Table I; `K_p`, `K_v` with the units that name them).
@@ -277,6 +334,9 @@ pub struct LarScenario {
     /// Replay.
     #[serde(default)]
     pub replay: LarReplay,
+    /// The 2-DOF study.
+    #[serde(default)]
+    pub two_dof: LarTwoDof,
 }
 
 fn range(key: &str, r: [f64; 2], min: f64, max: f64) -> Result<(), SimError> {
@@ -345,6 +405,26 @@ impl LarScenario {
         check("replay.v_s", r.v_s, 1e-6, 100.0)?;
         check("replay.substeps", r.substeps as f64, 1.0, 1000.0)?;
         check("replay.fallback_damping", r.fallback_damping, 0.0, 1e6)?;
+        let d = &self.two_dof;
+        for (i, name) in ["m", "b", "k"].iter().enumerate() {
+            check(&format!("two_dof.therapist_x.{name}"), d.therapist_x[i], 0.0, 1e6)?;
+            check(&format!("two_dof.therapist_y.{name}"), d.therapist_y[i], 0.0, 1e6)?;
+        }
+        if d.seeds.is_empty() {
+            return Err(SimError::scenario("two_dof.seeds", "needs at least one seed"));
+        }
+        check("two_dof.duration", d.duration, 2.0, 3600.0)?;
+        check("two_dof.task_period", d.task_period, 0.5, 100.0)?;
+        check("two_dof.first", d.first, 0.0, 100.0)?;
+        range("two_dof.y_force", d.y_force, 0.0, 1e3)?;
+        range("two_dof.y_hold", d.y_hold, 0.0, 10.0)?;
+        range("two_dof.y_fall", d.y_fall, 1e-3, 10.0)?;
+        check("two_dof.x_push_at", d.x_push_at, 0.0, d.task_period)?;
+        range("two_dof.x_force", d.x_force, 0.0, 1e3)?;
+        check("two_dof.ndob.zeta", d.ndob[0], 0.0, 1e6)?;
+        check("two_dof.ndob.beta", d.ndob[1], 1e-3, 1e6)?;
+        check("two_dof.ndob.sigma2", d.ndob[2], 1e-6, 1e6)?;
+        check("two_dof.replay_duration", d.replay_duration, 1.0, 3600.0)?;
         Ok(self)
     }
 }

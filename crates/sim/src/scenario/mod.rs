@@ -21,7 +21,7 @@ pub use eop::{EopScenario, LimbSpec, Perturbation};
 pub use htr::{HtrController, HtrNetwork, HtrPatient, HtrPhase, HtrScenario, HtrTherapist};
 pub use lar::{
     LarIdent, LarPatient, LarReplay, LarScenario, LarSensors, LarSessions, LarStudy, LarTeleop,
-    LarTherapist,
+    LarTherapist, LarTwoDof,
 };
 pub use raw::{GoalSpec, PhaseSpec};
 pub use task_inversion::{
