@@ -107,7 +107,10 @@ pub fn lar_identify_impedance<'py>(
                 let table = PyDict::new(py);
                 table.set_item("t_w", rows.iter().map(|r| r.t_w).collect::<Vec<_>>())?;
                 table.set_item("nb_pos", rows.iter().map(|r| r.nb_pos).collect::<Vec<_>>())?;
-                table.set_item("mean_vaf", rows.iter().map(|r| r.vaf_avg).collect::<Vec<_>>())?;
+                table.set_item(
+                    "mean_vaf",
+                    rows.iter().map(|r| r.vaf_avg).collect::<Vec<_>>(),
+                )?;
                 table.set_item("m", rows.iter().map(|r| r.mean[0]).collect::<Vec<_>>())?;
                 table.set_item("b", rows.iter().map(|r| r.mean[1]).collect::<Vec<_>>())?;
                 table.set_item("k", rows.iter().map(|r| r.mean[2]).collect::<Vec<_>>())?;
@@ -131,7 +134,9 @@ pub fn lar_identify_impedance<'py>(
 }
 
 fn matrix_list<const N: usize>(m: &SMatrix<f64, N, N>) -> Vec<Vec<f64>> {
-    (0..N).map(|i| (0..N).map(|j| m[(i, j)]).collect()).collect()
+    (0..N)
+        .map(|i| (0..N).map(|j| m[(i, j)]).collect())
+        .collect()
 }
 
 fn zd_dict<'py, const N: usize>(

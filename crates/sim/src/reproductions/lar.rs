@@ -879,7 +879,13 @@ fn match_onsets(pushes: &[Push], onsets: &[usize], dt: f64) -> (usize, Vec<f64>)
             .iter()
             .map(|&k| k as f64 * dt - p.start)
             .filter(|l| (-0.02..=0.06).contains(l))
-            .fold(f64::NAN, |a: f64, b| if a.is_nan() || b.abs() < a.abs() { b } else { a });
+            .fold(f64::NAN, |a: f64, b| {
+                if a.is_nan() || b.abs() < a.abs() {
+                    b
+                } else {
+                    a
+                }
+            });
         if best.is_finite() {
             lags.push(best * 1e3);
         }
@@ -905,7 +911,10 @@ pub fn two_dof(sc: &Scenario) -> Result<Report, SimError> {
     let plant = plant_of(
         &lin,
         arm,
-        [Vector2::new(s.patient.m, s.patient.m), Vector2::new(s.patient.b, s.patient.b)],
+        [
+            Vector2::new(s.patient.m, s.patient.m),
+            Vector2::new(s.patient.b, s.patient.b),
+        ],
         s,
         true,
     );
@@ -915,7 +924,13 @@ pub fn two_dof(sc: &Scenario) -> Result<Report, SimError> {
     for (i, &seed) in d.seeds.iter().enumerate() {
         let (f_star, xs, ys) = crate::runner::lar::peg_in_hole(d, &s.patient, d.duration, seed, dt);
         let n = f_star.len();
-        let vx = voluntary_force(s.therapist.voluntary_rms, s.therapist.voluntary_fc, dt, n, seed);
+        let vx = voluntary_force(
+            s.therapist.voluntary_rms,
+            s.therapist.voluntary_fc,
+            dt,
+            n,
+            seed,
+        );
         let vy = voluntary_force(
             s.therapist.voluntary_rms,
             s.therapist.voluntary_fc,
@@ -923,7 +938,11 @@ pub fn two_dof(sc: &Scenario) -> Result<Report, SimError> {
             n,
             seed ^ 0xFFFF,
         );
-        let vol: Vec<Vector2<f64>> = vx.iter().zip(&vy).map(|(&a, &b)| Vector2::new(a, b)).collect();
+        let vol: Vec<Vector2<f64>> = vx
+            .iter()
+            .zip(&vy)
+            .map(|(&a, &b)| Vector2::new(a, b))
+            .collect();
         let mut rng = Rng::new(seed).fork(0x5345_4E53);
         let rec = plant.run(&f_star, &vol, &mut rng)?;
         for (axis, name, pushes) in [(0usize, "x", &xs), (1, "y", &ys)] {
@@ -935,7 +954,10 @@ pub fn two_dof(sc: &Scenario) -> Result<Report, SimError> {
             r.set(&format!("{key}.pushes"), pushes.len());
             r.set(&format!("{key}.onsets"), out.onsets.len());
             r.set(&format!("{key}.matched"), matched);
-            r.set_opt(&format!("{key}.lag_ms_median"), lags.get(lags.len() / 2).copied());
+            r.set_opt(
+                &format!("{key}.lag_ms_median"),
+                lags.get(lags.len() / 2).copied(),
+            );
             r.set_opt(&format!("{key}.lag_ms_max"), lags.last().copied());
             match &out.result {
                 Ok(id) => {
@@ -1015,7 +1037,12 @@ pub fn two_dof(sc: &Scenario) -> Result<Report, SimError> {
             let p: Vec<f64> = rec.p_s.iter().map(|v| v[axis]).collect();
             let ideal = ideal_response((zd[0][axis], zd[1][axis], zd[2][axis]), &f, dt);
             let m = p.len() as f64;
-            let e2 = p.iter().zip(&ideal).map(|(a, b)| (a - b).powi(2)).sum::<f64>() / m;
+            let e2 = p
+                .iter()
+                .zip(&ideal)
+                .map(|(a, b)| (a - b).powi(2))
+                .sum::<f64>()
+                / m;
             let i2 = ideal.iter().map(|x| x * x).sum::<f64>() / m;
             rms[ri][axis] = e2.sqrt();
             r.set(&format!("replay.{name}.{an}.rms_mm"), e2.sqrt() * 1e3);
@@ -1048,7 +1075,9 @@ pub fn accept_two_dof(r: &Report) -> Vec<Check> {
             let (np, nt, on, pu) = (k("nb_pos"), k("nb_tot"), k("onsets"), k("pushes"));
             checks.push(Check::new(
                 np / nt >= 0.9 && on == pu,
-                format!("session {i} {a}: Nb_pos/Nb_tot {np}/{nt} >= 0.9, onsets {on} == pushes {pu}"),
+                format!(
+                    "session {i} {a}: Nb_pos/Nb_tot {np}/{nt} >= 0.9, onsets {on} == pushes {pu}"
+                ),
             ));
         }
         i += 1;

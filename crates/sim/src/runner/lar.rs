@@ -645,7 +645,10 @@ impl RobotModel<2, 3> for PlanarSlaveModel {
     fn fk(&self, q: &Vector2<f64>) -> Vector2<f64> {
         let [l1, l2] = self.l;
         let a = q[0] + q[1];
-        Vector2::new(-l1 * q[0].sin() + l2 * a.cos(), l1 * q[0].cos() + l2 * a.sin())
+        Vector2::new(
+            -l1 * q[0].sin() + l2 * a.cos(),
+            l1 * q[0].cos() + l2 * a.sin(),
+        )
     }
     fn jacobian(&self, q: &Vector2<f64>) -> Matrix2<f64> {
         let [l1, l2] = self.l;
@@ -775,7 +778,8 @@ impl PlanarReplayPlant {
         let (mut q, mut w) = (Vector2::<f64>::zeros(), Vector2::<f64>::zeros());
         let mut a_last = Vector2::zeros();
         let mut rec = PlanarReplayRecord::default();
-        let fric = |wi: f64, dir: f64| dir * (r.f_c + (r.f_s - r.f_c) * (-(wi / r.v_s).powi(2)).exp());
+        let fric =
+            |wi: f64, dir: f64| dir * (r.f_c + (r.f_s - r.f_c) * (-(wi / r.v_s).powi(2)).exp());
         for fs in f_star {
             let j = self.model.jacobian(&q);
             let jd = self.model.jacobian_dot(&q, &w);
@@ -785,17 +789,15 @@ impl PlanarReplayPlant {
                 f_p[i] += self.force_noise * rng.normal();
             }
             let qq = q.map(|x| quantise(x, self.encoder_counts));
-            let tau = law.step(&ReplayInput {
-                theta: qq,
-                f_p,
-            });
+            let tau = law.step(&ReplayInput { theta: qq, f_p });
             rec.p_s.push(self.model.fk(&q) - home);
             rec.f_p.push(f_p);
             for _ in 0..sub {
                 let j = self.model.jacobian(&q);
                 let jd = self.model.jacobian_dot(&q, &w);
                 let m_eff = self.m_s + j.transpose() * hm * j;
-                let applied = tau + j.transpose() * (fs - hm * (jd * w) - hb * (j * w)) - self.b_s * w;
+                let applied =
+                    tau + j.transpose() * (fs - hm * (jd * w) - hb * (j * w)) - self.b_s * w;
                 // Which joints stick: try the stuck set {i : w_i = 0}, release a joint whose
                 // constraint torque exceeds F_s.
                 let mut stuck = [w[0] == 0.0, w[1] == 0.0];
@@ -804,7 +806,11 @@ impl PlanarReplayPlant {
                     let mut fr = Vector2::zeros();
                     for i in 0..2 {
                         if !stuck[i] {
-                            let dir = if w[i] != 0.0 { w[i].signum() } else { applied[i].signum() };
+                            let dir = if w[i] != 0.0 {
+                                w[i].signum()
+                            } else {
+                                applied[i].signum()
+                            };
                             fr[i] = fric(w[i], dir);
                         }
                     }
@@ -813,7 +819,9 @@ impl PlanarReplayPlant {
                         [true, true] => Vector2::zeros(),
                         [true, false] => Vector2::new(0.0, rhs[1] / m_eff[(1, 1)]),
                         [false, true] => Vector2::new(rhs[0] / m_eff[(0, 0)], 0.0),
-                        [false, false] => m_eff.try_inverse().map_or(Vector2::zeros(), |mi| mi * rhs),
+                        [false, false] => {
+                            m_eff.try_inverse().map_or(Vector2::zeros(), |mi| mi * rhs)
+                        }
                     };
                     // Constraint torque of each stuck joint: what holds it at zero acceleration.
                     let hold = rhs - m_eff * acc;
@@ -880,6 +888,10 @@ pub fn peg_in_hole(
     let n = (duration / dt) as usize;
     let fx = push_force(&xs, dt, n);
     let fy = push_force(&ys, dt, n);
-    let f = fx.iter().zip(&fy).map(|(&a, &b)| Vector2::new(a, b)).collect();
+    let f = fx
+        .iter()
+        .zip(&fy)
+        .map(|(&a, &b)| Vector2::new(a, b))
+        .collect();
     (f, xs, ys)
 }

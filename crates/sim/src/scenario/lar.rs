@@ -407,11 +407,24 @@ impl LarScenario {
         check("replay.fallback_damping", r.fallback_damping, 0.0, 1e6)?;
         let d = &self.two_dof;
         for (i, name) in ["m", "b", "k"].iter().enumerate() {
-            check(&format!("two_dof.therapist_x.{name}"), d.therapist_x[i], 0.0, 1e6)?;
-            check(&format!("two_dof.therapist_y.{name}"), d.therapist_y[i], 0.0, 1e6)?;
+            check(
+                &format!("two_dof.therapist_x.{name}"),
+                d.therapist_x[i],
+                0.0,
+                1e6,
+            )?;
+            check(
+                &format!("two_dof.therapist_y.{name}"),
+                d.therapist_y[i],
+                0.0,
+                1e6,
+            )?;
         }
         if d.seeds.is_empty() {
-            return Err(SimError::scenario("two_dof.seeds", "needs at least one seed"));
+            return Err(SimError::scenario(
+                "two_dof.seeds",
+                "needs at least one seed",
+            ));
         }
         check("two_dof.duration", d.duration, 2.0, 3600.0)?;
         check("two_dof.task_period", d.task_period, 0.5, 100.0)?;
