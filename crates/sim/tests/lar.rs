@@ -291,3 +291,21 @@ proptest! {
         }
     }
 }
+
+/// `lar-2dof`: every identification line holds. The replay lines are the spec's provisional
+/// ceilings; their numbers are reported (README), and the observer must help on both axes.
+#[test]
+fn lar_2dof_identification_lines_hold_and_the_observer_helps() {
+    let r = reproductions::reproduce("lar-2dof").unwrap();
+    let failed: Vec<_> = r
+        .failed()
+        .iter()
+        .filter(|c| !c.line.starts_with("replay"))
+        .map(|c| c.line.clone())
+        .collect();
+    assert!(failed.is_empty(), "{failed:#?}");
+    for a in ["x", "y"] {
+        let b = r.number(&format!("replay.dob_benefit.{a}")).unwrap();
+        assert!(b >= 3.0, "{a}: {b}");
+    }
+}
