@@ -349,6 +349,39 @@ pub fn displayed_impedance(sc: &Scenario) -> Result<Report, SimError> {
         "dob.spectral_radius_naive.one_dof",
         replay_spectral_radius(&rp, zc, Discretisation::Naive)?,
     );
+    // 2-DOF: M^ = (61), the consistent Z_d diagonals of the V.B / V.C therapists, the paper's
+    // (zeta, beta, sigma2) of each section.
+    for (key, th2, ndob) in [
+        ("two_dof_v_b", &v_b, [10.0, 50.0, 10.0]),
+        ("two_dof_v_c", &v_c, [3.0, 50.0, 0.5]),
+    ] {
+        let f = lin2
+            .fit_low_frequency(th2, Convention::Consistent, 1.0)
+            .map_err(|e| SimError::scenario("therapist", e.to_string()))?;
+        let zd = [f.m.diagonal(), f.b.diagonal(), f.k.diagonal()];
+        let pp = crate::runner::lar::PlanarReplayPlant {
+            model: crate::runner::lar::PlanarSlaveModel {
+                l: [0.254, 0.2667],
+                m_hat: lin2.m_s,
+            },
+            m_s: lin2.m_s,
+            b_s: lin2.b_s,
+            hand: [0.0, 0.0],
+            friction: s.replay,
+            ndob,
+            force_noise: 0.0,
+            encoder_counts: 0.0,
+            dt,
+        };
+        r.set(
+            &format!("dob.spectral_radius.{key}"),
+            crate::runner::lar::planar_spectral_radius(&pp, zd, Discretisation::ZohExact)?,
+        );
+        r.set(
+            &format!("dob.spectral_radius_naive.{key}"),
+            crate::runner::lar::planar_spectral_radius(&pp, zd, Discretisation::Naive)?,
+        );
+    }
     Ok(r)
 }
 
@@ -427,9 +460,13 @@ pub fn accept_displayed_impedance(r: &Report) -> Vec<Check> {
         format!("kinematic identities: position {ep:.1e} m, Jacobian {ej:.1e} <= 1e-12"),
     ));
     let rho = num(r, "dob.spectral_radius.one_dof");
+    let rb = num(r, "dob.spectral_radius.two_dof_v_b");
+    let rc = num(r, "dob.spectral_radius.two_dof_v_c");
     checks.push(Check::new(
-        rho < 1.0,
-        format!("1-DOF standalone loop spectral radius {rho:.4} < 1"),
+        rho < 1.0 && rb < 1.0 && rc < 1.0,
+        format!(
+            "standalone loop spectral radius < 1: 1-DOF {rho:.4}, 2-DOF V.B {rb:.4}, V.C {rc:.4}"
+        ),
     ));
     checks
 }

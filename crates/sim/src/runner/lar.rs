@@ -895,3 +895,62 @@ pub fn peg_in_hole(
         .collect();
     (f, xs, ys)
 }
+
+/// The spectral radius of the linearised 2-DOF standalone loop: the law with `M^_s` = the
+/// plant's (61) inertia and the NDOB `(zeta, beta, sigma2)` of `disc` on the frictionless
+/// linear joints `M_s theta'' + B_s theta' = tau` (RK4, 10 substeps), estimated like
+/// [`replay_spectral_radius`] from a 1e-9 rad perturbation.
+pub fn planar_spectral_radius(
+    plant: &PlanarReplayPlant,
+    zd: [Vector2<f64>; 3],
+    disc: Discretisation,
+) -> Result<f64, SimError> {
+    let [zeta, beta, sigma2] = plant.ndob;
+    let ob = NdobConfig::from_bounds(zeta, beta, sigma2, plant.dt)
+        .map_err(SimError::config("two_dof.ndob"))?
+        .with_discretisation(disc);
+    let cfg = ReplayConfig::new(
+        Matrix2::from_diagonal(&zd[0]),
+        Matrix2::from_diagonal(&zd[1]),
+        Matrix2::from_diagonal(&zd[2]),
+        plant.dt,
+        0.0,
+        Vector2::zeros(),
+        Some(ob),
+    )
+    .map_err(SimError::config("replay"))?;
+    let mut law = ReplayImpedance::new(cfg, plant.model);
+    let m_inv = plant
+        .m_s
+        .try_inverse()
+        .ok_or_else(|| SimError::scenario("two_dof", "singular inertia"))?;
+    let (mut q, mut w) = (Vector2::new(1e-9, -0.5e-9), Vector2::<f64>::zeros());
+    let h = plant.dt / 10.0;
+    let mut norms = Vec::new();
+    for _ in 0..3000 {
+        let tau = law.step(&ReplayInput {
+            theta: q,
+            f_p: Vector2::zeros(),
+        });
+        let acc = |w: &Vector2<f64>| m_inv * (tau - plant.b_s * w);
+        for _ in 0..10 {
+            let (k1x, k1v) = (w, acc(&w));
+            let (k2x, k2v) = (w + k1v * (h / 2.0), acc(&(w + k1v * (h / 2.0))));
+            let (k3x, k3v) = (w + k2v * (h / 2.0), acc(&(w + k2v * (h / 2.0))));
+            let (k4x, k4v) = (w + k3v * h, acc(&(w + k3v * h)));
+            q += (k1x + k2x * 2.0 + k3x * 2.0 + k4x) * (h / 6.0);
+            w += (k1v + k2v * 2.0 + k3v * 2.0 + k4v) * (h / 6.0);
+        }
+        let n = (q.norm_squared() + (w * plant.dt).norm_squared()).sqrt();
+        if !(1e-280..1e280).contains(&n) {
+            break;
+        }
+        norms.push(n);
+    }
+    if norms.len() < 20 {
+        return Ok(f64::NAN);
+    }
+    let last = norms.len() - 1;
+    let first = 1000.min(last / 2);
+    Ok((norms[last] / norms[first]).powf(1.0 / (last - first) as f64))
+}
