@@ -1006,8 +1006,8 @@ pub fn two_dof(sc: &Scenario) -> Result<Report, SimError> {
                     r.set(&format!("{key}.m"), b.mean[0]);
                     r.set(&format!("{key}.b"), b.mean[1]);
                     r.set(&format!("{key}.k"), b.mean[2]);
-                    for j in 0..3 {
-                        sums[axis][j] += b.mean[j];
+                    for (sum, v) in sums[axis].iter_mut().zip(b.mean) {
+                        *sum += v;
                     }
                 }
                 Err(e) => {
