@@ -9,7 +9,7 @@
 //!   (42) `a_p = -M_d^-1 [B_d p' + K_d p - f_p]`; (40) `a_q = J^-1 (a_p - J' w)`;
 //!   (38) + (43, corrected) `tau_s = M^ a_q + N^ - J^T f_p - tau^_d` (N m), with
 //!   `N^ = C(theta, w) w + G(theta)` from the robot model and `tau^_d` from the
-//!   [`Ndob`](super::ndob::Ndob) (or 0 without one). The `-J^T f_p` term is missing from the
+//!   [`Ndob`] (or 0 without one). The `-J^T f_p` term is missing from the
 //!   printed (43); without it the patient's force acts twice (an option for comparison,
 //!   [`ReplayConfig::without_force_feedforward`]).
 //! - Near a singular `J` (dexterity below the model's minimum) or with non-finite input: the

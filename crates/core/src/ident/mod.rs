@@ -10,7 +10,7 @@
 //!
 //! Everything here runs over caller-provided slices: no heap, no panic. The pipeline is
 //! [`prefilter`] (zero-phase Butterworth + central differences), [`onset`] (debounced onsets of
-//! absorbed power), [`least_squares`] (streaming 3-parameter fit), [`vaf`] (eq. 28) and
+//! absorbed power), [`least_squares`] (streaming 3-parameter fit), [`vaf`](mod@vaf) (eq. 28) and
 //! [`window_search`] (Fig. 4: the window length by VAF and positivity; N-DOF per axis).
 
 pub mod least_squares;
