@@ -65,7 +65,7 @@ pub fn all() -> &'static [Reproduction] {
     &REPRODUCTIONS
 }
 
-static REPRODUCTIONS: [Reproduction; 17] = [
+static REPRODUCTIONS: [Reproduction; 18] = [
     Reproduction {
         name: "mtdpc-eop",
         source: "[mtdpc] Modulated time-domain passivity control (M-TDPC), sec. VI.A, Remark 6, eq. (31)",
@@ -165,6 +165,13 @@ static REPRODUCTIONS: [Reproduction; 17] = [
         accept: lar::accept_replay,
     },
     Reproduction {
+        name: "lar-2dof",
+        source: "[lar] Learn and replay, sec. V.B, Figs. 9-10",
+        scenario: include_str!("../../scenarios/lar-2dof.toml"),
+        run: lar::two_dof,
+        accept: lar::accept_two_dof,
+    },
+    Reproduction {
         name: "mirror-til",
         source: "[mirror] Therapist-in-the-loop mirror therapy, sec. IV scenario 1, Figs. 8-10",
         scenario: include_str!("../../scenarios/mirror-til.toml"),
@@ -215,6 +222,7 @@ pub fn run_scenario(s: &Scenario) -> Result<Report, SimError> {
             scenario::LarStudy::DisplayedImpedance => lar::displayed_impedance(s),
             scenario::LarStudy::OneDof => lar::one_dof(s),
             scenario::LarStudy::Replay => lar::replay(s),
+            scenario::LarStudy::TwoDof => lar::two_dof(s),
         },
         Scenario::Mirror(m) => match m.kind {
             scenario::MirrorKind::Til => mirror::til(s),

@@ -30,7 +30,7 @@ pub use eop::{EopScenario, LimbSpec, Perturbation};
 pub use htr::{HtrController, HtrNetwork, HtrPatient, HtrPhase, HtrScenario, HtrTherapist};
 pub use lar::{
     LarIdent, LarPatient, LarReplay, LarScenario, LarSensors, LarSessions, LarStudy, LarTeleop,
-    LarTherapist,
+    LarTherapist, LarTwoDof,
 };
 pub use mirror::{
     GvfSpec, MirrorKind, MirrorScenario, PilLimb, SpringArray, Square, StabilitySpec,
