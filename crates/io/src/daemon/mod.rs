@@ -121,6 +121,12 @@ pub fn event_text(event: u32, flags: u32, trips: u64) -> (&'static str, &'static
         k::TRIPPED => {
             let device = flags & w::DEVICE_SILENT != 0;
             let peer = flags & w::PEER_SILENT != 0;
+            if flags & w::DEVICE_FAULT != 0 {
+                return (
+                    "tripped",
+                    "device fault: the device's safe state, or an applied force above the limit",
+                );
+            }
             (
                 "tripped",
                 match (device, peer) {
@@ -142,6 +148,10 @@ pub fn event_text(event: u32, flags: u32, trips: u64) -> (&'static str, &'static
         k::MODE_REFUSED => (
             "mode_refused",
             "the phase's therapy mode was refused (the core's gain check): therapy off",
+        ),
+        k::INTRUSION => (
+            "intrusion",
+            "rejected a takeover attempt: sequence jump or second live source (see *_rx counters)",
         ),
         _ => ("unknown", "unknown event kind"),
     }
@@ -175,6 +185,10 @@ pub struct DaemonStats {
     pub network_coalesced: u64,
     /// Force reflection per phase (patient site).
     pub frr: Vec<PhaseFrr>,
+    /// Device states that reported a fault (the device's safe state, or an applied force
+    /// above what this daemon could cause); each trips the watchdog.
+    #[serde(default)]
+    pub device_faults: u64,
 }
 
 /// Runs the daemon until SIGINT/SIGTERM (or [`shutdown::request`]) on absolute deadlines at

@@ -106,7 +106,47 @@ pub struct Site {
     f_hold: Axes,
     device_dof_mismatch: Option<u32>,
     current_phase: usize,
+    /// The device reports a fault in its latest state (safe state, applied force above
+    /// what this daemon could cause); `device_faults` counts such states.
+    device_fault: bool,
+    device_faults: u64,
+    last_intrusion_ns: Option<u64>,
+    /// The force limit of this site's controller (N), if any.
+    max_force: Option<f64>,
     _node: IpcNode,
+    _claim: transport::claim::Claim,
+}
+
+/// The force limit (N) of a controller section, if it has one.
+pub fn controller_max_force(c: &telerehab_sim::scenario::raw::RawController) -> Option<f64> {
+    use telerehab_sim::scenario::raw::RawController as C;
+    match *c {
+        C::None { max_force } | C::Tdpc { max_force, .. } | C::Mtdpc { max_force, .. } => {
+            max_force
+        }
+    }
+}
+
+/// Whether device state `s` reports a fault to a daemon whose controller is limited to
+/// `max_force` (N) and whose watchdog holds at most `max_damping` (N*s/m): the device's
+/// latched safe state, or an applied force norm above `max_force + max_damping |xdot|`
+/// (more than this daemon's command could have caused).
+pub fn device_reports_fault(
+    s: &DeviceState,
+    dof: usize,
+    max_force: Option<f64>,
+    max_damping: f64,
+) -> bool {
+    if s.status & crate::wire::device_status::SAFE_STATE != 0 {
+        return true;
+    }
+    let Some(limit) = max_force else {
+        return false;
+    };
+    let n = dof.min(crate::wire::MAX_DOF);
+    let sq = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let bound = limit + max_damping * sq(&s.xdot[..n]);
+    sq(&s.applied[..n]) > bound * (1.0 + 1e-9) + 1e-9
 }
 
 impl Site {
@@ -125,6 +165,9 @@ impl Site {
         let peer = cfg.peer_site.as_deref().unwrap_or(cfg.role.peer().site());
         let has_device = cfg.has_device();
 
+        // One daemon per session and site on this machine (refused naming the holder's pid).
+        let claim = transport::claim::claim(&cfg.session, &format!("daemon-{site}"))
+            .map_err(|x| x.to_string())?;
         let node = transport::node(&format!("telerehabd-{site}")).map_err(e)?;
         let state_sub = if has_device {
             let name = names.device_state(&device_site);
@@ -181,7 +224,12 @@ impl Site {
             f_hold: Axes::zeros(),
             device_dof_mismatch: None,
             current_phase: usize::MAX,
+            device_fault: false,
+            device_faults: 0,
+            last_intrusion_ns: None,
+            max_force: controller_max_force(&cfg.controller),
             _node: node,
+            _claim: claim,
         };
         s.send_event(start_ns, event_kind::STARTED, 0, 0.0);
         Ok(s)
@@ -240,17 +288,27 @@ impl Site {
         let t = self.site_time(now);
         let dof = self.cfg.dof as usize;
 
+        let mut intrusion = false;
+        let mut seen = |r: crate::wire::Reject| {
+            use crate::wire::Reject as R;
+            if matches!(r, R::SequenceJump { .. } | R::ForeignSource) {
+                intrusion = true;
+            }
+        };
         if let Some(sub) = self.state_sub.as_mut() {
-            while let Some(s) = sub.receive_valid(now, |_, _| {}).map_err(e)? {
+            while let Some(s) = sub.receive_valid(now, |_, r| seen(r)).map_err(e)? {
                 if s.dof != self.cfg.dof {
                     self.device_dof_mismatch = Some(s.dof);
                     return Ok(Next::DeviceDofMismatch(s.dof));
                 }
+                self.device_fault =
+                    device_reports_fault(&s, dof, self.max_force, self.cfg.watchdog.safe_damping);
+                self.device_faults += u64::from(self.device_fault);
                 self.latest_state = s;
                 self.last_device_ns = Some(now);
             }
         }
-        while let Some(p) = self.link_sub.receive_valid(now, |_, _| {}).map_err(e)? {
+        while let Some(p) = self.link_sub.receive_valid(now, |_, r| seen(r)).map_err(e)? {
             // The emulated delay runs from the send stamp (never later than now).
             let sent = p.header.stamp_ns.min(now);
             let sent_t = self.site_time(sent);
@@ -262,10 +320,28 @@ impl Site {
             self.peer_delay = d;
         }
 
+        // A takeover attempt (forged sequence, second live source) is an event, at most one
+        // per second; every rejection is in the counters.
+        if intrusion
+            && self
+                .last_intrusion_ns
+                .is_none_or(|l| now.saturating_sub(l) >= 1_000_000_000)
+        {
+            self.last_intrusion_ns = Some(now);
+            self.send_event(now, event_kind::INTRUSION, 0, 0.0);
+            let site = self.cfg.role.site();
+            say(format_args!(
+                "telerehabd[{site}]: rejected a takeover attempt (sequence jump or second live source) at t={t:.3} s\n"
+            ));
+        }
         let has_device = self.state_sub.is_some();
-        let w = self
-            .wd
-            .update(now, has_device, self.last_device_ns, self.last_peer_ns);
+        let w = self.wd.update_with_fault(
+            now,
+            has_device,
+            self.last_device_ns,
+            self.last_peer_ns,
+            self.device_fault,
+        );
         if w.event == event_kind::TRIPPED {
             self.f_hold = self.f_last;
         }
@@ -381,7 +457,7 @@ impl Site {
         tele.rejected_stale = rx.stale;
         tele.rejected_duplicate = rx.duplicate;
         tele.rejected_non_finite = rx.non_finite;
-        tele.rejected_malformed = rx.malformed;
+        tele.rejected_malformed = rx.malformed + rx.foreign + rx.jumped;
         tele.network_dropped = loss + over + full;
         let _ = self.link_pub.publish(&packet);
         let _ = self.tele_pub.publish(&tele);
@@ -392,6 +468,7 @@ impl Site {
                 let device = w.flags & watchdog_flags::DEVICE_SILENT != 0;
                 let peer = w.flags & watchdog_flags::PEER_SILENT != 0;
                 let why = match (device, peer) {
+                    _ if w.flags & watchdog_flags::DEVICE_FAULT != 0 => "device fault",
                     (true, true) => "device and peer silent",
                     (true, false) => "device silent",
                     _ => "peer silent",
@@ -484,6 +561,7 @@ impl Site {
             network_dropped: [loss, over, full],
             network_coalesced: self.netem.coalesced(),
             frr,
+            device_faults: self.device_faults,
         })
     }
 }

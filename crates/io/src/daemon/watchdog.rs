@@ -129,6 +129,21 @@ impl Watchdog {
         last_device_ns: Option<u64>,
         last_peer_ns: Option<u64>,
     ) -> WatchdogOutput {
+        self.update_with_fault(now_ns, has_device, last_device_ns, last_peer_ns, false)
+    }
+
+    /// [`Self::update`] with `device_fault`: the device reports a fault (its latched safe
+    /// state, or an applied force above what this daemon could have caused), which trips the
+    /// watchdog like a silence ([`watchdog_flags::DEVICE_FAULT`]) and keeps it safe while it
+    /// lasts.
+    pub fn update_with_fault(
+        &mut self,
+        now_ns: u64,
+        has_device: bool,
+        last_device_ns: Option<u64>,
+        last_peer_ns: Option<u64>,
+        device_fault: bool,
+    ) -> WatchdogOutput {
         let silent = |last: Option<u64>, timeout: u64| match last {
             None => true,
             Some(t) => now_ns.saturating_sub(t) > timeout,
@@ -139,6 +154,9 @@ impl Watchdog {
         }
         if silent(last_peer_ns, self.peer_timeout_ns) {
             flags |= watchdog_flags::PEER_SILENT;
+        }
+        if has_device && device_fault {
+            flags |= watchdog_flags::DEVICE_FAULT;
         }
         let healthy = flags == 0;
         let mut event = 0;

@@ -3,8 +3,14 @@
 //! would. The simulated device (telerehab-sim's [`SimulatedDevice`], built by name from sim's
 //! device registry) is stepped by this iceoryx2 loop; a vendor driver replaces this process.
 //!
-//! The device has its own safety: a command older than `command_timeout_ms` (or none) is
-//! replaced by zero force with the last commanded damping, and the state says so.
+//! The device has its own safety, independent of the daemon ([`guard`]): a command older
+//! than `command_timeout_ms` (or none) is replaced by zero force with the last commanded
+//! damping, and the state says so; a command above the device's own force or damping limit,
+//! or non-finite, is refused and counted; repeated refusals latch the device's safe state;
+//! the applied force is rate-limited and saturated. A vendor driver plugs in behind the
+//! same checks (see [`guard`]).
+
+pub mod guard;
 
 use std::collections::BTreeMap;
 
@@ -13,9 +19,10 @@ use serde::{Deserialize, Serialize};
 use telerehab_sim::device::{self as sim_device, SimulatedDevice};
 
 use crate::daemon::timing::{LoopTiming, TimingSummary};
+use guard::{CommandGuard, DeviceLimits, GuardCounters, Refusal};
 use crate::transport::{self, ServiceNames, WirePublisher, WireSubscriber, clock, shutdown};
 use crate::wire::{
-    DeviceCommand, DeviceState, MAX_DOF, RejectCounters, command_mode, device_status, session_id,
+    DeviceCommand, DeviceState, MAX_DOF, RejectCounters, device_status, session_id,
 };
 
 // The simulated devices fill the wire's slots one for one.
@@ -56,6 +63,32 @@ pub struct DeviceArgs {
     /// Write stats JSON here on exit.
     #[arg(long)]
     pub stats: Option<String>,
+    /// The device's own force limit: commands whose force norm exceeds it are refused,
+    /// the applied force never exceeds it (N).
+    #[arg(long, default_value_t = 30.0, value_name = "N")]
+    pub max_force: f64,
+    /// The device's own limit on the rise of the applied force (N/s).
+    #[arg(long, default_value_t = 5000.0, value_name = "N_PER_S")]
+    pub max_rate: f64,
+    /// Largest damping a command may ask for (N s/m).
+    #[arg(long, default_value_t = 50.0, value_name = "N_S_PER_M")]
+    pub max_damping: f64,
+    /// Refused commands within one second that latch the device's safe state.
+    #[arg(long, default_value_t = 5, value_name = "COUNT")]
+    pub violations_to_safe: u32,
+}
+
+impl DeviceArgs {
+    /// The device's own limits from the flags (safe damping 2 N s/m, the watchdog's).
+    pub fn limits(&self) -> DeviceLimits {
+        DeviceLimits {
+            max_force: self.max_force,
+            max_rate: self.max_rate,
+            max_damping: self.max_damping,
+            violations_to_safe: self.violations_to_safe,
+            ..DeviceLimits::default()
+        }
+    }
 }
 
 /// What a device reports on exit.
@@ -71,6 +104,16 @@ pub struct DeviceStats {
     pub stale_command_steps: u64,
     /// Median round trip state -> daemon -> command (us), quantised by both 1 kHz clocks.
     pub round_trip_p50_us: f64,
+    /// The device's own command guard: admitted, refused by reason, limited steps, safe
+    /// state ([`guard`]).
+    #[serde(default)]
+    pub guard: GuardCounters,
+    /// The device's own limits.
+    #[serde(default)]
+    pub limits: Option<DeviceLimits>,
+    /// Largest norm of the force applied over the run (N).
+    #[serde(default)]
+    pub max_applied: f64,
 }
 
 /// Runs the device until SIGINT/SIGTERM.
@@ -79,12 +122,17 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
     if !args.rate.is_finite() || !(10.0..=10_000.0).contains(&args.rate) {
         return Err("--rate must be in [10, 10000] Hz".into());
     }
+    let limits = args.limits();
+    limits.validate()?;
     let e = |x: transport::TransportError| x.to_string();
     let names = ServiceNames::new(&args.session);
     let sid = session_id(&args.session);
     let period_ns = (1e9 / args.rate) as u64;
     let dt = 1.0 / args.rate;
     let timeout_ns = (args.command_timeout_ms * 1e6) as u64;
+    // One device per session and site on this machine (refused naming the holder's pid).
+    let _claim = transport::claim::claim(&args.session, &format!("device-{}", args.site))
+        .map_err(|x| x.to_string())?;
     let node = transport::node(&format!("telerehab-device-{}", args.site)).map_err(e)?;
     let mut state_pub =
         WirePublisher::<DeviceState>::new(&node, &names.device_state(&args.site), sid)
@@ -103,6 +151,8 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
     let mut have_new = false;
     let mut stale_steps = 0u64;
     let dof = plant.dof();
+    let mut guard = CommandGuard::new(limits, dof);
+    let mut max_applied = 0.0f64;
 
     clock::tighten_timer_slack();
     let start = clock::monotonic_ns();
@@ -115,25 +165,44 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
         }
         let now = clock::monotonic_ns();
         timing.record(now.saturating_sub(deadline));
-        while let Some(c) = cmd_sub.receive_valid(now, |_, _| {}).map_err(e)? {
+        let mut refused_now = false;
+        let mut non_finite = 0u32;
+        while let Some(c) = cmd_sub
+            .receive_valid(now, |_, r| {
+                if r == crate::wire::Reject::NonFinite {
+                    non_finite += 1;
+                }
+            })
+            .map_err(e)?
+        {
+            // The device's own limits: a refused command is never applied.
+            if guard.admit(&c, now).is_err() {
+                refused_now = true;
+                continue;
+            }
             cmd = c;
             last_cmd_ns = Some(now);
             have_new = true;
         }
+        for _ in 0..non_finite {
+            guard.violation(Refusal::NonFinite, now);
+            refused_now = true;
+        }
         let fresh = last_cmd_ns.is_some_and(|t| now.saturating_sub(t) <= timeout_ns);
         let out = plant.output();
-        let mut f_act = [0.0; MAX_DOF];
         let mut status = device_status::OK;
+        if refused_now {
+            status |= device_status::COMMAND_REJECTED;
+        }
         // A stale command keeps only its damping (the last one received); the force drops.
         if !fresh {
             stale_steps += 1;
             status |= device_status::COMMAND_STALE;
         }
-        let drive = fresh && cmd.mode != command_mode::IDLE;
-        for (i, f) in f_act.iter_mut().enumerate().take(dof) {
-            let ff = if drive { cmd.value[i] } else { 0.0 };
-            *f = ff - cmd.damping[i] * out.xdot[i];
-        }
+        let (f_act, shaped) =
+            guard.actuate(fresh.then_some(&cmd), &cmd.damping, &out.xdot, dt);
+        status |= shaped;
+        max_applied = max_applied.max(f_act[..dof].iter().map(|x| x * x).sum::<f64>().sqrt());
         let t = k as f64 * dt;
         plant.step(t, dt, &f_act);
         let o = plant.output();
@@ -174,6 +243,9 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
         command_rx: cmd_sub.validator().counters(),
         stale_command_steps: stale_steps,
         round_trip_p50_us: rtt.quantile_us(0.5),
+        guard: guard.counters(),
+        limits: Some(limits),
+        max_applied,
     };
     if let Some(path) = &args.stats {
         let text = serde_json::to_string_pretty(&stats).map_err(|x| x.to_string())?;
@@ -194,6 +266,9 @@ pub fn cli_run(args: &DeviceArgs) -> i32 {
             exit::USAGE,
             &format!("--rate: {} Hz is outside [10, 10000]", args.rate),
         );
+    }
+    if let Err(e) = args.limits().validate() {
+        return fail(exit::USAGE, &e);
     }
     shutdown::install();
     match run(args) {

@@ -72,6 +72,8 @@ pub enum LogError {
         /// The mcap writer's reason.
         source: mcap::McapError,
     },
+    /// Another logger of the session runs (its pid named).
+    Claim(transport::claim::ClaimError),
     /// The stats file (`--stats`) could not be written.
     Stats {
         /// The stats file.
@@ -85,6 +87,7 @@ impl core::fmt::Display for LogError {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         match self {
             LogError::Transport(e) => e.fmt(f),
+            LogError::Claim(e) => e.fmt(f),
             LogError::Io { path, source } => write!(f, "{}: {source}", path.display()),
             LogError::Mcap { path, source } => write!(f, "{}: {source}", path.display()),
             LogError::Stats { path, source } => write!(f, "writing {}: {source}", path.display()),
@@ -96,6 +99,7 @@ impl std::error::Error for LogError {
     fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
         match self {
             LogError::Transport(e) => Some(e),
+            LogError::Claim(e) => Some(e),
             LogError::Io { source, .. } | LogError::Stats { source, .. } => Some(source),
             LogError::Mcap { source, .. } => Some(source),
         }
@@ -290,6 +294,8 @@ fn add_channel<T: Wire>(
 pub fn run(args: &LogArgs) -> Result<LogStats, LogError> {
     let names = ServiceNames::new(&args.session);
     let sid = session_id(&args.session);
+    // One logger per session on this machine (refused naming the holder's pid).
+    let _claim = transport::claim::claim(&args.session, "logger").map_err(LogError::Claim)?;
     let node = transport::node("telerehab-log")?;
     let out = args.out.as_path();
     if let Some(dir) = out.parent()

@@ -68,11 +68,42 @@ pub fn child_executable() -> Result<PathBuf, String> {
         .map_err(|e| format!("cannot locate this executable to start the session's processes: {e}"))
 }
 
+/// Time a session keeps running after a child died, beyond the watchdog's bound (timeout +
+/// ramp), before it stops the others (s).
+pub const FAIL_MARGIN_S: f64 = 0.25;
+
 /// A child process of the session.
 struct Proc {
     name: &'static str,
     child: Child,
+    /// Exit code; for a death by signal `128 + signal`, as a shell reports it.
     exited: Option<i32>,
+    /// The signal that ended it, if one did.
+    signal: Option<i32>,
+}
+
+/// The name of signal `sig` (`SIGKILL`), or its number.
+pub fn signal_name(sig: i32) -> String {
+    match sig {
+        libc::SIGHUP => "SIGHUP".into(),
+        libc::SIGINT => "SIGINT".into(),
+        libc::SIGQUIT => "SIGQUIT".into(),
+        libc::SIGILL => "SIGILL".into(),
+        libc::SIGABRT => "SIGABRT".into(),
+        libc::SIGBUS => "SIGBUS".into(),
+        libc::SIGFPE => "SIGFPE".into(),
+        libc::SIGKILL => "SIGKILL".into(),
+        libc::SIGSEGV => "SIGSEGV".into(),
+        libc::SIGPIPE => "SIGPIPE".into(),
+        libc::SIGTERM => "SIGTERM".into(),
+        _ => format!("signal {sig}"),
+    }
+}
+
+fn record_exit(p: &mut Proc, st: std::process::ExitStatus) {
+    use std::os::unix::process::ExitStatusExt;
+    p.signal = st.signal();
+    p.exited = Some(st.code().unwrap_or_else(|| 128 + st.signal().unwrap_or(0)));
 }
 
 fn spawn(bin: &Path, name: &'static str, args: &[String], out_dir: &Path) -> Result<Proc, String> {
@@ -108,6 +139,7 @@ fn spawn(bin: &Path, name: &'static str, args: &[String], out_dir: &Path) -> Res
         name,
         child,
         exited: None,
+        signal: None,
     })
 }
 
@@ -125,7 +157,7 @@ fn poll(p: &mut Proc) -> bool {
         return true;
     }
     if let Ok(Some(st)) = p.child.try_wait() {
-        p.exited = Some(st.code().unwrap_or(-1));
+        record_exit(p, st);
         return true;
     }
     false
@@ -146,8 +178,13 @@ fn stop(procs: &mut [&mut Proc], grace: Duration) {
     for p in procs.iter_mut() {
         if !poll(p) {
             signal(p, libc::SIGKILL);
-            let _ = p.child.wait();
-            p.exited = Some(-9);
+            match p.child.wait() {
+                Ok(st) => record_exit(p, st),
+                Err(_) => {
+                    p.exited = Some(128 + libc::SIGKILL);
+                    p.signal = Some(libc::SIGKILL);
+                }
+            }
         }
     }
 }
@@ -170,6 +207,9 @@ pub fn run(cfg: &SessionConfig, json_progress: bool) -> Result<Value, String> {
         )
     })?;
     let name = cfg.session.name.clone();
+    // One session per name on this machine: a second one is refused before it starts
+    // anything, with the holder's pid (its children claim their own parts).
+    let _claim = transport::claim::claim(&name, "session").map_err(|e| e.to_string())?;
     let cleaned = transport::cleanup_stale_resources();
 
     let mut procs: Vec<Proc> = Vec::new();
@@ -256,6 +296,11 @@ fn run_inner(
             cfg.session.rate.to_string(),
             "--stats".into(),
             s(&out.join("device.json")),
+            // The device's own force limit: the patient controller's (defence in depth).
+            "--max-force".into(),
+            crate::daemon::site::controller_max_force(&cfg.patient.controller)
+                .unwrap_or(crate::device::guard::DeviceLimits::default().max_force)
+                .to_string(),
         ],
         out,
     )?);
@@ -288,20 +333,50 @@ fn run_inner(
     let tty = std::io::stderr().is_terminal();
     let mut next_progress = clock::monotonic_ns();
     let mut early: Vec<String> = Vec::new();
+    let mut failure: Option<Value> = None;
+    let mut fail_stop: Option<u64> = None;
+    let wd = &cfg.patient.watchdog;
+    let grace_ns = crate::daemon::watchdog::ns(
+        wd.device_timeout.max(wd.peer_timeout) + wd.ramp + FAIL_MARGIN_S,
+    );
     loop {
         let now = clock::monotonic_ns();
         if now >= end || shutdown::requested() {
             break;
         }
+        // A child that dies fails the session: the others are stopped at once (the
+        // daemons command zero force with the safe damping as they stop).
         for p in procs.iter_mut() {
             if p.exited.is_none() && poll(p) {
                 let code = p.exited.unwrap_or(-1);
-                early.push(format!("{} exited early with {code}", p.name));
-                crate::cli::warn(&format!(
-                    "session: {} exited early with {code} (see {})",
-                    p.name,
-                    s(&out.join(format!("{}.log", p.name)))
-                ));
+                let t = (now as f64 - t0 as f64) / 1e9;
+                let how = match p.signal {
+                    Some(sig) => format!("was killed by {} ({sig})", signal_name(sig)),
+                    None => format!("exited early with {code}"),
+                };
+                early.push(format!("{} {how}", p.name));
+                if failure.is_none() {
+                    failure = Some(json!({
+                        "process": p.name,
+                        "exit_code": code,
+                        "signal": p.signal,
+                        "signal_name": p.signal.map(signal_name),
+                        "t": t,
+                        "message": format!(
+                            "{} {how} at t = {t:.3} s: session stopped (see {})",
+                            p.name,
+                            s(&out.join(format!("{}.log", p.name)))
+                        ),
+                    }));
+                }
+            }
+        }
+        // ... after the safe state: the watchdog's bound and a margin, so that the daemons
+        // reach it and the log records it.
+        if failure.is_some() {
+            let stop_at = *fail_stop.get_or_insert(now + grace_ns);
+            if now >= stop_at {
+                break;
             }
         }
         if now >= next_progress && !quiet {
@@ -367,6 +442,7 @@ fn run_inner(
     let overruns: u64 = daemons.iter().map(|d| d.timing.overruns).sum::<u64>() + skipped;
     let deadlines = iterations + skipped;
     let exits: BTreeMap<&str, Option<i32>> = procs.iter().map(|p| (p.name, p.exited)).collect();
+    let signals: BTreeMap<&str, Option<i32>> = procs.iter().map(|p| (p.name, p.signal)).collect();
     let events = notable_events(&[
         ("patient", patient.as_ref()),
         ("therapist", therapist.as_ref()),
@@ -404,7 +480,9 @@ fn run_inner(
             "logger": logger,
         },
         "exit_codes": exits,
+        "signals": signals,
         "early_exits": early,
+        "failed": failure,
     });
     std::fs::write(
         out.join("summary.json"),
@@ -557,6 +635,10 @@ pub fn load(args: &SessionArgs) -> Result<SessionConfig, (i32, String)> {
     if let Some(n) = &args.name {
         crate::daemon::config::check_name("--name", n).map_err(usage)?;
         cfg.session.name = n.clone();
+    } else if args.file.is_none() {
+        // `--sim` without `--name`: a name of this user and run, so that two runs (or two
+        // users) on one machine never share services.
+        cfg.session.name = default_sim_name();
     }
     if args.no_logger {
         cfg.session.logger = false;
@@ -564,6 +646,22 @@ pub fn load(args: &SessionArgs) -> Result<SessionConfig, (i32, String)> {
     // Anything else the flags broke (they are checked above; this is a backstop).
     cfg.validate().map_err(usage)?;
     Ok(cfg)
+}
+
+/// The session name of `--sim` without `--name`: `sim-<user>-<pid>` (the user from `$USER`,
+/// else the uid; characters outside `[A-Za-z0-9_-]` dropped).
+pub fn default_sim_name() -> String {
+    let user = std::env::var("USER")
+        .ok()
+        .map(|u| {
+            u.chars()
+                .filter(|c| c.is_ascii_alphanumeric() || *c == '_' || *c == '-')
+                .collect::<String>()
+        })
+        .filter(|u| !u.is_empty())
+        // SAFETY: getuid has no failure mode.
+        .unwrap_or_else(|| format!("uid{}", unsafe { libc::getuid() }));
+    format!("sim-{user}-{}", std::process::id())
 }
 
 /// The warning for phases that `duration` cuts off, if any.
@@ -607,7 +705,11 @@ pub fn cli_run(args: &SessionArgs) -> i32 {
             } else {
                 print!("{}", format_summary(&v));
             }
-            exit::OK
+            // A child's death fails the session (after the summary, one clear line).
+            match v["failed"]["message"].as_str() {
+                Some(m) => fail(exit::RUNTIME, &format!("session: {m}")),
+                None => exit::OK,
+            }
         }
         Err(e) => fail(exit::RUNTIME, &e),
     }
@@ -646,6 +748,10 @@ mod tests {
         assert!(e.contains("cannot read `/nonexistent/s.toml`"), "{e}");
         let c = load(&args(&["--sim", "--duration", "3"])).unwrap();
         assert_eq!(c.session.duration, 3.0);
+        // Issue 16, defect 1: two plain `--sim` runs both used the name `sim`.
+        assert_eq!(c.session.name, default_sim_name());
+        assert!(c.session.name.ends_with(&format!("-{}", std::process::id())));
+        assert_ne!(c.session.name, "sim");
         let w = cut_warning(&c).unwrap();
         assert!(w.contains("`resistive`") && w.contains("`assistive`") && !w.contains('\n'));
         assert!(cut_warning(&load(&args(&["--sim"])).unwrap()).is_none());

@@ -7,6 +7,7 @@
 //! [`SUBSCRIBER_BUFFER`] samples, two seconds at 1 kHz, so a logger polling every few
 //! milliseconds loses nothing.
 
+pub mod claim;
 pub mod clock;
 pub mod pooled_rc;
 pub mod service;

@@ -12,6 +12,11 @@ pub mod device_status {
     pub const COMMAND_STALE: u32 = 1 << 1;
     /// The device refused a command (non-finite or out of range).
     pub const COMMAND_REJECTED: u32 = 1 << 2;
+    /// The device latched its own safe state after repeated refused commands: zero
+    /// feedforward force, safe damping, until the device restarts.
+    pub const SAFE_STATE: u32 = 1 << 3;
+    /// The applied force was rate-limited or saturated by the device's own limits this step.
+    pub const FORCE_LIMITED: u32 = 1 << 4;
 }
 
 /// Values of [`DeviceCommand::mode`].
@@ -58,6 +63,9 @@ pub mod watchdog_flags {
     pub const DEVICE_SILENT: u32 = 1;
     /// The peer has been silent longer than its timeout.
     pub const PEER_SILENT: u32 = 1 << 1;
+    /// The device reports a fault: its latched safe state, or an applied force above the
+    /// daemon's limit.
+    pub const DEVICE_FAULT: u32 = 1 << 2;
 }
 
 /// Values of [`WatchdogEvent::event`].
@@ -77,6 +85,9 @@ pub mod event_kind {
     /// A phase's therapy mode was refused: the therapist fell back to no therapy (zero
     /// force) for that phase.
     pub const MODE_REFUSED: u32 = 7;
+    /// A received message was rejected as a takeover attempt: a sequence jump (forged
+    /// header) or a second live source on a service. Raised at most once per second.
+    pub const INTRUSION: u32 = 8;
 }
 
 wire_message! {
@@ -227,7 +238,8 @@ wire_message! {
         pub rejected_duplicate: u64,
         /// Rejected: non-finite value.
         pub rejected_non_finite: u64,
-        /// Rejected: wrong kind, session, source or malformed field.
+        /// Rejected: wrong kind, session, source (a second live publisher), sequence jump or
+        /// malformed field.
         pub rejected_malformed: u64,
         /// Packets dropped by the emulated network (loss) or overtaken (reordering).
         pub network_dropped: u64,

@@ -27,6 +27,14 @@ pub enum Reject {
     Duplicate(u64),
     /// A floating-point field is NaN or infinite.
     NonFinite,
+    /// The sequence number jumps further ahead of the newest accepted one than the source
+    /// could have sent since (see [`Validator::max_advance`]): a forged or corrupted header.
+    SequenceJump {
+        /// Newest accepted sequence number.
+        newest: u64,
+        /// Received sequence number.
+        got: u64,
+    },
 }
 
 impl core::fmt::Display for Reject {
@@ -42,6 +50,9 @@ impl core::fmt::Display for Reject {
             Reject::Stale { newest, got } => write!(f, "stale sequence {got} (newest {newest})"),
             Reject::Duplicate(s) => write!(f, "duplicated sequence {s}"),
             Reject::NonFinite => write!(f, "non-finite value"),
+            Reject::SequenceJump { newest, got } => {
+                write!(f, "sequence jump to {got} (newest {newest})")
+            }
         }
     }
 }
@@ -61,16 +72,29 @@ pub struct RejectCounters {
     pub duplicate: u64,
     /// Rejected for non-finite values.
     pub non_finite: u64,
-    /// Rejected for a wrong kind, session, source or a malformed field.
+    /// Rejected for a wrong kind or session, or a malformed field.
     pub malformed: u64,
     /// Sequence numbers skipped between accepted messages (lost upstream).
     pub gaps: u64,
+    /// Rejected: a second live source (another publisher epoch) on the service.
+    #[serde(default)]
+    pub foreign: u64,
+    /// Rejected: a sequence number further ahead than the source could have reached
+    /// ([`Reject::SequenceJump`]).
+    #[serde(default)]
+    pub jumped: u64,
 }
 
 impl RejectCounters {
     /// Total rejected.
     pub fn rejected(&self) -> u64 {
-        self.wrong_version + self.stale + self.duplicate + self.non_finite + self.malformed
+        self.wrong_version
+            + self.stale
+            + self.duplicate
+            + self.non_finite
+            + self.malformed
+            + self.foreign
+            + self.jumped
     }
 
     /// Sum of two counter sets.
@@ -83,15 +107,31 @@ impl RejectCounters {
             non_finite: self.non_finite + o.non_finite,
             malformed: self.malformed + o.malformed,
             gaps: self.gaps + o.gaps,
+            foreign: self.foreign + o.foreign,
+            jumped: self.jumped + o.jumped,
         }
     }
 }
+
+/// Fastest message rate any source of the protocol publishes at (Hz): the bound on how far
+/// a sequence can advance per second ([`Validator::max_advance`]). Loops run at up to
+/// 10 kHz; twice that leaves room for bursts.
+pub const MAX_SOURCE_RATE_HZ: u64 = 20_000;
+/// Sequence advance always allowed, however little time passed (messages): covers a burst
+/// drained in one iteration and a subscriber buffer's worth of overflow.
+pub const SEQUENCE_SLACK: u64 = 4096;
 
 /// Validates messages of one service (one expected source) for one session.
 ///
 /// A new publisher epoch (a restarted source) is accepted, and its sequence restarts,
 /// only once the current source has been silent for `source_timeout_ns`; before that a
 /// second source is rejected as [`Reject::ForeignSource`].
+///
+/// A sequence number may advance past the newest accepted one by at most
+/// [`Validator::max_advance`] (what a source at [`MAX_SOURCE_RATE_HZ`] could have sent since
+/// the last accepted message, plus [`SEQUENCE_SLACK`]); a larger jump is rejected as
+/// [`Reject::SequenceJump`] and does not move the newest sequence, so a forged packet with a
+/// huge sequence number cannot make the real stream look stale.
 #[derive(Debug, Clone, Copy)]
 pub struct Validator {
     session_id: u64,
@@ -125,6 +165,8 @@ impl Validator {
             Err(Reject::Stale { .. }) => c.stale += 1,
             Err(Reject::Duplicate(_)) => c.duplicate += 1,
             Err(Reject::NonFinite) => c.non_finite += 1,
+            Err(Reject::ForeignSource) => c.foreign += 1,
+            Err(Reject::SequenceJump { .. }) => c.jumped += 1,
             Err(_) => c.malformed += 1,
         }
         r
@@ -158,6 +200,12 @@ impl Validator {
                         got: h.seq,
                     });
                 }
+                if h.seq - self.newest_seq > self.max_advance(now_ns) {
+                    return Err(Reject::SequenceJump {
+                        newest: self.newest_seq,
+                        got: h.seq,
+                    });
+                }
                 self.counters.gaps += h.seq - self.newest_seq - 1;
             }
             Some(_) if now_ns.saturating_sub(self.last_accept_ns) < self.source_timeout_ns => {
@@ -170,6 +218,14 @@ impl Validator {
         self.newest_seq = h.seq;
         self.last_accept_ns = now_ns;
         Ok(())
+    }
+
+    /// The largest sequence advance accepted at `now_ns`: [`SEQUENCE_SLACK`] plus
+    /// [`MAX_SOURCE_RATE_HZ`] times the time since the last accepted message.
+    pub fn max_advance(&self, now_ns: u64) -> u64 {
+        let dt = now_ns.saturating_sub(self.last_accept_ns);
+        let by_time = (u128::from(dt) * u128::from(MAX_SOURCE_RATE_HZ) / 1_000_000_000) as u64;
+        SEQUENCE_SLACK.saturating_add(by_time)
     }
 
     /// The counters so far.
@@ -254,6 +310,39 @@ mod tests {
         assert_eq!(c.rejected(), 8);
         // A rejected message does not advance the sequence: 11 is still accepted.
         v.check(&packet(11), 0).unwrap();
+    }
+
+    /// Issue 16, defect 2: five packets with the live epoch and sequence 2^63 made every
+    /// later real packet stale. The jump is rejected and counted; the real stream goes on.
+    #[test]
+    fn a_sequence_jump_is_rejected_and_the_real_stream_recovers() {
+        let ms = 1_000_000;
+        let mut v = Validator::new(SID, 50 * ms);
+        for s in 0..100 {
+            v.check(&packet(s), s * ms).unwrap();
+        }
+        for _ in 0..5 {
+            assert_eq!(
+                v.check(&packet(1 << 63), 100 * ms),
+                Err(Reject::SequenceJump {
+                    newest: 99,
+                    got: 1 << 63
+                })
+            );
+        }
+        for s in 100..200 {
+            v.check(&packet(s), s * ms).unwrap();
+        }
+        let c = v.counters();
+        assert_eq!((c.accepted, c.jumped, c.stale, c.gaps), (200, 5, 0, 0));
+        assert_eq!(c.rejected(), 5);
+        // A source that was silent (stopped) for 10 s may come back 10 000 ahead at 1 kHz.
+        v.check(&packet(10_199), 10_199 * ms).unwrap();
+        assert_eq!(v.counters().gaps, 9_999);
+        // A bound that ignored time would refuse it; one that ignored the slack would refuse
+        // a drained burst: both are pinned here.
+        assert!(v.max_advance(10_199 * ms) >= SEQUENCE_SLACK);
+        assert!(v.max_advance(10_199 * ms + 1_000 * ms) >= 20_000);
     }
 
     #[test]
