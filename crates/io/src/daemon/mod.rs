@@ -189,6 +189,9 @@ pub struct DaemonStats {
     /// above what this daemon could cause); each trips the watchdog.
     #[serde(default)]
     pub device_faults: u64,
+    /// Publisher epoch per service (to tell this daemon's messages in a log from others').
+    #[serde(default)]
+    pub epochs: BTreeMap<String, u64>,
 }
 
 /// Runs the daemon until SIGINT/SIGTERM (or [`shutdown::request`]) on absolute deadlines at

@@ -515,17 +515,20 @@ impl Site {
         }
 
         let mut published = BTreeMap::new();
-        for (name, n) in [
-            (self.link_pub.name(), self.link_pub.published()),
-            (self.tele_pub.name(), self.tele_pub.published()),
-            (self.event_pub.name(), self.event_pub.published()),
+        let mut epochs = BTreeMap::new();
+        for (name, n, epoch) in [
+            (self.link_pub.name(), self.link_pub.published(), self.link_pub.next_header().epoch),
+            (self.tele_pub.name(), self.tele_pub.published(), self.tele_pub.next_header().epoch),
+            (self.event_pub.name(), self.event_pub.published(), self.event_pub.next_header().epoch),
         ] {
             published.insert(name.to_string(), n);
+            epochs.insert(name.to_string(), epoch);
         }
         let mut publish_failed =
             self.link_pub.failed() + self.tele_pub.failed() + self.event_pub.failed();
         if let Some(p) = self.cmd_pub.as_ref() {
             published.insert(p.name().to_string(), p.published());
+            epochs.insert(p.name().to_string(), p.next_header().epoch);
             publish_failed += p.failed();
         }
         let frr = if self.cfg.role == Role::Patient {
@@ -562,6 +565,7 @@ impl Site {
             network_coalesced: self.netem.coalesced(),
             frr,
             device_faults: self.device_faults,
+            epochs,
         })
     }
 }

@@ -114,6 +114,9 @@ pub struct DeviceStats {
     /// Largest norm of the force applied over the run (N).
     #[serde(default)]
     pub max_applied: f64,
+    /// Publisher epoch per service.
+    #[serde(default)]
+    pub epochs: BTreeMap<String, u64>,
 }
 
 /// Runs the device until SIGINT/SIGTERM.
@@ -237,6 +240,8 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
     std::thread::sleep(std::time::Duration::from_millis(crate::daemon::LINGER_MS));
     let mut published = BTreeMap::new();
     published.insert(state_pub.name().to_string(), state_pub.published());
+    let mut epochs = BTreeMap::new();
+    epochs.insert(state_pub.name().to_string(), state_pub.next_header().epoch);
     let stats = DeviceStats {
         timing: timing.summary(),
         published,
@@ -246,6 +251,7 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
         guard: guard.counters(),
         limits: Some(limits),
         max_applied,
+        epochs,
     };
     if let Some(path) = &args.stats {
         let text = serde_json::to_string_pretty(&stats).map_err(|x| x.to_string())?;

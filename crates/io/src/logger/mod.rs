@@ -7,15 +7,16 @@
 //!
 //! The loggers' subscribers hold two seconds of messages and the logger drains them every
 //! [`POLL_MS`] ms, sleeping in between; the publishing loops never wait for it. Every chunk
-//! is closed and flushed at least every [`FLUSH_MS`] ms, so after a crash (even SIGKILL)
-//! everything up to the last complete chunk reads back. Gaps in each publisher's sequence
+//! is closed and flushed at least every [`FLUSH_MS`] ms, and after every flush the file on
+//! disk is a complete MCAP file ([`sink`]), so after a crash (even SIGKILL) the official
+//! readers' default path reads everything up to the last flushed chunk. Gaps in each publisher's sequence
 //! are detected and written to the file's `telerehab.gaps` metadata and the stats.
 
 pub mod read;
+pub mod sink;
 
 use std::collections::BTreeMap;
 use std::fs::File;
-use std::io::BufWriter;
 use std::path::{Path, PathBuf};
 
 use clap::Args;
@@ -27,6 +28,9 @@ use crate::wire::{
     ControllerTelemetry, DeviceCommand, DeviceState, PROTOCOL_VERSION, SitePacket, WatchdogEvent,
     Wire, session_id,
 };
+
+/// The MCAP writer of the log: non-seeking, over the [`sink::CrashSafeFile`].
+pub type LogWriter = mcap::Writer<mcap::write::NoSeek<sink::CrashSafeFile>>;
 
 /// Poll period of the subscribers (ms).
 pub const POLL_MS: u64 = 2;
@@ -146,19 +150,50 @@ pub struct LogArgs {
     pub ready_file: Option<PathBuf>,
 }
 
-/// Per-channel accounting.
+/// Accounting of one publisher (epoch) on one channel.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-pub struct ChannelReport {
+pub struct SourceReport {
     /// Messages logged.
     pub logged: u64,
     /// Sequence numbers missing (including those before the first logged message).
     pub gaps: u64,
     /// Messages whose sequence did not advance (duplicates, stale injections).
     pub out_of_order: u64,
-    /// Publisher epochs seen (restarts).
+    /// Messages whose sequence jumped further ahead than the source could have reached
+    /// (forged headers, see [`crate::wire::Validator::max_advance`]); logged, not counted
+    /// as gaps.
+    pub jumped: u64,
+    /// Highest in-order sequence number logged.
+    pub last_seq: u64,
+}
+
+/// Largest number of publishers (epochs) tracked per channel; messages of further ones are
+/// logged and counted in [`ChannelReport::untracked`].
+pub const MAX_SOURCES: usize = 64;
+
+/// Per-channel accounting.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct ChannelReport {
+    /// Messages logged.
+    pub logged: u64,
+    /// Sequence numbers missing (including those before the first logged message), summed
+    /// over the sources: each publisher epoch has its own sequence.
+    pub gaps: u64,
+    /// Messages whose sequence did not advance (duplicates, stale injections).
+    pub out_of_order: u64,
+    /// Publisher epochs seen (restarts, foreign publishers).
     pub sources: u64,
     /// First missing ranges `[from, to)` (at most 64 listed).
     pub gap_ranges: Vec<(u64, u64)>,
+    /// Messages with implausible sequence jumps (see [`SourceReport::jumped`]).
+    #[serde(default)]
+    pub jumped: u64,
+    /// Messages of publishers beyond the first [`MAX_SOURCES`].
+    #[serde(default)]
+    pub untracked: u64,
+    /// Per publisher epoch.
+    #[serde(default)]
+    pub by_epoch: BTreeMap<u64, SourceReport>,
 }
 
 /// What the logger reports on exit.
@@ -174,40 +209,97 @@ pub struct LogStats {
     pub gaps: u64,
 }
 
+/// Sequence accounting of one channel: per publisher epoch, so that a foreign or restarted
+/// publisher interleaved with the real one never makes the real one's sequence look like a
+/// gap (issue 16: one foreign packet gave 2 518 "lost"), and a forged jump never counts as
+/// 2^63 lost messages.
 #[derive(Debug, Default)]
-struct GapTracker {
-    epoch: Option<u64>,
-    next: u64,
+pub struct GapTracker {
+    /// Per epoch: next expected sequence and the stamp of the newest in-order message (ns).
+    next: BTreeMap<u64, (u64, u64)>,
     report: ChannelReport,
 }
 
 impl GapTracker {
-    fn see(&mut self, epoch: u64, seq: u64) {
+    /// Accounts one message of publisher `epoch` with sequence `seq` sent at `stamp_ns`.
+    pub fn see(&mut self, epoch: u64, seq: u64, stamp_ns: u64) {
         let r = &mut self.report;
         r.logged += 1;
-        if self.epoch != Some(epoch) {
-            self.epoch = Some(epoch);
-            r.sources += 1;
-            self.next = 0;
-        }
-        if seq > self.next {
-            r.gaps += seq - self.next;
-            if r.gap_ranges.len() < 64 {
-                r.gap_ranges.push((self.next, seq));
+        if !self.next.contains_key(&epoch) {
+            if self.next.len() >= MAX_SOURCES {
+                r.untracked += 1;
+                return;
             }
-        } else if seq < self.next {
+            self.next.insert(epoch, (0, stamp_ns));
+            r.sources += 1;
+        }
+        let Some((next, last_stamp)) = self.next.get_mut(&epoch) else {
+            return;
+        };
+        let src = r.by_epoch.entry(epoch).or_default();
+        src.logged += 1;
+        if seq < *next {
             r.out_of_order += 1;
+            src.out_of_order += 1;
             return;
         }
-        self.next = seq + 1;
+        let dt = stamp_ns.saturating_sub(*last_stamp);
+        let bound = crate::wire::SEQUENCE_SLACK.saturating_add(
+            (u128::from(dt) * u128::from(crate::wire::MAX_SOURCE_RATE_HZ) / 1_000_000_000) as u64,
+        );
+        if seq - *next > bound {
+            r.jumped += 1;
+            src.jumped += 1;
+            return;
+        }
+        if seq > *next {
+            r.gaps += seq - *next;
+            src.gaps += seq - *next;
+            if r.gap_ranges.len() < 64 {
+                r.gap_ranges.push((*next, seq));
+            }
+        }
+        *next = seq + 1;
+        *last_stamp = stamp_ns;
+        src.last_seq = seq;
     }
+
+    /// The report so far.
+    pub fn report(&self) -> &ChannelReport {
+        &self.report
+    }
+}
+
+/// The per-channel accounting of a log file read back (for a logger that died before it
+/// wrote its stats): the same [`GapTracker`] over every message's header.
+pub fn reports_from_log(
+    log: &read::LogContents,
+) -> BTreeMap<String, ChannelReport> {
+    let mut out = BTreeMap::new();
+    for (topic, msgs) in &log.topics {
+        let mut t = GapTracker::default();
+        for m in msgs {
+            // CDR encapsulation (4 bytes), then the header: version, kind (u32), session,
+            // epoch, seq, stamp (u64).
+            let d = &m.data;
+            let u64_at = |o: usize| {
+                d.get(o..o + 8)
+                    .map(|b| u64::from_le_bytes(b.try_into().unwrap_or([0; 8])))
+            };
+            if let (Some(epoch), Some(seq), Some(stamp)) = (u64_at(20), u64_at(28), u64_at(36)) {
+                t.see(epoch, seq, stamp);
+            }
+        }
+        out.insert(topic.clone(), t.report);
+    }
+    out
 }
 
 trait Drain {
     /// Writes every pending message to `w` (the log file `out`).
     fn drain(
         &mut self,
-        w: &mut mcap::Writer<BufWriter<File>>,
+        w: &mut LogWriter,
         out: &Path,
         buf: &mut Vec<u8>,
         mono_to_real: i128,
@@ -225,7 +317,7 @@ struct LogChannel<T: Wire> {
 impl<T: Wire> Drain for LogChannel<T> {
     fn drain(
         &mut self,
-        w: &mut mcap::Writer<BufWriter<File>>,
+        w: &mut LogWriter,
         out: &Path,
         buf: &mut Vec<u8>,
         mono_to_real: i128,
@@ -233,7 +325,7 @@ impl<T: Wire> Drain for LogChannel<T> {
         let mut n = 0;
         while let Some(m) = self.sub.receive_raw()? {
             let h = *m.header();
-            self.tracker.see(h.epoch, h.seq);
+            self.tracker.see(h.epoch, h.seq, h.stamp_ns);
             m.to_cdr(buf);
             let publish = (h.stamp_ns as i128 + mono_to_real).max(0) as u64;
             let header = MessageHeader {
@@ -258,7 +350,7 @@ impl<T: Wire> Drain for LogChannel<T> {
 
 fn add_channel<T: Wire>(
     node: &iceoryx2::prelude::Node<transport::Ipc>,
-    w: &mut mcap::Writer<BufWriter<File>>,
+    w: &mut LogWriter,
     out: &Path,
     schemas: &mut BTreeMap<&'static str, u16>,
     topic: &str,
@@ -308,13 +400,15 @@ pub fn run(args: &LogArgs) -> Result<LogStats, LogError> {
         .compression(Some(mcap::Compression::Zstd))
         .chunk_size(Some(CHUNK_SIZE))
         .use_chunks(true)
+        // Chunks built in memory and written whole: never a placeholder length on disk.
+        .disable_seeking(true)
         .calculate_chunk_crcs(true)
         .calculate_data_section_crc(true)
         .calculate_summary_section_crc(true)
         .profile(PROFILE)
         .library(format!("telerehab-io {}", env!("CARGO_PKG_VERSION")));
     let mut w = opts
-        .create(BufWriter::with_capacity(1 << 20, file))
+        .create(mcap::write::NoSeek::new(sink::CrashSafeFile::new(file)))
         .map_err(mcap_error(out))?;
     let mut session_meta = BTreeMap::new();
     session_meta.insert("session".to_string(), args.session.clone());
@@ -428,7 +522,7 @@ pub fn run(args: &LogArgs) -> Result<LogStats, LogError> {
     })
     .map_err(mcap_error(out))?;
     w.finish().map_err(mcap_error(out))?;
-    drop(w);
+    w.into_inner().into_inner().finish().map_err(io_error(out))?;
     if let Some(path) = &args.stats {
         let stats_error = |source| LogError::Stats {
             path: PathBuf::from(path),

@@ -417,24 +417,13 @@ fn run_inner(
     let logger: Option<LogStats> = read_json(&out.join("logger.json"));
     let daemons: Vec<&DaemonStats> = patient.iter().chain(therapist.iter()).collect();
     let fmax = |f: &dyn Fn(&DaemonStats) -> f64| daemons.iter().map(|d| f(d)).fold(0.0, f64::max);
-    let mut published: u64 = 0;
-    let mut published_complete = true;
-    for d in &daemons {
-        published += d.published.values().sum::<u64>();
-    }
-    if let Some(d) = &device {
-        published += d.published.values().sum::<u64>();
-    }
-    if patient.is_none() || therapist.is_none() || device.is_none() {
-        published_complete = false;
-    }
-    let logged = logger.as_ref().map_or(0, |l| l.logged);
-    let gaps = logger.as_ref().map_or(0, |l| l.gaps);
-    let lost = if cfg.session.logger {
-        published.saturating_sub(logged).max(gaps)
-    } else {
-        0
-    };
+    let acct = account(
+        cfg.session.logger,
+        &log_path,
+        &daemons,
+        device.as_ref(),
+        logger.as_ref(),
+    );
     // An overrun is an iteration late by more than half a period, or a deadline skipped
     // altogether after a longer stall.
     let iterations: u64 = daemons.iter().map(|d| d.timing.iterations).sum();
@@ -464,13 +453,7 @@ fn run_inner(
         "events": events,
         "cut_phases": cfg.cut_phases().iter().map(|(n, t)| json!({"phase": n, "start": t})).collect::<Vec<_>>(),
         "out_dir": s(out),
-        "messages": {
-            "published": published,
-            "logged": logged,
-            "lost": lost,
-            "gaps": gaps,
-            "published_complete": published_complete,
-        },
+        "messages": acct,
         "log_path": if cfg.session.logger { Value::from(s(&log_path)) } else { Value::Null },
         "frr": patient.as_ref().map(|p| serde_json::to_value(&p.frr).unwrap_or_default()).unwrap_or_default(),
         "processes": {
@@ -490,6 +473,83 @@ fn run_inner(
     )
     .map_err(|e| e.to_string())?;
     Ok(summary)
+}
+
+/// The message accounting of a session (the summary's `messages`), in counts of messages:
+///
+/// - `published`: sent by the session's own publishers (device, both daemons);
+/// - `logged`: of those, in the log (from the logger's stats, or read back from the file
+///   when the logger died before writing them: `from_file` is then true);
+/// - `lost`: of those, missing from the log between logged ones (sequence gaps of the
+///   session's own publishers: dropped on the way);
+/// - `unrecorded`: of those, never reached the log otherwise (published while no logger
+///   ran, e.g. after it died), so that `published = logged + lost + unrecorded`;
+/// - `foreign`: messages in the log that are not the session's own (other publishers,
+///   forged sequence numbers), not part of the sum above;
+/// - `rejected`: messages the receivers (daemons, device) refused, any source;
+/// - `gaps`: the old name of `lost`; `published_complete`: every publisher's stats were
+///   read (else `published` counts only those that reported).
+pub fn account(
+    logger_on: bool,
+    log_path: &Path,
+    daemons: &[&DaemonStats],
+    device: Option<&DeviceStats>,
+    logger: Option<&LogStats>,
+) -> Value {
+    let mut own: BTreeMap<&str, u64> = BTreeMap::new();
+    let mut published: u64 = 0;
+    let mut rejected: u64 = 0;
+    for d in daemons {
+        published += d.published.values().sum::<u64>();
+        own.extend(d.epochs.iter().map(|(k, v)| (k.as_str(), *v)));
+        rejected += d.device_rx.rejected() + d.peer_rx.rejected();
+    }
+    if let Some(d) = device {
+        published += d.published.values().sum::<u64>();
+        own.extend(d.epochs.iter().map(|(k, v)| (k.as_str(), *v)));
+        rejected += d.command_rx.rejected();
+    }
+    let published_complete = daemons.len() == 2 && device.is_some();
+    let mut from_file = false;
+    let reports = match logger {
+        Some(l) => Some(l.channels.clone()),
+        None if logger_on && log_path.exists() => {
+            from_file = true;
+            crate::logger::read::read_log(log_path)
+                .or_else(|_| crate::logger::read::read_truncated(log_path))
+                .ok()
+                .map(|l| crate::logger::reports_from_log(&l))
+        }
+        None => None,
+    };
+    let (mut logged, mut lost, mut foreign, mut total) = (0u64, 0u64, 0u64, 0u64);
+    for (topic, r) in reports.iter().flatten() {
+        total += r.logged;
+        foreign += r.untracked;
+        for (epoch, src) in &r.by_epoch {
+            if own.get(topic.as_str()) == Some(epoch) {
+                // Forged copies of our epoch (out of order, jumped) are not ours.
+                logged += src.logged - src.out_of_order - src.jumped;
+                foreign += src.out_of_order + src.jumped;
+                lost += src.gaps;
+            } else {
+                foreign += src.logged;
+            }
+        }
+    }
+    let unrecorded = published.saturating_sub(logged + lost);
+    json!({
+        "published": published,
+        "logged": logged,
+        "lost": lost,
+        "unrecorded": unrecorded,
+        "foreign": foreign,
+        "rejected": rejected,
+        "logged_total": total,
+        "gaps": lost,
+        "from_file": from_file,
+        "published_complete": published_complete,
+    })
 }
 
 /// The events of both daemons worth a reader's attention ([`EventRecord::notable`]: trips,
@@ -573,11 +633,13 @@ pub fn format_summary(v: &Value) -> String {
         ));
     }
     s.push_str(&format!(
-        "  messages published {}, logged {}, lost {} (gaps {})\n",
+        "  messages published {}, logged {}, lost {}, unrecorded {}; foreign {}, rejected {}\n",
         g("/messages/published"),
         g("/messages/logged"),
         g("/messages/lost"),
-        g("/messages/gaps")
+        g("/messages/unrecorded"),
+        g("/messages/foreign"),
+        g("/messages/rejected")
     ));
     if let Some(frr) = v.get("frr").and_then(Value::as_array) {
         for p in frr {

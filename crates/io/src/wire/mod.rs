@@ -21,7 +21,7 @@ pub use messages::{
     ControllerTelemetry, DeviceCommand, DeviceState, SitePacket, WatchdogEvent, command_mode,
     controller_state, device_status, event_kind, packet_channel, role, watchdog_flags,
 };
-pub use validate::{Reject, RejectCounters, Validator};
+pub use validate::{MAX_SOURCE_RATE_HZ, Reject, RejectCounters, SEQUENCE_SLACK, Validator};
 
 /// Protocol version carried by every header; a receiver rejects any other.
 pub const PROTOCOL_VERSION: u32 = 1;
