@@ -218,7 +218,13 @@ fn a_second_holder_of_a_session_name_is_refused_naming_the_first_ones_pid() {
     let o = a.wait_output(Duration::from_secs(60));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-    assert_eq!(v["watchdog_events"], 0, "the first session was disturbed: {v}");
+    // Undisturbed: no second source on any of its services (trips from CPU load may
+    // happen on a busy machine and are not the point here).
+    let p = &v["processes"];
+    assert_eq!(p["patient"]["peer_rx"]["foreign"], 0, "{v}");
+    assert_eq!(p["patient"]["device_rx"]["foreign"], 0, "{v}");
+    assert_eq!(p["device"]["command_rx"]["foreign"], 0, "{v}");
+    assert_eq!(p["therapist"]["peer_rx"]["foreign"], 0, "{v}");
 }
 
 /// Defect 6: a device killed mid-session left the session running to its end with exit 0
