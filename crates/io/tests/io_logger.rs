@@ -19,17 +19,26 @@ fn a_logger_killed_with_sigkill_leaves_every_complete_chunk_readable() {
     std::thread::sleep(Duration::from_millis(2000));
     assert!(send_signal(logger, Signal::Kill));
     let o = run.wait_output(Duration::from_secs(90));
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Issue 16, defect 6: the logger's death fails the session (exit 1, after the summary).
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let path = std::path::PathBuf::from(v["log_path"].as_str().unwrap());
 
-    // The file has no summary or footer: the indexed reader refuses it ...
-    assert!(read_log(&path).is_err());
-    // ... the linear reader (chunk CRCs checked) yields every complete chunk's messages.
+    // Issue 16, defect 4: the file has no summary, but it is a valid MCAP file (a footer
+    // after every flush): the default reader reads it ...
+    let full = read_log(&path).unwrap();
+    // ... as the linear reader (chunk CRCs checked) yields every complete chunk's messages.
     let log = read_truncated(&path).unwrap();
     let names = ServiceNames::new(&name);
     let tele: Vec<ControllerTelemetry> = log.decode(&names.telemetry("patient")).unwrap();
     let states: Vec<DeviceState> = log.decode(&names.device_state("patient")).unwrap();
+    let full_tele: Vec<ControllerTelemetry> = full.decode(&names.telemetry("patient")).unwrap();
+    assert_eq!(full_tele.len(), tele.len());
     // About one second of 1 kHz data at least (chunks close every 200 ms).
     assert!(tele.len() > 500, "telemetry {}", tele.len());
     assert!(states.len() > 500, "states {}", states.len());

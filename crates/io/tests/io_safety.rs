@@ -178,7 +178,15 @@ fn a_sequence_jump_is_rejected_and_the_real_peer_keeps_control() {
     assert!(telemetry.iter().all(|t| t.force_in[0] != 25.0));
     let late: Vec<_> = telemetry.iter().rev().take(300).collect();
     assert!(late.iter().all(|t| t.force_in[0] == 2.0), "real stream lost");
-    assert_eq!(v["watchdog_events"], 0, "{v}");
+    // No trip on peer silence (device-silent trips from CPU load are not the point here).
+    assert!(
+        v["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|e| e["name"] != "tripped" || e["watchdog"].as_u64().unwrap() & 2 == 0),
+        "{v}"
+    );
 }
 
 /// Defect 1: a second daemon (and a second session) under a name in use refuses to start,

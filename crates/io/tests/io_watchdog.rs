@@ -33,7 +33,13 @@ fn session_with_kill(
     std::thread::sleep(kill_after);
     assert!(send_signal(pid, Signal::Kill), "{victim} already gone");
     let o = run.wait_output(Duration::from_secs(90));
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // Issue 16, defect 6: a child's death fails the session (exit 1, after the summary).
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let log = read_log(Path::new(v["log_path"].as_str().unwrap())).unwrap();
     let names = ServiceNames::new(&name);
