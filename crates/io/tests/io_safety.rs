@@ -378,3 +378,58 @@ fn a_killed_logger_leaves_a_readable_log_and_the_accounting_adds_up() {
         None => eprintln!("no Python with `mcap` (set TELEREHAB_PYTHON): Rust reader only"),
     }
 }
+
+/// Defect 8: error messages name the key as written in the session file, without 309-digit
+/// bounds (`patient: key `rate`` and `[0, 1.7976931348623157e308]` on main).
+#[test]
+fn session_file_errors_name_the_session_keys_without_huge_bounds() {
+    let out = out_dir(&unique("errkeys"));
+    let default = telerehab_io::session::DEFAULT_SESSION;
+    for (from, to, want) in [
+        ("rate = 1000.0 ", "rate = -5.0 ", "`session.rate`"),
+        (
+            "ramp = 0.01",
+            "ramp = 0.01\nsafe_damping = -1.0",
+            "`patient.watchdog.safe_damping`",
+        ),
+        ("ramp = 0.01", "ramp = -0.01", "`patient.watchdog.ramp`"),
+    ] {
+        let text = default.replacen(from, to, 1);
+        assert_ne!(text, default, "{from}");
+        let f = out.join("bad.toml");
+        std::fs::write(&f, text).unwrap();
+        let o = Command::new(telerehab())
+            .arg("session")
+            .arg(&f)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(3), "{err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+        assert!(err.contains(want), "{want}: {err}");
+        assert!(!err.contains("patient: key") && !err.contains("e308"), "{err}");
+    }
+}
+
+/// Defect 8: `stale_nodes_cleaned` counts the stale nodes the session removed.
+#[test]
+fn the_summary_counts_the_stale_nodes_it_cleaned() {
+    let name = unique("stalecount");
+    let out = out_dir(&name);
+    let stats = out.join("dev.json");
+    let dev = Guard::spawn(&mut device_cmd(&name, &stats));
+    std::thread::sleep(Duration::from_millis(800));
+    dev.signal(Signal::Kill);
+    drop(dev);
+    let dead = telerehab_io::transport::count_dead_nodes();
+    assert!(dead >= 1, "the killed device left no stale node");
+    let run = Guard::spawn(&mut session_cmd(&name, &out.join("new"), 1.0, &["--no-logger"]));
+    let o = run.wait_output(Duration::from_secs(60));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(
+        v["stale_nodes_cleaned"].as_u64().unwrap() >= 1,
+        "{dead} dead nodes before: {}",
+        v["stale_nodes_cleaned"]
+    );
+}

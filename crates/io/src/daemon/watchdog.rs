@@ -8,7 +8,7 @@
 //! to the controller's output over `recover`, so it never jumps.
 
 use telerehab_core::ConfigError;
-use telerehab_core::error::{check_positive, check_range};
+use telerehab_core::error::check_positive;
 
 use crate::wire::{controller_state, event_kind, watchdog_flags};
 
@@ -41,14 +41,31 @@ impl Default for WatchdogConfig {
 }
 
 impl WatchdogConfig {
-    /// Checks every field, naming the bad one.
+    /// Checks every field, naming the bad one (`watchdog.ramp`, ...).
     pub fn validate(&self) -> Result<(), String> {
-        let named = |e: ConfigError| e.to_string();
+        self.validate_at("")
+    }
+
+    /// [`Self::validate`] with the keys under `prefix` (`patient.` names
+    /// `patient.watchdog.ramp`).
+    pub fn validate_at(&self, prefix: &str) -> Result<(), String> {
+        let key = |k: &str| format!("{prefix}watchdog.{k}");
+        let named = |e: ConfigError| {
+            e.to_string()
+                .replace("`watchdog.", &format!("`{prefix}watchdog."))
+        };
         check_positive("watchdog.device_timeout", self.device_timeout).map_err(named)?;
         check_positive("watchdog.peer_timeout", self.peer_timeout).map_err(named)?;
         check_positive("watchdog.ramp", self.ramp).map_err(named)?;
         check_positive("watchdog.recover", self.recover).map_err(named)?;
-        check_range("watchdog.safe_damping", self.safe_damping, 0.0, f64::MAX).map_err(named)?;
+        // Any finite damping >= 0; the bound is not printed as f64::MAX's 309 digits.
+        if !(self.safe_damping.is_finite() && self.safe_damping >= 0.0) {
+            return Err(format!(
+                "parameter `{}` = {} must be finite and >= 0 (N s/m)",
+                key("safe_damping"),
+                self.safe_damping
+            ));
+        }
         Ok(())
     }
 }

@@ -196,6 +196,11 @@ impl SessionConfig {
         let s = &self.session;
         check_range("session.duration", s.duration, 1e-3, 86_400.0)
             .map_err(|e| format!("key `session.duration`: {e}"))?;
+        // Keys named as written in this file (the daemons' checks would say `rate`).
+        check_range("session.rate", s.rate, 10.0, 10_000.0)
+            .map_err(|e| format!("key `session.rate`: {e}"))?;
+        self.patient.watchdog.validate_at("patient.")?;
+        self.therapist.watchdog.validate_at("therapist.")?;
         let robot_dof =
             crate::device::dof_of(&s.robot).map_err(|e| format!("session.robot: {e}"))?;
         if let Some(d) = s.dof

@@ -157,16 +157,21 @@ pub fn quiet_iceoryx2_log() {
 }
 
 /// Removes the resources of every dead node (crashed processes) of this machine.
-/// Returns the number of nodes cleaned.
+/// Returns the number of nodes cleaned: the dead nodes counted before, less those still
+/// there after (iceoryx2 already cleans dead nodes when a node is created, so its own
+/// count of the explicit cleanup alone said 0 when it had removed them, issue 16).
 pub fn cleanup_stale_resources() -> u64 {
     quiet_iceoryx2_log();
-    match NodeBuilder::new()
+    let before = count_dead_nodes() as u64;
+    let explicit = match NodeBuilder::new()
         .signal_handling_mode(SignalHandlingMode::Disabled)
         .create::<Ipc>()
     {
         Ok(n) => n.try_cleanup_dead_nodes().cleanups,
         Err(_) => 0,
-    }
+    };
+    let after = count_dead_nodes() as u64;
+    before.saturating_sub(after).max(u64::from(explicit))
 }
 
 /// Number of dead nodes (processes that died without cleaning up) on this machine.
