@@ -170,6 +170,10 @@ pub struct DaemonConfig {
     /// Where to write the stats JSON on exit.
     #[serde(default)]
     pub stats_path: Option<String>,
+    /// Real-time requests `[rt]`: memory locking, `SCHED_FIFO` priority, CPU affinity
+    /// (each tried, reported in the stats; see [`crate::transport::rt`]).
+    #[serde(default)]
+    pub rt: crate::transport::rt::RtConfig,
 }
 
 /// A session or site name: non-empty `[A-Za-z0-9_-]` (it becomes part of service names).
@@ -246,6 +250,7 @@ impl DaemonConfig {
         self.stabiliser()?;
         self.watchdog.validate()?;
         self.link()?;
+        self.rt.validate_at("rt.")?;
         Ok(())
     }
 

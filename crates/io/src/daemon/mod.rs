@@ -192,6 +192,9 @@ pub struct DaemonStats {
     /// Publisher epoch per service (to tell this daemon's messages in a log from others').
     #[serde(default)]
     pub epochs: BTreeMap<String, u64>,
+    /// Real-time privileges granted (memory locking, scheduler, CPU).
+    #[serde(default)]
+    pub rt: crate::transport::rt::RtReport,
 }
 
 /// Runs the daemon until SIGINT/SIGTERM (or [`shutdown::request`]) on absolute deadlines at

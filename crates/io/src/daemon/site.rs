@@ -113,6 +113,7 @@ pub struct Site {
     last_intrusion_ns: Option<u64>,
     /// The force limit of this site's controller (N), if any.
     max_force: Option<f64>,
+    rt: transport::rt::RtReport,
     _node: IpcNode,
     _claim: transport::claim::Claim,
 }
@@ -228,6 +229,8 @@ impl Site {
             device_faults: 0,
             last_intrusion_ns: None,
             max_force: controller_max_force(&cfg.controller),
+            // After the start-up allocation: lock memory, ask for SCHED_FIFO, pin.
+            rt: transport::rt::apply(&cfg.rt),
             _node: node,
             _claim: claim,
         };
@@ -566,6 +569,7 @@ impl Site {
             frr,
             device_faults: self.device_faults,
             epochs,
+            rt: self.rt,
         })
     }
 }

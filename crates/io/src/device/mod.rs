@@ -76,9 +76,31 @@ pub struct DeviceArgs {
     /// Refused commands within one second that latch the device's safe state.
     #[arg(long, default_value_t = 5, value_name = "COUNT")]
     pub violations_to_safe: u32,
+    /// Ask for no real-time privileges (by default: memory locking and SCHED_FIFO when
+    /// permitted, reported in the stats).
+    #[arg(long)]
+    pub no_rt: bool,
+    /// SCHED_FIFO priority asked for, 1..=99 (0: the ordinary scheduler).
+    #[arg(long, default_value_t = crate::transport::rt::DEFAULT_FIFO_PRIORITY, value_name = "PRIORITY")]
+    pub rt_priority: u8,
+    /// Pin the device loop to this CPU (0-based).
+    #[arg(long, value_name = "CPU")]
+    pub cpu: Option<usize>,
 }
 
 impl DeviceArgs {
+    /// The real-time requests from the flags.
+    pub fn rt(&self) -> crate::transport::rt::RtConfig {
+        if self.no_rt {
+            return crate::transport::rt::RtConfig::off();
+        }
+        crate::transport::rt::RtConfig {
+            fifo_priority: self.rt_priority,
+            cpu: self.cpu,
+            ..Default::default()
+        }
+    }
+
     /// The device's own limits from the flags (safe damping 2 N s/m, the watchdog's).
     pub fn limits(&self) -> DeviceLimits {
         DeviceLimits {
@@ -117,6 +139,9 @@ pub struct DeviceStats {
     /// Publisher epoch per service.
     #[serde(default)]
     pub epochs: BTreeMap<String, u64>,
+    /// Real-time privileges granted.
+    #[serde(default)]
+    pub rt: crate::transport::rt::RtReport,
 }
 
 /// Runs the device until SIGINT/SIGTERM.
@@ -155,6 +180,7 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
     let mut stale_steps = 0u64;
     let dof = plant.dof();
     let mut guard = CommandGuard::new(limits, dof);
+    let rt = transport::rt::apply(&args.rt());
     let mut max_applied = 0.0f64;
 
     clock::tighten_timer_slack();
@@ -252,6 +278,7 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
         limits: Some(limits),
         max_applied,
         epochs,
+        rt,
     };
     if let Some(path) = &args.stats {
         let text = serde_json::to_string_pretty(&stats).map_err(|x| x.to_string())?;
@@ -275,6 +302,9 @@ pub fn cli_run(args: &DeviceArgs) -> i32 {
     }
     if let Err(e) = args.limits().validate() {
         return fail(exit::USAGE, &e);
+    }
+    if let Err(e) = args.rt().validate_at("--") {
+        return fail(exit::USAGE, &e.replace("--fifo_priority", "--rt-priority"));
     }
     shutdown::install();
     match run(args) {

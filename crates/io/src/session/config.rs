@@ -110,6 +110,10 @@ pub struct SessionSection {
     /// second, as the simulator's runners seed their two channels (see [`site_seeds`]).
     #[serde(default)]
     pub seed: u64,
+    /// Ask for real-time privileges for the device and both daemons (memory locking,
+    /// `SCHED_FIFO`, when permitted; reported in the summary's `rt`); `--no-rt` turns it off.
+    #[serde(default = "default_true")]
+    pub rt: bool,
 }
 
 fn default_duration() -> f64 {
@@ -275,6 +279,11 @@ impl SessionConfig {
             network: network.clone(),
             seed: seeds[stream],
             stats_path: None,
+            rt: if self.session.rt {
+                crate::transport::rt::RtConfig::default()
+            } else {
+                crate::transport::rt::RtConfig::off()
+            },
         }
     }
 }

@@ -49,6 +49,15 @@ pub struct SessionArgs {
     /// Run without the MCAP logger.
     #[arg(long)]
     pub no_logger: bool,
+    /// Ask for no real-time privileges. By default the device and both daemons lock their
+    /// memory and ask for SCHED_FIFO (granted with `ulimit -r` / CAP_SYS_NICE; the summary's
+    /// `rt` says what was granted). The trade-off of the watchdog's timeouts: the device
+    /// timeout (`patient.watchdog.device_timeout`, 5 ms) bounds how long a stalled device
+    /// can go unnoticed, but a loop delayed longer by a busy machine trips it too (therapy
+    /// interrupted, safe); SCHED_FIFO removes most such delays, a longer timeout trades
+    /// reaction time for fewer trips.
+    #[arg(long)]
+    pub no_rt: bool,
     /// Print the summary as one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -281,29 +290,29 @@ fn run_inner(
         std::fs::write(out.join(format!("{}.toml", role.site())), text)
             .map_err(|e| e.to_string())?;
     }
-    procs.push(spawn(
-        bin,
-        "device",
-        &[
-            "device".into(),
-            "--sim".into(),
-            cfg.session.robot.clone(),
-            "--session".into(),
-            name.into(),
-            "--site".into(),
-            "patient".into(),
-            "--rate".into(),
-            cfg.session.rate.to_string(),
-            "--stats".into(),
-            s(&out.join("device.json")),
-            // The device's own force limit: the patient controller's (defence in depth).
-            "--max-force".into(),
-            crate::daemon::site::controller_max_force(&cfg.patient.controller)
-                .unwrap_or(crate::device::guard::DeviceLimits::default().max_force)
-                .to_string(),
-        ],
-        out,
-    )?);
+    let mut device_args: Vec<String> = vec![
+        "device".into(),
+        "--sim".into(),
+        cfg.session.robot.clone(),
+        "--session".into(),
+        name.into(),
+        "--site".into(),
+        "patient".into(),
+        "--rate".into(),
+        cfg.session.rate.to_string(),
+        "--stats".into(),
+        s(&out.join("device.json")),
+        // The device's own force limit: the patient controller's (defence in depth).
+        "--max-force".into(),
+        crate::daemon::site::controller_max_force(&cfg.patient.controller)
+            .unwrap_or(crate::device::guard::DeviceLimits::default().max_force)
+            .to_string(),
+    ];
+    // Real-time privileges as the daemons get them.
+    if !cfg.session.rt {
+        device_args.push("--no-rt".into());
+    }
+    procs.push(spawn(bin, "device", &device_args, out)?);
     for role in [Role::Patient, Role::Therapist] {
         let pname = if role == Role::Patient {
             "patient"
@@ -462,6 +471,11 @@ fn run_inner(
             "device": device,
             "logger": logger,
         },
+        "rt": {
+            "device": device.as_ref().map(|d| d.rt.clone()),
+            "patient": patient.as_ref().map(|d| d.rt.clone()),
+            "therapist": therapist.as_ref().map(|d| d.rt.clone()),
+        },
         "exit_codes": exits,
         "signals": signals,
         "early_exits": early,
@@ -612,6 +626,26 @@ pub fn format_summary(v: &Value) -> String {
         g("/loop_iterations")
     ));
     let events = v.get("events").and_then(Value::as_array);
+    if let Some(rt) = v.get("rt").and_then(Value::as_object) {
+        let part = |k: &str| {
+            rt.get(k).filter(|r| !r.is_null()).map_or_else(
+                || format!("{k} -"),
+                |r| {
+                    format!(
+                        "{k} {}, mlock {}",
+                        r["scheduler"].as_str().unwrap_or("?"),
+                        r["mlock"].as_str().unwrap_or("?")
+                    )
+                },
+            )
+        };
+        s.push_str(&format!(
+            "  real time: {}; {}; {}\n",
+            part("device"),
+            part("patient"),
+            part("therapist")
+        ));
+    }
     s.push_str(&format!(
         "  watchdog trips {}, events {}\n",
         g("/watchdog_events"),
@@ -704,6 +738,9 @@ pub fn load(args: &SessionArgs) -> Result<SessionConfig, (i32, String)> {
     }
     if args.no_logger {
         cfg.session.logger = false;
+    }
+    if args.no_rt {
+        cfg.session.rt = false;
     }
     // Anything else the flags broke (they are checked above; this is a backstop).
     cfg.validate().map_err(usage)?;

@@ -10,6 +10,7 @@
 pub mod claim;
 pub mod clock;
 pub mod pooled_rc;
+pub mod rt;
 pub mod service;
 pub mod shutdown;
 
