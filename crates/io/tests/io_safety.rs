@@ -433,3 +433,52 @@ fn the_summary_counts_the_stale_nodes_it_cleaned() {
         v["stale_nodes_cleaned"]
     );
 }
+
+/// The scheduling policy of process `pid` (field 41 of `/proc/PID/stat`: 0 SCHED_OTHER,
+/// 1 SCHED_FIFO).
+fn policy(pid: u32) -> Option<u64> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    let after = &stat[stat.rfind(')')? + 2..];
+    // Fields from 3 on; policy is field 41.
+    after.split_whitespace().nth(41 - 3)?.parse().ok()
+}
+
+/// Defect 9: the daemons and the device ask for real-time privileges (SCHED_FIFO, memory
+/// locking), the summary says what was granted, and what it says is what the processes
+/// run with; `--no-rt` asks for nothing. (Trips per minute under load are measured by hand,
+/// see REPORT-safety and the README: no timing asserts here.)
+#[test]
+fn the_session_reports_the_real_time_privileges_its_processes_run_with() {
+    for (flags, tag) in [(&[][..], "rt"), (&["--no-rt"][..], "nort")] {
+        let name = unique(&format!("rtpriv_{tag}"));
+        let out = out_dir(&name);
+        let mut extra = vec!["--no-logger"];
+        extra.extend_from_slice(flags);
+        let run = Guard::spawn(&mut session_cmd(&name, &out, 2.0, &extra));
+        let pids: Vec<(&str, u32)> = ["device", "patient", "therapist"]
+            .iter()
+            .map(|n| (*n, session_pid(&out, n)))
+            .collect();
+        std::thread::sleep(Duration::from_millis(1200));
+        let live: Vec<(&str, Option<u64>)> = pids.iter().map(|(n, p)| (*n, policy(*p))).collect();
+        let o = run.wait_output(Duration::from_secs(60));
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        for (n, pol) in live {
+            let r = &v["rt"][n];
+            let sched = r["scheduler"].as_str().unwrap_or_else(|| panic!("rt.{n}: {v}"));
+            let mlock = r["mlock"].as_str().unwrap();
+            if tag == "nort" {
+                assert_eq!((sched, mlock), ("SCHED_OTHER", "off"), "{n}");
+                assert_eq!(pol, Some(0), "{n}");
+            } else if sched.starts_with("SCHED_FIFO") {
+                assert_eq!(pol, Some(1), "{n} reports {sched}");
+            } else {
+                assert!(sched.contains("refused"), "{n}: {sched}");
+                assert_eq!(pol, Some(0), "{n}");
+            }
+        }
+        let text = telerehab_io::session::format_summary(&v);
+        assert!(text.contains("real time: device "), "{text}");
+    }
+}

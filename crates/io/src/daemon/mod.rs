@@ -204,7 +204,8 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
     let start_ns = clock::monotonic_ns();
     let mut site = Site::open(cfg, start_ns)?;
     let period_ns = (1e9 / cfg.rate) as u64;
-    let mut schedule = clock::Schedule::new(start_ns, period_ns);
+    // From the end of the set-up (ports, memory locking), so it counts no skipped deadline.
+    let mut schedule = clock::Schedule::new(clock::monotonic_ns(), period_ns);
     while !shutdown::requested() {
         let deadline = schedule.next_deadline();
         if !clock::sleep_until(deadline, shutdown::requested) {
