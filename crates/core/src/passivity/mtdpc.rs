@@ -124,6 +124,7 @@ super::port_law!(Mtdpc);
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::passivity::stabilizer::MIN_DAMPED_SPEED;
     use nalgebra::Vector1;
 
     fn v1(x: f64) -> Vector1<f64> {
@@ -265,5 +266,79 @@ mod tests {
             cfg.with_max_force(0.0).unwrap_err().parameter(),
             "max_force"
         );
+    }
+
+    /// Issue 16, defect 7: in a session the M-TDPC once let the full received force (1.77 N)
+    /// through for one 1 ms sample right after a zero crossing of the hand velocity, its
+    /// damping going from ~3e4 N s/m to 0 and back. This is the law, not the daemon (which
+    /// commands the law's output times the watchdog's scale): with an unbounded damper each
+    /// sample dissipates its whole deficit (eq. 39), so eq. (40) restarts from `P_L dt`; at the
+    /// crossing the force opposes the new velocity, `P_L > 0`, the observation is not in
+    /// deficit and eq. (39) injects no damping. The sample is passive (it absorbs energy),
+    /// which is why the law passes it. The numbers of the issue, reproduced:
+    #[test]
+    fn at_a_crossing_the_force_passes_only_in_a_passive_sample() {
+        let cfg = MtdpcConfig::new(1e-3, 8.05, 1.05, 0.7).unwrap();
+        let mut c = Mtdpc::<1>::new(cfg);
+        let f = 1.77;
+        for v in [6e-5, 5e-5, 4e-5] {
+            let out = c.step(&v1(v), &v1(f));
+            // Damped down to the limb credit's share, (xi_p - xi_r) v: ~0.
+            assert!(out[0].abs() < 1e-3, "damped to ~0: {}", out[0]);
+            assert!(c.telemetry().alpha > 2e4);
+        }
+        let out = c.step(&v1(-3e-5), &v1(f));
+        let t = c.telemetry();
+        assert_eq!((out[0], t.alpha), (f, 0.0));
+        assert!(t.observed_energy >= 0.0, "no deficit in the window");
+        assert!(out[0] * -3e-5 < 0.0, "the force opposes the motion: passive");
+    }
+
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(2000))]
+        /// Velocity sign changes near zero with a deficit pending: the received force passes
+        /// unmodulated only when the windowed observation shows no deficit (or the speed is
+        /// below the damper's floor), the output is finite, the injected damping always
+        /// opposes the motion, and the credited passivity integral never goes negative.
+        #[test]
+        fn sign_changes_near_zero_never_pass_the_force_with_a_deficit_in_the_window(
+            f_hat in 0.1..10.0f64,
+            build in 1usize..20,
+            mags in proptest::collection::vec(1e-8..1e-3f64, 2..40),
+            signs in proptest::collection::vec(any::<bool>(), 40),
+            gamma_w in 0.0..=1.0f64,
+            max_damping in proptest::option::of(10.0..1e5f64),
+        ) {
+            let mut limits = StabilizerLimits::default();
+            limits.max_damping = max_damping;
+            let cfg = MtdpcConfig::new(1e-3, 8.05, 1.05, gamma_w)
+                .unwrap()
+                .with_limits(limits)
+                .unwrap();
+            let mut c = Mtdpc::<1>::new(cfg);
+            // A deficit: a strong force along a slow motion.
+            for _ in 0..build {
+                c.step(&v1(1e-3), &v1(f_hat));
+            }
+            for (k, m) in mags.iter().enumerate() {
+                let v = if signs[k] { *m } else { -*m };
+                let out = c.step(&v1(v), &v1(f_hat));
+                let t = c.telemetry();
+                prop_assert!(out[0].is_finite());
+                if out[0] == f_hat {
+                    prop_assert!(
+                        t.observed_energy >= 0.0 || v * v <= MIN_DAMPED_SPEED * MIN_DAMPED_SPEED,
+                        "full force with LOP {} at v {}", t.observed_energy, v
+                    );
+                }
+                // The damper's share opposes v: (f_hat - out) v >= 0.
+                prop_assert!((f_hat - out[0]) * v >= -1e-15);
+                if max_damping.is_none() {
+                    prop_assert!(t.credited_energy >= -1e-12, "{}", t.credited_energy);
+                }
+            }
+        }
     }
 }
