@@ -17,7 +17,11 @@ use telerehab_io::wire::{
 };
 
 fn json(path: &Path) -> serde_json::Value {
-    assert!(wait_for_file(path, Duration::from_secs(20)), "{}", path.display());
+    assert!(
+        wait_for_file(path, Duration::from_secs(20)),
+        "{}",
+        path.display()
+    );
     // The file may be in the middle of being written: retry until it parses.
     let until = Instant::now() + Duration::from_secs(5);
     loop {
@@ -31,11 +35,19 @@ fn json(path: &Path) -> serde_json::Value {
 
 fn device_cmd(name: &str, stats: &Path) -> Command {
     let mut c = Command::new(telerehabd());
-    c.args(["device", "--sim", "lti1", "--session", name, "--site", "patient"])
-        .arg("--stats")
-        .arg(stats)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped());
+    c.args([
+        "device",
+        "--sim",
+        "lti1",
+        "--session",
+        name,
+        "--site",
+        "patient",
+    ])
+    .arg("--stats")
+    .arg(stats)
+    .stdout(Stdio::null())
+    .stderr(Stdio::piped());
     c
 }
 
@@ -50,11 +62,9 @@ fn the_device_refuses_foreign_out_of_limit_commands_and_latches_its_safe_state()
     let sid = session_id(&name);
     let node = transport::node("io-safety-devguard").unwrap();
     let mut states =
-        WireSubscriber::<DeviceState>::new(&node, &names.device_state("patient"), sid, 1)
-            .unwrap();
+        WireSubscriber::<DeviceState>::new(&node, &names.device_state("patient"), sid, 1).unwrap();
     let mut forger =
-        WirePublisher::<DeviceCommand>::new(&node, &names.device_command("patient"), sid)
-            .unwrap();
+        WirePublisher::<DeviceCommand>::new(&node, &names.device_command("patient"), sid).unwrap();
     let stats = out.join("device.json");
     let device = Guard::spawn(&mut device_cmd(&name, &stats));
     std::thread::sleep(Duration::from_millis(700));
@@ -177,7 +187,10 @@ fn a_sequence_jump_is_rejected_and_the_real_peer_keeps_control() {
     // still did: no trip on peer silence.
     assert!(telemetry.iter().all(|t| t.force_in[0] != 25.0));
     let late: Vec<_> = telemetry.iter().rev().take(300).collect();
-    assert!(late.iter().all(|t| t.force_in[0] == 2.0), "real stream lost");
+    assert!(
+        late.iter().all(|t| t.force_in[0] == 2.0),
+        "real stream lost"
+    );
     // No trip on peer silence (device-silent trips from CPU load are not the point here).
     assert!(
         v["events"]
@@ -222,7 +235,10 @@ fn a_second_holder_of_a_session_name_is_refused_naming_the_first_ones_pid() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(o.status.code(), Some(1), "{err}");
     assert!(err.contains(&format!("pid {}", a.id())), "{err}");
-    assert!(!out_b.join("pids.json").exists(), "the second session started children");
+    assert!(
+        !out_b.join("pids.json").exists(),
+        "the second session started children"
+    );
     let o = a.wait_output(Duration::from_secs(60));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -259,7 +275,10 @@ fn a_killed_device_fails_the_session_with_its_signal() {
         .lines()
         .find(|l| l.contains("error"))
         .unwrap_or_else(|| panic!("no error line: {err}"));
-    assert!(line.contains("device") && line.contains("SIGKILL"), "{line}");
+    assert!(
+        line.contains("device") && line.contains("SIGKILL"),
+        "{line}"
+    );
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["signals"]["device"], 9, "{v}");
     assert_eq!(v["failed"]["process"], "device", "{v}");
@@ -344,7 +363,11 @@ fn a_killed_logger_leaves_a_readable_log_and_the_accounting_adds_up() {
     assert!(send_signal(logger, Signal::Kill));
     let o = run.wait_output(Duration::from_secs(90));
     let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(1), "the logger's death fails the session: {err}");
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "the logger's death fails the session: {err}"
+    );
     assert!(err.contains("logger") && err.contains("SIGKILL"), "{err}");
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let m = &v["messages"];
@@ -370,7 +393,11 @@ fn a_killed_logger_leaves_a_readable_log_and_the_accounting_adds_up() {
             let script = "import sys\nfrom mcap.reader import make_reader\n\
                           with open(sys.argv[1], 'rb') as f:\n    \
                           print(sum(1 for _ in make_reader(f).iter_messages()))\n";
-            let o = Command::new(py).args(["-c", script]).arg(&path).output().unwrap();
+            let o = Command::new(py)
+                .args(["-c", script])
+                .arg(&path)
+                .output()
+                .unwrap();
             assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
             let count: u64 = String::from_utf8_lossy(&o.stdout).trim().parse().unwrap();
             assert_eq!(count, on_disk);
@@ -407,7 +434,10 @@ fn session_file_errors_name_the_session_keys_without_huge_bounds() {
         assert_eq!(o.status.code(), Some(3), "{err}");
         assert_eq!(err.lines().count(), 1, "{err}");
         assert!(err.contains(want), "{want}: {err}");
-        assert!(!err.contains("patient: key") && !err.contains("e308"), "{err}");
+        assert!(
+            !err.contains("patient: key") && !err.contains("e308"),
+            "{err}"
+        );
     }
 }
 
@@ -423,7 +453,12 @@ fn the_summary_counts_the_stale_nodes_it_cleaned() {
     drop(dev);
     let dead = telerehab_io::transport::count_dead_nodes();
     assert!(dead >= 1, "the killed device left no stale node");
-    let run = Guard::spawn(&mut session_cmd(&name, &out.join("new"), 1.0, &["--no-logger"]));
+    let run = Guard::spawn(&mut session_cmd(
+        &name,
+        &out.join("new"),
+        1.0,
+        &["--no-logger"],
+    ));
     let o = run.wait_output(Duration::from_secs(60));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
@@ -466,7 +501,9 @@ fn the_session_reports_the_real_time_privileges_its_processes_run_with() {
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         for (n, pol) in live {
             let r = &v["rt"][n];
-            let sched = r["scheduler"].as_str().unwrap_or_else(|| panic!("rt.{n}: {v}"));
+            let sched = r["scheduler"]
+                .as_str()
+                .unwrap_or_else(|| panic!("rt.{n}: {v}"));
             let mlock = r["mlock"].as_str().unwrap();
             if tag == "nort" {
                 assert_eq!((sched, mlock), ("SCHED_OTHER", "off"), "{n}");

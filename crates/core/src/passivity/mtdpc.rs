@@ -291,7 +291,10 @@ mod tests {
         let t = c.telemetry();
         assert_eq!((out[0], t.alpha), (f, 0.0));
         assert!(t.observed_energy >= 0.0, "no deficit in the window");
-        assert!(out[0] * -3e-5 < 0.0, "the force opposes the motion: passive");
+        assert!(
+            out[0] * -3e-5 < 0.0,
+            "the force opposes the motion: passive"
+        );
     }
 
     use proptest::prelude::*;
@@ -311,8 +314,10 @@ mod tests {
             gamma_w in 0.0..=1.0f64,
             max_damping in proptest::option::of(10.0..1e5f64),
         ) {
-            let mut limits = StabilizerLimits::default();
-            limits.max_damping = max_damping;
+            let limits = StabilizerLimits {
+                max_damping,
+                ..StabilizerLimits::default()
+            };
             let cfg = MtdpcConfig::new(1e-3, 8.05, 1.05, gamma_w)
                 .unwrap()
                 .with_limits(limits)

@@ -122,9 +122,7 @@ pub struct Site {
 pub fn controller_max_force(c: &telerehab_sim::scenario::raw::RawController) -> Option<f64> {
     use telerehab_sim::scenario::raw::RawController as C;
     match *c {
-        C::None { max_force } | C::Tdpc { max_force, .. } | C::Mtdpc { max_force, .. } => {
-            max_force
-        }
+        C::None { max_force } | C::Tdpc { max_force, .. } | C::Mtdpc { max_force, .. } => max_force,
     }
 }
 
@@ -311,7 +309,11 @@ impl Site {
                 self.last_device_ns = Some(now);
             }
         }
-        while let Some(p) = self.link_sub.receive_valid(now, |_, r| seen(r)).map_err(e)? {
+        while let Some(p) = self
+            .link_sub
+            .receive_valid(now, |_, r| seen(r))
+            .map_err(e)?
+        {
             // The emulated delay runs from the send stamp (never later than now).
             let sent = p.header.stamp_ns.min(now);
             let sent_t = self.site_time(sent);
@@ -520,9 +522,21 @@ impl Site {
         let mut published = BTreeMap::new();
         let mut epochs = BTreeMap::new();
         for (name, n, epoch) in [
-            (self.link_pub.name(), self.link_pub.published(), self.link_pub.next_header().epoch),
-            (self.tele_pub.name(), self.tele_pub.published(), self.tele_pub.next_header().epoch),
-            (self.event_pub.name(), self.event_pub.published(), self.event_pub.next_header().epoch),
+            (
+                self.link_pub.name(),
+                self.link_pub.published(),
+                self.link_pub.next_header().epoch,
+            ),
+            (
+                self.tele_pub.name(),
+                self.tele_pub.published(),
+                self.tele_pub.next_header().epoch,
+            ),
+            (
+                self.event_pub.name(),
+                self.event_pub.published(),
+                self.event_pub.next_header().epoch,
+            ),
         ] {
             published.insert(name.to_string(), n);
             epochs.insert(name.to_string(), epoch);

@@ -137,7 +137,10 @@ pub struct GuardCounters {
 impl GuardCounters {
     /// Every refusal.
     pub fn refused(&self) -> u64 {
-        self.refused_malformed + self.refused_non_finite + self.refused_over_force + self.refused_damping
+        self.refused_malformed
+            + self.refused_non_finite
+            + self.refused_over_force
+            + self.refused_damping
     }
 }
 
@@ -205,7 +208,8 @@ impl CommandGuard {
             Refusal::OverForce => c.refused_over_force += 1,
             Refusal::Damping => c.refused_damping += 1,
         }
-        if self.window_count == 0 || now_ns.saturating_sub(self.window_start_ns) > VIOLATION_WINDOW_NS
+        if self.window_count == 0
+            || now_ns.saturating_sub(self.window_start_ns) > VIOLATION_WINDOW_NS
         {
             self.window_start_ns = now_ns;
             self.window_count = 0;
@@ -232,7 +236,9 @@ impl CommandGuard {
         if norm(v) > self.limits.max_force * (1.0 + 1e-9) {
             return Err(Refusal::OverForce);
         }
-        if b.iter().any(|&d| !(0.0..=self.limits.max_damping).contains(&d)) {
+        if b.iter()
+            .any(|&d| !(0.0..=self.limits.max_damping).contains(&d))
+        {
             return Err(Refusal::Damping);
         }
         Ok(())
@@ -267,7 +273,11 @@ impl CommandGuard {
         let step = self.limits.max_rate * dt.max(0.0);
         let mut out = [0.0; MAX_DOF];
         for i in 0..n {
-            let t = if target[i].is_finite() { target[i] } else { 0.0 };
+            let t = if target[i].is_finite() {
+                target[i]
+            } else {
+                0.0
+            };
             let prev = self.ff[i];
             // Rise limited, fall never delayed: toward zero (or across it) at once down to
             // the target's magnitude.
@@ -334,7 +344,14 @@ mod tests {
         assert_eq!(g.admit(&c, 0), Err(Refusal::Dof));
         assert_eq!(g.admit(&cmd(29.9), 0), Ok(()));
         let k = g.counters();
-        assert_eq!((k.refused_over_force, k.refused_non_finite, k.refused_damping), (2, 1, 1));
+        assert_eq!(
+            (
+                k.refused_over_force,
+                k.refused_non_finite,
+                k.refused_damping
+            ),
+            (2, 1, 1)
+        );
         assert_eq!((k.refused_malformed, k.admitted, k.refused()), (1, 1, 5));
         // Five refusals within one second latch the safe state.
         assert!(g.safe());

@@ -19,11 +19,9 @@ use serde::{Deserialize, Serialize};
 use telerehab_sim::device::{self as sim_device, SimulatedDevice};
 
 use crate::daemon::timing::{LoopTiming, TimingSummary};
-use guard::{CommandGuard, DeviceLimits, GuardCounters, Refusal};
 use crate::transport::{self, ServiceNames, WirePublisher, WireSubscriber, clock, shutdown};
-use crate::wire::{
-    DeviceCommand, DeviceState, MAX_DOF, RejectCounters, device_status, session_id,
-};
+use crate::wire::{DeviceCommand, DeviceState, MAX_DOF, RejectCounters, device_status, session_id};
+use guard::{CommandGuard, DeviceLimits, GuardCounters, Refusal};
 
 // The simulated devices fill the wire's slots one for one.
 const _: () = assert!(sim_device::MAX_DOF == MAX_DOF);
@@ -228,8 +226,7 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
             stale_steps += 1;
             status |= device_status::COMMAND_STALE;
         }
-        let (f_act, shaped) =
-            guard.actuate(fresh.then_some(&cmd), &cmd.damping, &out.xdot, dt);
+        let (f_act, shaped) = guard.actuate(fresh.then_some(&cmd), &cmd.damping, &out.xdot, dt);
         status |= shaped;
         max_applied = max_applied.max(f_act[..dof].iter().map(|x| x * x).sum::<f64>().sqrt());
         let t = k as f64 * dt;

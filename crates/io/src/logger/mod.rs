@@ -272,9 +272,7 @@ impl GapTracker {
 
 /// The per-channel accounting of a log file read back (for a logger that died before it
 /// wrote its stats): the same [`GapTracker`] over every message's header.
-pub fn reports_from_log(
-    log: &read::LogContents,
-) -> BTreeMap<String, ChannelReport> {
+pub fn reports_from_log(log: &read::LogContents) -> BTreeMap<String, ChannelReport> {
     let mut out = BTreeMap::new();
     for (topic, msgs) in &log.topics {
         let mut t = GapTracker::default();
@@ -522,7 +520,10 @@ pub fn run(args: &LogArgs) -> Result<LogStats, LogError> {
     })
     .map_err(mcap_error(out))?;
     w.finish().map_err(mcap_error(out))?;
-    w.into_inner().into_inner().finish().map_err(io_error(out))?;
+    w.into_inner()
+        .into_inner()
+        .finish()
+        .map_err(io_error(out))?;
     if let Some(path) = &args.stats {
         let stats_error = |source| LogError::Stats {
             path: PathBuf::from(path),

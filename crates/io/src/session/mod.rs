@@ -849,7 +849,11 @@ mod tests {
         assert_eq!(c.session.duration, 3.0);
         // Issue 16, defect 1: two plain `--sim` runs both used the name `sim`.
         assert_eq!(c.session.name, default_sim_name());
-        assert!(c.session.name.ends_with(&format!("-{}", std::process::id())));
+        assert!(
+            c.session
+                .name
+                .ends_with(&format!("-{}", std::process::id()))
+        );
         assert_ne!(c.session.name, "sim");
         let w = cut_warning(&c).unwrap();
         assert!(w.contains("`resistive`") && w.contains("`assistive`") && !w.contains('\n'));

@@ -63,7 +63,8 @@ impl core::fmt::Display for ClaimError {
         match self {
             ClaimError::Held { what, pid, path } => {
                 let (session, component) = what.rsplit_once('.').unwrap_or((what, ""));
-                let holder = pid.map_or_else(|| "another process".to_string(), |p| format!("pid {p}"));
+                let holder =
+                    pid.map_or_else(|| "another process".to_string(), |p| format!("pid {p}"));
                 write!(
                     f,
                     "session name `{session}` is in use: its {component} is held by {holder} \
@@ -72,7 +73,11 @@ impl core::fmt::Display for ClaimError {
                 )
             }
             ClaimError::Io { path, reason } => {
-                write!(f, "cannot claim the session name ({}): {reason}", path.display())
+                write!(
+                    f,
+                    "cannot claim the session name ({}): {reason}",
+                    path.display()
+                )
             }
         }
     }

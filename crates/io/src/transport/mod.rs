@@ -172,7 +172,7 @@ pub fn cleanup_stale_resources() -> u64 {
         Err(_) => 0,
     };
     let after = count_dead_nodes() as u64;
-    before.saturating_sub(after).max(u64::from(explicit))
+    before.saturating_sub(after).max(explicit)
 }
 
 /// Number of dead nodes (processes that died without cleaning up) on this machine.

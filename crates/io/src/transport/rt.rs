@@ -160,13 +160,20 @@ mod tests {
     #[test]
     fn off_asks_for_nothing_and_bad_values_are_named() {
         let r = apply(&RtConfig::off());
-        assert_eq!((r.mlock.as_str(), r.scheduler.as_str(), r.cpu.as_str()), ("off", "SCHED_OTHER", "any"));
+        assert_eq!(
+            (r.mlock.as_str(), r.scheduler.as_str(), r.cpu.as_str()),
+            ("off", "SCHED_OTHER", "any")
+        );
         assert!(r.all_granted);
         let bad = RtConfig {
             fifo_priority: 120,
             ..RtConfig::default()
         };
-        assert!(bad.validate_at("rt.").unwrap_err().starts_with("rt.fifo_priority"));
+        assert!(
+            bad.validate_at("rt.")
+                .unwrap_err()
+                .starts_with("rt.fifo_priority")
+        );
         assert!(RtConfig::default().validate_at("rt.").is_ok());
     }
 }
