@@ -33,7 +33,10 @@ fn check_wire<T: Wire>(bytes: &[u8], now: u64) {
         }
         let mut buf = Vec::new();
         m.to_cdr(&mut buf);
-        assert_eq!(T::from_cdr(&buf).map(|x| x.as_bytes().to_vec()), Some(bytes.to_vec()));
+        assert_eq!(
+            T::from_cdr(&buf).map(|x| x.as_bytes().to_vec()),
+            Some(bytes.to_vec())
+        );
     }
     let _ = T::from_cdr(bytes);
 }
@@ -111,18 +114,35 @@ fn sample_log() -> Vec<u8> {
             .create(std::io::BufWriter::new(f))
             .unwrap();
         let schema = w
-            .add_schema(DeviceState::SCHEMA_NAME, "ros2msg", DeviceState::ros2msg_schema().as_bytes())
+            .add_schema(
+                DeviceState::SCHEMA_NAME,
+                "ros2msg",
+                DeviceState::ros2msg_schema().as_bytes(),
+            )
             .unwrap();
         let ch = w
-            .add_channel(schema, "telerehab/fuzz/patient/device/state", "cdr", &Default::default())
+            .add_channel(
+                schema,
+                "telerehab/fuzz/patient/device/state",
+                "cdr",
+                &Default::default(),
+            )
             .unwrap();
         let mut buf = Vec::new();
         for i in 0..200u64 {
-            let mut s = DeviceState { dof: 1, ..Default::default() };
+            let mut s = DeviceState {
+                dof: 1,
+                ..Default::default()
+            };
             s.header.seq = i;
             s.xdot[0] = i as f64 * 1e-3;
             s.to_cdr(&mut buf);
-            let h = mcap::records::MessageHeader { channel_id: ch, sequence: i as u32, log_time: i, publish_time: i };
+            let h = mcap::records::MessageHeader {
+                channel_id: ch,
+                sequence: i as u32,
+                log_time: i,
+                publish_time: i,
+            };
             w.write_to_known_channel(&h, &buf).unwrap();
         }
         w.finish().unwrap();

@@ -130,7 +130,15 @@ impl LogContents {
 pub fn read_log(path: &Path) -> Result<LogContents, ReadError> {
     let bytes = std::fs::read(path).map_err(io_error(path))?;
     let mut out = LogContents::default();
-    for m in mcap::MessageStream::new(&bytes).map_err(mcap_error(path))? {
+    // The linear reader with a record length limit, so that a damaged length field is an
+    // error and never an allocation of that size; CRCs checked, the end magic required.
+    let reader = mcap::io::MessageReader::new_with_options(
+        std::io::Cursor::new(&bytes[..]),
+        LinearReaderOptions::default()
+            .with_validate_chunk_crcs(true)
+            .with_record_length_limit(bytes_limit(bytes.len())),
+    );
+    for m in reader {
         let m = m.map_err(mcap_error(path))?;
         push(&mut out, &m);
     }
@@ -147,12 +155,14 @@ pub fn read_log(path: &Path) -> Result<LogContents, ReadError> {
 /// chunk CRCs are checked.
 pub fn read_truncated(path: &Path) -> Result<LogContents, ReadError> {
     let file = std::fs::File::open(path).map_err(io_error(path))?;
+    let limit = record_limit(&file);
     let mut out = LogContents::default();
     let reader = mcap::io::MessageReader::new_with_options(
         BufReader::new(file),
         LinearReaderOptions::default()
             .with_skip_end_magic(true)
-            .with_validate_chunk_crcs(true),
+            .with_validate_chunk_crcs(true)
+            .with_record_length_limit(limit),
     );
     for m in reader {
         match m {
@@ -161,6 +171,22 @@ pub fn read_truncated(path: &Path) -> Result<LogContents, ReadError> {
         }
     }
     Ok(out)
+}
+
+/// The longest record a file can hold ([`bytes_limit`] of its length). A damaged length field
+/// beyond it is an error, not an allocation of that size (a generated-input test found a
+/// 605 GB allocation and an abort).
+fn record_limit(file: &std::fs::File) -> usize {
+    bytes_limit(
+        file.metadata()
+            .map_or(0, |m| usize::try_from(m.len()).unwrap_or(usize::MAX)),
+    )
+}
+
+/// The record length limit of a file of `len` bytes: 16 times its length (a record inside
+/// a compressed chunk may be larger than the file), at least 1 MiB.
+fn bytes_limit(len: usize) -> usize {
+    len.saturating_mul(16).max(1 << 20)
 }
 
 fn push(out: &mut LogContents, m: &mcap::Message<'_>) {
@@ -321,9 +347,12 @@ pub fn read_columns(path: &Path) -> Result<BTreeMap<String, Columns>, ReadError>
 /// Schema name to schema text, as stored in the file.
 pub fn read_schemas(path: &Path) -> Result<BTreeMap<String, String>, ReadError> {
     let file = std::fs::File::open(path).map_err(io_error(path))?;
+    let limit = record_limit(&file);
     let reader = mcap::io::MessageReader::new_with_options(
         BufReader::new(file),
-        LinearReaderOptions::default().with_skip_end_magic(true),
+        LinearReaderOptions::default()
+            .with_skip_end_magic(true)
+            .with_record_length_limit(limit),
     );
     let mut out = BTreeMap::new();
     for m in reader {
