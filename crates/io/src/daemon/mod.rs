@@ -121,6 +121,12 @@ pub fn event_text(event: u32, flags: u32, trips: u64) -> (&'static str, &'static
         k::TRIPPED => {
             let device = flags & w::DEVICE_SILENT != 0;
             let peer = flags & w::PEER_SILENT != 0;
+            if flags & w::DEVICE_FAULT != 0 {
+                return (
+                    "tripped",
+                    "device fault: the device's safe state, or an applied force above the limit",
+                );
+            }
             (
                 "tripped",
                 match (device, peer) {
@@ -142,6 +148,10 @@ pub fn event_text(event: u32, flags: u32, trips: u64) -> (&'static str, &'static
         k::MODE_REFUSED => (
             "mode_refused",
             "the phase's therapy mode was refused (the core's gain check): therapy off",
+        ),
+        k::INTRUSION => (
+            "intrusion",
+            "rejected a takeover attempt: sequence jump or second live source (see *_rx counters)",
         ),
         _ => ("unknown", "unknown event kind"),
     }
@@ -175,6 +185,16 @@ pub struct DaemonStats {
     pub network_coalesced: u64,
     /// Force reflection per phase (patient site).
     pub frr: Vec<PhaseFrr>,
+    /// Device states that reported a fault (the device's safe state, or an applied force
+    /// above what this daemon could cause); each trips the watchdog.
+    #[serde(default)]
+    pub device_faults: u64,
+    /// Publisher epoch per service (to tell this daemon's messages in a log from others').
+    #[serde(default)]
+    pub epochs: BTreeMap<String, u64>,
+    /// Real-time privileges granted (memory locking, scheduler, CPU).
+    #[serde(default)]
+    pub rt: crate::transport::rt::RtReport,
 }
 
 /// Runs the daemon until SIGINT/SIGTERM (or [`shutdown::request`]) on absolute deadlines at
@@ -184,7 +204,8 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
     let start_ns = clock::monotonic_ns();
     let mut site = Site::open(cfg, start_ns)?;
     let period_ns = (1e9 / cfg.rate) as u64;
-    let mut schedule = clock::Schedule::new(start_ns, period_ns);
+    // From the end of the set-up (ports, memory locking), so it counts no skipped deadline.
+    let mut schedule = clock::Schedule::new(clock::monotonic_ns(), period_ns);
     while !shutdown::requested() {
         let deadline = schedule.next_deadline();
         if !clock::sleep_until(deadline, shutdown::requested) {

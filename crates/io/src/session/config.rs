@@ -110,6 +110,10 @@ pub struct SessionSection {
     /// second, as the simulator's runners seed their two channels (see [`site_seeds`]).
     #[serde(default)]
     pub seed: u64,
+    /// Ask for real-time privileges for the device and both daemons (memory locking,
+    /// `SCHED_FIFO`, when permitted; reported in the summary's `rt`); `--no-rt` turns it off.
+    #[serde(default = "default_true")]
+    pub rt: bool,
 }
 
 fn default_duration() -> f64 {
@@ -196,6 +200,11 @@ impl SessionConfig {
         let s = &self.session;
         check_range("session.duration", s.duration, 1e-3, 86_400.0)
             .map_err(|e| format!("key `session.duration`: {e}"))?;
+        // Keys named as written in this file (the daemons' checks would say `rate`).
+        check_range("session.rate", s.rate, 10.0, 10_000.0)
+            .map_err(|e| format!("key `session.rate`: {e}"))?;
+        self.patient.watchdog.validate_at("patient.")?;
+        self.therapist.watchdog.validate_at("therapist.")?;
         let robot_dof =
             crate::device::dof_of(&s.robot).map_err(|e| format!("session.robot: {e}"))?;
         if let Some(d) = s.dof
@@ -270,6 +279,11 @@ impl SessionConfig {
             network: network.clone(),
             seed: seeds[stream],
             stats_path: None,
+            rt: if self.session.rt {
+                crate::transport::rt::RtConfig::default()
+            } else {
+                crate::transport::rt::RtConfig::off()
+            },
         }
     }
 }

@@ -49,6 +49,15 @@ pub struct SessionArgs {
     /// Run without the MCAP logger.
     #[arg(long)]
     pub no_logger: bool,
+    /// Ask for no real-time privileges. By default the device and both daemons lock their
+    /// memory and ask for SCHED_FIFO (granted with `ulimit -r` / CAP_SYS_NICE; the summary's
+    /// `rt` says what was granted). The trade-off of the watchdog's timeouts: the device
+    /// timeout (`patient.watchdog.device_timeout`, 5 ms) bounds how long a stalled device
+    /// can go unnoticed, but a loop delayed longer by a busy machine trips it too (therapy
+    /// interrupted, safe); SCHED_FIFO removes most such delays, a longer timeout trades
+    /// reaction time for fewer trips.
+    #[arg(long)]
+    pub no_rt: bool,
     /// Print the summary as one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -74,11 +83,42 @@ pub fn child_executable() -> Result<PathBuf, String> {
         .map_err(|e| format!("cannot locate this executable to start the session's processes: {e}"))
 }
 
+/// Time a session keeps running after a child died, beyond the watchdog's bound (timeout +
+/// ramp), before it stops the others (s).
+pub const FAIL_MARGIN_S: f64 = 0.25;
+
 /// A child process of the session.
 struct Proc {
     name: &'static str,
     child: Child,
+    /// Exit code; for a death by signal `128 + signal`, as a shell reports it.
     exited: Option<i32>,
+    /// The signal that ended it, if one did.
+    signal: Option<i32>,
+}
+
+/// The name of signal `sig` (`SIGKILL`), or its number.
+pub fn signal_name(sig: i32) -> String {
+    match sig {
+        libc::SIGHUP => "SIGHUP".into(),
+        libc::SIGINT => "SIGINT".into(),
+        libc::SIGQUIT => "SIGQUIT".into(),
+        libc::SIGILL => "SIGILL".into(),
+        libc::SIGABRT => "SIGABRT".into(),
+        libc::SIGBUS => "SIGBUS".into(),
+        libc::SIGFPE => "SIGFPE".into(),
+        libc::SIGKILL => "SIGKILL".into(),
+        libc::SIGSEGV => "SIGSEGV".into(),
+        libc::SIGPIPE => "SIGPIPE".into(),
+        libc::SIGTERM => "SIGTERM".into(),
+        _ => format!("signal {sig}"),
+    }
+}
+
+fn record_exit(p: &mut Proc, st: std::process::ExitStatus) {
+    use std::os::unix::process::ExitStatusExt;
+    p.signal = st.signal();
+    p.exited = Some(st.code().unwrap_or_else(|| 128 + st.signal().unwrap_or(0)));
 }
 
 fn spawn(bin: &Path, name: &'static str, args: &[String], out_dir: &Path) -> Result<Proc, String> {
@@ -114,6 +154,7 @@ fn spawn(bin: &Path, name: &'static str, args: &[String], out_dir: &Path) -> Res
         name,
         child,
         exited: None,
+        signal: None,
     })
 }
 
@@ -131,7 +172,7 @@ fn poll(p: &mut Proc) -> bool {
         return true;
     }
     if let Ok(Some(st)) = p.child.try_wait() {
-        p.exited = Some(st.code().unwrap_or(-1));
+        record_exit(p, st);
         return true;
     }
     false
@@ -152,8 +193,13 @@ fn stop(procs: &mut [&mut Proc], grace: Duration) {
     for p in procs.iter_mut() {
         if !poll(p) {
             signal(p, libc::SIGKILL);
-            let _ = p.child.wait();
-            p.exited = Some(-9);
+            match p.child.wait() {
+                Ok(st) => record_exit(p, st),
+                Err(_) => {
+                    p.exited = Some(128 + libc::SIGKILL);
+                    p.signal = Some(libc::SIGKILL);
+                }
+            }
         }
     }
 }
@@ -186,6 +232,9 @@ pub fn run_with_live(
         )
     })?;
     let name = cfg.session.name.clone();
+    // One session per name on this machine: a second one is refused before it starts
+    // anything, with the holder's pid (its children claim their own parts).
+    let _claim = transport::claim::claim(&name, "session").map_err(|e| e.to_string())?;
     let cleaned = transport::cleanup_stale_resources();
 
     // The live view subscribes before any publisher starts.
@@ -278,24 +327,29 @@ fn run_inner(
         std::fs::write(out.join(format!("{}.toml", role.site())), text)
             .map_err(|e| e.to_string())?;
     }
-    procs.push(spawn(
-        bin,
-        "device",
-        &[
-            "device".into(),
-            "--sim".into(),
-            cfg.session.robot.clone(),
-            "--session".into(),
-            name.into(),
-            "--site".into(),
-            "patient".into(),
-            "--rate".into(),
-            cfg.session.rate.to_string(),
-            "--stats".into(),
-            s(&out.join("device.json")),
-        ],
-        out,
-    )?);
+    let mut device_args: Vec<String> = vec![
+        "device".into(),
+        "--sim".into(),
+        cfg.session.robot.clone(),
+        "--session".into(),
+        name.into(),
+        "--site".into(),
+        "patient".into(),
+        "--rate".into(),
+        cfg.session.rate.to_string(),
+        "--stats".into(),
+        s(&out.join("device.json")),
+        // The device's own force limit: the patient controller's (defence in depth).
+        "--max-force".into(),
+        crate::daemon::site::controller_max_force(&cfg.patient.controller)
+            .unwrap_or(crate::device::guard::DeviceLimits::default().max_force)
+            .to_string(),
+    ];
+    // Real-time privileges as the daemons get them.
+    if !cfg.session.rt {
+        device_args.push("--no-rt".into());
+    }
+    procs.push(spawn(bin, "device", &device_args, out)?);
     for role in [Role::Patient, Role::Therapist] {
         let pname = if role == Role::Patient {
             "patient"
@@ -325,20 +379,50 @@ fn run_inner(
     let tty = std::io::stderr().is_terminal();
     let mut next_progress = clock::monotonic_ns();
     let mut early: Vec<String> = Vec::new();
+    let mut failure: Option<Value> = None;
+    let mut fail_stop: Option<u64> = None;
+    let wd = &cfg.patient.watchdog;
+    let grace_ns = crate::daemon::watchdog::ns(
+        wd.device_timeout.max(wd.peer_timeout) + wd.ramp + FAIL_MARGIN_S,
+    );
     loop {
         let now = clock::monotonic_ns();
         if now >= end || shutdown::requested() {
             break;
         }
+        // A child that dies fails the session: the others are stopped at once (the
+        // daemons command zero force with the safe damping as they stop).
         for p in procs.iter_mut() {
             if p.exited.is_none() && poll(p) {
                 let code = p.exited.unwrap_or(-1);
-                early.push(format!("{} exited early with {code}", p.name));
-                crate::cli::warn(&format!(
-                    "session: {} exited early with {code} (see {})",
-                    p.name,
-                    s(&out.join(format!("{}.log", p.name)))
-                ));
+                let t = (now as f64 - t0 as f64) / 1e9;
+                let how = match p.signal {
+                    Some(sig) => format!("was killed by {} ({sig})", signal_name(sig)),
+                    None => format!("exited early with {code}"),
+                };
+                early.push(format!("{} {how}", p.name));
+                if failure.is_none() {
+                    failure = Some(json!({
+                        "process": p.name,
+                        "exit_code": code,
+                        "signal": p.signal,
+                        "signal_name": p.signal.map(signal_name),
+                        "t": t,
+                        "message": format!(
+                            "{} {how} at t = {t:.3} s: session stopped (see {})",
+                            p.name,
+                            s(&out.join(format!("{}.log", p.name)))
+                        ),
+                    }));
+                }
+            }
+        }
+        // ... after the safe state: the watchdog's bound and a margin, so that the daemons
+        // reach it and the log records it.
+        if failure.is_some() {
+            let stop_at = *fail_stop.get_or_insert(now + grace_ns);
+            if now >= stop_at {
+                break;
             }
         }
         if now >= next_progress && !quiet {
@@ -380,24 +464,13 @@ fn run_inner(
     let logger: Option<LogStats> = read_json(&out.join("logger.json"));
     let daemons: Vec<&DaemonStats> = patient.iter().chain(therapist.iter()).collect();
     let fmax = |f: &dyn Fn(&DaemonStats) -> f64| daemons.iter().map(|d| f(d)).fold(0.0, f64::max);
-    let mut published: u64 = 0;
-    let mut published_complete = true;
-    for d in &daemons {
-        published += d.published.values().sum::<u64>();
-    }
-    if let Some(d) = &device {
-        published += d.published.values().sum::<u64>();
-    }
-    if patient.is_none() || therapist.is_none() || device.is_none() {
-        published_complete = false;
-    }
-    let logged = logger.as_ref().map_or(0, |l| l.logged);
-    let gaps = logger.as_ref().map_or(0, |l| l.gaps);
-    let lost = if cfg.session.logger {
-        published.saturating_sub(logged).max(gaps)
-    } else {
-        0
-    };
+    let acct = account(
+        cfg.session.logger,
+        &log_path,
+        &daemons,
+        device.as_ref(),
+        logger.as_ref(),
+    );
     // An overrun is an iteration late by more than half a period, or a deadline skipped
     // altogether after a longer stall.
     let iterations: u64 = daemons.iter().map(|d| d.timing.iterations).sum();
@@ -405,6 +478,7 @@ fn run_inner(
     let overruns: u64 = daemons.iter().map(|d| d.timing.overruns).sum::<u64>() + skipped;
     let deadlines = iterations + skipped;
     let exits: BTreeMap<&str, Option<i32>> = procs.iter().map(|p| (p.name, p.exited)).collect();
+    let signals: BTreeMap<&str, Option<i32>> = procs.iter().map(|p| (p.name, p.signal)).collect();
     let events = notable_events(&[
         ("patient", patient.as_ref()),
         ("therapist", therapist.as_ref()),
@@ -426,13 +500,7 @@ fn run_inner(
         "events": events,
         "cut_phases": cfg.cut_phases().iter().map(|(n, t)| json!({"phase": n, "start": t})).collect::<Vec<_>>(),
         "out_dir": s(out),
-        "messages": {
-            "published": published,
-            "logged": logged,
-            "lost": lost,
-            "gaps": gaps,
-            "published_complete": published_complete,
-        },
+        "messages": acct,
         "log_path": if cfg.session.logger { Value::from(s(&log_path)) } else { Value::Null },
         "frr": patient.as_ref().map(|p| serde_json::to_value(&p.frr).unwrap_or_default()).unwrap_or_default(),
         "processes": {
@@ -441,9 +509,16 @@ fn run_inner(
             "device": device,
             "logger": logger,
         },
+        "rt": {
+            "device": device.as_ref().map(|d| d.rt.clone()),
+            "patient": patient.as_ref().map(|d| d.rt.clone()),
+            "therapist": therapist.as_ref().map(|d| d.rt.clone()),
+        },
         "exit_codes": exits,
+        "signals": signals,
         "early_exits": early,
         "live": live,
+        "failed": failure,
     });
     std::fs::write(
         out.join("summary.json"),
@@ -451,6 +526,83 @@ fn run_inner(
     )
     .map_err(|e| e.to_string())?;
     Ok(summary)
+}
+
+/// The message accounting of a session (the summary's `messages`), in counts of messages:
+///
+/// - `published`: sent by the session's own publishers (device, both daemons);
+/// - `logged`: of those, in the log (from the logger's stats, or read back from the file
+///   when the logger died before writing them: `from_file` is then true);
+/// - `lost`: of those, missing from the log between logged ones (sequence gaps of the
+///   session's own publishers: dropped on the way);
+/// - `unrecorded`: of those, never reached the log otherwise (published while no logger
+///   ran, e.g. after it died), so that `published = logged + lost + unrecorded`;
+/// - `foreign`: messages in the log that are not the session's own (other publishers,
+///   forged sequence numbers), not part of the sum above;
+/// - `rejected`: messages the receivers (daemons, device) refused, any source;
+/// - `gaps`: the old name of `lost`; `published_complete`: every publisher's stats were
+///   read (else `published` counts only those that reported).
+pub fn account(
+    logger_on: bool,
+    log_path: &Path,
+    daemons: &[&DaemonStats],
+    device: Option<&DeviceStats>,
+    logger: Option<&LogStats>,
+) -> Value {
+    let mut own: BTreeMap<&str, u64> = BTreeMap::new();
+    let mut published: u64 = 0;
+    let mut rejected: u64 = 0;
+    for d in daemons {
+        published += d.published.values().sum::<u64>();
+        own.extend(d.epochs.iter().map(|(k, v)| (k.as_str(), *v)));
+        rejected += d.device_rx.rejected() + d.peer_rx.rejected();
+    }
+    if let Some(d) = device {
+        published += d.published.values().sum::<u64>();
+        own.extend(d.epochs.iter().map(|(k, v)| (k.as_str(), *v)));
+        rejected += d.command_rx.rejected();
+    }
+    let published_complete = daemons.len() == 2 && device.is_some();
+    let mut from_file = false;
+    let reports = match logger {
+        Some(l) => Some(l.channels.clone()),
+        None if logger_on && log_path.exists() => {
+            from_file = true;
+            crate::logger::read::read_log(log_path)
+                .or_else(|_| crate::logger::read::read_truncated(log_path))
+                .ok()
+                .map(|l| crate::logger::reports_from_log(&l))
+        }
+        None => None,
+    };
+    let (mut logged, mut lost, mut foreign, mut total) = (0u64, 0u64, 0u64, 0u64);
+    for (topic, r) in reports.iter().flatten() {
+        total += r.logged;
+        foreign += r.untracked;
+        for (epoch, src) in &r.by_epoch {
+            if own.get(topic.as_str()) == Some(epoch) {
+                // Forged copies of our epoch (out of order, jumped) are not ours.
+                logged += src.logged - src.out_of_order - src.jumped;
+                foreign += src.out_of_order + src.jumped;
+                lost += src.gaps;
+            } else {
+                foreign += src.logged;
+            }
+        }
+    }
+    let unrecorded = published.saturating_sub(logged + lost);
+    json!({
+        "published": published,
+        "logged": logged,
+        "lost": lost,
+        "unrecorded": unrecorded,
+        "foreign": foreign,
+        "rejected": rejected,
+        "logged_total": total,
+        "gaps": lost,
+        "from_file": from_file,
+        "published_complete": published_complete,
+    })
 }
 
 /// The events of both daemons worth a reader's attention ([`EventRecord::notable`]: trips,
@@ -513,6 +665,26 @@ pub fn format_summary(v: &Value) -> String {
         g("/loop_iterations")
     ));
     let events = v.get("events").and_then(Value::as_array);
+    if let Some(rt) = v.get("rt").and_then(Value::as_object) {
+        let part = |k: &str| {
+            rt.get(k).filter(|r| !r.is_null()).map_or_else(
+                || format!("{k} -"),
+                |r| {
+                    format!(
+                        "{k} {}, mlock {}",
+                        r["scheduler"].as_str().unwrap_or("?"),
+                        r["mlock"].as_str().unwrap_or("?")
+                    )
+                },
+            )
+        };
+        s.push_str(&format!(
+            "  real time: {}; {}; {}\n",
+            part("device"),
+            part("patient"),
+            part("therapist")
+        ));
+    }
     s.push_str(&format!(
         "  watchdog trips {}, events {}\n",
         g("/watchdog_events"),
@@ -534,11 +706,13 @@ pub fn format_summary(v: &Value) -> String {
         ));
     }
     s.push_str(&format!(
-        "  messages published {}, logged {}, lost {} (gaps {})\n",
+        "  messages published {}, logged {}, lost {}, unrecorded {}; foreign {}, rejected {}\n",
         g("/messages/published"),
         g("/messages/logged"),
         g("/messages/lost"),
-        g("/messages/gaps")
+        g("/messages/unrecorded"),
+        g("/messages/foreign"),
+        g("/messages/rejected")
     ));
     if let Some(frr) = v.get("frr").and_then(Value::as_array) {
         for p in frr {
@@ -602,13 +776,36 @@ pub fn load(args: &SessionArgs) -> Result<SessionConfig, (i32, String)> {
     if let Some(n) = &args.name {
         crate::daemon::config::check_name("--name", n).map_err(usage)?;
         cfg.session.name = n.clone();
+    } else if args.file.is_none() {
+        // `--sim` without `--name`: a name of this user and run, so that two runs (or two
+        // users) on one machine never share services.
+        cfg.session.name = default_sim_name();
     }
     if args.no_logger {
         cfg.session.logger = false;
     }
+    if args.no_rt {
+        cfg.session.rt = false;
+    }
     // Anything else the flags broke (they are checked above; this is a backstop).
     cfg.validate().map_err(usage)?;
     Ok(cfg)
+}
+
+/// The session name of `--sim` without `--name`: `sim-<user>-<pid>` (the user from `$USER`,
+/// else the uid; characters outside `[A-Za-z0-9_-]` dropped).
+pub fn default_sim_name() -> String {
+    let user = std::env::var("USER")
+        .ok()
+        .map(|u| {
+            u.chars()
+                .filter(|c| c.is_ascii_alphanumeric() || *c == '_' || *c == '-')
+                .collect::<String>()
+        })
+        .filter(|u| !u.is_empty())
+        // SAFETY: getuid has no failure mode.
+        .unwrap_or_else(|| format!("uid{}", unsafe { libc::getuid() }));
+    format!("sim-{user}-{}", std::process::id())
 }
 
 /// The warning for phases that `duration` cuts off, if any.
@@ -661,7 +858,11 @@ pub fn cli_run(args: &SessionArgs) -> i32 {
             } else {
                 print!("{}", format_summary(&v));
             }
-            exit::OK
+            // A child's death fails the session (after the summary, one clear line).
+            match v["failed"]["message"].as_str() {
+                Some(m) => fail(exit::RUNTIME, &format!("session: {m}")),
+                None => exit::OK,
+            }
         }
         Err(e) => fail(exit::RUNTIME, &e),
     }
@@ -700,6 +901,14 @@ mod tests {
         assert!(e.contains("cannot read `/nonexistent/s.toml`"), "{e}");
         let c = load(&args(&["--sim", "--duration", "3"])).unwrap();
         assert_eq!(c.session.duration, 3.0);
+        // Issue 16, defect 1: two plain `--sim` runs both used the name `sim`.
+        assert_eq!(c.session.name, default_sim_name());
+        assert!(
+            c.session
+                .name
+                .ends_with(&format!("-{}", std::process::id()))
+        );
+        assert_ne!(c.session.name, "sim");
         let w = cut_warning(&c).unwrap();
         assert!(w.contains("`resistive`") && w.contains("`assistive`") && !w.contains('\n'));
         assert!(cut_warning(&load(&args(&["--sim"])).unwrap()).is_none());
