@@ -56,6 +56,7 @@ fn echo(role: &str, tag: &str) {
                 }
             }
         }
+        "iceoryx2-native" => native::echo(tag, deadline),
         _ => {
             let blocking = role == "udp-blocking";
             let port: u16 = tag.parse().unwrap();
@@ -226,11 +227,15 @@ fn main() {
     }
     let mut lines = Vec::new();
     // One peer at a time: a spinning idle peer would steal one of the two cores.
-    for variant in ["iceoryx2", "udp", "udp-blocking"] {
+    for variant in ["iceoryx2", "iceoryx2-native", "udp", "udp-blocking"] {
         let (peer, mut rt): (Peer, Box<dyn RoundTrip>) = match variant {
             "iceoryx2" => {
                 let p = spawn_peer("iceoryx2", &tag);
                 (p, Box::new(ice_client(&tag)))
+            }
+            "iceoryx2-native" => {
+                let p = spawn_peer("iceoryx2-native", &tag);
+                (p, Box::new(native::client(&tag)))
             }
             "udp" => {
                 let p = spawn_peer("udp", &udp_port.to_string());
@@ -243,6 +248,7 @@ fn main() {
         };
         let bench_name = match variant {
             "iceoryx2" => "iceoryx2_device_payload",
+            "iceoryx2-native" => "iceoryx2_native_pattern_device_payload",
             "udp" => "udp_loopback_poll_device_payload",
             _ => "udp_loopback_blocking_device_payload",
         };
@@ -267,8 +273,110 @@ fn main() {
     }
     let ice = lines[0].1;
     println!(
-        "  p50 ratio udp-poll/iceoryx2 {:.1}, udp-blocking/iceoryx2 {:.1}",
-        lines[1].1 / ice,
-        lines[2].1 / ice
+        "  p50 ratio ours/iceoryx2-native {:.2}, udp-poll/iceoryx2 {:.1}, udp-blocking/iceoryx2 {:.1}",
+        ice / lines[1].1,
+        lines[2].1 / ice,
+        lines[3].1 / ice
     );
+}
+
+/// iceoryx2's own publish-subscribe benchmark pattern (its `benchmarks/publish-subscribe`:
+/// plain `ipc::Service`, a byte-array payload, history 0, subscriber buffer 1, safe
+/// overflow, loan-uninit-send, busy-polling receive) with our payload sizes, between the
+/// same two processes as our transport's round trip: the peer number for "same payload,
+/// same wake-up mode". No header, no stamping, no validation.
+mod native {
+    use super::*;
+    use iceoryx2::port::publisher::Publisher;
+    use iceoryx2::port::subscriber::Subscriber;
+    use iceoryx2::prelude::*;
+
+    type Svc = iceoryx2::service::ipc::Service;
+    pub const STATE: usize = std::mem::size_of::<DeviceState>();
+    pub const COMMAND: usize = std::mem::size_of::<DeviceCommand>();
+
+    fn open<const B: usize>(node: &Node<Svc>, name: &str) -> PortFactoryOf<B> {
+        let sname: ServiceName = name.try_into().unwrap();
+        node.service_builder(&sname)
+            .publish_subscribe::<[u8; B]>()
+            .history_size(0)
+            .subscriber_max_buffer_size(1)
+            .enable_safe_overflow(true)
+            .open_or_create()
+            .unwrap()
+    }
+    type PortFactoryOf<const B: usize> =
+        iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [u8; B], ()>;
+
+    fn names(tag: &str) -> (String, String) {
+        (
+            format!("telerehab/bench_native_{tag}/a2b"),
+            format!("telerehab/bench_native_{tag}/b2a"),
+        )
+    }
+
+    fn node() -> Node<Svc> {
+        NodeBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Svc>()
+            .unwrap()
+    }
+
+    pub fn echo(tag: &str, deadline: Instant) {
+        let node = node();
+        let (a2b, b2a) = names(tag);
+        let sub: Subscriber<Svc, [u8; STATE], ()> =
+            open::<STATE>(&node, &a2b).subscriber_builder().create().unwrap();
+        let publ: Publisher<Svc, [u8; COMMAND], ()> =
+            open::<COMMAND>(&node, &b2a).publisher_builder().create().unwrap();
+        println!("ready");
+        while !shutdown::requested() && Instant::now() < deadline {
+            match sub.receive().unwrap() {
+                Some(s) => {
+                    let mut c = [0u8; COMMAND];
+                    c[..8].copy_from_slice(&s.payload()[..8]);
+                    publ.loan_uninit().unwrap().write_payload(c).send().unwrap();
+                }
+                None => std::hint::spin_loop(),
+            }
+        }
+    }
+
+    pub struct Client {
+        publ: Publisher<Svc, [u8; STATE], ()>,
+        sub: Subscriber<Svc, [u8; COMMAND], ()>,
+        seq: u64,
+        _node: Node<Svc>,
+    }
+
+    pub fn client(tag: &str) -> Client {
+        let node = node();
+        let (a2b, b2a) = names(tag);
+        let sub = open::<COMMAND>(&node, &b2a).subscriber_builder().create().unwrap();
+        let publ = open::<STATE>(&node, &a2b).publisher_builder().create().unwrap();
+        std::thread::sleep(Duration::from_millis(200));
+        Client {
+            publ,
+            sub,
+            seq: 0,
+            _node: node,
+        }
+    }
+
+    impl RoundTrip for Client {
+        fn round_trip(&mut self, _s: &DeviceState) -> DeviceCommand {
+            self.seq += 1;
+            let mut p = [0u8; STATE];
+            p[..8].copy_from_slice(&self.seq.to_le_bytes());
+            self.publ.loan_uninit().unwrap().write_payload(p).send().unwrap();
+            loop {
+                if let Some(c) = self.sub.receive().unwrap()
+                    && c.payload()[..8] == self.seq.to_le_bytes()
+                {
+                    return DeviceCommand::default();
+                }
+                std::hint::spin_loop();
+            }
+        }
+    }
 }

@@ -1,8 +1,13 @@
 """Timing of the Python front (medians over repeats; not a test).
 
-    python python/benchmarks/bench_python.py
+    python python/benchmarks/bench_python.py [--json] [--repeats N]
+
+`--json` prints one object: `{"reproduce_sim2_ms", "mtdpc_run_1e6_ms", "repeats"}` (used by
+`scripts/bench-peers`).
 """
 
+import argparse
+import json
 import statistics
 import time
 
@@ -21,8 +26,22 @@ def median_ms(fn, repeats: int) -> float:
     return statistics.median(times)
 
 
-v = np.sin(np.arange(1_000_000) * 0.01)
-f = 16.0 * np.sin(np.arange(1_000_000) * 0.01 - 0.3)
-mtdpc = telerehab.MTDPC(dt=0.01, xi_p=8.05, xi_r=1.05, gamma_w=0.7)
-print(f"reproduce('mtdpc-sim2'):      {median_ms(lambda: telerehab.reproduce('mtdpc-sim2'), 15):8.2f} ms")
-print(f"MTDPC.run, 10^6 samples, N=1: {median_ms(lambda: mtdpc.run(v, f), 15):8.2f} ms")
+def main() -> None:
+    p = argparse.ArgumentParser()
+    p.add_argument("--json", action="store_true")
+    p.add_argument("--repeats", type=int, default=15)
+    a = p.parse_args()
+    v = np.sin(np.arange(1_000_000) * 0.01)
+    f = 16.0 * np.sin(np.arange(1_000_000) * 0.01 - 0.3)
+    mtdpc = telerehab.MTDPC(dt=0.01, xi_p=8.05, xi_r=1.05, gamma_w=0.7)
+    run_ms = median_ms(lambda: mtdpc.run(v, f), a.repeats)
+    sim2_ms = median_ms(lambda: telerehab.reproduce("mtdpc-sim2"), a.repeats)
+    if a.json:
+        print(json.dumps({"reproduce_sim2_ms": sim2_ms, "mtdpc_run_1e6_ms": run_ms, "repeats": a.repeats}))
+    else:
+        print(f"reproduce('mtdpc-sim2'):      {sim2_ms:8.2f} ms")
+        print(f"MTDPC.run, 10^6 samples, N=1: {run_ms:8.2f} ms")
+
+
+if __name__ == "__main__":
+    main()

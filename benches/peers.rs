@@ -1,0 +1,264 @@
+//! The Rust side of `scripts/bench-peers`: what is compared with the peers and the scaling
+//! tables (criterion medians; the script reads `target/criterion/*/new/estimates.json`).
+//!
+//! - `plant/<robot>`: one rapier step of each shipped robot with the MuJoCo side's inputs
+//!   (constant joint torques from the same moving initial state, reset every 20 000 steps as
+//!   MuJoCo's rollout is), so the ratio to `mj_step` compares the same work.
+//! - `floor/fma_<k>`: `k` dependent fused multiply-adds (`2 k` flops) on an input read the way
+//!   the law benches read theirs: the "flop floor" of a law of `2 k` flops on this machine.
+//! - `closed_loop/dof<n>`: one simulated second (1 kHz) of a closed loop on a rapier robot of
+//!   `n` joints (`handle1`, `planar2`, `phantom3`): the patient's hand (a voluntary force and
+//!   a limb damping), an M-TDPC on the end-effector port, a 50 ms delayed channel each way and
+//!   a virtual therapist (a spring-damper on the delayed velocity's integral) at the far end.
+//!   `dof2` is the "2-DOF closed loop"; `sites<s>` steps `s` such planar2 loops.
+//! - `l1/order<n>`: the certified L1 norm of an `n`-th order system with lightly damped poles.
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use nalgebra::{SVector, Vector3};
+use telerehab_core::passivity::{Mtdpc, MtdpcConfig};
+use telerehab_core::stability::{TransferFunction, l1_norm};
+use telerehab_sim::network::{Channel, ChannelConfig, DelayProfile};
+use telerehab_sim::robot::{Device, MultibodyArm};
+
+/// The inputs of the MuJoCo side (`scripts/bench-peers-mujoco.py`, `ROBOTS`).
+fn mujoco_inputs(d: Device) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    match d {
+        Device::Planar2 => (vec![0.2, 0.3], vec![0.5, -0.5], vec![0.1, -0.05]),
+        Device::Phantom3 => (
+            vec![0.1, 0.3, 0.2],
+            vec![0.5, -0.5, 0.3],
+            vec![0.01, -0.02, 0.01],
+        ),
+        Device::Handle1 => (vec![0.2], vec![0.5], vec![0.1]),
+    }
+}
+
+/// Steps per rollout, as on the MuJoCo side.
+const ROLLOUT: u64 = 20_000;
+
+fn plant(c: &mut Criterion) {
+    let mut g = c.benchmark_group("plant");
+    for d in Device::ALL {
+        let mut arm = d.plant().unwrap();
+        let (q0, qd0, tau) = mujoco_inputs(d);
+        g.bench_function(d.name(), |b| {
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                let mut left = iters;
+                while left > 0 {
+                    let n = left.min(ROLLOUT);
+                    arm.set_state(&q0, &qd0).unwrap();
+                    let t0 = Instant::now();
+                    for _ in 0..n {
+                        black_box(arm.step(black_box(&tau), Vector3::zeros()).unwrap());
+                    }
+                    total += t0.elapsed();
+                    left -= n;
+                }
+                total
+            })
+        });
+    }
+    g.finish();
+}
+
+/// `K` dependent FMAs (`vfmadd` on x86-64 with FMA, else a multiply and an add).
+#[inline(never)]
+fn fma_chain<const K: usize>(x: f64, a: f64, b: f64) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: the FMA feature was detected at run time.
+            return unsafe { fma_chain_x86::<K>(x, a, b) };
+        }
+    }
+    let mut v = x;
+    for _ in 0..K {
+        v = v * a + b;
+    }
+    v
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+fn fma_chain_x86<const K: usize>(x: f64, a: f64, b: f64) -> f64 {
+    use std::arch::x86_64::{_mm_cvtsd_f64, _mm_fmadd_sd, _mm_set_sd};
+    let (mut v, va, vb) = (_mm_set_sd(x), _mm_set_sd(a), _mm_set_sd(b));
+    for _ in 0..K {
+        v = _mm_fmadd_sd(v, va, vb);
+    }
+    _mm_cvtsd_f64(v)
+}
+
+fn floor(c: &mut Criterion) {
+    let xs: Vec<f64> = (0..1024).map(|k| (k as f64 * 0.37).sin()).collect();
+    let mut k = 0usize;
+    let mut g = c.benchmark_group("floor");
+    macro_rules! chain {
+        ($($n:literal),*) => {$(
+            g.bench_function(concat!("fma_", $n), |b| {
+                b.iter(|| {
+                    k = (k + 1) & 1023;
+                    black_box(fma_chain::<$n>(black_box(xs[k]), black_box(0.999), black_box(1e-3)))
+                })
+            });
+        )*};
+    }
+    // Floors of the laws' flop counts (see scripts/bench-peers: FLOPS).
+    chain!(1, 3, 8, 11, 15);
+    g.finish();
+}
+
+/// One closed loop on a rapier robot with `N` joints (see the module comment).
+struct ClosedLoop<const N: usize> {
+    arm: MultibodyArm,
+    law: Mtdpc<N>,
+    to_therapist: Channel<SVector<f64, N>>,
+    to_patient: Channel<SVector<f64, N>>,
+    /// Cartesian axis of each port slot (`handle1` moves along y).
+    axes: [usize; N],
+    x_hat: SVector<f64, N>,
+    k: u64,
+}
+
+const DT: f64 = 1e-3;
+
+impl<const N: usize> ClosedLoop<N> {
+    fn new(d: Device, axes: [usize; N], seed: u64) -> Self {
+        let arm = d.plant().unwrap();
+        assert_eq!(arm.ndofs(), N);
+        let cfg = MtdpcConfig::new(DT, 5.56, 0.56, 0.7)
+            .unwrap()
+            .with_max_force(30.0)
+            .unwrap();
+        let ch = || ChannelConfig::with_delay(DelayProfile::Constant(0.05));
+        Self {
+            arm,
+            law: Mtdpc::new(cfg),
+            to_therapist: Channel::new(ch(), seed),
+            to_patient: Channel::new(ch(), seed ^ 0xa7),
+            axes,
+            x_hat: SVector::zeros(),
+            k: 0,
+        }
+    }
+
+    fn step(&mut self) {
+        let t = self.k as f64 * DT;
+        let xd = self.arm.xd();
+        let v_p = SVector::<f64, N>::from_fn(|i, _| xd[self.axes[i]]);
+        let f_th_hat = self
+            .to_patient
+            .receive(t)
+            .map_or(SVector::zeros(), |p| p.payload);
+        let f_mod = self.law.step(&v_p, &f_th_hat);
+        // The patient's hand: a 0.5 Hz voluntary push along the first slot and 8 N s/m.
+        let mut f_ext = Vector3::zeros();
+        for i in 0..N {
+            f_ext[self.axes[i]] = f_mod[i] - 8.0 * v_p[i];
+        }
+        f_ext[self.axes[0]] += 5.0 * (std::f64::consts::TAU * 0.5 * t).sin();
+        let tau = [0.0; 3];
+        self.arm.step(&tau[..N], f_ext).unwrap();
+        self.to_therapist.send(t, v_p);
+        // The virtual therapist: a spring-damper on the delayed motion.
+        let v_hat = self
+            .to_therapist
+            .receive(t)
+            .map_or(SVector::zeros(), |p| p.payload);
+        self.x_hat += v_hat * DT;
+        self.to_patient.send(t, -self.x_hat * 200.0 - v_hat * 10.0);
+        self.k += 1;
+    }
+}
+
+fn second<const N: usize>(loops: &mut [ClosedLoop<N>]) {
+    for _ in 0..1000 {
+        for l in loops.iter_mut() {
+            l.step();
+        }
+    }
+}
+
+fn closed_loop(c: &mut Criterion) {
+    let mut g = c.benchmark_group("closed_loop");
+    g.sample_size(10);
+    g.bench_function("dof1", |b| {
+        b.iter_batched_ref(
+            || vec![ClosedLoop::<1>::new(Device::Handle1, [1], 1)],
+            |l| second(l),
+            criterion::BatchSize::LargeInput,
+        )
+    });
+    g.bench_function("dof2", |b| {
+        b.iter_batched_ref(
+            || vec![ClosedLoop::<2>::new(Device::Planar2, [0, 1], 1)],
+            |l| second(l),
+            criterion::BatchSize::LargeInput,
+        )
+    });
+    g.bench_function("dof3", |b| {
+        b.iter_batched_ref(
+            || vec![ClosedLoop::<3>::new(Device::Phantom3, [0, 1, 2], 1)],
+            |l| second(l),
+            criterion::BatchSize::LargeInput,
+        )
+    });
+    for sites in [1usize, 2, 4, 8] {
+        g.bench_function(format!("sites{sites}"), |b| {
+            b.iter_batched_ref(
+                || {
+                    (0..sites)
+                        .map(|s| ClosedLoop::<2>::new(Device::Planar2, [0, 1], s as u64))
+                        .collect::<Vec<_>>()
+                },
+                |l| second(l),
+                criterion::BatchSize::LargeInput,
+            )
+        });
+    }
+    g.finish();
+}
+
+/// Descending coefficients of `a * b`.
+fn mul(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let mut r = vec![0.0; a.len() + b.len() - 1];
+    for (i, x) in a.iter().enumerate() {
+        for (j, y) in b.iter().enumerate() {
+            r[i + j] += x * y;
+        }
+    }
+    r
+}
+
+/// `(s - 1) / den(s)`: `n / 2` pairs with zeta = 0.1 at 1, 2, .. rad/s and, for odd `n`, a
+/// real pole at -1.
+fn system(n: usize) -> TransferFunction {
+    let mut den = vec![1.0];
+    for k in 1..=n / 2 {
+        let w = k as f64;
+        den = mul(&den, &[1.0, 0.2 * w, w * w]);
+    }
+    if n % 2 == 1 {
+        den = mul(&den, &[1.0, 1.0]);
+    }
+    TransferFunction::new(&[1.0, -1.0], &den).unwrap()
+}
+
+fn l1(c: &mut Criterion) {
+    let mut g = c.benchmark_group("l1");
+    g.sample_size(10);
+    for n in 2..=8 {
+        let h = system(n);
+        g.bench_function(format!("order{n}"), |b| {
+            b.iter(|| black_box(l1_norm(black_box(&h))))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, plant, floor, closed_loop, l1);
+criterion_main!(benches);

@@ -1,0 +1,329 @@
+"""Collects one `scripts/bench-peers` run into the ratio table and the `--json` object.
+
+Inputs (all from the same run): criterion's `target/criterion/**/new/estimates.json` (medians,
+only those written after the run started), the transport bench's p50 lines, the logger
+bench's JSON line, the MuJoCo side's JSON, the Python bench's JSON and the simulated
+session's JSON. Standard library only (runs on the system Python or any venv).
+
+    python3 scripts/bench-peers-report.py --dir OUT --started EPOCH [--json]
+"""
+
+import argparse
+import json
+import math
+import os
+import re
+import sys
+
+# Arithmetic operations (+ - * / sqrt, compares not counted) of one step on the fast path of
+# each law as benchmarked (no force limit, no damping limit, the input checks being
+# compares), counted from the code: M-TDPC/TDPC = |v|^2 (2N-1), P_L (2N+1), eq. (40) (5),
+# alpha (3), f_mod (2N), dissipation (3N-1), after (2), credited energy (3); the observer
+# eq. (40) alone 5; projection = two dots (4N-2), a division, the coefficient sum, f_v c (N).
+FLOPS = {
+    "mtdpc_n1": 21,
+    "mtdpc_n2": 30,
+    "tdpc_n1": 21,
+    "observer": 5,
+    "projection_n1": 5,
+    "projection_n3": 15,
+    "augmented_n1": 5,
+    "augmented_n3": 15,
+}
+# Criterion id of each law's step.
+LAW_BENCH = {
+    "mtdpc_n1": "passivity/mtdpc_step_n1",
+    "mtdpc_n2": "passivity/mtdpc_step_n2",
+    "tdpc_n1": "passivity/tdpc_step_n1",
+    "observer": "passivity/observer_step",
+    "projection_n1": "projection_step_n1",
+    "projection_n3": "projection_step_n3",
+    "augmented_n1": "augmented_step_n1",
+    "augmented_n3": "augmented_step_n3",
+}
+ROBOTS = ["planar2", "phantom3", "handle1"]
+
+
+def median_ns(crit: str, bench_id: str, started: float):
+    p = os.path.join(crit, bench_id, "new", "estimates.json")
+    try:
+        if os.path.getmtime(p) < started:
+            return None
+        with open(p) as f:
+            return json.load(f)["median"]["point_estimate"]
+    except (OSError, KeyError, ValueError):
+        return None
+
+
+def load_json(path: str):
+    try:
+        with open(path) as f:
+            text = f.read().strip()
+        # The last line that parses (cargo bench may print other lines before it).
+        for line in reversed(text.splitlines()):
+            line = line.strip()
+            if line.startswith("{"):
+                try:
+                    return json.loads(line)
+                except ValueError:
+                    continue
+        return json.loads(text)
+    except (OSError, ValueError):
+        return None
+
+
+def ratio(a, b):
+    return a / b if a is not None and b not in (None, 0) else None
+
+
+def growth(xs, ys):
+    """Exponent of the least-squares power law y ~ x^p over the rows, and its word."""
+    pts = [(math.log(x), math.log(y)) for x, y in zip(xs, ys) if y is not None and y > 0]
+    if len(pts) < 2:
+        return None, "-"
+    mx = sum(p[0] for p in pts) / len(pts)
+    my = sum(p[1] for p in pts) / len(pts)
+    sxx = sum((p[0] - mx) ** 2 for p in pts)
+    p = sum((a - mx) * (b - my) for a, b in pts) / sxx
+    if p < 0.3:
+        word = "about constant"
+    elif p < 1.3:
+        word = "about linear" if p > 0.7 else "sub-linear"
+    elif p < 2.4:
+        word = "about quadratic"
+    else:
+        word = f"steeper than quadratic"
+    return p, word
+
+
+def fmt(x, digits=3):
+    if x is None:
+        return "-"
+    if isinstance(x, bool):
+        return "yes" if x else "no"
+    if abs(x) >= 100:
+        return f"{x:.0f}"
+    return f"{x:.{digits}g}"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--dir", required=True, help="the run's output folder")
+    ap.add_argument("--criterion", default="target/criterion")
+    ap.add_argument("--started", type=float, required=True)
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args()
+    d, crit, t0 = a.dir, a.criterion, a.started
+    m = lambda bid: median_ns(crit, bid, t0)  # noqa: E731
+    out: dict = {}
+    notes: list[str] = []
+
+    machine = load_json(os.path.join(d, "machine.json")) or {}
+    out["machine"] = machine
+
+    # --- rapier vs MuJoCo ---
+    mj = load_json(os.path.join(d, "mujoco.json"))
+    if mj is None:
+        reason = open(os.path.join(d, "mujoco.err")).read().strip() if os.path.exists(os.path.join(d, "mujoco.err")) else "no output"
+        notes.append(f"MuJoCo: not measured ({reason})")
+    rvm = {}
+    for r in ROBOTS:
+        ours = m(f"plant/{r}")
+        ours_us = ours / 1e3 if ours is not None else None
+        rvm[r] = {}
+        for integ in ("euler", "rk4"):
+            peer = None
+            peer_nf = None
+            if mj is not None:
+                row = mj["robots"].get(r, {}).get(integ, {})
+                peer, peer_nf = row.get("us"), row.get("us_no_frictionloss")
+            rvm[r][integ] = {
+                "ours_us": ours_us,
+                "peer_us": peer,
+                "ratio": ratio(ours_us, peer),
+                "peer_no_frictionloss_us": peer_nf,
+            }
+    out["rapier_vs_mujoco"] = rvm
+    out["rapier_vs_mujoco_info"] = {
+        "ours": "telerehab MultibodyArm::step (rapier multibody, its own integrator), constant torques, reset every 20000 steps",
+        "peer": f"MuJoCo {mj['version']} mj_step via mujoco.rollout (C), URDF read by MjSpec, armature added, contacts off" if mj else None,
+        "dt_s": mj["dt"] if mj else 1e-3,
+    }
+
+    # --- simulated seconds ---
+    htr = m("mtdpc_htr/one_simulated_second")
+    out["htr"] = {
+        "ms_per_simulated_second": htr / 1e6 if htr else None,
+        "real_time_factor": 1e9 / htr if htr else None,
+    }
+    cl2 = m("closed_loop/dof2")
+    out["closed_loop_2dof"] = {
+        "ms_per_simulated_second": cl2 / 1e6 if cl2 else None,
+        "real_time_factor": 1e9 / cl2 if cl2 else None,
+    }
+
+    # --- laws vs their flop floor ---
+    laws = {}
+    for name, bid in LAW_BENCH.items():
+        med = m(bid)
+        k = math.ceil(FLOPS[name] / 2)
+        floor = m(f"floor/fma_{k}")
+        laws[name] = {
+            "median_ns": med,
+            "flops": FLOPS[name],
+            "floor_ns": floor,
+            "ratio_to_floor": ratio(med, floor),
+        }
+    out["laws"] = laws
+    out["laws_info"] = {
+        "floor": "ceil(flops/2) dependent FMAs (vfmadd231sd) on an input read like the laws' inputs, one call; same run",
+        "call_overhead_ns": m("floor/fma_1"),
+    }
+
+    # --- transport ---
+    tr = {}
+    for key, bid in [
+        ("ours_rtt_us", "transport_round_trip/iceoryx2_device_payload"),
+        ("iceoryx2_rtt_us", "transport_round_trip/iceoryx2_native_pattern_device_payload"),
+        ("udp_rtt_us", "transport_round_trip/udp_loopback_poll_device_payload"),
+        ("udp_blocking_rtt_us", "transport_round_trip/udp_loopback_blocking_device_payload"),
+        ("iceoryx2_one_hop_in_process_us", "transport_hop/iceoryx2_in_process_publish_receive"),
+    ]:
+        v = m(bid)
+        tr[key] = v / 1e3 if v is not None else None
+    tr["ratio_ours_to_iceoryx2"] = ratio(tr["ours_rtt_us"], tr["iceoryx2_rtt_us"])
+    p50 = {}
+    try:
+        for line in open(os.path.join(d, "transport.out")):
+            mm = re.match(r"\s+(\S+)\s+p50\s+([\d.]+) us\s+p99\s+([\d.]+) us", line)
+            if mm:
+                p50[mm.group(1)] = {"p50_us": float(mm.group(2)), "p99_us": float(mm.group(3))}
+    except OSError:
+        pass
+    tr["single_shot_20000"] = p50
+    tr["wake_up_mode"] = "busy polling on both sides (non-blocking receive in a spin loop), as iceoryx2's benchmark"
+    out["transport"] = tr
+
+    # --- loop ---
+    sess = load_json(os.path.join(d, "session.json"))
+    rtt = None
+
+    def find(o, key):
+        if isinstance(o, dict):
+            for k, v in o.items():
+                if k == key:
+                    return v
+                r = find(v, key)
+                if r is not None:
+                    return r
+        elif isinstance(o, list):
+            for v in o:
+                r = find(v, key)
+                if r is not None:
+                    return r
+        return None
+
+    if sess is not None:
+        rtt = find(sess, "round_trip_p50_us")
+    out["loop"] = {
+        "device_rtt_p50_us": rtt,
+        "device_rtt_p99_us": find(sess, "round_trip_p99_us") if sess else None,
+    }
+
+    # --- python ---
+    py = load_json(os.path.join(d, "python.json"))
+    out["python"] = {"mtdpc_run_1e6_ms": py.get("mtdpc_run_1e6_ms") if py else None}
+    if py is None:
+        reason = open(os.path.join(d, "python.err")).read().strip() if os.path.exists(os.path.join(d, "python.err")) else "no output"
+        notes.append(f"Python MTDPC.run: not measured ({reason})")
+
+    # --- scaling ---
+    sc = {}
+    rows = [{"dof": n, "ms_per_simulated_second": (m(f"closed_loop/dof{n}") or 0) / 1e6 or None} for n in (1, 2, 3)]
+    p, w = growth([r["dof"] for r in rows], [r["ms_per_simulated_second"] for r in rows])
+    sc["closed_loop_dof"] = {"rows": rows, "exponent": p, "growth": w}
+    rows = [{"sites": s, "ms_per_simulated_second": (m(f"closed_loop/sites{s}") or 0) / 1e6 or None} for s in (1, 2, 4, 8)]
+    p, w = growth([r["sites"] for r in rows], [r["ms_per_simulated_second"] for r in rows])
+    sc["closed_loop_sites"] = {"rows": rows, "exponent": p, "growth": w}
+    rows = [{"order": n, "ms": (m(f"l1/order{n}") or 0) / 1e6 or None} for n in range(2, 9)]
+    p, w = growth([r["order"] for r in rows], [r["ms"] for r in rows])
+    sc["l1_order"] = {"rows": rows, "exponent": p, "growth": w}
+    lg = load_json(os.path.join(d, "logger.json"))
+    if lg is not None:
+        lrows = lg["rows"]
+        drop = next((r["rate_hz"] for r in lrows if r["gaps"] > 0 or r["logged"] < r["published"]), None)
+        sc["logger_rate"] = {"rows": lrows, "first_rate_with_drops_hz": drop}
+    else:
+        sc["logger_rate"] = {"rows": [], "first_rate_with_drops_hz": None}
+        notes.append("logger: not measured")
+    out["scaling"] = sc
+
+    # --- targets ---
+    def le(x, lim):
+        return None if x is None else x <= lim
+
+    tg = {
+        "htr_real_time_factor_ge_100": None if out["htr"]["real_time_factor"] is None else out["htr"]["real_time_factor"] >= 100,
+        "plant_step_le_1_5x_mujoco_euler": {r: le(rvm[r]["euler"]["ratio"], 1.5) for r in ROBOTS},
+        "mtdpc_n1_le_8ns": le(laws["mtdpc_n1"]["median_ns"], 8.0),
+        "mtdpc_n2_le_12ns": le(laws["mtdpc_n2"]["median_ns"], 12.0),
+        "other_laws_within_2x_floor": {
+            k: le(v["ratio_to_floor"], 2.0) for k, v in laws.items() if not k.startswith("mtdpc")
+        },
+        "python_run_le_15ms": le(out["python"]["mtdpc_run_1e6_ms"], 15.0),
+        "transport_within_1_3x_iceoryx2": le(tr["ratio_ours_to_iceoryx2"], 1.3),
+    }
+    out["targets"] = tg
+    out["notes"] = notes
+
+    if a.json:
+        print(json.dumps(out, indent=1))
+        return
+
+    P = print
+    P(f"telerehab vs peers, one run: {machine.get('date', '')}")
+    P(f"machine: {machine.get('model', '?')}, {machine.get('cores', '?')} cores, load average before the run {machine.get('load_before', '?')}, after {machine.get('load_after', '?')}; {machine.get('rustc', '')}")
+    P("medians; a shared noisy VM: compare the ratios (measured side by side), not the absolute numbers")
+    P("")
+    P(f"rapier plant step vs MuJoCo {mj['version'] if mj else '(not installed)'} mj_step (C rollout), dt 1 ms")
+    P(f"  {'robot':9} {'peer integrator':16} {'ours us':>8} {'peer us':>8} {'ratio':>6}  {'peer w/o frictionloss us':>24}")
+    for r in ROBOTS:
+        for integ in ("euler", "rk4"):
+            x = rvm[r][integ]
+            P(f"  {r:9} {integ:16} {fmt(x['ours_us']):>8} {fmt(x['peer_us']):>8} {fmt(x['ratio']):>6}  {fmt(x['peer_no_frictionloss_us']):>24}")
+    P("")
+    P("simulated seconds (1 kHz)")
+    P(f"  mtdpc-htr (two rapier plants, humans, channels, M-TDPC): {fmt(out['htr']['ms_per_simulated_second'])} ms, {fmt(out['htr']['real_time_factor'])}x real time (target >= 100x)")
+    P(f"  2-DOF closed loop (planar2, M-TDPC, 50 ms channels):    {fmt(out['closed_loop_2dof']['ms_per_simulated_second'])} ms, {fmt(out['closed_loop_2dof']['real_time_factor'])}x real time")
+    P("")
+    P(f"laws vs their flop floor (floor = ceil(flops/2) dependent FMAs, call overhead alone {fmt(out['laws_info']['call_overhead_ns'])} ns)")
+    P(f"  {'law':14} {'ns':>6} {'flops':>6} {'floor ns':>9} {'ratio':>6}")
+    for k, v in laws.items():
+        P(f"  {k:14} {fmt(v['median_ns']):>6} {v['flops']:>6} {fmt(v['floor_ns']):>9} {fmt(v['ratio_to_floor']):>6}")
+    P("")
+    P("transport round trip, device payloads (368 B state, 176 B command), two processes, busy polling")
+    P(f"  ours (telerehab iceoryx2 transport)     {fmt(tr['ours_rtt_us'])} us")
+    P(f"  iceoryx2's own pub-sub pattern          {fmt(tr['iceoryx2_rtt_us'])} us   ratio ours/iceoryx2 {fmt(tr['ratio_ours_to_iceoryx2'])} (target <= 1.3)")
+    P(f"  UDP loopback, polled / blocking         {fmt(tr['udp_rtt_us'])} us / {fmt(tr['udp_blocking_rtt_us'])} us")
+    P(f"  iceoryx2 one hop in one process         {fmt(tr['iceoryx2_one_hop_in_process_us'])} us")
+    P("")
+    P(f"loop: device-measured state->command round trip p50 {fmt(out['loop']['device_rtt_p50_us'])} us (5 s simulated session)")
+    P(f"python: MTDPC.run over 10^6 samples with telemetry {fmt(out['python']['mtdpc_run_1e6_ms'])} ms (target <= 15 ms)")
+    P("")
+    P("scaling")
+    s = sc["closed_loop_dof"]
+    P("  closed loop, ms per simulated second vs DOF: " + ", ".join(f"{r['dof']}: {fmt(r['ms_per_simulated_second'])}" for r in s["rows"]) + f"  ({s['growth']}, exponent {fmt(s['exponent'])})")
+    s = sc["closed_loop_sites"]
+    P("  closed loop, ms per simulated second vs sites: " + ", ".join(f"{r['sites']}: {fmt(r['ms_per_simulated_second'])}" for r in s["rows"]) + f"  ({s['growth']}, exponent {fmt(s['exponent'])})")
+    s = sc["l1_order"]
+    P("  L1 norm, ms vs order: " + ", ".join(f"{r['order']}: {fmt(r['ms'])}" for r in s["rows"]) + f"  ({s['growth']}, exponent {fmt(s['exponent'])})")
+    s = sc["logger_rate"]
+    P("  MCAP logger, logged/published (gaps) vs rate: " + ", ".join(f"{r['rate_hz'] // 1000} kHz: {r['logged']}/{r['published']} ({r['gaps']})" for r in s["rows"]) + f"; first rate with drops: {s['first_rate_with_drops_hz'] or 'none up to 20 kHz'}")
+    P("")
+    P("targets: " + json.dumps(tg))
+    for n in notes:
+        P("note: " + n)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
