@@ -11,6 +11,10 @@
 //!   a limb damping), an M-TDPC on the end-effector port, a 50 ms delayed channel each way and
 //!   a virtual therapist (a spring-damper on the delayed velocity's integral) at the far end.
 //!   `dof2` is the issue's "2-DOF closed loop"; `sites<s>` steps `s` such planar2 loops.
+//! - `plant_option/<robot>_<euler|rk4>`: the option the issue asks to measure, a fixed-step
+//!   ODE integrator on reduced coordinates: `qdd = M(q)^-1 (tau - C qd - G - friction)` from
+//!   the analytic core model built from the same URDF (the model the rapier-vs-analytic tests
+//!   compare with), semi-implicit Euler or classic RK4, same inputs and resets as `plant/`.
 //! - `l1/order<n>`: the certified L1 norm of an `n`-th order system with lightly damped poles.
 
 use std::hint::black_box;
@@ -21,7 +25,8 @@ use nalgebra::{SVector, Vector3};
 use telerehab_core::passivity::{Mtdpc, MtdpcConfig};
 use telerehab_core::stability::{TransferFunction, l1_norm};
 use telerehab_sim::network::{Channel, ChannelConfig, DelayProfile};
-use telerehab_sim::robot::{Device, MultibodyArm};
+use telerehab_core::robot::RobotModel;
+use telerehab_sim::robot::{Device, MultibodyArm, handle1_model, phantom3_model, planar2_model};
 
 /// The inputs of the MuJoCo side (`scripts/bench-peers-mujoco.py`, `ROBOTS`).
 fn mujoco_inputs(d: Device) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
@@ -62,6 +67,86 @@ fn plant(c: &mut Criterion) {
             })
         });
     }
+    g.finish();
+}
+
+/// Joint accelerations of the reduced-coordinate model (rad/s^2).
+fn qdd<M: RobotModel<N, P>, const N: usize, const P: usize>(
+    m: &M,
+    q: &SVector<f64, N>,
+    qd: &SVector<f64, N>,
+    tau: &SVector<f64, N>,
+) -> SVector<f64, N> {
+    let rhs = tau - m.coriolis(q, qd) * qd - m.gravity(q) - m.friction(qd);
+    m.mass_matrix(q)
+        .cholesky()
+        .map_or(SVector::zeros(), |c| c.solve(&rhs))
+}
+
+fn option_step<M: RobotModel<N, P>, const N: usize, const P: usize>(
+    m: &M,
+    rk4: bool,
+    x: &mut (SVector<f64, N>, SVector<f64, N>),
+    tau: &SVector<f64, N>,
+) {
+    let h = 1e-3;
+    let (q, qd) = *x;
+    if rk4 {
+        let k1 = (qd, qdd(m, &q, &qd, tau));
+        let (q2, v2) = (q + k1.0 * (h / 2.0), qd + k1.1 * (h / 2.0));
+        let k2 = (v2, qdd(m, &q2, &v2, tau));
+        let (q3, v3) = (q + k2.0 * (h / 2.0), qd + k2.1 * (h / 2.0));
+        let k3 = (v3, qdd(m, &q3, &v3, tau));
+        let (q4, v4) = (q + k3.0 * h, qd + k3.1 * h);
+        let k4 = (v4, qdd(m, &q4, &v4, tau));
+        x.0 = q + (k1.0 + k2.0 * 2.0 + k3.0 * 2.0 + k4.0) * (h / 6.0);
+        x.1 = qd + (k1.1 + k2.1 * 2.0 + k3.1 * 2.0 + k4.1) * (h / 6.0);
+    } else {
+        x.1 = qd + qdd(m, &q, &qd, tau) * h;
+        x.0 = q + x.1 * h;
+    }
+}
+
+fn option_bench<M: RobotModel<N, P>, const N: usize, const P: usize>(
+    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    name: &str,
+    m: &M,
+    d: Device,
+) {
+    let (q0, qd0, tau) = mujoco_inputs(d);
+    let (q0, qd0) = (
+        SVector::<f64, N>::from_column_slice(&q0),
+        SVector::<f64, N>::from_column_slice(&qd0),
+    );
+    let tau = SVector::<f64, N>::from_column_slice(&tau);
+    for rk4 in [false, true] {
+        let id = format!("{name}_{}", if rk4 { "rk4" } else { "euler" });
+        g.bench_function(id, |b| {
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                let mut left = iters;
+                while left > 0 {
+                    let n = left.min(ROLLOUT);
+                    let mut x = (q0, qd0);
+                    let t0 = Instant::now();
+                    for _ in 0..n {
+                        option_step(m, rk4, &mut x, black_box(&tau));
+                    }
+                    black_box(x);
+                    total += t0.elapsed();
+                    left -= n;
+                }
+                total
+            })
+        });
+    }
+}
+
+fn plant_option(c: &mut Criterion) {
+    let mut g = c.benchmark_group("plant_option");
+    option_bench(&mut g, "planar2", &planar2_model().unwrap(), Device::Planar2);
+    option_bench(&mut g, "phantom3", &phantom3_model().unwrap(), Device::Phantom3);
+    option_bench(&mut g, "handle1", &handle1_model().unwrap(), Device::Handle1);
     g.finish();
 }
 
@@ -260,5 +345,5 @@ fn l1(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, plant, floor, closed_loop, l1);
+criterion_group!(benches, plant, plant_option, floor, closed_loop, l1);
 criterion_main!(benches);

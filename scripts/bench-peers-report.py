@@ -137,17 +137,22 @@ def main() -> None:
             if mj is not None:
                 row = mj["robots"].get(r, {}).get(integ, {})
                 peer, peer_nf = row.get("us"), row.get("us_no_frictionloss")
+            opt = m(f"plant_option/{r}_{integ}")
+            opt_us = opt / 1e3 if opt is not None else None
             rvm[r][integ] = {
                 "ours_us": ours_us,
                 "peer_us": peer,
                 "ratio": ratio(ours_us, peer),
                 "peer_no_frictionloss_us": peer_nf,
+                "option_reduced_us": opt_us,
+                "option_reduced_ratio": ratio(opt_us, peer),
             }
     out["rapier_vs_mujoco"] = rvm
     out["rapier_vs_mujoco_info"] = {
         "ours": "telerehab MultibodyArm::step (rapier multibody, its own integrator), constant torques, reset every 20000 steps",
         "peer": f"MuJoCo {mj['version']} mj_step via mujoco.rollout (C), URDF read by MjSpec, armature added, contacts off" if mj else None,
         "dt_s": mj["dt"] if mj else 1e-3,
+        "option_reduced": "not the plant: a fixed-step integrator (semi-implicit Euler / RK4) on the analytic reduced-coordinate model from the same URDF, qdd = M^-1 (tau - C qd - G - friction)",
     }
 
     # --- simulated seconds ---
@@ -286,11 +291,12 @@ def main() -> None:
     P("medians; a shared noisy VM: compare the ratios (measured side by side), not the absolute numbers")
     P("")
     P(f"rapier plant step vs MuJoCo {mj['version'] if mj else '(not installed)'} mj_step (C rollout), dt 1 ms")
-    P(f"  {'robot':9} {'peer integrator':16} {'ours us':>8} {'peer us':>8} {'ratio':>6}  {'peer w/o frictionloss us':>24}")
+    P("  ours = the rapier plant (its own integrator, 4 substeps); option = same-integrator fixed step on the analytic reduced model")
+    P(f"  {'robot':9} {'integrator':10} {'ours us':>8} {'peer us':>8} {'ratio':>6}  {'peer w/o frictionloss':>21}  {'option us':>9} {'ratio':>6}")
     for r in ROBOTS:
         for integ in ("euler", "rk4"):
             x = rvm[r][integ]
-            P(f"  {r:9} {integ:16} {fmt(x['ours_us']):>8} {fmt(x['peer_us']):>8} {fmt(x['ratio']):>6}  {fmt(x['peer_no_frictionloss_us']):>24}")
+            P(f"  {r:9} {integ:10} {fmt(x['ours_us']):>8} {fmt(x['peer_us']):>8} {fmt(x['ratio']):>6}  {fmt(x['peer_no_frictionloss_us']):>21}  {fmt(x['option_reduced_us']):>9} {fmt(x['option_reduced_ratio']):>6}")
     P("")
     P("simulated seconds (1 kHz)")
     P(f"  mtdpc-htr (two rapier plants, humans, channels, M-TDPC): {fmt(out['htr']['ms_per_simulated_second'])} ms, {fmt(out['htr']['real_time_factor'])}x real time (target >= 100x)")
