@@ -59,7 +59,10 @@ fn main() {
             .unwrap();
         let t0 = Instant::now();
         while !ready.exists() {
-            assert!(t0.elapsed() < Duration::from_secs(30), "logger did not start");
+            assert!(
+                t0.elapsed() < Duration::from_secs(30),
+                "logger did not start"
+            );
             std::thread::sleep(Duration::from_millis(10));
         }
         let node = transport::node("bench-logger-pub").unwrap();

@@ -1,6 +1,13 @@
 //! The Rust side of `scripts/bench-peers`: what is compared with the peers and the scaling
 //! tables (criterion medians; the script reads `target/criterion/*/new/estimates.json`).
 //!
+//! Measured in the benchmark thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`), not wall time:
+//! on a shared machine the wall clock also counts the time the thread waits for a core, and
+//! the MuJoCo side is measured the same way (`time.thread_time`). Everything here is
+//! single-threaded compute.
+//!
+//! - `laws/<name>`: one step of each core law, inputs as in `benches/passivity.rs` and
+//!   `benches/reflection.rs`; `htr/one_simulated_second` as in `benches/robot.rs`.
 //! - `plant/<robot>`: one rapier step of each shipped robot with the MuJoCo side's inputs
 //!   (constant joint torques from the same moving initial state, reset every 20 000 steps as
 //!   MuJoCo's rollout is), so the ratio to `mj_step` compares the same work.
@@ -18,14 +25,82 @@
 //! - `l1/order<n>`: the certified L1 norm of an `n`-th order system with lightly damped poles.
 
 use std::hint::black_box;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::measurement::{Measurement, ValueFormatter};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use nalgebra::{Vector1, Vector2};
+use telerehab_core::passivity::{Tdpc, TdpcConfig, WindowedEnergyObserver};
+use telerehab_core::reflection::{
+    AugmentedConfig, AugmentedReflector, ProjectionConfig, ProjectionReflector, Therapy,
+};
+use telerehab_sim::reproductions;
+use telerehab_sim::runner::HtrSim;
+use telerehab_sim::scenario::Scenario;
+
+/// The calling thread's CPU time.
+struct ThreadCpu;
+
+fn thread_cpu_now() -> Duration {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: a valid clock id and a valid out-pointer.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return Duration::ZERO;
+    }
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
+struct NsFormatter;
+impl ValueFormatter for NsFormatter {
+    fn scale_values(&self, _typical: f64, _values: &mut [f64]) -> &'static str {
+        "ns"
+    }
+    fn scale_throughputs(
+        &self,
+        _typical: f64,
+        _throughput: &Throughput,
+        _values: &mut [f64],
+    ) -> &'static str {
+        "ns"
+    }
+    fn scale_for_machines(&self, _values: &mut [f64]) -> &'static str {
+        "ns"
+    }
+}
+
+impl Measurement for ThreadCpu {
+    type Intermediate = Duration;
+    type Value = Duration;
+    fn start(&self) -> Duration {
+        thread_cpu_now()
+    }
+    fn end(&self, i: Duration) -> Duration {
+        thread_cpu_now().saturating_sub(i)
+    }
+    fn add(&self, a: &Duration, b: &Duration) -> Duration {
+        *a + *b
+    }
+    fn zero(&self) -> Duration {
+        Duration::ZERO
+    }
+    fn to_f64(&self, v: &Duration) -> f64 {
+        v.as_nanos() as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        &NsFormatter
+    }
+}
+
+type C = Criterion<ThreadCpu>;
 use nalgebra::{SVector, Vector3};
 use telerehab_core::passivity::{Mtdpc, MtdpcConfig};
+use telerehab_core::robot::RobotModel;
 use telerehab_core::stability::{TransferFunction, l1_norm};
 use telerehab_sim::network::{Channel, ChannelConfig, DelayProfile};
-use telerehab_core::robot::RobotModel;
 use telerehab_sim::robot::{Device, MultibodyArm, handle1_model, phantom3_model, planar2_model};
 
 /// The inputs of the MuJoCo side (`scripts/bench-peers-mujoco.py`, `ROBOTS`).
@@ -44,7 +119,7 @@ fn mujoco_inputs(d: Device) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
 /// Steps per rollout, as on the MuJoCo side.
 const ROLLOUT: u64 = 20_000;
 
-fn plant(c: &mut Criterion) {
+fn plant(c: &mut C) {
     let mut g = c.benchmark_group("plant");
     for d in Device::ALL {
         let mut arm = d.plant().unwrap();
@@ -56,11 +131,11 @@ fn plant(c: &mut Criterion) {
                 while left > 0 {
                     let n = left.min(ROLLOUT);
                     arm.set_state(&q0, &qd0).unwrap();
-                    let t0 = Instant::now();
+                    let t0 = thread_cpu_now();
                     for _ in 0..n {
                         black_box(arm.step(black_box(&tau), Vector3::zeros()).unwrap());
                     }
-                    total += t0.elapsed();
+                    total += thread_cpu_now().saturating_sub(t0);
                     left -= n;
                 }
                 total
@@ -108,7 +183,7 @@ fn option_step<M: RobotModel<N, P>, const N: usize, const P: usize>(
 }
 
 fn option_bench<M: RobotModel<N, P>, const N: usize, const P: usize>(
-    g: &mut criterion::BenchmarkGroup<'_, criterion::measurement::WallTime>,
+    g: &mut criterion::BenchmarkGroup<'_, ThreadCpu>,
     name: &str,
     m: &M,
     d: Device,
@@ -128,12 +203,12 @@ fn option_bench<M: RobotModel<N, P>, const N: usize, const P: usize>(
                 while left > 0 {
                     let n = left.min(ROLLOUT);
                     let mut x = (q0, qd0);
-                    let t0 = Instant::now();
+                    let t0 = thread_cpu_now();
                     for _ in 0..n {
                         option_step(m, rk4, &mut x, black_box(&tau));
                     }
                     black_box(x);
-                    total += t0.elapsed();
+                    total += thread_cpu_now().saturating_sub(t0);
                     left -= n;
                 }
                 total
@@ -142,11 +217,26 @@ fn option_bench<M: RobotModel<N, P>, const N: usize, const P: usize>(
     }
 }
 
-fn plant_option(c: &mut Criterion) {
+fn plant_option(c: &mut C) {
     let mut g = c.benchmark_group("plant_option");
-    option_bench(&mut g, "planar2", &planar2_model().unwrap(), Device::Planar2);
-    option_bench(&mut g, "phantom3", &phantom3_model().unwrap(), Device::Phantom3);
-    option_bench(&mut g, "handle1", &handle1_model().unwrap(), Device::Handle1);
+    option_bench(
+        &mut g,
+        "planar2",
+        &planar2_model().unwrap(),
+        Device::Planar2,
+    );
+    option_bench(
+        &mut g,
+        "phantom3",
+        &phantom3_model().unwrap(),
+        Device::Phantom3,
+    );
+    option_bench(
+        &mut g,
+        "handle1",
+        &handle1_model().unwrap(),
+        Device::Handle1,
+    );
     g.finish();
 }
 
@@ -178,7 +268,7 @@ fn fma_chain_x86<const K: usize>(x: f64, a: f64, b: f64) -> f64 {
     _mm_cvtsd_f64(v)
 }
 
-fn floor(c: &mut Criterion) {
+fn floor(c: &mut C) {
     let xs: Vec<f64> = (0..1024).map(|k| (k as f64 * 0.37).sin()).collect();
     let mut k = 0usize;
     let mut g = c.benchmark_group("floor");
@@ -268,7 +358,7 @@ fn second<const N: usize>(loops: &mut [ClosedLoop<N>]) {
     }
 }
 
-fn closed_loop(c: &mut Criterion) {
+fn closed_loop(c: &mut C) {
     let mut g = c.benchmark_group("closed_loop");
     g.sample_size(10);
     g.bench_function("dof1", |b| {
@@ -333,7 +423,7 @@ fn system(n: usize) -> TransferFunction {
     TransferFunction::new(&[1.0, -1.0], &den).unwrap()
 }
 
-fn l1(c: &mut Criterion) {
+fn l1(c: &mut C) {
     let mut g = c.benchmark_group("l1");
     g.sample_size(10);
     for n in 2..=8 {
@@ -345,5 +435,134 @@ fn l1(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, plant, plant_option, floor, closed_loop, l1);
+/// Inputs as in `benches/passivity.rs`.
+fn port_inputs<const N: usize>() -> Vec<(SVector<f64, N>, SVector<f64, N>)> {
+    (0..1024)
+        .map(|k| {
+            let x = k as f64 * 0.37;
+            (
+                SVector::from_fn(|i, _| (x + i as f64).sin()),
+                SVector::from_fn(|i, _| 16.0 * (x + i as f64 - 0.4).sin()),
+            )
+        })
+        .collect()
+}
+
+/// Inputs as in `benches/reflection.rs`.
+fn reflection_inputs<const N: usize>() -> [(SVector<f64, N>, SVector<f64, N>); 8] {
+    core::array::from_fn(|k| {
+        let f_th = SVector::<f64, N>::from_fn(|i, _| ((k * 7 + i * 3) % 11) as f64 - 5.0);
+        let f_v = SVector::<f64, N>::from_fn(|i, _| ((k * 5 + i * 2) % 9) as f64 - 4.0 + 0.5);
+        (f_th, f_v)
+    })
+}
+
+fn laws(c: &mut C) {
+    let in1 = port_inputs::<1>();
+    let in2 = port_inputs::<2>();
+    let mut g = c.benchmark_group("laws");
+    let mut k = 0usize;
+    let mut m1 = Mtdpc::<1>::new(MtdpcConfig::new(0.01, 8.05, 1.05, 0.7).unwrap());
+    g.bench_function("mtdpc_n1", |b| {
+        b.iter(|| {
+            k = (k + 1) & 1023;
+            let (v, f): &(Vector1<f64>, Vector1<f64>) = &in1[k];
+            black_box(m1.step(black_box(v), black_box(f)))
+        })
+    });
+    let mut m2 = Mtdpc::<2>::new(MtdpcConfig::new(0.01, 5.56, 0.56, 0.7).unwrap());
+    g.bench_function("mtdpc_n2", |b| {
+        b.iter(|| {
+            k = (k + 1) & 1023;
+            let (v, f): &(Vector2<f64>, Vector2<f64>) = &in2[k];
+            black_box(m2.step(black_box(v), black_box(f)))
+        })
+    });
+    let mut t1 = Tdpc::<1>::new(TdpcConfig::new(0.01).unwrap());
+    g.bench_function("tdpc_n1", |b| {
+        b.iter(|| {
+            k = (k + 1) & 1023;
+            let (v, f) = &in1[k];
+            black_box(t1.step(black_box(v), black_box(f)))
+        })
+    });
+    let mut obs = WindowedEnergyObserver::new(0.01, 0.7).unwrap();
+    g.bench_function("observer", |b| {
+        b.iter(|| {
+            k = (k + 1) & 1023;
+            let (v, f) = &in1[k];
+            black_box(obs.observe(black_box(f[0] * v[0])))
+        })
+    });
+    let cfg = ProjectionConfig::new(Therapy::Assistive, 1e-6).unwrap();
+    let r1in = reflection_inputs::<1>();
+    let r3in = reflection_inputs::<3>();
+    let mut r1 = ProjectionReflector::<1>::new(cfg);
+    g.bench_function("projection_n1", |b| {
+        b.iter(|| {
+            let (f_th, f_v) = &r1in[k & 7];
+            k = k.wrapping_add(1);
+            black_box(r1.step(black_box(f_th), black_box(f_v)))
+        })
+    });
+    let mut r3 = ProjectionReflector::<3>::new(cfg);
+    g.bench_function("projection_n3", |b| {
+        b.iter(|| {
+            let (f_th, f_v) = &r3in[k & 7];
+            k = k.wrapping_add(1);
+            black_box(r3.step(black_box(f_th), black_box(f_v)))
+        })
+    });
+    let acfg = AugmentedConfig::new(Therapy::Assistive, 1e-6, 0.6).unwrap();
+    let mut a1 = AugmentedReflector::<1>::new(acfg);
+    g.bench_function("augmented_n1", |b| {
+        b.iter(|| {
+            let (f_th, f_v) = &r1in[k & 7];
+            k = k.wrapping_add(1);
+            black_box(a1.step(black_box(f_th), black_box(f_v)))
+        })
+    });
+    let mut a3 = AugmentedReflector::<3>::new(acfg);
+    g.bench_function("augmented_n3", |b| {
+        b.iter(|| {
+            let (f_th, f_v) = &r3in[k & 7];
+            k = k.wrapping_add(1);
+            black_box(a3.step(black_box(f_th), black_box(f_v)))
+        })
+    });
+    g.finish();
+}
+
+fn htr(c: &mut C) {
+    let r = reproductions::find("mtdpc-htr").unwrap();
+    let Scenario::Htr2d(s) = r.load().unwrap() else {
+        panic!("mtdpc-htr is an htr2d scenario");
+    };
+    let steps = (1.0 / s.dt).round() as usize;
+    let mut g = c.benchmark_group("htr");
+    g.sample_size(10);
+    g.bench_function("one_simulated_second", |b| {
+        b.iter_batched(
+            || HtrSim::new(&s).unwrap(),
+            |mut sim| {
+                for _ in 0..steps {
+                    black_box(sim.step().unwrap());
+                }
+                sim
+            },
+            criterion::BatchSize::LargeInput,
+        )
+    });
+    g.finish();
+}
+
+fn config() -> C {
+    Criterion::default().with_measurement(ThreadCpu)
+}
+
+criterion_group! {
+    name = benches;
+    config = config();
+    targets = laws, floor, plant, plant_option, htr, closed_loop, l1
+}
 criterion_main!(benches);

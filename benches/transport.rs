@@ -325,10 +325,14 @@ mod native {
     pub fn echo(tag: &str, deadline: Instant) {
         let node = node();
         let (a2b, b2a) = names(tag);
-        let sub: Subscriber<Svc, [u8; STATE], ()> =
-            open::<STATE>(&node, &a2b).subscriber_builder().create().unwrap();
-        let publ: Publisher<Svc, [u8; COMMAND], ()> =
-            open::<COMMAND>(&node, &b2a).publisher_builder().create().unwrap();
+        let sub: Subscriber<Svc, [u8; STATE], ()> = open::<STATE>(&node, &a2b)
+            .subscriber_builder()
+            .create()
+            .unwrap();
+        let publ: Publisher<Svc, [u8; COMMAND], ()> = open::<COMMAND>(&node, &b2a)
+            .publisher_builder()
+            .create()
+            .unwrap();
         println!("ready");
         while !shutdown::requested() && Instant::now() < deadline {
             match sub.receive().unwrap() {
@@ -352,8 +356,14 @@ mod native {
     pub fn client(tag: &str) -> Client {
         let node = node();
         let (a2b, b2a) = names(tag);
-        let sub = open::<COMMAND>(&node, &b2a).subscriber_builder().create().unwrap();
-        let publ = open::<STATE>(&node, &a2b).publisher_builder().create().unwrap();
+        let sub = open::<COMMAND>(&node, &b2a)
+            .subscriber_builder()
+            .create()
+            .unwrap();
+        let publ = open::<STATE>(&node, &a2b)
+            .publisher_builder()
+            .create()
+            .unwrap();
         std::thread::sleep(Duration::from_millis(200));
         Client {
             publ,
@@ -368,7 +378,12 @@ mod native {
             self.seq += 1;
             let mut p = [0u8; STATE];
             p[..8].copy_from_slice(&self.seq.to_le_bytes());
-            self.publ.loan_uninit().unwrap().write_payload(p).send().unwrap();
+            self.publ
+                .loan_uninit()
+                .unwrap()
+                .write_payload(p)
+                .send()
+                .unwrap();
             loop {
                 if let Some(c) = self.sub.receive().unwrap()
                     && c.payload()[..8] == self.seq.to_le_bytes()

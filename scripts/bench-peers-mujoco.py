@@ -1,7 +1,8 @@
 """MuJoCo's `mj_step` on the shipped URDF robots, through its C rollout (no Python call per step).
 
 Run by `scripts/bench-peers` inside its own venv (`.venv-peers/`); prints one JSON object:
-`{"version": ..., "robots": {<robot>: {<euler|rk4>: {"us": median us per step, ...}}}}`.
+`{"version": ..., "robots": {<robot>: {<euler|rk4>: {"us": median us per step, ...}}}}`, in the
+calling thread's CPU time (`time.thread_time_ns`), as the Rust side measures.
 
 The model is MuJoCo's own reading of the URDF (`MjSpec.from_string`: masses, inertias, joint
 axes, limits, `<dynamics damping>` as joint damping and `friction` as `frictionloss`), plus what
@@ -68,9 +69,10 @@ def time_rollout(m: mujoco.MjModel, robot: str, nstep: int, repeats: int) -> lis
     mujoco.rollout.rollout(m, d, state0[None, :], control, **args)  # warm up
     per_step_us = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        # The calling thread's CPU time, as the Rust side (the rollout runs in this thread).
+        t0 = time.thread_time_ns()
         mujoco.rollout.rollout(m, d, state0[None, :], control, **args)
-        per_step_us.append((time.perf_counter() - t0) / nstep * 1e6)
+        per_step_us.append((time.thread_time_ns() - t0) / nstep * 1e-3)
     if not np.all(np.isfinite(state_out)):
         raise SystemExit(f"{robot}: MuJoCo rollout diverged")
     return per_step_us

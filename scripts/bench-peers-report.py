@@ -31,16 +31,7 @@ FLOPS = {
     "augmented_n3": 15,
 }
 # Criterion id of each law's step.
-LAW_BENCH = {
-    "mtdpc_n1": "passivity/mtdpc_step_n1",
-    "mtdpc_n2": "passivity/mtdpc_step_n2",
-    "tdpc_n1": "passivity/tdpc_step_n1",
-    "observer": "passivity/observer_step",
-    "projection_n1": "projection_step_n1",
-    "projection_n3": "projection_step_n3",
-    "augmented_n1": "augmented_step_n1",
-    "augmented_n3": "augmented_step_n3",
-}
+LAW_BENCH = {k: f"laws/{k}" for k in FLOPS}
 ROBOTS = ["planar2", "phantom3", "handle1"]
 
 
@@ -112,6 +103,7 @@ def main() -> None:
     ap.add_argument("--criterion", default="target/criterion")
     ap.add_argument("--started", type=float, required=True)
     ap.add_argument("--json", action="store_true")
+    ap.add_argument("--markdown", action="store_true", help="the README's Performance tables")
     a = ap.parse_args()
     d, crit, t0 = a.dir, a.criterion, a.started
     m = lambda bid: median_ns(crit, bid, t0)  # noqa: E731
@@ -156,7 +148,7 @@ def main() -> None:
     }
 
     # --- simulated seconds ---
-    htr = m("mtdpc_htr/one_simulated_second")
+    htr = m("htr/one_simulated_second")
     out["htr"] = {
         "ms_per_simulated_second": htr / 1e6 if htr else None,
         "real_time_factor": 1e9 / htr if htr else None,
@@ -237,7 +229,10 @@ def main() -> None:
 
     # --- python ---
     py = load_json(os.path.join(d, "python.json"))
-    out["python"] = {"mtdpc_run_1e6_ms": py.get("mtdpc_run_1e6_ms") if py else None}
+    out["python"] = {
+        "mtdpc_run_1e6_ms": py.get("mtdpc_run_1e6_ms") if py else None,
+        "mtdpc_run_1e6_cpu_ms": py.get("mtdpc_run_1e6_cpu_ms") if py else None,
+    }
     if py is None:
         reason = open(os.path.join(d, "python.err")).read().strip() if os.path.exists(os.path.join(d, "python.err")) else "no output"
         notes.append(f"Python MTDPC.run: not measured ({reason})")
@@ -275,7 +270,7 @@ def main() -> None:
         "other_laws_within_2x_floor": {
             k: le(v["ratio_to_floor"], 2.0) for k, v in laws.items() if not k.startswith("mtdpc")
         },
-        "python_run_le_15ms": le(out["python"]["mtdpc_run_1e6_ms"], 15.0),
+        "python_run_le_15ms": le(out["python"]["mtdpc_run_1e6_cpu_ms"], 15.0),
         "transport_within_1_3x_iceoryx2": le(tr["ratio_ours_to_iceoryx2"], 1.3),
     }
     out["targets"] = tg
@@ -284,11 +279,15 @@ def main() -> None:
     if a.json:
         print(json.dumps(out, indent=1))
         return
+    if a.markdown:
+        markdown(out, mj)
+        return
 
     P = print
     P(f"telerehab vs peers, one run: {machine.get('date', '')}")
     P(f"machine: {machine.get('model', '?')}, {machine.get('cores', '?')} cores, load average before the run {machine.get('load_before', '?')}, after {machine.get('load_after', '?')}; {machine.get('rustc', '')}")
-    P("medians; a shared noisy VM: compare the ratios (measured side by side), not the absolute numbers")
+    P("medians of the thread's CPU time (Rust and MuJoCo alike), wall time for the transport and the logger;")
+    P("a shared noisy VM: compare the ratios (measured side by side), not the absolute numbers")
     P("")
     P(f"rapier plant step vs MuJoCo {mj['version'] if mj else '(not installed)'} mj_step (C rollout), dt 1 ms")
     P("  ours = the rapier plant (its own integrator, 4 substeps); option = same-integrator fixed step on the analytic reduced model")
@@ -314,7 +313,7 @@ def main() -> None:
     P(f"  iceoryx2 one hop in one process         {fmt(tr['iceoryx2_one_hop_in_process_us'])} us")
     P("")
     P(f"loop: device-measured state->command round trip p50 {fmt(out['loop']['device_rtt_p50_us'])} us (5 s simulated session)")
-    P(f"python: MTDPC.run over 10^6 samples with telemetry {fmt(out['python']['mtdpc_run_1e6_ms'])} ms (target <= 15 ms)")
+    P(f"python: MTDPC.run over 10^6 samples with telemetry {fmt(out['python']['mtdpc_run_1e6_cpu_ms'])} ms CPU, {fmt(out['python']['mtdpc_run_1e6_ms'])} ms wall (target <= 15 ms)")
     P("")
     P("scaling")
     s = sc["closed_loop_dof"]
@@ -329,6 +328,61 @@ def main() -> None:
     P("targets: " + json.dumps(tg))
     for n in notes:
         P("note: " + n)
+
+
+def markdown(out, mj) -> None:
+    P = print
+    mc = out["machine"]
+    P(f"Machine: {mc.get('model', '?')}, {mc.get('cores', '?')} cores (a shared VM; load average {fmt(mc.get('load_before'))} before and {fmt(mc.get('load_after'))} after the run), {mc.get('rustc', '')}, {mc.get('date', '')}.")
+    P("")
+    P(f"| robot | integrator | ours (rapier plant) us | MuJoCo {mj['version'] if mj else '-'} us | ratio | MuJoCo w/o frictionloss us | option: fixed step on the reduced model us | option / MuJoCo |")
+    P("| --- | --- | --- | --- | --- | --- | --- | --- |")
+    for r in ROBOTS:
+        for integ in ("euler", "rk4"):
+            x = out["rapier_vs_mujoco"][r][integ]
+            P(f"| `{r}` | {integ} | {fmt(x['ours_us'])} | {fmt(x['peer_us'])} | {fmt(x['ratio'])} | {fmt(x['peer_no_frictionloss_us'])} | {fmt(x['option_reduced_us'])} | {fmt(x['option_reduced_ratio'])} |")
+    P("")
+    P("| simulated second (1 kHz) | ms | real-time factor | target |")
+    P("| --- | --- | --- | --- |")
+    h, c = out["htr"], out["closed_loop_2dof"]
+    P(f"| `mtdpc-htr` (two rapier plants, humans, channels, M-TDPC) | {fmt(h['ms_per_simulated_second'])} | {fmt(h['real_time_factor'])} | >= 100 |")
+    P(f"| 2-DOF closed loop (`planar2`, M-TDPC, 50 ms channels, virtual therapist) | {fmt(c['ms_per_simulated_second'])} | {fmt(c['real_time_factor'])} | |")
+    P("")
+    P(f"| law step | ns | flops | floor ns (ceil(flops/2) dependent FMAs) | ratio to floor | target |")
+    P("| --- | --- | --- | --- | --- | --- |")
+    tgt = {"mtdpc_n1": "<= 8 ns", "mtdpc_n2": "<= 12 ns"}
+    for k, v in out["laws"].items():
+        P(f"| `{k}` | {fmt(v['median_ns'])} | {v['flops']} | {fmt(v['floor_ns'])} | {fmt(v['ratio_to_floor'])} | {tgt.get(k, '<= 2x floor')} |")
+    P(f"(one call of the FMA loop alone, `fma_1`: {fmt(out['laws_info']['call_overhead_ns'])} ns)")
+    P("")
+    t = out["transport"]
+    P("| round trip, 368 B state / 176 B command, two processes, busy polling | criterion median us | p50 of 20 000 | p99 of 20 000 |")
+    P("| --- | --- | --- | --- |")
+    ss = t.get("single_shot_20000", {})
+    for label, key, sk in [
+        ("ours (telerehab transport over iceoryx2)", "ours_rtt_us", "iceoryx2"),
+        ("iceoryx2's own publish-subscribe pattern", "iceoryx2_rtt_us", "iceoryx2-native"),
+        ("UDP loopback, polled", "udp_rtt_us", "udp"),
+        ("UDP loopback, blocking receive", "udp_blocking_rtt_us", "udp-blocking"),
+    ]:
+        P(f"| {label} | {fmt(t[key])} | {fmt(ss.get(sk, {}).get('p50_us'))} | {fmt(ss.get(sk, {}).get('p99_us'))} |")
+    P(f"Ours / iceoryx2's pattern: {fmt(t['ratio_ours_to_iceoryx2'])} (target <= 1.3).")
+    P("")
+    sc = out["scaling"]
+    P("| scaling | rows | growth |")
+    P("| --- | --- | --- |")
+    s = sc["closed_loop_dof"]
+    P("| closed loop, ms per simulated second vs DOF | " + ", ".join(f"{r['dof']}: {fmt(r['ms_per_simulated_second'])}" for r in s["rows"]) + f" | {s['growth']} (exponent {fmt(s['exponent'])}) |")
+    s = sc["closed_loop_sites"]
+    P("| closed loop (planar2), ms per simulated second vs sites | " + ", ".join(f"{r['sites']}: {fmt(r['ms_per_simulated_second'])}" for r in s["rows"]) + f" | {s['growth']} (exponent {fmt(s['exponent'])}) |")
+    s = sc["l1_order"]
+    P("| L1 norm, ms vs system order | " + ", ".join(f"{r['order']}: {fmt(r['ms'])}" for r in s["rows"]) + f" | {s['growth']} (exponent {fmt(s['exponent'])}) |")
+    s = sc["logger_rate"]
+    P("| MCAP logger, logged / published (gaps) vs rate | " + ", ".join(f"{r['rate_hz'] // 1000} kHz: {r['logged']}/{r['published']} ({r['gaps']})" for r in s["rows"]) + f" | first rate with drops: {s['first_rate_with_drops_hz'] or 'none up to 20 kHz'} |")
+    P("")
+    P(f"Python `MTDPC.run` over 10^6 samples with telemetry: {fmt(out['python']['mtdpc_run_1e6_cpu_ms'])} ms thread CPU time, {fmt(out['python']['mtdpc_run_1e6_ms'])} ms wall (target <= 15 ms). Device-measured loop round trip p50 (5 s simulated session): {fmt(out['loop']['device_rtt_p50_us'])} us.")
+    for n in out["notes"]:
+        P(f"Note: {n}.")
 
 
 if __name__ == "__main__":

@@ -2,7 +2,8 @@
 
     python python/benchmarks/bench_python.py [--json] [--repeats N]
 
-`--json` prints one object: `{"reproduce_sim2_ms", "mtdpc_run_1e6_ms", "repeats"}` (used by
+`--json` prints one object: `{"reproduce_sim2_ms", "mtdpc_run_1e6_ms", "mtdpc_run_1e6_cpu_ms",
+"repeats"}` (wall-clock medians, and the thread's CPU time of `run`; used by
 `scripts/bench-peers`).
 """
 
@@ -16,13 +17,13 @@ import numpy as np
 import telerehab
 
 
-def median_ms(fn, repeats: int) -> float:
+def median_ms(fn, repeats: int, clock=time.perf_counter) -> float:
     fn()  # warm up
     times = []
     for _ in range(repeats):
-        t0 = time.perf_counter()
+        t0 = clock()
         fn()
-        times.append((time.perf_counter() - t0) * 1e3)
+        times.append((clock() - t0) * 1e3)
     return statistics.median(times)
 
 
@@ -37,7 +38,19 @@ def main() -> None:
     run_ms = median_ms(lambda: mtdpc.run(v, f), a.repeats)
     sim2_ms = median_ms(lambda: telerehab.reproduce("mtdpc-sim2"), a.repeats)
     if a.json:
-        print(json.dumps({"reproduce_sim2_ms": sim2_ms, "mtdpc_run_1e6_ms": run_ms, "repeats": a.repeats}))
+        # The thread's CPU time too (run releases the GIL but stays on this thread): on a
+        # shared machine the wall clock also counts waiting for a core.
+        run_cpu = median_ms(lambda: mtdpc.run(v, f), a.repeats, time.thread_time)
+        print(
+            json.dumps(
+                {
+                    "reproduce_sim2_ms": sim2_ms,
+                    "mtdpc_run_1e6_ms": run_ms,
+                    "mtdpc_run_1e6_cpu_ms": run_cpu,
+                    "repeats": a.repeats,
+                }
+            )
+        )
     else:
         print(f"reproduce('mtdpc-sim2'):      {sim2_ms:8.2f} ms")
         print(f"MTDPC.run, 10^6 samples, N=1: {run_ms:8.2f} ms")
