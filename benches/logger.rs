@@ -1,4 +1,4 @@
-//! MCAP logger throughput against the message rate: for each rate (1 .. 20 kHz), a fresh
+//! MCAP logger throughput against the message rate: for each rate (1 .. 100 kHz), a fresh
 //! logger process (this binary re-executed, running `telerehab_io::logger::run` exactly as
 //! `telerehab log` does) logs 2 s of `DeviceState` messages (368 B) published on the
 //! patient's device-state service at that rate by this process (a spinning publisher, the
@@ -19,7 +19,7 @@ use telerehab_io::wire::{DeviceState, session_id};
 
 const ROLE_ENV: &str = "TELEREHAB_BENCH_LOGGER";
 const SECONDS: f64 = 2.0;
-const RATES_HZ: [u64; 6] = [1_000, 2_000, 5_000, 10_000, 15_000, 20_000];
+const RATES_HZ: [u64; 8] = [1_000, 2_000, 5_000, 10_000, 15_000, 20_000, 50_000, 100_000];
 
 fn main() {
     if let Ok(spec) = std::env::var(ROLE_ENV) {

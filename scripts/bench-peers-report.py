@@ -323,7 +323,7 @@ def main() -> None:
     s = sc["l1_order"]
     P("  L1 norm, ms vs order: " + ", ".join(f"{r['order']}: {fmt(r['ms'])}" for r in s["rows"]) + f"  ({s['growth']}, exponent {fmt(s['exponent'])})")
     s = sc["logger_rate"]
-    P("  MCAP logger, logged/published (gaps) vs rate: " + ", ".join(f"{r['rate_hz'] // 1000} kHz: {r['logged']}/{r['published']} ({r['gaps']})" for r in s["rows"]) + f"; first rate with drops: {s['first_rate_with_drops_hz'] or 'none up to 20 kHz'}")
+    P("  MCAP logger, logged/published (gaps) vs rate: " + ", ".join(f"{r['rate_hz'] // 1000} kHz: {r['logged']}/{r['published']} ({r['gaps']})" for r in s["rows"]) + f"; first rate with drops: {s['first_rate_with_drops_hz'] or 'none up to the highest rate'}")
     P("")
     P("targets: " + json.dumps(tg))
     for n in notes:
@@ -378,7 +378,7 @@ def markdown(out, mj) -> None:
     s = sc["l1_order"]
     P("| L1 norm, ms vs system order | " + ", ".join(f"{r['order']}: {fmt(r['ms'])}" for r in s["rows"]) + f" | {s['growth']} (exponent {fmt(s['exponent'])}) |")
     s = sc["logger_rate"]
-    P("| MCAP logger, logged / published (gaps) vs rate | " + ", ".join(f"{r['rate_hz'] // 1000} kHz: {r['logged']}/{r['published']} ({r['gaps']})" for r in s["rows"]) + f" | first rate with drops: {s['first_rate_with_drops_hz'] or 'none up to 20 kHz'} |")
+    P("| MCAP logger, logged / published (gaps) vs rate | " + ", ".join(f"{r['rate_hz'] // 1000} kHz: {r['logged']}/{r['published']} ({r['gaps']})" for r in s["rows"]) + f" | first rate with drops: {s['first_rate_with_drops_hz'] or 'none up to the highest rate'} |")
     P("")
     P(f"Python `MTDPC.run` over 10^6 samples with telemetry: {fmt(out['python']['mtdpc_run_1e6_cpu_ms'])} ms thread CPU time, {fmt(out['python']['mtdpc_run_1e6_ms'])} ms wall (target <= 15 ms). Device-measured loop round trip p50 (5 s simulated session): {fmt(out['loop']['device_rtt_p50_us'])} us.")
     for n in out["notes"]:
