@@ -1,0 +1,568 @@
+//! The Rust side of `scripts/bench-peers`: what is compared with the peers and the scaling
+//! tables (criterion medians; the script reads `target/criterion/*/new/estimates.json`).
+//!
+//! Measured in the benchmark thread's CPU time (`CLOCK_THREAD_CPUTIME_ID`), not wall time:
+//! on a shared machine the wall clock also counts the time the thread waits for a core, and
+//! the MuJoCo side is measured the same way (`time.thread_time`). Everything here is
+//! single-threaded compute.
+//!
+//! - `laws/<name>`: one step of each core law, inputs as in `benches/passivity.rs` and
+//!   `benches/reflection.rs`; `htr/one_simulated_second` as in `benches/robot.rs`.
+//! - `plant/<robot>`: one rapier step of each shipped robot with the MuJoCo side's inputs
+//!   (constant joint torques from the same moving initial state, reset every 20 000 steps as
+//!   MuJoCo's rollout is), so the ratio to `mj_step` compares the same work.
+//! - `floor/fma_<k>`: `k` dependent fused multiply-adds (`2 k` flops) on an input read the way
+//!   the law benches read theirs: the "flop floor" of a law of `2 k` flops on this machine.
+//! - `closed_loop/dof<n>`: one simulated second (1 kHz) of a closed loop on a rapier robot of
+//!   `n` joints (`handle1`, `planar2`, `phantom3`): the patient's hand (a voluntary force and
+//!   a limb damping), an M-TDPC on the end-effector port, a 50 ms delayed channel each way and
+//!   a virtual therapist (a spring-damper on the delayed velocity's integral) at the far end.
+//!   `dof2` is the issue's "2-DOF closed loop"; `sites<s>` steps `s` such planar2 loops.
+//! - `plant_option/<robot>_<euler|rk4>`: the option the issue asks to measure, a fixed-step
+//!   ODE integrator on reduced coordinates: `qdd = M(q)^-1 (tau - C qd - G - friction)` from
+//!   the analytic core model built from the same URDF (the model the rapier-vs-analytic tests
+//!   compare with), semi-implicit Euler or classic RK4, same inputs and resets as `plant/`.
+//! - `l1/order<n>`: the certified L1 norm of an `n`-th order system with lightly damped poles.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::measurement::{Measurement, ValueFormatter};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use nalgebra::{Vector1, Vector2};
+use telerehab_core::passivity::{Tdpc, TdpcConfig, WindowedEnergyObserver};
+use telerehab_core::reflection::{
+    AugmentedConfig, AugmentedReflector, ProjectionConfig, ProjectionReflector, Therapy,
+};
+use telerehab_sim::reproductions;
+use telerehab_sim::runner::HtrSim;
+use telerehab_sim::scenario::Scenario;
+
+/// The calling thread's CPU time.
+struct ThreadCpu;
+
+fn thread_cpu_now() -> Duration {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: a valid clock id and a valid out-pointer.
+    let rc = unsafe { libc::clock_gettime(libc::CLOCK_THREAD_CPUTIME_ID, &mut ts) };
+    if rc != 0 {
+        return Duration::ZERO;
+    }
+    Duration::new(ts.tv_sec as u64, ts.tv_nsec as u32)
+}
+
+struct NsFormatter;
+impl ValueFormatter for NsFormatter {
+    fn scale_values(&self, _typical: f64, _values: &mut [f64]) -> &'static str {
+        "ns"
+    }
+    fn scale_throughputs(
+        &self,
+        _typical: f64,
+        _throughput: &Throughput,
+        _values: &mut [f64],
+    ) -> &'static str {
+        "ns"
+    }
+    fn scale_for_machines(&self, _values: &mut [f64]) -> &'static str {
+        "ns"
+    }
+}
+
+impl Measurement for ThreadCpu {
+    type Intermediate = Duration;
+    type Value = Duration;
+    fn start(&self) -> Duration {
+        thread_cpu_now()
+    }
+    fn end(&self, i: Duration) -> Duration {
+        thread_cpu_now().saturating_sub(i)
+    }
+    fn add(&self, a: &Duration, b: &Duration) -> Duration {
+        *a + *b
+    }
+    fn zero(&self) -> Duration {
+        Duration::ZERO
+    }
+    fn to_f64(&self, v: &Duration) -> f64 {
+        v.as_nanos() as f64
+    }
+    fn formatter(&self) -> &dyn ValueFormatter {
+        &NsFormatter
+    }
+}
+
+type C = Criterion<ThreadCpu>;
+use nalgebra::{SVector, Vector3};
+use telerehab_core::passivity::{Mtdpc, MtdpcConfig};
+use telerehab_core::robot::RobotModel;
+use telerehab_core::stability::{TransferFunction, l1_norm};
+use telerehab_sim::network::{Channel, ChannelConfig, DelayProfile};
+use telerehab_sim::robot::{Device, MultibodyArm, handle1_model, phantom3_model, planar2_model};
+
+/// The inputs of the MuJoCo side (`scripts/bench-peers-mujoco.py`, `ROBOTS`).
+fn mujoco_inputs(d: Device) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    match d {
+        Device::Planar2 => (vec![0.2, 0.3], vec![0.5, -0.5], vec![0.1, -0.05]),
+        Device::Phantom3 => (
+            vec![0.1, 0.3, 0.2],
+            vec![0.5, -0.5, 0.3],
+            vec![0.01, -0.02, 0.01],
+        ),
+        Device::Handle1 => (vec![0.2], vec![0.5], vec![0.1]),
+    }
+}
+
+/// Steps per rollout, as on the MuJoCo side.
+const ROLLOUT: u64 = 20_000;
+
+fn plant(c: &mut C) {
+    let mut g = c.benchmark_group("plant");
+    for d in Device::ALL {
+        let mut arm = d.plant().unwrap();
+        let (q0, qd0, tau) = mujoco_inputs(d);
+        g.bench_function(d.name(), |b| {
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                let mut left = iters;
+                while left > 0 {
+                    let n = left.min(ROLLOUT);
+                    arm.set_state(&q0, &qd0).unwrap();
+                    let t0 = thread_cpu_now();
+                    for _ in 0..n {
+                        black_box(arm.step(black_box(&tau), Vector3::zeros()).unwrap());
+                    }
+                    total += thread_cpu_now().saturating_sub(t0);
+                    left -= n;
+                }
+                total
+            })
+        });
+    }
+    g.finish();
+}
+
+/// Joint accelerations of the reduced-coordinate model (rad/s^2).
+fn qdd<M: RobotModel<N, P>, const N: usize, const P: usize>(
+    m: &M,
+    q: &SVector<f64, N>,
+    qd: &SVector<f64, N>,
+    tau: &SVector<f64, N>,
+) -> SVector<f64, N> {
+    let rhs = tau - m.coriolis(q, qd) * qd - m.gravity(q) - m.friction(qd);
+    m.mass_matrix(q)
+        .cholesky()
+        .map_or(SVector::zeros(), |c| c.solve(&rhs))
+}
+
+fn option_step<M: RobotModel<N, P>, const N: usize, const P: usize>(
+    m: &M,
+    rk4: bool,
+    x: &mut (SVector<f64, N>, SVector<f64, N>),
+    tau: &SVector<f64, N>,
+) {
+    let h = 1e-3;
+    let (q, qd) = *x;
+    if rk4 {
+        let k1 = (qd, qdd(m, &q, &qd, tau));
+        let (q2, v2) = (q + k1.0 * (h / 2.0), qd + k1.1 * (h / 2.0));
+        let k2 = (v2, qdd(m, &q2, &v2, tau));
+        let (q3, v3) = (q + k2.0 * (h / 2.0), qd + k2.1 * (h / 2.0));
+        let k3 = (v3, qdd(m, &q3, &v3, tau));
+        let (q4, v4) = (q + k3.0 * h, qd + k3.1 * h);
+        let k4 = (v4, qdd(m, &q4, &v4, tau));
+        x.0 = q + (k1.0 + k2.0 * 2.0 + k3.0 * 2.0 + k4.0) * (h / 6.0);
+        x.1 = qd + (k1.1 + k2.1 * 2.0 + k3.1 * 2.0 + k4.1) * (h / 6.0);
+    } else {
+        x.1 = qd + qdd(m, &q, &qd, tau) * h;
+        x.0 = q + x.1 * h;
+    }
+}
+
+fn option_bench<M: RobotModel<N, P>, const N: usize, const P: usize>(
+    g: &mut criterion::BenchmarkGroup<'_, ThreadCpu>,
+    name: &str,
+    m: &M,
+    d: Device,
+) {
+    let (q0, qd0, tau) = mujoco_inputs(d);
+    let (q0, qd0) = (
+        SVector::<f64, N>::from_column_slice(&q0),
+        SVector::<f64, N>::from_column_slice(&qd0),
+    );
+    let tau = SVector::<f64, N>::from_column_slice(&tau);
+    for rk4 in [false, true] {
+        let id = format!("{name}_{}", if rk4 { "rk4" } else { "euler" });
+        g.bench_function(id, |b| {
+            b.iter_custom(|iters| {
+                let mut total = Duration::ZERO;
+                let mut left = iters;
+                while left > 0 {
+                    let n = left.min(ROLLOUT);
+                    let mut x = (q0, qd0);
+                    let t0 = thread_cpu_now();
+                    for _ in 0..n {
+                        option_step(m, rk4, &mut x, black_box(&tau));
+                    }
+                    black_box(x);
+                    total += thread_cpu_now().saturating_sub(t0);
+                    left -= n;
+                }
+                total
+            })
+        });
+    }
+}
+
+fn plant_option(c: &mut C) {
+    let mut g = c.benchmark_group("plant_option");
+    option_bench(
+        &mut g,
+        "planar2",
+        &planar2_model().unwrap(),
+        Device::Planar2,
+    );
+    option_bench(
+        &mut g,
+        "phantom3",
+        &phantom3_model().unwrap(),
+        Device::Phantom3,
+    );
+    option_bench(
+        &mut g,
+        "handle1",
+        &handle1_model().unwrap(),
+        Device::Handle1,
+    );
+    g.finish();
+}
+
+/// `K` dependent FMAs (`vfmadd` on x86-64 with FMA, else a multiply and an add).
+#[inline(never)]
+fn fma_chain<const K: usize>(x: f64, a: f64, b: f64) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: the FMA feature was detected at run time.
+            return unsafe { fma_chain_x86::<K>(x, a, b) };
+        }
+    }
+    let mut v = x;
+    for _ in 0..K {
+        v = v * a + b;
+    }
+    v
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+fn fma_chain_x86<const K: usize>(x: f64, a: f64, b: f64) -> f64 {
+    use std::arch::x86_64::{_mm_cvtsd_f64, _mm_fmadd_sd, _mm_set_sd};
+    let (mut v, va, vb) = (_mm_set_sd(x), _mm_set_sd(a), _mm_set_sd(b));
+    for _ in 0..K {
+        v = _mm_fmadd_sd(v, va, vb);
+    }
+    _mm_cvtsd_f64(v)
+}
+
+fn floor(c: &mut C) {
+    let xs: Vec<f64> = (0..1024).map(|k| (k as f64 * 0.37).sin()).collect();
+    let mut k = 0usize;
+    let mut g = c.benchmark_group("floor");
+    macro_rules! chain {
+        ($($n:literal),*) => {$(
+            g.bench_function(concat!("fma_", $n), |b| {
+                b.iter(|| {
+                    k = (k + 1) & 1023;
+                    black_box(fma_chain::<$n>(black_box(xs[k]), black_box(0.999), black_box(1e-3)))
+                })
+            });
+        )*};
+    }
+    // Floors of the laws' flop counts (see scripts/bench-peers: FLOPS).
+    chain!(1, 3, 8, 11, 15);
+    g.finish();
+}
+
+/// One closed loop on a rapier robot with `N` joints (see the module comment).
+struct ClosedLoop<const N: usize> {
+    arm: MultibodyArm,
+    law: Mtdpc<N>,
+    to_therapist: Channel<SVector<f64, N>>,
+    to_patient: Channel<SVector<f64, N>>,
+    /// Cartesian axis of each port slot (`handle1` moves along y).
+    axes: [usize; N],
+    x_hat: SVector<f64, N>,
+    k: u64,
+}
+
+const DT: f64 = 1e-3;
+
+impl<const N: usize> ClosedLoop<N> {
+    fn new(d: Device, axes: [usize; N], seed: u64) -> Self {
+        let arm = d.plant().unwrap();
+        assert_eq!(arm.ndofs(), N);
+        let cfg = MtdpcConfig::new(DT, 5.56, 0.56, 0.7)
+            .unwrap()
+            .with_max_force(30.0)
+            .unwrap();
+        let ch = || ChannelConfig::with_delay(DelayProfile::Constant(0.05));
+        Self {
+            arm,
+            law: Mtdpc::new(cfg),
+            to_therapist: Channel::new(ch(), seed),
+            to_patient: Channel::new(ch(), seed ^ 0xa7),
+            axes,
+            x_hat: SVector::zeros(),
+            k: 0,
+        }
+    }
+
+    fn step(&mut self) {
+        let t = self.k as f64 * DT;
+        let xd = self.arm.xd();
+        let v_p = SVector::<f64, N>::from_fn(|i, _| xd[self.axes[i]]);
+        let f_th_hat = self
+            .to_patient
+            .receive(t)
+            .map_or(SVector::zeros(), |p| p.payload);
+        let f_mod = self.law.step(&v_p, &f_th_hat);
+        // The patient's hand: a 0.5 Hz voluntary push along the first slot and 8 N s/m.
+        let mut f_ext = Vector3::zeros();
+        for i in 0..N {
+            f_ext[self.axes[i]] = f_mod[i] - 8.0 * v_p[i];
+        }
+        f_ext[self.axes[0]] += 5.0 * (std::f64::consts::TAU * 0.5 * t).sin();
+        let tau = [0.0; 3];
+        self.arm.step(&tau[..N], f_ext).unwrap();
+        self.to_therapist.send(t, v_p);
+        // The virtual therapist: a spring-damper on the delayed motion.
+        let v_hat = self
+            .to_therapist
+            .receive(t)
+            .map_or(SVector::zeros(), |p| p.payload);
+        self.x_hat += v_hat * DT;
+        self.to_patient.send(t, -self.x_hat * 200.0 - v_hat * 10.0);
+        self.k += 1;
+    }
+}
+
+fn second<const N: usize>(loops: &mut [ClosedLoop<N>]) {
+    for _ in 0..1000 {
+        for l in loops.iter_mut() {
+            l.step();
+        }
+    }
+}
+
+fn closed_loop(c: &mut C) {
+    let mut g = c.benchmark_group("closed_loop");
+    g.sample_size(10);
+    g.bench_function("dof1", |b| {
+        b.iter_batched_ref(
+            || vec![ClosedLoop::<1>::new(Device::Handle1, [1], 1)],
+            |l| second(l),
+            criterion::BatchSize::LargeInput,
+        )
+    });
+    g.bench_function("dof2", |b| {
+        b.iter_batched_ref(
+            || vec![ClosedLoop::<2>::new(Device::Planar2, [0, 1], 1)],
+            |l| second(l),
+            criterion::BatchSize::LargeInput,
+        )
+    });
+    g.bench_function("dof3", |b| {
+        b.iter_batched_ref(
+            || vec![ClosedLoop::<3>::new(Device::Phantom3, [0, 1, 2], 1)],
+            |l| second(l),
+            criterion::BatchSize::LargeInput,
+        )
+    });
+    for sites in [1usize, 2, 4, 8] {
+        g.bench_function(format!("sites{sites}"), |b| {
+            b.iter_batched_ref(
+                || {
+                    (0..sites)
+                        .map(|s| ClosedLoop::<2>::new(Device::Planar2, [0, 1], s as u64))
+                        .collect::<Vec<_>>()
+                },
+                |l| second(l),
+                criterion::BatchSize::LargeInput,
+            )
+        });
+    }
+    g.finish();
+}
+
+/// Descending coefficients of `a * b`.
+fn mul(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let mut r = vec![0.0; a.len() + b.len() - 1];
+    for (i, x) in a.iter().enumerate() {
+        for (j, y) in b.iter().enumerate() {
+            r[i + j] += x * y;
+        }
+    }
+    r
+}
+
+/// `(s - 1) / den(s)`: `n / 2` pairs with zeta = 0.1 at 1, 2, .. rad/s and, for odd `n`, a
+/// real pole at -1.
+fn system(n: usize) -> TransferFunction {
+    let mut den = vec![1.0];
+    for k in 1..=n / 2 {
+        let w = k as f64;
+        den = mul(&den, &[1.0, 0.2 * w, w * w]);
+    }
+    if n % 2 == 1 {
+        den = mul(&den, &[1.0, 1.0]);
+    }
+    TransferFunction::new(&[1.0, -1.0], &den).unwrap()
+}
+
+fn l1(c: &mut C) {
+    let mut g = c.benchmark_group("l1");
+    g.sample_size(10);
+    for n in 2..=8 {
+        let h = system(n);
+        g.bench_function(format!("order{n}"), |b| {
+            b.iter(|| black_box(l1_norm(black_box(&h))))
+        });
+    }
+    g.finish();
+}
+
+/// Inputs as in `benches/passivity.rs`.
+fn port_inputs<const N: usize>() -> Vec<(SVector<f64, N>, SVector<f64, N>)> {
+    (0..1024)
+        .map(|k| {
+            let x = k as f64 * 0.37;
+            (
+                SVector::from_fn(|i, _| (x + i as f64).sin()),
+                SVector::from_fn(|i, _| 16.0 * (x + i as f64 - 0.4).sin()),
+            )
+        })
+        .collect()
+}
+
+/// Inputs as in `benches/reflection.rs`.
+fn reflection_inputs<const N: usize>() -> [(SVector<f64, N>, SVector<f64, N>); 8] {
+    core::array::from_fn(|k| {
+        let f_th = SVector::<f64, N>::from_fn(|i, _| ((k * 7 + i * 3) % 11) as f64 - 5.0);
+        let f_v = SVector::<f64, N>::from_fn(|i, _| ((k * 5 + i * 2) % 9) as f64 - 4.0 + 0.5);
+        (f_th, f_v)
+    })
+}
+
+fn laws(c: &mut C) {
+    let in1 = port_inputs::<1>();
+    let in2 = port_inputs::<2>();
+    let mut g = c.benchmark_group("laws");
+    let mut k = 0usize;
+    let mut m1 = Mtdpc::<1>::new(MtdpcConfig::new(0.01, 8.05, 1.05, 0.7).unwrap());
+    g.bench_function("mtdpc_n1", |b| {
+        b.iter(|| {
+            k = (k + 1) & 1023;
+            let (v, f): &(Vector1<f64>, Vector1<f64>) = &in1[k];
+            black_box(m1.step(black_box(v), black_box(f)))
+        })
+    });
+    let mut m2 = Mtdpc::<2>::new(MtdpcConfig::new(0.01, 5.56, 0.56, 0.7).unwrap());
+    g.bench_function("mtdpc_n2", |b| {
+        b.iter(|| {
+            k = (k + 1) & 1023;
+            let (v, f): &(Vector2<f64>, Vector2<f64>) = &in2[k];
+            black_box(m2.step(black_box(v), black_box(f)))
+        })
+    });
+    let mut t1 = Tdpc::<1>::new(TdpcConfig::new(0.01).unwrap());
+    g.bench_function("tdpc_n1", |b| {
+        b.iter(|| {
+            k = (k + 1) & 1023;
+            let (v, f) = &in1[k];
+            black_box(t1.step(black_box(v), black_box(f)))
+        })
+    });
+    let mut obs = WindowedEnergyObserver::new(0.01, 0.7).unwrap();
+    g.bench_function("observer", |b| {
+        b.iter(|| {
+            k = (k + 1) & 1023;
+            let (v, f) = &in1[k];
+            black_box(obs.observe(black_box(f[0] * v[0])))
+        })
+    });
+    let cfg = ProjectionConfig::new(Therapy::Assistive, 1e-6).unwrap();
+    let r1in = reflection_inputs::<1>();
+    let r3in = reflection_inputs::<3>();
+    let mut r1 = ProjectionReflector::<1>::new(cfg);
+    g.bench_function("projection_n1", |b| {
+        b.iter(|| {
+            let (f_th, f_v) = &r1in[k & 7];
+            k = k.wrapping_add(1);
+            black_box(r1.step(black_box(f_th), black_box(f_v)))
+        })
+    });
+    let mut r3 = ProjectionReflector::<3>::new(cfg);
+    g.bench_function("projection_n3", |b| {
+        b.iter(|| {
+            let (f_th, f_v) = &r3in[k & 7];
+            k = k.wrapping_add(1);
+            black_box(r3.step(black_box(f_th), black_box(f_v)))
+        })
+    });
+    let acfg = AugmentedConfig::new(Therapy::Assistive, 1e-6, 0.6).unwrap();
+    let mut a1 = AugmentedReflector::<1>::new(acfg);
+    g.bench_function("augmented_n1", |b| {
+        b.iter(|| {
+            let (f_th, f_v) = &r1in[k & 7];
+            k = k.wrapping_add(1);
+            black_box(a1.step(black_box(f_th), black_box(f_v)))
+        })
+    });
+    let mut a3 = AugmentedReflector::<3>::new(acfg);
+    g.bench_function("augmented_n3", |b| {
+        b.iter(|| {
+            let (f_th, f_v) = &r3in[k & 7];
+            k = k.wrapping_add(1);
+            black_box(a3.step(black_box(f_th), black_box(f_v)))
+        })
+    });
+    g.finish();
+}
+
+fn htr(c: &mut C) {
+    let r = reproductions::find("mtdpc-htr").unwrap();
+    let Scenario::Htr2d(s) = r.load().unwrap() else {
+        panic!("mtdpc-htr is an htr2d scenario");
+    };
+    let steps = (1.0 / s.dt).round() as usize;
+    let mut g = c.benchmark_group("htr");
+    g.sample_size(10);
+    g.bench_function("one_simulated_second", |b| {
+        b.iter_batched(
+            || HtrSim::new(&s).unwrap(),
+            |mut sim| {
+                for _ in 0..steps {
+                    black_box(sim.step().unwrap());
+                }
+                sim
+            },
+            criterion::BatchSize::LargeInput,
+        )
+    });
+    g.finish();
+}
+
+fn config() -> C {
+    Criterion::default().with_measurement(ThreadCpu)
+}
+
+criterion_group! {
+    name = benches;
+    config = config();
+    targets = laws, floor, plant, plant_option, htr, closed_loop, l1
+}
+criterion_main!(benches);
