@@ -142,12 +142,52 @@ pub const UNITS: &[(&str, Unit)] = &[
     ("nb_pos", Unit::Count),
     ("nb_tot", Unit::Count),
     ("seed", Unit::Count),
+    // [aan]: robust gains (N), the slave's scaling of the deviation, run length, Lyapunov V1.
+    ("gamma_m", Unit::Si("N")),
+    ("gamma_s", Unit::Si("N")),
+    ("slave_gain", Unit::Ratio),
+    ("t_end", Unit::Si("s")),
+    ("v1_0", Unit::Si("J")),
+    ("v1_ratio_20s", Unit::Ratio),
 ];
 
-/// The unit of the metric at `key` (dotted path), from its innermost segment in [`UNITS`].
+/// Segments whose whole subtree is a relative error (a fraction), whatever the leaf names:
+/// `identified_error.m` is the error of the identified mass, not a mass.
+pub const RELATIVE_PARENTS: &[&str] = &["identified_error"];
+
+/// The unit of the metric at `key` (dotted path): [`Unit::Ratio`] under a segment of
+/// [`RELATIVE_PARENTS`], else the unit of its innermost segment in [`UNITS`].
 pub fn unit_of(key: &str) -> Option<Unit> {
+    if key.split('.').any(|seg| RELATIVE_PARENTS.contains(&seg)) {
+        return Some(Unit::Ratio);
+    }
     key.rsplit('.')
         .find_map(|seg| UNITS.iter().find(|(k, _)| *k == seg).map(|(_, u)| *u))
+        .or_else(|| key.rsplit('.').next().and_then(unit_from_suffix))
+}
+
+/// Units written into a metric's own name, by suffix (`dev_max_x_mm` -> mm,
+/// `fpa_pre_N` -> N, `xs_speed_mm_s` -> mm/s, `trem_mm_per_N` -> mm/N, `lag_ms_max` -> ms,
+/// `k_dev_over_fpa` -> ratio), for keys not listed in [`UNITS`]. Longest suffix first.
+pub const UNIT_SUFFIXES: &[(&str, Unit)] = &[
+    ("_mm_per_N", Unit::Si("mm/N")),
+    ("_mm_s", Unit::Si("mm/s")),
+    ("_mm", Unit::Si("mm")),
+    ("_N", Unit::Si("N")),
+    ("_ms", Unit::Si("ms")),
+    ("_deg", Unit::Si("deg")),
+    ("_ratio", Unit::Ratio),
+    ("_rel", Unit::Ratio),
+];
+
+fn unit_from_suffix(seg: &str) -> Option<Unit> {
+    if seg.contains("_over_") || seg.starts_with("ratio_") {
+        return Some(Unit::Ratio);
+    }
+    UNIT_SUFFIXES
+        .iter()
+        .find(|(suffix, _)| seg.ends_with(suffix))
+        .map(|(_, u)| *u)
 }
 
 /// Digits and decimal exponent of `x` rounded to `sig` significant digits in the
@@ -387,6 +427,13 @@ mod tests {
     }
 
     #[test]
+    fn relative_errors_are_fractions_whatever_their_leaf() {
+        assert_eq!(unit_of("identified_error.m"), Some(Unit::Ratio));
+        assert_eq!(unit_of("identified_error.x.k"), Some(Unit::Ratio));
+        assert_eq!(unit_of("identified.m"), Some(Unit::Si("kg")));
+    }
+
+    #[test]
     fn units_come_from_the_innermost_known_segment() {
         assert_eq!(unit_of("frr.mtdpc.assistive"), Some(Unit::Ratio));
         assert_eq!(unit_of("paper.mean_abs_v.assistive"), Some(Unit::Si("m/s")));
@@ -400,13 +447,25 @@ mod tests {
 
     #[test]
     fn every_number_of_every_reproduction_has_a_unit() {
+        let mut missing = Vec::new();
         for r in telerehab_sim::reproductions::all() {
             let report = telerehab_sim::reproductions::reproduce(r.name).unwrap();
             for (k, v) in report.leaves() {
-                if v.is_number() || k.starts_with("diverged_at") {
-                    assert!(unit_of(&k).is_some(), "{}: `{k}` has no unit", r.name);
+                if (v.is_number() || k.starts_with("diverged_at")) && unit_of(&k).is_none() {
+                    missing.push(format!("{}: {k}", r.name));
                 }
             }
         }
+        assert!(missing.is_empty(), "metrics without a unit: {missing:#?}");
+    }
+
+    #[test]
+    fn units_written_in_a_metric_name_are_read_from_its_suffix() {
+        assert_eq!(unit_of("level1.dev_max_x_mm"), Some(Unit::Si("mm")));
+        assert_eq!(unit_of("level1.xs_speed_mm_s"), Some(Unit::Si("mm/s")));
+        assert_eq!(unit_of("analytic.l1.trem_mm_per_N"), Some(Unit::Si("mm/N")));
+        assert_eq!(unit_of("level1.fpa_pre_N"), Some(Unit::Si("N")));
+        assert_eq!(unit_of("level1.k_dev_over_fpa"), Some(Unit::Ratio));
+        assert_eq!(unit_of("ratio_l2_l1"), Some(Unit::Ratio));
     }
 }
