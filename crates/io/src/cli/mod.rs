@@ -135,6 +135,15 @@ pub enum ProcessCommand {
     /// Run a whole simulated session: device, both site daemons and the logger.
     #[command(after_help = SESSION_AFTER_HELP)]
     Session(crate::session::SessionArgs),
+    /// The site link between machines (bridge, certs, probe, echo): runs the
+    /// `telerehab-link` binary beside this one (or $TELEREHAB_LINK), which alone depends on
+    /// zenoh. `telerehab link --help` for its commands.
+    #[command(disable_help_flag = true)]
+    Link {
+        /// The arguments of `telerehab-link`.
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true)]
+        args: Vec<std::ffi::OsString>,
+    },
 }
 
 impl ProcessCommand {
@@ -145,8 +154,31 @@ impl ProcessCommand {
             ProcessCommand::Device(a) => crate::device::cli_run(a),
             ProcessCommand::Log(a) => log_run(a),
             ProcessCommand::Session(a) => crate::session::cli_run(a),
+            ProcessCommand::Link { args } => link_exec(args),
         }
     }
+}
+
+/// `telerehab link ARGS`: replaces this process with `telerehab-link ARGS` (found in
+/// $TELEREHAB_LINK, beside the current executable, or on PATH); returns only on failure.
+fn link_exec(args: &[std::ffi::OsString]) -> i32 {
+    use std::os::unix::process::CommandExt;
+    let beside = std::env::current_exe()
+        .ok()
+        .and_then(|p| p.parent().map(|d| d.join("telerehab-link")))
+        .filter(|p| p.is_file());
+    let program = std::env::var_os("TELEREHAB_LINK")
+        .map(std::path::PathBuf::from)
+        .or(beside)
+        .unwrap_or_else(|| "telerehab-link".into());
+    let e = std::process::Command::new(&program).args(args).exec();
+    fail(
+        exit::RUNTIME,
+        &format!(
+            "`{}`: {e} (build it with `cargo build -p telerehab-link`, or set TELEREHAB_LINK)",
+            program.display()
+        ),
+    )
 }
 
 /// A command failure: one line for stderr, and the exit code.

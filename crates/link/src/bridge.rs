@@ -1,0 +1,420 @@
+//! The bridge of one site: iceoryx2 services <-> zenoh key expressions of the same names.
+//!
+//! Outbound (this site's direction): a thread polls the site's iceoryx2 subscribers every
+//! `poll` and puts each sample, byte for byte, on the zenoh key of the same name with
+//! real-time settings (express: never batched; priority real-time for the link packets;
+//! congestion control drop: a stale sample is worthless and must not block the bridge).
+//! Inbound (the peer's direction): zenoh delivers samples to callbacks that hand them to a
+//! thread publishing them, header unchanged, on the local iceoryx2 services. The daemons see
+//! the same iceoryx2 services as on one machine; their loops never touch zenoh.
+//!
+//! The bridge checks every sample's size, protocol version, kind and session id before
+//! forwarding it (either way) and counts what it drops; epoch and sequence stay the
+//! receiving daemon's business (its validator), so a restarted peer is seen as one.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::mpsc;
+use std::time::Duration;
+
+use telerehab_io::transport::{self, WirePublisher, WireSubscriber, clock};
+use telerehab_io::wire::{
+    ControllerTelemetry, PROTOCOL_VERSION, SitePacket, WatchdogEvent, Wire, session_id,
+};
+use zenoh::Wait;
+use zenoh::qos::{CongestionControl, Priority};
+
+use crate::zconfig::LinkOptions;
+
+/// A bridge failure; names the service, key or endpoint.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct BridgeError(pub String);
+
+impl core::fmt::Display for BridgeError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+impl core::error::Error for BridgeError {}
+
+/// Why the bridge dropped a sample instead of forwarding it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Drop {
+    /// Not exactly the payload's size.
+    Size,
+    /// Another protocol version.
+    Version,
+    /// Another message kind than the service's.
+    Kind,
+    /// Another session.
+    Session,
+}
+
+/// Checks a sample before it crosses the link: size, version, kind and session id.
+pub fn admit<T: Wire>(bytes: &[u8], session: u64) -> Result<T, Drop> {
+    let m = T::from_bytes(bytes).ok_or(Drop::Size)?;
+    let h = m.header();
+    if h.version != PROTOCOL_VERSION {
+        Err(Drop::Version)
+    } else if h.kind != T::KIND {
+        Err(Drop::Kind)
+    } else if h.session_id != session {
+        Err(Drop::Session)
+    } else {
+        Ok(m)
+    }
+}
+
+/// Counters of a running bridge, shared by its threads.
+#[derive(Debug, Default)]
+pub struct Counters {
+    /// Samples put on zenoh, per key (outbound order of [`crate::site::LinkEnd::outbound`]).
+    pub sent: [AtomicU64; 3],
+    /// Samples published on iceoryx2, per key (inbound order).
+    pub received: [AtomicU64; 3],
+    /// Outbound samples dropped by [`admit`].
+    pub dropped_out: AtomicU64,
+    /// Inbound samples dropped by [`admit`].
+    pub dropped_in: AtomicU64,
+    /// zenoh puts that failed.
+    pub put_failed: AtomicU64,
+    /// iceoryx2 publishes that failed.
+    pub publish_failed: AtomicU64,
+    /// Inbound samples dropped because the bridge's queue was full.
+    pub queue_full: AtomicU64,
+    /// Times the peer connected.
+    pub peer_up: AtomicU64,
+    /// Times the peer went away.
+    pub peer_down: AtomicU64,
+}
+
+/// What a bridge did, for its summary (`--json` at exit).
+#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+pub struct Summary {
+    /// Session name.
+    pub session: String,
+    /// Local site.
+    pub site: String,
+    /// Samples forwarded to the peer, per key.
+    pub sent: BTreeMap<String, u64>,
+    /// Samples forwarded from the peer, per key.
+    pub received: BTreeMap<String, u64>,
+    /// Outbound samples dropped (wrong size, version, kind or session).
+    pub dropped_out: u64,
+    /// Inbound samples dropped (wrong size, version, kind or session).
+    pub dropped_in: u64,
+    /// Failed zenoh puts.
+    pub put_failed: u64,
+    /// Failed iceoryx2 publishes.
+    pub publish_failed: u64,
+    /// Inbound samples dropped on a full queue.
+    pub queue_full: u64,
+    /// Times the peer connected.
+    pub peer_up: u64,
+    /// Times the peer went away.
+    pub peer_down: u64,
+}
+
+/// A change of the link, reported while the bridge runs.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LinkEvent {
+    /// The zenoh session is open (listening and/or connecting).
+    Open,
+    /// The number of connected peers changed to this.
+    Peers(usize),
+}
+
+/// Bridge settings besides the zenoh configuration.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BridgeSettings {
+    /// Poll period of the outbound iceoryx2 subscribers.
+    pub poll: Duration,
+}
+
+impl Default for BridgeSettings {
+    fn default() -> Self {
+        Self {
+            poll: Duration::from_micros(50),
+        }
+    }
+}
+
+/// Capacity of the inbound queue (samples): 2 s of link packets at 1 kHz.
+const INBOUND_QUEUE: usize = 2048;
+
+fn be(e: impl core::fmt::Display) -> BridgeError {
+    BridgeError(e.to_string())
+}
+
+/// Runs the bridge until `stop()` returns true; `on_event` sees link changes. Returns the
+/// summary.
+pub fn run(
+    opts: &LinkOptions,
+    settings: BridgeSettings,
+    stop: &(dyn Fn() -> bool + Sync),
+    on_event: &mut dyn FnMut(LinkEvent),
+) -> Result<Summary, BridgeError> {
+    opts.check().map_err(be)?;
+    let config = opts.to_zenoh().map_err(be)?;
+    let session = zenoh::open(config)
+        .wait()
+        .map_err(|e| BridgeError(format!("opening the zenoh session: {e}")))?;
+    on_event(LinkEvent::Open);
+    let end = &opts.end;
+    let out_keys = end.outbound(opts.forwarded);
+    let in_keys = end.inbound(opts.forwarded);
+    let sid = session_id(end.names().session());
+    let counters = Arc::new(Counters::default());
+
+    // Inbound: zenoh callbacks -> bounded queue -> iceoryx2 publisher thread.
+    let (tx, rx) = mpsc::sync_channel::<(usize, Vec<u8>)>(INBOUND_QUEUE);
+    let mut subscribers = Vec::new();
+    for (i, key) in in_keys.iter().enumerate() {
+        let tx = tx.clone();
+        let c = counters.clone();
+        let sub = session
+            .declare_subscriber(key.as_str())
+            .callback(move |sample| {
+                let bytes = sample.payload().to_bytes().into_owned();
+                if tx.try_send((i, bytes)).is_err() {
+                    c.queue_full.fetch_add(1, Ordering::Relaxed);
+                }
+            })
+            .wait()
+            .map_err(|e| BridgeError(format!("zenoh subscriber `{key}`: {e}")))?;
+        subscribers.push(sub);
+    }
+    drop(tx);
+
+    let result = std::thread::scope(|scope| {
+        let inbound = {
+            let counters = counters.clone();
+            let in_keys = in_keys.clone();
+            let site = end.site().to_string();
+            scope.spawn(move || inbound_loop(&site, &in_keys, sid, rx, &counters, stop))
+        };
+        let out = outbound_loop(opts, &session, &out_keys, sid, settings, &counters, stop, on_event);
+        // The outbound loop ends on stop or on an error; the inbound one follows.
+        let inb = inbound.join().unwrap_or_else(|_| Err(BridgeError("inbound thread panicked".into())));
+        out.and(inb)
+    });
+    drop(subscribers);
+    let _ = session.close().wait();
+    result?;
+    let load = |a: &AtomicU64| a.load(Ordering::Relaxed);
+    Ok(Summary {
+        session: end.names().session().to_string(),
+        site: end.site().to_string(),
+        sent: out_keys
+            .iter()
+            .enumerate()
+            .map(|(i, k)| (k.clone(), load(&counters.sent[i])))
+            .collect(),
+        received: in_keys
+            .iter()
+            .enumerate()
+            .map(|(i, k)| (k.clone(), load(&counters.received[i])))
+            .collect(),
+        dropped_out: load(&counters.dropped_out),
+        dropped_in: load(&counters.dropped_in),
+        put_failed: load(&counters.put_failed),
+        publish_failed: load(&counters.publish_failed),
+        queue_full: load(&counters.queue_full),
+        peer_up: load(&counters.peer_up),
+        peer_down: load(&counters.peer_down),
+    })
+}
+
+/// The iceoryx2 side of one outbound key.
+enum OutPort {
+    Link(WireSubscriber<SitePacket>),
+    Events(WireSubscriber<WatchdogEvent>),
+    Telemetry(WireSubscriber<ControllerTelemetry>),
+}
+
+fn drain<T: Wire>(
+    sub: &mut WireSubscriber<T>,
+    sid: u64,
+    mut put: impl FnMut(&[u8]),
+    c: &Counters,
+) -> Result<(), BridgeError> {
+    while let Some(m) = sub.receive_raw().map_err(be)? {
+        match admit::<T>(m.as_bytes(), sid) {
+            Ok(m) => put(m.as_bytes()),
+            Err(_) => {
+                c.dropped_out.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn outbound_loop(
+    opts: &LinkOptions,
+    session: &zenoh::Session,
+    keys: &[String],
+    sid: u64,
+    settings: BridgeSettings,
+    c: &Counters,
+    stop: &(dyn Fn() -> bool + Sync),
+    on_event: &mut dyn FnMut(LinkEvent),
+) -> Result<(), BridgeError> {
+    clock::tighten_timer_slack();
+    let node = transport::node(&format!("telerehab-link-out-{}", opts.end.site())).map_err(be)?;
+    let n = opts.end.names();
+    let site = opts.end.site();
+    let timeout = u64::MAX; // raw receive: no source switching
+    let mut ports = Vec::new();
+    let mut pubs = Vec::new();
+    for key in keys {
+        let (port, prio) = if *key == n.link(site) {
+            (OutPort::Link(WireSubscriber::new(&node, key, sid, timeout).map_err(be)?), Priority::RealTime)
+        } else if *key == n.events(site) {
+            (OutPort::Events(WireSubscriber::new(&node, key, sid, timeout).map_err(be)?), Priority::InteractiveHigh)
+        } else {
+            (OutPort::Telemetry(WireSubscriber::new(&node, key, sid, timeout).map_err(be)?), Priority::Data)
+        };
+        let p = session
+            .declare_publisher(key.as_str())
+            .express(true)
+            .priority(prio)
+            .congestion_control(CongestionControl::Drop)
+            .wait()
+            .map_err(|e| BridgeError(format!("zenoh publisher `{key}`: {e}")))?;
+        ports.push(port);
+        pubs.push(p);
+    }
+    let mut peers = 0usize;
+    let mut next_check = 0u64;
+    while !stop() {
+        for (i, port) in ports.iter_mut().enumerate() {
+            let put = |b: &[u8]| match pubs[i].put(b.to_vec()).wait() {
+                Ok(()) => {
+                    c.sent[i].fetch_add(1, Ordering::Relaxed);
+                }
+                Err(_) => {
+                    c.put_failed.fetch_add(1, Ordering::Relaxed);
+                }
+            };
+            match port {
+                OutPort::Link(s) => drain(s, sid, put, c)?,
+                OutPort::Events(s) => drain(s, sid, put, c)?,
+                OutPort::Telemetry(s) => drain(s, sid, put, c)?,
+            }
+        }
+        let now = clock::monotonic_ns();
+        if now >= next_check {
+            next_check = now + 20_000_000;
+            let p = session.info().peers_zid().wait().count();
+            if p != peers {
+                if p > peers {
+                    c.peer_up.fetch_add((p - peers) as u64, Ordering::Relaxed);
+                } else {
+                    c.peer_down.fetch_add((peers - p) as u64, Ordering::Relaxed);
+                }
+                peers = p;
+                on_event(LinkEvent::Peers(p));
+            }
+        }
+        std::thread::sleep(settings.poll);
+    }
+    Ok(())
+}
+
+/// The iceoryx2 side of one inbound key.
+enum InPort {
+    Link(WirePublisher<SitePacket>),
+    Events(WirePublisher<WatchdogEvent>),
+    Telemetry(WirePublisher<ControllerTelemetry>),
+}
+
+fn forward<T: Wire>(p: &mut WirePublisher<T>, bytes: &[u8], sid: u64, c: &Counters, i: usize) {
+    match admit::<T>(bytes, sid) {
+        // The header crosses unchanged: the daemon validates epoch and sequence.
+        Ok(m) => match p.publish_raw(&m) {
+            Ok(()) => {
+                c.received[i].fetch_add(1, Ordering::Relaxed);
+            }
+            Err(_) => {
+                c.publish_failed.fetch_add(1, Ordering::Relaxed);
+            }
+        },
+        Err(_) => {
+            c.dropped_in.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+}
+
+fn inbound_loop(
+    site: &str,
+    keys: &[String],
+    sid: u64,
+    rx: mpsc::Receiver<(usize, Vec<u8>)>,
+    c: &Counters,
+    stop: &(dyn Fn() -> bool + Sync),
+) -> Result<(), BridgeError> {
+    let node = transport::node(&format!("telerehab-link-in-{site}")).map_err(be)?;
+    let mut ports = Vec::new();
+    for key in keys {
+        ports.push(if key.contains("/link/") {
+            InPort::Link(WirePublisher::new(&node, key, sid).map_err(be)?)
+        } else if key.ends_with("/events") {
+            InPort::Events(WirePublisher::new(&node, key, sid).map_err(be)?)
+        } else {
+            InPort::Telemetry(WirePublisher::new(&node, key, sid).map_err(be)?)
+        });
+    }
+    while !stop() {
+        match rx.recv_timeout(Duration::from_millis(20)) {
+            Ok((i, bytes)) => match &mut ports[i] {
+                InPort::Link(p) => forward(p, &bytes, sid, c, i),
+                InPort::Events(p) => forward(p, &bytes, sid, c, i),
+                InPort::Telemetry(p) => forward(p, &bytes, sid, c, i),
+            },
+            Err(mpsc::RecvTimeoutError::Timeout) => {}
+            Err(mpsc::RecvTimeoutError::Disconnected) => break,
+        }
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use telerehab_io::wire::{Header, kind};
+
+    fn packet(sid: u64) -> SitePacket {
+        SitePacket {
+            header: Header {
+                version: PROTOCOL_VERSION,
+                kind: kind::SITE_PACKET,
+                session_id: sid,
+                epoch: 7,
+                seq: 41,
+                stamp_ns: 123_456_789,
+                reserved: 0,
+            },
+            dof: 1,
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn admit_keeps_the_header_and_drops_foreign_samples() {
+        let sid = session_id("s");
+        let p = packet(sid);
+        let got = admit::<SitePacket>(p.as_bytes(), sid).unwrap();
+        assert_eq!(got.header, p.header, "epoch, sequence and stamp cross unchanged");
+        assert_eq!(admit::<SitePacket>(p.as_bytes(), session_id("other")), Err(Drop::Session));
+        assert_eq!(admit::<SitePacket>(&p.as_bytes()[1..], sid), Err(Drop::Size));
+        let mut v = p;
+        v.header.version = 9;
+        assert_eq!(admit::<SitePacket>(v.as_bytes(), sid), Err(Drop::Version));
+        // A watchdog event of the same size would still carry the wrong kind.
+        let mut k = p;
+        k.header.kind = kind::WATCHDOG_EVENT;
+        assert_eq!(admit::<SitePacket>(k.as_bytes(), sid), Err(Drop::Kind));
+    }
+}
