@@ -40,7 +40,7 @@ impl core::error::Error for BridgeError {}
 
 /// Why the bridge dropped a sample instead of forwarding it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Drop {
+pub enum Refusal {
     /// Not exactly the payload's size.
     Size,
     /// Another protocol version.
@@ -52,15 +52,15 @@ pub enum Drop {
 }
 
 /// Checks a sample before it crosses the link: size, version, kind and session id.
-pub fn admit<T: Wire>(bytes: &[u8], session: u64) -> Result<T, Drop> {
-    let m = T::from_bytes(bytes).ok_or(Drop::Size)?;
+pub fn admit<T: Wire>(bytes: &[u8], session: u64) -> Result<T, Refusal> {
+    let m = T::from_bytes(bytes).ok_or(Refusal::Size)?;
     let h = m.header();
     if h.version != PROTOCOL_VERSION {
-        Err(Drop::Version)
+        Err(Refusal::Version)
     } else if h.kind != T::KIND {
-        Err(Drop::Kind)
+        Err(Refusal::Kind)
     } else if h.session_id != session {
-        Err(Drop::Session)
+        Err(Refusal::Session)
     } else {
         Ok(m)
     }
@@ -407,14 +407,14 @@ mod tests {
         let p = packet(sid);
         let got = admit::<SitePacket>(p.as_bytes(), sid).unwrap();
         assert_eq!(got.header, p.header, "epoch, sequence and stamp cross unchanged");
-        assert_eq!(admit::<SitePacket>(p.as_bytes(), session_id("other")), Err(Drop::Session));
-        assert_eq!(admit::<SitePacket>(&p.as_bytes()[1..], sid), Err(Drop::Size));
+        assert_eq!(admit::<SitePacket>(p.as_bytes(), session_id("other")), Err(Refusal::Session));
+        assert_eq!(admit::<SitePacket>(&p.as_bytes()[1..], sid), Err(Refusal::Size));
         let mut v = p;
         v.header.version = 9;
-        assert_eq!(admit::<SitePacket>(v.as_bytes(), sid), Err(Drop::Version));
+        assert_eq!(admit::<SitePacket>(v.as_bytes(), sid), Err(Refusal::Version));
         // A watchdog event of the same size would still carry the wrong kind.
         let mut k = p;
         k.header.kind = kind::WATCHDOG_EVENT;
-        assert_eq!(admit::<SitePacket>(k.as_bytes(), sid), Err(Drop::Kind));
+        assert_eq!(admit::<SitePacket>(k.as_bytes(), sid), Err(Refusal::Kind));
     }
 }
