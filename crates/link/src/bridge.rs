@@ -194,9 +194,13 @@ pub fn run(
             let site = end.site().to_string();
             scope.spawn(move || inbound_loop(&site, &in_keys, sid, rx, &counters, stop))
         };
-        let out = outbound_loop(opts, &session, &out_keys, sid, settings, &counters, stop, on_event);
+        let out = outbound_loop(
+            opts, &session, &out_keys, sid, settings, &counters, stop, on_event,
+        );
         // The outbound loop ends on stop or on an error; the inbound one follows.
-        let inb = inbound.join().unwrap_or_else(|_| Err(BridgeError("inbound thread panicked".into())));
+        let inb = inbound
+            .join()
+            .unwrap_or_else(|_| Err(BridgeError("inbound thread panicked".into())));
         out.and(inb)
     });
     drop(subscribers);
@@ -270,11 +274,20 @@ fn outbound_loop(
     let mut pubs = Vec::new();
     for key in keys {
         let (port, prio) = if *key == n.link(site) {
-            (OutPort::Link(WireSubscriber::new(&node, key, sid, timeout).map_err(be)?), Priority::RealTime)
+            (
+                OutPort::Link(WireSubscriber::new(&node, key, sid, timeout).map_err(be)?),
+                Priority::RealTime,
+            )
         } else if *key == n.events(site) {
-            (OutPort::Events(WireSubscriber::new(&node, key, sid, timeout).map_err(be)?), Priority::InteractiveHigh)
+            (
+                OutPort::Events(WireSubscriber::new(&node, key, sid, timeout).map_err(be)?),
+                Priority::InteractiveHigh,
+            )
         } else {
-            (OutPort::Telemetry(WireSubscriber::new(&node, key, sid, timeout).map_err(be)?), Priority::Data)
+            (
+                OutPort::Telemetry(WireSubscriber::new(&node, key, sid, timeout).map_err(be)?),
+                Priority::Data,
+            )
         };
         let p = session
             .declare_publisher(key.as_str())
@@ -406,12 +419,24 @@ mod tests {
         let sid = session_id("s");
         let p = packet(sid);
         let got = admit::<SitePacket>(p.as_bytes(), sid).unwrap();
-        assert_eq!(got.header, p.header, "epoch, sequence and stamp cross unchanged");
-        assert_eq!(admit::<SitePacket>(p.as_bytes(), session_id("other")), Err(Refusal::Session));
-        assert_eq!(admit::<SitePacket>(&p.as_bytes()[1..], sid), Err(Refusal::Size));
+        assert_eq!(
+            got.header, p.header,
+            "epoch, sequence and stamp cross unchanged"
+        );
+        assert_eq!(
+            admit::<SitePacket>(p.as_bytes(), session_id("other")),
+            Err(Refusal::Session)
+        );
+        assert_eq!(
+            admit::<SitePacket>(&p.as_bytes()[1..], sid),
+            Err(Refusal::Size)
+        );
         let mut v = p;
         v.header.version = 9;
-        assert_eq!(admit::<SitePacket>(v.as_bytes(), sid), Err(Refusal::Version));
+        assert_eq!(
+            admit::<SitePacket>(v.as_bytes(), sid),
+            Err(Refusal::Version)
+        );
         // A watchdog event of the same size would still carry the wrong kind.
         let mut k = p;
         k.header.kind = kind::WATCHDOG_EVENT;

@@ -163,8 +163,18 @@ mod tests {
         let _ = std::fs::remove_dir_all(&d);
         let a = ca(&d).unwrap();
         let pem1 = std::fs::read_to_string(d.join("ca.pem")).unwrap();
-        let w = site(&d, "patient.s", &["10.0.0.2".into(), "localhost".into()], &a).unwrap();
-        assert!(std::fs::read_to_string(&w.cert).unwrap().contains("BEGIN CERTIFICATE"));
+        let w = site(
+            &d,
+            "patient.s",
+            &["10.0.0.2".into(), "localhost".into()],
+            &a,
+        )
+        .unwrap();
+        assert!(
+            std::fs::read_to_string(&w.cert)
+                .unwrap()
+                .contains("BEGIN CERTIFICATE")
+        );
         let b = ca(&d).unwrap();
         assert_eq!(std::fs::read_to_string(d.join("ca.pem")).unwrap(), pem1);
         assert_eq!(a.1.public_key_der(), b.1.public_key_der(), "same CA key");

@@ -149,7 +149,10 @@ pub struct EchoArgs {
 }
 
 fn fail(code: i32, msg: &str) -> i32 {
-    eprintln!("telerehab link: error: {}", telerehab_io::cli::first_line(msg));
+    eprintln!(
+        "telerehab link: error: {}",
+        telerehab_io::cli::first_line(msg)
+    );
     code
 }
 
@@ -220,6 +223,9 @@ fn run_bridge(a: &BridgeArgs) -> i32 {
              unencrypted; anyone on the network can read and inject packets"
         );
     }
+    // zenoh's own diagnostics (refused handshakes, closed links) on stderr; RUST_LOG=debug
+    // for more.
+    zenoh::init_log_from_env_or("error");
     shutdown::install();
     let settings = BridgeSettings {
         poll: Duration::from_micros(a.poll_us.max(1)),
@@ -285,10 +291,19 @@ fn run_probe(a: &ProbeArgs) -> i32 {
         Err(e) => return fail(exit::USAGE, &e),
     };
     if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 20_000.0) {
-        return fail(exit::USAGE, &format!("--rate {}: expected 0 < rate <= 20000 Hz", a.rate));
+        return fail(
+            exit::USAGE,
+            &format!("--rate {}: expected 0 < rate <= 20000 Hz", a.rate),
+        );
     }
     shutdown::install();
-    let link = match probe::probe(&end, a.rate, a.count, Duration::from_millis(500), &shutdown::requested) {
+    let link = match probe::probe(
+        &end,
+        a.rate,
+        a.count,
+        Duration::from_millis(500),
+        &shutdown::requested,
+    ) {
         Ok(r) => r,
         Err(e) => return fail(exit::RUNTIME, &e),
     };
@@ -312,7 +327,9 @@ fn run_echo(a: &EchoArgs) -> i32 {
         Err(e) => return fail(exit::USAGE, &e),
     };
     shutdown::install();
-    let udp = a.udp.map(|bind| std::thread::spawn(move || probe::udp_echo(bind, &shutdown::requested)));
+    let udp = a
+        .udp
+        .map(|bind| std::thread::spawn(move || probe::udp_echo(bind, &shutdown::requested)));
     let r = probe::echo(&end, &shutdown::requested);
     if let Some(h) = udp {
         match h.join() {

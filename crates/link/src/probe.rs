@@ -287,7 +287,10 @@ mod tests {
         let p = Percentiles::of_ns(&mut v);
         assert_eq!(p.n, 100);
         assert_eq!(p.max, 100.0);
-        assert!((p.p50 - 50.0).abs() <= 1.0 && (p.p99 - 99.0).abs() <= 1.0, "{p:?}");
+        assert!(
+            (p.p50 - 50.0).abs() <= 1.0 && (p.p99 - 99.0).abs() <= 1.0,
+            "{p:?}"
+        );
         assert_eq!(Percentiles::of_ns(&mut []).n, 0);
     }
 }

@@ -103,7 +103,10 @@ mod tests {
         assert!(p.outbound(f).iter().all(|k| !k.contains("therapist")));
         assert_eq!(
             p.outbound(Forwarded::default()),
-            vec!["telerehab/s1/link/from_patient", "telerehab/s1/patient/events"]
+            vec![
+                "telerehab/s1/link/from_patient",
+                "telerehab/s1/patient/events"
+            ]
         );
         assert_eq!(p.common_name(THERAPIST), "therapist.s1");
     }
@@ -111,7 +114,15 @@ mod tests {
     #[test]
     fn bad_sites_and_sessions_name_the_flag() {
         assert!(LinkEnd::new("s", "robot").unwrap_err().contains("--site"));
-        assert!(LinkEnd::new("a/b", PATIENT).unwrap_err().contains("--session"));
-        assert!(LinkEnd::new("*", PATIENT).unwrap_err().contains("--session"));
+        assert!(
+            LinkEnd::new("a/b", PATIENT)
+                .unwrap_err()
+                .contains("--session")
+        );
+        assert!(
+            LinkEnd::new("*", PATIENT)
+                .unwrap_err()
+                .contains("--session")
+        );
     }
 }

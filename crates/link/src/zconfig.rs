@@ -60,7 +60,7 @@ pub struct LinkOptions {
 }
 
 /// Default link lease (ms).
-pub const DEFAULT_LEASE_MS: u64 = 1000;
+pub const DEFAULT_LEASE_MS: u64 = 3000;
 /// Default reconnection periods (ms): first retry, largest period.
 pub const DEFAULT_RETRY_MS: (u64, u64) = (100, 500);
 
@@ -103,7 +103,11 @@ impl LinkOptions {
             }
         }
         if let Security::Tls { files, .. } = &self.security {
-            for (flag, p) in [("--ca", &files.ca), ("--cert", &files.cert), ("--key", &files.key)] {
+            for (flag, p) in [
+                ("--ca", &files.ca),
+                ("--cert", &files.cert),
+                ("--key", &files.key),
+            ] {
                 if !p.is_file() {
                     return Err(ConfigError(format!(
                         "{flag} `{}`: no such file",
@@ -128,9 +132,10 @@ impl LinkOptions {
             "tx": {
                 "lease": self.lease_ms,
                 "keep_alive": 4,
-                // A stale sample is worthless: a full queue drops after 100 us instead of
-                // 1 ms, and is never allowed to close the session.
-                "queue": { "congestion_control": { "drop": { "wait_before_drop": 100 } } }
+                // A stale sample is worthless: a full queue drops after 1 ms (zenoh's
+                // default; 100 us dropped ~3 % on this shared VM's stalls) rather than
+                // block.
+                "queue": { "congestion_control": { "drop": { "wait_before_drop": 1000 } } }
             }
         });
         if let Security::Tls { files, .. } = &self.security {
@@ -194,10 +199,25 @@ impl LinkOptions {
         };
         let rules = vec![
             rule("peer_publishes_its_direction", "put", "ingress", &theirs),
-            rule("peer_subscribes_to_ours", "declare_subscriber", "ingress", &ours),
+            rule(
+                "peer_subscribes_to_ours",
+                "declare_subscriber",
+                "ingress",
+                &ours,
+            ),
             rule("we_publish_our_direction", "put", "egress", &ours),
-            rule("we_subscribe_to_theirs", "declare_subscriber", "egress", &theirs),
-            rule("observer_subscribes", "declare_subscriber", "ingress", &observed),
+            rule(
+                "we_subscribe_to_theirs",
+                "declare_subscriber",
+                "egress",
+                &theirs,
+            ),
+            rule(
+                "observer_subscribes",
+                "declare_subscriber",
+                "ingress",
+                &observed,
+            ),
             rule("observer_receives", "put", "egress", &observed),
         ];
         let (peer_subject, observer_subject) = match &self.security {
@@ -211,8 +231,10 @@ impl LinkOptions {
                 if observer_common_names.is_empty() {
                     None
                 } else {
-                    Some(json!({ "id": "observer", "cert_common_names": observer_common_names,
-                                 "link_protocols": ["tls"] }))
+                    Some(
+                        json!({ "id": "observer", "cert_common_names": observer_common_names,
+                                 "link_protocols": ["tls"] }),
+                    )
                 },
             ),
             // Without certificates nobody can be told apart: any peer is "the peer".
@@ -284,7 +306,10 @@ mod tests {
         o.check().unwrap();
         let j = o.to_json();
         assert_eq!(j["transport"]["link"]["tls"]["enable_mtls"], true);
-        assert_eq!(j["transport"]["link"]["tls"]["verify_name_on_connect"], true);
+        assert_eq!(
+            j["transport"]["link"]["tls"]["verify_name_on_connect"],
+            true
+        );
         assert_eq!(j["scouting"]["multicast"]["enabled"], false);
         assert_eq!(j["scouting"]["gossip"]["enabled"], false);
         // zenoh accepts it.
@@ -318,9 +343,19 @@ mod tests {
         assert!(keys.contains(&"telerehab/s1/link/from_therapist"));
         // A wrong implementation that let the peer publish our direction (or everything)
         // would show up here.
-        assert!(keys.iter().all(|k| !k.contains(PATIENT) && !k.contains('*')));
-        assert!(!keys.iter().any(|k| k.contains(THERAPIST) && k.contains("s2")));
-        assert_eq!(acl["subjects"][0]["cert_common_names"], json!(["therapist.s1"]));
+        assert!(
+            keys.iter()
+                .all(|k| !k.contains(PATIENT) && !k.contains('*'))
+        );
+        assert!(
+            !keys
+                .iter()
+                .any(|k| k.contains(THERAPIST) && k.contains("s2"))
+        );
+        assert_eq!(
+            acl["subjects"][0]["cert_common_names"],
+            json!(["therapist.s1"])
+        );
         std::fs::remove_dir_all(d).unwrap();
     }
 }

@@ -249,11 +249,31 @@ impl Sites {
         let m = mnt_dir.to_str()?;
         let ok = sh(&["ip", "netns", "add", &np])
             && sh(&["ip", "netns", "add", &nt])
-            && sh(&["ip", "link", "add", &vp, "type", "veth", "peer", "name", &vt])
+            && sh(&[
+                "ip", "link", "add", &vp, "type", "veth", "peer", "name", &vt,
+            ])
             && sh(&["ip", "link", "set", &vp, "netns", &np])
             && sh(&["ip", "link", "set", &vt, "netns", &nt])
-            && sh(&["ip", "-n", &np, "addr", "add", &format!("{ap}/24"), "dev", &vp])
-            && sh(&["ip", "-n", &nt, "addr", "add", &format!("{at}/24"), "dev", &vt])
+            && sh(&[
+                "ip",
+                "-n",
+                &np,
+                "addr",
+                "add",
+                &format!("{ap}/24"),
+                "dev",
+                &vp,
+            ])
+            && sh(&[
+                "ip",
+                "-n",
+                &nt,
+                "addr",
+                "add",
+                &format!("{at}/24"),
+                "dev",
+                &vt,
+            ])
             && sh(&["ip", "-n", &np, "link", "set", &vp, "up"])
             && sh(&["ip", "-n", &nt, "link", "set", &vt, "up"])
             && sh(&["ip", "-n", &np, "link", "set", "lo", "up"])
@@ -294,7 +314,14 @@ impl Sites {
         let st = Command::new(BIN)
             .args(["certs", "--out"])
             .arg(&self.certs)
-            .args(["--session", session, "--san", &self.therapist.addr, "--san", &self.patient.addr])
+            .args([
+                "--session",
+                session,
+                "--san",
+                &self.therapist.addr,
+                "--san",
+                &self.patient.addr,
+            ])
             .stdout(Stdio::null())
             .status()
             .unwrap();
@@ -314,7 +341,10 @@ impl Sites {
 
     /// A certificate file path.
     pub fn cert(&self, name: &str, ext: &str) -> String {
-        self.certs.join(format!("{name}.{ext}")).display().to_string()
+        self.certs
+            .join(format!("{name}.{ext}"))
+            .display()
+            .to_string()
     }
 
     /// The therapist's endpoint.
@@ -333,10 +363,24 @@ impl Sites {
         );
         let ep = self.endpoint("tls");
         let mut args = vec![
-            "bridge", "--session", session, "--site", site.name, "--ca", &ca, "--cert", &cert,
-            "--key", &key, "--json",
+            "bridge",
+            "--session",
+            session,
+            "--site",
+            site.name,
+            "--ca",
+            &ca,
+            "--cert",
+            &cert,
+            "--key",
+            &key,
+            "--json",
         ];
-        args.push(if site.name == "therapist" { "--listen" } else { "--connect" });
+        args.push(if site.name == "therapist" {
+            "--listen"
+        } else {
+            "--connect"
+        });
         args.push(&ep);
         args.extend_from_slice(extra);
         site.spawn(&format!("bridge-{}", site.name), &args)
@@ -347,7 +391,15 @@ impl Sites {
         let (Some(ns), Some(ifn)) = (&self.patient.netns, &self.patient.ifname) else {
             return;
         };
-        assert!(sh(&["ip", "-n", ns, "link", "set", ifn, if up { "up" } else { "down" }]));
+        assert!(sh(&[
+            "ip",
+            "-n",
+            ns,
+            "link",
+            "set",
+            ifn,
+            if up { "up" } else { "down" }
+        ]));
     }
 }
 
@@ -373,6 +425,11 @@ impl Drop for Sites {
 
 /// The JSON object on the last non-empty line of `text`.
 pub fn last_json(text: &str) -> serde_json::Value {
-    let line = text.lines().rev().find(|l| l.trim_start().starts_with('{')).unwrap_or("null");
+    // libtest prints `test name ... ` before a test's own output on the same line.
+    let line = text
+        .lines()
+        .rev()
+        .find_map(|l| l.find('{').map(|i| &l[i..]))
+        .unwrap_or("null");
     serde_json::from_str(line).unwrap_or(serde_json::Value::Null)
 }
