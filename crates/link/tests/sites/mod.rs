@@ -15,6 +15,9 @@ use std::time::{Duration, Instant};
 pub const BIN: &str = env!("CARGO_BIN_EXE_telerehab-link");
 
 static NEXT: AtomicU32 = AtomicU32::new(0);
+/// One pair of sites at a time: the tests measure and count, and a 2-core machine running
+/// two pairs of bridges at once stalls them.
+static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 fn run(cmd: &mut Command) -> bool {
     cmd.stdout(Stdio::null())
@@ -158,6 +161,7 @@ pub struct Sites {
     pub port: u16,
     root: PathBuf,
     mnt_dir: Option<PathBuf>,
+    _one_at_a_time: std::sync::MutexGuard<'static, ()>,
 }
 
 fn is_root() -> bool {
@@ -168,6 +172,8 @@ fn is_root() -> bool {
 impl Sites {
     /// Two sites: in namespaces when possible, else on loopback.
     pub fn new(test: &str) -> Sites {
+        let lock = || ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+        let mut guard = Some(lock());
         let k = NEXT.fetch_add(1, Ordering::SeqCst);
         let pid = std::process::id();
         let id = format!("{}{}", pid % 100_000, k);
@@ -177,7 +183,9 @@ impl Sites {
         let certs = root.join("certs");
         let port = 7447;
         if is_root() {
-            if let Some(mut s) = Self::namespaces(&id, &root, k, pid) {
+            if let Some(mut s) =
+                Self::namespaces(&id, &root, k, pid, guard.take().unwrap_or_else(lock))
+            {
                 s.certs = certs;
                 s.port = port;
                 return s;
@@ -213,10 +221,17 @@ impl Sites {
             port,
             root,
             mnt_dir: None,
+            _one_at_a_time: guard.take().unwrap_or_else(lock),
         }
     }
 
-    fn namespaces(id: &str, root: &Path, k: u32, pid: u32) -> Option<Sites> {
+    fn namespaces(
+        id: &str,
+        root: &Path,
+        k: u32,
+        pid: u32,
+        guard: std::sync::MutexGuard<'static, ()>,
+    ) -> Option<Sites> {
         let (np, nt) = (format!("trl{id}p"), format!("trl{id}t"));
         let (vp, vt) = (format!("trl{id}vp"), format!("trl{id}vt"));
         let net = format!("10.{}.{}", 200 + (k % 50), pid % 250);
@@ -245,6 +260,7 @@ impl Sites {
             port: 0,
             root: root.to_path_buf(),
             mnt_dir: None,
+            _one_at_a_time: guard,
         };
         let m = mnt_dir.to_str()?;
         let ok = sh(&["ip", "netns", "add", &np])
