@@ -182,14 +182,13 @@ impl Sites {
         std::fs::create_dir_all(&root).unwrap();
         let certs = root.join("certs");
         let port = 7447;
-        if is_root() {
-            if let Some(mut s) =
+        if is_root()
+            && let Some(mut s) =
                 Self::namespaces(&id, &root, k, pid, guard.take().unwrap_or_else(lock))
-            {
-                s.certs = certs;
-                s.port = port;
-                return s;
-            }
+        {
+            s.certs = certs;
+            s.port = port;
+            return s;
         }
         eprintln!(
             "NOTE: cannot create network namespaces here (needs root and `ip`): the two sites \
