@@ -21,11 +21,17 @@ PY="$VENV/bin/python"
 step "cargo fmt --check"
 cargo fmt --all -- --check
 
+# The site link (crates/link) is the only crate with zenoh, tokio and rustls (about 270
+# crates, and a second copy of rapier/iceoryx2 from feature unification): it is left out of the
+# default run, which must stay well inside CI's time on 2 cores. TELEREHAB_TEST_LINK=1 adds its
+# clippy, docs and tests (the namespace tests need root; without it they use loopback).
+LINK_EXCLUDE=(--exclude telerehab-link)
+
 step "cargo clippy (warnings denied)"
-cargo clippy --workspace --all-targets --locked -- -D warnings
+cargo clippy --workspace "${LINK_EXCLUDE[@]}" --all-targets --locked -- -D warnings
 
 step "cargo doc"
-RUSTDOCFLAGS="-D warnings" cargo doc --workspace --no-deps --locked --quiet
+RUSTDOCFLAGS="-D warnings" cargo doc --workspace "${LINK_EXCLUDE[@]}" --no-deps --locked --quiet
 
 step "cargo test"
 cargo test --locked
@@ -46,3 +52,10 @@ TELEREHAB_BIN="$PWD/target/debug/telerehab" "$PY" -m pytest python/tests -q
 
 step "the wheel in a fresh venv without Rust (scripts/test-wheel.sh)"
 TELEREHAB_BIN="$PWD/target/debug/telerehab" bash scripts/test-wheel.sh
+
+if [ "${TELEREHAB_TEST_LINK:-0}" = "1" ]; then
+    step "site link (crates/link): clippy, docs, tests"
+    cargo clippy -p telerehab-link --all-targets --locked -- -D warnings
+    RUSTDOCFLAGS="-D warnings" cargo doc -p telerehab-link --no-deps --locked --quiet
+    cargo test -p telerehab-link --locked
+fi
