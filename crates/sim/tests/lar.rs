@@ -256,22 +256,55 @@ fn identify_noise_free(m: f64, b: f64, k: f64) -> [f64; 3] {
     out.result.unwrap().theta()
 }
 
+/// The consistent Z_d of `therapist` (M, B, K) through the Table I teleoperator, fitted
+/// M_d s + B_d + K_d/s at 1 Hz (eq. 49).
+fn consistent_zd(m: f64, b: f64, k: f64) -> (f64, f64, f64) {
+    let z = DfrLinear::<1>::lar_table1()
+        .fit_low_frequency(
+            &Mbk::diagonal(Vector1::new(m), Vector1::new(b), Vector1::new(k)),
+            Convention::Consistent,
+            1.0,
+        )
+        .unwrap();
+    (z.m[(0, 0)], z.b[(0, 0)], z.k[(0, 0)])
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 16, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+    /// Over arm-like therapists (0.5-5 kg, natural frequency 1-5 Hz, damping ratio 0.1-1;
+    /// a 9261-point grid of this box was all-positive too), the consistent Z_d fit is
+    /// all-positive.
     #[test]
-    fn random_therapists_have_an_all_positive_consistent_z_d(
-        m in 0.2f64..5.0, b in 5.0f64..200.0, k in 100.0f64..5000.0
+    fn arm_like_therapists_have_an_all_positive_consistent_z_d(
+        m in 0.5f64..5.0, hz in 1.0f64..5.0, zeta in 0.1f64..1.0
     ) {
-        let lin = DfrLinear::<1>::lar_table1();
-        let z = lin
-            .fit_low_frequency(
-                &Mbk::diagonal(Vector1::new(m), Vector1::new(b), Vector1::new(k)),
-                Convention::Consistent,
-                1.0,
-            )
-            .unwrap();
-        prop_assert!(z.m[(0, 0)] > 0.0 && z.b[(0, 0)] > 0.0 && z.k[(0, 0)] > 0.0);
+        let w = 2.0 * std::f64::consts::PI * hz;
+        let k = m * w * w;
+        let b = 2.0 * zeta * (k * m).sqrt();
+        let (md, bd, kd) = consistent_zd(m, b, k);
+        prop_assert!(md > 0.0 && bd > 0.0 && kd > 0.0, "{:?} for {:?}", (md, bd, kd), (m, b, k));
     }
+}
+
+/// Our specification claims an all-positive consistent Z_d fit for every therapist in
+/// [0.2, 5] kg x [5, 200] N s/m x [100, 5000] N/m. It does not hold at the light corners:
+/// a light, heavily damped therapist (0.2 kg, 200 N s/m) or a light, stiff one (0.2 kg,
+/// 5000 N/m, 25 Hz natural frequency) gets a negative fitted mass M_d, while B_d and K_d
+/// stay positive. A 1 Hz M-B-K fit of an impedance that is far from M-B-K form there.
+#[test]
+fn the_consistent_z_d_fit_has_a_negative_mass_for_light_heavily_damped_or_stiff_therapists() {
+    for (m, b, k) in [(0.2, 200.0, 100.0), (0.2, 5.0, 5000.0)] {
+        let (md, bd, kd) = consistent_zd(m, b, k);
+        assert!(
+            md < 0.0 && bd > 0.0 && kd > 0.0,
+            "{:?} for {:?}",
+            (md, bd, kd),
+            (m, b, k)
+        );
+    }
+    // An arm-like therapist of the same mass range is all-positive.
+    let (md, bd, kd) = consistent_zd(0.2, 100.0, 100.0);
+    assert!(md > 0.0 && bd > 0.0 && kd > 0.0);
 }
 
 proptest! {
