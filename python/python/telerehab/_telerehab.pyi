@@ -208,6 +208,7 @@ class AanSlave:
     def __repr__(self) -> str:
         """``AanSlave(origin=[...])``."""
 
+@final
 class GuidanceFixture:
     """The guidance virtual fixture of [mirror] eq. (2), stiffness projected on its bounds."""
 
@@ -278,7 +279,7 @@ def lar_identify_impedance(
     p: npt.ArrayLike,
     f: npt.ArrayLike,
     dt: float,
-    fc: float | None = 20.0,
+    fc: float | None = ...,
     p_on: float = 1e-3,
     e_min: float = 5e-3,
     t_ref: float = 1.0,
