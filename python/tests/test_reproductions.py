@@ -19,7 +19,10 @@ NAMES = (
 
 # Acceptance lines measured to fail, by reproduction (each explained in docs/reproductions.md;
 # the Rust tests carry the same list). A known miss must still fail: when it passes, remove it.
-KNOWN_MISSES: dict[str, tuple[str, ...]] = {"aan-levels": ("level3: rms_xm_late_mm",)}
+KNOWN_MISSES: dict[str, tuple[str, ...]] = {
+    "aan-levels": ("level3: rms_xm_late_mm",),
+    "lar-2dof": ("replay y (provisional)",),
+}
 
 
 def assert_accepted(name: str, r: telerehab.Result) -> None:

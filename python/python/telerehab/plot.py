@@ -284,6 +284,26 @@ def aan_tremor(result: Any) -> Any:
     ax.set(xlabel="f [Hz]", ylabel="deviation x amplitude [mm]", xlim=(0.0, 15.0),
            title="tremor filtered or reflected")
     ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def aan_adaptive_robustness(result: Any) -> Any:
+    """[aan] Fig. 10: tracking error of the master and robust gains per run."""
+    plt = _pyplot()
+    fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
+    for name, tr in result.traces.items():
+        e = np.hypot(tr["x_m_x"] - tr["x_des_m_x"], tr["x_m_y"] - tr["x_des_m_y"])
+        axes[0].semilogy(tr["t"], 1e3 * np.maximum(e, 1e-9), lw=0.6, label=name)
+        axes[1].plot(tr["t"], tr["gamma_m"], lw=0.7, label=f"{name} master")
+    axes[0].set(ylabel="|x_tilde_m| [mm]", title="master tracking error")
+    axes[1].set(xlabel="t [s]", ylabel="gamma_hat [N]", title="robust gain")
+    for ax in axes:
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
 def _dead_zone(ax: Any, x: np.ndarray, y: np.ndarray, radius: float, every: int) -> None:
     """Circles of the GVF dead zone (radius ``radius``) about every ``every``-th target."""
     plt = _pyplot()
@@ -326,18 +346,6 @@ def mirror_til(result: Any) -> Any:
     return fig
 
 
-def aan_adaptive_robustness(result: Any) -> Any:
-    """[aan] Fig. 10: tracking error of the master and robust gains per run."""
-    plt = _pyplot()
-    fig, axes = plt.subplots(2, 1, figsize=(10, 7), sharex=True)
-    for name, tr in result.traces.items():
-        e = np.hypot(tr["x_m_x"] - tr["x_des_m_x"], tr["x_m_y"] - tr["x_des_m_y"])
-        axes[0].semilogy(tr["t"], 1e3 * np.maximum(e, 1e-9), lw=0.6, label=name)
-        axes[1].plot(tr["t"], tr["gamma_m"], lw=0.7, label=f"{name} master")
-    axes[0].set(ylabel="|x_tilde_m| [mm]", title="master tracking error")
-    axes[1].set(xlabel="t [s]", ylabel="gamma_hat [N]", title="robust gain")
-    for ax in axes:
-        ax.legend(fontsize=7)
 def mirror_gvf(result: Any) -> Any:
     """[mirror] scenario 2, Figs. 12-13: the impaired limb against its target while the GVF
     stiffness rises, its path per loop, and the tracking error against the stiffness."""
@@ -448,7 +456,7 @@ def traces_overview(result: Any, most: int = 4) -> Any:
     plt = _pyplot()
     runs = [r for r in result.traces if len(result.traces[r]) > 1][:3]
     if not runs:
-        raise KeyError(f"`{result.name}` has no traces to draw")
+        return acceptance_overview(result)
     fig, axes = plt.subplots(len(runs), 1, figsize=(9, 2.8 * len(runs)), squeeze=False)
     for ax, run in zip(axes[:, 0], runs):
         tr = result.traces[run]
@@ -460,6 +468,24 @@ def traces_overview(result: Any, most: int = 4) -> Any:
         ax.set_xlabel(f"{x_name} [{result.units.get(x_name, 's')}]")
         ax.legend(fontsize=7, loc="upper right")
     fig.suptitle(result.name)
+    fig.tight_layout()
+    return fig
+
+
+def acceptance_overview(result: Any) -> Any:
+    """A figure of a result without traces: its acceptance lines, one row each, a green
+    mark for a line that holds and a red one for a line that fails."""
+    plt = _pyplot()
+    lines = result.acceptance
+    if not lines:
+        raise KeyError(f"`{result.name}` has neither traces nor acceptance lines to draw")
+    fig, ax = plt.subplots(figsize=(11, 0.45 * len(lines) + 1.0))
+    for i, c in enumerate(lines):
+        y = len(lines) - 1 - i
+        ax.plot([0], [y], "o", color="tab:green" if c["passed"] else "tab:red", ms=9)
+        ax.text(0.03, y, c["line"], va="center", fontsize=8)
+    ax.set(xlim=(-0.03, 1.0), ylim=(-0.8, len(lines) - 0.2), title=f"{result.name}: acceptance")
+    ax.axis("off")
     fig.tight_layout()
     return fig
 
