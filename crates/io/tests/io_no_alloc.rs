@@ -134,13 +134,18 @@ fn a_loop_iteration_allocates_nothing_after_construction() {
 /// validate, emulated network, watchdog, controller or virtual therapist, four publishes,
 /// events) on a synthetic 1 kHz clock, with the peer silent for 120 ms in the middle so the
 /// watchdog trips and recovers while the counter is armed.
-fn whole_iteration_bytes(role: &str) -> (usize, u64, u64) {
-    let session = format!("noalloc_site_{role}_{}", std::process::id());
+/// `law`: a site law's table (`law = {...}`, [`telerehab_io::daemon::law`]) in place of the
+/// role's built-in law, with a device at either site.
+fn whole_iteration_bytes(role: &str, law: Option<&str>) -> (usize, u64, u64) {
+    let tag = if law.is_some() { "law" } else { "builtin" };
+    let session = format!("noalloc_site_{role}_{tag}_{}", std::process::id());
+    let law_lines = law.map_or(String::new(), |l| format!("has_device = true\nlaw = {l}"));
     let cfg = DaemonConfig::from_toml(&format!(
         r#"
 session = "{session}"
 role = "{role}"
 dof = 2
+{law_lines}
 [controller]
 kind = "mtdpc"
 xi_p = 8.05
@@ -190,7 +195,9 @@ loss = 0.01
         s.xdot[1] = 0.1 * phase.cos();
         let mut p = SitePacket {
             dof: 2,
-            channel: if role == "patient" {
+            channel: if law.is_some() {
+                packet_channel::STATE
+            } else if role == "patient" {
                 packet_channel::FORCE
             } else {
                 packet_channel::VELOCITY
@@ -198,6 +205,7 @@ loss = 0.01
             ..Default::default()
         };
         p.velocity = s.xdot;
+        p.position[0] = 0.01 * phase.cos();
         p.force[0] = 3.0 * phase.cos();
         p.force[1] = -2.0 * phase.sin();
         let peer_silent = (3_000..3_120).contains(&k);
@@ -228,8 +236,14 @@ loss = 0.01
 #[test]
 fn a_whole_daemon_iteration_allocates_nothing_including_a_watchdog_trip() {
     let _serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
-    for role in ["patient", "therapist"] {
-        let (bytes, iterations, trips) = whole_iteration_bytes(role);
+    let pd = "{ kind = \"pd_coupling\", stiffness = 100.0, damping = 1.0 }";
+    for (role, law) in [
+        ("patient", None),
+        ("therapist", None),
+        ("patient", Some(pd)),
+        ("therapist", Some(pd)),
+    ] {
+        let (bytes, iterations, trips) = whole_iteration_bytes(role, law);
         assert_eq!(iterations, 6_000, "{role}");
         assert!(
             trips >= 1,

@@ -17,6 +17,7 @@ use telerehab_sim::scenario::raw::{
 };
 
 use super::axes::DAEMON_MAX_DOF;
+use super::law::{MAX_SITE_DEVICES, SiteLawConfig};
 use super::watchdog::WatchdogConfig;
 
 /// Which site a daemon runs.
@@ -148,6 +149,16 @@ pub struct DaemonConfig {
     /// default: the other role.
     #[serde(default)]
     pub peer_site: Option<String>,
+    /// Site names of this daemon's devices, in the order its law sees them (at most
+    /// [`MAX_SITE_DEVICES`]); when given, `has_device` and `device_site` must be absent.
+    /// Default: one device on `device_site` if `has_device`, else none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub devices: Vec<String>,
+    /// The site law ([`SiteLawConfig`]); default (absent): the built-in law of the role,
+    /// the stabiliser `controller` at the patient, the virtual therapist of the `phases`
+    /// at the therapist.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub law: Option<SiteLawConfig>,
     /// Patient-side controller (`[controller]`, as in a scenario's runs); without the table
     /// [`default_controller`].
     #[serde(default = "default_controller")]
@@ -206,8 +217,28 @@ impl DaemonConfig {
         Ok(cfg)
     }
 
+    /// The site names of this daemon's devices, in order: `devices`, else one on
+    /// `device_site` (default this site) when [`Self::has_device`], else none.
+    pub fn device_sites(&self) -> Vec<String> {
+        if !self.devices.is_empty() {
+            return self.devices.clone();
+        }
+        if self.has_device() {
+            vec![
+                self.device_site
+                    .clone()
+                    .unwrap_or_else(|| self.role.site().to_string()),
+            ]
+        } else {
+            Vec::new()
+        }
+    }
+
     /// Whether the site has a device (default: the patient has one, the therapist not).
     pub fn has_device(&self) -> bool {
+        if !self.devices.is_empty() {
+            return true;
+        }
         self.has_device.unwrap_or(self.role == Role::Patient)
     }
 
@@ -248,6 +279,31 @@ impl DaemonConfig {
         }
         daemon_phases(&self.phases, "phases", None)?;
         self.stabiliser()?;
+        if !self.devices.is_empty() && (self.has_device.is_some() || self.device_site.is_some()) {
+            return Err(
+                "devices: give either `devices` or `has_device`/`device_site`, not both".into(),
+            );
+        }
+        if self.devices.len() > MAX_SITE_DEVICES {
+            return Err(format!(
+                "devices: at most {MAX_SITE_DEVICES} devices per site, got {}",
+                self.devices.len()
+            ));
+        }
+        for (i, d) in self.devices.iter().enumerate() {
+            check_name(&format!("devices[{i}]"), d)?;
+            if self.devices[..i].contains(d) {
+                return Err(format!("devices[{i}]: `{d}` is listed twice"));
+            }
+        }
+        if let Some(law) = &self.law {
+            law.validate(
+                "law",
+                self.dt(),
+                self.dof as usize,
+                self.device_sites().len(),
+            )?;
+        }
         self.watchdog.validate()?;
         self.link()?;
         self.rt.validate_at("rt.")?;

@@ -23,6 +23,7 @@
 pub mod axes;
 pub mod cli;
 pub mod config;
+pub mod law;
 pub mod netem;
 pub mod site;
 pub mod timing;
@@ -195,6 +196,9 @@ pub struct DaemonStats {
     /// Real-time privileges granted (memory locking, scheduler, CPU).
     #[serde(default)]
     pub rt: crate::transport::rt::RtReport,
+    /// The site law's counters ([`law::SiteLaw::stats`]); `null` for the built-in laws.
+    #[serde(default)]
+    pub law: serde_json::Value,
 }
 
 /// Runs the daemon until SIGINT/SIGTERM (or [`shutdown::request`]) on absolute deadlines at

@@ -14,14 +14,16 @@ use telerehab_core::therapy::{TherapyMode, VirtualTherapist, VirtualTherapistCon
 
 use super::axes::{self, Axes, DAEMON_MAX_DOF};
 use super::config::{DaemonConfig, MAX_PHASES, Role};
+use super::law::{LawInput, LawOutput, MAX_SITE_DEVICES, SiteLaw};
 use super::netem::DelayLine;
 use super::timing::LoopTiming;
 use super::watchdog::{Watchdog, ns};
 use super::{DaemonStats, EventRecord, PhaseFrr, event_text};
 use crate::transport::{self, IpcNode, ServiceNames, WirePublisher, WireSubscriber};
 use crate::wire::{
-    ControllerTelemetry, DeviceCommand, DeviceState, SitePacket, WatchdogEvent, command_mode,
-    controller_state, event_kind, packet_channel, role as wire_role, session_id, watchdog_flags,
+    ControllerTelemetry, DeviceCommand, DeviceState, MAX_DOF, SitePacket, WatchdogEvent,
+    command_mode, controller_state, event_kind, packet_channel, role as wire_role, session_id,
+    watchdog_flags,
 };
 
 /// Capacity of the event record kept for the stats (later events are still published).
@@ -75,15 +77,24 @@ pub enum Next {
     DeviceDofMismatch(u32),
 }
 
+/// One device of a site: its two services and what the loop last heard from it.
+struct DevicePort {
+    /// Site name of the device's services (`<site>/device/{state,command}`).
+    site: String,
+    state_sub: WireSubscriber<DeviceState>,
+    cmd_pub: WirePublisher<DeviceCommand>,
+    latest: DeviceState,
+    last_ns: Option<u64>,
+}
+
 /// One site's ports, controllers and loop state.
 pub struct Site {
     cfg: DaemonConfig,
     names: ServiceNames,
-    device_site: String,
     t0_ns: u64,
     role_id: u32,
-    state_sub: Option<WireSubscriber<DeviceState>>,
-    cmd_pub: Option<WirePublisher<DeviceCommand>>,
+    /// The site's devices, in configuration order (none at a therapist site without one).
+    devices: Vec<DevicePort>,
     link_pub: WirePublisher<SitePacket>,
     link_sub: WireSubscriber<SitePacket>,
     tele_pub: WirePublisher<ControllerTelemetry>,
@@ -91,13 +102,20 @@ pub struct Site {
     /// The patient-side stabiliser on the daemon's [`DAEMON_MAX_DOF`] axes.
     controller: PatientStabiliser<DAEMON_MAX_DOF>,
     therapist: VirtualTherapist<DAEMON_MAX_DOF>,
+    /// The configured site law, replacing the role's built-in one ([`super::law`]).
+    law: Option<Box<dyn SiteLaw>>,
+    law_out: LawOutput,
+    /// Commands of the last iteration and those held at a watchdog trip, per device, for a
+    /// site law (N or N m).
+    law_last: [[f64; MAX_DOF]; MAX_SITE_DEVICES],
+    law_hold: [[f64; MAX_DOF]; MAX_SITE_DEVICES],
+    /// A peer packet has arrived since the start or the last reset.
+    peer_seen: bool,
     netem: DelayLine,
     wd: Watchdog,
     timing: LoopTiming,
     events: Vec<EventRecord>,
     frr_acc: [(u64, f64, f64); MAX_PHASES],
-    latest_state: DeviceState,
-    last_device_ns: Option<u64>,
     latest_peer: SitePacket,
     last_peer_ns: Option<u64>,
     peer_delay: f64,
@@ -111,7 +129,8 @@ pub struct Site {
     device_fault: bool,
     device_faults: u64,
     last_intrusion_ns: Option<u64>,
-    /// The force limit of this site's controller (N), if any.
+    /// The force (or, for a joint-torque law, torque) limit of this site's controller
+    /// (N or N m), if any.
     max_force: Option<f64>,
     rt: transport::rt::RtReport,
     _node: IpcNode,
@@ -136,6 +155,24 @@ pub fn device_reports_fault(
     max_force: Option<f64>,
     max_damping: f64,
 ) -> bool {
+    device_reports_fault_in(
+        s,
+        dof,
+        max_force,
+        max_damping,
+        command_mode::CARTESIAN_FORCE,
+    )
+}
+
+/// [`device_reports_fault`] for commands of `mode`: a joint-torque device's damping acts on
+/// the joint velocities `qdot`, a Cartesian one's on the handle velocity `xdot`.
+pub fn device_reports_fault_in(
+    s: &DeviceState,
+    dof: usize,
+    max_force: Option<f64>,
+    max_damping: f64,
+    mode: u32,
+) -> bool {
     if s.status & crate::wire::device_status::SAFE_STATE != 0 {
         return true;
     }
@@ -144,7 +181,12 @@ pub fn device_reports_fault(
     };
     let n = dof.min(crate::wire::MAX_DOF);
     let sq = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
-    let bound = limit + max_damping * sq(&s.xdot[..n]);
+    let v = if mode == command_mode::JOINT_TORQUE {
+        &s.qdot
+    } else {
+        &s.xdot
+    };
+    let bound = limit + max_damping * sq(&v[..n]);
     sq(&s.applied[..n]) > bound * (1.0 + 1e-9) + 1e-9
 }
 
@@ -158,28 +200,38 @@ impl Site {
         let names = ServiceNames::new(&cfg.session);
         let sid = session_id(&cfg.session);
         let site = cfg.role.site();
-        // The device's services: `<device_site>/device/{state,command}` (default: this
-        // site); the peer's packets: `link/from_<peer_site>` (default: the other role).
-        let device_site = cfg.device_site.as_deref().unwrap_or(site).to_string();
+        // The devices' services: `<device site>/device/{state,command}` (default: one
+        // device on this site); the peer's packets: `link/from_<peer_site>` (default: the
+        // other role).
         let peer = cfg.peer_site.as_deref().unwrap_or(cfg.role.peer().site());
-        let has_device = cfg.has_device();
 
         // One daemon per session and site on this machine (refused naming the holder's pid).
         let claim = transport::claim::claim(&cfg.session, &format!("daemon-{site}"))
             .map_err(|x| x.to_string())?;
         let node = transport::node(&format!("telerehabd-{site}")).map_err(e)?;
-        let state_sub = if has_device {
-            let name = names.device_state(&device_site);
+        let mut devices = Vec::new();
+        for device_site in cfg.device_sites() {
             let timeout = ns(cfg.watchdog.device_timeout);
-            Some(WireSubscriber::new(&node, &name, sid, timeout).map_err(e)?)
-        } else {
-            None
+            let state_sub =
+                WireSubscriber::new(&node, &names.device_state(&device_site), sid, timeout)
+                    .map_err(e)?;
+            let cmd_pub =
+                WirePublisher::new(&node, &names.device_command(&device_site), sid).map_err(e)?;
+            devices.push(DevicePort {
+                site: device_site,
+                state_sub,
+                cmd_pub,
+                latest: DeviceState::default(),
+                last_ns: None,
+            });
+        }
+        let law = match &cfg.law {
+            Some(l) => Some(l.build("law", cfg.dt(), cfg.dof as usize, devices.len())?),
+            None => None,
         };
-        let cmd_pub = if has_device {
-            let name = names.device_command(&device_site);
-            Some(WirePublisher::new(&node, &name, sid).map_err(e)?)
-        } else {
-            None
+        let max_force = match &cfg.law {
+            Some(l) => l.max_command(),
+            None => controller_max_force(&cfg.controller),
         };
         let link_pub = WirePublisher::new(&node, &names.link(site), sid).map_err(e)?;
         let peer_timeout = ns(cfg.watchdog.peer_timeout);
@@ -195,27 +247,28 @@ impl Site {
         let mut s = Self {
             cfg: cfg.clone(),
             names,
-            device_site,
+            devices,
             t0_ns: if cfg.t0_ns == 0 { start_ns } else { cfg.t0_ns },
             role_id: match cfg.role {
                 Role::Patient => wire_role::PATIENT,
                 Role::Therapist => wire_role::THERAPIST,
             },
-            state_sub,
-            cmd_pub,
             link_pub,
             link_sub,
             tele_pub,
             event_pub,
             controller: PatientStabiliser::new(cfg.stabiliser()?),
             therapist,
+            law,
+            law_out: LawOutput::default(),
+            law_last: [[0.0; MAX_DOF]; MAX_SITE_DEVICES],
+            law_hold: [[0.0; MAX_DOF]; MAX_SITE_DEVICES],
+            peer_seen: false,
             netem: DelayLine::new(cfg.link()?, cfg.seed),
             wd: Watchdog::new(&cfg.watchdog),
             timing: LoopTiming::new((1e9 / cfg.rate) as u64),
             events: Vec::with_capacity(EVENT_RECORDS),
             frr_acc: [(0, 0.0, 0.0); MAX_PHASES],
-            latest_state: DeviceState::default(),
-            last_device_ns: None,
             latest_peer: SitePacket::default(),
             last_peer_ns: None,
             peer_delay: 0.0,
@@ -226,7 +279,7 @@ impl Site {
             device_fault: false,
             device_faults: 0,
             last_intrusion_ns: None,
-            max_force: controller_max_force(&cfg.controller),
+            max_force,
             // After the start-up allocation: lock memory, ask for SCHED_FIFO, pin.
             rt: transport::rt::apply(&cfg.rt),
             _node: node,
@@ -251,14 +304,31 @@ impl Site {
         &self.timing
     }
 
+    /// When the site last heard from all of its devices: the oldest of their latest
+    /// states' arrival times (`None` until every device has been heard, or without one).
+    fn last_device_ns(&self) -> Option<u64> {
+        let mut oldest: Option<u64> = None;
+        for d in &self.devices {
+            let l = d.last_ns?;
+            oldest = Some(oldest.map_or(l, |o| o.min(l)));
+        }
+        oldest
+    }
+
+    /// The first device's latest state (a default state without a device).
+    fn latest_state(&self) -> DeviceState {
+        self.devices.first().map(|d| d.latest).unwrap_or_default()
+    }
+
     fn send_event(&mut self, now: u64, event: u32, flags: u32, force: f64) {
         let silence = |l: Option<u64>| l.map_or(-1.0, |l| now.saturating_sub(l) as f64 / 1e9);
+        let last_device_ns = self.last_device_ns();
         let ev = WatchdogEvent {
             role: self.role_id,
             event,
             watchdog: flags,
             site_time: self.site_time(now),
-            device_silence: silence(self.last_device_ns),
+            device_silence: silence(last_device_ns),
             peer_silence: silence(self.last_peer_ns),
             force,
             ..Default::default()
@@ -296,19 +366,38 @@ impl Site {
                 intrusion = true;
             }
         };
-        if let Some(sub) = self.state_sub.as_mut() {
-            while let Some(s) = sub.receive_valid(now, |_, r| seen(r)).map_err(e)? {
+        let mode = self
+            .law
+            .as_ref()
+            .map_or(command_mode::CARTESIAN_FORCE, |l| l.mode());
+        let mut any_fault = false;
+        for d in self.devices.iter_mut() {
+            while let Some(s) = d.state_sub.receive_valid(now, |_, r| seen(r)).map_err(e)? {
                 if s.dof != self.cfg.dof {
                     self.device_dof_mismatch = Some(s.dof);
                     return Ok(Next::DeviceDofMismatch(s.dof));
                 }
-                self.device_fault =
-                    device_reports_fault(&s, dof, self.max_force, self.cfg.watchdog.safe_damping);
-                self.device_faults += u64::from(self.device_fault);
-                self.latest_state = s;
-                self.last_device_ns = Some(now);
+                let fault = device_reports_fault_in(
+                    &s,
+                    dof,
+                    self.max_force,
+                    self.cfg.watchdog.safe_damping,
+                    mode,
+                );
+                self.device_faults += u64::from(fault);
+                d.latest = s;
+                d.last_ns = Some(now);
             }
+            // A device's latest state decides, as it did with one device.
+            any_fault |= device_reports_fault_in(
+                &d.latest,
+                dof,
+                self.max_force,
+                self.cfg.watchdog.safe_damping,
+                mode,
+            ) && d.last_ns.is_some();
         }
+        self.device_fault = any_fault;
         while let Some(p) = self
             .link_sub
             .receive_valid(now, |_, r| seen(r))
@@ -323,6 +412,7 @@ impl Site {
             self.latest_peer = p;
             self.last_peer_ns = Some(now);
             self.peer_delay = d;
+            self.peer_seen = true;
         }
 
         // A takeover attempt (forged sequence, second live source) is an event, at most one
@@ -339,19 +429,25 @@ impl Site {
                 "telerehabd[{site}]: rejected a takeover attempt (sequence jump or second live source) at t={t:.3} s\n"
             ));
         }
-        let has_device = self.state_sub.is_some();
+        let has_device = !self.devices.is_empty();
+        let last_device_ns = self.last_device_ns();
         let w = self.wd.update_with_fault(
             now,
             has_device,
-            self.last_device_ns,
+            last_device_ns,
             self.last_peer_ns,
             self.device_fault,
         );
         if w.event == event_kind::TRIPPED {
             self.f_hold = self.f_last;
+            self.law_hold = self.law_last;
         }
         if w.reset_controller {
             self.controller.reset();
+            if let Some(l) = self.law.as_mut() {
+                l.reset();
+                self.peer_seen = false;
+            }
         }
 
         let mut tele = ControllerTelemetry {
@@ -367,7 +463,7 @@ impl Site {
             device_damping: w.damping,
             peer_delay: self.peer_delay,
             last_peer_ns: self.last_peer_ns.unwrap_or(0),
-            last_device_ns: self.last_device_ns.unwrap_or(0),
+            last_device_ns: last_device_ns.unwrap_or(0),
             watchdog_events: self.wd.trips(),
             ..Default::default()
         };
@@ -377,85 +473,87 @@ impl Site {
             ..Default::default()
         };
         let f_out: Axes;
-        match self.cfg.role {
-            Role::Patient => {
-                let v = axes::from_wire(&self.latest_state.xdot, dof);
-                let f_hat = axes::from_wire(&self.latest_peer.force, dof);
-                let (f_ctrl, pt) = if w.live {
-                    let f = self.controller.step(&PortInput::new(v, f_hat));
-                    (f, self.controller.telemetry())
-                } else {
-                    (Axes::zeros(), PassivityTelemetry::default())
-                };
-                f_out = if w.live { f_ctrl } else { self.f_hold } * w.scale;
-                let mut cmd = DeviceCommand {
-                    dof: self.cfg.dof,
-                    mode: command_mode::CARTESIAN_FORCE,
-                    state_seq: self.latest_state.header.seq,
-                    state_stamp_ns: self.latest_state.header.stamp_ns,
-                    controller_state: w.state,
-                    ..Default::default()
-                };
-                cmd.value = axes::to_wire(&f_out, dof);
-                cmd.damping = axes::to_wire(&Axes::repeat(w.damping), dof);
-                if let Some(p) = self.cmd_pub.as_mut() {
-                    let _ = p.publish(&cmd);
-                }
-                packet.channel = packet_channel::VELOCITY;
-                packet.velocity = axes::to_wire(&v, dof);
-                tele.velocity = packet.velocity;
-                tele.force_in = axes::to_wire(&f_hat, dof);
-                tele.observed_energy = pt.observed_energy;
-                tele.alpha = pt.alpha;
-                tele.credit = pt.credit;
-                tele.credited_energy = pt.credited_energy;
-                tele.carried_deficit = pt.carried_deficit;
-                tele.fault = u32::from(pt.fault.bits());
-                if w.state == controller_state::RUNNING {
-                    let n_phases = self.cfg.phases.len().max(1);
-                    let a = &mut self.frr_acc[self.cfg.phase_at(t).min(n_phases - 1)];
-                    a.0 += 1;
-                    a.1 += norm(&f_hat);
-                    a.2 += norm(&f_out);
-                }
-            }
-            Role::Therapist => {
-                let ph = self.cfg.phase_at(t);
-                if ph != self.current_phase {
-                    if let Some(p) = self.cfg.phases.get(ph) {
-                        let (mode, gain) = (p.therapy.mode(), p.gain);
-                        if let Err(err) = apply_phase_mode(&mut self.therapist, mode, gain) {
-                            self.send_event(now, event_kind::MODE_REFUSED, 0, 0.0);
-                            let site = self.cfg.role.site();
-                            say(format_args!(
-                                "telerehabd[{site}]: phase {ph}: {err}: therapy off (zero force)\n"
-                            ));
-                        }
+        let latest_state = self.latest_state();
+        if self.law.is_some() {
+            f_out = self.iterate_law(t, &w, &mut packet, &mut tele);
+        } else {
+            match self.cfg.role {
+                Role::Patient => {
+                    let v = axes::from_wire(&latest_state.xdot, dof);
+                    let f_hat = axes::from_wire(&self.latest_peer.force, dof);
+                    let (f_ctrl, pt) = if w.live {
+                        let f = self.controller.step(&PortInput::new(v, f_hat));
+                        (f, self.controller.telemetry())
+                    } else {
+                        (Axes::zeros(), PassivityTelemetry::default())
+                    };
+                    f_out = if w.live { f_ctrl } else { self.f_hold } * w.scale;
+                    let mut cmd = DeviceCommand {
+                        dof: self.cfg.dof,
+                        mode: command_mode::CARTESIAN_FORCE,
+                        state_seq: latest_state.header.seq,
+                        state_stamp_ns: latest_state.header.stamp_ns,
+                        controller_state: w.state,
+                        ..Default::default()
+                    };
+                    cmd.value = axes::to_wire(&f_out, dof);
+                    cmd.damping = axes::to_wire(&Axes::repeat(w.damping), dof);
+                    if let Some(d) = self.devices.first_mut() {
+                        let _ = d.cmd_pub.publish(&cmd);
                     }
-                    self.current_phase = ph;
+                    packet.channel = packet_channel::VELOCITY;
+                    packet.velocity = axes::to_wire(&v, dof);
+                    tele.velocity = packet.velocity;
+                    tele.force_in = axes::to_wire(&f_hat, dof);
+                    tele.observed_energy = pt.observed_energy;
+                    tele.alpha = pt.alpha;
+                    tele.credit = pt.credit;
+                    tele.credited_energy = pt.credited_energy;
+                    tele.carried_deficit = pt.carried_deficit;
+                    tele.fault = u32::from(pt.fault.bits());
+                    if w.state == controller_state::RUNNING {
+                        let n_phases = self.cfg.phases.len().max(1);
+                        let a = &mut self.frr_acc[self.cfg.phase_at(t).min(n_phases - 1)];
+                        a.0 += 1;
+                        a.1 += norm(&f_hat);
+                        a.2 += norm(&f_out);
+                    }
                 }
-                let v = axes::from_wire(&self.latest_peer.velocity, dof);
-                let f_th = if w.live {
-                    self.therapist.step(&v, &Axes::zeros())
-                } else {
-                    Axes::zeros()
-                };
-                f_out = if w.live { f_th } else { self.f_hold } * w.scale;
-                packet.channel = packet_channel::FORCE;
-                packet.force = axes::to_wire(&f_out, dof);
-                tele.velocity = axes::to_wire(&v, dof);
-                tele.force_in = axes::to_wire(&f_th, dof);
-                tele.therapist_gain = self.therapist.telemetry().gain;
-                tele.fault = u32::from(self.therapist.telemetry().fault.bits());
+                Role::Therapist => {
+                    let ph = self.cfg.phase_at(t);
+                    if ph != self.current_phase {
+                        if let Some(p) = self.cfg.phases.get(ph) {
+                            let (mode, gain) = (p.therapy.mode(), p.gain);
+                            if let Err(err) = apply_phase_mode(&mut self.therapist, mode, gain) {
+                                self.send_event(now, event_kind::MODE_REFUSED, 0, 0.0);
+                                let site = self.cfg.role.site();
+                                say(format_args!(
+                                    "telerehabd[{site}]: phase {ph}: {err}: therapy off (zero force)\n"
+                                ));
+                            }
+                        }
+                        self.current_phase = ph;
+                    }
+                    let v = axes::from_wire(&self.latest_peer.velocity, dof);
+                    let f_th = if w.live {
+                        self.therapist.step(&v, &Axes::zeros())
+                    } else {
+                        Axes::zeros()
+                    };
+                    f_out = if w.live { f_th } else { self.f_hold } * w.scale;
+                    packet.channel = packet_channel::FORCE;
+                    packet.force = axes::to_wire(&f_out, dof);
+                    tele.velocity = axes::to_wire(&v, dof);
+                    tele.force_in = axes::to_wire(&f_th, dof);
+                    tele.therapist_gain = self.therapist.telemetry().gain;
+                    tele.fault = u32::from(self.therapist.telemetry().fault.bits());
+                }
             }
         }
         tele.force_out = axes::to_wire(&f_out, dof);
-        let dc = self
-            .state_sub
-            .as_ref()
-            .map(|s| s.validator().counters())
-            .unwrap_or_default();
-        let rx = dc.add(&self.link_sub.validator().counters());
+        let rx = self
+            .device_counters()
+            .add(&self.link_sub.validator().counters());
         let (loss, over, full) = self.netem.dropped();
         tele.accepted = rx.accepted;
         tele.rejected_version = rx.wrong_version;
@@ -492,13 +590,97 @@ impl Site {
         Ok(Next::Continue)
     }
 
+    /// The site law's part of an iteration: run the law while the watchdog lets it
+    /// (else hold its last commands), scale the commands by the watchdog's ramp, publish
+    /// one command per device with the watchdog's damping, and fill the packet to the peer.
+    /// Returns the first device's command on the daemon's axes (for the telemetry).
+    fn iterate_law(
+        &mut self,
+        t: f64,
+        w: &super::watchdog::WatchdogOutput,
+        packet: &mut SitePacket,
+        tele: &mut ControllerTelemetry,
+    ) -> Axes {
+        let dof = self.cfg.dof as usize;
+        let n_dev = self.devices.len().min(MAX_SITE_DEVICES);
+        let mut states = [DeviceState::default(); MAX_SITE_DEVICES];
+        for (s, d) in states.iter_mut().zip(self.devices.iter()) {
+            *s = d.latest;
+        }
+        self.law_out = LawOutput::default();
+        let Some(law) = self.law.as_mut() else {
+            return Axes::zeros();
+        };
+        let mode = law.mode();
+        if w.live {
+            let input = LawInput {
+                t,
+                dt: self.cfg.dt(),
+                dof,
+                devices: &states[..n_dev],
+                peer: &self.latest_peer,
+                peer_seen: self.peer_seen,
+            };
+            law.step(&input, &mut self.law_out, tele);
+        }
+        let commanded = if w.live {
+            self.law_out.commands
+        } else {
+            self.law_hold
+        };
+        let mut first = Axes::zeros();
+        for (i, d) in self.devices.iter_mut().enumerate().take(n_dev) {
+            let mut value = [0.0; MAX_DOF];
+            for (v, c) in value.iter_mut().zip(commanded[i].iter()).take(dof) {
+                *v = c * w.scale;
+            }
+            let mut cmd = DeviceCommand {
+                dof: self.cfg.dof,
+                mode,
+                value,
+                state_seq: d.latest.header.seq,
+                state_stamp_ns: d.latest.header.stamp_ns,
+                controller_state: w.state,
+                ..Default::default()
+            };
+            cmd.damping = axes::to_wire(&Axes::repeat(w.damping), dof);
+            let _ = d.cmd_pub.publish(&cmd);
+            if i == 0 {
+                first = axes::from_wire(&value, dof);
+            }
+        }
+        self.law_last = commanded;
+        let p = &self.law_out.packet;
+        packet.channel = if p.channel == 0 {
+            packet_channel::STATE
+        } else {
+            p.channel
+        };
+        packet.position = p.position;
+        packet.velocity = p.velocity;
+        packet.force = p.force;
+        packet.energy = p.energy;
+        packet.command = p.command;
+        packet.command_seq = p.command_seq;
+        first
+    }
+
+    /// The device-state receivers' counters, summed over the site's devices.
+    fn device_counters(&self) -> crate::wire::RejectCounters {
+        self.devices
+            .iter()
+            .fold(crate::wire::RejectCounters::default(), |acc, d| {
+                acc.add(&d.state_sub.validator().counters())
+            })
+    }
+
     /// Stops at `now_ns`: commands zero force with the safe damping, sends `STOPPED`, keeps
     /// the ports open [`super::LINGER_MS`] so observers drain, and returns the stats (an
     /// error naming `dof` after a device of another `dof`). `skipped_deadlines` comes from
     /// the caller's schedule.
     pub fn finish(mut self, now: u64, skipped_deadlines: u64) -> Result<DaemonStats, String> {
         let dof = self.cfg.dof as usize;
-        if let Some(p) = self.cmd_pub.as_mut() {
+        for d in self.devices.iter_mut() {
             let mut cmd = DeviceCommand {
                 dof: self.cfg.dof,
                 mode: command_mode::IDLE,
@@ -506,7 +688,7 @@ impl Site {
                 ..Default::default()
             };
             cmd.damping = axes::to_wire(&Axes::repeat(self.cfg.watchdog.safe_damping), dof);
-            let _ = p.publish(&cmd);
+            let _ = d.cmd_pub.publish(&cmd);
         }
         self.send_event(now, event_kind::STOPPED, 0, 0.0);
         std::thread::sleep(std::time::Duration::from_millis(super::LINGER_MS));
@@ -514,7 +696,11 @@ impl Site {
             return Err(format!(
                 "dof: the device on `{}` publishes dof = {d}, but this daemon is configured \
                  with dof = {}; set `dof` (or the session's `robot`) to match the device",
-                self.names.device_state(&self.device_site),
+                self.devices
+                    .iter()
+                    .map(|d| self.names.device_state(&d.site))
+                    .collect::<Vec<_>>()
+                    .join("`, `"),
                 self.cfg.dof
             ));
         }
@@ -543,7 +729,8 @@ impl Site {
         }
         let mut publish_failed =
             self.link_pub.failed() + self.tele_pub.failed() + self.event_pub.failed();
-        if let Some(p) = self.cmd_pub.as_ref() {
+        for d in &self.devices {
+            let p = &d.cmd_pub;
             published.insert(p.name().to_string(), p.published());
             epochs.insert(p.name().to_string(), p.next_header().epoch);
             publish_failed += p.failed();
@@ -564,6 +751,7 @@ impl Site {
             Vec::new()
         };
         let (loss, over, full) = self.netem.dropped();
+        let device_rx = self.device_counters();
         Ok(DaemonStats {
             role: self.cfg.role,
             timing: self.timing.summary(),
@@ -572,11 +760,7 @@ impl Site {
             events: self.events,
             published,
             publish_failed,
-            device_rx: self
-                .state_sub
-                .as_ref()
-                .map(|s| s.validator().counters())
-                .unwrap_or_default(),
+            device_rx,
             peer_rx: self.link_sub.validator().counters(),
             network_dropped: [loss, over, full],
             network_coalesced: self.netem.coalesced(),
@@ -584,6 +768,10 @@ impl Site {
             device_faults: self.device_faults,
             epochs,
             rt: self.rt,
+            law: self
+                .law
+                .as_ref()
+                .map_or(serde_json::Value::Null, |l| l.stats()),
         })
     }
 }

@@ -20,7 +20,9 @@ use telerehab_sim::device::{self as sim_device, SimulatedDevice};
 
 use crate::daemon::timing::{LoopTiming, TimingSummary};
 use crate::transport::{self, ServiceNames, WirePublisher, WireSubscriber, clock, shutdown};
-use crate::wire::{DeviceCommand, DeviceState, MAX_DOF, RejectCounters, device_status, session_id};
+use crate::wire::{
+    DeviceCommand, DeviceState, MAX_DOF, RejectCounters, command_mode, device_status, session_id,
+};
 use guard::{CommandGuard, DeviceLimits, GuardCounters, Refusal};
 
 // The simulated devices fill the wire's slots one for one.
@@ -202,6 +204,12 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
             })
             .map_err(e)?
         {
+            // A joint-torque command to a device without joint actuation is refused.
+            if c.mode == command_mode::JOINT_TORQUE && !plant.supports_joint_torque() {
+                guard.violation(Refusal::Mode, now);
+                refused_now = true;
+                continue;
+            }
             // The device's own limits: a refused command is never applied.
             if guard.admit(&c, now).is_err() {
                 refused_now = true;
@@ -226,11 +234,19 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
             stale_steps += 1;
             status |= device_status::COMMAND_STALE;
         }
-        let (f_act, shaped) = guard.actuate(fresh.then_some(&cmd), &cmd.damping, &out.xdot, dt);
+        // Joint torques (and their damping) act on the joints, a Cartesian force at the
+        // handle; a stale command keeps the space of the last one.
+        let joint = cmd.mode == command_mode::JOINT_TORQUE;
+        let v = if joint { &out.qdot } else { &out.xdot };
+        let (f_act, shaped) = guard.actuate(fresh.then_some(&cmd), &cmd.damping, v, dt);
         status |= shaped;
         max_applied = max_applied.max(f_act[..dof].iter().map(|x| x * x).sum::<f64>().sqrt());
         let t = k as f64 * dt;
-        plant.step(t, dt, &f_act);
+        if joint {
+            plant.step_joint(t, dt, &f_act);
+        } else {
+            plant.step(t, dt, &f_act);
+        }
         let o = plant.output();
         let mut round_trip_ns = 0;
         if have_new && cmd.state_stamp_ns > 0 {

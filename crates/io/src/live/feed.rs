@@ -110,44 +110,17 @@ pub fn open(
         next_id += 1;
         i
     };
-    for site in device_sites {
-        sources.push(sub::<DeviceState>(
-            node,
-            names.device_state(site),
-            sid,
-            take(),
-            &mut channels,
-        )?);
-        sources.push(sub::<DeviceCommand>(
-            node,
-            names.device_command(site),
-            sid,
-            take(),
-            &mut channels,
-        )?);
-    }
-    for site in ["patient", "therapist"] {
-        sources.push(sub::<SitePacket>(
-            node,
-            names.link(site),
-            sid,
-            take(),
-            &mut channels,
-        )?);
-        sources.push(sub::<ControllerTelemetry>(
-            node,
-            names.telemetry(site),
-            sid,
-            take(),
-            &mut channels,
-        )?);
-        sources.push(sub::<WatchdogEvent>(
-            node,
-            names.events(site),
-            sid,
-            take(),
-            &mut channels,
-        )?);
+    for (name, k) in names.session_services(device_sites) {
+        use crate::wire::kind as K;
+        let id = take();
+        let ch = &mut channels;
+        sources.push(match k {
+            K::DEVICE_STATE => sub::<DeviceState>(node, name, sid, id, ch)?,
+            K::DEVICE_COMMAND => sub::<DeviceCommand>(node, name, sid, id, ch)?,
+            K::SITE_PACKET => sub::<SitePacket>(node, name, sid, id, ch)?,
+            K::CONTROLLER_TELEMETRY => sub::<ControllerTelemetry>(node, name, sid, id, ch)?,
+            _ => sub::<WatchdogEvent>(node, name, sid, id, ch)?,
+        });
     }
     Ok((sources, channels))
 }

@@ -421,49 +421,18 @@ pub fn run(args: &LogArgs) -> Result<LogStats, LogError> {
 
     let mut schemas = BTreeMap::new();
     let mut chans: Vec<Box<dyn Drain>> = Vec::new();
-    for site in &args.device_sites {
-        chans.push(add_channel::<DeviceState>(
-            &node,
-            &mut w,
-            out,
-            &mut schemas,
-            &names.device_state(site),
-            sid,
-        )?);
-        chans.push(add_channel::<DeviceCommand>(
-            &node,
-            &mut w,
-            out,
-            &mut schemas,
-            &names.device_command(site),
-            sid,
-        )?);
-    }
-    for site in ["patient", "therapist"] {
-        chans.push(add_channel::<SitePacket>(
-            &node,
-            &mut w,
-            out,
-            &mut schemas,
-            &names.link(site),
-            sid,
-        )?);
-        chans.push(add_channel::<ControllerTelemetry>(
-            &node,
-            &mut w,
-            out,
-            &mut schemas,
-            &names.telemetry(site),
-            sid,
-        )?);
-        chans.push(add_channel::<WatchdogEvent>(
-            &node,
-            &mut w,
-            out,
-            &mut schemas,
-            &names.events(site),
-            sid,
-        )?);
+    for (name, k) in names.session_services(&args.device_sites) {
+        use crate::wire::kind as K;
+        let (node, w, schemas) = (&node, &mut w, &mut schemas);
+        chans.push(match k {
+            K::DEVICE_STATE => add_channel::<DeviceState>(node, w, out, schemas, &name, sid)?,
+            K::DEVICE_COMMAND => add_channel::<DeviceCommand>(node, w, out, schemas, &name, sid)?,
+            K::SITE_PACKET => add_channel::<SitePacket>(node, w, out, schemas, &name, sid)?,
+            K::CONTROLLER_TELEMETRY => {
+                add_channel::<ControllerTelemetry>(node, w, out, schemas, &name, sid)?
+            }
+            _ => add_channel::<WatchdogEvent>(node, w, out, schemas, &name, sid)?,
+        });
     }
     w.flush().map_err(mcap_error(out))?;
     if let Some(ready) = &args.ready_file {

@@ -12,6 +12,7 @@ use telerehab_sim::rng::Rng;
 use telerehab_sim::scenario::raw::{RawController, RawNetwork, RawPhase};
 
 use crate::daemon::config::{DaemonConfig, Role, daemon_phases, default_controller, link};
+use crate::daemon::law::SiteLawConfig;
 use crate::daemon::watchdog::WatchdogConfig;
 
 /// The shipped default session (`telerehab session --sim`): the 1-DOF LTI plant of \[mtdpc\]
@@ -148,6 +149,15 @@ pub struct SiteSection {
     /// Watchdog.
     #[serde(default)]
     pub watchdog: WatchdogConfig,
+    /// The site law (`law = { kind = "...", ... }`, [`SiteLawConfig`]); default: the
+    /// role's built-in law (the stabiliser `controller` at the patient, the virtual
+    /// therapist of the `phases` at the therapist).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub law: Option<SiteLawConfig>,
+    /// The site's simulated devices (`[[patient.devices]]`), in the order its law sees
+    /// them. Default: the patient has one, `session.robot`; the therapist none.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub devices: Vec<DeviceSpec>,
 }
 
 impl Default for SiteSection {
@@ -155,8 +165,35 @@ impl Default for SiteSection {
         Self {
             controller: default_controller(),
             watchdog: WatchdogConfig::default(),
+            law: None,
+            devices: Vec::new(),
         }
     }
+}
+
+/// One simulated device of a site (`[[patient.devices]]`, `[[therapist.devices]]`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DeviceSpec {
+    /// Simulated robot: a name of sim's device registry (`telerehab device --help`).
+    pub robot: String,
+    /// Site name of the device's services (`telerehab/<session>/<site>/device/...`);
+    /// default: the site's own name (`patient`, `therapist`). A site's second device needs
+    /// its own (e.g. `impaired`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub site: Option<String>,
+}
+
+/// A simulated device the session runs: the site whose daemon drives it, the site name of
+/// its services, and its robot.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct SessionDevice {
+    /// The daemon that drives it.
+    pub role: Role,
+    /// Site name of its services.
+    pub site: String,
+    /// Simulated robot (sim's device registry).
+    pub robot: String,
 }
 
 /// A session file.
@@ -207,8 +244,10 @@ impl SessionConfig {
         self.therapist.watchdog.validate_at("therapist.")?;
         let robot_dof =
             crate::device::dof_of(&s.robot).map_err(|e| format!("session.robot: {e}"))?;
+        self.validate_devices()?;
         if let Some(d) = s.dof
             && d != robot_dof
+            && self.patient.devices.is_empty()
         {
             return Err(format!(
                 "session.dof = {d} does not match session.robot = \"{}\" ({robot_dof} DOF); \
@@ -255,6 +294,99 @@ impl SessionConfig {
             .unwrap_or_else(|| crate::device::dof_of(&self.session.robot).unwrap_or(1))
     }
 
+    /// The simulated devices of the session, patient's first: `[[patient.devices]]`
+    /// (default one, `session.robot`), then `[[therapist.devices]]`.
+    pub fn devices(&self) -> Vec<SessionDevice> {
+        let mut all = Vec::new();
+        for (role, site) in [
+            (Role::Patient, &self.patient),
+            (Role::Therapist, &self.therapist),
+        ] {
+            if role == Role::Patient && site.devices.is_empty() {
+                all.push(SessionDevice {
+                    role,
+                    site: "patient".into(),
+                    robot: self.session.robot.clone(),
+                });
+            }
+            for d in &site.devices {
+                all.push(SessionDevice {
+                    role,
+                    site: d.site.clone().unwrap_or_else(|| role.site().to_string()),
+                    robot: d.robot.clone(),
+                });
+            }
+        }
+        all
+    }
+
+    /// The `dof` of `role`'s daemon: its devices' (all equal), else `session.dof` or the
+    /// session robot's.
+    pub fn site_dof(&self, role: Role) -> u32 {
+        self.devices()
+            .iter()
+            .find(|d| d.role == role)
+            .and_then(|d| crate::device::dof_of(&d.robot).ok())
+            .unwrap_or_else(|| self.dof())
+    }
+
+    /// Checks `[[patient.devices]]` and `[[therapist.devices]]`: known robots, valid and
+    /// distinct service names, equal `dof` within a site, at most the daemon's number.
+    fn validate_devices(&self) -> Result<(), String> {
+        for (role, site) in [
+            (Role::Patient, &self.patient),
+            (Role::Therapist, &self.therapist),
+        ] {
+            let key = format!("{}.devices", role.site());
+            if site.devices.len() > crate::daemon::law::MAX_SITE_DEVICES {
+                return Err(format!(
+                    "key `{key}`: at most {} devices per site",
+                    crate::daemon::law::MAX_SITE_DEVICES
+                ));
+            }
+            let mut dof = None;
+            for (i, d) in site.devices.iter().enumerate() {
+                let k = format!("{key}[{i}]");
+                let n =
+                    crate::device::dof_of(&d.robot).map_err(|e| format!("key `{k}.robot`: {e}"))?;
+                if let Some(s) = &d.site {
+                    crate::daemon::config::check_name(&format!("{k}.site"), s)?;
+                }
+                if *dof.get_or_insert(n) != n {
+                    return Err(format!(
+                        "key `{k}.robot`: `{}` has {n} DOF, the site's first device {} (a \
+                         site's devices must have the same DOF)",
+                        d.robot,
+                        dof.unwrap_or(0)
+                    ));
+                }
+            }
+        }
+        let dt = 1.0 / self.session.rate;
+        for (role, site) in [
+            (Role::Patient, &self.patient),
+            (Role::Therapist, &self.therapist),
+        ] {
+            if let Some(l) = &site.law {
+                let n = self.devices().iter().filter(|d| d.role == role).count();
+                let key = format!("{}.law", role.site());
+                l.validate(&key, dt, self.site_dof(role) as usize, n)?;
+            }
+        }
+        let all = self.devices();
+        for (i, d) in all.iter().enumerate() {
+            if all[..i].iter().any(|o| o.site == d.site) {
+                return Err(format!(
+                    "key `{}.devices`: two devices use the site name `{}`; give each its own \
+                     `site`",
+                    d.role.site(),
+                    d.site
+                ));
+            }
+        }
+        Ok(())
+    }
+
     /// The daemon configuration of one site, with session time origin `t0_ns`
     /// (`CLOCK_MONOTONIC`, ns). A site emulates the direction it receives: the therapist
     /// `network.forward`, the patient `network.backward`.
@@ -264,13 +396,26 @@ impl SessionConfig {
             Role::Therapist => (&self.therapist, &self.network.forward, 0),
         };
         let seeds = site_seeds(self.session.seed);
+        let devices: Vec<String> = self
+            .devices()
+            .into_iter()
+            .filter(|d| d.role == role)
+            .map(|d| d.site)
+            .collect();
+        let custom = !site.devices.is_empty();
         DaemonConfig {
             session: self.session.name.clone(),
             role,
             rate: self.session.rate,
-            dof: self.dof(),
+            dof: self.site_dof(role),
             t0_ns,
-            has_device: Some(role == Role::Patient),
+            has_device: if custom {
+                None
+            } else {
+                Some(!devices.is_empty())
+            },
+            devices: if custom { devices } else { Vec::new() },
+            law: site.law.clone(),
             device_site: None,
             peer_site: None,
             controller: site.controller,
@@ -292,6 +437,62 @@ impl SessionConfig {
 mod tests {
     use super::*;
     use telerehab_sim::network::DelayProfile;
+
+    #[test]
+    fn every_shipped_session_file_is_valid() {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
+        let mut n = 0;
+        for e in std::fs::read_dir(&dir).unwrap() {
+            let p = e.unwrap().path();
+            if p.extension().is_some_and(|x| x == "toml") {
+                let text = std::fs::read_to_string(&p).unwrap();
+                SessionConfig::from_toml(&text).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+                n += 1;
+            }
+        }
+        assert!(n >= 1, "no session files in {}", dir.display());
+    }
+
+    #[test]
+    fn site_laws_and_devices_are_checked_with_their_keys() {
+        let text = include_str!("../../sessions/pd-coupling.toml");
+        let c = SessionConfig::from_toml(text).unwrap();
+        let devices = c.devices();
+        assert_eq!(devices.len(), 2);
+        assert_eq!(devices[1].site, "therapist");
+        let th = c.daemon(Role::Therapist, 0);
+        assert_eq!(th.device_sites(), vec!["therapist".to_string()]);
+        assert_eq!(th.dof, 2);
+        assert!(th.law.is_some());
+        for (from, to, key) in [
+            (
+                "stiffness = 200.0",
+                "stiffness = -1.0",
+                "patient.law.stiffness",
+            ),
+            ("kind = \"pd_coupling\"", "kind = \"warp\"", "warp"),
+            (
+                "[[therapist.devices]]\nrobot = \"planar2\"",
+                "[[therapist.devices]]\nrobot = \"planar9\"",
+                "therapist.devices[0].robot",
+            ),
+            (
+                "[[therapist.devices]]\nrobot = \"planar2\"",
+                "[[therapist.devices]]\nrobot = \"planar2\"\nsite = \"patient\"",
+                "site name `patient`",
+            ),
+            (
+                "[[therapist.devices]]\nrobot = \"planar2\"",
+                "[[therapist.devices]]\nrobot = \"planar2\"\n[[therapist.devices]]\nrobot = \"phantom3\"\nsite = \"b\"",
+                "same DOF",
+            ),
+        ] {
+            let bad = text.replacen(from, to, 1);
+            assert_ne!(bad, text, "{from}");
+            let e = SessionConfig::from_toml(&bad).unwrap_err();
+            assert!(e.contains(key), "{key}: {e}");
+        }
+    }
 
     #[test]
     fn the_shipped_session_is_valid_and_bad_keys_are_named() {

@@ -89,12 +89,22 @@ pub const FAIL_MARGIN_S: f64 = 0.25;
 
 /// A child process of the session.
 struct Proc {
-    name: &'static str,
+    name: String,
     child: Child,
     /// Exit code; for a death by signal `128 + signal`, as a shell reports it.
     exited: Option<i32>,
     /// The signal that ended it, if one did.
     signal: Option<i32>,
+}
+
+/// The process name of a simulated device: `device` for the patient's first (its stats
+/// are `device.json`, as with one device), `device-<site>` for every other.
+fn device_process(d: &crate::session::config::SessionDevice) -> String {
+    if d.role == Role::Patient && d.site == "patient" {
+        "device".into()
+    } else {
+        format!("device-{}", d.site)
+    }
 }
 
 /// The name of signal `sig` (`SIGKILL`), or its number.
@@ -121,7 +131,7 @@ fn record_exit(p: &mut Proc, st: std::process::ExitStatus) {
     p.exited = Some(st.code().unwrap_or_else(|| 128 + st.signal().unwrap_or(0)));
 }
 
-fn spawn(bin: &Path, name: &'static str, args: &[String], out_dir: &Path) -> Result<Proc, String> {
+fn spawn(bin: &Path, name: &str, args: &[String], out_dir: &Path) -> Result<Proc, String> {
     let log =
         std::fs::File::create(out_dir.join(format!("{name}.log"))).map_err(|e| e.to_string())?;
     let log2 = log.try_clone().map_err(|e| e.to_string())?;
@@ -151,7 +161,7 @@ fn spawn(bin: &Path, name: &'static str, args: &[String], out_dir: &Path) -> Res
     }
     let child = cmd.spawn().map_err(|e| format!("starting {name}: {e}"))?;
     Ok(Proc {
-        name,
+        name: name.to_string(),
         child,
         exited: None,
         signal: None,
@@ -239,7 +249,11 @@ pub fn run_with_live(
 
     // The live view subscribes before any publisher starts.
     let live = match live {
-        Some(addr) => Some(start_live(&name, addr)?),
+        Some(addr) => Some(start_live(
+            &name,
+            cfg.devices().into_iter().map(|d| d.site).collect(),
+            addr,
+        )?),
         None => None,
     };
     let mut procs: Vec<Proc> = Vec::new();
@@ -253,10 +267,14 @@ pub fn run_with_live(
 }
 
 /// Starts the live view of session `name` on `addr` and says where it is.
-fn start_live(name: &str, addr: std::net::SocketAddr) -> Result<crate::live::LiveServer, String> {
+fn start_live(
+    name: &str,
+    device_sites: Vec<String>,
+    addr: std::net::SocketAddr,
+) -> Result<crate::live::LiveServer, String> {
     let opts = crate::live::LiveOptions {
         session: name.to_string(),
-        device_sites: vec!["patient".to_string()],
+        device_sites,
         addr,
     };
     let server = crate::live::LiveServer::start(&opts).map_err(|e| format!("--live: {e}"))?;
@@ -280,31 +298,35 @@ fn run_inner(
     let log_path = out.join(format!("{name}.mcap"));
     let ready = out.join("logger.ready");
     let _ = std::fs::remove_file(&ready);
-    for f in [
-        "logger.json",
-        "device.json",
-        "patient.json",
-        "therapist.json",
-    ] {
+    let devices = cfg.devices();
+    for f in ["logger.json", "patient.json", "therapist.json"]
+        .into_iter()
+        .map(String::from)
+        .chain(
+            devices
+                .iter()
+                .map(|d| format!("{}.json", device_process(d))),
+        )
+    {
         let _ = std::fs::remove_file(out.join(f));
     }
     if cfg.session.logger {
-        procs.push(spawn(
-            bin,
-            "logger",
-            &[
-                "log".into(),
-                "--session".into(),
-                name.into(),
-                "--out".into(),
-                s(&log_path),
-                "--stats".into(),
-                s(&out.join("logger.json")),
-                "--ready-file".into(),
-                s(&ready),
-            ],
-            out,
-        )?);
+        let mut args: Vec<String> = vec![
+            "log".into(),
+            "--session".into(),
+            name.into(),
+            "--out".into(),
+            s(&log_path),
+            "--stats".into(),
+            s(&out.join("logger.json")),
+            "--ready-file".into(),
+            s(&ready),
+        ];
+        for d in &devices {
+            args.push("--device-site".into());
+            args.push(d.site.clone());
+        }
+        procs.push(spawn(bin, "logger", &args, out)?);
         let until = Instant::now() + Duration::from_secs(20);
         while !ready.exists() {
             if poll(&mut procs[0]) {
@@ -327,29 +349,44 @@ fn run_inner(
         std::fs::write(out.join(format!("{}.toml", role.site())), text)
             .map_err(|e| e.to_string())?;
     }
-    let mut device_args: Vec<String> = vec![
-        "device".into(),
-        "--sim".into(),
-        cfg.session.robot.clone(),
-        "--session".into(),
-        name.into(),
-        "--site".into(),
-        "patient".into(),
-        "--rate".into(),
-        cfg.session.rate.to_string(),
-        "--stats".into(),
-        s(&out.join("device.json")),
-        // The device's own force limit: the patient controller's (defence in depth).
-        "--max-force".into(),
-        crate::daemon::site::controller_max_force(&cfg.patient.controller)
-            .unwrap_or(crate::device::guard::DeviceLimits::default().max_force)
-            .to_string(),
-    ];
-    // Real-time privileges as the daemons get them.
-    if !cfg.session.rt {
-        device_args.push("--no-rt".into());
+    for d in &devices {
+        let pname = device_process(d);
+        let site = if d.role == Role::Patient {
+            &cfg.patient
+        } else {
+            &cfg.therapist
+        };
+        // The device's own force limit: its site controller's (defence in depth).
+        let limit = match &site.law {
+            Some(l) => l.max_command(),
+            None if d.role == Role::Patient => {
+                crate::daemon::site::controller_max_force(&cfg.patient.controller)
+            }
+            None => None,
+        };
+        let mut device_args: Vec<String> = vec![
+            "device".into(),
+            "--sim".into(),
+            d.robot.clone(),
+            "--session".into(),
+            name.into(),
+            "--site".into(),
+            d.site.clone(),
+            "--rate".into(),
+            cfg.session.rate.to_string(),
+            "--stats".into(),
+            s(&out.join(format!("{pname}.json"))),
+            "--max-force".into(),
+            limit
+                .unwrap_or(crate::device::guard::DeviceLimits::default().max_force)
+                .to_string(),
+        ];
+        // Real-time privileges as the daemons get them.
+        if !cfg.session.rt {
+            device_args.push("--no-rt".into());
+        }
+        procs.push(spawn(bin, &pname, &device_args, out)?);
     }
-    procs.push(spawn(bin, "device", &device_args, out)?);
     for role in [Role::Patient, Role::Therapist] {
         let pname = if role == Role::Patient {
             "patient"
@@ -367,7 +404,10 @@ fn run_inner(
             out,
         )?);
     }
-    let pids: BTreeMap<&str, u32> = procs.iter().map(|p| (p.name, p.child.id())).collect();
+    let pids: BTreeMap<&str, u32> = procs
+        .iter()
+        .map(|p| (p.name.as_str(), p.child.id()))
+        .collect();
     std::fs::write(
         out.join("pids.json"),
         serde_json::to_string(&pids).unwrap_or_default(),
@@ -460,7 +500,16 @@ fn run_inner(
 
     let patient: Option<DaemonStats> = read_json(&out.join("patient.json"));
     let therapist: Option<DaemonStats> = read_json(&out.join("therapist.json"));
-    let device: Option<DeviceStats> = read_json(&out.join("device.json"));
+    let device_stats: BTreeMap<String, Option<DeviceStats>> = devices
+        .iter()
+        .map(|d| {
+            let p = device_process(d);
+            let st = read_json(&out.join(format!("{p}.json")));
+            (p, st)
+        })
+        .collect();
+    let device: Option<DeviceStats> = device_stats.get("device").cloned().flatten();
+    let all_devices: Vec<&DeviceStats> = device_stats.values().flatten().collect();
     let logger: Option<LogStats> = read_json(&out.join("logger.json"));
     let daemons: Vec<&DaemonStats> = patient.iter().chain(therapist.iter()).collect();
     let fmax = |f: &dyn Fn(&DaemonStats) -> f64| daemons.iter().map(|d| f(d)).fold(0.0, f64::max);
@@ -468,7 +517,8 @@ fn run_inner(
         cfg.session.logger,
         &log_path,
         &daemons,
-        device.as_ref(),
+        &all_devices,
+        devices.len(),
         logger.as_ref(),
     );
     // An overrun is an iteration late by more than half a period, or a deadline skipped
@@ -477,8 +527,10 @@ fn run_inner(
     let skipped: u64 = daemons.iter().map(|d| d.skipped_deadlines).sum();
     let overruns: u64 = daemons.iter().map(|d| d.timing.overruns).sum::<u64>() + skipped;
     let deadlines = iterations + skipped;
-    let exits: BTreeMap<&str, Option<i32>> = procs.iter().map(|p| (p.name, p.exited)).collect();
-    let signals: BTreeMap<&str, Option<i32>> = procs.iter().map(|p| (p.name, p.signal)).collect();
+    let exits: BTreeMap<&str, Option<i32>> =
+        procs.iter().map(|p| (p.name.as_str(), p.exited)).collect();
+    let signals: BTreeMap<&str, Option<i32>> =
+        procs.iter().map(|p| (p.name.as_str(), p.signal)).collect();
     let events = notable_events(&[
         ("patient", patient.as_ref()),
         ("therapist", therapist.as_ref()),
@@ -509,6 +561,7 @@ fn run_inner(
             "device": device,
             "logger": logger,
         },
+        "devices": device_stats,
         "rt": {
             "device": device.as_ref().map(|d| d.rt.clone()),
             "patient": patient.as_ref().map(|d| d.rt.clone()),
@@ -546,7 +599,8 @@ pub fn account(
     logger_on: bool,
     log_path: &Path,
     daemons: &[&DaemonStats],
-    device: Option<&DeviceStats>,
+    devices: &[&DeviceStats],
+    expected_devices: usize,
     logger: Option<&LogStats>,
 ) -> Value {
     let mut own: BTreeMap<&str, u64> = BTreeMap::new();
@@ -557,12 +611,12 @@ pub fn account(
         own.extend(d.epochs.iter().map(|(k, v)| (k.as_str(), *v)));
         rejected += d.device_rx.rejected() + d.peer_rx.rejected();
     }
-    if let Some(d) = device {
+    for d in devices {
         published += d.published.values().sum::<u64>();
         own.extend(d.epochs.iter().map(|(k, v)| (k.as_str(), *v)));
         rejected += d.command_rx.rejected();
     }
-    let published_complete = daemons.len() == 2 && device.is_some();
+    let published_complete = daemons.len() == 2 && devices.len() == expected_devices;
     let mut from_file = false;
     let reports = match logger {
         Some(l) => Some(l.channels.clone()),

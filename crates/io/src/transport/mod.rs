@@ -136,6 +136,25 @@ impl ServiceNames {
     pub fn link(&self, from: &str) -> String {
         format!("{}/link/from_{from}", self.prefix())
     }
+
+    /// Every service of a session with devices on `device_sites`, with its payload's
+    /// [`kind`](crate::wire::kind), in the order the logger records them and the live view
+    /// shows them: per device site its state and command, then per site (patient,
+    /// therapist) its link packets, telemetry and events.
+    pub fn session_services(&self, device_sites: &[String]) -> Vec<(String, u32)> {
+        use crate::wire::kind;
+        let mut all = Vec::new();
+        for site in device_sites {
+            all.push((self.device_state(site), kind::DEVICE_STATE));
+            all.push((self.device_command(site), kind::DEVICE_COMMAND));
+        }
+        for site in ["patient", "therapist"] {
+            all.push((self.link(site), kind::SITE_PACKET));
+            all.push((self.telemetry(site), kind::CONTROLLER_TELEMETRY));
+            all.push((self.events(site), kind::WATCHDOG_EVENT));
+        }
+        all
+    }
 }
 
 /// An iceoryx2 node with the process's own signal handling (see [`shutdown`]).

@@ -35,6 +35,9 @@ pub mod packet_channel {
     pub const VELOCITY: u32 = 1;
     /// Therapist to patient: the therapist's force.
     pub const FORCE: u32 = 2;
+    /// Either way: the sender's full state (position, velocity and force), for the site laws
+    /// that exchange it (`crate::daemon::law`).
+    pub const STATE: u32 = 3;
 }
 
 /// Values of [`ControllerTelemetry::role`] and [`WatchdogEvent::role`].
@@ -167,11 +170,22 @@ wire_message! {
         pub energy: f64,
         /// Sender's site time since its loop started (s).
         pub site_time: f64,
+        /// Position (m, or rad for joint-space laws), for [`packet_channel::STATE`].
+        pub position: [f64; MAX_DOF],
+        /// A setpoint the sender asks the peer's law to apply (its unit is the law's, e.g.
+        /// the guidance fixture's stiffness in N/m); meaningful only when `command_seq > 0`.
+        pub command: f64,
+        /// Number of the sender's latest command: 0 = none; it increases by one with every
+        /// new command, so that the receiver applies (and counts) each command once.
+        pub command_seq: u64,
     }
     malformed(s) {
         if s.dof as usize > MAX_DOF {
             Some("dof")
-        } else if s.channel != packet_channel::VELOCITY && s.channel != packet_channel::FORCE {
+        } else if !matches!(
+            s.channel,
+            packet_channel::VELOCITY | packet_channel::FORCE | packet_channel::STATE
+        ) {
             Some("channel")
         } else {
             None

@@ -24,7 +24,7 @@ pub use messages::{
 pub use validate::{MAX_SOURCE_RATE_HZ, Reject, RejectCounters, SEQUENCE_SLACK, Validator};
 
 /// Protocol version carried by every header; a receiver rejects any other.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// Number of vector slots in every payload (degrees of freedom or Cartesian axes).
 pub const MAX_DOF: usize = 6;

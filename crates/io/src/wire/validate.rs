@@ -278,8 +278,11 @@ mod tests {
         let mut v = Validator::new(SID, 1_000);
         v.check(&packet(10), 0).unwrap();
         let mut p = packet(11);
-        p.header.version = 2;
-        assert_eq!(v.check(&p, 0), Err(Reject::WrongVersion(2)));
+        p.header.version = PROTOCOL_VERSION + 1;
+        assert_eq!(
+            v.check(&p, 0),
+            Err(Reject::WrongVersion(PROTOCOL_VERSION + 1))
+        );
         assert_eq!(
             v.check(&packet(9), 0),
             Err(Reject::Stale { newest: 10, got: 9 })

@@ -43,6 +43,19 @@ pub trait SimulatedDevice: Send {
     fn step(&mut self, t: f64, dt: f64, f_act: &[f64; MAX_DOF]);
     /// The current output.
     fn output(&self) -> DeviceOutput;
+
+    /// Whether the device takes joint torques ([`Self::step_joint`]).
+    fn supports_joint_torque(&self) -> bool {
+        false
+    }
+
+    /// Advances by `dt` (s) from `t` (s) under joint torques `tau` (N m, or N for a
+    /// prismatic joint, per joint). A device without joint actuation
+    /// ([`Self::supports_joint_torque`] false) applies no actuation.
+    fn step_joint(&mut self, t: f64, dt: f64, tau: &[f64; MAX_DOF]) {
+        let _ = tau;
+        self.step(t, dt, &[0.0; MAX_DOF]);
+    }
 }
 
 /// Builds the simulated device `name` (a [`DeviceId`] name or alias) with the voluntary

@@ -73,6 +73,26 @@ impl SimulatedDevice for RapierDevice {
     /// One rapier step (the arm's own physics step; `dt` is not used) with the hand's
     /// force from the velocity at the step's start and the voluntary force at `t`.
     fn step(&mut self, t: f64, _dt: f64, f_act: &[f64; MAX_DOF]) {
+        self.step_with(t, f_act, &[0.0; MAX_DOF]);
+    }
+
+    fn supports_joint_torque(&self) -> bool {
+        true
+    }
+
+    /// [`Self::step`] with joint torques `tau` (N m or N per joint) instead of a handle force.
+    fn step_joint(&mut self, t: f64, _dt: f64, tau: &[f64; MAX_DOF]) {
+        self.step_with(t, &[0.0; MAX_DOF], tau);
+    }
+
+    fn output(&self) -> DeviceOutput {
+        self.output_now()
+    }
+}
+
+impl RapierDevice {
+    /// One step under the handle force `f_act` (N per slot) and joint torques `tau`.
+    fn step_with(&mut self, t: f64, f_act: &[f64; MAX_DOF], tau: &[f64; MAX_DOF]) {
         let xd = self.arm.xd();
         let mut f_h = [
             -Self::LIMB_DAMPING * xd[0],
@@ -85,12 +105,11 @@ impl SimulatedDevice for RapierDevice {
         for (slot, &axis) in self.axes.iter().enumerate().take(self.dof) {
             f_ext[axis] += f_act[slot];
         }
-        let tau = [0.0; MAX_DOF];
         // A refused step (non-finite input) leaves the arm as it was; the state says so.
         let _ = self.arm.step(&tau[..self.dof], f_ext);
     }
 
-    fn output(&self) -> DeviceOutput {
+    fn output_now(&self) -> DeviceOutput {
         let mut o = DeviceOutput::default();
         for (i, (q, qd)) in self.arm.q().iter().zip(self.arm.qd().iter()).enumerate() {
             o.q[i] = *q;
