@@ -5,6 +5,7 @@
 //! ones with the patient's voluntary force of \[mtdpc\] Table I.
 
 pub mod error;
+pub mod lar;
 pub mod lti;
 pub mod rapier;
 pub mod registry;
@@ -66,6 +67,12 @@ pub fn by_name(name: &str) -> Result<Box<dyn SimulatedDevice>, SimulatedDeviceEr
     Ok(match id {
         DeviceId::Lti1 => {
             Box::new(LtiDevice::paper(voluntary).map_err(|e| SimulatedDeviceError::Plant(id, e))?)
+        }
+        DeviceId::LarMaster1 => {
+            Box::new(lar::LarDevice::master(1).map_err(|e| SimulatedDeviceError::Plant(id, e))?)
+        }
+        DeviceId::LarPatient1 => {
+            Box::new(lar::LarDevice::slave(2).map_err(|e| SimulatedDeviceError::Plant(id, e))?)
         }
         _ => Box::new(RapierDevice::new(id, voluntary)?),
     })

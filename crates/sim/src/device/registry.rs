@@ -19,16 +19,24 @@ pub enum DeviceId {
     /// The 1-DOF LTI plant of \[mtdpc\] Table I: master `V/F = 1/(2s + 2)` held by the limb
     /// `V/F = 1/(s + 8)`; no URDF and no kinematic model.
     Lti1,
+    /// The \[lar\] master handle (1 DOF, linear at home) held by a simulated therapist arm
+    /// ([`super::lar`]); no kinematic model.
+    LarMaster1,
+    /// The \[lar\] slave handle (1 DOF, linear at home) pushed by a simulated patient hand
+    /// ([`super::lar`]); no kinematic model.
+    LarPatient1,
 }
 
 impl DeviceId {
     /// Every registered device, in the order the bindings list them (`lti1` last).
-    pub const ALL: [DeviceId; 5] = [
+    pub const ALL: [DeviceId; 7] = [
         DeviceId::Planar2,
         DeviceId::Phantom3,
         DeviceId::Phantom3Locked,
         DeviceId::Handle1,
         DeviceId::Lti1,
+        DeviceId::LarMaster1,
+        DeviceId::LarPatient1,
     ];
 
     /// The registered name (`planar2`, `phantom3`, `phantom3_locked`, `handle1`, `lti1`).
@@ -39,6 +47,8 @@ impl DeviceId {
             DeviceId::Phantom3Locked => "phantom3_locked",
             DeviceId::Handle1 => "handle1",
             DeviceId::Lti1 => "lti1",
+            DeviceId::LarMaster1 => "lar_master1",
+            DeviceId::LarPatient1 => "lar_patient1",
         }
     }
 
@@ -56,7 +66,7 @@ impl DeviceId {
         match self {
             DeviceId::Planar2 | DeviceId::Phantom3Locked => 2,
             DeviceId::Phantom3 => 3,
-            DeviceId::Handle1 | DeviceId::Lti1 => 1,
+            DeviceId::Handle1 | DeviceId::Lti1 | DeviceId::LarMaster1 | DeviceId::LarPatient1 => 1,
         }
     }
 
@@ -66,7 +76,7 @@ impl DeviceId {
             DeviceId::Planar2 => Some(Device::Planar2),
             DeviceId::Phantom3 | DeviceId::Phantom3Locked => Some(Device::Phantom3),
             DeviceId::Handle1 => Some(Device::Handle1),
-            DeviceId::Lti1 => None,
+            DeviceId::Lti1 | DeviceId::LarMaster1 | DeviceId::LarPatient1 => None,
         }
     }
 
@@ -78,7 +88,10 @@ impl DeviceId {
 
     /// True when core has an analytic kinematic model of it (all but `lti1`).
     pub fn has_model(self) -> bool {
-        !matches!(self, DeviceId::Lti1)
+        !matches!(
+            self,
+            DeviceId::Lti1 | DeviceId::LarMaster1 | DeviceId::LarPatient1
+        )
     }
 
     /// The names of the devices for which `keep` holds, in registry order.

@@ -13,6 +13,7 @@
 //! A law is chosen in the daemon file (`law = { kind = "..." }`, or `[patient] law` /
 //! `[therapist] law` in a session file) by a [`SiteLawConfig`]; one variant, one file per law.
 
+pub mod dfr;
 pub mod pd_coupling;
 
 use serde::{Deserialize, Serialize};
@@ -85,6 +86,10 @@ pub trait SiteLaw: Send {
 pub enum SiteLawConfig {
     /// Position-position coupling ([`pd_coupling`]).
     PdCoupling(pd_coupling::PdCouplingConfig),
+    /// \[lar\] DFR teleoperator, therapist side ([`dfr`]).
+    DfrMaster(dfr::DfrMasterConfig),
+    /// \[lar\] DFR teleoperator, patient side ([`dfr`]).
+    DfrSlave(dfr::DfrSlaveConfig),
 }
 
 impl SiteLawConfig {
@@ -92,6 +97,8 @@ impl SiteLawConfig {
     pub fn kind(&self) -> &'static str {
         match self {
             SiteLawConfig::PdCoupling(_) => "pd_coupling",
+            SiteLawConfig::DfrMaster(_) => "dfr_master",
+            SiteLawConfig::DfrSlave(_) => "dfr_slave",
         }
     }
 
@@ -100,6 +107,8 @@ impl SiteLawConfig {
     pub fn validate(&self, key: &str, dt: f64, dof: usize, devices: usize) -> Result<(), String> {
         match self {
             SiteLawConfig::PdCoupling(c) => c.validate(key, dt, dof, devices),
+            SiteLawConfig::DfrMaster(c) => c.validate(key, dof, devices),
+            SiteLawConfig::DfrSlave(c) => c.validate(key, dof, devices),
         }
     }
 
@@ -114,6 +123,8 @@ impl SiteLawConfig {
         self.validate(key, dt, dof, devices)?;
         Ok(match self {
             SiteLawConfig::PdCoupling(c) => Box::new(pd_coupling::PdCoupling::new(c, dof)),
+            SiteLawConfig::DfrMaster(c) => Box::new(dfr::DfrSite::master(c, dof)?),
+            SiteLawConfig::DfrSlave(c) => Box::new(dfr::DfrSite::slave(c, dof)?),
         })
     }
 
@@ -122,6 +133,8 @@ impl SiteLawConfig {
     pub fn max_command(&self) -> Option<f64> {
         match self {
             SiteLawConfig::PdCoupling(c) => Some(c.max_force),
+            SiteLawConfig::DfrMaster(c) => Some(c.max_torque),
+            SiteLawConfig::DfrSlave(c) => Some(c.max_torque),
         }
     }
 }
