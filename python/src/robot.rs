@@ -186,7 +186,9 @@ macro_rules! dispatch {
                 let $m = handle1(py)?;
                 $body
             }
-            d @ DeviceId::Lti1 => Err(no_model(py, d)),
+            // `robot` admits only devices with a kinematic model; the others (lti1, the
+            // daemon's simulated handles) have none.
+            d => Err(no_model(py, d)),
         }
     }};
 }
