@@ -299,8 +299,18 @@ mod tests {
 
     use proptest::prelude::*;
 
+    /// Cases of the passivity property tests: `PASSIVITY_CASES` (the long run, e.g.
+    /// `PASSIVITY_CASES=10000`), else 2000 (CI).
+    fn passivity_cases() -> u32 {
+        extern crate std;
+        std::env::var("PASSIVITY_CASES")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(2000)
+    }
+
     proptest! {
-        #![proptest_config(ProptestConfig::with_cases(2000))]
+        #![proptest_config(ProptestConfig::with_cases(passivity_cases()))]
         /// Velocity sign changes near zero with a deficit pending: the received force passes
         /// unmodulated only when the windowed observation shows no deficit (or the speed is
         /// below the damper's floor), the output is finite, the injected damping always
