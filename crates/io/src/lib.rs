@@ -10,6 +10,8 @@
 #![deny(unsafe_code)]
 #![warn(missing_docs)]
 
+#[allow(unsafe_code)]
+pub mod campaign;
 pub mod cli;
 pub mod daemon;
 pub mod device;

@@ -135,6 +135,9 @@ pub enum ProcessCommand {
     /// Run a whole simulated session: device, both site daemons and the logger.
     #[command(after_help = SESSION_AFTER_HELP)]
     Session(crate::session::SessionArgs),
+    /// Run the fault campaign (issue 16) against real session processes: one table or --json.
+    #[command(after_help = EXIT_CODES_HELP)]
+    Campaign(crate::campaign::CampaignArgs),
     /// The site link between machines (bridge, certs, probe, echo): runs the
     /// `telerehab-link` binary beside this one (or $TELEREHAB_LINK), which alone depends on
     /// zenoh. `telerehab link --help` for its commands.
@@ -155,6 +158,7 @@ impl ProcessCommand {
             ProcessCommand::Log(a) => log_run(a),
             ProcessCommand::Session(a) => crate::session::cli_run(a),
             ProcessCommand::Link { args } => link_exec(args),
+            ProcessCommand::Campaign(a) => crate::campaign::cli_run(a),
         }
     }
 }
