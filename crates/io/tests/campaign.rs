@@ -66,8 +66,8 @@ fn the_short_fault_campaign_meets_the_acceptance() {
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
-    let v: Value = serde_json::from_slice(&o.stdout)
-        .unwrap_or_else(|e| panic!("no JSON ({e}): {err}"));
+    let v: Value =
+        serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("no JSON ({e}): {err}"));
     eprintln!("{}", telerehab_io::campaign::format_table(&v));
     assert_eq!(v["errors"].as_array().unwrap().len(), 0, "{}", v["errors"]);
     // The exit code says whether every check passed.
@@ -109,7 +109,9 @@ fn the_short_fault_campaign_meets_the_acceptance() {
             * 1e3
     };
     assert!(
-        row("peer_stall")["from_last_valid_ms"]["max"].as_f64().unwrap()
+        row("peer_stall")["from_last_valid_ms"]["max"]
+            .as_f64()
+            .unwrap()
             <= bound_ms("peer_timeout_s")
     );
     for k in ["device_stall", "device_kill"] {

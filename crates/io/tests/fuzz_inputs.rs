@@ -181,3 +181,160 @@ fn sample_log_cached() -> &'static Vec<u8> {
     static LOG: std::sync::OnceLock<Vec<u8>> = std::sync::OnceLock::new();
     LOG.get_or_init(sample_log)
 }
+
+/// A shipped URDF file with random edits: a byte replaced by an XML-ish or numeric
+/// character, a cut, or a number replaced by an extreme one.
+fn mutate_urdf(text: &str, edits: &[(usize, u8)]) -> String {
+    let alphabet = b"<>/=\"' \n.-+0123456789eE_xyzNaninf";
+    let extremes = [
+        "1e308", "-1e308", "1e-320", "0", "-0", "nan", "inf", "-1", "1e9",
+    ];
+    let mut s = text.to_string();
+    for (pos, ch) in edits {
+        if s.is_empty() {
+            break;
+        }
+        let i = pos % s.len();
+        let i = (0..=i).rev().find(|k| s.is_char_boundary(*k)).unwrap_or(0);
+        match ch % 8 {
+            // Cut the file.
+            0 => s.truncate(i),
+            // Replace the number that starts at or after i by an extreme value.
+            1 | 2 => {
+                if let Some(start) = s[i..].find(|c: char| c.is_ascii_digit()).map(|k| k + i) {
+                    let end = s[start..]
+                        .find(|c: char| !(c.is_ascii_digit() || c == '.' || c == 'e' || c == '-'))
+                        .map_or(s.len(), |k| k + start);
+                    let x = extremes[*ch as usize % extremes.len()];
+                    s.replace_range(start..end, x);
+                }
+            }
+            _ => {
+                let c = alphabet[*ch as usize % alphabet.len()] as char;
+                let end = s[i..].chars().next().map_or(i, |c| i + c.len_utf8());
+                s.replace_range(i..end, &c.to_string());
+            }
+        }
+    }
+    s
+}
+
+/// Parses `xml` as the sim crate does; an accepted arm is built into the rapier plant and
+/// stepped. Every refusal is a typed error naming something; nothing panics.
+fn check_urdf(xml: &str) -> Result<(), TestCaseError> {
+    use telerehab_sim::robot::{MultibodyArm, PlantOptions, UrdfError, parse_arm};
+    match parse_arm(xml, &[]) {
+        Ok(desc) => {
+            let n = desc.ndofs();
+            prop_assert!(n >= 1);
+            let opts = PlantOptions {
+                gravity: [0.0, 0.0, -9.81],
+                ..PlantOptions::default()
+            };
+            if let Ok(mut plant) = MultibodyArm::new(&desc, opts) {
+                let tau = vec![0.1; n];
+                for _ in 0..5 {
+                    if plant.step(&tau, nalgebra::Vector3::zeros()).is_err() {
+                        break;
+                    }
+                }
+            }
+        }
+        Err(e) => {
+            let msg = e.to_string();
+            prop_assert!(!msg.is_empty());
+            if let UrdfError::Element { name: _, kind, .. } = &e {
+                prop_assert!(["joint", "link", "robot"].contains(kind), "{}", msg);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The CLI's coefficient lists (`telerehab stability l1 --num .. --den ..`, `small-gain`):
+/// tokens of numbers, extreme numbers and junk, separated by spaces or commas.
+fn coefficient_text(tokens: &[(u8, f64)]) -> String {
+    let junk = [
+        "",
+        ",",
+        " ,",
+        "nan",
+        "inf",
+        "-inf",
+        "1e309",
+        "-0",
+        "0x10",
+        "1_0",
+        "+",
+        "e5",
+        "1..2",
+        "\u{00a0}1",
+        "\t",
+    ];
+    let mut s = String::new();
+    for (k, x) in tokens {
+        match k % 6 {
+            0 => s.push_str(junk[*k as usize % junk.len()]),
+            1 => s.push_str(&format!("{x:e}")),
+            2 => s.push_str(&format!("{}", (x * 10.0).round())),
+            3 => s.push_str("0"),
+            _ => s.push_str(&format!("{x}")),
+        }
+        s.push(if k % 3 == 0 { ',' } else { ' ' });
+    }
+    s
+}
+
+fn check_cli_error(e: &telerehab_io::cli::CliError, options: &[&str]) -> Result<(), TestCaseError> {
+    prop_assert!(
+        !e.message.is_empty() && !e.message.contains('\n'),
+        "{}",
+        e.message
+    );
+    prop_assert_eq!(e.code, telerehab_io::cli::exit::USAGE, "{}", e.message);
+    prop_assert!(
+        options.iter().any(|o| e.message.contains(o)),
+        "names no option: {}",
+        e.message
+    );
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(cases()))]
+
+    /// The shipped URDF files with random edits: refused with a typed error, or built and
+    /// stepped; never a panic.
+    #[test]
+    fn urdf_files_with_random_edits(device in 0usize..3, edits in proptest::collection::vec((any::<usize>(), any::<u8>()), 1..6)) {
+        let d = telerehab_sim::robot::Device::ALL[device];
+        check_urdf(&mutate_urdf(d.urdf(), &edits))?;
+    }
+
+    /// URDF from any text (mostly not XML): a parse error, never a panic.
+    #[test]
+    fn urdf_from_any_text(text in "\\PC{0,300}") {
+        check_urdf(&text)?;
+        check_urdf(&format!("<robot name=\"r\">{text}</robot>"))?;
+    }
+
+    /// Coefficient lists of `stability l1` and `small-gain`: parsed or refused with a usage
+    /// error naming the option; a parsed pair gives a norm, "unbounded" or a typed error.
+    #[test]
+    fn cli_coefficient_lists(
+        num in proptest::collection::vec((any::<u8>(), -1e6..1e6f64), 0..8),
+        den in proptest::collection::vec((any::<u8>(), -1e6..1e6f64), 0..8),
+        json in any::<bool>(),
+    ) {
+        use telerehab_io::cli::stability;
+        let (n, d) = (coefficient_text(&num), coefficient_text(&den));
+        match stability::l1(&n, &d, json) {
+            Ok(text) => prop_assert!(!text.is_empty()),
+            Err(e) => check_cli_error(&e, &["--num", "--den"])?,
+        }
+        match stability::small_gain_cmd(&n, &d, &d, &n, json) {
+            Ok(text) => prop_assert!(!text.is_empty()),
+            Err(e) => check_cli_error(&e, &["--hs-num", "--hs-den", "--zp-num", "--zp-den"])?,
+        }
+    }
+}

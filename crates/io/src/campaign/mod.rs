@@ -775,7 +775,9 @@ fn session_checks(o: &mut Outcome, b: &Bounds) {
             == n("logged")
                 .saturating_add(n("lost"))
                 .saturating_add(n("unrecorded"))
-            && ["logged", "lost", "unrecorded", "foreign"]
+            // `foreign` and `rejected` count other publishers' messages (a flood): they
+            // are not bounded by the session's own.
+            && ["logged", "lost", "unrecorded"]
                 .iter()
                 .all(|k| n(k) <= p);
         o.checks.push((
