@@ -297,6 +297,71 @@ mod tests {
         );
     }
 
+    /// Issue 16, defect 7, with a deficit pending: in the daemons' configuration (1 DOF,
+    /// no damping bound, `max_force` 30 N, a received force within it) the damper
+    /// dissipates each sample's whole deficit, so eq. (40) restarts from `P_L dt`: at a
+    /// sample with `|v| <= MIN_DAMPED_SPEED` (also exactly 0) `P_L = 0` and the window holds
+    /// `LOP = G_w max(LOP(n-1), 0) >= 0`, no deficit. A deficit can be pending there only
+    /// once one was carried (the damping bound or the saturation cut the damper): then the
+    /// received force passes while the deficit waits for motion (named below).
+    #[test]
+    fn with_the_daemons_configuration_no_deficit_is_pending_at_rest_or_at_a_crossing() {
+        let cfg = MtdpcConfig::new(1e-3, 8.05, 1.05, 0.7)
+            .unwrap()
+            .with_max_force(30.0)
+            .unwrap();
+        let mut c = Mtdpc::<1>::new(cfg);
+        for v in [6e-5, 5e-5, 4e-5, 1e-6, 2e-9] {
+            let out = c.step(&v1(v), &v1(1.77));
+            assert!(out[0].abs() < 1e-3, "damped: {}", out[0]);
+            // Nothing carried beyond round-off (the law's own threshold of a carried
+            // deficit, `DEFICIT_CARRIED`, is 1e-12 J).
+            assert!(c.telemetry().carried_deficit > -1e-12);
+            assert!(!c.telemetry().fault.contains(crate::Fault::DEFICIT_CARRIED));
+        }
+        for v in [0.0, 5e-10, -5e-10, 0.0] {
+            let out = c.step(&v1(v), &v1(1.77));
+            let t = c.telemetry();
+            assert_eq!(out[0], 1.77);
+            assert!(
+                t.observed_energy > -1e-12,
+                "a deficit at rest: {}",
+                t.observed_energy
+            );
+        }
+    }
+
+    /// The one case where the received force passes with a deficit pending: a deficit
+    /// carried by a damping bound (or a saturation that cut the damper), then a sample with
+    /// the hand at rest (`|v| <= MIN_DAMPED_SPEED`). No damper can act on a hand at rest; the
+    /// power exchanged in that sample is `|f| |v| <= 1.77 N x 1e-9 m/s`, and the deficit is
+    /// kept (not forgotten) and damped at the next motion.
+    #[test]
+    fn a_carried_deficit_waits_for_motion_while_the_hand_is_at_rest() {
+        let limits = StabilizerLimits {
+            max_damping: Some(100.0),
+            ..StabilizerLimits::default()
+        };
+        let cfg = MtdpcConfig::new(1e-3, 8.05, 1.05, 1.0)
+            .unwrap()
+            .with_limits(limits)
+            .unwrap();
+        let mut c = Mtdpc::<1>::new(cfg);
+        c.step(&v1(1e-3), &v1(1.77));
+        assert!(
+            c.telemetry().carried_deficit < 0.0,
+            "the bound cut the damper"
+        );
+        let out = c.step(&v1(0.0), &v1(1.77));
+        let t = c.telemetry();
+        assert_eq!(out[0], 1.77);
+        assert!(t.observed_energy < 0.0, "the deficit is pending");
+        assert_eq!(t.alpha, 0.0);
+        // At the next motion the damper works on the kept deficit.
+        c.step(&v1(1e-3), &v1(1.77));
+        assert!(c.telemetry().alpha > 0.0);
+    }
+
     use proptest::prelude::*;
 
     /// Cases of the passivity property tests: `PASSIVITY_CASES` (the long run, e.g.
@@ -311,6 +376,59 @@ mod tests {
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(passivity_cases()))]
+        /// Velocity sign changes near zero (exact zeros and speeds below the damper's floor
+        /// included) after a deficit built by a force along a slow motion, in the daemons'
+        /// configuration (no damping bound, `max_force` 30 N, the received force within it):
+        /// - above the floor the received force passes unmodulated along the motion only
+        ///   with no deficit in the window (beyond round-off, the law's 1e-12 J threshold of
+        ///   `DEFICIT_CARRIED`): the issue's spike is a sample without a deficit;
+        /// - a deficit is pending (and the force passes, no damper acting) only from samples
+        ///   below the floor, `|v| <= MIN_DAMPED_SPEED`, and is bounded by their energy
+        ///   `sum |f v| dT` (at most 30 N x 1e-9 m/s x 1 ms = 3e-11 J per sample).
+        #[test]
+        fn in_the_daemons_configuration_a_deficit_is_pending_only_from_motion_below_the_floor(
+            f_hat in -29.0..29.0f64,
+            build in 1usize..20,
+            mags in proptest::collection::vec(prop_oneof![Just(0.0), 0.0..2e-9f64, 1e-8..1e-3f64], 2..40),
+            signs in proptest::collection::vec(any::<bool>(), 40),
+            gamma_w in 0.0..=1.0f64,
+        ) {
+            let dt = 1e-3;
+            let cfg = MtdpcConfig::new(dt, 8.05, 1.05, gamma_w)
+                .unwrap()
+                .with_max_force(30.0)
+                .unwrap();
+            let mut c = Mtdpc::<1>::new(cfg);
+            let s = f_hat.signum();
+            for _ in 0..build {
+                c.step(&v1(1e-3 * s), &v1(f_hat));
+            }
+            // Energy the port exchanged below the damper's floor since the last sample
+            // that left no deficit.
+            let mut budget = 0.0;
+            let tol = 1e-12;
+            for (k, m) in mags.iter().enumerate() {
+                let v = if signs[k] { *m } else { -*m };
+                let below = v * v <= MIN_DAMPED_SPEED * MIN_DAMPED_SPEED;
+                if below {
+                    budget += (f_hat * v).abs() * dt;
+                }
+                let out = c.step(&v1(v), &v1(f_hat));
+                let t = c.telemetry();
+                prop_assert!(out[0].is_finite() && out[0].abs() <= 30.0);
+                if below {
+                    prop_assert!(t.observed_energy > -(budget + tol), "LOP {} beyond the floor's {}", t.observed_energy, budget);
+                }
+                prop_assert!(t.carried_deficit > -(budget + tol), "carried {} beyond {}", t.carried_deficit, budget);
+                if out[0] == f_hat && f_hat * v > 0.0 && !below {
+                    prop_assert!(t.observed_energy > -tol, "full force with LOP {} at v {}", t.observed_energy, v);
+                }
+                if t.carried_deficit > -tol {
+                    budget = 0.0;
+                }
+            }
+        }
+
         /// Velocity sign changes near zero with a deficit pending: the received force passes
         /// unmodulated only when the windowed observation shows no deficit (or the speed is
         /// below the damper's floor), the output is finite, the injected damping always
