@@ -56,6 +56,9 @@ pub struct CampaignArgs {
     /// session_kill, attack, cpu_load, malformed); default all.
     #[arg(long, value_delimiter = ',')]
     pub only: Vec<String>,
+    /// Print the table of a saved `--json` report FILE and exit (runs nothing).
+    #[arg(long, value_name = "FILE")]
+    pub table: Option<PathBuf>,
     /// Output directory (default: a new directory `$TMPDIR/telerehab/campaign-<pid>`).
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -519,8 +522,10 @@ fn attack(ctx: &mut Ctx) -> Result<Outcome, String> {
     let raced = dev["command_rx"]["stale"].as_u64().unwrap_or(0)
         + dev["command_rx"]["duplicate"].as_u64().unwrap_or(0);
     o.notes.push(format!(
-        "forged device commands: {over} of 200 N and {nan} NaN sent; the device refused {refused} \
-         (guard), {raced} lost the race for their sequence number; safe state latched: {}",
+        "forged device commands: {over} of 200 N and {nan} NaN sent; the device's guard refused \
+         {refused}; its receiver rejected {raced} as stale or duplicate (the daemon's own \
+         commands whose sequence numbers the forgeries took first, or forgeries that came \
+         second); safe state latched: {}",
         g["safe_state"]
     ));
     o.checks.push((
@@ -1236,7 +1241,8 @@ pub fn format_table(v: &Value) -> String {
         for c in sess["checks"].as_array().into_iter().flatten() {
             if c["ok"] != true {
                 failed.push(format!(
-                    "{}: {}",
+                    "[{}] {}: {}",
+                    c["class"].as_str().unwrap_or(""),
                     sess["tag"].as_str().unwrap_or(""),
                     c["check"].as_str().unwrap_or("")
                 ));
@@ -1271,6 +1277,22 @@ pub fn format_table(v: &Value) -> String {
 /// `telerehab campaign`: runs it, prints the table or JSON; exit 0 when every check passed,
 /// 1 otherwise.
 pub fn cli_run(args: &CampaignArgs) -> i32 {
+    if let Some(f) = &args.table {
+        let v: Value = match std::fs::read_to_string(f)
+            .map_err(|e| e.to_string())
+            .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
+        {
+            Ok(v) => v,
+            Err(e) => {
+                return crate::cli::fail(
+                    crate::cli::exit::INPUT,
+                    &format!("--table `{}`: {e}", f.display()),
+                );
+            }
+        };
+        print!("{}", format_table(&v));
+        return crate::cli::exit::OK;
+    }
     crate::transport::quiet_iceoryx2_log();
     match run(args) {
         Ok(v) => {
