@@ -277,7 +277,7 @@ fn coefficient_text(tokens: &[(u8, f64)]) -> String {
             0 => s.push_str(junk[*k as usize % junk.len()]),
             1 => s.push_str(&format!("{x:e}")),
             2 => s.push_str(&format!("{}", (x * 10.0).round())),
-            3 => s.push_str("0"),
+            3 => s.push('0'),
             _ => s.push_str(&format!("{x}")),
         }
         s.push(if k % 3 == 0 { ',' } else { ' ' });
