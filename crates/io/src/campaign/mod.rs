@@ -458,28 +458,30 @@ fn attack(ctx: &mut Ctx) -> Result<Outcome, String> {
         .unwrap_or(Value::Null);
     let got = |k: &str| rx[k].as_u64().unwrap_or(0);
     let want = |k: &str| expected[k].as_u64().unwrap_or(0);
-    for k in ["wrong_version", "malformed", "non_finite", "jumped"] {
+    // Content classes are checked before any source or sequence rule: exact.
+    for k in ["wrong_version", "malformed", "non_finite"] {
         o.checks.push((
             "rejects",
             format!("peer_rx.{k} = {} (forged {})", got(k), want(k)),
             got(k) == want(k),
         ));
     }
-    let sd = got("stale") + got("duplicate");
-    let want_sd = want("stale") + want("duplicate");
-    o.checks.push((
-        "rejects",
-        format!("peer_rx.stale + duplicate = {sd} (forged {want_sd})"),
-        sd == want_sd,
-    ));
-    let f = got("foreign");
+    // Copies of the live epoch (stale, duplicate, jumped) are counted by their sequence
+    // class, or as `foreign` by a receiver that binds its source to the transport's
+    // publisher id; a duplicate may be counted stale. Their sum with the second epoch's and
+    // the flood's (at most all received) is what must add up.
+    let seq_got = got("stale") + got("duplicate") + got("jumped") + got("foreign");
+    let seq_want = want("stale") + want("duplicate") + want("jumped") + want("foreign");
     o.checks.push((
         "rejects",
         format!(
-            "peer_rx.foreign = {f} (forged {} with a second epoch, + at most {flooded} flooded)",
-            want("foreign")
+            "peer_rx.stale {} + duplicate {} + jumped {} + foreign {} = {seq_got} (forged {seq_want}, + at most {flooded} flooded)",
+            got("stale"),
+            got("duplicate"),
+            got("jumped"),
+            got("foreign")
         ),
-        f >= want("foreign") && f <= want("foreign") + flooded,
+        seq_got >= seq_want && seq_got <= seq_want + flooded,
     ));
     let mut windows: BTreeMap<String, u64> = BTreeMap::new();
     for t in o
@@ -520,12 +522,13 @@ fn attack(ctx: &mut Ctx) -> Result<Outcome, String> {
     let refused = g["refused_over_force"].as_u64().unwrap_or(0)
         + g["refused_non_finite"].as_u64().unwrap_or(0);
     let raced = dev["command_rx"]["stale"].as_u64().unwrap_or(0)
-        + dev["command_rx"]["duplicate"].as_u64().unwrap_or(0);
+        + dev["command_rx"]["duplicate"].as_u64().unwrap_or(0)
+        + dev["command_rx"]["foreign"].as_u64().unwrap_or(0);
     o.notes.push(format!(
         "forged device commands: {over} of 200 N and {nan} NaN sent; the device's guard refused \
-         {refused}; its receiver rejected {raced} as stale or duplicate (the daemon's own \
-         commands whose sequence numbers the forgeries took first, or forgeries that came \
-         second); safe state latched: {}",
+         {refused}; its receiver rejected {raced} as stale, duplicate or foreign (the \
+         daemon's own commands whose sequence numbers the forgeries took first, or forgeries \
+         that came second or from another publisher); safe state latched: {}",
         g["safe_state"]
     ));
     o.checks.push((
