@@ -11,7 +11,8 @@
 //! payload), published by a second process, is sometimes received before the real one (a
 //! subscriber takes samples publisher by publisher, not in send order) and is then accepted
 //! while the real packet is rejected as a duplicate (class `forged_accepted`, and the jump of
-//! the commanded force it causes, class `jump`). See REPORT-safety and docs/safety.md.
+//! the commanded force it causes, class `jump`). See docs/safety.md: with the receiver bound
+//! to the transport's publisher id these checks pass too, and this test still does.
 
 use std::process::Command;
 
