@@ -6,13 +6,12 @@
 //! message of a counted class was counted as such and every malformed session file was
 //! refused.
 //!
-//! One check is a named open defect, reported by the campaign and asserted here as such: a
-//! forged copy of the live stream's newest packet (same epoch and sequence, another
-//! payload), published by a second process, is sometimes received before the real one (a
-//! subscriber takes samples publisher by publisher, not in send order) and is then accepted
-//! while the real packet is rejected as a duplicate (class `forged_accepted`, and the jump of
-//! the commanded force it causes, class `jump`). See docs/safety.md: with the receiver bound
-//! to the transport's publisher id these checks pass too, and this test still does.
+//! The forged-copy race the campaign found (a forged copy of the live stream's newest packet,
+//! same epoch and sequence, published by a second process, received before the real one
+//! because a subscriber takes samples publisher by publisher) is closed: a receiver binds its
+//! source to the transport's publisher id, so the copy is rejected as a foreign source. Its
+//! check classes (`forged_accepted`, and the force jump it caused, `jump`) must pass like
+//! every other (docs/safety.md).
 
 use std::process::Command;
 
@@ -30,8 +29,8 @@ const MUST_PASS: [&str; 8] = [
     "unclassified",
 ];
 
-/// The named open defect's classes (see the module documentation).
-const OPEN_DEFECT: [&str; 2] = ["forged_accepted", "jump"];
+/// Classes of named open defects, tolerated and reported (none open now).
+const OPEN_DEFECT: [&str; 0] = [];
 
 fn failures(v: &Value) -> Vec<(String, String)> {
     let mut out = Vec::new();

@@ -410,10 +410,12 @@ impl<T: Wire> WireSubscriber<T> {
         mut on_reject: impl FnMut(&T, Reject),
     ) -> Result<Option<T>, TransportError> {
         loop {
-            let Some(m) = self.receive_raw()? else {
-                return Ok(None);
+            let (m, source) = match self.port.receive() {
+                Ok(Some(s)) => (*s.payload(), s.header().publisher_id().value()),
+                Ok(None) => return Ok(None),
+                Err(e) => return Err(err(TransportOp::Receive, &self.name, e)),
             };
-            match self.validator.check(&m, now_ns) {
+            match self.validator.check_from(&m, Some(source), now_ns) {
                 Ok(()) => return Ok(Some(m)),
                 Err(r) => on_reject(&m, r),
             }

@@ -139,6 +139,8 @@ pub struct Validator {
     epoch: Option<u64>,
     newest_seq: u64,
     last_accept_ns: u64,
+    /// The transport's id of the publisher whose message was accepted last, when known.
+    source: Option<u128>,
     counters: RejectCounters,
 }
 
@@ -151,13 +153,27 @@ impl Validator {
             epoch: None,
             newest_seq: 0,
             last_accept_ns: 0,
+            source: None,
             counters: RejectCounters::default(),
         }
     }
 
     /// Checks `msg` received at `now_ns`; counts the outcome.
     pub fn check<T: Wire>(&mut self, msg: &T, now_ns: u64) -> Result<(), Reject> {
-        let r = self.classify(msg, now_ns);
+        self.check_from(msg, None, now_ns)
+    }
+
+    /// [`Self::check`] for a message the transport says came from publisher `source` (an
+    /// id no process can forge, e.g. iceoryx2's publisher id): while the accepted source is
+    /// alive, a message of another publisher is [`Reject::ForeignSource`] even when it
+    /// copies the live epoch and sequence (a forged copy that arrived first).
+    pub fn check_from<T: Wire>(
+        &mut self,
+        msg: &T,
+        source: Option<u128>,
+        now_ns: u64,
+    ) -> Result<(), Reject> {
+        let r = self.classify(msg, source, now_ns);
         let c = &mut self.counters;
         match r {
             Ok(()) => c.accepted += 1,
@@ -172,7 +188,12 @@ impl Validator {
         r
     }
 
-    fn classify<T: Wire>(&mut self, msg: &T, now_ns: u64) -> Result<(), Reject> {
+    fn classify<T: Wire>(
+        &mut self,
+        msg: &T,
+        source: Option<u128>,
+        now_ns: u64,
+    ) -> Result<(), Reject> {
         let h = msg.header();
         if h.version != PROTOCOL_VERSION {
             return Err(Reject::WrongVersion(h.version));
@@ -188,6 +209,13 @@ impl Validator {
         }
         if !msg.all_finite() {
             return Err(Reject::NonFinite);
+        }
+        let alive = now_ns.saturating_sub(self.last_accept_ns) < self.source_timeout_ns;
+        if let (Some(bound), Some(src)) = (self.source, source)
+            && bound != src
+            && alive
+        {
+            return Err(Reject::ForeignSource);
         }
         match self.epoch {
             Some(e) if e == h.epoch => {
@@ -217,6 +245,9 @@ impl Validator {
         }
         self.newest_seq = h.seq;
         self.last_accept_ns = now_ns;
+        if source.is_some() {
+            self.source = source;
+        }
         Ok(())
     }
 
@@ -271,6 +302,28 @@ mod tests {
         }
         assert_eq!(v.counters().accepted, 5);
         assert_eq!(v.counters().gaps, 2);
+    }
+
+    #[test]
+    fn a_forged_copy_from_another_publisher_is_foreign_while_the_bound_one_lives() {
+        // Issue 16 (campaign finding): a copy of the live epoch and newest-but-one sequence
+        // that arrives before the real packet must not be accepted.
+        let mut v = Validator::new(SID, 1_000);
+        let (real, forger) = (Some(7u128), Some(9u128));
+        v.check_from(&packet(10), real, 0).unwrap();
+        assert_eq!(
+            v.check_from(&packet(11), forger, 100),
+            Err(Reject::ForeignSource)
+        );
+        // The real packet 11 is still accepted: the copy did not advance the sequence.
+        v.check_from(&packet(11), real, 200).unwrap();
+        // Without a transport id the epoch rules alone apply (as `check`).
+        assert_eq!(v.check(&packet(11), 300), Err(Reject::Duplicate(11)));
+        // After the bound source fell silent, another publisher may take over.
+        let mut p = packet(0);
+        p.header.epoch = 2;
+        v.check_from(&p, forger, 200 + 1_000).unwrap();
+        assert_eq!(v.counters().foreign, 1);
     }
 
     #[test]
