@@ -268,17 +268,6 @@ impl<const N: usize> TherapistSite<N> {
             coupling_mass: zf.m,
         }
     }
-
-    /// One sample (see the module docs).
-    pub fn step(&mut self, input: &SiteInput<N>) -> SiteOutput<N> {
-        let (fault, ok) = self.common.accept(input);
-        if !ok {
-            return self.common.refuse(fault, GvfTelemetry::default());
-        }
-        let s = self.surface(&input.x, &input.v, &self.common.remote);
-        self.common
-            .finish(input, &s, fault, GvfTelemetry::default())
-    }
 }
 
 /// Validated parameters of the functional limb's site: local impedance `Z_th,PFL`, coupling
@@ -342,17 +331,6 @@ impl<const N: usize> FunctionalSite<N> {
             coupling_mass: zd.m,
         }
     }
-
-    /// One sample (see the module docs).
-    pub fn step(&mut self, input: &SiteInput<N>) -> SiteOutput<N> {
-        let (fault, ok) = self.common.accept(input);
-        if !ok {
-            return self.common.refuse(fault, GvfTelemetry::default());
-        }
-        let s = self.surface(&input.x, &input.v, &self.common.remote);
-        self.common
-            .finish(input, &s, fault, GvfTelemetry::default())
-    }
 }
 
 /// Validated parameters of the impaired limb's site: local impedance `Z_th,PIL`, the mirror
@@ -414,21 +392,85 @@ impl<const N: usize> ImpairedSite<N> {
             coupling_mass: 0.0,
         }
     }
+}
 
-    /// One sample (see the module docs); `input.remote.x` is the PFL's position.
-    pub fn step(&mut self, input: &SiteInput<N>) -> SiteOutput<N> {
-        let (fault, ok) = self.common.accept(input);
-        if !ok {
-            return self.common.refuse(fault, self.gvf.telemetry());
-        }
-        let pfl = self.common.remote.x;
-        let s = self.surface(&input.x, &input.v, &pfl, input.kappa_request);
-        self.common.finish(input, &s, fault, self.gvf.telemetry())
+/// What sets one site apart from the others: the surface it renders on the held remote
+/// state. The sample itself (input checks, acceleration, force to the human, packet,
+/// telemetry) is the same for the three sites: [`step_site`].
+trait SiteSurface<const N: usize> {
+    fn common_mut(&mut self) -> &mut Common<N>;
+    /// The surface at the input's own state on the held `remote` packet (the PIL steps its
+    /// fixture's stiffness law here, once per sample).
+    fn render(&mut self, input: &SiteInput<N>, remote: &SitePacket<N>) -> Surface<N>;
+    /// The fixture's telemetry (default: none).
+    fn gvf_telemetry(&self) -> GvfTelemetry {
+        GvfTelemetry::default()
     }
+    /// Resets what the site holds besides [`Common`].
+    fn reset_extra(&mut self) {}
+}
+
+impl<const N: usize> SiteSurface<N> for TherapistSite<N> {
+    fn common_mut(&mut self) -> &mut Common<N> {
+        &mut self.common
+    }
+    fn render(&mut self, input: &SiteInput<N>, remote: &SitePacket<N>) -> Surface<N> {
+        self.surface(&input.x, &input.v, remote)
+    }
+}
+
+impl<const N: usize> SiteSurface<N> for FunctionalSite<N> {
+    fn common_mut(&mut self) -> &mut Common<N> {
+        &mut self.common
+    }
+    fn render(&mut self, input: &SiteInput<N>, remote: &SitePacket<N>) -> Surface<N> {
+        self.surface(&input.x, &input.v, remote)
+    }
+}
+
+impl<const N: usize> SiteSurface<N> for ImpairedSite<N> {
+    fn common_mut(&mut self) -> &mut Common<N> {
+        &mut self.common
+    }
+    /// `remote.x` is the PFL's position.
+    fn render(&mut self, input: &SiteInput<N>, remote: &SitePacket<N>) -> Surface<N> {
+        self.surface(&input.x, &input.v, &remote.x, input.kappa_request)
+    }
+    fn gvf_telemetry(&self) -> GvfTelemetry {
+        self.gvf.telemetry()
+    }
+    fn reset_extra(&mut self) {
+        self.gvf.reset();
+    }
+}
+
+/// One sample of any site (see the module docs): a non-finite own state refuses with the
+/// safe output; otherwise the site's surface on the newest good remote packet.
+fn step_site<const N: usize, S: SiteSurface<N>>(
+    site: &mut S,
+    input: &SiteInput<N>,
+) -> SiteOutput<N> {
+    let (fault, ok) = site.common_mut().accept(input);
+    if !ok {
+        let gvf = site.gvf_telemetry();
+        return site.common_mut().refuse(fault, gvf);
+    }
+    let remote = site.common_mut().remote;
+    let s = site.render(input, &remote);
+    let gvf = site.gvf_telemetry();
+    site.common_mut().finish(input, &s, fault, gvf)
 }
 
 macro_rules! site_law {
     ($t:ident) => {
+        impl<const N: usize> $t<N> {
+            /// One sample (see the module docs; for the PIL `input.remote` is the PFL's
+            /// state).
+            pub fn step(&mut self, input: &SiteInput<N>) -> SiteOutput<N> {
+                step_site(self, input)
+            }
+        }
+
         impl<const N: usize> Law for $t<N> {
             type Input = SiteInput<N>;
             type Output = SiteOutput<N>;
@@ -436,7 +478,7 @@ macro_rules! site_law {
 
             #[inline]
             fn step(&mut self, input: &SiteInput<N>) -> SiteOutput<N> {
-                $t::step(self, input)
+                step_site(self, input)
             }
             fn telemetry(&self) -> SiteTelemetry {
                 self.common.telemetry
@@ -446,22 +488,10 @@ macro_rules! site_law {
             }
             fn reset(&mut self) {
                 self.common = Common::new(self.common.initial_own, self.common.initial_remote);
-                self.reset_extra();
+                SiteSurface::reset_extra(self);
             }
         }
     };
-}
-
-impl<const N: usize> TherapistSite<N> {
-    fn reset_extra(&mut self) {}
-}
-impl<const N: usize> FunctionalSite<N> {
-    fn reset_extra(&mut self) {}
-}
-impl<const N: usize> ImpairedSite<N> {
-    fn reset_extra(&mut self) {
-        self.gvf.reset();
-    }
 }
 
 site_law!(TherapistSite);
@@ -577,6 +607,61 @@ mod tests {
         let near = Vector2::new(-0.03 + 0.001, 0.02);
         let out = s.step(&input(near, Vector2::zeros(), Vector2::zeros(), pfl));
         assert!((out.accel - near * (-5.0 / 0.5)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn every_site_steps_on_its_surface_and_sends_its_own_state() {
+        // The one generic step: a = (F_h + F_s)/M_r, -F_h rendered, (x, v, a) sent, for the
+        // three surfaces alike.
+        let x = Vector2::new(0.012, -0.004);
+        let v = Vector2::new(0.05, 0.02);
+        let f_h = Vector2::new(0.7, -1.1);
+        let remote = SitePacket {
+            x: Vector2::new(-0.02, 0.03),
+            v: Vector2::new(0.01, -0.04),
+            a: Vector2::new(0.3, 0.2),
+        };
+        let check = |out: SiteOutput<2>, s: Surface<2>| {
+            assert!((out.accel * s.mass - f_h - s.force).norm() < 1e-12);
+            assert!((out.force_to_human + f_h).norm() < 1e-12);
+            assert_eq!(out.packet.x, x);
+            assert_eq!(out.packet.v, v);
+            assert_eq!(out.packet.a, out.accel);
+        };
+        let rest = SitePacket::at_rest(Vector2::zeros());
+        let mut t = TherapistSite::new(
+            TherapistSiteConfig {
+                local: z(0.5, 20.0, 20.0),
+                feedback: z(0.1, 10.0, 150.0),
+            },
+            Vector2::zeros(),
+            rest,
+        );
+        let out = t.step(&input(x, v, f_h, remote));
+        check(out, t.surface(&x, &v, &remote));
+        let mut f = FunctionalSite::new(
+            FunctionalSiteConfig {
+                local: z(0.5, 20.0, 10.0),
+                coupling: z(0.1, 20.0, 250.0),
+                mirror: beta(),
+            },
+            Vector2::zeros(),
+            rest,
+        );
+        let out = f.step(&input(x, v, f_h, remote));
+        check(out, f.surface(&x, &v, &remote));
+        let cfg = ImpairedSiteConfig {
+            local: z(0.5, 45.0, 5.0),
+            mirror: beta(),
+            gvf: GvfConfig::new(0.005, 350.0, 400.0).unwrap(),
+        };
+        let mut p = ImpairedSite::new(cfg, Vector2::zeros(), rest);
+        let out = p.step(&input(x, v, f_h, remote));
+        // A fresh twin renders the same surface (its fixture steps once, as the site's did).
+        let mut twin = ImpairedSite::new(cfg, Vector2::zeros(), rest);
+        check(out, twin.surface(&x, &v, &remote.x, 400.0));
+        assert_eq!(Law::telemetry(&p).gvf, twin.gvf().telemetry());
+        assert!(Law::telemetry(&p).gvf.active);
     }
 
     #[test]
