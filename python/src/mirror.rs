@@ -321,10 +321,61 @@ pub fn trilateral_stability_dict<'py>(
     }
 }
 
+/// The trilateral checker on every per-DOF set of a `mirror` scenario given as TOML text, at
+/// the round trip `rtt` (s; default the scenario's `tau1 + tau2`): the object of
+/// `telerehab stability trilateral FILE.toml --json`, `{"rtt": s, "sets": {name: set}}`.
+#[pyfunction]
+#[pyo3(signature = (text, rtt = None))]
+pub fn trilateral_stability_text_dict<'py>(
+    py: Python<'py>,
+    text: &str,
+    rtt: Option<f64>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use telerehab_sim::reproductions::mirror::scenario_sets;
+    use telerehab_sim::scenario::{Scenario, parse};
+    let s = parse(text).map_err(|e| crate::errors::sim_error(py, e))?;
+    let Scenario::Mirror(m) = s else {
+        return Err(raise(
+            py,
+            "ScenarioError",
+            "key `experiment`: the trilateral checker needs a \"mirror\" scenario".to_string(),
+            Some("experiment".to_string()),
+        ));
+    };
+    let rtt = rtt.unwrap_or(m.tau1 + m.tau2);
+    if !rtt.is_finite() || !(0.0..=1e3).contains(&rtt) {
+        return Err(raise(
+            py,
+            "ConfigError",
+            format!("rtt: {rtt} s is outside [0, 1000] s"),
+            Some("rtt".to_string()),
+        ));
+    }
+    let sets = scenario_sets(&m).map_err(|e| crate::errors::sim_error(py, e))?;
+    let mut obj = serde_json::Map::new();
+    for (name, p) in sets {
+        match py.detach(|| trilateral_check(&p, rtt)) {
+            Ok(c) => {
+                obj.insert(name, checker_json(&c));
+            }
+            Err(e) => {
+                return Err(raise(
+                    py,
+                    "ConfigError",
+                    format!("set `{name}`: {e}"),
+                    Some(name),
+                ));
+            }
+        }
+    }
+    json_dict(py, &serde_json::json!({ "rtt": rtt, "sets": obj }))
+}
+
 /// Adds this file's classes and functions to the module.
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyGuidanceFixture>()?;
     m.add_function(wrap_pyfunction!(circle_criterion_dict, m)?)?;
     m.add_function(wrap_pyfunction!(trilateral_stability_dict, m)?)?;
+    m.add_function(wrap_pyfunction!(trilateral_stability_text_dict, m)?)?;
     Ok(())
 }

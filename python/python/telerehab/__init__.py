@@ -19,7 +19,12 @@ import numpy as np
 
 from . import _telerehab
 from .reflection import Reflection, Reflector, filter_hs, reflect
-from .mirror import GuidanceFixture, circle_criterion, trilateral_stability
+from .mirror import (
+    GuidanceFixture,
+    circle_criterion,
+    trilateral_stability,
+    trilateral_stability_file,
+)
 from .stability import (
     HinfNorm,
     L1Norm,
@@ -75,6 +80,7 @@ __all__ = [
     "GuidanceFixture",
     "circle_criterion",
     "trilateral_stability",
+    "trilateral_stability_file",
     "hinf_norm",
     "is_positive_real",
     "l1_norm",

@@ -10,12 +10,18 @@ N/m); the dicts have the keys of ``telerehab stability circle --json`` and of on
 
 from __future__ import annotations
 
+import os
 from typing import Any, Sequence
 
 from . import _telerehab
 from ._telerehab import GuidanceFixture
 
-__all__ = ["GuidanceFixture", "circle_criterion", "trilateral_stability"]
+__all__ = [
+    "GuidanceFixture",
+    "circle_criterion",
+    "trilateral_stability",
+    "trilateral_stability_file",
+]
 
 Impedance = Sequence[float]
 
@@ -70,3 +76,30 @@ def trilateral_stability(
         kappa_max=float(kappa_max),
         rtt=float(rtt),
     )
+
+
+def trilateral_stability_file(
+    path_or_toml: str | os.PathLike[str], rtt: float | None = None
+) -> dict[str, Any]:
+    """``telerehab stability trilateral FILE.toml [--rtt S] --json`` from Python: the checker on
+    every per-DOF set of a ``mirror`` scenario (a TOML file path or TOML text), at ``rtt`` s
+    (default the scenario's ``tau1 + tau2``). Returns ``{"rtt": s, "sets": {name: set}}``,
+    each set the dict of :func:`trilateral_stability`.
+
+    A path that cannot be read raises :class:`TelerehabIOError` keyed ``path_or_toml``; a
+    scenario that is not a mirror one raises :class:`ScenarioError` keyed ``experiment``.
+    """
+    from .errors import TelerehabIOError
+
+    text = os.fspath(path_or_toml)
+    if "\n" not in text and os.path.exists(text):
+        try:
+            with open(text, encoding="utf-8") as fh:
+                text = fh.read()
+        except OSError as e:
+            raise TelerehabIOError(
+                f"cannot read `{path_or_toml}`: {e.strerror or e}", "path_or_toml", text
+            ) from e
+    elif "\n" not in text and "=" not in text:
+        raise TelerehabIOError(f"cannot read `{path_or_toml}`: no such file", "path_or_toml", text)
+    return _telerehab.trilateral_stability_text_dict(text, None if rtt is None else float(rtt))
