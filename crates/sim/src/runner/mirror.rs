@@ -11,6 +11,9 @@
 //! passive (relaxed, or resisting from a given time: a stiffer co-contracted arm about the
 //! rest posture); the PIL is a passive arm or a spring array.
 //!
+//! [`Rendering::Robot`] replaces the ideal plant by admittance control on each robot with
+//! the handle force measured one sample late (optionally filtered); see its module.
+//!
 //! [`Wrong`] switches on deliberately wrong implementations for the tests that show each
 //! acceptance line catches its error; the reproductions never set it.
 
@@ -22,7 +25,11 @@ use telerehab_core::therapy::{
 
 use crate::SimError;
 use crate::human2d::MinimumJerk;
+
+mod rendering;
 use crate::scenario::{MirrorScenario, PilLimb, SpringArray, Square, StiffnessProfile};
+use rendering::AdmittanceSite;
+pub use rendering::{Rendering, RobotRendering};
 
 type V2 = Vector2<f64>;
 
@@ -92,6 +99,8 @@ pub struct MirrorSim {
     pub diverge_limit: f64,
     /// Wrong implementations (tests only).
     pub wrong: Wrong,
+    /// How the robots render their surfaces (the reproductions: [`Rendering::Ideal`]).
+    pub rendering: Rendering,
 }
 
 impl MirrorSim {
@@ -120,6 +129,7 @@ impl MirrorSim {
             square: s.square,
             diverge_limit: s.diverge_limit,
             wrong: Wrong::default(),
+            rendering: Rendering::Ideal,
         }
     }
 
@@ -283,6 +293,10 @@ pub fn run_mirror(sim: &MirrorSim) -> Result<MirrorOutcome, SimError> {
         v.reserve(n);
     }
     let z_t = sim.therapist_arm;
+    let mut robots = match &sim.rendering {
+        Rendering::Ideal => None,
+        Rendering::Robot(r) => Some([AdmittanceSite::new(r, sim.dt); 3]),
+    };
     for k in 0..n {
         let t = k as f64 * sim.dt;
         let pil_at_t = to_therapist.at(k);
@@ -325,10 +339,20 @@ pub fn run_mirror(sim: &MirrorSim) -> Result<MirrorOutcome, SimError> {
         };
         let f_f = -(vf * z_f.b) - xf * z_f.k;
         let (m_p, f_p) = pil_limb(&sim.pil_limb, &xp, &vp);
-        // Ideal rendering: the robot and the limb share one acceleration.
-        let at = (s_t.force + f_t) / (s_t.mass + z_t.m);
-        let af = (s_f.force + f_f) / (s_f.mass + z_f.m);
-        let ap = (s_p.force + f_p) / (s_p.mass + m_p);
+        let (at, af, ap) = match &mut robots {
+            // Ideal rendering: the robot and the limb share one acceleration.
+            None => (
+                (s_t.force + f_t) / (s_t.mass + z_t.m),
+                (s_f.force + f_f) / (s_f.mass + z_f.m),
+                (s_p.force + f_p) / (s_p.mass + m_p),
+            ),
+            // Admittance control on the measured handle force (rendering.rs).
+            Some([rt, rf, rp]) => (
+                rt.step(&s_t, z_t.m, f_t),
+                rf.step(&s_f, z_f.m, f_f),
+                rp.step(&s_p, m_p, f_p),
+            ),
+        };
         out.t.push(t);
         out.x_t.push(xt);
         out.x_pfl.push(xf);
