@@ -6,6 +6,7 @@
 
 pub mod error;
 pub mod lti;
+pub mod mirror;
 pub mod rapier;
 pub mod registry;
 
@@ -67,6 +68,18 @@ pub fn by_name(name: &str) -> Result<Box<dyn SimulatedDevice>, SimulatedDeviceEr
         DeviceId::Lti1 => {
             Box::new(LtiDevice::paper(voluntary).map_err(|e| SimulatedDeviceError::Plant(id, e))?)
         }
+        DeviceId::MirrorTherapist => Box::new(mirror::MirrorDevice::new(
+            id,
+            mirror::MirrorHand::therapist(),
+        )?),
+        DeviceId::MirrorFunctional => Box::new(mirror::MirrorDevice::new(
+            id,
+            mirror::MirrorHand::functional(),
+        )?),
+        DeviceId::MirrorImpaired => Box::new(mirror::MirrorDevice::new(
+            id,
+            mirror::MirrorHand::impaired(),
+        )?),
         _ => Box::new(RapierDevice::new(id, voluntary)?),
     })
 }

@@ -19,16 +19,25 @@ pub enum DeviceId {
     /// The 1-DOF LTI plant of \[mtdpc\] Table I: master `V/F = 1/(2s + 2)` held by the limb
     /// `V/F = 1/(s + 8)`; no URDF and no kinematic model.
     Lti1,
+    /// \[mirror\]: `planar2` held by a therapist drawing the intended squares.
+    MirrorTherapist,
+    /// \[mirror\]: `planar2` held by the patient's relaxed functional arm.
+    MirrorFunctional,
+    /// \[mirror\]: `planar2` held by the patient's passive impaired arm.
+    MirrorImpaired,
 }
 
 impl DeviceId {
     /// Every registered device, in the order the bindings list them (`lti1` last).
-    pub const ALL: [DeviceId; 5] = [
+    pub const ALL: [DeviceId; 8] = [
         DeviceId::Planar2,
         DeviceId::Phantom3,
         DeviceId::Phantom3Locked,
         DeviceId::Handle1,
         DeviceId::Lti1,
+        DeviceId::MirrorTherapist,
+        DeviceId::MirrorFunctional,
+        DeviceId::MirrorImpaired,
     ];
 
     /// The registered name (`planar2`, `phantom3`, `phantom3_locked`, `handle1`, `lti1`).
@@ -39,6 +48,9 @@ impl DeviceId {
             DeviceId::Phantom3Locked => "phantom3_locked",
             DeviceId::Handle1 => "handle1",
             DeviceId::Lti1 => "lti1",
+            DeviceId::MirrorTherapist => "mirror_therapist",
+            DeviceId::MirrorFunctional => "mirror_functional",
+            DeviceId::MirrorImpaired => "mirror_impaired",
         }
     }
 
@@ -55,6 +67,7 @@ impl DeviceId {
     pub fn dof(self) -> usize {
         match self {
             DeviceId::Planar2 | DeviceId::Phantom3Locked => 2,
+            DeviceId::MirrorTherapist | DeviceId::MirrorFunctional | DeviceId::MirrorImpaired => 2,
             DeviceId::Phantom3 => 3,
             DeviceId::Handle1 | DeviceId::Lti1 => 1,
         }
@@ -64,6 +77,9 @@ impl DeviceId {
     pub fn robot(self) -> Option<Device> {
         match self {
             DeviceId::Planar2 => Some(Device::Planar2),
+            DeviceId::MirrorTherapist | DeviceId::MirrorFunctional | DeviceId::MirrorImpaired => {
+                Some(Device::Planar2)
+            }
             DeviceId::Phantom3 | DeviceId::Phantom3Locked => Some(Device::Phantom3),
             DeviceId::Handle1 => Some(Device::Handle1),
             DeviceId::Lti1 => None,
@@ -76,9 +92,16 @@ impl DeviceId {
         !matches!(self, DeviceId::Phantom3Locked)
     }
 
-    /// True when core has an analytic kinematic model of it (all but `lti1`).
+    /// True when core has an analytic kinematic model of it (all but `lti1`; the mirror
+    /// session's devices are `planar2` with a simulated human: use `planar2`'s model).
     pub fn has_model(self) -> bool {
-        !matches!(self, DeviceId::Lti1)
+        !matches!(
+            self,
+            DeviceId::Lti1
+                | DeviceId::MirrorTherapist
+                | DeviceId::MirrorFunctional
+                | DeviceId::MirrorImpaired
+        )
     }
 
     /// The names of the devices for which `keep` holds, in registry order.

@@ -13,6 +13,7 @@
 //! A law is chosen in the daemon file (`law = { kind = "..." }`, or `[patient] law` /
 //! `[therapist] law` in a session file) by a [`SiteLawConfig`]; one variant, one file per law.
 
+pub mod mirror;
 pub mod pd_coupling;
 
 use serde::{Deserialize, Serialize};
@@ -85,6 +86,10 @@ pub trait SiteLaw: Send {
 pub enum SiteLawConfig {
     /// Position-position coupling ([`pd_coupling`]).
     PdCoupling(pd_coupling::PdCouplingConfig),
+    /// \[mirror\] therapist's robot ([`mirror`]).
+    MirrorTherapist(mirror::MirrorTherapistConfig),
+    /// \[mirror\] patient's two robots, the mirror and the GVF ([`mirror`]).
+    MirrorPatient(mirror::MirrorPatientConfig),
 }
 
 impl SiteLawConfig {
@@ -92,6 +97,8 @@ impl SiteLawConfig {
     pub fn kind(&self) -> &'static str {
         match self {
             SiteLawConfig::PdCoupling(_) => "pd_coupling",
+            SiteLawConfig::MirrorTherapist(_) => "mirror_therapist",
+            SiteLawConfig::MirrorPatient(_) => "mirror_patient",
         }
     }
 
@@ -100,6 +107,8 @@ impl SiteLawConfig {
     pub fn validate(&self, key: &str, dt: f64, dof: usize, devices: usize) -> Result<(), String> {
         match self {
             SiteLawConfig::PdCoupling(c) => c.validate(key, dt, dof, devices),
+            SiteLawConfig::MirrorTherapist(c) => c.validate(key, dt, dof, devices),
+            SiteLawConfig::MirrorPatient(c) => c.validate(key, dt, dof, devices),
         }
     }
 
@@ -114,6 +123,8 @@ impl SiteLawConfig {
         self.validate(key, dt, dof, devices)?;
         Ok(match self {
             SiteLawConfig::PdCoupling(c) => Box::new(pd_coupling::PdCoupling::new(c, dof)),
+            SiteLawConfig::MirrorTherapist(c) => Box::new(mirror::MirrorTherapist::new(c)?),
+            SiteLawConfig::MirrorPatient(c) => Box::new(mirror::MirrorPatient::new(c)?),
         })
     }
 
@@ -122,6 +133,8 @@ impl SiteLawConfig {
     pub fn max_command(&self) -> Option<f64> {
         match self {
             SiteLawConfig::PdCoupling(c) => Some(c.max_force),
+            SiteLawConfig::MirrorTherapist(c) => Some(c.max_force),
+            SiteLawConfig::MirrorPatient(c) => Some(c.max_force),
         }
     }
 }
