@@ -186,7 +186,10 @@ macro_rules! dispatch {
                 let $m = handle1(py)?;
                 $body
             }
-            d @ DeviceId::Lti1 => Err(no_model(py, d)),
+            d @ (DeviceId::Lti1
+            | DeviceId::MirrorTherapist
+            | DeviceId::MirrorFunctional
+            | DeviceId::MirrorImpaired) => Err(no_model(py, d)),
         }
     }};
 }
