@@ -7,6 +7,7 @@
 pub mod error;
 pub mod lar;
 pub mod lti;
+pub mod mirror;
 pub mod rapier;
 pub mod registry;
 
@@ -74,6 +75,18 @@ pub fn by_name(name: &str) -> Result<Box<dyn SimulatedDevice>, SimulatedDeviceEr
         DeviceId::LarPatient1 => {
             Box::new(lar::LarDevice::slave(2).map_err(|e| SimulatedDeviceError::Plant(id, e))?)
         }
+        DeviceId::MirrorTherapist => Box::new(mirror::MirrorDevice::new(
+            id,
+            mirror::MirrorHand::therapist(),
+        )?),
+        DeviceId::MirrorFunctional => Box::new(mirror::MirrorDevice::new(
+            id,
+            mirror::MirrorHand::functional(),
+        )?),
+        DeviceId::MirrorImpaired => Box::new(mirror::MirrorDevice::new(
+            id,
+            mirror::MirrorHand::impaired(),
+        )?),
         _ => Box::new(RapierDevice::new(id, voluntary)?),
     })
 }

@@ -25,11 +25,17 @@ pub enum DeviceId {
     /// The \[lar\] slave handle (1 DOF, linear at home) pushed by a simulated patient hand
     /// ([`super::lar`]); no kinematic model.
     LarPatient1,
+    /// \[mirror\]: `planar2` held by a therapist drawing the intended squares.
+    MirrorTherapist,
+    /// \[mirror\]: `planar2` held by the patient's relaxed functional arm.
+    MirrorFunctional,
+    /// \[mirror\]: `planar2` held by the patient's passive impaired arm.
+    MirrorImpaired,
 }
 
 impl DeviceId {
     /// Every registered device, in the order the bindings list them (`lti1` last).
-    pub const ALL: [DeviceId; 7] = [
+    pub const ALL: [DeviceId; 10] = [
         DeviceId::Planar2,
         DeviceId::Phantom3,
         DeviceId::Phantom3Locked,
@@ -37,6 +43,9 @@ impl DeviceId {
         DeviceId::Lti1,
         DeviceId::LarMaster1,
         DeviceId::LarPatient1,
+        DeviceId::MirrorTherapist,
+        DeviceId::MirrorFunctional,
+        DeviceId::MirrorImpaired,
     ];
 
     /// The registered name (`planar2`, `phantom3`, `phantom3_locked`, `handle1`, `lti1`).
@@ -49,6 +58,9 @@ impl DeviceId {
             DeviceId::Lti1 => "lti1",
             DeviceId::LarMaster1 => "lar_master1",
             DeviceId::LarPatient1 => "lar_patient1",
+            DeviceId::MirrorTherapist => "mirror_therapist",
+            DeviceId::MirrorFunctional => "mirror_functional",
+            DeviceId::MirrorImpaired => "mirror_impaired",
         }
     }
 
@@ -65,6 +77,7 @@ impl DeviceId {
     pub fn dof(self) -> usize {
         match self {
             DeviceId::Planar2 | DeviceId::Phantom3Locked => 2,
+            DeviceId::MirrorTherapist | DeviceId::MirrorFunctional | DeviceId::MirrorImpaired => 2,
             DeviceId::Phantom3 => 3,
             DeviceId::Handle1 | DeviceId::Lti1 | DeviceId::LarMaster1 | DeviceId::LarPatient1 => 1,
         }
@@ -74,6 +87,9 @@ impl DeviceId {
     pub fn robot(self) -> Option<Device> {
         match self {
             DeviceId::Planar2 => Some(Device::Planar2),
+            DeviceId::MirrorTherapist | DeviceId::MirrorFunctional | DeviceId::MirrorImpaired => {
+                Some(Device::Planar2)
+            }
             DeviceId::Phantom3 | DeviceId::Phantom3Locked => Some(Device::Phantom3),
             DeviceId::Handle1 => Some(Device::Handle1),
             DeviceId::Lti1 | DeviceId::LarMaster1 | DeviceId::LarPatient1 => None,
@@ -86,11 +102,17 @@ impl DeviceId {
         !matches!(self, DeviceId::Phantom3Locked)
     }
 
-    /// True when core has an analytic kinematic model of it (all but `lti1`).
+    /// True when core has an analytic kinematic model of it (all but `lti1`; the mirror
+    /// session's devices are `planar2` with a simulated human: use `planar2`'s model).
     pub fn has_model(self) -> bool {
         !matches!(
             self,
-            DeviceId::Lti1 | DeviceId::LarMaster1 | DeviceId::LarPatient1
+            DeviceId::Lti1
+                | DeviceId::LarMaster1
+                | DeviceId::LarPatient1
+                | DeviceId::MirrorTherapist
+                | DeviceId::MirrorFunctional
+                | DeviceId::MirrorImpaired
         )
     }
 

@@ -14,6 +14,7 @@
 //! `[therapist] law` in a session file) by a [`SiteLawConfig`]; one variant, one file per law.
 
 pub mod dfr;
+pub mod mirror;
 pub mod pd_coupling;
 
 use serde::{Deserialize, Serialize};
@@ -90,6 +91,10 @@ pub enum SiteLawConfig {
     DfrMaster(dfr::DfrMasterConfig),
     /// \[lar\] DFR teleoperator, patient side ([`dfr`]).
     DfrSlave(dfr::DfrSlaveConfig),
+    /// \[mirror\] therapist's robot ([`mirror`]).
+    MirrorTherapist(mirror::MirrorTherapistConfig),
+    /// \[mirror\] patient's two robots, the mirror and the GVF ([`mirror`]).
+    MirrorPatient(mirror::MirrorPatientConfig),
 }
 
 impl SiteLawConfig {
@@ -99,6 +104,8 @@ impl SiteLawConfig {
             SiteLawConfig::PdCoupling(_) => "pd_coupling",
             SiteLawConfig::DfrMaster(_) => "dfr_master",
             SiteLawConfig::DfrSlave(_) => "dfr_slave",
+            SiteLawConfig::MirrorTherapist(_) => "mirror_therapist",
+            SiteLawConfig::MirrorPatient(_) => "mirror_patient",
         }
     }
 
@@ -109,6 +116,8 @@ impl SiteLawConfig {
             SiteLawConfig::PdCoupling(c) => c.validate(key, dt, dof, devices),
             SiteLawConfig::DfrMaster(c) => c.validate(key, dof, devices),
             SiteLawConfig::DfrSlave(c) => c.validate(key, dof, devices),
+            SiteLawConfig::MirrorTherapist(c) => c.validate(key, dt, dof, devices),
+            SiteLawConfig::MirrorPatient(c) => c.validate(key, dt, dof, devices),
         }
     }
 
@@ -125,6 +134,8 @@ impl SiteLawConfig {
             SiteLawConfig::PdCoupling(c) => Box::new(pd_coupling::PdCoupling::new(c, dof)),
             SiteLawConfig::DfrMaster(c) => Box::new(dfr::DfrSite::master(c, dof)?),
             SiteLawConfig::DfrSlave(c) => Box::new(dfr::DfrSite::slave(c, dof)?),
+            SiteLawConfig::MirrorTherapist(c) => Box::new(mirror::MirrorTherapist::new(c)?),
+            SiteLawConfig::MirrorPatient(c) => Box::new(mirror::MirrorPatient::new(c)?),
         })
     }
 
@@ -135,6 +146,8 @@ impl SiteLawConfig {
             SiteLawConfig::PdCoupling(c) => Some(c.max_force),
             SiteLawConfig::DfrMaster(c) => Some(c.max_torque),
             SiteLawConfig::DfrSlave(c) => Some(c.max_torque),
+            SiteLawConfig::MirrorTherapist(c) => Some(c.max_force),
+            SiteLawConfig::MirrorPatient(c) => Some(c.max_force),
         }
     }
 }
