@@ -1,25 +1,27 @@
 //! The assist-as-needed controllers of \[aan\] as step-level classes: `AanMaster` (planar2,
 //! around the reference impedance model), `AanSlave` (phantom3, the scaled mapped deviation),
 //! and `CircleTarget` (the moving target and its normal-tangential frame). Numpy in, numpy
-//! out; the shipped robots' analytic models give the structure, their parameters (off by
+//! out: `step` for one sample, `run` for whole arrays (one row per sample, no Python object
+//! per sample, the same rows and telemetry as `step`); the shipped robots' analytic models give the structure, their parameters (off by
 //! `model_error`, signs +, -, +, ...) only the initial estimates.
 
 use nalgebra::{SVector, Vector2, Vector3};
-use numpy::PyArray1;
+use numpy::{IntoPyArray, PyArray1};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use telerehab_core::Law;
 use telerehab_core::adaptive::{
-    AanMaster, AanRobotConfig, AanRobotParams, AanSlave, MasterInput, MasterToSlave, SlaveInput,
+    AanMaster, AanRobotConfig, AanRobotParams, AanSlave, MasterInput, MasterOutput,
+    MasterTelemetry, MasterToSlave, RobotTelemetry, SlaveInput, SlaveOutput, SlaveTelemetry,
     SlaveToMaster,
 };
 use telerehab_core::robot::{Phantom3, Planar2, RobotModel};
 use telerehab_core::therapy::{
     CircleTarget, DeviationMap, ReferenceImpedanceConfig, TargetFrame, TravelDirection,
 };
+use telerehab_core::{Fault, Law};
 use telerehab_sim::robot::{phantom3_model, planar2_model};
 
-use crate::arrays::sample;
+use crate::arrays::{Samples, run_out, same_rows, sample, sample_out, samples};
 use crate::errors::{config_error, raise};
 
 fn mapping(py: Python<'_>, name: &str) -> PyResult<DeviationMap> {
@@ -49,25 +51,243 @@ fn check_error(py: Python<'_>, e: f64) -> PyResult<f64> {
     telerehab_core::error::check_range("model_error", e, 0.0, 0.9).map_err(|e| config_error(py, e))
 }
 
-/// Frame array layout: `x(2), xd(2), xdd(2), n(2), t(2), om, om_dot`.
-fn frame_of(py: Python<'_>, obj: &Bound<'_, PyAny>) -> PyResult<TargetFrame> {
-    let v = sample(py, "target", obj, 12)?;
-    let v2 = |i: usize| Vector2::new(v[i], v[i + 1]);
-    Ok(TargetFrame {
-        x: v2(0),
-        xd: v2(2),
-        xdd: v2(4),
-        n: v2(6),
-        t: v2(8),
-        om: v[10],
-        om_dot: v[11],
-    })
+/// Width of a target-frame row: `x(2), xd(2), xdd(2), n(2), t(2), om, om_dot`.
+const FRAME: usize = 12;
+/// Width of the master's output row: `tau(2), x_m(2), xd_m(2), e_dd(2)`.
+const MASTER_OUT: usize = 8;
+/// Width of the slave's output row: `tau(3), f_th(2)`.
+const SLAVE_OUT: usize = 5;
+
+fn v2(s: &[f64]) -> Vector2<f64> {
+    Vector2::new(s[0], s[1])
 }
 
-fn frame_array(f: &TargetFrame) -> [f64; 12] {
+fn v3(s: &[f64]) -> Vector3<f64> {
+    Vector3::new(s[0], s[1], s[2])
+}
+
+/// A target frame from its row of [`FRAME`] floats.
+fn frame_from(v: &[f64]) -> TargetFrame {
+    TargetFrame {
+        x: v2(&v[0..2]),
+        xd: v2(&v[2..4]),
+        xdd: v2(&v[4..6]),
+        n: v2(&v[6..8]),
+        t: v2(&v[8..10]),
+        om: v[10],
+        om_dot: v[11],
+    }
+}
+
+fn frame_array(f: &TargetFrame) -> [f64; FRAME] {
     [
         f.x.x, f.x.y, f.xd.x, f.xd.y, f.xdd.x, f.xdd.y, f.n.x, f.n.y, f.t.x, f.t.y, f.om, f.om_dot,
     ]
+}
+
+/// One master sample from its rows: `q(2), qd(2), f_pa(2), f_th(2)` and a target frame.
+fn master_input(q: &[f64], qd: &[f64], f_pa: &[f64], f_th: &[f64], target: &[f64]) -> MasterInput {
+    MasterInput {
+        q: v2(q),
+        qd: v2(qd),
+        f_pa: v2(f_pa),
+        from_slave: SlaveToMaster { f_th: v2(f_th) },
+        target: frame_from(target),
+    }
+}
+
+fn master_row(o: &MasterOutput) -> [f64; MASTER_OUT] {
+    let m = o.to_slave;
+    [
+        o.tau.x, o.tau.y, m.x_m.x, m.x_m.y, m.xd_m.x, m.xd_m.y, m.e_dd.x, m.e_dd.y,
+    ]
+}
+
+/// One slave sample from its rows: `q(3), qd(3), f_h(3)`, the master's output row and a
+/// target frame.
+fn slave_input(
+    q: &[f64],
+    qd: &[f64],
+    f_h: &[f64],
+    master: &[f64],
+    target: &[f64],
+) -> SlaveInput<3> {
+    SlaveInput {
+        q: v3(q),
+        qd: v3(qd),
+        f_h: v3(f_h),
+        from_master: MasterToSlave {
+            x_m: v2(&master[2..4]),
+            xd_m: v2(&master[4..6]),
+            e_dd: v2(&master[6..8]),
+            target: frame_from(target),
+        },
+    }
+}
+
+fn slave_row(o: &SlaveOutput<3>) -> [f64; SLAVE_OUT] {
+    [
+        o.tau.x,
+        o.tau.y,
+        o.tau.z,
+        o.to_master.f_th.x,
+        o.to_master.f_th.y,
+    ]
+}
+
+/// The float telemetry columns of the master, `(name, width)`, in [`master_columns`] order.
+const MASTER_COLUMNS: &[(&str, usize)] = &[
+    ("x_des", 2),
+    ("x_tilde", 2),
+    ("eps", 2),
+    ("e", 2),
+    ("e_d", 2),
+    ("e_dd", 2),
+    ("f_th_map", 2),
+    ("gamma_hat", 1),
+    ("delta_drift", 1),
+];
+
+fn master_columns(t: &MasterTelemetry, out: &mut [f64]) {
+    let r = &t.robot;
+    let i = &t.impedance;
+    let parts: [&[f64]; 9] = [
+        r.x_des.as_slice(),
+        r.x_tilde.as_slice(),
+        r.eps.as_slice(),
+        i.e.as_slice(),
+        i.e_d.as_slice(),
+        i.e_dd.as_slice(),
+        t.f_th_map.as_slice(),
+        &[r.gamma_hat],
+        &[r.delta_drift],
+    ];
+    fill(&parts, out);
+}
+
+/// The float telemetry columns of the slave, `(name, width)`, in [`slave_columns`] order.
+const SLAVE_COLUMNS: &[(&str, usize)] = &[
+    ("x", 3),
+    ("x_des", 3),
+    ("x_tilde", 3),
+    ("eps", 3),
+    ("gamma_hat", 1),
+    ("delta_drift", 1),
+];
+
+fn slave_columns(t: &SlaveTelemetry<3>, out: &mut [f64]) {
+    let r = &t.robot;
+    let parts: [&[f64]; 6] = [
+        r.x.as_slice(),
+        r.x_des.as_slice(),
+        r.x_tilde.as_slice(),
+        r.eps.as_slice(),
+        &[r.gamma_hat],
+        &[r.delta_drift],
+    ];
+    fill(&parts, out);
+}
+
+fn fill(parts: &[&[f64]], out: &mut [f64]) {
+    let mut k = 0;
+    for p in parts {
+        out[k..k + p.len()].copy_from_slice(p);
+        k += p.len();
+    }
+}
+
+fn width(columns: &[(&str, usize)]) -> usize {
+    columns.iter().map(|c| c.1).sum()
+}
+
+/// Telemetry rows of one robot: the float columns side by side (`width(columns)` per
+/// sample), then the integer ones.
+struct TelemetryRows {
+    columns: &'static [(&'static str, usize)],
+    floats: Vec<f64>,
+    clamped: Vec<u32>,
+    cap_active: Vec<bool>,
+    singular: Vec<bool>,
+    fault: Vec<u8>,
+}
+
+impl TelemetryRows {
+    fn new(columns: &'static [(&'static str, usize)], n: usize) -> Self {
+        Self {
+            columns,
+            floats: Vec::with_capacity(n * width(columns)),
+            clamped: Vec::with_capacity(n),
+            cap_active: Vec::with_capacity(n),
+            singular: Vec::with_capacity(n),
+            fault: Vec::with_capacity(n),
+        }
+    }
+
+    /// Appends one sample: `floats` filled by `f`, the rest from the robot's telemetry.
+    fn push<const N: usize>(
+        &mut self,
+        r: &RobotTelemetry<N>,
+        fault: Fault,
+        f: impl FnOnce(&mut [f64]),
+    ) {
+        let w = width(self.columns);
+        let at = self.floats.len();
+        self.floats.resize(at + w, 0.0);
+        f(&mut self.floats[at..]);
+        self.clamped.push(r.clamped);
+        self.cap_active.push(r.cap_active);
+        self.singular.push(r.singular);
+        self.fault.push(fault.bits());
+    }
+
+    /// The dict: one numpy array per name, shape `(n,)` for scalars and `(n, width)` else;
+    /// `single` gives the last sample's values (floats and Python scalars) instead.
+    fn into_dict<'py>(self, py: Python<'py>, single: bool) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let w = width(self.columns);
+        let n = self.fault.len();
+        let mut k = 0;
+        for &(name, cw) in self.columns {
+            let col: Vec<f64> = (0..n)
+                .flat_map(|i| self.floats[i * w + k..i * w + k + cw].iter().copied())
+                .collect();
+            k += cw;
+            if single {
+                d.set_item(name, sample_out(py, &col)?)?;
+            } else {
+                d.set_item(name, run_out(py, col, cw == 1, cw)?)?;
+            }
+        }
+        if single {
+            d.set_item("clamped", self.clamped[0])?;
+            d.set_item("cap_active", self.cap_active[0])?;
+            d.set_item("singular", self.singular[0])?;
+            d.set_item("fault", self.fault[0])?;
+        } else {
+            d.set_item("clamped", self.clamped.into_pyarray(py))?;
+            d.set_item("cap_active", PyArray1::from_iter(py, self.cap_active))?;
+            d.set_item("singular", PyArray1::from_iter(py, self.singular))?;
+            d.set_item("fault", self.fault.into_pyarray(py))?;
+        }
+        Ok(d)
+    }
+}
+
+/// Reads whole arrays of shape `(n, width)` under their names, all with the first's `n`.
+fn columns<'py, const K: usize>(
+    py: Python<'py>,
+    args: [(&str, &Bound<'py, PyAny>, usize); K],
+) -> PyResult<[Samples<'py>; K]> {
+    let mut out: Vec<Samples<'py>> = Vec::with_capacity(K);
+    for (name, obj, dof) in args {
+        let s = samples(py, name, obj, dof)?;
+        if let Some(first) = out.first() {
+            same_rows(py, (args[0].0, first), (name, &s))?;
+        }
+        out.push(s);
+    }
+    out.try_into()
+        .map_err(|_| PyErr::new::<pyo3::exceptions::PyRuntimeError, _>("column count"))
 }
 
 /// The circle target of \[aan\] sec. 6.1 with its speed ramp.
@@ -110,6 +330,18 @@ impl PyCircleTarget {
     /// om_dot` (m, m/s, m/s^2, unit vectors, rad/s, rad/s^2).
     fn frame<'py>(&self, py: Python<'py>, t: f64) -> Bound<'py, PyArray1<f64>> {
         PyArray1::from_slice(py, &frame_array(&self.inner.frame(t)))
+    }
+
+    /// The frames at the times `t` (s, shape (n,)) as a float64 array of shape (n, 12), one
+    /// `frame` row per time (the `target` argument of the controllers' `run`).
+    fn frames<'py>(&self, py: Python<'py>, t: &Bound<'py, PyAny>) -> PyResult<Py<PyAny>> {
+        let ts = samples(py, "t", t, 1)?;
+        let out: Vec<f64> = ts
+            .data()
+            .iter()
+            .flat_map(|&t| frame_array(&self.inner.frame(t)))
+            .collect();
+        run_out(py, out, false, FRAME)
     }
 
     /// `CircleTarget(radius=0.1, omega=0.5)`.
@@ -171,26 +403,66 @@ impl PyAanMaster {
         f_th: &Bound<'py, PyAny>,
         target: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let v2 = |name: &str, o: &Bound<'py, PyAny>| -> PyResult<Vector2<f64>> {
-            let v = sample(py, name, o, 2)?;
-            Ok(Vector2::new(v[0], v[1]))
-        };
-        let input = MasterInput {
-            q: v2("q", q)?,
-            qd: v2("qd", qd)?,
-            f_pa: v2("f_pa", f_pa)?,
-            from_slave: SlaveToMaster {
-                f_th: v2("f_th", f_th)?,
-            },
-            target: frame_of(py, target)?,
-        };
+        let input = master_input(
+            &sample(py, "q", q, 2)?,
+            &sample(py, "qd", qd, 2)?,
+            &sample(py, "f_pa", f_pa, 2)?,
+            &sample(py, "f_th", f_th, 2)?,
+            &sample(py, "target", target, FRAME)?,
+        );
         let o = self.inner.step(&input);
-        let m = o.to_slave;
-        Ok(PyArray1::from_slice(
+        Ok(PyArray1::from_slice(py, &master_row(&o)))
+    }
+
+    /// Whole arrays, one row per sample: `q`, `qd`, `f_pa`, `f_th` of shape (n, 2) and
+    /// `target` (n, 12) (`CircleTarget.frames`). Steps the controller through them (no
+    /// Python object per sample) and returns `(out, telemetry)`: `out` (n, 8) as `step`'s
+    /// rows, `telemetry` the arrays of `telemetry()`'s keys, one row per sample.
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        f_pa: &Bound<'py, PyAny>,
+        f_th: &Bound<'py, PyAny>,
+        target: &Bound<'py, PyAny>,
+    ) -> PyResult<(Py<PyAny>, Bound<'py, PyDict>)> {
+        let [q, qd, f_pa, f_th, target] = columns(
             py,
-            &[
-                o.tau.x, o.tau.y, m.x_m.x, m.x_m.y, m.xd_m.x, m.xd_m.y, m.e_dd.x, m.e_dd.y,
+            [
+                ("q", q, 2),
+                ("qd", qd, 2),
+                ("f_pa", f_pa, 2),
+                ("f_th", f_th, 2),
+                ("target", target, FRAME),
             ],
+        )?;
+        let n = q.rows;
+        let (q, qd, f_pa, f_th, target) =
+            (q.data(), qd.data(), f_pa.data(), f_th.data(), target.data());
+        let mut inner = self.inner;
+        let (out, tel, inner) = py.detach(move || {
+            let mut out = Vec::with_capacity(n * MASTER_OUT);
+            let mut tel = TelemetryRows::new(MASTER_COLUMNS, n);
+            for k in 0..n {
+                let r2 = k * 2..k * 2 + 2;
+                let input = master_input(
+                    &q[r2.clone()],
+                    &qd[r2.clone()],
+                    &f_pa[r2.clone()],
+                    &f_th[r2],
+                    &target[k * FRAME..(k + 1) * FRAME],
+                );
+                out.extend_from_slice(&master_row(&inner.step(&input)));
+                let t = inner.telemetry();
+                tel.push(&t.robot, inner.fault(), |o| master_columns(&t, o));
+            }
+            (out, tel, inner)
+        });
+        self.inner = inner;
+        Ok((
+            run_out(py, out, false, MASTER_OUT)?,
+            tel.into_dict(py, false)?,
         ))
     }
 
@@ -198,27 +470,9 @@ impl PyAanMaster {
     /// (arrays) and `gamma_hat`, `delta_drift`, `clamped`, `cap_active`, `singular`, `fault`.
     fn telemetry<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let t = self.inner.telemetry();
-        let d = PyDict::new(py);
-        d.set_item("x_des", PyArray1::from_slice(py, t.robot.x_des.as_slice()))?;
-        d.set_item(
-            "x_tilde",
-            PyArray1::from_slice(py, t.robot.x_tilde.as_slice()),
-        )?;
-        d.set_item("eps", PyArray1::from_slice(py, t.robot.eps.as_slice()))?;
-        d.set_item("e", PyArray1::from_slice(py, t.impedance.e.as_slice()))?;
-        d.set_item("e_d", PyArray1::from_slice(py, t.impedance.e_d.as_slice()))?;
-        d.set_item(
-            "e_dd",
-            PyArray1::from_slice(py, t.impedance.e_dd.as_slice()),
-        )?;
-        d.set_item("f_th_map", PyArray1::from_slice(py, t.f_th_map.as_slice()))?;
-        d.set_item("gamma_hat", t.robot.gamma_hat)?;
-        d.set_item("delta_drift", t.robot.delta_drift)?;
-        d.set_item("clamped", t.robot.clamped)?;
-        d.set_item("cap_active", t.robot.cap_active)?;
-        d.set_item("singular", t.robot.singular)?;
-        d.set_item("fault", self.inner.fault().bits())?;
-        Ok(d)
+        let mut rows = TelemetryRows::new(MASTER_COLUMNS, 1);
+        rows.push(&t.robot, self.inner.fault(), |o| master_columns(&t, o));
+        rows.into_dict(py, true)
     }
 
     /// The parameter estimate `delta_hat` (planar2's 10 parameters).
@@ -288,32 +542,70 @@ impl PyAanSlave {
         master: &Bound<'py, PyAny>,
         target: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let v3 = |name: &str, o: &Bound<'py, PyAny>| -> PyResult<Vector3<f64>> {
-            let v = sample(py, name, o, 3)?;
-            Ok(Vector3::new(v[0], v[1], v[2]))
-        };
-        let m = sample(py, "master", master, 8)?;
-        let msg = MasterToSlave {
-            x_m: Vector2::new(m[2], m[3]),
-            xd_m: Vector2::new(m[4], m[5]),
-            e_dd: Vector2::new(m[6], m[7]),
-            target: frame_of(py, target)?,
-        };
-        let o = self.inner.step(&SlaveInput {
-            q: v3("q", q)?,
-            qd: v3("qd", qd)?,
-            f_h: v3("f_h", f_h)?,
-            from_master: msg,
-        });
-        Ok(PyArray1::from_slice(
+        let input = slave_input(
+            &sample(py, "q", q, 3)?,
+            &sample(py, "qd", qd, 3)?,
+            &sample(py, "f_h", f_h, 3)?,
+            &sample(py, "master", master, MASTER_OUT)?,
+            &sample(py, "target", target, FRAME)?,
+        );
+        let o = self.inner.step(&input);
+        Ok(PyArray1::from_slice(py, &slave_row(&o)))
+    }
+
+    /// Whole arrays, one row per sample: `q`, `qd`, `f_h` of shape (n, 3), `master` (n, 8)
+    /// (the master's `run` output) and `target` (n, 12). Returns `(out, telemetry)`: `out`
+    /// (n, 5) as `step`'s rows, `telemetry` the arrays of `telemetry()`'s keys.
+    fn run<'py>(
+        &mut self,
+        py: Python<'py>,
+        q: &Bound<'py, PyAny>,
+        qd: &Bound<'py, PyAny>,
+        f_h: &Bound<'py, PyAny>,
+        master: &Bound<'py, PyAny>,
+        target: &Bound<'py, PyAny>,
+    ) -> PyResult<(Py<PyAny>, Bound<'py, PyDict>)> {
+        let [q, qd, f_h, master, target] = columns(
             py,
-            &[
-                o.tau.x,
-                o.tau.y,
-                o.tau.z,
-                o.to_master.f_th.x,
-                o.to_master.f_th.y,
+            [
+                ("q", q, 3),
+                ("qd", qd, 3),
+                ("f_h", f_h, 3),
+                ("master", master, MASTER_OUT),
+                ("target", target, FRAME),
             ],
+        )?;
+        let n = q.rows;
+        let (q, qd, f_h, master, target) = (
+            q.data(),
+            qd.data(),
+            f_h.data(),
+            master.data(),
+            target.data(),
+        );
+        let mut inner = self.inner;
+        let (out, tel, inner) = py.detach(move || {
+            let mut out = Vec::with_capacity(n * SLAVE_OUT);
+            let mut tel = TelemetryRows::new(SLAVE_COLUMNS, n);
+            for k in 0..n {
+                let r3 = k * 3..k * 3 + 3;
+                let input = slave_input(
+                    &q[r3.clone()],
+                    &qd[r3.clone()],
+                    &f_h[r3],
+                    &master[k * MASTER_OUT..(k + 1) * MASTER_OUT],
+                    &target[k * FRAME..(k + 1) * FRAME],
+                );
+                out.extend_from_slice(&slave_row(&inner.step(&input)));
+                let t = inner.telemetry();
+                tel.push(&t.robot, inner.fault(), |o| slave_columns(&t, o));
+            }
+            (out, tel, inner)
+        });
+        self.inner = inner;
+        Ok((
+            run_out(py, out, false, SLAVE_OUT)?,
+            tel.into_dict(py, false)?,
         ))
     }
 
@@ -321,21 +613,9 @@ impl PyAanSlave {
     /// `delta_drift`, `clamped`, `cap_active`, `singular`, `fault`.
     fn telemetry<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let t = self.inner.telemetry();
-        let d = PyDict::new(py);
-        d.set_item("x", PyArray1::from_slice(py, t.robot.x.as_slice()))?;
-        d.set_item("x_des", PyArray1::from_slice(py, t.robot.x_des.as_slice()))?;
-        d.set_item(
-            "x_tilde",
-            PyArray1::from_slice(py, t.robot.x_tilde.as_slice()),
-        )?;
-        d.set_item("eps", PyArray1::from_slice(py, t.robot.eps.as_slice()))?;
-        d.set_item("gamma_hat", t.robot.gamma_hat)?;
-        d.set_item("delta_drift", t.robot.delta_drift)?;
-        d.set_item("clamped", t.robot.clamped)?;
-        d.set_item("cap_active", t.robot.cap_active)?;
-        d.set_item("singular", t.robot.singular)?;
-        d.set_item("fault", self.inner.fault().bits())?;
-        Ok(d)
+        let mut rows = TelemetryRows::new(SLAVE_COLUMNS, 1);
+        rows.push(&t.robot, self.inner.fault(), |o| slave_columns(&t, o));
+        rows.into_dict(py, true)
     }
 
     /// Back to the initial state.
