@@ -99,7 +99,7 @@ impl<const P: usize> ParameterEstimate<P> {
     }
 
     /// Test hook for a named wrong implementation: the adaptation with the sign flipped.
-    #[cfg(test)]
+    #[cfg(any(test, feature = "wrong-implementations"))]
     pub(crate) fn flip_gain(&mut self) {
         self.psi = -self.psi;
     }

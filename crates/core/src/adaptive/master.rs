@@ -99,6 +99,10 @@ impl<R: RobotModel<2, P>, const P: usize> AanMaster<R, P> {
     pub(crate) fn side_mut(&mut self) -> &mut RobotSide<R, 2, P> {
         &mut self.side
     }
+    /// Named wrong implementation (tests only): see [`RobotSide::inject_flipped_adaptation`].
+    pub fn inject_flipped_adaptation(&mut self) -> bool {
+        self.side.inject_flipped_adaptation()
+    }
     /// The reference model.
     pub fn impedance(&self) -> &ReferenceImpedance<2> {
         &self.model

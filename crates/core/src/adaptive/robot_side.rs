@@ -227,6 +227,21 @@ impl<R: RobotModel<N, P>, const N: usize, const P: usize> RobotSide<R, N, P> {
         ))
     }
 
+    /// Named wrong implementation for the simulator's tests: eq. (20) with its sign flipped
+    /// from now on. Only with the `wrong-implementations` feature; without it nothing changes
+    /// and the result is `false`.
+    pub fn inject_flipped_adaptation(&mut self) -> bool {
+        #[cfg(feature = "wrong-implementations")]
+        {
+            self.est.flip_gain();
+            true
+        }
+        #[cfg(not(feature = "wrong-implementations"))]
+        {
+            false
+        }
+    }
+
     /// Surface, estimates and gain back to their initial values.
     pub fn reset(&mut self) {
         self.surface.reset();

@@ -102,6 +102,10 @@ impl<R: RobotModel<N, P>, const N: usize, const P: usize> AanSlave<R, N, P> {
     pub fn side(&self) -> &RobotSide<R, N, P> {
         &self.side
     }
+    /// Named wrong implementation (tests only): see [`RobotSide::inject_flipped_adaptation`].
+    pub fn inject_flipped_adaptation(&mut self) -> bool {
+        self.side.inject_flipped_adaptation()
+    }
     /// The task origin `o_s` (m).
     pub fn origin(&self) -> &SVector<f64, N> {
         &self.origin

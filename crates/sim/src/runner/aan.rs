@@ -28,7 +28,7 @@ use crate::SimError;
 use crate::human2d::{StiffEnvironment, Tremor2d};
 use crate::robot::models::{phantom3_model, planar2_model};
 use crate::robot::{Device, FtSensor, FtSensorConfig, MultibodyArm};
-use crate::scenario::{AanDirection, AanMapping, AanRun, AanScenario};
+use crate::scenario::{AanDirection, AanMapping, AanRun, AanScenario, AanWrong};
 use crate::trace::Trace;
 
 /// Largest master tracking error (m) that still counts as bounded.
@@ -230,6 +230,15 @@ pub fn simulate_run(s: &AanScenario, run: &AanRun) -> Result<AanRunResult, SimEr
         map,
     )
     .map_err(SimError::config("alpha_x"))?;
+    let wrong = run.wrong;
+    if wrong == Some(AanWrong::AdaptationSign)
+        && !(master.inject_flipped_adaptation() && slave.inject_flipped_adaptation())
+    {
+        return Err(SimError::scenario(
+            key("wrong"),
+            "the flipped adaptation needs telerehab-core's `wrong-implementations` feature",
+        ));
+    }
     let t = &s.target;
     let dir = match t.direction {
         AanDirection::CounterClockwise => TravelDirection::CounterClockwise,
@@ -313,15 +322,33 @@ pub fn simulate_run(s: &AanScenario, run: &AanRun) -> Result<AanRunResult, SimEr
         let f_pa_meas = sensor_m.read(&Vector3::new(f_pa.x, f_pa.y, 0.0), dt);
         let f_h_meas = sensor_s.read(&f_h3, dt);
         let f_pa_meas = Vector2::new(f_pa_meas.x, f_pa_meas.y);
-        let mo = master.step(&MasterInput {
+        let mut f_th_sent = therapist_force_from_handle(&f_h_meas);
+        match wrong {
+            Some(AanWrong::TherapistSign) => f_th_sent = -f_th_sent,
+            Some(AanWrong::UnmappedForce) => {
+                // the master's map turns T^T f_th back into f_th
+                f_th_sent = map.vector_to_slave(&f_th_sent, &frame);
+            }
+            _ => {}
+        }
+        let mut mo = master.step(&MasterInput {
             q: q_m,
             qd: qd_m,
             f_pa: f_pa_meas,
-            from_slave: telerehab_core::adaptive::SlaveToMaster {
-                f_th: therapist_force_from_handle(&f_h_meas),
-            },
+            from_slave: telerehab_core::adaptive::SlaveToMaster { f_th: f_th_sent },
             target: frame,
         });
+        match wrong {
+            Some(AanWrong::NoPatientFeedForward) => {
+                mo.tau += mm.jacobian(&q_m).transpose() * f_pa_meas;
+            }
+            Some(AanWrong::NoFrameRotation) => {
+                mo.to_slave.target.om = 0.0;
+                mo.to_slave.target.om_dot = 0.0;
+            }
+            Some(AanWrong::NoMasterAcceleration) => mo.to_slave.e_dd = Vector2::zeros(),
+            _ => {}
+        }
         let so = slave.step(&SlaveInput {
             q: q_s,
             qd: qd_s,

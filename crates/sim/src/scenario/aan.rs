@@ -198,6 +198,30 @@ pub struct AanRun {
     /// Lyapunov configuration: rho = 0 and no projection on both robots, no disturbance.
     #[serde(default)]
     pub lyapunov: bool,
+    /// A named wrong implementation injected into this run (tests only; never read from a
+    /// scenario file).
+    #[serde(skip)]
+    pub wrong: Option<AanWrong>,
+}
+
+/// The wrong implementations of \[aan\]'s specification's bug table, injected by the runner
+/// (tests only) to show that the acceptance lines catch them.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum AanWrong {
+    /// `+alpha_f f_th` in eq. (2): the master gets the therapist's force negated.
+    TherapistSign,
+    /// No `-f_pa` feed-forward in eq. (9): the master's torque gets `J^T f_pa` back.
+    NoPatientFeedForward,
+    /// Eq. (20) with its sign flipped on both robots (needs telerehab-core's
+    /// `wrong-implementations` feature, which the simulator's tests turn on).
+    AdaptationSign,
+    /// The N-T slave without the frame-rotation terms: its target frame has `Om = Om_dot = 0`.
+    NoFrameRotation,
+    /// The N-T force not mapped: the Cartesian `f_th` enters eq. (2) (the master gets
+    /// `T^T f_th`, which its `T` turns back into `f_th`).
+    UnmappedForce,
+    /// No eq. (11): the slave's desired acceleration without the master's (`e_dd = 0`).
+    NoMasterAcceleration,
 }
 
 fn yes() -> bool {

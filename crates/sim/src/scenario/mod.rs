@@ -24,7 +24,7 @@ mod teleop;
 
 pub use aan::{
     AanAnalysis, AanControl, AanDirection, AanMapping, AanPatient, AanRun, AanScenario, AanTarget,
-    AanTherapist, AanWindows,
+    AanTherapist, AanWindows, AanWrong,
 };
 pub use eop::{EopScenario, LimbSpec, Perturbation};
 pub use htr::{HtrController, HtrNetwork, HtrPatient, HtrPhase, HtrScenario, HtrTherapist};
