@@ -5,6 +5,7 @@
 //! ones with the patient's voluntary force of \[mtdpc\] Table I.
 
 pub mod error;
+pub mod lar;
 pub mod lti;
 pub mod rapier;
 pub mod registry;
@@ -43,6 +44,19 @@ pub trait SimulatedDevice: Send {
     fn step(&mut self, t: f64, dt: f64, f_act: &[f64; MAX_DOF]);
     /// The current output.
     fn output(&self) -> DeviceOutput;
+
+    /// Whether the device takes joint torques ([`Self::step_joint`]).
+    fn supports_joint_torque(&self) -> bool {
+        false
+    }
+
+    /// Advances by `dt` (s) from `t` (s) under joint torques `tau` (N m, or N for a
+    /// prismatic joint, per joint). A device without joint actuation
+    /// ([`Self::supports_joint_torque`] false) applies no actuation.
+    fn step_joint(&mut self, t: f64, dt: f64, tau: &[f64; MAX_DOF]) {
+        let _ = tau;
+        self.step(t, dt, &[0.0; MAX_DOF]);
+    }
 }
 
 /// Builds the simulated device `name` (a [`DeviceId`] name or alias) with the voluntary
@@ -53,6 +67,12 @@ pub fn by_name(name: &str) -> Result<Box<dyn SimulatedDevice>, SimulatedDeviceEr
     Ok(match id {
         DeviceId::Lti1 => {
             Box::new(LtiDevice::paper(voluntary).map_err(|e| SimulatedDeviceError::Plant(id, e))?)
+        }
+        DeviceId::LarMaster1 => {
+            Box::new(lar::LarDevice::master(1).map_err(|e| SimulatedDeviceError::Plant(id, e))?)
+        }
+        DeviceId::LarPatient1 => {
+            Box::new(lar::LarDevice::slave(2).map_err(|e| SimulatedDeviceError::Plant(id, e))?)
         }
         _ => Box::new(RapierDevice::new(id, voluntary)?),
     })
