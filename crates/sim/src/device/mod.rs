@@ -4,6 +4,7 @@
 //! Each device is named once in the [`DeviceId`] registry; [`by_name`] builds the simulated
 //! ones with the patient's voluntary force of \[mtdpc\] Table I.
 
+pub mod aan;
 pub mod error;
 pub mod lar;
 pub mod lti;
@@ -74,6 +75,8 @@ pub fn by_name(name: &str) -> Result<Box<dyn SimulatedDevice>, SimulatedDeviceEr
         DeviceId::LarPatient1 => {
             Box::new(lar::LarDevice::slave(2).map_err(|e| SimulatedDeviceError::Plant(id, e))?)
         }
+        DeviceId::AanPatient2 => Box::new(aan::AanDevice::patient()?),
+        DeviceId::AanTherapist3 => Box::new(aan::AanDevice::therapist()?),
         _ => Box::new(RapierDevice::new(id, voluntary)?),
     })
 }

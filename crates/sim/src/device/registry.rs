@@ -25,11 +25,15 @@ pub enum DeviceId {
     /// The \[lar\] slave handle (1 DOF, linear at home) pushed by a simulated patient hand
     /// ([`super::lar`]); no kinematic model.
     LarPatient1,
+    /// The \[aan\] master: planar2 held by the spring patient ([`super::aan`]).
+    AanPatient2,
+    /// The \[aan\] slave: phantom3 held by the guiding therapist ([`super::aan`]).
+    AanTherapist3,
 }
 
 impl DeviceId {
     /// Every registered device, in the order the bindings list them (`lti1` last).
-    pub const ALL: [DeviceId; 7] = [
+    pub const ALL: [DeviceId; 9] = [
         DeviceId::Planar2,
         DeviceId::Phantom3,
         DeviceId::Phantom3Locked,
@@ -37,6 +41,8 @@ impl DeviceId {
         DeviceId::Lti1,
         DeviceId::LarMaster1,
         DeviceId::LarPatient1,
+        DeviceId::AanPatient2,
+        DeviceId::AanTherapist3,
     ];
 
     /// The registered name (`planar2`, `phantom3`, `phantom3_locked`, `handle1`, `lti1`).
@@ -49,6 +55,8 @@ impl DeviceId {
             DeviceId::Lti1 => "lti1",
             DeviceId::LarMaster1 => "lar_master1",
             DeviceId::LarPatient1 => "lar_patient1",
+            DeviceId::AanPatient2 => "aan_patient2",
+            DeviceId::AanTherapist3 => "aan_therapist3",
         }
     }
 
@@ -64,8 +72,8 @@ impl DeviceId {
     /// Degrees of freedom (joints; the slots a simulated device publishes).
     pub fn dof(self) -> usize {
         match self {
-            DeviceId::Planar2 | DeviceId::Phantom3Locked => 2,
-            DeviceId::Phantom3 => 3,
+            DeviceId::Planar2 | DeviceId::Phantom3Locked | DeviceId::AanPatient2 => 2,
+            DeviceId::Phantom3 | DeviceId::AanTherapist3 => 3,
             DeviceId::Handle1 | DeviceId::Lti1 | DeviceId::LarMaster1 | DeviceId::LarPatient1 => 1,
         }
     }
@@ -76,7 +84,11 @@ impl DeviceId {
             DeviceId::Planar2 => Some(Device::Planar2),
             DeviceId::Phantom3 | DeviceId::Phantom3Locked => Some(Device::Phantom3),
             DeviceId::Handle1 => Some(Device::Handle1),
-            DeviceId::Lti1 | DeviceId::LarMaster1 | DeviceId::LarPatient1 => None,
+            DeviceId::Lti1
+            | DeviceId::LarMaster1
+            | DeviceId::LarPatient1
+            | DeviceId::AanPatient2
+            | DeviceId::AanTherapist3 => None,
         }
     }
 
@@ -90,7 +102,11 @@ impl DeviceId {
     pub fn has_model(self) -> bool {
         !matches!(
             self,
-            DeviceId::Lti1 | DeviceId::LarMaster1 | DeviceId::LarPatient1
+            DeviceId::Lti1
+                | DeviceId::LarMaster1
+                | DeviceId::LarPatient1
+                | DeviceId::AanPatient2
+                | DeviceId::AanTherapist3
         )
     }
 
