@@ -13,6 +13,7 @@
 //! A law is chosen in the daemon file (`law = { kind = "..." }`, or `[patient] law` /
 //! `[therapist] law` in a session file) by a [`SiteLawConfig`]; one variant, one file per law.
 
+pub mod aan;
 pub mod dfr;
 pub mod pd_coupling;
 
@@ -90,6 +91,10 @@ pub enum SiteLawConfig {
     DfrMaster(dfr::DfrMasterConfig),
     /// \[lar\] DFR teleoperator, patient side ([`dfr`]).
     DfrSlave(dfr::DfrSlaveConfig),
+    /// \[aan\]'s master at the patient's site (planar2), [`aan::AanMasterLaw`].
+    AanMaster(aan::AanMasterConfig),
+    /// \[aan\]'s slave at the therapist's site (phantom3), [`aan::AanSlaveLaw`].
+    AanSlave(aan::AanSlaveConfig),
 }
 
 impl SiteLawConfig {
@@ -99,6 +104,8 @@ impl SiteLawConfig {
             SiteLawConfig::PdCoupling(_) => "pd_coupling",
             SiteLawConfig::DfrMaster(_) => "dfr_master",
             SiteLawConfig::DfrSlave(_) => "dfr_slave",
+            SiteLawConfig::AanMaster(_) => "aan_master",
+            SiteLawConfig::AanSlave(_) => "aan_slave",
         }
     }
 
@@ -109,6 +116,8 @@ impl SiteLawConfig {
             SiteLawConfig::PdCoupling(c) => c.validate(key, dt, dof, devices),
             SiteLawConfig::DfrMaster(c) => c.validate(key, dof, devices),
             SiteLawConfig::DfrSlave(c) => c.validate(key, dof, devices),
+            SiteLawConfig::AanMaster(c) => c.validate(key, dt, dof, devices),
+            SiteLawConfig::AanSlave(c) => c.validate(key, dt, dof, devices),
         }
     }
 
@@ -125,6 +134,8 @@ impl SiteLawConfig {
             SiteLawConfig::PdCoupling(c) => Box::new(pd_coupling::PdCoupling::new(c, dof)),
             SiteLawConfig::DfrMaster(c) => Box::new(dfr::DfrSite::master(c, dof)?),
             SiteLawConfig::DfrSlave(c) => Box::new(dfr::DfrSite::slave(c, dof)?),
+            SiteLawConfig::AanMaster(c) => Box::new(aan::AanMasterLaw::new(c, key, dt)?),
+            SiteLawConfig::AanSlave(c) => Box::new(aan::AanSlaveLaw::new(c, key, dt)?),
         })
     }
 
@@ -135,6 +146,8 @@ impl SiteLawConfig {
             SiteLawConfig::PdCoupling(c) => Some(c.max_force),
             SiteLawConfig::DfrMaster(c) => Some(c.max_torque),
             SiteLawConfig::DfrSlave(c) => Some(c.max_torque),
+            SiteLawConfig::AanMaster(c) => Some(c.max_torque),
+            SiteLawConfig::AanSlave(c) => Some(c.max_torque),
         }
     }
 }
