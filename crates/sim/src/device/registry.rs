@@ -31,11 +31,15 @@ pub enum DeviceId {
     MirrorFunctional,
     /// \[mirror\]: `planar2` held by the patient's passive impaired arm.
     MirrorImpaired,
+    /// The \[aan\] master: planar2 held by the spring patient ([`super::aan`]).
+    AanPatient2,
+    /// The \[aan\] slave: phantom3 held by the guiding therapist ([`super::aan`]).
+    AanTherapist3,
 }
 
 impl DeviceId {
     /// Every registered device, in the order the bindings list them (`lti1` last).
-    pub const ALL: [DeviceId; 10] = [
+    pub const ALL: [DeviceId; 12] = [
         DeviceId::Planar2,
         DeviceId::Phantom3,
         DeviceId::Phantom3Locked,
@@ -46,6 +50,8 @@ impl DeviceId {
         DeviceId::MirrorTherapist,
         DeviceId::MirrorFunctional,
         DeviceId::MirrorImpaired,
+        DeviceId::AanPatient2,
+        DeviceId::AanTherapist3,
     ];
 
     /// The registered name (`planar2`, `phantom3`, `phantom3_locked`, `handle1`, `lti1`).
@@ -61,6 +67,8 @@ impl DeviceId {
             DeviceId::MirrorTherapist => "mirror_therapist",
             DeviceId::MirrorFunctional => "mirror_functional",
             DeviceId::MirrorImpaired => "mirror_impaired",
+            DeviceId::AanPatient2 => "aan_patient2",
+            DeviceId::AanTherapist3 => "aan_therapist3",
         }
     }
 
@@ -76,9 +84,9 @@ impl DeviceId {
     /// Degrees of freedom (joints; the slots a simulated device publishes).
     pub fn dof(self) -> usize {
         match self {
-            DeviceId::Planar2 | DeviceId::Phantom3Locked => 2,
+            DeviceId::Planar2 | DeviceId::Phantom3Locked | DeviceId::AanPatient2 => 2,
             DeviceId::MirrorTherapist | DeviceId::MirrorFunctional | DeviceId::MirrorImpaired => 2,
-            DeviceId::Phantom3 => 3,
+            DeviceId::Phantom3 | DeviceId::AanTherapist3 => 3,
             DeviceId::Handle1 | DeviceId::Lti1 | DeviceId::LarMaster1 | DeviceId::LarPatient1 => 1,
         }
     }
@@ -92,7 +100,11 @@ impl DeviceId {
             }
             DeviceId::Phantom3 | DeviceId::Phantom3Locked => Some(Device::Phantom3),
             DeviceId::Handle1 => Some(Device::Handle1),
-            DeviceId::Lti1 | DeviceId::LarMaster1 | DeviceId::LarPatient1 => None,
+            DeviceId::Lti1
+            | DeviceId::LarMaster1
+            | DeviceId::LarPatient1
+            | DeviceId::AanPatient2
+            | DeviceId::AanTherapist3 => None,
         }
     }
 
@@ -113,6 +125,8 @@ impl DeviceId {
                 | DeviceId::MirrorTherapist
                 | DeviceId::MirrorFunctional
                 | DeviceId::MirrorImpaired
+                | DeviceId::AanPatient2
+                | DeviceId::AanTherapist3
         )
     }
 

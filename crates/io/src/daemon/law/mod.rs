@@ -13,6 +13,7 @@
 //! A law is chosen in the daemon file (`law = { kind = "..." }`, or `[patient] law` /
 //! `[therapist] law` in a session file) by a [`SiteLawConfig`]; one variant, one file per law.
 
+pub mod aan;
 pub mod dfr;
 pub mod mirror;
 pub mod pd_coupling;
@@ -95,6 +96,10 @@ pub enum SiteLawConfig {
     MirrorTherapist(mirror::MirrorTherapistConfig),
     /// \[mirror\] patient's two robots, the mirror and the GVF ([`mirror`]).
     MirrorPatient(mirror::MirrorPatientConfig),
+    /// \[aan\]'s master at the patient's site (planar2), [`aan::AanMasterLaw`].
+    AanMaster(aan::AanMasterConfig),
+    /// \[aan\]'s slave at the therapist's site (phantom3), [`aan::AanSlaveLaw`].
+    AanSlave(aan::AanSlaveConfig),
 }
 
 impl SiteLawConfig {
@@ -106,6 +111,8 @@ impl SiteLawConfig {
             SiteLawConfig::DfrSlave(_) => "dfr_slave",
             SiteLawConfig::MirrorTherapist(_) => "mirror_therapist",
             SiteLawConfig::MirrorPatient(_) => "mirror_patient",
+            SiteLawConfig::AanMaster(_) => "aan_master",
+            SiteLawConfig::AanSlave(_) => "aan_slave",
         }
     }
 
@@ -118,6 +125,8 @@ impl SiteLawConfig {
             SiteLawConfig::DfrSlave(c) => c.validate(key, dof, devices),
             SiteLawConfig::MirrorTherapist(c) => c.validate(key, dt, dof, devices),
             SiteLawConfig::MirrorPatient(c) => c.validate(key, dt, dof, devices),
+            SiteLawConfig::AanMaster(c) => c.validate(key, dt, dof, devices),
+            SiteLawConfig::AanSlave(c) => c.validate(key, dt, dof, devices),
         }
     }
 
@@ -136,6 +145,8 @@ impl SiteLawConfig {
             SiteLawConfig::DfrSlave(c) => Box::new(dfr::DfrSite::slave(c, dof)?),
             SiteLawConfig::MirrorTherapist(c) => Box::new(mirror::MirrorTherapist::new(c)?),
             SiteLawConfig::MirrorPatient(c) => Box::new(mirror::MirrorPatient::new(c)?),
+            SiteLawConfig::AanMaster(c) => Box::new(aan::AanMasterLaw::new(c, key, dt)?),
+            SiteLawConfig::AanSlave(c) => Box::new(aan::AanSlaveLaw::new(c, key, dt)?),
         })
     }
 
@@ -148,6 +159,8 @@ impl SiteLawConfig {
             SiteLawConfig::DfrSlave(c) => Some(c.max_torque),
             SiteLawConfig::MirrorTherapist(c) => Some(c.max_force),
             SiteLawConfig::MirrorPatient(c) => Some(c.max_force),
+            SiteLawConfig::AanMaster(c) => Some(c.max_torque),
+            SiteLawConfig::AanSlave(c) => Some(c.max_torque),
         }
     }
 }
