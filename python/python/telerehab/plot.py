@@ -430,6 +430,106 @@ def mirror_stability(result: Any) -> Any:
     return fig
 
 
+def _lar_onsets(tr: dict[str, np.ndarray]) -> tuple[np.ndarray, float | None]:
+    """The onset times (s) the core's identifier finds in a session trace's ``p_m``, ``f_th``
+    (the reproduction's own data, so its own onsets) and the chosen window (s)."""
+    from . import lar
+
+    t = tr["t"]
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1e-3
+    (axis,) = lar.identify_impedance(tr["p_m"], tr["f_th"], dt)
+    return t[np.asarray(axis.onsets, dtype=int)] if axis.onsets else np.array([]), axis.t_w
+
+
+def lar_one_dof(result: Any, seconds: float = 12.0) -> Any:
+    """[lar] Figs. 3-4: the energy the therapist's arm absorbs with the detected perturbation
+    onsets (first ``seconds`` s of each session), and the identified M, B, K of each window
+    length with its mean VAF (the window table; the chosen T_w* marked)."""
+    plt = _pyplot()
+    sessions = sorted(k for k in result.traces if k.startswith("session") and
+                      not k.endswith("_windows"))
+    if not sessions:
+        raise KeyError(f"`{result.name}` has no session traces (session<i>) to draw")
+    fig, axes = plt.subplots(2, 2, figsize=(11, 7.5))
+    ax = axes[0, 0]
+    for i, name in enumerate(sessions):
+        tr = result.traces[name]
+        m = tr["t"] <= seconds
+        line, = ax.plot(tr["t"][m], 1e3 * tr["E_abs"][m], lw=0.8, label=name)
+        onsets, _ = _lar_onsets(tr)
+        for j, t0 in enumerate(onsets[onsets <= seconds]):
+            ax.axvline(t0, color=line.get_color(), lw=0.6, ls=":",
+                       label="detected onsets" if i == 0 and j == 0 else None)
+    ax.set(xlabel="t [s]", ylabel="E_absorbed [mJ]",
+           title="absorbed energy (26) and the detected onsets (Fig. 3)")
+    ax.legend(fontsize=7)
+    truth = result.metrics.get("true", {})
+    panels = [(axes[0, 1], "m", "M [kg]"), (axes[1, 0], "b", "B [N s/m]"),
+              (axes[1, 1], "k", "K [N/m]")]
+    for ax, key, label in panels:
+        for name in sessions:
+            w = result.traces.get(f"{name}_windows")
+            if w is None:
+                continue
+            ax.plot(1e3 * w["t_w"], w[key], lw=0.9, label=name)
+            tw = result.metrics.get("sessions", {}).get(name[len("session"):], {}).get("t_w_ms")
+            if tw is not None:
+                ax.axvline(tw, color="0.5", lw=0.6, ls="--")
+        if key in truth:
+            ax.axhline(truth[key], color="k", lw=0.8, ls=":", label="simulated arm")
+        ax.set(xlabel="window T_w [ms]", ylabel=label)
+        ax.legend(fontsize=7, loc="upper left")
+    ax = axes[0, 1].twinx()
+    for name in sessions:
+        w = result.traces.get(f"{name}_windows")
+        if w is not None:
+            ax.plot(1e3 * w["t_w"], w["mean_vaf"], lw=0.6, ls="--", color="0.4")
+    ax.set_ylabel("mean VAF [%] (dashed)")
+    axes[0, 1].set_title("identified per window, T_w* dashed (Fig. 4)", fontsize=9)
+    fig.suptitle(result.name)
+    fig.tight_layout()
+    return fig
+
+
+def lar_replay(result: Any, seconds: float = 10.0) -> Any:
+    """[lar] Fig. 6: the replayed plate travel against the ideal response of the target
+    impedance, with the disturbance observer (``replay_dob``) and without (``replay_none``,
+    stuck by the joint's stiction), the error, and the estimated disturbance."""
+    plt = _pyplot()
+    dob = result.traces.get("replay_dob")
+    if dob is None:
+        raise KeyError(f"`{result.name}` has no `replay_dob` trace to draw")
+    none = result.traces.get("replay_none")
+    t = dob["t"]
+    m = t <= seconds
+    fig, axes = plt.subplots(3, 1, figsize=(10, 8.5), sharex=True)
+    ax = axes[0]
+    ax.plot(t[m], 1e3 * dob["p_ideal"][m], "k", lw=1.2, label="ideal (target impedance)")
+    ax.plot(t[m], 1e3 * dob["p_s"][m], "tab:blue", lw=0.8, label="replay with NDOB")
+    if none is not None:
+        ax.plot(none["t"][m], 1e3 * none["p_s"][m], "tab:red", lw=0.8,
+                label="replay without observer")
+    ax.set(ylabel="p_s [mm]", title="replay vs ideal response (Fig. 6)")
+    ax.legend(fontsize=7)
+    ax = axes[1]
+    ax.plot(t[m], 1e3 * (dob["p_s"] - dob["p_ideal"])[m], "tab:blue", lw=0.8, label="with NDOB")
+    if none is not None:
+        ax.plot(none["t"][m], 1e3 * (none["p_s"] - none["p_ideal"])[m], "tab:red", lw=0.8,
+                label="without observer")
+    rms = result.metrics.get("replay", {}).get("dob", {}).get("rms_mm")
+    ax.set(ylabel="error [mm]",
+           title=f"error vs ideal (RMS with NDOB {rms:.3f} mm)" if rms is not None else "error")
+    ax.legend(fontsize=7)
+    ax = axes[2]
+    ax.plot(t[m], dob["tau_d_hat"][m], "tab:green", lw=0.8, label="tau_d_hat (NDOB)")
+    ax.plot(t[m], dob["tau_s"][m], "0.5", lw=0.6, label="tau_s (joint torque)")
+    ax.set(xlabel="t [s]", ylabel="[N m]", title="estimated disturbance and joint torque")
+    ax.legend(fontsize=7)
+    fig.suptitle(result.name)
+    fig.tight_layout()
+    return fig
+
+
 FIGURES = {
     "mtdpc-htr": mtdpc_htr,
     "mtdpc-eop": mtdpc_eop,
@@ -445,6 +545,8 @@ FIGURES = {
     "mirror-til": mirror_til,
     "mirror-gvf": mirror_gvf,
     "mirror-stability": mirror_stability,
+    "lar-1dof": lar_one_dof,
+    "lar-replay": lar_replay,
 }
 
 

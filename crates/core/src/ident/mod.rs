@@ -16,6 +16,8 @@
 pub mod least_squares;
 pub mod onset;
 pub mod prefilter;
+#[cfg(test)]
+pub(crate) mod test_arm;
 pub mod vaf;
 pub mod window_search;
 
@@ -24,6 +26,6 @@ pub use onset::{OnsetConfig, absorbed_power, detect_onsets};
 pub use prefilter::{Butterworth2, central_difference, filtfilt};
 pub use vaf::vaf;
 pub use window_search::{
-    AxisIdentification, IdentConfig, IdentError, IdentScratch, MAX_WINDOWS, WindowRow,
+    AxisIdentification, IdentConfig, IdentError, IdentScratch, MAX_WINDOWS, WindowRow, fit_window,
     identify_axis,
 };

@@ -15,7 +15,7 @@
 //! N-DOF: run [`identify_axis`] on each axis' `p_i`, `f_i` and assemble diagonal M, B, K (the
 //! off-diagonal terms are not identified, the paper's stated limitation).
 
-use super::least_squares::MbkAccumulator;
+use super::least_squares::{MbkAccumulator, MbkFit};
 use super::onset::{OnsetConfig, absorbed_power, detect_onsets};
 use super::prefilter::{Butterworth2, central_difference, filtfilt};
 use super::vaf::vaf;
@@ -229,6 +229,33 @@ pub fn choose_window(rows: &[WindowRow], vaf_min: f64) -> Result<usize, IdentErr
     })
 }
 
+/// The fit of eq. (27) of one push: onset index `kp` and window `w` samples, over the filtered
+/// position `p` (m), velocity `v` (m/s), acceleration `a` (m/s^2) and force `f` (N) that
+/// [`identify_axis`] leaves in its [`IdentScratch`]. The same sums in the same order as the
+/// window search, so `fit_window(.., kp, cfg.window_samples(chosen))` is the fit that entered
+/// row `chosen`'s mean. `None` when the slices' lengths differ, the window runs past them,
+/// or the normal matrix is singular.
+pub fn fit_window(
+    p: &[f64],
+    v: &[f64],
+    a: &[f64],
+    f: &[f64],
+    kp: usize,
+    w: usize,
+) -> Option<MbkFit> {
+    let n = p.len();
+    if v.len() != n || a.len() != n || f.len() != n || kp.checked_add(w)? >= n {
+        return None;
+    }
+    let mut acc = MbkAccumulator::new();
+    let (p0, v0, a0, f0) = (p[kp], v[kp], a[kp], f[kp]);
+    for k in kp..=kp + w {
+        // [lar] eq. (27): M dp'' + B dp' + K dp = -df
+        acc.add([a[k] - a0, v[k] - v0, p[k] - p0], -(f[k] - f0));
+    }
+    acc.solve()
+}
+
 /// Identifies one axis from its measured position `p` (m) and handle force `f` (N) (see the
 /// module). The scratch slices must have the record's length.
 pub fn identify_axis(
@@ -384,6 +411,7 @@ mod tests {
     /// every 2.5 s, integrated by RK4 at 0.1 ms and sampled at 1 kHz. Returns `(p, f_th)`, where
     /// `f_th = -(M x'' + B x' + K x)` is the hand's force on the handle.
     fn arm_record(m: f64, b: f64, k: f64, seconds: f64) -> (Vec<f64>, Vec<f64>) {
+        use crate::ident::test_arm::MassSpringDamper;
         let push = |t: f64| -> f64 {
             let tp = t % 2.5;
             if (0.5..1.1).contains(&tp) {
@@ -394,30 +422,18 @@ mod tests {
             }
         };
         let n = (seconds * 1000.0) as usize;
-        let (mut x, mut v) = (0.0f64, 0.0f64);
+        let mut arm = MassSpringDamper::new(m, b, k);
         let sub = 10;
         let h = 1e-3 / sub as f64;
-        let acc = |t: f64, x: f64, v: f64| (push(t) - b * v - k * x) / m;
         let mut p = Vec::with_capacity(n);
         let mut f = Vec::with_capacity(n);
         let mut t = 0.0;
         for _ in 0..n {
-            let a = acc(t, x, v);
-            p.push(x);
-            f.push(-(m * a + b * v + k * x));
+            let a = arm.acceleration(push(t), arm.x, arm.v);
+            p.push(arm.x);
+            f.push(-(m * a + b * arm.v + k * arm.x));
             for _ in 0..sub {
-                let k1 = (v, acc(t, x, v));
-                let k2 = (
-                    v + 0.5 * h * k1.1,
-                    acc(t + 0.5 * h, x + 0.5 * h * k1.0, v + 0.5 * h * k1.1),
-                );
-                let k3 = (
-                    v + 0.5 * h * k2.1,
-                    acc(t + 0.5 * h, x + 0.5 * h * k2.0, v + 0.5 * h * k2.1),
-                );
-                let k4 = (v + h * k3.1, acc(t + h, x + h * k3.0, v + h * k3.1));
-                x += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
-                v += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+                arm.step(t, h, push);
                 t += h;
             }
         }
@@ -458,6 +474,52 @@ mod tests {
         for (got, want) in th.iter().zip([1.92, 55.54, 1454.52]) {
             assert!((got / want - 1.0).abs() < 1e-3, "{th:?}");
         }
+    }
+
+    #[test]
+    fn the_per_push_fits_are_the_ones_the_window_mean_is_made_of() {
+        let (p, f) = arm_record(1.92, 55.54, 1454.52, 12.0);
+        let cfg = IdentConfig::paper(1e-3).unwrap();
+        let n = p.len();
+        let (mut a, mut b, mut c, mut d, mut e) = (
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n],
+            vec![0.0; n],
+        );
+        let mut onsets = vec![0usize; 64];
+        let mut s = IdentScratch {
+            p: &mut a,
+            f: &mut b,
+            v: &mut c,
+            a: &mut d,
+            power: &mut e,
+            onsets: &mut onsets,
+        };
+        let id = identify_axis(&p, &f, &cfg, &mut s).unwrap();
+        let w = cfg.window_samples(id.chosen);
+        let w_max = cfg.window_samples(cfg.n_windows - 1);
+        let mut sum = [0.0; 3];
+        let mut count = 0;
+        for &kp in s.onsets[..id.onsets].iter().filter(|&&kp| kp + w_max < n) {
+            let fit = fit_window(s.p, s.v, s.a, s.f, kp, w).unwrap();
+            if fit.all_positive() {
+                count += 1;
+                for i in 0..3 {
+                    sum[i] += fit.theta[i];
+                }
+            }
+        }
+        assert_eq!(count, id.best().nb_pos);
+        for i in 0..3 {
+            let mean = sum[i] / count as f64;
+            assert!((mean - id.best().mean[i]).abs() <= 1e-12 * mean.abs(), "{i}");
+        }
+        // A window past the record or mismatched slices: no fit, no panic.
+        assert!(fit_window(s.p, s.v, s.a, s.f, n - 5, 10).is_none());
+        assert!(fit_window(&s.p[..10], s.v, s.a, s.f, 0, 5).is_none());
+        assert!(fit_window(s.p, s.v, s.a, s.f, usize::MAX, 5).is_none());
     }
 
     #[test]

@@ -87,6 +87,10 @@ enum Command {
         #[command(subcommand)]
         command: StabilityCommand,
     },
+    /// Identification from recorded sessions: `ident impedance LOG.mcap` learns an arm's
+    /// M, B, K as \[lar\] does.
+    #[command(subcommand)]
+    Ident(telerehab_io::cli::ident::IdentCommand),
 }
 
 #[derive(Subcommand)]
@@ -217,6 +221,7 @@ fn run(cli: Cli) -> Result<String, CliError> {
                 stability::trilateral_cmd(&file, rtt, json)
             }
         },
+        Command::Ident(c) => c.run(),
         Command::Process(_) => {
             unreachable!("process commands are dispatched in main")
         }

@@ -3,6 +3,7 @@
 //! from sim and core (`telerehab_sim::Report::to_json`, `telerehab_sim::report::stability`),
 //! which the Python bindings use directly.
 
+pub mod ident;
 pub mod loop_probe;
 pub mod output;
 pub mod simulate;

@@ -8,6 +8,7 @@ use nalgebra::{Complex, Matrix1, Matrix2, SMatrix, SVector, Vector1, Vector2};
 use serde_json::{Value, json};
 use telerehab_core::control::hybrid::{Convention, DfrLinear, Mbk};
 use telerehab_core::control::ndob::Discretisation;
+use telerehab_core::ident::{AxisIdentification, IdentError};
 
 use super::{Check, num};
 use crate::SimError;
@@ -530,6 +531,70 @@ fn session(
     })
 }
 
+/// The per-session, per-axis rows of an identification under `key`: `pushes`, `onsets`,
+/// `matched` and the lags (`lag_ms_median`, `lag_ms_max`) of the onsets to the pushes, then
+/// `t_w_ms`, `nb_pos`, `nb_tot`, `mean_vaf`, `m`, `b`, `k` of `T_w*`, or `error`. Returns the
+/// identification when it succeeded.
+fn set_session_metrics<'a>(
+    r: &mut Report,
+    key: &str,
+    pushes: &[Push],
+    onsets: &[usize],
+    result: &'a Result<AxisIdentification, IdentError>,
+    dt: f64,
+) -> Option<&'a AxisIdentification> {
+    let (matched, lags) = match_onsets(pushes, onsets, dt);
+    r.set(&format!("{key}.pushes"), pushes.len());
+    r.set(&format!("{key}.onsets"), onsets.len());
+    r.set(&format!("{key}.matched"), matched);
+    r.set_opt(
+        &format!("{key}.lag_ms_median"),
+        lags.get(lags.len() / 2).copied(),
+    );
+    r.set_opt(&format!("{key}.lag_ms_max"), lags.last().copied());
+    match result {
+        Ok(id) => {
+            let b = id.best();
+            r.set(&format!("{key}.t_w_ms"), b.t_w * 1e3);
+            r.set(&format!("{key}.nb_pos"), b.nb_pos);
+            r.set(&format!("{key}.nb_tot"), id.nb_tot);
+            r.set(&format!("{key}.mean_vaf"), b.vaf_avg);
+            r.set(&format!("{key}.m"), b.mean[0]);
+            r.set(&format!("{key}.b"), b.mean[1]);
+            r.set(&format!("{key}.k"), b.mean[2]);
+            Some(id)
+        }
+        Err(e) => {
+            r.set(&format!("{key}.error"), e.to_string());
+            None
+        }
+    }
+}
+
+/// How a replayed travel `p` (m) tracks its `ideal` (m), set under `key`: `rms_mm`, `rel_rms`
+/// (RMS error / RMS ideal), `max_err_mm`, `peak_mm`. Returns `(RMS error (m), peak (m))`.
+fn set_tracking(r: &mut Report, key: &str, p: &[f64], ideal: &[f64]) -> (f64, f64) {
+    let m = p.len() as f64;
+    let err2 = p
+        .iter()
+        .zip(ideal)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum::<f64>()
+        / m;
+    let ideal2 = ideal.iter().map(|x| x * x).sum::<f64>() / m;
+    let max_err = p
+        .iter()
+        .zip(ideal)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    let peak = p.iter().map(|x| x.abs()).fold(0.0, f64::max);
+    r.set(&format!("{key}.rms_mm"), err2.sqrt() * 1e3);
+    r.set(&format!("{key}.rel_rms"), (err2 / ideal2).sqrt());
+    r.set(&format!("{key}.max_err_mm"), max_err * 1e3);
+    r.set(&format!("{key}.peak_mm"), peak * 1e3);
+    (err2.sqrt(), peak)
+}
+
 /// Identified `(M, B, K)` of the sessions of the scenario (their mean) and the report rows.
 fn sessions_report(s: &LarScenario, r: &mut Report) -> Result<Option<(f64, f64, f64)>, SimError> {
     let dt = s.teleop.dt;
@@ -539,36 +604,6 @@ fn sessions_report(s: &LarScenario, r: &mut Report) -> Result<Option<(f64, f64, 
         let ses = session(s, seed, s.sessions.duration, false)?;
         let key = format!("sessions.{i}");
         r.set(&format!("{key}.seed"), seed);
-        r.set(&format!("{key}.pushes"), ses.pushes.len());
-        r.set(&format!("{key}.onsets"), ses.onsets.len());
-        // Lags: each onset to the latest push start before it (ms).
-        let mut lags = Vec::new();
-        let mut matched = 0;
-        for p in &ses.pushes {
-            let best = ses
-                .onsets
-                .iter()
-                .map(|&k| k as f64 * dt - p.start)
-                .filter(|l| (-0.02..=0.06).contains(l))
-                .fold(f64::NAN, |a: f64, b| {
-                    if a.is_nan() || b.abs() < a.abs() {
-                        b
-                    } else {
-                        a
-                    }
-                });
-            if best.is_finite() {
-                matched += 1;
-                lags.push(best * 1e3);
-            }
-        }
-        lags.sort_by(f64::total_cmp);
-        r.set(&format!("{key}.matched"), matched);
-        r.set_opt(
-            &format!("{key}.lag_ms_median"),
-            lags.get(lags.len() / 2).copied(),
-        );
-        r.set_opt(&format!("{key}.lag_ms_max"), lags.last().copied());
         r.set(&format!("{key}.peak_ps_mm"), ses.peak_ps * 1e3);
         let mut e = 0.0;
         let mut tr = Trace::with_columns(
@@ -586,17 +621,9 @@ fn sessions_report(s: &LarScenario, r: &mut Report) -> Result<Option<(f64, f64, 
             tr.push(&[ses.rec_t[k], ses.p_m[k], ses.f_th[k], ses.power[k], e]);
         }
         r.traces.push(tr);
-        match &ses.ident {
-            Ok(id) => {
-                let b = id.best();
-                r.set(&format!("{key}.t_w_ms"), b.t_w * 1e3);
-                r.set(&format!("{key}.nb_pos"), b.nb_pos);
-                r.set(&format!("{key}.nb_tot"), id.nb_tot);
-                r.set(&format!("{key}.mean_vaf"), b.vaf_avg);
-                r.set(&format!("{key}.m"), b.mean[0]);
-                r.set(&format!("{key}.b"), b.mean[1]);
-                r.set(&format!("{key}.k"), b.mean[2]);
-                r.set(&format!("{key}.sd"), json!(b.sd));
+        match set_session_metrics(r, &key, &ses.pushes, &ses.onsets, &ses.ident, dt) {
+            Some(id) => {
+                r.set(&format!("{key}.sd"), json!(id.best().sd));
                 let mut tw = Trace::with_columns(
                     &format!("session{i}_windows"),
                     &[
@@ -619,14 +646,11 @@ fn sessions_report(s: &LarScenario, r: &mut Report) -> Result<Option<(f64, f64, 
                     ]);
                 }
                 r.traces.push(tw);
-                for (j, v) in b.mean.iter().enumerate() {
+                for (j, v) in id.best().mean.iter().enumerate() {
                     sum[j] += v;
                 }
             }
-            Err(e) => {
-                all_ok = false;
-                r.set(&format!("{key}.error"), e.to_string());
-            }
+            None => all_ok = false,
         }
     }
     let n = s.sessions.seeds.len() as f64;
@@ -745,7 +769,8 @@ pub fn accept_one_dof(r: &Report) -> Vec<Check> {
 // ---------------------------------------------------------------------------------------------
 // lar-replay
 
-fn replay_plant(s: &LarScenario) -> ReplayPlant {
+/// The replay robot of a scenario (its stick-slip joint, hand, sensors).
+pub fn replay_plant(s: &LarScenario) -> ReplayPlant {
     ReplayPlant {
         l: s.teleop.l_s,
         inertia: s.teleop.m_s,
@@ -812,31 +837,12 @@ pub fn replay(sc: &Scenario) -> Result<Report, SimError> {
         let mut rng = Rng::new(s.replay.seed).fork(2);
         let rec = plant.run(zd, mode, &f_star, &mut rng)?;
         let ideal = ideal_response(zd, &rec.f_p, dt);
-        let m = rec.p_s.len() as f64;
-        let err2 = rec
-            .p_s
-            .iter()
-            .zip(&ideal)
-            .map(|(a, b)| (a - b).powi(2))
-            .sum::<f64>()
-            / m;
-        let ideal2 = ideal.iter().map(|x| x * x).sum::<f64>() / m;
-        let max_err = rec
-            .p_s
-            .iter()
-            .zip(&ideal)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        let peak = rec.p_s.iter().map(|x| x.abs()).fold(0.0, f64::max);
         let key = format!("replay.{name}");
-        r.set(&format!("{key}.rms_mm"), err2.sqrt() * 1e3);
-        r.set(&format!("{key}.rel_rms"), (err2 / ideal2).sqrt());
-        r.set(&format!("{key}.max_err_mm"), max_err * 1e3);
-        r.set(&format!("{key}.peak_mm"), peak * 1e3);
+        let (_, peak) = set_tracking(&mut r, &key, &rec.p_s, &ideal);
         r.set(&format!("{key}.peak_ratio"), peak / peak_inter);
-        if name == "dob" {
+        if name == "dob" || name == "none" {
             let mut tr = Trace::with_columns(
-                "replay_dob",
+                &format!("replay_{name}"),
                 &[
                     ("t", "s"),
                     ("p_s", "m"),
@@ -931,6 +937,20 @@ fn match_onsets(pushes: &[Push], onsets: &[usize], dt: f64) -> (usize, Vec<f64>)
     (lags.len(), lags)
 }
 
+/// Adds the scenario's tremor `a sin(2 pi f t)` (sec. V.C) to both axes of the patient's
+/// force `f[k]` at `t = k dt`; nothing without a tremor (`a = 0`).
+fn add_tremor(d: &crate::scenario::LarTwoDof, f: &mut [Vector2<f64>], dt: f64) {
+    if d.tremor_amplitude <= 0.0 {
+        return;
+    }
+    let w = 2.0 * core::f64::consts::PI * d.tremor_hz;
+    for (k, v) in f.iter_mut().enumerate() {
+        let tremor = d.tremor_amplitude * (w * k as f64 * dt).sin();
+        v[0] += tremor;
+        v[1] += tremor;
+    }
+}
+
 /// `lar-2dof`: three peg-in-hole sessions on the 2-DOF teleoperator (linear at home),
 /// identification per axis, `Z_d` (2x2, consistent), and the standalone replay of its
 /// diagonals on the (61) robot with per-joint stiction, with and without the NDOB.
@@ -959,7 +979,9 @@ pub fn two_dof(sc: &Scenario) -> Result<Report, SimError> {
     let mut sums = [[0.0f64; 3]; 2];
     let mut ok = true;
     for (i, &seed) in d.seeds.iter().enumerate() {
-        let (f_star, xs, ys) = crate::runner::lar::peg_in_hole(d, &s.patient, d.duration, seed, dt);
+        let (mut f_star, xs, ys) =
+            crate::runner::lar::peg_in_hole(d, &s.patient, d.duration, seed, dt);
+        add_tremor(d, &mut f_star, dt);
         let n = f_star.len();
         let vx = voluntary_force(
             s.therapist.voluntary_rms,
@@ -987,33 +1009,13 @@ pub fn two_dof(sc: &Scenario) -> Result<Report, SimError> {
             let f: Vec<f64> = rec.f_th.iter().map(|v| v[axis]).collect();
             let out = identify(&p, &f, &icfg);
             let key = format!("sessions.{i}.{name}");
-            let (matched, lags) = match_onsets(pushes, &out.onsets, dt);
-            r.set(&format!("{key}.pushes"), pushes.len());
-            r.set(&format!("{key}.onsets"), out.onsets.len());
-            r.set(&format!("{key}.matched"), matched);
-            r.set_opt(
-                &format!("{key}.lag_ms_median"),
-                lags.get(lags.len() / 2).copied(),
-            );
-            r.set_opt(&format!("{key}.lag_ms_max"), lags.last().copied());
-            match &out.result {
-                Ok(id) => {
-                    let b = id.best();
-                    r.set(&format!("{key}.t_w_ms"), b.t_w * 1e3);
-                    r.set(&format!("{key}.nb_pos"), b.nb_pos);
-                    r.set(&format!("{key}.nb_tot"), id.nb_tot);
-                    r.set(&format!("{key}.mean_vaf"), b.vaf_avg);
-                    r.set(&format!("{key}.m"), b.mean[0]);
-                    r.set(&format!("{key}.b"), b.mean[1]);
-                    r.set(&format!("{key}.k"), b.mean[2]);
-                    for (sum, v) in sums[axis].iter_mut().zip(b.mean) {
+            match set_session_metrics(&mut r, &key, pushes, &out.onsets, &out.result, dt) {
+                Some(id) => {
+                    for (sum, v) in sums[axis].iter_mut().zip(id.best().mean) {
                         *sum += v;
                     }
                 }
-                Err(e) => {
-                    ok = false;
-                    r.set(&format!("{key}.error"), e.to_string());
-                }
+                None => ok = false,
             }
         }
     }
@@ -1062,8 +1064,9 @@ pub fn two_dof(sc: &Scenario) -> Result<Report, SimError> {
         encoder_counts: s.sensors.encoder_counts,
         dt,
     };
-    let (f_star, _, _) =
+    let (mut f_star, _, _) =
         crate::runner::lar::peg_in_hole(d, &s.patient, d.replay_duration, d.replay_seed, dt);
+    add_tremor(d, &mut f_star, dt);
     let mut rms = [[0.0f64; 2]; 2];
     for (ri, (name, dob)) in [("dob", true), ("none", false)].into_iter().enumerate() {
         let mut rng = Rng::new(d.replay_seed).fork(2);
@@ -1073,32 +1076,31 @@ pub fn two_dof(sc: &Scenario) -> Result<Report, SimError> {
             let f: Vec<f64> = rec.f_p.iter().map(|v| v[axis]).collect();
             let p: Vec<f64> = rec.p_s.iter().map(|v| v[axis]).collect();
             let ideal = ideal_response((zd[0][axis], zd[1][axis], zd[2][axis]), &f, dt);
-            let m = p.len() as f64;
-            let e2 = p
-                .iter()
-                .zip(&ideal)
-                .map(|(a, b)| (a - b).powi(2))
-                .sum::<f64>()
-                / m;
-            let i2 = ideal.iter().map(|x| x * x).sum::<f64>() / m;
-            rms[ri][axis] = e2.sqrt();
-            r.set(&format!("replay.{name}.{an}.rms_mm"), e2.sqrt() * 1e3);
-            r.set(&format!("replay.{name}.{an}.rel_rms"), (e2 / i2).sqrt());
-            r.set(
-                &format!("replay.{name}.{an}.peak_mm"),
-                p.iter().fold(0.0f64, |a, x| a.max(x.abs())) * 1e3,
-            );
+            rms[ri][axis] = set_tracking(&mut r, &format!("replay.{name}.{an}"), &p, &ideal).0;
         }
     }
     r.set("replay.dob_benefit.x", rms[1][0] / rms[0][0]);
     r.set("replay.dob_benefit.y", rms[1][1] / rms[0][1]);
-    r.set("paper.t_w_ms", json!({"x": 960, "y": 170}));
-    r.set("paper.identified.x", json!([3.379, 25.15, 980.552]));
-    r.set("paper.identified.y", json!([0.518, 12.96, 112.617]));
-    r.set("paper.zd.m", json!([9.77, 1.23]));
-    r.set("paper.zd.b", json!([180.56, 60.82]));
-    r.set("paper.zd.k", json!([2316.20, 360.233]));
-    r.set("paper.rms_mm", json!({"x": 1.1946, "y": 3.2927}));
+    if d.tremor_amplitude > 0.0 {
+        // [lar] sec. V.C, Fig. 11: the tremor trial.
+        r.set("paper.t_w_ms", json!({"x": 170, "y": 240}));
+        r.set("paper.identified.x", json!([1.883, 22.235, 294.599]));
+        r.set("paper.identified.y", json!([0.182, 5.847, 194.156]));
+        r.set("paper.zd.m", json!([4.941, 1.871]));
+        r.set("paper.zd.b", json!([80.524, 82.760]));
+        r.set("paper.zd.k", json!([911.294, 591.73]));
+        r.set("paper.rms_mm", json!({"x": 1.7196, "y": 4.9557}));
+        r.set("tremor.amplitude_n", d.tremor_amplitude);
+        r.set("tremor.hz", d.tremor_hz);
+    } else {
+        r.set("paper.t_w_ms", json!({"x": 960, "y": 170}));
+        r.set("paper.identified.x", json!([3.379, 25.15, 980.552]));
+        r.set("paper.identified.y", json!([0.518, 12.96, 112.617]));
+        r.set("paper.zd.m", json!([9.77, 1.23]));
+        r.set("paper.zd.b", json!([180.56, 60.82]));
+        r.set("paper.zd.k", json!([2316.20, 360.233]));
+        r.set("paper.rms_mm", json!({"x": 1.1946, "y": 3.2927}));
+    }
     Ok(r)
 }
 

@@ -172,6 +172,13 @@ static REPRODUCTIONS: [Reproduction; 18] = [
         accept: lar::accept_two_dof,
     },
     Reproduction {
+        name: "lar-2dof-tremor",
+        source: "[lar] Learn and replay, sec. V.C, Fig. 11 (3 Hz tremor)",
+        scenario: include_str!("../../scenarios/lar-2dof-tremor.toml"),
+        run: lar::two_dof,
+        accept: lar::accept_two_dof,
+    },
+    Reproduction {
         name: "mirror-til",
         source: "[mirror] Therapist-in-the-loop mirror therapy, sec. IV scenario 1, Figs. 8-10",
         scenario: include_str!("../../scenarios/mirror-til.toml"),

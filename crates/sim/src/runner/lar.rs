@@ -30,6 +30,7 @@ use telerehab_core::ident::{
 use telerehab_core::robot::{Handle1, Handle1Params, RobotModel};
 
 use crate::SimError;
+use crate::plant::{Lti, transfer_function};
 use crate::rng::Rng;
 use crate::scenario::{LarIdent, LarPatient, LarReplay};
 
@@ -533,34 +534,27 @@ impl ReplayPlant {
 }
 
 /// The ideal response `M_d p'' + B_d p' + K_d p = f(t)` of the target to `f[k]` (linear
-/// interpolation between samples, RK4 with 10 substeps), sampled like `f`.
+/// interpolation between samples; the sim's [`Lti`] plant `1 / (M_d s^2 + B_d s + K_d)`,
+/// RK4 with 10 substeps), sampled like `f`. A target that is not a proper second-order
+/// system (e.g. `M_d = 0` with `B_d = K_d = 0`) gives NaN samples.
 pub fn ideal_response(zd: (f64, f64, f64), f: &[f64], dt: f64) -> Vec<f64> {
     let (m, b, k) = zd;
+    let Ok(tf) = transfer_function(&[1.0], &[m, b, k], "zd") else {
+        return vec![f64::NAN; f.len()];
+    };
+    let mut plant = Lti::new(&tf);
     let sub = 10;
     let h = dt / sub as f64;
-    let (mut x, mut v) = (0.0f64, 0.0f64);
     let mut out = Vec::with_capacity(f.len());
     for i in 0..f.len() {
-        out.push(x);
+        out.push(plant.state()[0]);
         let f0 = f[i];
         let f1 = *f.get(i + 1).unwrap_or(&f0);
+        let force = |tau: f64| f0 + (f1 - f0) * tau;
+        let dtau = 1.0 / sub as f64;
         for s in 0..sub {
-            let force = |tau: f64| f0 + (f1 - f0) * tau;
             let t0 = s as f64 / sub as f64;
-            let acc = |tau: f64, x: f64, v: f64| (force(tau) - b * v - k * x) / m;
-            let dtau = 1.0 / sub as f64;
-            let k1 = (v, acc(t0, x, v));
-            let k2 = (
-                v + 0.5 * h * k1.1,
-                acc(t0 + 0.5 * dtau, x + 0.5 * h * k1.0, v + 0.5 * h * k1.1),
-            );
-            let k3 = (
-                v + 0.5 * h * k2.1,
-                acc(t0 + 0.5 * dtau, x + 0.5 * h * k2.0, v + 0.5 * h * k2.1),
-            );
-            let k4 = (v + h * k3.1, acc(t0 + dtau, x + h * k3.0, v + h * k3.1));
-            x += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
-            v += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+            plant.step_with(h, force(t0), force(t0 + 0.5 * dtau), force(t0 + dtau));
         }
     }
     out

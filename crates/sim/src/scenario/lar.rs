@@ -57,6 +57,11 @@ pub struct LarTwoDof {
     pub replay_seed: u64,
     /// Replay length (s).
     pub replay_duration: f64,
+    /// Amplitude (N) of a tremor `a sin(2 pi f t)` added to the patient's force on both axes
+    /// in the sessions and the replay (sec. V.C; 0: none).
+    pub tremor_amplitude: f64,
+    /// Tremor frequency `f` (Hz).
+    pub tremor_hz: f64,
 }
 
 impl Default for LarTwoDof {
@@ -76,6 +81,8 @@ impl Default for LarTwoDof {
             ndob: [10.0, 50.0, 10.0],
             replay_seed: 31,
             replay_duration: 40.0,
+            tremor_amplitude: 0.0,
+            tremor_hz: 3.0,
         }
     }
 }
@@ -438,6 +445,8 @@ impl LarScenario {
         check("two_dof.ndob.beta", d.ndob[1], 1e-3, 1e6)?;
         check("two_dof.ndob.sigma2", d.ndob[2], 1e-6, 1e6)?;
         check("two_dof.replay_duration", d.replay_duration, 1.0, 3600.0)?;
+        check("two_dof.tremor_amplitude", d.tremor_amplitude, 0.0, 100.0)?;
+        check("two_dof.tremor_hz", d.tremor_hz, 0.01, 100.0)?;
         Ok(self)
     }
 }
