@@ -22,6 +22,8 @@ NAMES = (
 KNOWN_MISSES: dict[str, tuple[str, ...]] = {
     "aan-levels": ("level3: rms_xm_late_mm",),
     "lar-2dof": ("replay y (provisional)",),
+    "lar-2dof-tremor": ("session 1 x:", "session 2 x:", "replay x (provisional)",
+                        "replay y (provisional)"),
 }
 
 

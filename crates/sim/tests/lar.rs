@@ -342,3 +342,36 @@ fn lar_2dof_identification_lines_hold_and_the_observer_helps() {
         assert!(b >= 3.0, "{a}: {b}");
     }
 }
+
+/// `lar-2dof-tremor` (sec. V.C): the identification means hold their bands under the 3 Hz
+/// tremor; the lines the tremor breaks are the known misses (docs/reproductions.md), which
+/// must still fail: when one passes, remove it here, in python/tests and in the docs.
+#[test]
+fn lar_2dof_tremor_identification_means_hold_and_the_known_misses_still_fail() {
+    let r = reproductions::reproduce("lar-2dof-tremor").unwrap();
+    let known = [
+        "session 1 x:",
+        "session 2 x:",
+        "replay x (provisional)",
+        "replay y (provisional)",
+    ];
+    let failed: Vec<_> = r
+        .failed()
+        .iter()
+        .filter(|c| !known.iter().any(|k| c.line.starts_with(k)))
+        .map(|c| c.line.clone())
+        .collect();
+    assert!(failed.is_empty(), "{failed:#?}");
+    for k in known {
+        assert!(
+            r.failed().iter().any(|c| c.line.starts_with(k)),
+            "`{k}` passes now: remove it from the known misses"
+        );
+    }
+    // The tremor is in the record: V.C's arm identified, not V.B's.
+    for (axis, truth) in [("x", 294.599), ("y", 194.156)] {
+        let k = r.number(&format!("identified.{axis}.k")).unwrap();
+        assert!((k / truth - 1.0).abs() < 0.15, "{axis}: K {k} vs {truth}");
+    }
+    assert_eq!(r.number("tremor.hz"), Some(3.0));
+}

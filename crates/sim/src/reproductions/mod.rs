@@ -65,7 +65,7 @@ pub fn all() -> &'static [Reproduction] {
     &REPRODUCTIONS
 }
 
-static REPRODUCTIONS: [Reproduction; 18] = [
+static REPRODUCTIONS: [Reproduction; 19] = [
     Reproduction {
         name: "mtdpc-eop",
         source: "[mtdpc] Modulated time-domain passivity control (M-TDPC), sec. VI.A, Remark 6, eq. (31)",
