@@ -50,7 +50,12 @@ fn session_log(tag: &str) -> PathBuf {
 }
 
 /// The core identifier on the log's columns, read independently of the command.
-fn core_on_columns(log: &Path) -> (Result<telerehab_core::ident::AxisIdentification, String>, f64) {
+fn core_on_columns(
+    log: &Path,
+) -> (
+    Result<telerehab_core::ident::AxisIdentification, String>,
+    f64,
+) {
     let cols = read_columns(log).unwrap();
     let (topic, c) = cols
         .iter()
@@ -90,9 +95,21 @@ fn a_session_log_is_identified_as_the_core_identifies_its_columns_and_damage_is_
     // The shipped session has one device, the patient's: the default site is refused,
     // naming the flag and the sites the log has.
     assert_clean_error(&ident(&[l]), 3, &["--site `therapist`", "patient"]);
-    assert_clean_error(&ident(&[l, "--site", "patient", "--axis", "3"]), 2, &["--axis 3"]);
-    assert_clean_error(&ident(&[l, "--site", "patient", "--p-on", "-1"]), 2, &["--p-on"]);
-    assert_clean_error(&ident(&[l, "--site", "patient", "--fc", "900"]), 2, &["--fc"]);
+    assert_clean_error(
+        &ident(&[l, "--site", "patient", "--axis", "3"]),
+        2,
+        &["--axis 3"],
+    );
+    assert_clean_error(
+        &ident(&[l, "--site", "patient", "--p-on", "-1"]),
+        2,
+        &["--p-on"],
+    );
+    assert_clean_error(
+        &ident(&[l, "--site", "patient", "--fc", "900"]),
+        2,
+        &["--fc"],
+    );
 
     // The real log: the command's numbers are the core's on the same columns.
     let o = ident(&[l, "--site", "patient", "--json"]);
@@ -102,7 +119,12 @@ fn a_session_log_is_identified_as_the_core_identifies_its_columns_and_damage_is_
             assert!(o.status.success(), "{}", stderr(&o));
             let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
             assert!((v["dt"].as_f64().unwrap() - dt).abs() < 1e-9, "{v}");
-            assert!(v["topic"].as_str().unwrap().ends_with("/patient/device/state"));
+            assert!(
+                v["topic"]
+                    .as_str()
+                    .unwrap()
+                    .ends_with("/patient/device/state")
+            );
             assert_eq!(v["truncated"], false);
             assert_eq!(v["onsets"].as_u64().unwrap() as usize, id.onsets);
             assert_eq!(v["nb_tot"].as_u64().unwrap() as usize, id.nb_tot);
@@ -110,18 +132,19 @@ fn a_session_log_is_identified_as_the_core_identifies_its_columns_and_damage_is_
             assert_eq!(v["nb_pos"].as_u64().unwrap() as usize, best.nb_pos);
             for (key, want) in ["m", "b", "k"].iter().zip(best.mean) {
                 let got = v[key].as_f64().unwrap();
-                assert!((got - want).abs() <= 1e-9 * want.abs(), "{key}: {got} vs {want}");
+                assert!(
+                    (got - want).abs() <= 1e-9 * want.abs(),
+                    "{key}: {got} vs {want}"
+                );
             }
             // One row per complete push; the positive ones are those the mean is made of.
             let pushes = v["pushes"].as_array().unwrap();
             assert_eq!(pushes.len(), id.nb_tot);
-            let pos: Vec<&serde_json::Value> = pushes
-                .iter()
-                .filter(|p| p["positive"] == true)
-                .collect();
+            let pos: Vec<&serde_json::Value> =
+                pushes.iter().filter(|p| p["positive"] == true).collect();
             assert_eq!(pos.len(), best.nb_pos);
-            let mean_m = pos.iter().map(|p| p["m"].as_f64().unwrap()).sum::<f64>()
-                / pos.len() as f64;
+            let mean_m =
+                pos.iter().map(|p| p["m"].as_f64().unwrap()).sum::<f64>() / pos.len() as f64;
             assert!((mean_m - best.mean[0]).abs() <= 1e-9 * best.mean[0].abs());
             assert_eq!(v["windows"].as_array().unwrap().len(), id.n_windows);
             // The text form has one line per push.

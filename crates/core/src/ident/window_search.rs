@@ -514,7 +514,10 @@ mod tests {
         assert_eq!(count, id.best().nb_pos);
         for i in 0..3 {
             let mean = sum[i] / count as f64;
-            assert!((mean - id.best().mean[i]).abs() <= 1e-12 * mean.abs(), "{i}");
+            assert!(
+                (mean - id.best().mean[i]).abs() <= 1e-12 * mean.abs(),
+                "{i}"
+            );
         }
         // A window past the record or mismatched slices: no fit, no panic.
         assert!(fit_window(s.p, s.v, s.a, s.f, n - 5, 10).is_none());

@@ -224,7 +224,10 @@ fn find_topic(log: &LogContents, path: &Path, site: &str) -> Result<String, CliE
             "{}: {} sessions have `{suffix}`: {}",
             path.display(),
             many.len(),
-            many.iter().map(|s| s.as_str()).collect::<Vec<_>>().join(", ")
+            many.iter()
+                .map(|s| s.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
         ))),
     }
 }
@@ -410,11 +413,7 @@ pub fn impedance(a: &ImpedanceArgs) -> Result<String, CliError> {
         o.insert("site".into(), json!(a.site));
         o.insert("axis".into(), json!(a.axis));
     }
-    Ok(if a.json {
-        v.to_string()
-    } else {
-        render(&v)
-    })
+    Ok(if a.json { v.to_string() } else { render(&v) })
 }
 
 /// The text form of the result.
