@@ -152,6 +152,21 @@ fn a_session_log_is_identified_as_the_core_identifies_its_columns_and_damage_is_
             assert!(o.status.success());
             let text = String::from_utf8_lossy(&o.stdout);
             assert!(text.contains("identified: M = "), "{text}");
+            // One line per complete push, and the window table every 50 ms (19 rows).
+            let push_rows = text
+                .lines()
+                .skip_while(|l| !l.starts_with("push "))
+                .skip(1)
+                .take_while(|l| !l.starts_with("windows"))
+                .count();
+            assert_eq!(push_rows, id.nb_tot, "{text}");
+            let rows = text
+                .lines()
+                .skip_while(|l| !l.starts_with("windows"))
+                .skip(1)
+                .take_while(|l| !l.starts_with("identified"))
+                .count();
+            assert_eq!(rows, id.n_windows.div_ceil(5), "{text}");
         }
         Err(e) => {
             // The session's pushes may not give a feasible window: then the same failure,

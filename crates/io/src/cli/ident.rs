@@ -461,6 +461,21 @@ pub fn render(v: &Value) -> String {
             ));
         }
     }
+    out.push_str("windows (every 50 ms; all in --json): T_w (ms)  Nb_pos  VAF (%)  M  B  K\n");
+    if let Some(w) = v["windows"].as_array() {
+        for r in w.iter().step_by(5) {
+            let g = |k: &str| r[k].as_f64().unwrap_or(f64::NAN);
+            out.push_str(&format!(
+                "  {:>6.0} {:>6} {:>9.2} {:>9.4} {:>9.3} {:>9.2}\n",
+                1e3 * g("t_w"),
+                r["nb_pos"],
+                g("mean_vaf"),
+                g("m"),
+                g("b"),
+                g("k")
+            ));
+        }
+    }
     out.push_str(&format!(
         "identified: M = {:.4} kg, B = {:.3} N s/m, K = {:.2} N/m (SD {:.4}, {:.3}, {:.2})\n",
         f("m"),
