@@ -506,18 +506,15 @@ mod tests {
             let fit = fit_window(s.p, s.v, s.a, s.f, kp, w).unwrap();
             if fit.all_positive() {
                 count += 1;
-                for i in 0..3 {
-                    sum[i] += fit.theta[i];
+                for (acc, th) in sum.iter_mut().zip(fit.theta) {
+                    *acc += th;
                 }
             }
         }
         assert_eq!(count, id.best().nb_pos);
-        for i in 0..3 {
-            let mean = sum[i] / count as f64;
-            assert!(
-                (mean - id.best().mean[i]).abs() <= 1e-12 * mean.abs(),
-                "{i}"
-            );
+        for (i, (total, want)) in sum.iter().zip(id.best().mean).enumerate() {
+            let mean = total / count as f64;
+            assert!((mean - want).abs() <= 1e-12 * mean.abs(), "{i}");
         }
         // A window past the record or mismatched slices: no fit, no panic.
         assert!(fit_window(s.p, s.v, s.a, s.f, n - 5, 10).is_none());
