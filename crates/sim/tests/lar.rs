@@ -373,5 +373,6 @@ fn lar_2dof_tremor_identification_means_hold_and_the_known_misses_still_fail() {
         let k = r.number(&format!("identified.{axis}.k")).unwrap();
         assert!((k / truth - 1.0).abs() < 0.15, "{axis}: K {k} vs {truth}");
     }
-    assert_eq!(r.number("tremor.hz"), Some(3.0));
+    let period = r.number("tremor.period_ms").unwrap();
+    assert!((period - 1e3 / 3.0).abs() < 1e-9, "{period}");
 }

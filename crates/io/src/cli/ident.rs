@@ -45,10 +45,11 @@ sd.{m,b,k} (sample SD of the all-positive fits), pushes[] ({index (sample), t (s
 first sample), m, b, k, vaf (%), positive (bool)} at T_w*), windows[] ({t_w, nb_pos,
 mean_vaf, m, b, k}: the whole table; null where no fit is positive).
 
-Errors: one line on stderr naming the file, channel or flag. Exit status: 0 success,
-1 identification failed (no onset, no feasible window), 2 usage error (bad flag, an axis
-the device does not have), 3 bad input file (unreadable or damaged log, no device channel
-for the site, too few or non-finite samples).";
+Errors: one line on stderr, `telerehab: error: ...`, naming the file, channel or flag.
+Exit status: 0 success, 1 run-time failure (the identification found no onset or no
+feasible window), 2 usage error (bad flag or argument, an axis the device does not have),
+3 bad input file (unreadable or damaged log, no device channel for the site, too few or
+non-finite samples).";
 
 /// `telerehab ident ...`.
 #[derive(Debug, clap::Subcommand)]

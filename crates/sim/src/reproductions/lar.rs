@@ -1090,8 +1090,8 @@ pub fn two_dof(sc: &Scenario) -> Result<Report, SimError> {
         r.set("paper.zd.b", json!([80.524, 82.760]));
         r.set("paper.zd.k", json!([911.294, 591.73]));
         r.set("paper.rms_mm", json!({"x": 1.7196, "y": 4.9557}));
-        r.set("tremor.amplitude_n", d.tremor_amplitude);
-        r.set("tremor.hz", d.tremor_hz);
+        r.set("tremor.amplitude_N", d.tremor_amplitude);
+        r.set("tremor.period_ms", 1e3 / d.tremor_hz);
     } else {
         r.set("paper.t_w_ms", json!({"x": 960, "y": 170}));
         r.set("paper.identified.x", json!([3.379, 25.15, 980.552]));
