@@ -65,7 +65,7 @@ pub fn all() -> &'static [Reproduction] {
     &REPRODUCTIONS
 }
 
-static REPRODUCTIONS: [Reproduction; 18] = [
+static REPRODUCTIONS: [Reproduction; 19] = [
     Reproduction {
         name: "mtdpc-eop",
         source: "[mtdpc] Modulated time-domain passivity control (M-TDPC), sec. VI.A, Remark 6, eq. (31)",
@@ -168,6 +168,13 @@ static REPRODUCTIONS: [Reproduction; 18] = [
         name: "lar-2dof",
         source: "[lar] Learn and replay, sec. V.B, Figs. 9-10",
         scenario: include_str!("../../scenarios/lar-2dof.toml"),
+        run: lar::two_dof,
+        accept: lar::accept_two_dof,
+    },
+    Reproduction {
+        name: "lar-2dof-tremor",
+        source: "[lar] Learn and replay, sec. V.C, Fig. 11 (3 Hz tremor)",
+        scenario: include_str!("../../scenarios/lar-2dof-tremor.toml"),
         run: lar::two_dof,
         accept: lar::accept_two_dof,
     },
