@@ -1,8 +1,8 @@
 //! \[lar\] learn phase in real processes: the shipped DFR session
 //! (`crates/io/sessions/lar-dfr.toml`) runs the two joint-torque site laws on the simulated
 //! 1-DOF handles, the patient's pushes move the slave, the master reflects them into the
-//! therapist's arm, and the identifier, run offline on the MCAP log's therapist-device states
-//! only (handle position and the handle force sensor), recovers the simulated arm's M, B, K
+//! therapist's arm, and `telerehab ident impedance`, run offline on the MCAP log's
+//! therapist-device states only (handle position and the handle force sensor), recovers the simulated arm's M, B, K
 //! within `lar-1dof`'s per-session band (15 %).
 
 mod io_common;
@@ -14,8 +14,6 @@ use telerehab_io::logger::read::read_log;
 use telerehab_io::transport::ServiceNames;
 use telerehab_io::wire::{DeviceCommand, DeviceState, command_mode, controller_state};
 use telerehab_sim::device::lar::THERAPIST_ARM;
-use telerehab_sim::runner::lar::{ident_config, identify};
-use telerehab_sim::scenario::LarIdent;
 
 const SESSION: &str = include_str!("../sessions/lar-dfr.toml");
 
@@ -60,34 +58,41 @@ fn a_dfr_session_log_gives_back_the_therapists_impedance() {
             .all(|c| c.mode == command_mode::JOINT_TORQUE && c.value[0].abs() <= 10.0)
     );
 
-    // Identification from the log alone: the therapist device's handle position and force.
-    let p: Vec<f64> = th.iter().map(|s| s.x[0]).collect();
-    let f: Vec<f64> = th.iter().map(|s| s.wrench[0]).collect();
-    let cfg = ident_config(
-        &LarIdent {
-            fc: 20.0,
-            p_on: 0.001,
-            e_min: 0.005,
-            t_ref: 1.0,
-            vaf_min: 95.0,
-        },
-        1e-3,
-    )
-    .unwrap();
-    let r = identify(&p, &f, &cfg);
-    let id = r.result.expect("identified");
-    let [m, b, k] = id.theta();
+    // Identification from the log alone, the way a lab runs it on its own recording:
+    // `telerehab ident impedance LOG --site therapist --json` reads the therapist device's
+    // handle position and force sensor only.
+    let id = std::process::Command::new(telerehab())
+        .args([
+            "ident",
+            "impedance",
+            v["log_path"].as_str().unwrap(),
+            "--site",
+            "therapist",
+            "--json",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        id.status.success(),
+        "{}",
+        String::from_utf8_lossy(&id.stderr)
+    );
+    let r: serde_json::Value = serde_json::from_slice(&id.stdout).expect("one JSON object");
+    let (m, b, k) = (
+        r["m"].as_f64().unwrap(),
+        r["b"].as_f64().unwrap(),
+        r["k"].as_f64().unwrap(),
+    );
     let (m0, b0, k0) = THERAPIST_ARM;
     let rel = |x: f64, y: f64| (x - y) / y;
     eprintln!(
-        "identified M {m:.3} kg, B {b:.2} N s/m, K {k:.1} N/m from {} onsets ({:+.1}, {:+.1}, {:+.1} %)",
-        r.onsets.len(),
+        "identified M {m:.3} kg, B {b:.2} N s/m, K {k:.1} N/m ({:+.1}, {:+.1}, {:+.1} %)",
         100.0 * rel(m, m0),
         100.0 * rel(b, b0),
         100.0 * rel(k, k0)
     );
-    assert!(r.onsets.len() >= 5, "{} onsets", r.onsets.len());
+    // `lar-1dof`'s per-session band.
     for (x, y, what) in [(m, m0, "M"), (b, b0, "B"), (k, k0, "K")] {
-        assert!(rel(x, y).abs() <= 0.15, "{what}: {x} vs {y}");
+        assert!(rel(x, y).abs() <= 0.15, "{what}: {x} vs {y}: {r}");
     }
 }
