@@ -62,6 +62,11 @@ pub fn default_controller() -> RawController {
 /// Largest number of phases.
 pub const MAX_PHASES: usize = 16;
 
+/// The largest force limit (N) a daemon accepts for its controller (`controller.max_force`):
+/// a rehabilitation device's limit, far above a therapy's forces, so that a typo (`3e3`)
+/// cannot become the device's own limit too.
+pub const MAX_COMMAND_LIMIT: f64 = 200.0;
+
 /// Largest emulated one-way delay (s): `delay` maximum + `jitter` + `reorder_delay` must
 /// stay below it, so the delay line (1 s at 1 kHz) never fills.
 pub const MAX_EMULATED_DELAY: f64 = 0.9;
@@ -279,6 +284,14 @@ impl DaemonConfig {
         }
         daemon_phases(&self.phases, "phases", None)?;
         self.stabiliser()?;
+        if let Some(f) = super::site::controller_max_force(&self.controller)
+            && f > MAX_COMMAND_LIMIT
+        {
+            return Err(format!(
+                "key `controller.max_force`: {f} N is above the daemon's ceiling of \
+                 {MAX_COMMAND_LIMIT} N (it is also the device's own limit)"
+            ));
+        }
         if !self.devices.is_empty() && (self.has_device.is_some() || self.device_site.is_some()) {
             return Err(
                 "devices: give either `devices` or `has_device`/`device_site`, not both".into(),
@@ -346,6 +359,17 @@ gain = 16.0
 [network]
 delay = { kind = "sinusoidal", mean = 0.08, amplitude = 0.01, omega = 0.7853981633974483 }
 "#;
+
+    #[test]
+    fn an_absurd_force_limit_is_refused_with_its_key() {
+        // Issue 16 (campaign finding): `max_force = 1e300` was accepted and passed on as the
+        // device's own limit.
+        let text = TEXT.replace("gamma_w = 0.7\n", "gamma_w = 0.7\nmax_force = 1e300\n");
+        let e = DaemonConfig::from_toml(&text).unwrap_err();
+        assert!(e.contains("controller.max_force"), "{e}");
+        let ok = TEXT.replace("gamma_w = 0.7\n", "gamma_w = 0.7\nmax_force = 200.0\n");
+        DaemonConfig::from_toml(&ok).unwrap();
+    }
 
     #[test]
     fn parses_a_daemon_file_and_names_bad_keys() {
