@@ -1,7 +1,9 @@
 //! `telerehabd`: the controller daemon of one site.
 //!
-//! The loop runs on absolute deadlines (`clock_nanosleep(TIMER_ABSTIME)`) at the configured
-//! rate, never blocks and does not allocate after start-up: it drains the device-state and
+//! The loop is woken by the device's state (an iceoryx2 event the device sends after each
+//! state), with its own absolute-deadline timer at the configured rate as the fallback (no
+//! device, a silent device: [`timing::Pacer`]); an iteration never blocks and does not
+//! allocate after start-up: it drains the device-state and
 //! peer subscribers (validated: nothing rejected reaches a controller), passes peer packets
 //! through the emulated network, runs the watchdog and the controller, publishes the device
 //! command, the packet to the peer, the telemetry and any event. Telemetry leaves over
@@ -33,7 +35,7 @@ use std::collections::BTreeMap;
 
 use serde::{Deserialize, Serialize};
 
-use crate::transport::{clock, shutdown};
+use crate::transport::{self, clock, shutdown};
 use crate::wire::RejectCounters;
 pub use axes::DAEMON_MAX_DOF;
 use config::{DaemonConfig, Role};
@@ -197,22 +199,78 @@ pub struct DaemonStats {
     pub rt: crate::transport::rt::RtReport,
 }
 
-/// Runs the daemon until SIGINT/SIGTERM (or [`shutdown::request`]) on absolute deadlines at
-/// `cfg.rate` (Hz); returns its stats and writes them to `cfg.stats_path` when set.
+/// The device wake-up ports of a daemon's loop (issue 17): a listener on the device's state
+/// event service (the device notifies after each state) and a notifier on its command event
+/// service (the device takes the command as it arrives). `None` for a site without a device.
+struct DeviceWake {
+    state: transport::wake::WakeListener,
+    command: transport::wake::WakeNotifier,
+    _node: transport::IpcNode,
+}
+
+impl DeviceWake {
+    /// The ports on `<device_site>/device/{state,command}` (the site's own device unless
+    /// `device_site` names another), on a node of their own.
+    fn open(cfg: &DaemonConfig) -> Result<Option<Self>, String> {
+        if !cfg.has_device() {
+            return Ok(None);
+        }
+        let e = |x: transport::TransportError| x.to_string();
+        let site = cfg.role.site();
+        let device_site = cfg.device_site.as_deref().unwrap_or(site);
+        let names = transport::ServiceNames::new(&cfg.session);
+        let node = transport::node(&format!("telerehabd-{site}-wake")).map_err(e)?;
+        Ok(Some(Self {
+            state: transport::wake::WakeListener::new(&node, &names.device_state(device_site))
+                .map_err(e)?,
+            command: transport::wake::WakeNotifier::new(
+                &node,
+                &names.device_command(device_site),
+            )
+            .map_err(e)?,
+            _node: node,
+        }))
+    }
+}
+
+/// Runs the daemon until SIGINT/SIGTERM (or [`shutdown::request`]); returns its stats and
+/// writes them to `cfg.stats_path` when set.
+///
+/// The device is the clock: an iteration starts when the device's state arrives (iceoryx2
+/// event, no busy-waiting), so the command computed from state k reaches the device before
+/// its step k+1; the daemon's own timer at `cfg.rate` (Hz) is the fallback that keeps a site
+/// without a device, or with a silent or non-notifying one, iterating at its rate (the
+/// watchdog's time base). See [`timing::Pacer`].
 pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
     clock::tighten_timer_slack();
     let start_ns = clock::monotonic_ns();
     let mut site = Site::open(cfg, start_ns)?;
+    let mut wake = DeviceWake::open(cfg)?;
     let period_ns = (1e9 / cfg.rate) as u64;
     // From the end of the set-up (ports, memory locking), so it counts no skipped deadline.
-    let mut schedule = clock::Schedule::new(clock::monotonic_ns(), period_ns);
-    while !shutdown::requested() {
-        let deadline = schedule.next_deadline();
-        if !clock::sleep_until(deadline, shutdown::requested) {
-            break;
-        }
+    let mut pacer = timing::Pacer::new(clock::monotonic_ns(), period_ns, wake.is_some());
+    'run: while !shutdown::requested() {
+        let woken = loop {
+            let until = pacer.wait_until();
+            let started = match wake.as_ref() {
+                Some(w) => match w.state.wait_until(until, shutdown::requested) {
+                    transport::wake::Wake::Event(at) => pacer.on_device(at),
+                    transport::wake::Wake::Deadline(now) => pacer.on_deadline(now),
+                    transport::wake::Wake::Interrupted => break 'run,
+                },
+                None => {
+                    if !clock::sleep_until(until, shutdown::requested) {
+                        break 'run;
+                    }
+                    pacer.on_deadline(clock::monotonic_ns())
+                }
+            };
+            if let Some(w) = started {
+                break w;
+            }
+        };
         let now = clock::monotonic_ns();
-        if let Next::DeviceDofMismatch(d) = site.iterate(now, now.saturating_sub(deadline))? {
+        if let Next::DeviceDofMismatch(d) = site.iterate(now, pacer.lateness(now, woken))? {
             eprintln!(
                 "telerehabd[{}]: device publishes dof = {d}, configured dof = {}: stopping",
                 cfg.role.site(),
@@ -220,9 +278,14 @@ pub fn run(cfg: &DaemonConfig) -> Result<DaemonStats, String> {
             );
             break;
         }
-        schedule.advance(clock::monotonic_ns());
+        if let Some(w) = wake.as_mut() {
+            w.command.notify();
+        }
+        pacer.iterated(woken, clock::monotonic_ns());
     }
-    let stats = site.finish(clock::monotonic_ns(), schedule.skipped())?;
+    let stats = site.finish(clock::monotonic_ns(), pacer.skipped())?;
+    // The stop command `finish` published is read at the device's next step.
+    drop(wake);
     if let Some(path) = &cfg.stats_path {
         let text = serde_json::to_string_pretty(&stats).map_err(|x| x.to_string())?;
         std::fs::write(path, text).map_err(|x| format!("writing {path}: {x}"))?;

@@ -3,6 +3,14 @@
 //! would. The simulated device (telerehab-sim's [`SimulatedDevice`], built by name from sim's
 //! device registry) is stepped by this iceoryx2 loop; a vendor driver replaces this process.
 //!
+//! The device is the loop's clock: after each state it notifies the state's event service
+//! (an iceoryx2 event of the same name), which wakes the daemon; the daemon notifies the
+//! command's event service back and the device takes the command as it arrives (while it
+//! sleeps to its next step), so the command computed from state k is applied at step k+1.
+//! The round trip it reports (`round_trip_ns`, stats `round_trip_p50_us`/`p99`) runs from the
+//! state's publish stamp to the command's arrival. A controller that does not notify is read
+//! at the device's next step (the round trip is then about one period).
+//!
 //! The device has its own safety, independent of the daemon ([`guard`]): a command older
 //! than `command_timeout_ms` (or none) is replaced by zero force with the last commanded
 //! damping, and the state says so; a command above the device's own force or damping limit,
@@ -19,6 +27,7 @@ use serde::{Deserialize, Serialize};
 use telerehab_sim::device::{self as sim_device, SimulatedDevice};
 
 use crate::daemon::timing::{LoopTiming, TimingSummary};
+use crate::transport::wake::{Wake, WakeListener, WakeNotifier};
 use crate::transport::{self, ServiceNames, WirePublisher, WireSubscriber, clock, shutdown};
 use crate::wire::{DeviceCommand, DeviceState, MAX_DOF, RejectCounters, device_status, session_id};
 use guard::{CommandGuard, DeviceLimits, GuardCounters, Refusal};
@@ -122,8 +131,12 @@ pub struct DeviceStats {
     pub command_rx: RejectCounters,
     /// Iterations with a stale (or no) command.
     pub stale_command_steps: u64,
-    /// Median round trip state -> daemon -> command (us), quantised by both 1 kHz clocks.
+    /// Median round trip state -> daemon -> command (us): from the state's publish stamp to
+    /// the device's receipt of the command computed from it.
     pub round_trip_p50_us: f64,
+    /// 99th percentile of the same round trip (us).
+    #[serde(default)]
+    pub round_trip_p99_us: f64,
     /// The device's own command guard: admitted, refused by reason, limited steps, safe
     /// state ([`guard`]).
     #[serde(default)]
@@ -140,6 +153,58 @@ pub struct DeviceStats {
     /// Real-time privileges granted.
     #[serde(default)]
     pub rt: crate::transport::rt::RtReport,
+}
+
+/// The device's command input: the validated subscriber, the latest admitted command and
+/// when it arrived, and the round trip of each new command (from the stamp of the state it
+/// answers to its arrival here).
+struct Inbox {
+    sub: WireSubscriber<DeviceCommand>,
+    cmd: DeviceCommand,
+    /// Arrival of the latest admitted command (ns), `None` before the first.
+    last_cmd_ns: Option<u64>,
+    /// A command was refused since the last step.
+    refused: bool,
+    /// Round trip of the newest command since the last step (ns; 0: none).
+    round_trip_ns: u64,
+    rtt: LoopTiming,
+}
+
+impl Inbox {
+    /// Takes every command received by `now` (ns): each passes the wire's validation and
+    /// the device's own limits ([`CommandGuard::admit`]) or is refused, never applied.
+    fn drain(
+        &mut self,
+        now: u64,
+        guard: &mut CommandGuard,
+    ) -> Result<(), transport::TransportError> {
+        let mut non_finite = 0u32;
+        let mut newest_stamp = None;
+        while let Some(c) = self.sub.receive_valid(now, |_, r| {
+            if r == crate::wire::Reject::NonFinite {
+                non_finite += 1;
+            }
+        })? {
+            // The device's own limits: a refused command is never applied.
+            if guard.admit(&c, now).is_err() {
+                self.refused = true;
+                continue;
+            }
+            self.cmd = c;
+            self.last_cmd_ns = Some(now);
+            newest_stamp = Some(c.state_stamp_ns);
+        }
+        for _ in 0..non_finite {
+            guard.violation(Refusal::NonFinite, now);
+            self.refused = true;
+        }
+        if let Some(stamp) = newest_stamp.filter(|&s| s > 0) {
+            let r = now.saturating_sub(stamp);
+            self.rtt.record(r);
+            self.round_trip_ns = r;
+        }
+        Ok(())
+    }
 }
 
 /// Runs the device until SIGINT/SIGTERM.
@@ -163,18 +228,26 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
     let mut state_pub =
         WirePublisher::<DeviceState>::new(&node, &names.device_state(&args.site), sid)
             .map_err(e)?;
-    let mut cmd_sub = WireSubscriber::<DeviceCommand>::new(
+    let cmd_sub = WireSubscriber::<DeviceCommand>::new(
         &node,
         &names.device_command(&args.site),
         sid,
         timeout_ns,
     )
     .map_err(e)?;
+    // The daemon is woken by our state's notification and notifies its command back: the
+    // command is taken (checked, time-stamped) as it arrives, and applied at the next step.
+    let mut state_wake = WakeNotifier::new(&node, &names.device_state(&args.site)).map_err(e)?;
+    let command_wake = WakeListener::new(&node, &names.device_command(&args.site)).map_err(e)?;
     let mut timing = LoopTiming::new(period_ns);
-    let mut rtt = LoopTiming::new(period_ns);
-    let mut cmd = DeviceCommand::default();
-    let mut last_cmd_ns: Option<u64> = None;
-    let mut have_new = false;
+    let mut inbox = Inbox {
+        sub: cmd_sub,
+        cmd: DeviceCommand::default(),
+        last_cmd_ns: None,
+        refused: false,
+        round_trip_ns: 0,
+        rtt: LoopTiming::new(period_ns),
+    };
     let mut stale_steps = 0u64;
     let dof = plant.dof();
     let mut guard = CommandGuard::new(limits, dof);
@@ -185,37 +258,24 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
     let start = clock::monotonic_ns();
     let mut schedule = clock::Schedule::new(start, period_ns);
     let mut k: u64 = 0;
-    while !shutdown::requested() {
+    'run: while !shutdown::requested() {
         let deadline = schedule.next_deadline();
-        if !clock::sleep_until(deadline, shutdown::requested) {
-            break;
+        // Sleep to the step's deadline; a command announced on the way is taken at once.
+        loop {
+            match command_wake.wait_until(deadline, shutdown::requested) {
+                Wake::Event(at) => inbox.drain(at, &mut guard).map_err(e)?,
+                Wake::Deadline(_) => break,
+                Wake::Interrupted => break 'run,
+            }
         }
         let now = clock::monotonic_ns();
         timing.record(now.saturating_sub(deadline));
-        let mut refused_now = false;
-        let mut non_finite = 0u32;
-        while let Some(c) = cmd_sub
-            .receive_valid(now, |_, r| {
-                if r == crate::wire::Reject::NonFinite {
-                    non_finite += 1;
-                }
-            })
-            .map_err(e)?
-        {
-            // The device's own limits: a refused command is never applied.
-            if guard.admit(&c, now).is_err() {
-                refused_now = true;
-                continue;
-            }
-            cmd = c;
-            last_cmd_ns = Some(now);
-            have_new = true;
-        }
-        for _ in 0..non_finite {
-            guard.violation(Refusal::NonFinite, now);
-            refused_now = true;
-        }
-        let fresh = last_cmd_ns.is_some_and(|t| now.saturating_sub(t) <= timeout_ns);
+        // Commands that were not announced (a controller that does not notify).
+        inbox.drain(now, &mut guard).map_err(e)?;
+        let refused_now = core::mem::take(&mut inbox.refused);
+        let fresh = inbox
+            .last_cmd_ns
+            .is_some_and(|t| now.saturating_sub(t) <= timeout_ns);
         let out = plant.output();
         let mut status = device_status::OK;
         if refused_now {
@@ -226,18 +286,14 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
             stale_steps += 1;
             status |= device_status::COMMAND_STALE;
         }
+        let cmd = inbox.cmd;
         let (f_act, shaped) = guard.actuate(fresh.then_some(&cmd), &cmd.damping, &out.xdot, dt);
         status |= shaped;
         max_applied = max_applied.max(f_act[..dof].iter().map(|x| x * x).sum::<f64>().sqrt());
         let t = k as f64 * dt;
         plant.step(t, dt, &f_act);
         let o = plant.output();
-        let mut round_trip_ns = 0;
-        if have_new && cmd.state_stamp_ns > 0 {
-            round_trip_ns = now.saturating_sub(cmd.state_stamp_ns);
-            rtt.record(round_trip_ns);
-            have_new = false;
-        }
+        let round_trip_ns = core::mem::take(&mut inbox.round_trip_ns);
         let st = DeviceState {
             dof: dof as u32,
             status,
@@ -248,7 +304,7 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
             wrench: o.wrench,
             applied: f_act,
             device_time: t + dt,
-            command_seq: if last_cmd_ns.is_some() {
+            command_seq: if inbox.last_cmd_ns.is_some() {
                 cmd.header.seq
             } else {
                 u64::MAX
@@ -257,6 +313,7 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
             ..Default::default()
         };
         let _ = state_pub.publish(&st);
+        state_wake.notify();
         k += 1;
         schedule.advance(clock::monotonic_ns());
     }
@@ -268,9 +325,10 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
     let stats = DeviceStats {
         timing: timing.summary(),
         published,
-        command_rx: cmd_sub.validator().counters(),
+        command_rx: inbox.sub.validator().counters(),
         stale_command_steps: stale_steps,
-        round_trip_p50_us: rtt.quantile_us(0.5),
+        round_trip_p50_us: inbox.rtt.quantile_us(0.5),
+        round_trip_p99_us: inbox.rtt.quantile_us(0.99),
         guard: guard.counters(),
         limits: Some(limits),
         max_applied,

@@ -496,6 +496,11 @@ fn run_inner(
         "skipped_deadlines": skipped,
         "overrun_fraction": if deadlines > 0 { overruns as f64 / deadlines as f64 } else { 0.0 },
         "loop_iterations": iterations,
+        // issue 17: the device-measured state -> command round trip (us).
+        "loop": {
+            "device_rtt_p50_us": device.as_ref().map(|d| d.round_trip_p50_us),
+            "device_rtt_p99_us": device.as_ref().map(|d| d.round_trip_p99_us),
+        },
         "watchdog_events": daemons.iter().map(|d| d.watchdog_events).sum::<u64>(),
         "events": events,
         "cut_phases": cfg.cut_phases().iter().map(|(n, t)| json!({"phase": n, "start": t})).collect::<Vec<_>>(),

@@ -13,6 +13,7 @@ pub mod pooled_rc;
 pub mod rt;
 pub mod service;
 pub mod shutdown;
+pub mod wake;
 
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
