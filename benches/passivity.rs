@@ -1,28 +1,17 @@
-//! Loop latency of the passivity family: one `step` of each controller.
+//! Loop latency of the passivity family: one `step` of each controller (inputs and laws
+//! from `telerehab::bench_inputs`, shared with `benches/peers.rs`).
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use nalgebra::{SVector, Vector1, Vector2};
+use nalgebra::{Vector1, Vector2};
 use std::hint::black_box;
-use telerehab_core::passivity::{Mtdpc, MtdpcConfig, Tdpc, TdpcConfig, WindowedEnergyObserver};
-
-/// A fixed pseudo-random input sequence, so every iteration exercises both branches.
-fn inputs<const N: usize>() -> Vec<(SVector<f64, N>, SVector<f64, N>)> {
-    (0..1024)
-        .map(|k| {
-            let x = k as f64 * 0.37;
-            (
-                SVector::from_fn(|i, _| (x + i as f64).sin()),
-                SVector::from_fn(|i, _| 16.0 * (x + i as f64 - 0.4).sin()),
-            )
-        })
-        .collect()
-}
+use telerehab::bench_inputs::{mtdpc_n1, mtdpc_n2, port_inputs};
+use telerehab_core::passivity::{Tdpc, TdpcConfig, WindowedEnergyObserver};
 
 fn bench(c: &mut Criterion) {
-    let in1 = inputs::<1>();
-    let in2 = inputs::<2>();
+    let in1 = port_inputs::<1>();
+    let in2 = port_inputs::<2>();
     let mut g = c.benchmark_group("passivity");
-    let mut m1 = Mtdpc::<1>::new(MtdpcConfig::new(0.01, 8.05, 1.05, 0.7).unwrap());
+    let mut m1 = mtdpc_n1();
     let mut k = 0usize;
     g.bench_function("mtdpc_step_n1", |b| {
         b.iter(|| {
@@ -31,7 +20,7 @@ fn bench(c: &mut Criterion) {
             black_box(m1.step(black_box(v), black_box(f)))
         })
     });
-    let mut m2 = Mtdpc::<2>::new(MtdpcConfig::new(0.01, 5.56, 0.56, 0.7).unwrap());
+    let mut m2 = mtdpc_n2();
     g.bench_function("mtdpc_step_n2", |b| {
         b.iter(|| {
             k = (k + 1) & 1023;

@@ -6,8 +6,9 @@
 //! the MuJoCo side is measured the same way (`time.thread_time`). Everything here is
 //! single-threaded compute.
 //!
-//! - `laws/<name>`: one step of each core law, inputs as in `benches/passivity.rs` and
-//!   `benches/reflection.rs`; `htr/one_simulated_second` as in `benches/robot.rs`.
+//! - `laws/<name>`: one step of each core law, the inputs and laws of `benches/passivity.rs`
+//!   and `benches/reflection.rs`; `htr/one_simulated_second` as in `benches/robot.rs` (all
+//!   from `telerehab::bench_inputs`, the shared test-support crate).
 //! - `plant/<robot>`: one rapier step of each shipped robot with the MuJoCo side's inputs
 //!   (constant joint torques from the same moving initial state, reset every 20 000 steps as
 //!   MuJoCo's rollout is), so the ratio to `mj_step` compares the same work.
@@ -34,9 +35,11 @@ use telerehab_core::passivity::{Tdpc, TdpcConfig, WindowedEnergyObserver};
 use telerehab_core::reflection::{
     AugmentedConfig, AugmentedReflector, ProjectionConfig, ProjectionReflector, Therapy,
 };
-use telerehab_sim::reproductions;
+use telerehab::bench_inputs::{
+    PlantInputs, htr_scenario, moving_plant, mtdpc_n1, mtdpc_n2, plant_inputs, port_inputs,
+    reflection_inputs,
+};
 use telerehab_sim::runner::HtrSim;
-use telerehab_sim::scenario::Scenario;
 
 /// The calling thread's CPU time.
 struct ThreadCpu;
@@ -103,27 +106,14 @@ use telerehab_core::stability::{TransferFunction, l1_norm};
 use telerehab_sim::network::{Channel, ChannelConfig, DelayProfile};
 use telerehab_sim::robot::{Device, MultibodyArm, handle1_model, phantom3_model, planar2_model};
 
-/// The inputs of the MuJoCo side (`scripts/bench-peers-mujoco.py`, `ROBOTS`).
-fn mujoco_inputs(d: Device) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
-    match d {
-        Device::Planar2 => (vec![0.2, 0.3], vec![0.5, -0.5], vec![0.1, -0.05]),
-        Device::Phantom3 => (
-            vec![0.1, 0.3, 0.2],
-            vec![0.5, -0.5, 0.3],
-            vec![0.01, -0.02, 0.01],
-        ),
-        Device::Handle1 => (vec![0.2], vec![0.5], vec![0.1]),
-    }
-}
-
 /// Steps per rollout, as on the MuJoCo side.
 const ROLLOUT: u64 = 20_000;
 
 fn plant(c: &mut C) {
     let mut g = c.benchmark_group("plant");
     for d in Device::ALL {
-        let mut arm = d.plant().unwrap();
-        let (q0, qd0, tau) = mujoco_inputs(d);
+        let mut arm = moving_plant(d);
+        let PlantInputs { q0, qd0, tau } = plant_inputs(d);
         g.bench_function(d.name(), |b| {
             b.iter_custom(|iters| {
                 let mut total = Duration::ZERO;
@@ -188,7 +178,7 @@ fn option_bench<M: RobotModel<N, P>, const N: usize, const P: usize>(
     m: &M,
     d: Device,
 ) {
-    let (q0, qd0, tau) = mujoco_inputs(d);
+    let PlantInputs { q0, qd0, tau } = plant_inputs(d);
     let (q0, qd0) = (
         SVector::<f64, N>::from_column_slice(&q0),
         SVector::<f64, N>::from_column_slice(&qd0),
@@ -435,34 +425,12 @@ fn l1(c: &mut C) {
     g.finish();
 }
 
-/// Inputs as in `benches/passivity.rs`.
-fn port_inputs<const N: usize>() -> Vec<(SVector<f64, N>, SVector<f64, N>)> {
-    (0..1024)
-        .map(|k| {
-            let x = k as f64 * 0.37;
-            (
-                SVector::from_fn(|i, _| (x + i as f64).sin()),
-                SVector::from_fn(|i, _| 16.0 * (x + i as f64 - 0.4).sin()),
-            )
-        })
-        .collect()
-}
-
-/// Inputs as in `benches/reflection.rs`.
-fn reflection_inputs<const N: usize>() -> [(SVector<f64, N>, SVector<f64, N>); 8] {
-    core::array::from_fn(|k| {
-        let f_th = SVector::<f64, N>::from_fn(|i, _| ((k * 7 + i * 3) % 11) as f64 - 5.0);
-        let f_v = SVector::<f64, N>::from_fn(|i, _| ((k * 5 + i * 2) % 9) as f64 - 4.0 + 0.5);
-        (f_th, f_v)
-    })
-}
-
 fn laws(c: &mut C) {
     let in1 = port_inputs::<1>();
     let in2 = port_inputs::<2>();
     let mut g = c.benchmark_group("laws");
     let mut k = 0usize;
-    let mut m1 = Mtdpc::<1>::new(MtdpcConfig::new(0.01, 8.05, 1.05, 0.7).unwrap());
+    let mut m1 = mtdpc_n1();
     g.bench_function("mtdpc_n1", |b| {
         b.iter(|| {
             k = (k + 1) & 1023;
@@ -470,7 +438,7 @@ fn laws(c: &mut C) {
             black_box(m1.step(black_box(v), black_box(f)))
         })
     });
-    let mut m2 = Mtdpc::<2>::new(MtdpcConfig::new(0.01, 5.56, 0.56, 0.7).unwrap());
+    let mut m2 = mtdpc_n2();
     g.bench_function("mtdpc_n2", |b| {
         b.iter(|| {
             k = (k + 1) & 1023;
@@ -534,10 +502,7 @@ fn laws(c: &mut C) {
 }
 
 fn htr(c: &mut C) {
-    let r = reproductions::find("mtdpc-htr").unwrap();
-    let Scenario::Htr2d(s) = r.load().unwrap() else {
-        panic!("mtdpc-htr is an htr2d scenario");
-    };
+    let s = htr_scenario();
     let steps = (1.0 / s.dt).round() as usize;
     let mut g = c.benchmark_group("htr");
     g.sample_size(10);

@@ -4,21 +4,13 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use nalgebra::{SVector, Vector1, Vector3};
+use nalgebra::{Vector1, Vector3};
 use telerehab_core::reflection::{
     AugmentedConfig, AugmentedReflector, ProjectionConfig, ProjectionReflector, Therapy,
 };
 use telerehab_core::stability::{TransferFunction, l1_norm};
 
-/// A short, deterministic cycle of inputs so that the branch predictor sees both the
-/// saturated and the unsaturated cases.
-fn inputs<const N: usize>() -> [(SVector<f64, N>, SVector<f64, N>); 8] {
-    core::array::from_fn(|k| {
-        let f_th = SVector::<f64, N>::from_fn(|i, _| ((k * 7 + i * 3) % 11) as f64 - 5.0);
-        let f_v = SVector::<f64, N>::from_fn(|i, _| ((k * 5 + i * 2) % 9) as f64 - 4.0 + 0.5);
-        (f_th, f_v)
-    })
-}
+use telerehab::bench_inputs::reflection_inputs as inputs;
 
 fn projection(c: &mut Criterion) {
     let cfg = ProjectionConfig::new(Therapy::Assistive, 1e-6).unwrap();

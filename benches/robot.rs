@@ -7,10 +7,9 @@ use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use nalgebra::{Vector2, Vector3};
 use std::hint::black_box;
 use telerehab_core::robot::RobotModel;
-use telerehab_sim::reproductions;
+use telerehab::bench_inputs::{htr_scenario, moving_plant, plant_inputs};
 use telerehab_sim::robot::{Device, planar2_model};
 use telerehab_sim::runner::HtrSim;
-use telerehab_sim::scenario::Scenario;
 
 fn models(c: &mut Criterion) {
     let m = planar2_model().unwrap();
@@ -45,13 +44,13 @@ fn models(c: &mut Criterion) {
 }
 
 fn rapier(c: &mut Criterion) {
-    let mut arm = Device::Planar2.plant().unwrap();
-    arm.set_state(&[0.2, 0.3], &[0.5, -0.5]).unwrap();
+    let mut arm = moving_plant(Device::Planar2);
+    let tau = plant_inputs(Device::Planar2).tau;
     let mut g = c.benchmark_group("rapier");
     g.bench_function("planar2_step_1khz", |b| {
         b.iter(|| {
             arm.step(
-                black_box(&[0.1, -0.05]),
+                black_box(&tau),
                 black_box(Vector3::new(1.0, 0.5, 0.0)),
             )
             .unwrap()
@@ -61,10 +60,7 @@ fn rapier(c: &mut Criterion) {
 }
 
 fn htr_second(c: &mut Criterion) {
-    let r = reproductions::find("mtdpc-htr").unwrap();
-    let Scenario::Htr2d(s) = r.load().unwrap() else {
-        panic!("mtdpc-htr is an htr2d scenario");
-    };
+    let s = htr_scenario();
     let steps = (1.0 / s.dt).round() as usize;
     let mut g = c.benchmark_group("mtdpc_htr");
     g.sample_size(20);

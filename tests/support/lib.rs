@@ -10,3 +10,5 @@ pub fn scenario_path(name: &str) -> std::path::PathBuf {
         .join("crates/sim/scenarios")
         .join(format!("{name}.toml"))
 }
+
+pub mod bench_inputs;
