@@ -31,13 +31,13 @@ use std::time::Duration;
 use criterion::measurement::{Measurement, ValueFormatter};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use nalgebra::{Vector1, Vector2};
-use telerehab_core::passivity::{Tdpc, TdpcConfig, WindowedEnergyObserver};
-use telerehab_core::reflection::{
-    AugmentedConfig, AugmentedReflector, ProjectionConfig, ProjectionReflector, Therapy,
-};
 use telerehab::bench_inputs::{
     PlantInputs, htr_scenario, moving_plant, mtdpc_n1, mtdpc_n2, plant_inputs, port_inputs,
     reflection_inputs,
+};
+use telerehab_core::passivity::{Tdpc, TdpcConfig, WindowedEnergyObserver};
+use telerehab_core::reflection::{
+    AugmentedConfig, AugmentedReflector, ProjectionConfig, ProjectionReflector, Therapy,
 };
 use telerehab_sim::runner::HtrSim;
 

@@ -6,8 +6,8 @@
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use nalgebra::{Vector2, Vector3};
 use std::hint::black_box;
-use telerehab_core::robot::RobotModel;
 use telerehab::bench_inputs::{htr_scenario, moving_plant, plant_inputs};
+use telerehab_core::robot::RobotModel;
 use telerehab_sim::robot::{Device, planar2_model};
 use telerehab_sim::runner::HtrSim;
 
@@ -49,11 +49,8 @@ fn rapier(c: &mut Criterion) {
     let mut g = c.benchmark_group("rapier");
     g.bench_function("planar2_step_1khz", |b| {
         b.iter(|| {
-            arm.step(
-                black_box(&tau),
-                black_box(Vector3::new(1.0, 0.5, 0.0)),
-            )
-            .unwrap()
+            arm.step(black_box(&tau), black_box(Vector3::new(1.0, 0.5, 0.0)))
+                .unwrap()
         })
     });
     g.finish();

@@ -223,11 +223,8 @@ impl DeviceWake {
         Ok(Some(Self {
             state: transport::wake::WakeListener::new(&node, &names.device_state(device_site))
                 .map_err(e)?,
-            command: transport::wake::WakeNotifier::new(
-                &node,
-                &names.device_command(device_site),
-            )
-            .map_err(e)?,
+            command: transport::wake::WakeNotifier::new(&node, &names.device_command(device_site))
+                .map_err(e)?,
             _node: node,
         }))
     }

@@ -248,7 +248,8 @@ mod tests {
     }
 
     #[test]
-    fn a_device_at_the_daemon_rate_starts_every_iteration_and_a_silent_one_falls_back_to_the_timer() {
+    fn a_device_at_the_daemon_rate_starts_every_iteration_and_a_silent_one_falls_back_to_the_timer()
+    {
         // States every period at 0.3 ms phase, for 10 periods, then silence.
         let arrivals: Vec<u64> = (1..=10).map(|k| k * P + 300_000).collect();
         let it = drive(Pacer::new(0, P, true), &arrivals, 20 * P);
@@ -260,7 +261,11 @@ mod tests {
         assert_eq!(device, arrivals, "one iteration per state, at its arrival");
         // Before the first state, none (it came within the grace); after the last, the
         // timer at the daemon's own rate, half a period after each state's due time.
-        let timer: Vec<u64> = it.iter().filter(|x| x.1 == Woken::Timer).map(|x| x.0).collect();
+        let timer: Vec<u64> = it
+            .iter()
+            .filter(|x| x.1 == Woken::Timer)
+            .map(|x| x.0)
+            .collect();
         assert_eq!(timer.first(), Some(&(11 * P + 300_000 + P / 2)));
         for w in timer.windows(2) {
             assert_eq!(w[1] - w[0], P);

@@ -199,7 +199,10 @@ mod tests {
     use super::*;
 
     fn names(tag: &str) -> String {
-        format!("telerehab/wake_{tag}_{}/patient/device/state", std::process::id())
+        format!(
+            "telerehab/wake_{tag}_{}/patient/device/state",
+            std::process::id()
+        )
     }
 
     #[test]
