@@ -286,6 +286,9 @@ def main() -> None:
     P = print
     P(f"telerehab vs peers, one run: {machine.get('date', '')}")
     P(f"machine: {machine.get('model', '?')}, {machine.get('cores', '?')} cores, load average before the run {machine.get('load_before', '?')}, after {machine.get('load_after', '?')}; {machine.get('rustc', '')}")
+    if machine.get("stages_s"):
+        parts = ", ".join(f"{k} {v}" for k, v in machine["stages_s"].items())
+        P(f"measurements took {machine.get('measurements_s', '?')} s ({parts})")
     P("medians of the thread's CPU time (Rust and MuJoCo alike), wall time for the transport and the logger;")
     P("a shared noisy VM: compare the ratios (measured side by side), not the absolute numbers")
     P("")
@@ -334,6 +337,10 @@ def markdown(out, mj) -> None:
     P = print
     mc = out["machine"]
     P(f"Machine: {mc.get('model', '?')}, {mc.get('cores', '?')} cores (a shared VM; load average {fmt(mc.get('load_before'))} before and {fmt(mc.get('load_after'))} after the run), {mc.get('rustc', '')}, {mc.get('date', '')}.")
+    if mc.get("stages_s"):
+        parts = ", ".join(f"{k} {v}" for k, v in mc["stages_s"].items())
+        P("")
+        P(f"Measurements: {mc.get('measurements_s', '?')} s wall ({parts}).")
     P("")
     P(f"| robot | integrator | ours (rapier plant) us | MuJoCo {mj['version'] if mj else '-'} us | ratio | MuJoCo w/o frictionloss us | option: fixed step on the reduced model us | option / MuJoCo |")
     P("| --- | --- | --- | --- | --- | --- | --- | --- |")
