@@ -19,7 +19,7 @@ use super::PassivityTelemetry;
 use super::observer::WindowedEnergyObserver;
 use crate::Fault;
 use crate::error::{ConfigError, check_positive};
-use crate::math::{check_input, saturate_norm};
+use crate::math::{check_input, norm};
 
 /// Velocities below this norm (m/s) get no damping: the deficit waits for motion.
 pub const MIN_DAMPED_SPEED: f64 = 1e-9;
@@ -74,6 +74,14 @@ impl StabilizerLimits {
         check_positive("force_sanity", self.force_sanity)?;
         Ok(())
     }
+}
+
+/// `v` scaled to norm `limit` given its norm `n > limit` (`saturate_norm`'s scaling), out of
+/// line and cold: a saturated sample is the rare one.
+#[cold]
+#[inline(never)]
+fn scaled_to<const N: usize>(v: SVector<f64, N>, limit: f64, n: f64) -> SVector<f64, N> {
+    v * (limit / n)
 }
 
 /// Observer + variable damper on an N-DOF port.
@@ -168,13 +176,19 @@ impl<const N: usize> PassivityStabilizer<N> {
         }
         // eq. (38), sign derived from energy: the damper opposes v_p.
         let f_mod = f_th_hat - v_p * alpha;
+        // The saturation of `saturate_norm`, with its scaling on a cold path: the usual,
+        // unsaturated sample then carries no data dependency on the norm (the compare only
+        // steers a predicted branch), which shortens the loop-carried chain from one sample's
+        // observer to the next (issue 17). The same operations, so the same numbers.
         let f_out = match self.limits.max_force {
             Some(limit) => {
-                let (f, saturated) = saturate_norm(f_mod, limit);
-                if saturated {
+                let n = norm(&f_mod);
+                if n > limit && n > 0.0 {
                     fault |= Fault::SATURATED;
+                    scaled_to(f_mod, limit, n)
+                } else {
+                    f_mod
                 }
-                f
             }
             None => f_mod,
         };
