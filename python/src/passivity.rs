@@ -44,14 +44,47 @@ struct RunTelemetry {
 
 impl RunTelemetry {
     fn zeros(n: usize) -> Self {
-        Self {
+        let mut t = Self {
             observed: vec![0.0; n],
             alpha: vec![0.0; n],
             credited: vec![0.0; n],
             carried: vec![0.0; n],
             fault: vec![0; n],
+        };
+        prefault(&mut t.observed);
+        prefault(&mut t.alpha);
+        prefault(&mut t.credited);
+        prefault(&mut t.carried);
+        prefault(&mut t.fault);
+        t
+    }
+}
+
+/// Faults in the pages of a freshly allocated (zeroed) output column with one `madvise`
+/// (`MADV_POPULATE_WRITE`, Linux >= 5.14) instead of one page fault per 4 KiB at the first
+/// write of the sample loop (issue 17: 10^6 samples fill six 8 MB columns). A hint only:
+/// on an older kernel, another system or a small column nothing happens; the values are
+/// the same either way.
+fn prefault<T>(column: &mut [T]) {
+    #[cfg(target_os = "linux")]
+    {
+        const PAGE: usize = 4096;
+        let bytes = core::mem::size_of_val(column);
+        if bytes < 64 * PAGE {
+            return;
+        }
+        let start = column.as_mut_ptr() as usize;
+        let first = start.next_multiple_of(PAGE);
+        let len = (start + bytes - first) / PAGE * PAGE;
+        // SAFETY: [first, first + len) lies inside `column`'s allocation, which is writable
+        // and zero-initialised; MADV_POPULATE_WRITE only faults its pages in (no content
+        // change) and its failure is ignored.
+        unsafe {
+            libc::madvise(first as *mut libc::c_void, len, libc::MADV_POPULATE_WRITE);
         }
     }
+    #[cfg(not(target_os = "linux"))]
+    let _ = column;
 }
 
 /// The sample loop, monomorphic in the law and N.
@@ -180,6 +213,7 @@ impl PortState {
         let (vd, fd) = (vs.data(), fs.data());
         let (out, tel) = py.detach(move || {
             let mut out = vec![0.0; n * dof];
+            prefault(&mut out);
             let mut tel = RunTelemetry::zeros(n);
             port.run(vd, fd, &mut out, &mut tel);
             (out, tel)
