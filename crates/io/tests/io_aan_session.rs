@@ -23,29 +23,13 @@ fn the_aan_circle_session_runs_end_to_end_and_its_safe_state_is_damped_zero_torq
     let name = unique("aan");
     let out = out_dir(&name);
     let file = out.join("aan.toml");
-    // Timeouts widened for this shared 2-core machine (the watchdog's timing is
-    // io_watchdog.rs's); the patient's peer timeout stays below the stall below.
-    let text = SESSION
-        .replacen(
-            "device_timeout = 0.005\npeer_timeout = 0.05\nramp",
-            "device_timeout = 0.25\npeer_timeout = 0.1\nramp",
-            1,
-        )
-        .replacen(
-            "device_timeout = 0.005\npeer_timeout = 0.05\n",
-            "device_timeout = 0.25\npeer_timeout = 0.5\n",
-            1,
-        );
-    assert_eq!(text.matches("device_timeout = 0.25").count(), 2);
+    let text = widened_timeouts(SESSION);
     std::fs::write(&file, text).unwrap();
     let run = Guard::spawn(&mut session_file_cmd(Some(&file), &name, &out, 8.0, &[]));
     // Stall the therapist daemon for 0.4 s after the ramp of the target (5 s).
     let th = session_pid(&out, "therapist");
     std::thread::sleep(Duration::from_millis(6200));
-    // SAFETY: signals to our own session's child.
-    assert_eq!(unsafe { libc::kill(th as i32, libc::SIGSTOP) }, 0);
-    std::thread::sleep(Duration::from_millis(400));
-    assert_eq!(unsafe { libc::kill(th as i32, libc::SIGCONT) }, 0);
+    stall(th, Duration::from_millis(400));
     let o = run.wait_output(Duration::from_secs(180));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");

@@ -23,31 +23,14 @@ fn two_sites_couple_their_devices_through_the_site_law() {
     let name = unique("law");
     let out = out_dir(&name);
     let file = out.join("pd.toml");
-    // Timeouts widened for this shared 2-core machine (what is tested is the law's loop
-    // and the safe state, not the watchdog's timing: io_watchdog.rs); the patient's peer
-    // timeout stays below the stall below.
-    let text = SESSION
-        .replacen(
-            "device_timeout = 0.005\npeer_timeout = 0.05\nramp",
-            "device_timeout = 0.25\npeer_timeout = 0.1\nramp",
-            1,
-        )
-        .replacen(
-            "device_timeout = 0.005\npeer_timeout = 0.05\n",
-            "device_timeout = 0.25\npeer_timeout = 0.5\n",
-            1,
-        );
-    assert_eq!(text.matches("device_timeout = 0.25").count(), 2);
+    let text = widened_timeouts(SESSION);
     std::fs::write(&file, text).unwrap();
     let run = Guard::spawn(&mut session_file_cmd(Some(&file), &name, &out, 4.0, &[]));
     // Stall the therapist daemon for 0.4 s in the middle: the patient's peer watchdog
     // (0.1 s) must take its commands to zero with the safe damping, and recover.
     let th = session_pid(&out, "therapist");
     std::thread::sleep(Duration::from_millis(2200));
-    // SAFETY: signals to our own session's child.
-    assert_eq!(unsafe { libc::kill(th as i32, libc::SIGSTOP) }, 0);
-    std::thread::sleep(Duration::from_millis(400));
-    assert_eq!(unsafe { libc::kill(th as i32, libc::SIGCONT) }, 0);
+    stall(th, Duration::from_millis(400));
     let o = run.wait_output(Duration::from_secs(120));
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");

@@ -193,3 +193,32 @@ pub fn alive(pid: u32) -> bool {
         Err(_) => false,
     }
 }
+
+/// A session file whose two `[*.watchdog]` tables hold the shipped timeouts (device 5 ms,
+/// peer 50 ms; the patient's first), widened for this shared 2-core machine: device 0.25 s
+/// at both sites, the patient's peer 0.1 s (below a 0.4 s stall of the therapist, so that
+/// it trips), the therapist's peer 0.5 s. What such tests check is a law's loop and its safe
+/// state, not the watchdog's timing (io_watchdog.rs).
+pub fn widened_timeouts(text: &str) -> String {
+    let out = text
+        .replacen(
+            "device_timeout = 0.005\npeer_timeout = 0.05\nramp",
+            "device_timeout = 0.25\npeer_timeout = 0.1\nramp",
+            1,
+        )
+        .replacen(
+            "device_timeout = 0.005\npeer_timeout = 0.05\n",
+            "device_timeout = 0.25\npeer_timeout = 0.5\n",
+            1,
+        );
+    assert_eq!(out.matches("device_timeout = 0.25").count(), 2, "{out}");
+    out
+}
+
+/// Stops process `pid` (SIGSTOP) for `stall`, then lets it go on (SIGCONT).
+pub fn stall(pid: u32, stall: Duration) {
+    // SAFETY: signals to a child of our own session.
+    assert_eq!(unsafe { libc::kill(pid as i32, libc::SIGSTOP) }, 0);
+    std::thread::sleep(stall);
+    assert_eq!(unsafe { libc::kill(pid as i32, libc::SIGCONT) }, 0);
+}

@@ -19,6 +19,7 @@ use telerehab_core::ident::Butterworth2;
 
 use super::{DeviceOutput, MAX_DOF, SimulatedDevice};
 use crate::SimError;
+use crate::human::Push;
 use crate::plant::{Compensation, HandlePlant, MechanicalImpedance};
 use crate::rng::Rng;
 
@@ -54,46 +55,20 @@ enum Human {
     Patient { next: Push, rng: Rng },
 }
 
-/// One raised-cosine push (s, N).
-#[derive(Debug, Clone, Copy)]
-struct Push {
-    start: f64,
-    rise: f64,
-    hold: f64,
-    fall: f64,
-    force: f64,
+/// A push of the ranges of the `lar-1dof` scenario, starting at `start` (s).
+fn draw_push(rng: &mut Rng, start: f64) -> Push {
+    let mut u = |a: f64, b: f64| a + (b - a) * rng.uniform();
+    Push {
+        start,
+        rise: u(0.08, 0.20),
+        hold: u(0.2, 0.6),
+        fall: u(0.2, 0.4),
+        force: u(15.0, 35.0),
+    }
 }
 
-impl Push {
-    fn draw(rng: &mut Rng, start: f64) -> Self {
-        let mut u = |a: f64, b: f64| a + (b - a) * rng.uniform();
-        Push {
-            start,
-            rise: u(0.08, 0.20),
-            hold: u(0.2, 0.6),
-            fall: u(0.2, 0.4),
-            force: u(15.0, 35.0),
-        }
-    }
-    fn end(&self) -> f64 {
-        self.start + self.rise + self.hold + self.fall
-    }
-    fn at(&self, t: f64) -> f64 {
-        let pi = std::f64::consts::PI;
-        let x = t - self.start;
-        if x <= 0.0 {
-            0.0
-        } else if x < self.rise {
-            self.force * 0.5 * (1.0 - (pi * x / self.rise).cos())
-        } else if x < self.rise + self.hold {
-            self.force
-        } else if x < self.rise + self.hold + self.fall {
-            let y = x - self.rise - self.hold;
-            self.force * 0.5 * (1.0 + (pi * y / self.fall).cos())
-        } else {
-            0.0
-        }
-    }
+fn push_end(p: &Push) -> f64 {
+    p.start + p.rise + p.hold + p.fall
 }
 
 /// A 1-DOF \[lar\] handle with its simulated human.
@@ -160,7 +135,7 @@ impl LarDevice {
         let mut rng = Rng::new(seed);
         let mut pushes = rng.fork(0x5055_5348);
         let first = 1.0 + 0.5 * pushes.uniform();
-        let next = Push::draw(&mut pushes, first);
+        let next = draw_push(&mut pushes, first);
         Ok(Self {
             plant,
             human: Human::Patient { next, rng: pushes },
@@ -183,9 +158,9 @@ impl LarDevice {
                 *f
             }
             Human::Patient { next, rng } => {
-                if t >= next.end() {
+                if t >= push_end(next) {
                     let gap = 2.1 + 0.8 * rng.uniform();
-                    *next = Push::draw(rng, next.start + gap);
+                    *next = draw_push(rng, next.start + gap);
                 }
                 next.at(t)
             }

@@ -14,9 +14,8 @@ use nalgebra::{Vector2, Vector3};
 use super::error::SimulatedDeviceError;
 use super::registry::DeviceId;
 use super::{DeviceOutput, MAX_DOF, SimulatedDevice};
+use crate::human2d::{Square, square_reference};
 use crate::robot::{Device, MultibodyArm};
-use crate::runner::mirror::square_reference;
-use crate::scenario::Square;
 
 /// Who holds the handle.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -15,12 +15,14 @@
 
 pub mod environment;
 pub mod patient;
+pub mod square;
 pub mod therapist;
 pub mod tremor;
 pub mod voluntary;
 
 pub use environment::StiffEnvironment;
 pub use patient::{Grasp, PatientArm2d, PatientParams};
+pub use square::{Square, square_reference};
 pub use therapist::{Intent, Therapist2d};
 pub use tremor::Tremor2d;
 pub use voluntary::{MinimumJerk, Voluntary2d};

@@ -24,7 +24,6 @@ use telerehab_core::therapy::{
 };
 
 use crate::SimError;
-use crate::human2d::MinimumJerk;
 
 mod rendering;
 use crate::scenario::{MirrorScenario, PilLimb, SpringArray, Square, StiffnessProfile};
@@ -146,27 +145,7 @@ impl MirrorSim {
     }
 }
 
-/// The therapist's intended point and velocity at `t`: counter-clockwise square from
-/// `(-h, -h)`, each side a minimum-jerk movement then a hold.
-pub fn square_reference(sq: &Square, t: f64) -> (V2, V2) {
-    let h = sq.half_side;
-    let corners = [
-        V2::new(-h, -h),
-        V2::new(h, -h),
-        V2::new(h, h),
-        V2::new(-h, h),
-    ];
-    let side = sq.move_time + sq.hold_time;
-    let j = (t / side).floor().max(0.0);
-    let i = (j as usize) % 4;
-    MinimumJerk {
-        from: corners[i],
-        to: corners[(i + 1) % 4],
-        start: j * side,
-        duration: sq.move_time,
-    }
-    .at(t)
-}
+pub use crate::human2d::square_reference;
 
 /// The impaired limb's mass (kg) and its force on the handle without inertia (N).
 fn pil_limb(limb: &PilLimb, x: &V2, v: &V2) -> (f64, V2) {

@@ -121,18 +121,7 @@ pub struct GvfSpec {
     pub adaptive_gamma: Option<f64>,
 }
 
-/// The therapist's square: counter-clockwise from `(-h, -h)`, each side a minimum-jerk
-/// movement then a hold.
-#[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct Square {
-    /// Half side `h` (m).
-    pub half_side: f64,
-    /// Duration of each side's movement (s).
-    pub move_time: f64,
-    /// Hold at each corner (s).
-    pub hold_time: f64,
-}
+pub use crate::human2d::Square;
 
 /// The stability reproduction's sets and runs.
 #[derive(Debug, Clone, PartialEq)]
