@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from . import _telerehab
+from ._toml_text import toml_text
 from .reflection import Reflection, Reflector, filter_hs, reflect
 from .mirror import (
     GuidanceFixture,
@@ -185,19 +186,7 @@ def run_scenario(path_or_toml: str | os.PathLike[str]) -> Result:
     "path_or_toml"`` and ``filename`` the path; a refused scenario raises
     :class:`ScenarioError` or :class:`ConfigError` keyed by the scenario key.
     """
-    text = os.fspath(path_or_toml)
-    if "\n" not in text and os.path.exists(text):
-        try:
-            with open(text, encoding="utf-8") as fh:
-                text = fh.read()
-        except OSError as e:
-            raise TelerehabIOError(
-                f"cannot read `{path_or_toml}`: {e.strerror or e}", "path_or_toml", text
-            ) from e
-    elif "\n" not in text and "=" not in text:
-        raise TelerehabIOError(
-            f"cannot read `{path_or_toml}`: no such file", "path_or_toml", text
-        )
+    text = toml_text(path_or_toml)
     try:
         raw = _telerehab.run_scenario_text(text)
     except TelerehabError as e:

@@ -89,17 +89,7 @@ def trilateral_stability_file(
     A path that cannot be read raises :class:`TelerehabIOError` keyed ``path_or_toml``; a
     scenario that is not a mirror one raises :class:`ScenarioError` keyed ``experiment``.
     """
-    from .errors import TelerehabIOError
+    from ._toml_text import toml_text
 
-    text = os.fspath(path_or_toml)
-    if "\n" not in text and os.path.exists(text):
-        try:
-            with open(text, encoding="utf-8") as fh:
-                text = fh.read()
-        except OSError as e:
-            raise TelerehabIOError(
-                f"cannot read `{path_or_toml}`: {e.strerror or e}", "path_or_toml", text
-            ) from e
-    elif "\n" not in text and "=" not in text:
-        raise TelerehabIOError(f"cannot read `{path_or_toml}`: no such file", "path_or_toml", text)
+    text = toml_text(path_or_toml)
     return _telerehab.trilateral_stability_text_dict(text, None if rtt is None else float(rtt))
