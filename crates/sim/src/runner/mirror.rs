@@ -7,7 +7,7 @@
 //! the receiver holds the sender's initial state. The PFL and PIL are co-located.
 //!
 //! Humans: the therapist's intent is a moving equilibrium point on the square,
-//! `F*_T = K_T x_ref(t) + B_T v_ref(t)` ([`MinimumJerk`] sides, then a hold); the PFL arm is
+//! `F*_T = K_T x_ref(t) + B_T v_ref(t)` ([`MinimumJerk`](crate::human2d::MinimumJerk) sides, then a hold); the PFL arm is
 //! passive (relaxed, or resisting from a given time: a stiffer co-contracted arm about the
 //! rest posture); the PIL is a passive arm or a spring array.
 //!
