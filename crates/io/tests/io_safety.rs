@@ -1,7 +1,7 @@
 //! Issue 16: safety under faults and attack, in real processes on loopback shared memory.
-//! Each test names the defect it pins; each failed on the main of 2026-12-16 (see
-//! REPORT-safety). The tests read the stats as JSON so that they compile against that
-//! main too.
+//! Each test names the defect it pins; each failed on the main of 2026-12-16 before the
+//! fixes (docs/safety.md). The tests read the stats as JSON so that they compile against
+//! that main too.
 
 mod io_common;
 
@@ -481,7 +481,7 @@ fn policy(pid: u32) -> Option<u64> {
 /// Defect 9: the daemons and the device ask for real-time privileges (SCHED_FIFO, memory
 /// locking), the summary says what was granted, and what it says is what the processes
 /// run with; `--no-rt` asks for nothing. (Trips per minute under load are measured by hand,
-/// see REPORT-safety and the README: no timing asserts here.)
+/// see the README's safety section: no timing asserts here.)
 #[test]
 fn the_session_reports_the_real_time_privileges_its_processes_run_with() {
     for (flags, tag) in [(&[][..], "rt"), (&["--no-rt"][..], "nort")] {
