@@ -25,7 +25,6 @@ use telerehab_core::adaptive::{
     AanMaster, AanRobotConfig, AanRobotParams, AanSlave, MasterInput, MasterToSlave, SlaveInput,
     SlaveToMaster,
 };
-use telerehab_core::error::check_range;
 use telerehab_core::robot::{Phantom3, Planar2, RobotModel};
 use telerehab_core::therapy::{
     CircleTarget, DeviationMap, ReferenceImpedanceConfig, TravelDirection,
@@ -33,7 +32,7 @@ use telerehab_core::therapy::{
 use telerehab_sim::robot::{phantom3_model, planar2_model};
 use telerehab_sim::runner::aan::off_by;
 
-use super::{LawInput, LawOutput, SiteLaw, all_finite, saturate};
+use super::{LawInput, LawOutput, SiteLaw, all_finite, check_key, saturate};
 use crate::wire::{ControllerTelemetry, MAX_DOF, command_mode, packet_channel};
 
 /// The mapping of the slave's desired trajectory (\[aan\] sec. 2.5).
@@ -132,11 +131,6 @@ fn slave_torque() -> f64 {
     5.0
 }
 
-fn named(key: &str, p: &str) -> impl Fn(telerehab_core::ConfigError) -> String {
-    let key = format!("{key}.{p}");
-    move |e| format!("key `{key}`: {e}")
-}
-
 fn common(
     key: &str,
     dof: usize,
@@ -145,8 +139,8 @@ fn common(
     model_error: f64,
     max_torque: f64,
 ) -> Result<(), String> {
-    check_range("model_error", model_error, 0.0, 0.9).map_err(named(key, "model_error"))?;
-    check_range("max_torque", max_torque, 1e-9, 200.0).map_err(named(key, "max_torque"))?;
+    check_key(key, "model_error", model_error, 0.0, 0.9)?;
+    check_key(key, "max_torque", max_torque, 1e-9, 200.0)?;
     if devices != 1 || dof != want {
         return Err(format!(
             "key `{key}`: this law drives one {want}-DOF device, the site has {devices} of {dof} DOF"

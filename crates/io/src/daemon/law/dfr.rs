@@ -20,7 +20,7 @@ use telerehab_core::Fault;
 use telerehab_core::control::dfr::{Dfr, DfrConfig};
 use telerehab_core::error::check_range;
 
-use super::{LawInput, LawOutput, SiteLaw, saturate};
+use super::{LawInput, LawOutput, SiteLaw, check_key, saturate};
 use crate::daemon::axes::{self, Axes, DAEMON_MAX_DOF};
 use crate::wire::{ControllerTelemetry, MAX_DOF, command_mode, packet_channel};
 
@@ -77,9 +77,7 @@ fn per_axis(
 }
 
 fn torque_limit(key: &str, t: f64) -> Result<(), String> {
-    check_range("max_torque", t, 1e-9, 200.0)
-        .map(|_| ())
-        .map_err(|e| format!("key `{key}.max_torque`: {e}"))
+    check_key(key, "max_torque", t, 1e-9, 200.0)
 }
 
 fn one_device(key: &str, devices: usize) -> Result<(), String> {

@@ -33,7 +33,6 @@
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 use telerehab_core::Fault;
-use telerehab_core::error::check_range;
 use telerehab_core::therapy::{
     FunctionalSite, FunctionalSiteConfig, GvfConfig, ImpairedSite, ImpairedSiteConfig, Impedance,
     MirrorMap, SitePacket as CorePacket, TherapistSite, TherapistSiteConfig,
@@ -146,11 +145,7 @@ fn impedance(key: &str, name: &str, z: [f64; 3]) -> Result<Impedance, String> {
     Impedance::mbk(z[0], z[1], z[2]).map_err(|e| format!("key `{key}.{name}`: {e}"))
 }
 
-fn check(key: &str, name: &'static str, v: f64, min: f64, max: f64) -> Result<(), String> {
-    check_range(name, v, min, max)
-        .map(|_| ())
-        .map_err(|e| format!("key `{key}.{name}`: {e}"))
-}
+use super::check_key as check;
 
 fn sites(key: &str, dof: usize, devices: usize, want: usize, kind: &str) -> Result<(), String> {
     if dof != 2 {

@@ -165,6 +165,14 @@ impl SiteLawConfig {
     }
 }
 
+/// Checks that parameter `name` of the law under `key` is in `[min, max]`; the error names
+/// `key.name` (one wording for every law's keys).
+pub fn check_key(key: &str, name: &'static str, v: f64, min: f64, max: f64) -> Result<(), String> {
+    telerehab_core::error::check_range(name, v, min, max)
+        .map(|_| ())
+        .map_err(|e| format!("key `{key}.{name}`: {e}"))
+}
+
 /// Every slot of the first `n` entries is finite.
 pub fn all_finite(v: &[f64; MAX_DOF], n: usize) -> bool {
     v[..n.min(MAX_DOF)].iter().all(|x| x.is_finite())

@@ -10,9 +10,8 @@
 
 use serde::{Deserialize, Serialize};
 use telerehab_core::Fault;
-use telerehab_core::error::check_range;
 
-use super::{LawInput, LawOutput, SiteLaw, all_finite, saturate};
+use super::{LawInput, LawOutput, SiteLaw, all_finite, check_key, saturate};
 use crate::wire::{ControllerTelemetry, command_mode, packet_channel};
 
 /// `law = { kind = "pd_coupling", ... }`.
@@ -36,13 +35,9 @@ fn default_max_force() -> f64 {
 impl PdCouplingConfig {
     /// Checks the parameters; errors name `key.<parameter>`.
     pub fn validate(&self, key: &str, _dt: f64, _dof: usize, devices: usize) -> Result<(), String> {
-        let named = |p: &str| {
-            let key = format!("{key}.{p}");
-            move |e: telerehab_core::ConfigError| format!("key `{key}`: {e}")
-        };
-        check_range("stiffness", self.stiffness, 0.0, 5000.0).map_err(named("stiffness"))?;
-        check_range("damping", self.damping, 0.0, 200.0).map_err(named("damping"))?;
-        check_range("max_force", self.max_force, 1e-9, 100.0).map_err(named("max_force"))?;
+        check_key(key, "stiffness", self.stiffness, 0.0, 5000.0)?;
+        check_key(key, "damping", self.damping, 0.0, 200.0)?;
+        check_key(key, "max_force", self.max_force, 1e-9, 100.0)?;
         if devices != 1 {
             return Err(format!(
                 "key `{key}`: pd_coupling drives exactly one device, the site has {devices}"
