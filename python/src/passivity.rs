@@ -60,26 +60,34 @@ impl RunTelemetry {
     }
 }
 
-/// Faults in the pages of a freshly allocated (zeroed) output column with one `madvise`
-/// (`MADV_POPULATE_WRITE`, Linux >= 5.14) instead of one page fault per 4 KiB at the first
-/// write of the sample loop (issue 17: 10^6 samples fill six 8 MB columns). A hint only:
-/// on an older kernel, another system or a small column nothing happens; the values are
-/// the same either way.
+/// Faults in the pages of a freshly allocated (zeroed) output column with `madvise`
+/// instead of one page fault per 4 KiB at the first write of the sample loop (issue 17:
+/// 10^6 samples fill six 8 MB columns): `MADV_HUGEPAGE` on the column's 2 MiB-aligned
+/// part (transparent huge pages, where the kernel allows them), then `MADV_POPULATE_WRITE`
+/// (Linux >= 5.14) on all of it. Hints only: on an older kernel, another system or a small
+/// column nothing happens; the values are the same either way.
 fn prefault<T>(column: &mut [T]) {
     #[cfg(target_os = "linux")]
     {
         const PAGE: usize = 4096;
+        const HUGE_PAGE: usize = 2 << 20;
         let bytes = core::mem::size_of_val(column);
         if bytes < 64 * PAGE {
             return;
         }
         let start = column.as_mut_ptr() as usize;
+        let end = start + bytes;
+        let huge = start.next_multiple_of(HUGE_PAGE);
         let first = start.next_multiple_of(PAGE);
-        let len = (start + bytes - first) / PAGE * PAGE;
-        // SAFETY: [first, first + len) lies inside `column`'s allocation, which is writable
-        // and zero-initialised; MADV_POPULATE_WRITE only faults its pages in (no content
-        // change) and its failure is ignored.
+        // SAFETY: both ranges lie inside `column`'s allocation, which is writable and
+        // zero-initialised; MADV_HUGEPAGE and MADV_POPULATE_WRITE only change how its pages
+        // are backed and faulted in (no content change), and their failures are ignored.
         unsafe {
+            if end >= huge + HUGE_PAGE {
+                let len = (end - huge) / HUGE_PAGE * HUGE_PAGE;
+                libc::madvise(huge as *mut libc::c_void, len, libc::MADV_HUGEPAGE);
+            }
+            let len = (end - first) / PAGE * PAGE;
             libc::madvise(first as *mut libc::c_void, len, libc::MADV_POPULATE_WRITE);
         }
     }

@@ -161,18 +161,20 @@ impl<const N: usize> PassivityStabilizer<N> {
         let lop = self.observer.observe(p_l);
         let mut fault = Fault::NONE;
         // eq. (39)
-        let mut alpha = if lop < 0.0 && v2 > MIN_DAMPED_SPEED * MIN_DAMPED_SPEED {
-            -lop / (dt * v2)
-        } else {
-            0.0
-        };
+        let damped = lop < 0.0 && v2 > MIN_DAMPED_SPEED * MIN_DAMPED_SPEED;
+        let mut alpha = if damped { -lop / (dt * v2) } else { 0.0 };
+        // Whether the damper delivers exactly the alpha of eq. (39): not when the damping
+        // bound, a non-finite alpha or the saturation cut it.
+        let mut exact = true;
         if let Some(max_d) = self.limits.max_damping
             && alpha > max_d
         {
             alpha = max_d;
+            exact = false;
         }
         if !alpha.is_finite() {
             alpha = 0.0;
+            exact = false;
         }
         // eq. (38), sign derived from energy: the damper opposes v_p.
         let f_mod = f_th_hat - v_p * alpha;
@@ -185,6 +187,7 @@ impl<const N: usize> PassivityStabilizer<N> {
                 let n = norm(&f_mod);
                 if n > limit && n > 0.0 {
                     fault |= Fault::SATURATED;
+                    exact = false;
                     scaled_to(f_mod, limit, n)
                 } else {
                     f_mod
@@ -192,8 +195,18 @@ impl<const N: usize> PassivityStabilizer<N> {
             }
             None => f_mod,
         };
-        // Power the output actually dissipated relative to the received force.
-        let dissipation = (f_th_hat - f_out).dot(v_p);
+        // Power the output actually dissipated relative to the received force,
+        // `(f_th_hat - f_out) . v_p`. When the damper acts uncut this is `alpha |v_p|^2`,
+        // which eq. (39) makes `-LOP_obs / dT`: that form keeps the division of eq. (39) and
+        // the force off the chain from one sample's observer to the next (issue 17); it
+        // differs from the dot product by rounding only. A cut damper takes the dot product.
+        let dissipation = if !exact {
+            (f_th_hat - f_out).dot(v_p)
+        } else if damped {
+            -lop * (1.0 / dt)
+        } else {
+            0.0
+        };
         self.observer.record_dissipation(dissipation);
         let after = lop + dissipation * dt;
         let carried = if after < 0.0 { after } else { 0.0 };
@@ -245,3 +258,95 @@ impl<const N: usize> PassivityStabilizer<N> {
 }
 
 super::port_law!(PassivityStabilizer);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Vector2;
+
+    /// eqs. (38)-(41) stepped literally, the dissipation always as the dot product
+    /// `(f_th_hat - f_out) . v_p`: the reference for the shortened chain of `step`.
+    struct Literal {
+        lop: f64,
+        last: f64,
+    }
+
+    impl Literal {
+        fn step(
+            &mut self,
+            c: (f64, f64, f64),
+            limits: StabilizerLimits,
+            v: Vector2<f64>,
+            f: Vector2<f64>,
+        ) -> Vector2<f64> {
+            let (credit, dt, g) = c;
+            let v2 = v.dot(&v);
+            let p_l = credit * v2 - f.dot(&v);
+            self.lop = g * self.lop + (p_l + g * self.last) * dt;
+            let mut alpha = if self.lop < 0.0 && v2 > MIN_DAMPED_SPEED * MIN_DAMPED_SPEED {
+                -self.lop / (dt * v2)
+            } else {
+                0.0
+            };
+            if let Some(m) = limits.max_damping {
+                alpha = alpha.min(m);
+            }
+            let mut out = f - v * alpha;
+            if let Some(m) = limits.max_force
+                && out.norm() > m
+            {
+                out *= m / out.norm();
+            }
+            self.last = (f - out).dot(&v);
+            out
+        }
+    }
+
+    /// A deterministic, irregular input sequence (no rng in core's tests).
+    fn input(k: usize) -> (Vector2<f64>, Vector2<f64>) {
+        let x = k as f64;
+        let v = Vector2::new((0.37 * x).sin() * 0.4, (0.113 * x).cos() * 0.2);
+        // In phase with v (an active, energy-injecting force) plus an irregular part.
+        (
+            v,
+            v * 40.0 + Vector2::new(8.0 * (0.29 * x + 0.4).sin(), 5.0 * (0.07 * x).cos()),
+        )
+    }
+
+    #[test]
+    fn the_shortened_chain_equals_the_literal_dot_product_with_and_without_cuts() {
+        let cases = [
+            StabilizerLimits::default(),
+            StabilizerLimits::new(Some(15.0), None).unwrap(),
+            StabilizerLimits::new(None, Some(40.0)).unwrap(),
+            StabilizerLimits::new(Some(15.0), Some(40.0)).unwrap(),
+        ];
+        for limits in cases {
+            for (credit, gamma) in [(0.0, 1.0), (2.5, 0.7), (7.0, 0.0)] {
+                let dt = 1e-3;
+                let mut law = PassivityStabilizer::<2>::new(dt, credit, gamma, limits).unwrap();
+                let mut literal = Literal {
+                    lop: 0.0,
+                    last: 0.0,
+                };
+                let mut damped = 0;
+                for k in 0..5000 {
+                    let (v, f) = input(k);
+                    let got = law.step(&v, &f);
+                    let want = literal.step((credit, dt, gamma), limits, v, f);
+                    damped += usize::from(law.telemetry().alpha > 0.0);
+                    assert!(
+                        (got - want).norm() <= 1e-9 * (1.0 + want.norm()),
+                        "{limits:?} credit {credit} sample {k}: {got:?} vs {want:?}"
+                    );
+                    assert!(
+                        (law.telemetry().observed_energy - literal.lop).abs() <= 1e-12,
+                        "{limits:?} sample {k}: observer drifted from the literal one"
+                    );
+                }
+                // The case must exercise the damper, or it proves nothing.
+                assert!(damped > 100, "{limits:?} credit {credit}: damped {damped}");
+            }
+        }
+    }
+}
