@@ -16,7 +16,9 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use criterion::Criterion;
+use telerehab_io::transport::clock;
 use telerehab_io::transport::shutdown::{self, Signal, send_signal};
+use telerehab_io::transport::wake::{WakeListener, WakeNotifier};
 use telerehab_io::transport::{self, WirePublisher, WireSubscriber};
 use telerehab_io::wire::{DeviceCommand, DeviceState, Wire};
 
@@ -57,6 +59,29 @@ fn echo(role: &str, tag: &str) {
             }
         }
         "iceoryx2-native" => native::echo(tag, deadline),
+        "iceoryx2-wake" => {
+            // The daemon's wake-up mode: sleep on the event listener, drain, answer, notify.
+            clock::tighten_timer_slack();
+            let node = transport::node("bench-echo").unwrap();
+            let (ping, pong) = names(tag);
+            let mut sub = WireSubscriber::<DeviceState>::new(&node, &ping, SID, u64::MAX).unwrap();
+            let mut publ = WirePublisher::<DeviceCommand>::new(&node, &pong, SID).unwrap();
+            let listener = WakeListener::new(&node, &ping).unwrap();
+            let mut notifier = WakeNotifier::new(&node, &pong).unwrap();
+            println!("ready");
+            while !shutdown::requested() && Instant::now() < deadline {
+                listener.wait_until(clock::monotonic_ns() + 100_000_000, shutdown::requested);
+                while let Some(s) = sub.receive_raw().unwrap() {
+                    let c = DeviceCommand {
+                        state_seq: s.header.seq,
+                        state_stamp_ns: s.header.stamp_ns,
+                        ..Default::default()
+                    };
+                    publ.publish(&c).unwrap();
+                    notifier.notify();
+                }
+            }
+        }
         _ => {
             let blocking = role == "udp-blocking";
             let port: u16 = tag.parse().unwrap();
@@ -132,6 +157,49 @@ impl RoundTrip for Ice {
     }
 }
 
+/// Our transport in the daemon's wake-up mode: publish and notify, then sleep on the
+/// command's event listener until the answer is there (no polling).
+struct WakeIce {
+    publ: WirePublisher<DeviceState>,
+    sub: WireSubscriber<DeviceCommand>,
+    notifier: WakeNotifier,
+    listener: WakeListener,
+    _node: transport::IpcNode,
+}
+impl RoundTrip for WakeIce {
+    fn round_trip(&mut self, s: &DeviceState) -> DeviceCommand {
+        let seq = self.publ.publish(s).unwrap();
+        self.notifier.notify();
+        loop {
+            if let Some(c) = self.sub.receive_raw().unwrap()
+                && c.state_seq == seq
+            {
+                return c;
+            }
+            self.listener
+                .wait_until(clock::monotonic_ns() + 100_000_000, || false);
+        }
+    }
+}
+
+fn wake_client(tag: &str) -> WakeIce {
+    clock::tighten_timer_slack();
+    let node = transport::node("bench-client").unwrap();
+    let (ping, pong) = names(tag);
+    let sub = WireSubscriber::<DeviceCommand>::new(&node, &pong, SID, u64::MAX).unwrap();
+    let publ = WirePublisher::<DeviceState>::new(&node, &ping, SID).unwrap();
+    let listener = WakeListener::new(&node, &pong).unwrap();
+    let notifier = WakeNotifier::new(&node, &ping).unwrap();
+    std::thread::sleep(Duration::from_millis(200));
+    WakeIce {
+        publ,
+        sub,
+        notifier,
+        listener,
+        _node: node,
+    }
+}
+
 struct Udp {
     sock: UdpSocket,
     seq: u64,
@@ -200,6 +268,25 @@ fn percentiles(rt: &mut dyn RoundTrip, n: usize) -> (f64, f64) {
     (v[n / 2], v[n * 99 / 100])
 }
 
+/// p50 and p99 (us) of `n` round trips started at a 1 kHz pace (both sides idle between
+/// samples, as in a session), not back to back.
+fn paced_percentiles(rt: &mut dyn RoundTrip, n: usize) -> (f64, f64) {
+    let s = DeviceState::default();
+    let mut next = clock::monotonic_ns() + 1_000_000;
+    let mut v: Vec<f64> = Vec::with_capacity(n);
+    for i in 0..n + 200 {
+        clock::sleep_until(next, || false);
+        next += 1_000_000;
+        let t = Instant::now();
+        rt.round_trip(&s);
+        if i >= 200 {
+            v.push(t.elapsed().as_secs_f64() * 1e6);
+        }
+    }
+    v.sort_by(f64::total_cmp);
+    (v[n / 2], v[n * 99 / 100])
+}
+
 fn main() {
     if let Ok(spec) = std::env::var(ROLE_ENV) {
         let (role, tag) = spec.split_once(':').unwrap();
@@ -262,6 +349,25 @@ fn main() {
         drop(rt);
         drop(peer);
     }
+    // The session's loop wakes on events once per millisecond: the same two hops, paced at
+    // 1 kHz so that both processes are idle between samples, in the daemon's wake-up mode
+    // (event listener) and with blocking UDP. This is the floor of the device-measured round
+    // trip on this machine, with no law, logging or telemetry in it.
+    let paced_n = 3000;
+    let mut paced = Vec::new();
+    for variant in ["iceoryx2-wake", "udp-blocking"] {
+        let (peer, mut rt): (Peer, Box<dyn RoundTrip>) = if variant == "iceoryx2-wake" {
+            let p = spawn_peer("iceoryx2-wake", &tag);
+            (p, Box::new(wake_client(&tag)))
+        } else {
+            let p = spawn_peer("udp-blocking", &(udp_port + 2).to_string());
+            (p, Box::new(udp_client(udp_port + 2, true)))
+        };
+        let (p50, p99) = paced_percentiles(rt.as_mut(), paced_n);
+        paced.push((format!("paced-{variant}"), p50, p99));
+        drop(rt);
+        drop(peer);
+    }
     c.final_summary();
     println!(
         "round trip, {n} each, {} B state / {} B command, one echo process:",
@@ -269,6 +375,10 @@ fn main() {
         std::mem::size_of::<DeviceCommand>()
     );
     for (v, p50, p99) in &lines {
+        println!("  {v:<13} p50 {p50:8.2} us  p99 {p99:8.2} us");
+    }
+    println!("round trip paced at 1 kHz, {paced_n} each (idle between samples):");
+    for (v, p50, p99) in &paced {
         println!("  {v:<13} p50 {p50:8.2} us  p99 {p99:8.2} us");
     }
     let ice = lines[0].1;

@@ -197,6 +197,7 @@ def main() -> None:
                 p50[mm.group(1)] = {"p50_us": float(mm.group(2)), "p99_us": float(mm.group(3))}
     except OSError:
         pass
+    tr["paced_1khz"] = {k: p50.pop(k) for k in list(p50) if k.startswith("paced-")}
     tr["single_shot_20000"] = p50
     tr["wake_up_mode"] = "busy polling on both sides (non-blocking receive in a spin loop), as iceoryx2's benchmark"
     out["transport"] = tr
@@ -222,9 +223,15 @@ def main() -> None:
 
     if sess is not None:
         rtt = find(sess, "round_trip_p50_us")
+    wake = tr["paced_1khz"].get("paced-iceoryx2-wake", {})
     out["loop"] = {
         "device_rtt_p50_us": rtt,
         "device_rtt_p99_us": find(sess, "round_trip_p99_us") if sess else None,
+        # The same two event wake-ups with nothing else in them, paced at 1 kHz: the floor
+        # of the device-measured round trip on this machine (transport bench, same run).
+        "wake_floor_p50_us": wake.get("p50_us"),
+        "wake_floor_p99_us": wake.get("p99_us"),
+        "wake_up_mode": "event-driven: the daemon sleeps in ppoll on an iceoryx2 event listener, woken by the device's notification",
     }
 
     # --- python ---
@@ -315,7 +322,8 @@ def main() -> None:
     P(f"  UDP loopback, polled / blocking         {fmt(tr['udp_rtt_us'])} us / {fmt(tr['udp_blocking_rtt_us'])} us")
     P(f"  iceoryx2 one hop in one process         {fmt(tr['iceoryx2_one_hop_in_process_us'])} us")
     P("")
-    P(f"loop: device-measured state->command round trip p50 {fmt(out['loop']['device_rtt_p50_us'])} us (5 s simulated session)")
+    P(f"loop: device-measured state->command round trip p50 {fmt(out['loop']['device_rtt_p50_us'])} us, p99 {fmt(out['loop']['device_rtt_p99_us'])} us (5 s simulated session; target p50 <= 50, p99 <= 250)")
+    P(f"  floor: two event wake-ups paced at 1 kHz, no law: p50 {fmt(out['loop']['wake_floor_p50_us'])} us, p99 {fmt(out['loop']['wake_floor_p99_us'])} us; blocking UDP paced: p50 {fmt(tr['paced_1khz'].get('paced-udp-blocking', {}).get('p50_us'))} us")
     P(f"python: MTDPC.run over 10^6 samples with telemetry {fmt(out['python']['mtdpc_run_1e6_cpu_ms'])} ms CPU, {fmt(out['python']['mtdpc_run_1e6_ms'])} ms wall (target <= 15 ms)")
     P("")
     P("scaling")
@@ -363,6 +371,10 @@ def markdown(out, mj) -> None:
     P(f"(one call of the FMA loop alone, `fma_1`: {fmt(out['laws_info']['call_overhead_ns'])} ns)")
     P("")
     t = out["transport"]
+
+    def tr_paced(key):
+        return t.get("paced_1khz", {}).get(key, {}).get("p50_us")
+
     P("| round trip, 368 B state / 176 B command, two processes, busy polling | criterion median us | p50 of 20 000 | p99 of 20 000 |")
     P("| --- | --- | --- | --- |")
     ss = t.get("single_shot_20000", {})
@@ -387,7 +399,7 @@ def markdown(out, mj) -> None:
     s = sc["logger_rate"]
     P("| MCAP logger, logged / published (gaps) vs rate | " + ", ".join(f"{r['rate_hz'] // 1000} kHz: {r['logged']}/{r['published']} ({r['gaps']})" for r in s["rows"]) + f" | first rate with drops: {s['first_rate_with_drops_hz'] or 'none up to the highest rate'} |")
     P("")
-    P(f"Python `MTDPC.run` over 10^6 samples with telemetry: {fmt(out['python']['mtdpc_run_1e6_cpu_ms'])} ms thread CPU time, {fmt(out['python']['mtdpc_run_1e6_ms'])} ms wall (target <= 15 ms). Device-measured loop round trip p50 (5 s simulated session): {fmt(out['loop']['device_rtt_p50_us'])} us.")
+    P(f"Python `MTDPC.run` over 10^6 samples with telemetry: {fmt(out['python']['mtdpc_run_1e6_cpu_ms'])} ms thread CPU time, {fmt(out['python']['mtdpc_run_1e6_ms'])} ms wall (target <= 15 ms). Device-measured loop round trip (5 s simulated session): p50 {fmt(out['loop']['device_rtt_p50_us'])} us, p99 {fmt(out['loop']['device_rtt_p99_us'])} us (target 50 / 250 us); its floor on this machine, the same two event wake-ups paced at 1 kHz with nothing in between: p50 {fmt(out['loop']['wake_floor_p50_us'])} us, p99 {fmt(out['loop']['wake_floor_p99_us'])} us (blocking UDP paced alike: p50 {fmt(tr_paced('paced-udp-blocking'))} us).")
     for n in out["notes"]:
         P(f"Note: {n}.")
 
