@@ -56,7 +56,7 @@ enum Human {
 }
 
 /// A push of the ranges of the `lar-1dof` scenario, starting at `start` (s).
-fn draw_push(rng: &mut Rng, start: f64) -> Push {
+pub(crate) fn draw_push(rng: &mut Rng, start: f64) -> Push {
     let mut u = |a: f64, b: f64| a + (b - a) * rng.uniform();
     Push {
         start,
@@ -67,7 +67,8 @@ fn draw_push(rng: &mut Rng, start: f64) -> Push {
     }
 }
 
-fn push_end(p: &Push) -> f64 {
+/// When push `p` ends (s).
+pub(crate) fn push_end(p: &Push) -> f64 {
     p.start + p.rise + p.hold + p.fall
 }
 
@@ -83,7 +84,8 @@ pub struct LarDevice {
     u_last: f64,
 }
 
-fn quantise(theta: f64) -> f64 {
+/// The encoder's angle (rad): `theta` quantised to [`ENCODER_COUNTS`] per revolution.
+pub(crate) fn quantise(theta: f64) -> f64 {
     let step = 2.0 * std::f64::consts::PI / ENCODER_COUNTS;
     (theta / step).round() * step
 }

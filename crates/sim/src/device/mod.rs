@@ -7,6 +7,7 @@
 pub mod aan;
 pub mod error;
 pub mod lar;
+pub mod lar_replay;
 pub mod lti;
 pub mod mirror;
 pub mod rapier;
@@ -76,6 +77,7 @@ pub fn by_name(name: &str) -> Result<Box<dyn SimulatedDevice>, SimulatedDeviceEr
         DeviceId::LarPatient1 => {
             Box::new(lar::LarDevice::slave(2).map_err(|e| SimulatedDeviceError::Plant(id, e))?)
         }
+        DeviceId::LarReplay1 => Box::new(lar_replay::LarReplayDevice::new(3)),
         DeviceId::MirrorTherapist => Box::new(mirror::MirrorDevice::new(
             id,
             mirror::MirrorHand::therapist(),

@@ -25,6 +25,9 @@ pub enum DeviceId {
     /// The \[lar\] slave handle (1 DOF, linear at home) pushed by a simulated patient hand
     /// ([`super::lar`]); no kinematic model.
     LarPatient1,
+    /// The \[lar\] standalone robot (1 DOF) with ~9 N m of stiction, pushed by a simulated
+    /// patient hand ([`super::lar_replay`]); no kinematic model.
+    LarReplay1,
     /// \[mirror\]: `planar2` held by a therapist drawing the intended squares.
     MirrorTherapist,
     /// \[mirror\]: `planar2` held by the patient's relaxed functional arm.
@@ -39,7 +42,7 @@ pub enum DeviceId {
 
 impl DeviceId {
     /// Every registered device, in the order the bindings list them (`lti1` last).
-    pub const ALL: [DeviceId; 12] = [
+    pub const ALL: [DeviceId; 13] = [
         DeviceId::Planar2,
         DeviceId::Phantom3,
         DeviceId::Phantom3Locked,
@@ -47,6 +50,7 @@ impl DeviceId {
         DeviceId::Lti1,
         DeviceId::LarMaster1,
         DeviceId::LarPatient1,
+        DeviceId::LarReplay1,
         DeviceId::MirrorTherapist,
         DeviceId::MirrorFunctional,
         DeviceId::MirrorImpaired,
@@ -64,6 +68,7 @@ impl DeviceId {
             DeviceId::Lti1 => "lti1",
             DeviceId::LarMaster1 => "lar_master1",
             DeviceId::LarPatient1 => "lar_patient1",
+            DeviceId::LarReplay1 => "lar_replay1",
             DeviceId::MirrorTherapist => "mirror_therapist",
             DeviceId::MirrorFunctional => "mirror_functional",
             DeviceId::MirrorImpaired => "mirror_impaired",
@@ -88,6 +93,7 @@ impl DeviceId {
             DeviceId::MirrorTherapist | DeviceId::MirrorFunctional | DeviceId::MirrorImpaired => 2,
             DeviceId::Phantom3 | DeviceId::AanTherapist3 => 3,
             DeviceId::Handle1 | DeviceId::Lti1 | DeviceId::LarMaster1 | DeviceId::LarPatient1 => 1,
+            DeviceId::LarReplay1 => 1,
         }
     }
 
@@ -103,6 +109,7 @@ impl DeviceId {
             DeviceId::Lti1
             | DeviceId::LarMaster1
             | DeviceId::LarPatient1
+            | DeviceId::LarReplay1
             | DeviceId::AanPatient2
             | DeviceId::AanTherapist3 => None,
         }
@@ -122,6 +129,7 @@ impl DeviceId {
             DeviceId::Lti1
                 | DeviceId::LarMaster1
                 | DeviceId::LarPatient1
+                | DeviceId::LarReplay1
                 | DeviceId::MirrorTherapist
                 | DeviceId::MirrorFunctional
                 | DeviceId::MirrorImpaired

@@ -2,6 +2,8 @@
 
 pub mod handle;
 pub mod lti;
+pub mod stiction_joint;
 
 pub use handle::{Compensation, HandlePlant, MechanicalImpedance};
 pub use lti::{Lti, transfer_function};
+pub use stiction_joint::{StictionJoint, StictionJointParams};

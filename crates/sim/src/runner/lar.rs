@@ -12,9 +12,9 @@
 //!   last interval (before the new torque), with white noise.
 //! - Encoders quantise the angles; velocities by backward difference; one-sample network
 //!   delay each way; torques zero-order held; RK4 substeps within a sample.
-//! - Replay joint: inertia `M_s + m_h l^2`, viscous `B_s + b_h l^2`, Stribeck friction
-//!   `sign(w) [F_c + (F_s - F_c) exp(-(w/v_s)^2)]` with Karnopp sticking, semi-implicit Euler
-//!   substeps; kinematics `p = l sin theta`.
+//! - Replay joint: the sim's [`StictionJoint`] (inertia `M_s + m_h J^2`, viscous
+//!   `B_s + b_h J^2`, Stribeck friction `sign(w) [F_c + (F_s - F_c) exp(-(w/v_s)^2)]` with
+//!   Karnopp sticking, semi-implicit Euler substeps; kinematics `p = l sin theta`).
 
 use std::collections::VecDeque;
 
@@ -30,7 +30,7 @@ use telerehab_core::ident::{
 use telerehab_core::robot::{Handle1, Handle1Params, RobotModel};
 
 use crate::SimError;
-use crate::plant::{Lti, transfer_function};
+use crate::plant::{Lti, StictionJoint, StictionJointParams, transfer_function};
 use crate::rng::Rng;
 use crate::scenario::{LarIdent, LarPatient, LarReplay};
 
@@ -389,6 +389,21 @@ pub struct ReplayRecord {
 }
 
 impl ReplayPlant {
+    /// The stick-slip joint of this robot (\[lar\] spec sec. 6.5).
+    pub fn joint_params(&self) -> StictionJointParams {
+        let r = &self.friction;
+        StictionJointParams {
+            l: self.l,
+            inertia: self.inertia,
+            b_s: self.b_s,
+            hand: self.hand,
+            f_s: r.f_s,
+            f_c: r.f_c,
+            v_s: r.v_s,
+            substeps: r.substeps,
+        }
+    }
+
     /// Runs the replay of `(m_d, b_d, k_d)` with controller `mode` under the patient's force
     /// `f_star[k]` (N, held over sample k).
     pub fn run(
@@ -436,21 +451,13 @@ impl ReplayPlant {
         })
         .map_err(SimError::config("replay"))?;
         let mut law = ReplayImpedance::new(cfg, model);
-        let [hm, hb] = self.hand;
-        let sub = r.substeps;
-        let h = self.dt / sub as f64;
-        let (mut th, mut w) = (0.0f64, 0.0f64);
-        let mut a_last = 0.0;
+        let mut joint = StictionJoint::new(self.joint_params());
         let mut prev_q: Option<f64> = None;
-        let mut stuck = true;
         let mut rec = ReplayRecord::default();
         for (k, &fs) in f_star.iter().enumerate() {
-            let j = self.l * th.cos();
-            let jd = -self.l * th.sin() * w;
             // Sensor: the hand's force through the sensor at the end of the last interval.
-            let p_dd = j * a_last + jd * w;
-            let f_p = fs - (hm * p_dd + hb * j * w) + self.force_noise * rng.normal();
-            let q = quantise(th, self.encoder_counts);
+            let f_p = joint.sensor_force(fs) + self.force_noise * rng.normal();
+            let q = quantise(joint.angle(), self.encoder_counts);
             let wq = prev_q.map_or(0.0, |p| (q - p) / self.dt);
             prev_q = Some(q);
             let mut tau = law.step(&ReplayInput {
@@ -461,40 +468,12 @@ impl ReplayPlant {
                 tau += self.b_s * wq + r.f_c * wq.signum() * f64::from(wq != 0.0);
             }
             rec.t.push(k as f64 * self.dt);
-            rec.p_s.push(self.l * th.sin());
+            rec.p_s.push(joint.travel());
             rec.f_p.push(f_p);
             rec.tau_s.push(tau);
             rec.tau_d_hat.push(law.telemetry().tau_d_hat[0]);
-            rec.stuck.push(f64::from(stuck));
-            for _ in 0..sub {
-                let j = self.l * th.cos();
-                let jd = -self.l * th.sin() * w;
-                let i_eff = self.inertia + hm * j * j;
-                let applied = tau + j * fs - hm * j * jd * w - (self.b_s + hb * j * j) * w;
-                if w == 0.0 && applied.abs() <= r.f_s {
-                    stuck = true;
-                    a_last = 0.0;
-                    continue;
-                }
-                stuck = false;
-                let dir = if w != 0.0 {
-                    w.signum()
-                } else {
-                    applied.signum()
-                };
-                let fr = dir * (r.f_c + (r.f_s - r.f_c) * (-(w / r.v_s).powi(2)).exp());
-                let a = (applied - fr) / i_eff;
-                let w_new = w + h * a;
-                if w != 0.0 && w_new.signum() != w.signum() {
-                    // Crossing zero within the step: stop there (Karnopp).
-                    a_last = -w / h;
-                    w = 0.0;
-                } else {
-                    a_last = a;
-                    w = w_new;
-                }
-                th += h * w;
-            }
+            rec.stuck.push(f64::from(joint.stuck()));
+            joint.step(tau, fs, self.dt);
         }
         Ok(rec)
     }
