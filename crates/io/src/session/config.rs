@@ -221,7 +221,22 @@ impl SessionConfig {
     /// Parses and checks a session file; errors name the key. On top of
     /// [`Self::validate`], no phase may start at or after `session.duration`.
     pub fn from_toml(text: &str) -> Result<Self, String> {
-        let cfg: SessionConfig = crate::toml_file::parse(text)?;
+        Self::from_toml_in(text, std::path::Path::new("."))
+    }
+
+    /// [`Self::from_toml`] for a session file in directory `base`: the files its keys name
+    /// (a `lar_replay` law's `impedance_file`) are read relative to `base` first
+    /// ([`SiteLawConfig::resolve_files`]).
+    pub fn from_toml_in(text: &str, base: &std::path::Path) -> Result<Self, String> {
+        let mut cfg: SessionConfig = crate::toml_file::parse(text)?;
+        for (site, key) in [
+            (&mut cfg.patient, "patient.law"),
+            (&mut cfg.therapist, "therapist.law"),
+        ] {
+            if let Some(l) = site.law.as_mut() {
+                l.resolve_files(key, base)?;
+            }
+        }
         cfg.validate()?;
         daemon_phases(&cfg.phases, "phases", Some(cfg.session.duration))?;
         Ok(cfg)
@@ -446,7 +461,8 @@ mod tests {
             let p = e.unwrap().path();
             if p.extension().is_some_and(|x| x == "toml") {
                 let text = std::fs::read_to_string(&p).unwrap();
-                SessionConfig::from_toml(&text).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+                SessionConfig::from_toml_in(&text, &dir)
+                    .unwrap_or_else(|e| panic!("{}: {e}", p.display()));
                 n += 1;
             }
         }

@@ -809,7 +809,8 @@ pub fn load(args: &SessionArgs) -> Result<SessionConfig, (i32, String)> {
         (Some(f), _) => {
             let text = std::fs::read_to_string(f)
                 .map_err(|e| (exit::INPUT, format!("cannot read `{}`: {e}", f.display())))?;
-            SessionConfig::from_toml(&text)
+            let base = f.parent().unwrap_or(std::path::Path::new("."));
+            SessionConfig::from_toml_in(&text, base)
                 .map_err(|e| (exit::INPUT, format!("{}: {e}", f.display())))?
         }
         (None, true) => SessionConfig::default_sim(),

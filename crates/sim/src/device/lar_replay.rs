@@ -15,7 +15,7 @@
 //! travel `x = l sin q` (m), its velocity, and the measured force (`wrench`, N).
 
 use super::lar::{
-    ENCODER_COUNTS, FORCE_NOISE, LEVER, PATIENT_HAND, SLAVE_DAMPING, SLAVE_INERTIA, draw_push,
+    FORCE_NOISE, LEVER, PATIENT_HAND, SLAVE_DAMPING, SLAVE_INERTIA, draw_push,
     push_end, quantise,
 };
 use super::{DeviceOutput, MAX_DOF, SimulatedDevice};

@@ -15,6 +15,7 @@
 
 pub mod aan;
 pub mod dfr;
+pub mod lar_replay;
 pub mod mirror;
 pub mod pd_coupling;
 
@@ -92,6 +93,8 @@ pub enum SiteLawConfig {
     DfrMaster(dfr::DfrMasterConfig),
     /// \[lar\] DFR teleoperator, patient side ([`dfr`]).
     DfrSlave(dfr::DfrSlaveConfig),
+    /// \[lar\] standalone replay of a learnt impedance, patient side ([`lar_replay`]).
+    LarReplay(lar_replay::LarReplayConfig),
     /// \[mirror\] therapist's robot ([`mirror`]).
     MirrorTherapist(mirror::MirrorTherapistConfig),
     /// \[mirror\] patient's two robots, the mirror and the GVF ([`mirror`]).
@@ -109,6 +112,7 @@ impl SiteLawConfig {
             SiteLawConfig::PdCoupling(_) => "pd_coupling",
             SiteLawConfig::DfrMaster(_) => "dfr_master",
             SiteLawConfig::DfrSlave(_) => "dfr_slave",
+            SiteLawConfig::LarReplay(_) => "lar_replay",
             SiteLawConfig::MirrorTherapist(_) => "mirror_therapist",
             SiteLawConfig::MirrorPatient(_) => "mirror_patient",
             SiteLawConfig::AanMaster(_) => "aan_master",
@@ -123,10 +127,21 @@ impl SiteLawConfig {
             SiteLawConfig::PdCoupling(c) => c.validate(key, dt, dof, devices),
             SiteLawConfig::DfrMaster(c) => c.validate(key, dof, devices),
             SiteLawConfig::DfrSlave(c) => c.validate(key, dof, devices),
+            SiteLawConfig::LarReplay(c) => c.validate(key, dt, dof, devices),
             SiteLawConfig::MirrorTherapist(c) => c.validate(key, dt, dof, devices),
             SiteLawConfig::MirrorPatient(c) => c.validate(key, dt, dof, devices),
             SiteLawConfig::AanMaster(c) => c.validate(key, dt, dof, devices),
             SiteLawConfig::AanSlave(c) => c.validate(key, dt, dof, devices),
+        }
+    }
+
+    /// Reads the files the law's keys name, relative to `base` (the session file's
+    /// directory), into its parameters (`lar_replay`'s `impedance_file`); errors name the key
+    /// under `key` and the file. The other laws have none.
+    pub fn resolve_files(&mut self, key: &str, base: &std::path::Path) -> Result<(), String> {
+        match self {
+            SiteLawConfig::LarReplay(c) => c.resolve(key, base),
+            _ => Ok(()),
         }
     }
 
@@ -143,6 +158,7 @@ impl SiteLawConfig {
             SiteLawConfig::PdCoupling(c) => Box::new(pd_coupling::PdCoupling::new(c, dof)),
             SiteLawConfig::DfrMaster(c) => Box::new(dfr::DfrSite::master(c, dof)?),
             SiteLawConfig::DfrSlave(c) => Box::new(dfr::DfrSite::slave(c, dof)?),
+            SiteLawConfig::LarReplay(c) => Box::new(lar_replay::LarReplay::new(c, key, dt)?),
             SiteLawConfig::MirrorTherapist(c) => Box::new(mirror::MirrorTherapist::new(c)?),
             SiteLawConfig::MirrorPatient(c) => Box::new(mirror::MirrorPatient::new(c)?),
             SiteLawConfig::AanMaster(c) => Box::new(aan::AanMasterLaw::new(c, key, dt)?),
@@ -157,6 +173,7 @@ impl SiteLawConfig {
             SiteLawConfig::PdCoupling(c) => Some(c.max_force),
             SiteLawConfig::DfrMaster(c) => Some(c.max_torque),
             SiteLawConfig::DfrSlave(c) => Some(c.max_torque),
+            SiteLawConfig::LarReplay(c) => Some(c.max_torque),
             SiteLawConfig::MirrorTherapist(c) => Some(c.max_force),
             SiteLawConfig::MirrorPatient(c) => Some(c.max_force),
             SiteLawConfig::AanMaster(c) => Some(c.max_torque),
