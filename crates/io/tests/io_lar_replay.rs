@@ -57,7 +57,13 @@ fn rms_err(a: &[f64], b: &[f64]) -> (f64, f64) {
     (e.sqrt(), r.sqrt())
 }
 
-fn run(file: &Path, name: &str, out: &Path, duration: f64, stall_at: Option<f64>) -> serde_json::Value {
+fn run(
+    file: &Path,
+    name: &str,
+    out: &Path,
+    duration: f64,
+    stall_at: Option<f64>,
+) -> serde_json::Value {
     let run = Guard::spawn(&mut session_file_cmd(Some(file), name, out, duration, &[]));
     if let Some(at) = stall_at {
         let dev = session_pid(out, "device");

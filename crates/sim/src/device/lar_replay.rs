@@ -15,8 +15,7 @@
 //! travel `x = l sin q` (m), its velocity, and the measured force (`wrench`, N).
 
 use super::lar::{
-    FORCE_NOISE, LEVER, PATIENT_HAND, SLAVE_DAMPING, SLAVE_INERTIA, draw_push,
-    push_end, quantise,
+    FORCE_NOISE, LEVER, PATIENT_HAND, SLAVE_DAMPING, SLAVE_INERTIA, draw_push, push_end, quantise,
 };
 use super::{DeviceOutput, MAX_DOF, SimulatedDevice};
 use crate::human::Push;

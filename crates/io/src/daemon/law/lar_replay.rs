@@ -120,7 +120,12 @@ pub fn target_of(arm: (f64, f64, f64), displayed: bool) -> Result<(f64, f64, f64
     );
     let z = DfrLinear::lar_table1()
         .fit_low_frequency(&th, Convention::Consistent, 1.0)
-        .map_err(|e| format!("the displayed impedance of M {}, B {}, K {}: {e:?}", arm.0, arm.1, arm.2))?;
+        .map_err(|e| {
+            format!(
+                "the displayed impedance of M {}, B {}, K {}: {e:?}",
+                arm.0, arm.1, arm.2
+            )
+        })?;
     Ok((z.m[(0, 0)], z.b[(0, 0)], z.k[(0, 0)]))
 }
 
@@ -163,12 +168,15 @@ impl LarReplayConfig {
             )
         })?;
         let get = |name: &str, what: &str, lo: f64, hi: f64| -> Result<f64, String> {
-            let x = v.get(name).and_then(serde_json::Value::as_f64).ok_or_else(|| {
-                format!(
-                    "{k}: `{shown}` has no number `{name}` ({what}); give the output of \
+            let x = v
+                .get(name)
+                .and_then(serde_json::Value::as_f64)
+                .ok_or_else(|| {
+                    format!(
+                        "{k}: `{shown}` has no number `{name}` ({what}); give the output of \
                      `telerehab ident impedance LOG --json`"
-                )
-            })?;
+                    )
+                })?;
             if !(x.is_finite() && (lo..=hi).contains(&x)) {
                 return Err(format!(
                     "{k}: `{shown}`: `{name}` = {x} ({what}) is outside [{lo}, {hi}]"
@@ -222,9 +230,7 @@ impl LarReplayConfig {
             ));
         }
         if self.impedance.is_some() {
-            return Err(format!(
-                "key `{key}.impedance`: only with `impedance_file`"
-            ));
+            return Err(format!("key `{key}.impedance`: only with `impedance_file`"));
         }
         let need = |name: &'static str, v: Option<f64>| {
             v.ok_or_else(|| {
@@ -476,7 +482,10 @@ mod tests {
                 |c| c.impedance_file = Some("x.json".into()),
                 "patient.law.impedance_file",
             ),
-            (|c| c.impedance = Some("displayed".into()), "patient.law.impedance"),
+            (
+                |c| c.impedance = Some("displayed".into()),
+                "patient.law.impedance",
+            ),
         ] {
             let mut c = cfg();
             edit(&mut c);
@@ -531,8 +540,16 @@ mod tests {
             (r#"{"b": 1.0, "k": 2.0}"#, None, "no number `m`"),
             (r#"{"m": "1", "b": 1.0, "k": 2.0}"#, None, "no number `m`"),
             (r#"{"m": -1.0, "b": 1.0, "k": 2.0}"#, None, "`m` = -1"),
-            (r#"{"m": 1.0, "b": 1.0, "k": 1e9}"#, None, "`k` = 1000000000"),
-            (r#"{"m": 1.0, "b": 1.0, "k": 2.0}"#, Some("felt"), "patient.law.impedance"),
+            (
+                r#"{"m": 1.0, "b": 1.0, "k": 1e9}"#,
+                None,
+                "`k` = 1000000000",
+            ),
+            (
+                r#"{"m": 1.0, "b": 1.0, "k": 2.0}"#,
+                Some("felt"),
+                "patient.law.impedance",
+            ),
         ] {
             let e = with_file(text, imp).unwrap_err();
             assert!(e.contains(what), "{what}: {e}");
@@ -548,7 +565,9 @@ mod tests {
         c.damping = None;
         c.stiffness = None;
         c.impedance_file = Some("no-such-file.json".into());
-        let e = c.resolve("patient.law", Path::new("/nonexistent")).unwrap_err();
+        let e = c
+            .resolve("patient.law", Path::new("/nonexistent"))
+            .unwrap_err();
         assert!(
             e.contains("patient.law.impedance_file") && e.contains("no-such-file.json"),
             "{e}"
@@ -558,5 +577,35 @@ mod tests {
         c.impedance_file = Some("x.json".into());
         let e = c.resolve("patient.law", Path::new("/")).unwrap_err();
         assert!(e.contains("not both"), "{e}");
+    }
+
+    #[test]
+    fn the_shipped_session_reads_its_file_relative_to_itself_and_names_a_missing_one() {
+        use crate::session::SessionConfig;
+        let text = include_str!("../../../sessions/lar-replay.toml");
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
+        let c = SessionConfig::from_toml_in(text, &dir).unwrap();
+        let Some(super::super::SiteLawConfig::LarReplay(l)) = &c.patient.law else {
+            panic!("{:?}", c.patient.law);
+        };
+        assert!(l.impedance_file.is_none() && l.mass.is_some());
+        assert!(
+            l.source
+                .as_deref()
+                .unwrap()
+                .contains("lar-replay-impedance.json")
+        );
+        // The daemon's file carries the numbers, not the path.
+        let d = c.daemon(crate::daemon::config::Role::Patient, 0);
+        let t = toml::to_string(&d).unwrap();
+        assert!(
+            t.contains("stiffness") && !t.contains("impedance_file"),
+            "{t}"
+        );
+        let e = SessionConfig::from_toml_in(text, Path::new("/nonexistent")).unwrap_err();
+        assert!(
+            e.contains("patient.law.impedance_file") && e.contains("lar-replay-impedance.json"),
+            "{e}"
+        );
     }
 }
