@@ -22,7 +22,10 @@
 //! `watchdog.ramp` and holds zero torque with the watchdog's `safe_damping` (per joint,
 //! N m s/rad); the law is reset (observer state cleared) before the ramp back up. Non-finite
 //! input (angle or force) gives the core's fallback `tau = -D theta'` (`fallback_damping`) with
-//! the `NON_FINITE_INPUT` fault, never a torque from the bad sample. The packet to the peer
+//! the `NON_FINITE_INPUT` fault, never a torque from the bad sample. A device state the law has
+//! already stepped on (same `device_time`: the device is late or stalled) holds the last
+//! torque: stepping the observer on a frozen state would wind it up to `max_torque` before
+//! the device watchdog trips. The packet to the peer
 //! carries the plate's state (`STATE`: angle, velocity, measured force); the law ignores the
 //! peer's packets, whose arrival only keeps the watchdog satisfied (see the session file).
 
@@ -289,6 +292,9 @@ pub struct LarReplay {
     max_torque: f64,
     saturated: u64,
     non_finite: u64,
+    repeated: u64,
+    /// The device time of the last state the law stepped on (s), and its torque (N m).
+    last: Option<(f64, f64)>,
     target: (f64, f64, f64),
 }
 
@@ -301,6 +307,8 @@ impl LarReplay {
             max_torque: cfg.max_torque,
             saturated: 0,
             non_finite: 0,
+            repeated: 0,
+            last: None,
             target: (
                 cfg.mass.unwrap_or(f64::NAN),
                 cfg.damping.unwrap_or(f64::NAN),
@@ -330,6 +338,17 @@ impl SiteLaw for LarReplay {
         out.packet.force = dev.wrench;
         tele.velocity = dev.qdot;
         tele.force_in = dev.wrench;
+        // A state the law has stepped on already (the device is late or stalled): hold the
+        // torque. Stepping again would show the observer a body that does not move under
+        // the applied torque, and it would wind up toward the torque limit while the device
+        // watchdog waits for its timeout.
+        if let Some((t_dev, tau)) = self.last
+            && dev.device_time == t_dev
+        {
+            self.repeated += 1;
+            out.commands[0][0] = tau;
+            return;
+        }
         // [lar] eqs. (38)-(43), NDOB of the spec's sec. 6.4; non-finite input: -D theta'.
         let tau = self.law.step(&ReplayInput {
             theta: Vector1::new(dev.q[0]),
@@ -347,10 +366,12 @@ impl SiteLaw for LarReplay {
         }
         tele.fault = u32::from(fault.bits());
         out.commands[0] = t;
+        self.last = Some((dev.device_time, t[0]));
     }
 
     fn reset(&mut self) {
         self.law.reset();
+        self.last = None;
     }
 
     fn stats(&self) -> serde_json::Value {
@@ -361,6 +382,7 @@ impl SiteLaw for LarReplay {
             "stiffness": self.target.2,
             "saturated_steps": self.saturated,
             "non_finite_steps": self.non_finite,
+            "repeated_states": self.repeated,
         })
     }
 }
@@ -450,6 +472,31 @@ mod tests {
         let (out, _) = step(&mut law, &dev);
         assert!(out.commands[0][0].is_finite() && out.commands[0][0].abs() <= 1.0);
         assert_eq!(law.stats()["non_finite_steps"], 2);
+    }
+
+    #[test]
+    fn a_repeated_device_state_holds_the_torque_and_does_not_wind_up_the_observer() {
+        let c = cfg();
+        let mut law = LarReplay::new(&c, "law", 1e-3).unwrap();
+        let mut dev = DeviceState::default();
+        dev.wrench[0] = 30.0;
+        dev.device_time = 1e-3;
+        let (first, _) = step(&mut law, &dev);
+        // The device stalls: the same state for 200 iterations.
+        for _ in 0..200 {
+            let (out, _) = step(&mut law, &dev);
+            assert_eq!(out.commands[0][0], first.commands[0][0]);
+        }
+        assert_eq!(law.stats()["repeated_states"], 200);
+        assert_eq!(law.stats()["saturated_steps"], 0);
+        // Stepping the law on the frozen state instead (the defect this guards against)
+        // winds the observer up to the torque limit.
+        let mut naive = LarReplay::new(&c, "law", 1e-3).unwrap();
+        for k in 0..200 {
+            dev.device_time = 1e-3 * (k + 1) as f64;
+            step(&mut naive, &dev);
+        }
+        assert!(naive.stats()["saturated_steps"].as_u64().unwrap() > 0);
     }
 
     #[test]
