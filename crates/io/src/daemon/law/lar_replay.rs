@@ -456,8 +456,10 @@ mod tests {
         for k in 0..10 {
             dev.q[0] = 0.5e-3 * k as f64;
             dev.wrench[0] = 10.0;
+            dev.device_time = 1e-3 * (k + 1) as f64;
             step(&mut law, &dev);
         }
+        dev.device_time += 1e-3;
         dev.q[0] = f64::NAN;
         let (out, tele) = step(&mut law, &dev);
         // -D theta' = -1 N m s/rad * 0.5 rad/s.
@@ -469,6 +471,7 @@ mod tests {
         assert_ne!(tele.fault & u32::from(Fault::NON_FINITE_INPUT.bits()), 0);
         dev.q[0] = 0.0;
         dev.wrench[0] = f64::INFINITY;
+        dev.device_time += 1e-3;
         let (out, _) = step(&mut law, &dev);
         assert!(out.commands[0][0].is_finite() && out.commands[0][0].abs() <= 1.0);
         assert_eq!(law.stats()["non_finite_steps"], 2);
