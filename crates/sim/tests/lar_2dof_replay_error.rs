@@ -1,0 +1,114 @@
+//! Where `lar-2dof`'s Y replay error comes from (its provisional line: relative RMS 0.214
+//! against the ceiling 0.2; docs/reproductions.md, `lar-2dof`). The reproduction's
+//! standalone phase is rerun with one ingredient changed at a time, on the diagonal target
+//! the reproduction identifies (its `zd` diagonals). What the runs show:
+//! - the law, the 2-DOF kinematics, the joint coupling and the Jacobian at the working point
+//!   are exact: frictionless, with a perfect model (no viscous friction, hand or sensor
+//!   noise), both axes follow the ideal to under 1 % relative RMS;
+//! - the error is the stiction's: without friction Y falls to about 0.06;
+//! - it is not the observer's bandwidth: an 8x faster observer (beta 400) leaves Y unchanged
+//!   (X improves);
+//! - a larger model inertia `M^_s` in the law lowers it (the torque a stuck joint receives
+//!   grows by about `M^_s a_q` per sample, `a_q` the commanded joint acceleration, whatever the
+//!   observer's rate; the soft Y target asks for small `a_q` near a velocity reversal). The
+//!   spec fixes `M^_s` = (61), so the reproduction keeps it.
+
+use nalgebra::{Matrix2, Vector2};
+use telerehab_core::control::hybrid::DfrLinear;
+use telerehab_sim::rng::Rng;
+use telerehab_sim::runner::lar::{
+    PlanarReplayPlant, PlanarSlaveModel, ideal_response, peg_in_hole,
+};
+use telerehab_sim::scenario::{Scenario, load_file};
+
+/// Relative RMS error (x, y) of a replay run against the ideal response of its target.
+fn rel_rms(
+    rp: &PlanarReplayPlant,
+    zd: [Vector2<f64>; 3],
+    f_star: &[Vector2<f64>],
+    seed: u64,
+) -> [f64; 2] {
+    let mut rng = Rng::new(seed).fork(2);
+    let rec = rp.run(zd, true, f_star, &mut rng).unwrap();
+    let mut out = [0.0; 2];
+    for (axis, o) in out.iter_mut().enumerate() {
+        let f: Vec<f64> = rec.f_p.iter().map(|v| v[axis]).collect();
+        let p: Vec<f64> = rec.p_s.iter().map(|v| v[axis]).collect();
+        let ideal = ideal_response((zd[0][axis], zd[1][axis], zd[2][axis]), &f, rp.dt);
+        let e: f64 = p.iter().zip(&ideal).map(|(a, b)| (a - b).powi(2)).sum();
+        let r: f64 = ideal.iter().map(|b| b * b).sum();
+        *o = (e / r).sqrt();
+    }
+    out
+}
+
+#[test]
+fn the_2dof_y_replay_error_is_the_stiction_at_reversals_not_the_law_or_the_observer_rate() {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/lar-2dof.toml");
+    let Scenario::Lar(s) = load_file(std::path::Path::new(path)).unwrap() else {
+        panic!("lar-2dof is a lar scenario");
+    };
+    let d = &s.two_dof;
+    let lin = DfrLinear::<2>::lar_planar();
+    // The reproduction's identified target (its JSON `zd.<m|b|k>` diagonals).
+    let zd = [
+        Vector2::new(13.548143190577008, 4.854926925572152),
+        Vector2::new(103.35161250547341, 47.32039238245599),
+        Vector2::new(2951.114740614133, 367.7670782938298),
+    ];
+    let base = PlanarReplayPlant {
+        model: PlanarSlaveModel {
+            l: [0.254, 0.2667],
+            m_hat: lin.m_s,
+        },
+        m_s: lin.m_s,
+        b_s: lin.b_s,
+        hand: [s.patient.m, s.patient.b],
+        friction: s.replay,
+        ndob: d.ndob,
+        force_noise: s.sensors.force_noise,
+        encoder_counts: s.sensors.encoder_counts,
+        dt: s.teleop.dt,
+    };
+    let (f, _, _) = peg_in_hole(d, &s.patient, d.replay_duration, d.replay_seed, base.dt);
+    let run = |rp: &PlanarReplayPlant| rel_rms(rp, zd, &f, d.replay_seed);
+
+    let b = run(&base);
+    eprintln!("base: x {:.3}, y {:.3}", b[0], b[1]);
+    // The reproduction's own numbers (lar-2dof: X 0.117, Y 0.214).
+    assert!(
+        (0.10..0.13).contains(&b[0]) && (0.20..0.23).contains(&b[1]),
+        "{b:?}"
+    );
+
+    let mut perfect = base;
+    perfect.friction.f_s = 0.0;
+    perfect.friction.f_c = 0.0;
+    perfect.hand = [0.0, 0.0];
+    perfect.force_noise = 0.0;
+    perfect.encoder_counts = 0.0;
+    perfect.b_s = Matrix2::zeros();
+    let p = run(&perfect);
+    eprintln!("frictionless, perfect model: x {:.4}, y {:.4}", p[0], p[1]);
+    assert!(p[0] < 0.01 && p[1] < 0.01, "{p:?}");
+
+    let mut no_friction = base;
+    no_friction.friction.f_s = 0.0;
+    no_friction.friction.f_c = 0.0;
+    let nf = run(&no_friction);
+    eprintln!("no friction: x {:.3}, y {:.3}", nf[0], nf[1]);
+    assert!(nf[1] < 0.4 * b[1], "{nf:?}");
+
+    let mut fast = base;
+    fast.ndob = [d.ndob[0], 8.0 * d.ndob[1], d.ndob[2]];
+    let fo = run(&fast);
+    eprintln!("beta x 8: x {:.3}, y {:.3}", fo[0], fo[1]);
+    assert!((fo[1] / b[1] - 1.0).abs() < 0.02, "{fo:?}");
+    assert!(fo[0] < 0.7 * b[0], "{fo:?}");
+
+    let mut heavy = base;
+    heavy.model.m_hat = lin.m_s * (0.15 / 0.086);
+    let h = run(&heavy);
+    eprintln!("law M^ x 1.74: x {:.3}, y {:.3}", h[0], h[1]);
+    assert!(h[1] < 0.75 * b[1], "{h:?}");
+}
