@@ -25,7 +25,10 @@
 //! the `NON_FINITE_INPUT` fault, never a torque from the bad sample. A device state the law has
 //! already stepped on (same `device_time`: the device is late or stalled) holds the last
 //! torque: stepping the observer on a frozen state would wind it up to `max_torque` before
-//! the device watchdog trips. The packet to the peer
+//! the device watchdog trips. A state that skips device samples (the daemon missed one) is
+//! bridged: the law steps over the missed samples on the interpolated angle and force, since
+//! a skipped sample would look like a velocity step and kick the torque to the limit; a gap
+//! of more than 10 samples restarts the law. The packet to the peer
 //! carries the plate's state (`STATE`: angle, velocity, measured force); the law ignores the
 //! peer's packets, whose arrival only keeps the watchdog satisfied (see the session file).
 
@@ -293,10 +296,26 @@ pub struct LarReplay {
     saturated: u64,
     non_finite: u64,
     repeated: u64,
-    /// The device time of the last state the law stepped on (s), and its torque (N m).
-    last: Option<(f64, f64)>,
+    skipped: u64,
+    gaps: u64,
+    dt: f64,
+    /// The last state the law stepped on: device time (s), its torque (N m), angle (rad)
+    /// and force (N).
+    last: Option<Last>,
     target: (f64, f64, f64),
 }
+
+/// The last state the law stepped on.
+#[derive(Debug, Clone, Copy)]
+struct Last {
+    t_dev: f64,
+    tau: f64,
+    theta: f64,
+    f_p: f64,
+}
+
+/// The most device samples the law bridges by interpolation; a longer gap resets it.
+const MAX_BRIDGED: f64 = 10.0;
 
 impl LarReplay {
     /// The law (after [`LarReplayConfig::validate`]).
@@ -308,6 +327,9 @@ impl LarReplay {
             saturated: 0,
             non_finite: 0,
             repeated: 0,
+            skipped: 0,
+            gaps: 0,
+            dt,
             last: None,
             target: (
                 cfg.mass.unwrap_or(f64::NAN),
@@ -342,12 +364,34 @@ impl SiteLaw for LarReplay {
         // torque. Stepping again would show the observer a body that does not move under
         // the applied torque, and it would wind up toward the torque limit while the device
         // watchdog waits for its timeout.
-        if let Some((t_dev, tau)) = self.last
-            && dev.device_time == t_dev
+        if let Some(l) = self.last
+            && dev.device_time == l.t_dev
         {
             self.repeated += 1;
-            out.commands[0][0] = tau;
+            out.commands[0][0] = l.tau;
             return;
+        }
+        // A state that skips device samples (the daemon missed one): the law's velocity and
+        // observer assume one sample per step, so a skipped one would look like a velocity
+        // step (a torque spike to the limit). The law steps over the skipped samples on the
+        // angle and force interpolated linearly, then on the new state; a gap longer than
+        // MAX_BRIDGED samples restarts it.
+        if let Some(l) = self.last {
+            let n = ((dev.device_time - l.t_dev) / self.dt).round();
+            let (th, f) = (dev.q[0], dev.wrench[0]);
+            if n > MAX_BRIDGED {
+                self.gaps += 1;
+                self.law.reset();
+            } else if n >= 2.0 && th.is_finite() && f.is_finite() {
+                for i in 1..n as usize {
+                    let a = i as f64 / n;
+                    self.law.step(&ReplayInput {
+                        theta: Vector1::new(l.theta + a * (th - l.theta)),
+                        f_p: Vector1::new(l.f_p + a * (f - l.f_p)),
+                    });
+                    self.skipped += 1;
+                }
+            }
         }
         // [lar] eqs. (38)-(43), NDOB of the spec's sec. 6.4; non-finite input: -D theta'.
         let tau = self.law.step(&ReplayInput {
@@ -366,7 +410,12 @@ impl SiteLaw for LarReplay {
         }
         tele.fault = u32::from(fault.bits());
         out.commands[0] = t;
-        self.last = Some((dev.device_time, t[0]));
+        self.last = Some(Last {
+            t_dev: dev.device_time,
+            tau: t[0],
+            theta: dev.q[0],
+            f_p: dev.wrench[0],
+        });
     }
 
     fn reset(&mut self) {
@@ -383,6 +432,8 @@ impl SiteLaw for LarReplay {
             "saturated_steps": self.saturated,
             "non_finite_steps": self.non_finite,
             "repeated_states": self.repeated,
+            "bridged_samples": self.skipped,
+            "gap_resets": self.gaps,
         })
     }
 }
@@ -500,6 +551,45 @@ mod tests {
             step(&mut naive, &dev);
         }
         assert!(naive.stats()["saturated_steps"].as_u64().unwrap() > 0);
+    }
+
+    #[test]
+    fn a_skipped_device_sample_is_bridged_instead_of_read_as_a_velocity_step() {
+        let c = cfg();
+        let states: Vec<DeviceState> = (0..40)
+            .map(|k| {
+                let t = 1e-3 * (k + 1) as f64;
+                let mut d = DeviceState::default();
+                d.q[0] = 2.0 * t * t;
+                d.wrench[0] = 10.0 + 100.0 * t;
+                d.device_time = t;
+                d
+            })
+            .collect();
+        let mut all = LarReplay::new(&c, "law", 1e-3).unwrap();
+        let mut bridged = LarReplay::new(&c, "law", 1e-3).unwrap();
+        let mut naive = LarReplay::new(&c, "law", 1e-3).unwrap();
+        let (mut a, mut b, mut n) = (0.0, 0.0, 0.0);
+        for (k, s) in states.iter().enumerate() {
+            a = step(&mut all, s).0.commands[0][0];
+            if k != 20 {
+                b = step(&mut bridged, s).0.commands[0][0];
+                // The defect this guards against: the core law stepped on the state as if it
+                // were the next sample.
+                n = naive.law.step(&ReplayInput {
+                    theta: Vector1::new(s.q[0]),
+                    f_p: Vector1::new(s.wrench[0]),
+                })[0];
+            }
+            if k == 21 {
+                break;
+            }
+        }
+        assert_eq!(bridged.stats()["bridged_samples"], 1);
+        assert!(
+            (b - a).abs() < 0.05 * (n - a).abs(),
+            "all {a} N m, bridged {b} N m, naive {n} N m"
+        );
     }
 
     #[test]
