@@ -87,6 +87,9 @@ fn the_replay_session_follows_the_learnt_impedance_and_its_safe_state_is_damped_
     let law = &v["processes"]["patient"]["law"];
     assert_eq!(law["kind"], "lar_replay", "{v}");
     assert_eq!(law["non_finite_steps"], 0, "{v}");
+    // No command at the torque limit: neither the stall (a frozen state holds the torque) nor
+    // a sample the daemon missed (bridged) kicks the observer (docs/safety.md).
+    assert_eq!(law["saturated_steps"], 0, "{v}");
     let (m_d, b_d, k_d) = (
         law["mass"].as_f64().unwrap(),
         law["damping"].as_f64().unwrap(),
@@ -140,27 +143,6 @@ fn the_replay_session_follows_the_learnt_impedance_and_its_safe_state_is_damped_
             .filter(|c| c.controller_state == controller_state::RUNNING)
             .all(|c| c.mode == command_mode::JOINT_TORQUE && c.value[0].abs() <= 20.0)
     );
-    let sat: Vec<(usize, u32, f64)> = cmds
-        .iter()
-        .enumerate()
-        .filter(|(_, c)| c.value[0].abs() >= 20.0 * (1.0 - 1e-9))
-        .map(|(i, c)| (i, c.controller_state, c.value[0]))
-        .collect();
-    eprintln!("PROBE saturated commands (index, state, value): {sat:?}");
-    for &(i, _, _) in &sat {
-        let d: Vec<i64> = (i.saturating_sub(4)..=i)
-            .map(|j| cmds[j].state_seq as i64 - cmds[j.saturating_sub(1)].state_seq as i64)
-            .collect();
-        let v: Vec<String> = (i.saturating_sub(4)..=i)
-            .map(|j| format!("{:.2}", cmds[j].value[0]))
-            .collect();
-        eprintln!("PROBE {i}: seq steps {d:?} values {v:?}");
-    }
-    let skips = cmds
-        .windows(2)
-        .filter(|w| w[1].state_seq > w[0].state_seq + 1)
-        .count();
-    eprintln!("PROBE commands answering a state 2+ seq after the previous: {skips}");
     let first_safe = cmds
         .iter()
         .position(|c| c.controller_state == controller_state::SAFE)
@@ -195,11 +177,6 @@ fn the_replay_session_follows_the_learnt_impedance_and_its_safe_state_is_damped_
     assert!(safe.len() - zero > 50, "{} held", safe.len() - zero);
     // Recovered: running again after the stall, the law reset and ramped back up.
     let after = &cmds[first_safe + safe.len()..];
-    eprintln!(
-        "PROBE first_safe {first_safe}, safe {}, total {}",
-        safe.len(),
-        cmds.len()
-    );
     assert!(
         after
             .iter()
