@@ -382,7 +382,7 @@ impl SiteLaw for LarReplay {
             if n > MAX_BRIDGED {
                 self.gaps += 1;
                 self.law.reset();
-            } else if n >= 2.0 && th.is_finite() && f.is_finite() {
+            } else if n >= 2.0 && [th, f, l.theta, l.f_p].iter().all(|x| x.is_finite()) {
                 for i in 1..n as usize {
                     let a = i as f64 / n;
                     self.law.step(&ReplayInput {
