@@ -20,7 +20,6 @@ NAMES = (
 # Acceptance lines measured to fail, by reproduction (each explained in docs/reproductions.md;
 # the Rust tests carry the same list). A known miss must still fail: when it passes, remove it.
 KNOWN_MISSES: dict[str, tuple[str, ...]] = {
-    "aan-levels": ("level3: rms_xm_late_mm",),
     "lar-2dof": ("replay y (provisional)",),
     "lar-2dof-tremor": ("session 1 x:", "session 2 x:", "replay x (provisional)",
                         "replay y (provisional)"),

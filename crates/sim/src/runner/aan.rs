@@ -121,23 +121,81 @@ fn ik<R: RobotModel<N, P>, const N: usize, const P: usize>(
     Ok(q)
 }
 
-/// The master's disturbance `u_m` (N) at `t`: bounded, unknown to the controllers.
-pub fn disturbance_master(t: f64) -> Vector2<f64> {
-    use std::f64::consts::PI;
-    Vector2::new(
-        0.4 + 0.4 * (2.0 * PI * 0.2 * t).sin(),
-        -0.3 + 0.4 * (2.0 * PI * 0.33 * t + 1.0).sin(),
-    )
+/// The bounded disturbances `u_m` (N, master handle) and `u_s` (N, slave handle), unknown to
+/// the controllers: per axis `offset + amplitude sin(2 pi f t + phase)`,
+/// `u_m = (0.4 + 0.4 sin(2 pi 0.2 t + p0), -0.3 + 0.4 sin(2 pi 0.33 t + p1))`,
+/// `u_s = (0.05 + 0.1 sin(2 pi 0.25 t + p2), -0.05 + 0.1 sin(2 pi 0.4 t + p3), 0)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AanDisturbance {
+    /// Phases `p0..p3` (rad).
+    pub phase: [f64; 4],
 }
 
-/// The slave's disturbance `u_s` (N) at `t`.
-pub fn disturbance_slave(t: f64) -> Vector3<f64> {
-    use std::f64::consts::PI;
-    Vector3::new(
-        0.05 + 0.1 * (2.0 * PI * 0.25 * t).sin(),
-        -0.05 + 0.1 * (2.0 * PI * 0.4 * t + 2.0).sin(),
-        0.0,
-    )
+impl AanDisturbance {
+    /// Offsets of `u_m` (N, x and y).
+    pub const MASTER_OFFSET: [f64; 2] = [0.4, -0.3];
+    /// Amplitudes of `u_m`'s sinusoids (N).
+    pub const MASTER_AMPLITUDE: [f64; 2] = [0.4, 0.4];
+    /// Frequencies of `u_m`'s sinusoids (Hz).
+    pub const MASTER_FREQUENCY: [f64; 2] = [0.2, 0.33];
+    /// Offsets of `u_s` (N, x and y; z is 0).
+    pub const SLAVE_OFFSET: [f64; 2] = [0.05, -0.05];
+    /// Amplitudes of `u_s`'s sinusoids (N).
+    pub const SLAVE_AMPLITUDE: [f64; 2] = [0.1, 0.1];
+    /// Frequencies of `u_s`'s sinusoids (Hz).
+    pub const SLAVE_FREQUENCY: [f64; 2] = [0.25, 0.4];
+
+    /// The specification's phases (0, 1, 0, 2 rad).
+    pub const SPEC: Self = Self {
+        phase: [0.0, 1.0, 0.0, 2.0],
+    };
+
+    /// The specification's phases without a seed; with one, every phase uniform in
+    /// [0, 2 pi) from the seeded generator.
+    pub fn from_seed(seed: Option<u64>) -> Self {
+        match seed {
+            None => Self::SPEC,
+            Some(seed) => {
+                let mut rng = crate::rng::Rng::new(seed);
+                Self {
+                    phase: std::array::from_fn(|_| 2.0 * std::f64::consts::PI * rng.uniform()),
+                }
+            }
+        }
+    }
+
+    fn axis(offset: f64, amplitude: f64, frequency: f64, phase: f64, t: f64) -> f64 {
+        offset + amplitude * (2.0 * std::f64::consts::PI * frequency * t + phase).sin()
+    }
+
+    /// `u_m` (N) at `t` (s).
+    pub fn master(&self, t: f64) -> Vector2<f64> {
+        let (o, a, f, p) = (
+            Self::MASTER_OFFSET,
+            Self::MASTER_AMPLITUDE,
+            Self::MASTER_FREQUENCY,
+            &self.phase,
+        );
+        Vector2::new(
+            Self::axis(o[0], a[0], f[0], p[0], t),
+            Self::axis(o[1], a[1], f[1], p[1], t),
+        )
+    }
+
+    /// `u_s` (N) at `t` (s).
+    pub fn slave(&self, t: f64) -> Vector3<f64> {
+        let (o, a, f, p) = (
+            Self::SLAVE_OFFSET,
+            Self::SLAVE_AMPLITUDE,
+            Self::SLAVE_FREQUENCY,
+            &self.phase,
+        );
+        Vector3::new(
+            Self::axis(o[0], a[0], f[0], p[2], t),
+            Self::axis(o[1], a[1], f[1], p[3], t),
+            0.0,
+        )
+    }
 }
 
 fn gains<const P: usize>(
@@ -280,6 +338,7 @@ pub fn simulate_run(s: &AanScenario, run: &AanRun) -> Result<AanRunResult, SimEr
         .set_state(q0.as_slice(), &[0.0, 0.0])
         .map_err(|e| dev("master", e))?;
     let disturbance = run.disturbance && !run.lyapunov;
+    let dist = AanDisturbance::from_seed(s.disturbance_seed);
     let h = &s.therapist;
     let (mut y, mut int_xs) = (Vector2::<f64>::zeros(), Vector2::<f64>::zeros());
     let duration = run.duration.unwrap_or(s.duration);
@@ -410,12 +469,12 @@ pub fn simulate_run(s: &AanScenario, run: &AanRun) -> Result<AanRunResult, SimEr
         }
         // the plants, with the humans' forces and the disturbances
         let u_m = if disturbance {
-            disturbance_master(time)
+            dist.master(time)
         } else {
             Vector2::zeros()
         };
         let u_s = if disturbance {
-            disturbance_slave(time)
+            dist.slave(time)
         } else {
             Vector3::zeros()
         };

@@ -246,6 +246,13 @@ pub struct AanScenario {
     pub duration: f64,
     /// Seed (sensor noise).
     pub seed: u64,
+    /// Seed of the disturbances' phases (optional; default none: the phases 0, 1, 0, 2 rad of
+    /// the specification, the same in every run). With a seed, each of the four sinusoids of
+    /// `u_m` and `u_s` gets its own phase, uniform in [0, 2 pi); amplitudes, offsets and
+    /// frequencies stay as they are, so the bounds do not change. For studies of how a metric
+    /// depends on the disturbance (crates/sim/tests/aan_level3_late_early.rs).
+    #[serde(default)]
+    pub disturbance_seed: Option<u64>,
     /// Force scale alpha_f (1).
     pub alpha_f: f64,
     /// Position scale alpha_x (1).
