@@ -50,6 +50,32 @@ pub fn simulated_device(name: &str) -> Result<Box<dyn SimulatedDevice>, String> 
     sim_device::by_name(name).map_err(|e| e.to_string())
 }
 
+/// Checks `guide_start` (s) for the simulated robot `robot`: only `aan_therapist3` has a
+/// therapist who guides, from a time in [0, 86400] s. Errors name `key`.
+pub fn check_guide_start(key: &str, robot: &str, t: f64) -> Result<(), String> {
+    if robot != sim_device::DeviceId::AanTherapist3.name() {
+        return Err(format!(
+            "key `{key}`: only `aan_therapist3` has a guiding therapist, not `{robot}`"
+        ));
+    }
+    telerehab_core::error::check_range("guide_start", t, 0.0, 86_400.0)
+        .map(|_| ())
+        .map_err(|e| format!("key `{key}`: {e}"))
+}
+
+/// The simulated device of `args` (`--sim`, and `--guide-start` for `aan_therapist3`).
+fn device_of(args: &DeviceArgs) -> Result<Box<dyn SimulatedDevice>, String> {
+    match args.guide_start {
+        None => simulated_device(&args.sim),
+        Some(t) => {
+            check_guide_start("--guide-start", &args.sim, t)?;
+            sim_device::aan::AanDevice::therapist_guiding_from(t)
+                .map(|d| Box::new(d) as Box<dyn SimulatedDevice>)
+                .map_err(|e| e.to_string())
+        }
+    }
+}
+
 /// Run a simulated device.
 #[derive(Debug, Clone, Args)]
 pub struct DeviceArgs {
@@ -95,6 +121,10 @@ pub struct DeviceArgs {
     /// Pin the device loop to this CPU (0-based).
     #[arg(long, value_name = "CPU")]
     pub cpu: Option<usize>,
+    /// `aan_therapist3` only: when its therapist starts guiding (s of device time; default
+    /// 50).
+    #[arg(long, value_name = "S")]
+    pub guide_start: Option<f64>,
 }
 
 impl DeviceArgs {
@@ -219,7 +249,7 @@ impl Inbox {
 
 /// Runs the device until SIGINT/SIGTERM.
 pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
-    let mut plant = simulated_device(&args.sim)?;
+    let mut plant = device_of(args)?;
     if !args.rate.is_finite() || !(10.0..=10_000.0).contains(&args.rate) {
         return Err("--rate must be in [10, 10000] Hz".into());
     }
@@ -402,6 +432,17 @@ mod tests {
         }
         assert!(dof_of("planar9").unwrap_err().contains("planar9"));
         assert!(dof_of("phantom3_locked").is_err());
+    }
+
+    #[test]
+    fn guide_start_is_for_the_aan_therapist_only_and_in_range() {
+        assert!(check_guide_start("k", "aan_therapist3", 5.0).is_ok());
+        let e = check_guide_start("k", "phantom3", 5.0).unwrap_err();
+        assert!(e.contains("`k`") && e.contains("aan_therapist3"), "{e}");
+        for bad in [-1.0, f64::NAN, 1e6] {
+            let e = check_guide_start("k", "aan_therapist3", bad).unwrap_err();
+            assert!(e.contains("`k`"), "{e}");
+        }
     }
 
     #[test]

@@ -182,11 +182,15 @@ pub struct DeviceSpec {
     /// its own (e.g. `impaired`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub site: Option<String>,
+    /// When the simulated therapist of an `aan_therapist3` starts guiding (s of device
+    /// time, in [0, 86400]); default 50 s, `aan-levels`' timeline. Refused on other robots.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub guide_start: Option<f64>,
 }
 
 /// A simulated device the session runs: the site whose daemon drives it, the site name of
-/// its services, and its robot.
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// its services, its robot and the robot's options.
+#[derive(Debug, Clone, PartialEq)]
 pub struct SessionDevice {
     /// The daemon that drives it.
     pub role: Role,
@@ -194,6 +198,8 @@ pub struct SessionDevice {
     pub site: String,
     /// Simulated robot (sim's device registry).
     pub robot: String,
+    /// `guide_start` of an `aan_therapist3` (s), when the file gives one.
+    pub guide_start: Option<f64>,
 }
 
 /// A session file.
@@ -307,6 +313,7 @@ impl SessionConfig {
                     role,
                     site: "patient".into(),
                     robot: self.session.robot.clone(),
+                    guide_start: None,
                 });
             }
             for d in &site.devices {
@@ -314,6 +321,7 @@ impl SessionConfig {
                     role,
                     site: d.site.clone().unwrap_or_else(|| role.site().to_string()),
                     robot: d.robot.clone(),
+                    guide_start: d.guide_start,
                 });
             }
         }
@@ -351,6 +359,9 @@ impl SessionConfig {
                     crate::device::dof_of(&d.robot).map_err(|e| format!("key `{k}.robot`: {e}"))?;
                 if let Some(s) = &d.site {
                     crate::daemon::config::check_name(&format!("{k}.site"), s)?;
+                }
+                if let Some(t) = d.guide_start {
+                    crate::device::check_guide_start(&format!("{k}.guide_start"), &d.robot, t)?;
                 }
                 if *dof.get_or_insert(n) != n {
                     return Err(format!(

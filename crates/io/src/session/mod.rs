@@ -385,6 +385,9 @@ fn run_inner(
         if !cfg.session.rt {
             device_args.push("--no-rt".into());
         }
+        if let Some(t) = d.guide_start {
+            device_args.extend(["--guide-start".into(), t.to_string()]);
+        }
         procs.push(spawn(bin, &pname, &device_args, out)?);
     }
     for role in [Role::Patient, Role::Therapist] {

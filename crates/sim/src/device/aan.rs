@@ -33,7 +33,7 @@ pub const RADIUS: f64 = 0.1;
 pub const PATIENT_STIFFNESS: f64 = 49.44;
 /// The spring patient's damping `b_e` (N s/m).
 pub const PATIENT_DAMPING: f64 = 0.5;
-/// When the therapist's hand starts guiding (s, device time).
+/// When the therapist's hand starts guiding by default (s, device time: `aan-levels`' 50 s).
 pub const THERAPIST_START: f64 = 50.0;
 
 /// The guiding therapist's gains (`aan-levels`' `[therapist]`).
@@ -51,6 +51,7 @@ enum Human {
     Therapist {
         model: Phantom3,
         origin: Vector3<f64>,
+        start: f64,
         y: Vector2<f64>,
         integral: Vector2<f64>,
     },
@@ -104,7 +105,19 @@ impl AanDevice {
     /// `aan_therapist3`: phantom3 at home with the guiding therapist (hand off until
     /// [`THERAPIST_START`]).
     pub fn therapist() -> Result<Self, SimulatedDeviceError> {
+        Self::therapist_guiding_from(THERAPIST_START)
+    }
+
+    /// `aan_therapist3` whose therapist starts guiding at `start` (s of device time, finite
+    /// and >= 0; refused by name otherwise).
+    pub fn therapist_guiding_from(start: f64) -> Result<Self, SimulatedDeviceError> {
         let id = DeviceId::AanTherapist3;
+        if !(start.is_finite() && start >= 0.0) {
+            return Err(SimulatedDeviceError::Plant(
+                id,
+                crate::SimError::scenario("guide_start", format!("{start} s: finite and >= 0")),
+            ));
+        }
         let arm = plant(id, Device::Phantom3)?;
         let model = phantom3_model().map_err(|e| SimulatedDeviceError::Robot(id, e))?;
         let origin = model.fk(&Vector3::zeros());
@@ -114,6 +127,7 @@ impl AanDevice {
             human: Human::Therapist {
                 model,
                 origin,
+                start,
                 y: Vector2::zeros(),
                 integral: Vector2::zeros(),
             },
@@ -149,14 +163,15 @@ impl AanDevice {
             }
             Human::Therapist {
                 origin,
+                start,
                 y,
                 integral,
                 ..
             } => {
-                if t < THERAPIST_START {
+                if t < *start {
                     return Vector3::zeros();
                 }
-                let sigma = ((t - THERAPIST_START) / RAMP).min(1.0);
+                let sigma = ((t - *start) / RAMP).min(1.0);
                 let f = *y * sigma;
                 let xs = Vector2::new(x.x - origin.x, x.y - origin.y);
                 let drive = -(xs * KP + *integral * KI + Vector2::new(xd.x, xd.y) * B);
@@ -259,5 +274,31 @@ mod tests {
             f = d.human_force(THERAPIST_START + k as f64 * dt, dt);
         }
         assert!(f.x < -0.1 && f.z == 0.0, "{f}");
+    }
+
+    #[test]
+    fn the_guidance_start_is_a_parameter_and_a_bad_one_is_refused_by_name() {
+        let dt = 1e-3;
+        let mut d = AanDevice::therapist_guiding_from(2.0).unwrap();
+        let Human::Therapist { model, origin, .. } = &d.human else {
+            unreachable!()
+        };
+        let q = Vector3::new(0.0, 0.1, 0.0);
+        let q = if model.fk(&q).x - origin.x > 5e-3 {
+            q
+        } else {
+            Vector3::new(0.0, -0.1, 0.0)
+        };
+        d.arm.set_state(q.as_slice(), &[0.0; 3]).unwrap();
+        assert_eq!(d.human_force(1.999, dt), Vector3::zeros());
+        let mut f = Vector3::zeros();
+        for k in 0..1500 {
+            f = d.human_force(2.0 + k as f64 * dt, dt);
+        }
+        assert!(f.x < -0.1, "{f}");
+        for bad in [-1.0, f64::NAN, f64::INFINITY] {
+            let e = AanDevice::therapist_guiding_from(bad).err().unwrap();
+            assert!(e.to_string().contains("guide_start"), "{e}");
+        }
     }
 }
