@@ -290,6 +290,114 @@ fn columns<'py, const K: usize>(
         .map_err(|_| PyErr::new::<pyo3::exceptions::PyRuntimeError, _>("column count"))
 }
 
+/// What `step`, `run` and `telemetry` share between the two controllers: five input rows
+/// per sample (the Python arguments' names and row widths), one output row and the
+/// telemetry columns.
+trait RowLaw: Copy + Send {
+    /// The inputs' names and row widths, in the order of the Python arguments.
+    const INPUTS: [(&'static str, usize); 5];
+    /// Width of an output row.
+    const OUT: usize;
+    /// Telemetry columns.
+    const COLUMNS: &'static [(&'static str, usize)];
+    /// Steps one sample from its input rows and appends its output row to `out`.
+    fn step_rows(&mut self, rows: [&[f64]; 5], out: &mut Vec<f64>);
+    /// Appends the last step's telemetry.
+    fn push_telemetry(&self, tel: &mut TelemetryRows);
+}
+
+impl RowLaw for AanMaster<Planar2, 10> {
+    const INPUTS: [(&'static str, usize); 5] = [
+        ("q", 2),
+        ("qd", 2),
+        ("f_pa", 2),
+        ("f_th", 2),
+        ("target", FRAME),
+    ];
+    const OUT: usize = MASTER_OUT;
+    const COLUMNS: &'static [(&'static str, usize)] = MASTER_COLUMNS;
+
+    fn step_rows(&mut self, [q, qd, f_pa, f_th, target]: [&[f64]; 5], out: &mut Vec<f64>) {
+        let o = self.step(&master_input(q, qd, f_pa, f_th, target));
+        out.extend_from_slice(&master_row(&o));
+    }
+
+    fn push_telemetry(&self, tel: &mut TelemetryRows) {
+        let t = self.telemetry();
+        tel.push(&t.robot, self.fault(), |o| master_columns(&t, o));
+    }
+}
+
+impl RowLaw for AanSlave<Phantom3, 3, 15> {
+    const INPUTS: [(&'static str, usize); 5] = [
+        ("q", 3),
+        ("qd", 3),
+        ("f_h", 3),
+        ("master", MASTER_OUT),
+        ("target", FRAME),
+    ];
+    const OUT: usize = SLAVE_OUT;
+    const COLUMNS: &'static [(&'static str, usize)] = SLAVE_COLUMNS;
+
+    fn step_rows(&mut self, [q, qd, f_h, master, target]: [&[f64]; 5], out: &mut Vec<f64>) {
+        let o = self.step(&slave_input(q, qd, f_h, master, target));
+        out.extend_from_slice(&slave_row(&o));
+    }
+
+    fn push_telemetry(&self, tel: &mut TelemetryRows) {
+        let t = self.telemetry();
+        tel.push(&t.robot, self.fault(), |o| slave_columns(&t, o));
+    }
+}
+
+/// `step` of either controller: one sample of each input, one output row.
+fn step_one<'py, L: RowLaw>(
+    py: Python<'py>,
+    law: &mut L,
+    args: [&Bound<'py, PyAny>; 5],
+) -> PyResult<Bound<'py, PyArray1<f64>>> {
+    let mut rows: [Vec<f64>; 5] = Default::default();
+    for ((row, obj), (name, width)) in rows.iter_mut().zip(args).zip(L::INPUTS) {
+        *row = sample(py, name, obj, width)?;
+    }
+    let mut out = Vec::with_capacity(L::OUT);
+    law.step_rows(rows.each_ref().map(|r| r.as_slice()), &mut out);
+    Ok(PyArray1::from_slice(py, &out))
+}
+
+/// `run` of either controller: whole arrays in, stepped without the GIL and without a Python
+/// object per sample; `(out (n, OUT), telemetry arrays)`.
+fn run_rows<'py, L: RowLaw>(
+    py: Python<'py>,
+    law: &mut L,
+    args: [&Bound<'py, PyAny>; 5],
+) -> PyResult<(Py<PyAny>, Bound<'py, PyDict>)> {
+    let i = L::INPUTS;
+    let cols: [Samples<'py>; 5] = columns(py, std::array::from_fn(|k| (i[k].0, args[k], i[k].1)))?;
+    let n = cols[0].rows;
+    let data = cols.each_ref().map(|c| c.data());
+    let mut inner = *law;
+    let (out, tel, inner) = py.detach(move || {
+        let mut out = Vec::with_capacity(n * L::OUT);
+        let mut tel = TelemetryRows::new(L::COLUMNS, n);
+        for k in 0..n {
+            let rows = std::array::from_fn(|j| &data[j][k * i[j].1..(k + 1) * i[j].1]);
+            inner.step_rows(rows, &mut out);
+            inner.push_telemetry(&mut tel);
+        }
+        (out, tel, inner)
+    });
+    *law = inner;
+    Ok((run_out(py, out, false, L::OUT)?, tel.into_dict(py, false)?))
+}
+
+/// `telemetry` of either controller: the last step's, as one sample.
+fn telemetry_of<'py, L: RowLaw>(py: Python<'py>, law: &L) -> PyResult<Bound<'py, PyDict>> {
+    let mut rows = TelemetryRows::new(L::COLUMNS, 1);
+    law.push_telemetry(&mut rows);
+    rows.into_dict(py, true)
+}
+
 /// The circle target of \[aan\] sec. 6.1 with its speed ramp.
 #[pyclass(name = "CircleTarget", module = "telerehab._telerehab")]
 pub struct PyCircleTarget {
@@ -403,15 +511,7 @@ impl PyAanMaster {
         f_th: &Bound<'py, PyAny>,
         target: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let input = master_input(
-            &sample(py, "q", q, 2)?,
-            &sample(py, "qd", qd, 2)?,
-            &sample(py, "f_pa", f_pa, 2)?,
-            &sample(py, "f_th", f_th, 2)?,
-            &sample(py, "target", target, FRAME)?,
-        );
-        let o = self.inner.step(&input);
-        Ok(PyArray1::from_slice(py, &master_row(&o)))
+        step_one(py, &mut self.inner, [q, qd, f_pa, f_th, target])
     }
 
     /// Whole arrays, one row per sample: `q`, `qd`, `f_pa`, `f_th` of shape (n, 2) and
@@ -427,52 +527,13 @@ impl PyAanMaster {
         f_th: &Bound<'py, PyAny>,
         target: &Bound<'py, PyAny>,
     ) -> PyResult<(Py<PyAny>, Bound<'py, PyDict>)> {
-        let [q, qd, f_pa, f_th, target] = columns(
-            py,
-            [
-                ("q", q, 2),
-                ("qd", qd, 2),
-                ("f_pa", f_pa, 2),
-                ("f_th", f_th, 2),
-                ("target", target, FRAME),
-            ],
-        )?;
-        let n = q.rows;
-        let (q, qd, f_pa, f_th, target) =
-            (q.data(), qd.data(), f_pa.data(), f_th.data(), target.data());
-        let mut inner = self.inner;
-        let (out, tel, inner) = py.detach(move || {
-            let mut out = Vec::with_capacity(n * MASTER_OUT);
-            let mut tel = TelemetryRows::new(MASTER_COLUMNS, n);
-            for k in 0..n {
-                let r2 = k * 2..k * 2 + 2;
-                let input = master_input(
-                    &q[r2.clone()],
-                    &qd[r2.clone()],
-                    &f_pa[r2.clone()],
-                    &f_th[r2],
-                    &target[k * FRAME..(k + 1) * FRAME],
-                );
-                out.extend_from_slice(&master_row(&inner.step(&input)));
-                let t = inner.telemetry();
-                tel.push(&t.robot, inner.fault(), |o| master_columns(&t, o));
-            }
-            (out, tel, inner)
-        });
-        self.inner = inner;
-        Ok((
-            run_out(py, out, false, MASTER_OUT)?,
-            tel.into_dict(py, false)?,
-        ))
+        run_rows(py, &mut self.inner, [q, qd, f_pa, f_th, target])
     }
 
     /// The last step's telemetry: `x_des`, `x_tilde`, `eps`, `e`, `e_d`, `e_dd`, `f_th_map`
     /// (arrays) and `gamma_hat`, `delta_drift`, `clamped`, `cap_active`, `singular`, `fault`.
     fn telemetry<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let t = self.inner.telemetry();
-        let mut rows = TelemetryRows::new(MASTER_COLUMNS, 1);
-        rows.push(&t.robot, self.inner.fault(), |o| master_columns(&t, o));
-        rows.into_dict(py, true)
+        telemetry_of(py, &self.inner)
     }
 
     /// The parameter estimate `delta_hat` (planar2's 10 parameters).
@@ -542,15 +603,7 @@ impl PyAanSlave {
         master: &Bound<'py, PyAny>,
         target: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
-        let input = slave_input(
-            &sample(py, "q", q, 3)?,
-            &sample(py, "qd", qd, 3)?,
-            &sample(py, "f_h", f_h, 3)?,
-            &sample(py, "master", master, MASTER_OUT)?,
-            &sample(py, "target", target, FRAME)?,
-        );
-        let o = self.inner.step(&input);
-        Ok(PyArray1::from_slice(py, &slave_row(&o)))
+        step_one(py, &mut self.inner, [q, qd, f_h, master, target])
     }
 
     /// Whole arrays, one row per sample: `q`, `qd`, `f_h` of shape (n, 3), `master` (n, 8)
@@ -565,57 +618,13 @@ impl PyAanSlave {
         master: &Bound<'py, PyAny>,
         target: &Bound<'py, PyAny>,
     ) -> PyResult<(Py<PyAny>, Bound<'py, PyDict>)> {
-        let [q, qd, f_h, master, target] = columns(
-            py,
-            [
-                ("q", q, 3),
-                ("qd", qd, 3),
-                ("f_h", f_h, 3),
-                ("master", master, MASTER_OUT),
-                ("target", target, FRAME),
-            ],
-        )?;
-        let n = q.rows;
-        let (q, qd, f_h, master, target) = (
-            q.data(),
-            qd.data(),
-            f_h.data(),
-            master.data(),
-            target.data(),
-        );
-        let mut inner = self.inner;
-        let (out, tel, inner) = py.detach(move || {
-            let mut out = Vec::with_capacity(n * SLAVE_OUT);
-            let mut tel = TelemetryRows::new(SLAVE_COLUMNS, n);
-            for k in 0..n {
-                let r3 = k * 3..k * 3 + 3;
-                let input = slave_input(
-                    &q[r3.clone()],
-                    &qd[r3.clone()],
-                    &f_h[r3],
-                    &master[k * MASTER_OUT..(k + 1) * MASTER_OUT],
-                    &target[k * FRAME..(k + 1) * FRAME],
-                );
-                out.extend_from_slice(&slave_row(&inner.step(&input)));
-                let t = inner.telemetry();
-                tel.push(&t.robot, inner.fault(), |o| slave_columns(&t, o));
-            }
-            (out, tel, inner)
-        });
-        self.inner = inner;
-        Ok((
-            run_out(py, out, false, SLAVE_OUT)?,
-            tel.into_dict(py, false)?,
-        ))
+        run_rows(py, &mut self.inner, [q, qd, f_h, master, target])
     }
 
     /// The last step's telemetry: `x`, `x_des`, `x_tilde`, `eps` (arrays) and `gamma_hat`,
     /// `delta_drift`, `clamped`, `cap_active`, `singular`, `fault`.
     fn telemetry<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let t = self.inner.telemetry();
-        let mut rows = TelemetryRows::new(SLAVE_COLUMNS, 1);
-        rows.push(&t.robot, self.inner.fault(), |o| slave_columns(&t, o));
-        rows.into_dict(py, true)
+        telemetry_of(py, &self.inner)
     }
 
     /// Back to the initial state.

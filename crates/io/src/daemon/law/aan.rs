@@ -57,78 +57,66 @@ impl AanMappingName {
 
 /// `law = { kind = "aan_master", ... }` (patient site, one planar2 device).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct AanMasterConfig {
     /// Reference stiffness k_des (N/m; Table 1 level 1: 400).
-    #[serde(default = "k1")]
     pub k: f64,
     /// Reference damping c_des (N s/m; 37.33).
-    #[serde(default = "c1")]
     pub c: f64,
     /// Reference mass m_des (kg; 1.78).
-    #[serde(default = "m1")]
     pub m: f64,
     /// Force scale alpha_f (4).
-    #[serde(default = "four")]
     pub alpha_f: f64,
     /// Mapping (must equal the slave's).
-    #[serde(default)]
     pub mapping: AanMappingName,
     /// Relative error of the initial estimates, in [0, 0.9] (0.3).
-    #[serde(default = "err")]
     pub model_error: f64,
     /// Torque limit (N m, Euclidean norm), in (0, 200].
-    #[serde(default = "master_torque")]
     pub max_torque: f64,
 }
 
 /// `law = { kind = "aan_slave", ... }` (therapist site, one phantom3 device).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[serde(default, deny_unknown_fields)]
 pub struct AanSlaveConfig {
     /// Position scale alpha_x (3).
-    #[serde(default = "three")]
     pub alpha_x: f64,
     /// Mapping (must equal the master's).
-    #[serde(default)]
     pub mapping: AanMappingName,
     /// Relative error of the initial estimates, in [0, 0.9] (0.3).
-    #[serde(default = "err")]
     pub model_error: f64,
     /// Robust-gain cap (N; 0.2, below phantom3's discrete limit).
-    #[serde(default = "cap")]
     pub gamma_max: f64,
     /// Torque limit (N m, Euclidean norm), in (0, 200].
-    #[serde(default = "slave_torque")]
     pub max_torque: f64,
 }
 
-fn k1() -> f64 {
-    400.0
+impl Default for AanMasterConfig {
+    /// Table 1 level 1 of \[aan\], its scaling, the Cartesian mapping and the 30 % error.
+    fn default() -> Self {
+        Self {
+            k: 400.0,
+            c: 37.33,
+            m: 1.78,
+            alpha_f: 4.0,
+            mapping: AanMappingName::Cartesian,
+            model_error: 0.3,
+            max_torque: 20.0,
+        }
+    }
 }
-fn c1() -> f64 {
-    37.33
-}
-fn m1() -> f64 {
-    1.78
-}
-fn four() -> f64 {
-    4.0
-}
-fn three() -> f64 {
-    3.0
-}
-fn err() -> f64 {
-    0.3
-}
-fn cap() -> f64 {
-    0.2
-}
-fn master_torque() -> f64 {
-    20.0
-}
-fn slave_torque() -> f64 {
-    5.0
+
+impl Default for AanSlaveConfig {
+    /// \[aan\]'s `alpha_x`, the Cartesian mapping, the 30 % error and phantom3's cap.
+    fn default() -> Self {
+        Self {
+            alpha_x: 3.0,
+            mapping: AanMappingName::Cartesian,
+            model_error: 0.3,
+            gamma_max: 0.2,
+            max_torque: 5.0,
+        }
+    }
 }
 
 fn common(
@@ -204,6 +192,20 @@ impl AanSlaveConfig {
 struct Counters {
     saturated: u64,
     faults: u64,
+}
+
+impl Counters {
+    /// The stats JSON of a law `kind` with its robust gain (N) and whether its estimates are
+    /// in their box.
+    fn json(&self, kind: &str, gamma_hat: f64, in_box: bool) -> serde_json::Value {
+        serde_json::json!({
+            "kind": kind,
+            "saturated_steps": self.saturated,
+            "fault_steps": self.faults,
+            "gamma_hat": gamma_hat,
+            "estimates_in_box": in_box,
+        })
+    }
 }
 
 /// The master site law.
@@ -317,13 +319,7 @@ impl SiteLaw for AanMasterLaw {
 
     fn stats(&self) -> serde_json::Value {
         let s = self.law.side();
-        serde_json::json!({
-            "kind": "aan_master",
-            "saturated_steps": self.n.saturated,
-            "fault_steps": self.n.faults,
-            "gamma_hat": s.gamma(),
-            "estimates_in_box": s.estimate().in_box(),
-        })
+        self.n.json(self.name(), s.gamma(), s.estimate().in_box())
     }
 }
 
@@ -374,13 +370,7 @@ impl SiteLaw for AanSlaveLaw {
 
     fn stats(&self) -> serde_json::Value {
         let s = self.law.side();
-        serde_json::json!({
-            "kind": "aan_slave",
-            "saturated_steps": self.n.saturated,
-            "fault_steps": self.n.faults,
-            "gamma_hat": s.gamma(),
-            "estimates_in_box": s.estimate().in_box(),
-        })
+        self.n.json(self.name(), s.gamma(), s.estimate().in_box())
     }
 }
 
