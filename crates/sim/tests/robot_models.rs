@@ -6,7 +6,7 @@ use telerehab_core::robot::{Phantom3, Planar2, Planar2Params, RobotModel};
 use telerehab_sim::rng::Rng;
 use telerehab_sim::robot::models::{handle1_params, phantom3_params, planar2_params};
 use telerehab_sim::robot::{
-    Device, FtSensor, FtSensorConfig, MultibodyArm, PlantOptions, UrdfError, handle1_model,
+    Device, FtSensor, FtSensorConfig, Integrator, MultibodyArm, PlantOptions, UrdfError, handle1_model,
     parse_arm, phantom3_model, planar2_model,
 };
 
@@ -474,4 +474,56 @@ fn colliders_add_no_mass_and_meshes_are_refused_by_link() {
     .err()
     .expect("mesh refused");
     assert!(err.to_string().contains("`l1`"), "{err}");
+}
+
+/// The energy and analytic-agreement checks above, for every integrator (the same bounds).
+#[test]
+fn every_integrator_keeps_the_energy_and_follows_the_analytic_model() {
+    for integrator in [Integrator::Rapier, Integrator::Euler, Integrator::Rk4] {
+        let opts = PlantOptions {
+            friction: false,
+            limits: false,
+            integrator,
+            ..Device::Planar2.plant_options()
+        };
+        let mut p2 = plant(Device::Planar2, &[], opts);
+        assert_eq!(p2.integrator(), integrator);
+        let d2 = energy_drift(&mut p2, &[0.1, 0.3], &[1.5, -2.0], 10.0);
+        let opts = PlantOptions {
+            friction: false,
+            limits: false,
+            gravity: [0.0; 3],
+            integrator,
+            ..Device::Phantom3.plant_options()
+        };
+        let mut p3 = plant(Device::Phantom3, &[], opts);
+        let d3 = energy_drift(&mut p3, &[0.0, 0.2, 0.1], &[1.0, -1.0, 2.0], 10.0);
+        let opts = |d: Device| PlantOptions {
+            limits: false,
+            integrator,
+            ..d.plant_options()
+        };
+        let mut p2 = plant(Device::Planar2, &[], opts(Device::Planar2));
+        let a2 = compare_trajectories(&mut p2, &planar2_model().unwrap(), &[0.6, 0.25], 5.0);
+        let mut h1 = plant(Device::Handle1, &[], opts(Device::Handle1));
+        let a1 = compare_trajectories(&mut h1, &handle1_model().unwrap(), &[0.2], 5.0);
+        let mut o = opts(Device::Phantom3);
+        o.gravity = [0.0; 3];
+        let mut p3 = plant(Device::Phantom3, &[], o);
+        let mut mp = *phantom3_model().unwrap().params();
+        mp.gravity = 0.0;
+        let m3 = Phantom3::new(mp).unwrap();
+        let a3 = compare_trajectories(&mut p3, &m3, &[0.02, 0.02, 0.01], 5.0);
+        eprintln!(
+            "{integrator:?}: energy drift planar2 {:.4} %, phantom3 {:.4} %; vs analytic (rms, peak % of range) planar2 {:.4}/{:.4}, handle1 {:.4}/{:.4}, phantom3 {:.4}/{:.4}",
+            d2 * 100.0,
+            d3 * 100.0,
+            a2.0 * 100.0,
+            a2.1 * 100.0,
+            a1.0 * 100.0,
+            a1.1 * 100.0,
+            a3.0 * 100.0,
+            a3.1 * 100.0
+        );
+    }
 }

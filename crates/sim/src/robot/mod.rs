@@ -5,6 +5,7 @@
 //! Frames: the URDF base frame is the world frame, z up; the planar devices move in the
 //! horizontal x-y plane. Forces are in N, torques in N m, angles in rad.
 
+mod chain;
 pub mod ft_sensor;
 pub mod models;
 pub mod plant;
@@ -12,5 +13,5 @@ pub mod urdf;
 
 pub use ft_sensor::{FtSensor, FtSensorConfig};
 pub use models::{Device, DeviceError, handle1_model, phantom3_model, planar2_model};
-pub use plant::{MultibodyArm, PlantError, PlantOptions, StepFlags};
+pub use plant::{Integrator, MultibodyArm, PlantError, PlantOptions, StepFlags};
 pub use urdf::{ArmDescription, ArmJoint, UrdfError, load_arm, parse_arm};

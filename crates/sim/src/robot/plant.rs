@@ -13,7 +13,25 @@
 use nalgebra::{DMatrix, Isometry3, Vector3};
 use rapier3d_f64::prelude::*;
 
+use super::chain::Chain;
 use super::urdf::ArmDescription;
+
+/// How the plant advances its state over one step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Integrator {
+    /// rapier's physics pipeline: its multibody solver (`solver_iterations` substeps of a
+    /// linearly implicit Euler step, each re-assembling the mass matrix) and its soft
+    /// joint-limit constraints. Always used when `collisions` is on (contacts are rapier's).
+    #[default]
+    Rapier,
+    /// The plant's own reduced-coordinate dynamics (Newton-Euler bias torques, the
+    /// joint-space mass matrix, a Cholesky solve) with one semi-implicit Euler step
+    /// (`qd += dt qdd`, then `q += dt qd`), as MuJoCo's Euler without implicit damping.
+    Euler,
+    /// The same dynamics with the classical fourth-order Runge-Kutta step (four
+    /// evaluations; torques, friction and the end-effector force held over the step).
+    Rk4,
+}
 
 /// Options of a rapier plant.
 #[derive(Debug, Clone, PartialEq)]
@@ -36,6 +54,8 @@ pub struct PlantOptions {
     /// Solver iterations of rapier (its substeps). rapier's default 4 keeps the unforced
     /// arm's energy within 0.3 % over 10 s; 2 gives 0.6 %, 1 gives 1.2 % at half the cost.
     pub solver_iterations: usize,
+    /// The integrator (rapier's pipeline by default).
+    pub integrator: Integrator,
 }
 
 impl Default for PlantOptions {
@@ -49,6 +69,7 @@ impl Default for PlantOptions {
             limits: true,
             collisions: false,
             solver_iterations: 4,
+            integrator: Integrator::Rapier,
         }
     }
 }
@@ -132,6 +153,26 @@ struct Link {
     com: Vector3<f64>,
     /// Inertia about the COM in the link frame.
     inertia: nalgebra::Matrix3<f64>,
+    /// Position limits (rad) when `limits` is on.
+    limits: Option<(f64, f64)>,
+}
+
+/// The state and buffers of the plant's own integrators (allocated once).
+struct OwnDynamics {
+    chain: Chain,
+    integrator: Integrator,
+    /// Joint velocities (rad/s).
+    qd: Vec<f64>,
+    /// Joint torques held over the step (N m): clipped input minus friction.
+    tau: Vec<f64>,
+    q0: Vec<f64>,
+    qd0: Vec<f64>,
+    qs: Vec<f64>,
+    qds: Vec<f64>,
+    acc: Vec<f64>,
+    sum_q: Vec<f64>,
+    sum_qd: Vec<f64>,
+    col: Vec<f64>,
 }
 
 /// A serial arm simulated by rapier's multibody solver.
@@ -148,6 +189,8 @@ pub struct MultibodyArm {
     /// Joint positions, refreshed after every change of the configuration (rapier keeps
     /// them per link, not as one vector).
     q: Vec<f64>,
+    /// The plant's own integrator, when it is not rapier's pipeline.
+    own: Option<Box<OwnDynamics>>,
 }
 
 /// Joint friction torque `b qd + fc tanh(qd / v_c)` of link `l` at velocity `v` (N m).
@@ -289,6 +332,7 @@ impl MultibodyArm {
                 mass: j.mass,
                 com: j.com,
                 inertia: j.inertia,
+                limits: if options.limits { j.limits } else { None },
             });
             if options.collisions {
                 for (pose_in_link, shape) in &j.collisions {
@@ -303,6 +347,27 @@ impl MultibodyArm {
             parent_pose = pose;
         }
         let joint0 = joint0.ok_or(PlantError::Option("joints", "no joint".into()))?;
+        let own = match options.integrator {
+            Integrator::Euler | Integrator::Rk4 if !options.collisions => {
+                let mut chain = Chain::new(desc, &options.armature, options.gravity);
+                chain.kinematics(&vec![0.0; n]);
+                Some(Box::new(OwnDynamics {
+                    chain,
+                    integrator: options.integrator,
+                    qd: vec![0.0; n],
+                    tau: vec![0.0; n],
+                    q0: vec![0.0; n],
+                    qd0: vec![0.0; n],
+                    qs: vec![0.0; n],
+                    qds: vec![0.0; n],
+                    acc: vec![0.0; n],
+                    sum_q: vec![0.0; n],
+                    sum_qd: vec![0.0; n],
+                    col: vec![0.0; n],
+                }))
+            }
+            _ => None,
+        };
         let mut arm = Self {
             world,
             root,
@@ -314,6 +379,7 @@ impl MultibodyArm {
             f_ext: Vector3::zeros(),
             flags: StepFlags::default(),
             q: vec![0.0; n],
+            own,
         };
         {
             let armature = arm.options.armature.clone();
@@ -421,7 +487,15 @@ impl MultibodyArm {
 
     /// Joint velocities (rad/s).
     pub fn qd(&self) -> &[f64] {
-        velocities(self.multibody())
+        match &self.own {
+            Some(o) => &o.qd,
+            None => velocities(self.multibody()),
+        }
+    }
+
+    /// The integrator that steps this plant (rapier's pipeline when collisions are on).
+    pub fn integrator(&self) -> Integrator {
+        self.own.as_ref().map_or(Integrator::Rapier, |o| o.integrator)
     }
 
     /// Sets the joint state (positions in rad, velocities in rad/s).
@@ -438,6 +512,12 @@ impl MultibodyArm {
             if v.iter().any(|x| !x.is_finite()) {
                 return Err(PlantError::Option(what, "must be finite".into()));
             }
+        }
+        if let Some(o) = &mut self.own {
+            self.q.copy_from_slice(q);
+            o.qd.copy_from_slice(qd);
+            o.chain.kinematics(q);
+            return Ok(());
         }
         let disp: Vec<f64> = q.iter().zip(self.q()).map(|(a, b)| a - b).collect();
         let PhysicsWorld {
@@ -470,17 +550,26 @@ impl MultibodyArm {
 
     /// Pose of the end-effector frame in the world.
     pub fn end_effector_pose(&self) -> Isometry3<f64> {
+        if let Some(o) = &self.own {
+            return o.chain.end_effector_pose();
+        }
         let last = self.links.last().expect("at least one joint");
         from_pose(self.world.bodies[last.body].position()) * self.end_effector
     }
 
     /// End-effector position (m, world frame).
     pub fn x(&self) -> Vector3<f64> {
+        if let Some(o) = &self.own {
+            return o.chain.end_effector().1;
+        }
         self.end_effector_pose().translation.vector
     }
 
     /// End-effector velocity (m/s, world frame).
     pub fn xd(&self) -> Vector3<f64> {
+        if let Some(o) = &self.own {
+            return o.chain.point_velocity(&o.chain.end_effector().1, &o.qd);
+        }
         let last = self.links.last().expect("at least one joint");
         let p = self.x();
         to_na(self.world.bodies[last.body].velocity_at_point(to_vec(&p)))
@@ -520,6 +609,12 @@ impl MultibodyArm {
         let finite = tau.iter().all(|t| t.is_finite()) && f_ext.iter().all(|f| f.is_finite());
         if !finite {
             flags.non_finite_input = true;
+        }
+        if self.own.is_some() {
+            self.step_own(tau, f_ext, finite, &mut flags);
+            self.time += self.options.dt;
+            self.flags = flags;
+            return Ok(flags);
         }
         let ee = self.x();
         let PhysicsWorld {
@@ -569,10 +664,110 @@ impl MultibodyArm {
         Ok(flags)
     }
 
-    /// rapier's joint-space mass matrix at the current configuration, from its multibody
-    /// data: `M + armature` (no damping term). Re-assembles the matrix; not for every step.
+    /// One step of the plant's own integrator (`self.own` is set): the torques clipped and
+    /// the friction of the start of the step held, then Euler or RK4, then the limits.
+    fn step_own(&mut self, tau: &[f64], f_ext: Vector3<f64>, finite: bool, flags: &mut StepFlags) {
+        let o = self.own.as_deref_mut().expect("own dynamics");
+        for (i, l) in self.links.iter().enumerate() {
+            let mut t = if finite { tau[i] } else { 0.0 };
+            if t.abs() > l.effort {
+                t = t.signum() * l.effort;
+                flags.saturated = true;
+            }
+            o.tau[i] = t - friction_torque(l, &self.options, o.qd[i]);
+        }
+        self.f_ext = if finite { f_ext } else { Vector3::zeros() };
+        let f = self.f_ext;
+        let dt = self.options.dt;
+        let q = &mut self.q;
+        match o.integrator {
+            Integrator::Euler | Integrator::Rapier => {
+                o.chain.forward_dynamics(q, &o.qd, &o.tau, &f, &mut o.acc);
+                for ((q, v), a) in q.iter_mut().zip(o.qd.iter_mut()).zip(&o.acc) {
+                    *v += dt * a;
+                    *q += dt * *v;
+                }
+            }
+            Integrator::Rk4 => {
+                o.q0.copy_from_slice(q);
+                o.qd0.copy_from_slice(&o.qd);
+                o.qs.copy_from_slice(q);
+                o.qds.copy_from_slice(&o.qd);
+                // Stage k: acceleration at (qs, qds); weights 1, 2, 2, 1; next stage at
+                // h/2, h/2, h from the start.
+                for (stage, (w, c)) in [(1.0, 0.5), (2.0, 0.5), (2.0, 1.0), (1.0, 0.0)]
+                    .into_iter()
+                    .enumerate()
+                {
+                    o.chain
+                        .forward_dynamics(&o.qs, &o.qds, &o.tau, &f, &mut o.acc);
+                    for i in 0..o.qs.len() {
+                        let (dq, dv) = (o.qds[i], o.acc[i]);
+                        if stage == 0 {
+                            o.sum_q[i] = w * dq;
+                            o.sum_qd[i] = w * dv;
+                        } else {
+                            o.sum_q[i] += w * dq;
+                            o.sum_qd[i] += w * dv;
+                        }
+                        o.qs[i] = o.q0[i] + c * dt * dq;
+                        o.qds[i] = o.qd0[i] + c * dt * dv;
+                    }
+                }
+                for i in 0..q.len() {
+                    q[i] = o.q0[i] + dt / 6.0 * o.sum_q[i];
+                    o.qd[i] = o.qd0[i] + dt / 6.0 * o.sum_qd[i];
+                }
+            }
+        }
+        o.chain.kinematics(q);
+        // Joint limits as hard, inelastic stops: the position is clamped and a joint impulse
+        // through M^-1 removes the velocity out of the range (the other joints respond).
+        if self.links.iter().any(|l| l.limits.is_some()) {
+            let mut any = false;
+            for (qi, l) in q.iter_mut().zip(&self.links) {
+                if let Some((lo, hi)) = l.limits
+                    && (*qi < lo || *qi > hi)
+                {
+                    *qi = qi.clamp(lo, hi);
+                    any = true;
+                }
+            }
+            if any {
+                o.chain.kinematics(q);
+                for _ in 0..=self.links.len() {
+                    let mut changed = false;
+                    for (i, l) in self.links.iter().enumerate() {
+                        let Some((lo, hi)) = l.limits else { continue };
+                        let v = o.qd[i];
+                        let out = (q[i] <= lo && v < 0.0) || (q[i] >= hi && v > 0.0);
+                        if out && o.chain.inverse_mass_column(i, &mut o.col) && o.col[i] > 0.0 {
+                            let lambda = -v / o.col[i];
+                            for (qd, c) in o.qd.iter_mut().zip(&o.col) {
+                                *qd += lambda * c;
+                            }
+                            o.qd[i] = 0.0;
+                            changed = true;
+                        }
+                    }
+                    if !changed {
+                        break;
+                    }
+                }
+            }
+        }
+    }
+
+    /// The joint-space mass matrix at the current configuration: `M + armature` (no
+    /// damping term). With rapier's pipeline, rapier's, from its multibody data; with the
+    /// plant's own integrators, the one they use. Re-assembles the matrix; not for every step.
     pub fn mass_matrix(&mut self) -> DMatrix<f64> {
         let n = self.ndofs();
+        if let Some(o) = &mut self.own {
+            let m = DMatrix::from_row_slice(n, n, o.chain.mass_matrix(&self.q));
+            o.chain.kinematics(&self.q);
+            return m;
+        }
         let PhysicsWorld {
             bodies,
             multibody_joints,
@@ -600,6 +795,9 @@ impl MultibodyArm {
 
     /// Kinetic energy of the links from rapier's body velocities (J).
     pub fn kinetic_energy(&self) -> f64 {
+        if let Some(o) = &self.own {
+            return o.chain.kinetic_energy(&o.qd);
+        }
         let mut e = 0.0;
         for l in &self.links {
             let rb = &self.world.bodies[l.body];
@@ -622,6 +820,9 @@ impl MultibodyArm {
 
     /// Potential energy of the links in the gravity field (J), zero at COM height 0.
     pub fn potential_energy(&self) -> f64 {
+        if let Some(o) = &self.own {
+            return o.chain.potential_energy();
+        }
         let g = Vector3::from(self.options.gravity);
         self.links
             .iter()
