@@ -527,3 +527,58 @@ fn every_integrator_keeps_the_energy_and_follows_the_analytic_model() {
         );
     }
 }
+
+#[test]
+fn own_dynamics_mass_matrix_equals_rapiers_at_random_configurations() {
+    let mut rng = Rng::new(17);
+    for d in Device::ALL {
+        let with = |integrator| PlantOptions {
+            integrator,
+            ..d.plant_options()
+        };
+        let mut r = plant(d, &[], with(Integrator::Rapier));
+        let mut o = plant(d, &[], with(Integrator::Rk4));
+        for _ in 0..20 {
+            let q = random_q(&mut rng, r.ndofs(), 1.5);
+            let qd = vec![0.0; r.ndofs()];
+            r.set_state(&q, &qd).unwrap();
+            o.set_state(&q, &qd).unwrap();
+            let e = (r.mass_matrix() - o.mass_matrix()).amax();
+            assert!(e < 1e-9, "{}: |M_rapier - M_own| = {e:e}", d.name());
+            assert!((r.x() - o.x()).amax() < 1e-12, "{}: end effector", d.name());
+            let pe = (r.potential_energy() - o.potential_energy()).abs();
+            assert!(pe < 1e-12, "{}: potential energy {pe:e}", d.name());
+        }
+    }
+}
+
+#[test]
+fn a_joint_pushed_into_its_limit_stops_there_with_every_integrator() {
+    // Planar2's joint 1 ranges over [-1, 1] rad; 2 N m pushes it into the upper stop.
+    for integrator in [Integrator::Rapier, Integrator::Euler, Integrator::Rk4] {
+        let opts = PlantOptions {
+            integrator,
+            ..Device::Planar2.plant_options()
+        };
+        let mut arm = plant(Device::Planar2, &[], opts);
+        arm.set_state(&[0.8, 0.0], &[0.0, 0.0]).unwrap();
+        let mut peak: f64 = 0.0;
+        for _ in 0..2000 {
+            arm.step(&[2.0, 0.0], Vector3::zeros()).unwrap();
+            peak = peak.max(arm.q()[0]);
+        }
+        eprintln!(
+            "{integrator:?}: peak q1 {peak:.5} rad, final q1 {:.5}, qd1 {:.2e}",
+            arm.q()[0],
+            arm.qd()[0]
+        );
+        assert!(peak < 1.0 + 0.01, "{integrator:?}: overshoot to {peak}");
+        assert!((arm.q()[0] - 1.0).abs() < 0.01, "{integrator:?}: {}", arm.q()[0]);
+        assert!(arm.qd()[0].abs() < 1e-3, "{integrator:?}: qd1 {}", arm.qd()[0]);
+        // The limited joint does not stick: pulled back, it leaves the stop.
+        for _ in 0..200 {
+            arm.step(&[-2.0, 0.0], Vector3::zeros()).unwrap();
+        }
+        assert!(arm.q()[0] < 0.95, "{integrator:?}: stuck at {}", arm.q()[0]);
+    }
+}

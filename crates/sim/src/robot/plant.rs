@@ -69,7 +69,7 @@ impl Default for PlantOptions {
             limits: true,
             collisions: false,
             solver_iterations: 4,
-            integrator: Integrator::Rapier,
+            integrator: Integrator::Rk4,
         }
     }
 }
