@@ -17,8 +17,8 @@ use telerehab_core::therapy::{
     CircleTarget, DeviationMap, ReferenceImpedanceConfig, TargetFrame, TravelDirection,
 };
 use telerehab_sim::reproductions::find;
-use telerehab_sim::robot::{phantom3_model, planar2_model};
-use telerehab_sim::runner::aan::{off_by, simulate_run};
+use telerehab_sim::robot::{Integrator, phantom3_model, planar2_model};
+use telerehab_sim::runner::aan::{off_by, simulate_run, simulate_run_with};
 use telerehab_sim::scenario::Scenario;
 
 /// Newton inverse kinematics of the bench's start points.
@@ -120,6 +120,17 @@ fn one_second(c: &mut Criterion) {
     run.duration = Some(1.0);
     c.bench_function("aan_levels_one_simulated_second", |b| {
         b.iter(|| black_box(simulate_run(black_box(&s), &run).unwrap().samples.len()))
+    });
+    // The same second with both plants on rapier's pipeline (the default before issue 17).
+    c.bench_function("aan_levels_one_simulated_second_rapier", |b| {
+        b.iter(|| {
+            black_box(
+                simulate_run_with(black_box(&s), &run, Integrator::Rapier)
+                    .unwrap()
+                    .samples
+                    .len(),
+            )
+        })
     });
 }
 

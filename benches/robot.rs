@@ -1,14 +1,15 @@
 //! Robot models and plants: the 2-DOF robot's M, C, G and regressor (target <= 150 ns), one
-//! rapier step of the 2-DOF robot, and one simulated second of `mtdpc-htr` (both rapier
+//! rapier step of the 2-DOF robot, one step of each robot with each plant integrator
+//! (rapier's pipeline, the own Euler and RK4), and one simulated second of `mtdpc-htr` (both
 //! plants, the patient and therapist models, the delayed channels and the M-TDPC; target
-//! <= 10 ms).
+//! <= 10 ms) with the default integrator and with rapier's.
 
 use criterion::{BatchSize, Criterion, criterion_group, criterion_main};
 use nalgebra::{Vector2, Vector3};
 use std::hint::black_box;
-use telerehab::bench_inputs::{htr_scenario, moving_plant, plant_inputs};
+use telerehab::bench_inputs::{htr_scenario, moving_plant_with, plant_inputs};
 use telerehab_core::robot::RobotModel;
-use telerehab_sim::robot::{Device, planar2_model};
+use telerehab_sim::robot::{Device, Integrator, planar2_model};
 use telerehab_sim::runner::HtrSim;
 
 fn models(c: &mut Criterion) {
@@ -44,7 +45,7 @@ fn models(c: &mut Criterion) {
 }
 
 fn rapier(c: &mut Criterion) {
-    let mut arm = moving_plant(Device::Planar2);
+    let mut arm = moving_plant_with(Device::Planar2, Integrator::Rapier);
     let tau = plant_inputs(Device::Planar2).tau;
     let mut g = c.benchmark_group("rapier");
     g.bench_function("planar2_step_1khz", |b| {
@@ -53,6 +54,25 @@ fn rapier(c: &mut Criterion) {
                 .unwrap()
         })
     });
+    g.finish();
+}
+
+/// One 1 kHz step of each shipped robot with each integrator, side by side.
+fn plant_integrators(c: &mut Criterion) {
+    let mut g = c.benchmark_group("plant_step");
+    for d in Device::ALL {
+        for integrator in [Integrator::Rapier, Integrator::Euler, Integrator::Rk4] {
+            let mut arm = moving_plant_with(d, integrator);
+            let tau = plant_inputs(d).tau;
+            let id = format!("{}/{}", d.name(), format!("{integrator:?}").to_lowercase());
+            g.bench_function(id, |b| {
+                b.iter(|| {
+                    arm.step(black_box(&tau), black_box(Vector3::new(1.0, 0.5, 0.0)))
+                        .unwrap()
+                })
+            });
+        }
+    }
     g.finish();
 }
 
@@ -73,8 +93,21 @@ fn htr_second(c: &mut Criterion) {
             BatchSize::LargeInput,
         )
     });
+    // The same second with both plants on rapier's pipeline (the default before issue 17).
+    g.bench_function("one_simulated_second_rapier", |b| {
+        b.iter_batched(
+            || HtrSim::with_integrator(&s, Integrator::Rapier).unwrap(),
+            |mut sim| {
+                for _ in 0..steps {
+                    black_box(sim.step().unwrap());
+                }
+                sim
+            },
+            BatchSize::LargeInput,
+        )
+    });
     g.finish();
 }
 
-criterion_group!(benches, models, rapier, htr_second);
+criterion_group!(benches, models, rapier, plant_integrators, htr_second);
 criterion_main!(benches);

@@ -4,7 +4,7 @@
 
 use nalgebra::SVector;
 use telerehab_core::passivity::{Mtdpc, MtdpcConfig};
-use telerehab_sim::robot::{Device, MultibodyArm};
+use telerehab_sim::robot::{Device, Integrator, MultibodyArm, PlantOptions};
 use telerehab_sim::scenario::{HtrScenario, Scenario};
 
 /// A fixed pseudo-random cycle of 1024 port inputs `(v, f)` (m/s, N), so every iteration of a
@@ -67,9 +67,22 @@ pub fn plant_inputs(d: Device) -> PlantInputs {
     PlantInputs { q0, qd0, tau }
 }
 
-/// The rapier plant of robot `d` in the initial state of [`plant_inputs`].
+/// The plant of robot `d` (default options) in the initial state of [`plant_inputs`].
 pub fn moving_plant(d: Device) -> MultibodyArm {
     let mut arm = d.plant().unwrap();
+    let i = plant_inputs(d);
+    arm.set_state(&i.q0, &i.qd0).unwrap();
+    arm
+}
+
+/// The plant of robot `d` stepped by `integrator`, in the initial state of [`plant_inputs`].
+pub fn moving_plant_with(d: Device, integrator: Integrator) -> MultibodyArm {
+    let desc = d.description(&[]).unwrap();
+    let opts = PlantOptions {
+        integrator,
+        ..d.plant_options()
+    };
+    let mut arm = MultibodyArm::new(&desc, opts).unwrap();
     let i = plant_inputs(d);
     arm.set_state(&i.q0, &i.qd0).unwrap();
     arm

@@ -1,14 +1,24 @@
-//! A rapier multibody (reduced-coordinate) plant built from a checked URDF description.
+//! A multibody (reduced-coordinate) plant built from a checked URDF description.
 //!
 //! Inputs each step: joint torques (N m, clipped to the URDF effort limits) and an external
 //! Cartesian force at the end effector (N, world frame: the human's force). Output: joint
 //! positions and velocities, end-effector position and velocity. Fixed step (1 kHz default).
 //! No colliders are created: collisions are off (the arms do not touch anything).
 //!
+//! Two ways to step it (`PlantOptions::integrator`): by default the plant's own
+//! reduced-coordinate dynamics of the chain (`chain.rs`: Newton-Euler bias torques, the
+//! joint-space mass matrix, a Cholesky solve; no allocation per step) with one RK4 (or
+//! semi-implicit Euler) step; or rapier's physics pipeline on the rapier multibody that is
+//! always built from the same description (and is the only path with collisions). The
+//! tests hold the two to the same mass matrix (1e-9) and both to the analytic models.
+//!
 //! Joint friction is applied as a torque from the URDF `<dynamics>` values with the same
 //! law as the analytic models (`b qd + fc tanh(qd / v_c)`, evaluated at the start of the
-//! step); rapier's own default joint damping (0.1) is zeroed. Armature (reflected rotor
-//! inertia, not a URDF element) is rapier's per-DoF armature.
+//! step and held over it); rapier's own default joint damping (0.1) is zeroed. Armature
+//! (reflected rotor inertia, not a URDF element) is added to the mass matrix's diagonal
+//! (rapier's per-DoF armature on its path). Joint limits: rapier's soft limit constraints
+//! on its path; hard inelastic stops on the own path (the position clamped, the velocity
+//! out of the range removed by a joint impulse through `M^-1`).
 
 use nalgebra::{DMatrix, Isometry3, Vector3};
 use rapier3d_f64::prelude::*;
@@ -22,14 +32,15 @@ pub enum Integrator {
     /// rapier's physics pipeline: its multibody solver (`solver_iterations` substeps of a
     /// linearly implicit Euler step, each re-assembling the mass matrix) and its soft
     /// joint-limit constraints. Always used when `collisions` is on (contacts are rapier's).
-    #[default]
     Rapier,
     /// The plant's own reduced-coordinate dynamics (Newton-Euler bias torques, the
     /// joint-space mass matrix, a Cholesky solve) with one semi-implicit Euler step
     /// (`qd += dt qdd`, then `q += dt qd`), as MuJoCo's Euler without implicit damping.
     Euler,
     /// The same dynamics with the classical fourth-order Runge-Kutta step (four
-    /// evaluations; torques, friction and the end-effector force held over the step).
+    /// evaluations; torques, friction and the end-effector force held over the step). The
+    /// default: the unforced arm keeps its energy to < 1e-6 over 10 s at 1 kHz.
+    #[default]
     Rk4,
 }
 
@@ -54,7 +65,7 @@ pub struct PlantOptions {
     /// Solver iterations of rapier (its substeps). rapier's default 4 keeps the unforced
     /// arm's energy within 0.3 % over 10 s; 2 gives 0.6 %, 1 gives 1.2 % at half the cost.
     pub solver_iterations: usize,
-    /// The integrator (rapier's pipeline by default).
+    /// The integrator (the own RK4 by default; rapier's pipeline whenever `collisions` is on).
     pub integrator: Integrator,
 }
 
@@ -69,7 +80,7 @@ impl Default for PlantOptions {
             limits: true,
             collisions: false,
             solver_iterations: 4,
-            integrator: Integrator::Rk4,
+            integrator: Integrator::default(),
         }
     }
 }
@@ -175,7 +186,7 @@ struct OwnDynamics {
     col: Vec<f64>,
 }
 
-/// A serial arm simulated by rapier's multibody solver.
+/// A serial arm: the own reduced-coordinate dynamics or rapier's multibody solver.
 pub struct MultibodyArm {
     world: PhysicsWorld,
     root: RigidBodyHandle,
@@ -729,7 +740,7 @@ impl MultibodyArm {
                 if let Some((lo, hi)) = l.limits
                     && (*qi < lo || *qi > hi)
                 {
-                    *qi = qi.clamp(lo, hi);
+                    *qi = qi.max(lo).min(hi);
                     any = true;
                 }
             }

@@ -27,7 +27,7 @@ use telerehab_core::therapy::{
 use crate::SimError;
 use crate::human2d::{StiffEnvironment, Tremor2d};
 use crate::robot::models::{phantom3_model, planar2_model};
-use crate::robot::{Device, FtSensor, FtSensorConfig, MultibodyArm};
+use crate::robot::{Device, FtSensor, FtSensorConfig, Integrator, MultibodyArm};
 use crate::scenario::{AanDirection, AanMapping, AanRun, AanScenario, AanWrong};
 use crate::trace::Trace;
 
@@ -190,6 +190,16 @@ fn map_of(m: AanMapping) -> DeviationMap {
 
 /// Runs `run` of the scenario `s`.
 pub fn simulate_run(s: &AanScenario, run: &AanRun) -> Result<AanRunResult, SimError> {
+    simulate_run_with(s, run, Integrator::default())
+}
+
+/// Runs `run` of the scenario `s` with both plants stepped by `integrator` (the benches
+/// compare the plant's integrators on the same run).
+pub fn simulate_run_with(
+    s: &AanScenario,
+    run: &AanRun,
+    integrator: Integrator,
+) -> Result<AanRunResult, SimError> {
     s.validate()?;
     let dt = s.dt;
     let key = |k: &str| format!("runs.{}.{k}", run.name);
@@ -197,12 +207,14 @@ pub fn simulate_run(s: &AanScenario, run: &AanRun) -> Result<AanRunResult, SimEr
     let dm = Device::Planar2;
     let mut opts_m = dm.plant_options();
     opts_m.dt = dt;
+    opts_m.integrator = integrator;
     let mut master_plant =
         MultibodyArm::new(&dm.description(&[]).map_err(|e| dev("master", e))?, opts_m)
             .map_err(|e| dev("master", e))?;
     let ds = Device::Phantom3;
     let mut opts_s = ds.plant_options();
     opts_s.dt = dt;
+    opts_s.integrator = integrator;
     let mut slave_plant =
         MultibodyArm::new(&ds.description(&[]).map_err(|e| dev("slave", e))?, opts_s)
             .map_err(|e| dev("slave", e))?;

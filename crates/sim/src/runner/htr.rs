@@ -22,7 +22,7 @@ use crate::SimError;
 use crate::human2d::{Intent, PatientArm2d, PatientParams, Therapist2d, Tremor2d, Voluntary2d};
 use crate::network::Channel;
 use crate::robot::models::{phantom3_params, planar2_params};
-use crate::robot::{Device, FtSensor, FtSensorConfig, MultibodyArm};
+use crate::robot::{Device, FtSensor, FtSensorConfig, Integrator, MultibodyArm};
 use crate::scenario::HtrScenario;
 use crate::trace::Trace;
 
@@ -80,11 +80,18 @@ pub struct HtrSim {
 impl HtrSim {
     /// Builds the session at rest.
     pub fn new(s: &HtrScenario) -> Result<Self, SimError> {
+        Self::with_integrator(s, Integrator::default())
+    }
+
+    /// Builds the session at rest with both plants stepped by `integrator` (the benches
+    /// compare the plant's integrators on the same session).
+    pub fn with_integrator(s: &HtrScenario, integrator: Integrator) -> Result<Self, SimError> {
         s.validate()?;
         let dm = Device::Planar2;
         let desc_m = dm.description(&[]).map_err(|e| dev("master", e))?;
         let mut opts_m = dm.plant_options();
         opts_m.dt = s.dt;
+        opts_m.integrator = integrator;
         let master = MultibodyArm::new(&desc_m, opts_m).map_err(|e| dev("master", e))?;
         let a = dm.armature();
         let master_model = Planar2::new(
@@ -100,6 +107,7 @@ impl HtrSim {
         let mut opts_s = ds.plant_options();
         opts_s.dt = s.dt;
         opts_s.armature.truncate(2);
+        opts_s.integrator = integrator;
         let slave = MultibodyArm::new(&desc_s, opts_s).map_err(|e| dev("slave", e))?;
         let desc_full = ds.description(&[]).map_err(|e| dev("slave", e))?;
         let a = ds.armature();
