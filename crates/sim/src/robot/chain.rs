@@ -60,11 +60,7 @@ pub(crate) struct Chain {
     frames: Vec<Frame>,
     /// Mass matrix, then its Cholesky factor (row-major n x n, lower triangle used).
     m: Vec<f64>,
-    /// RNEA workspace: angular velocity, angular acceleration, joint-origin acceleration,
-    /// link force and moment.
-    w: Vec<Vector3<f64>>,
-    dw: Vec<Vector3<f64>>,
-    a: Vec<Vector3<f64>>,
+    /// RNEA workspace: each link's inertial force (N) and moment about its COM (N m).
     f: Vec<Vector3<f64>>,
     n: Vec<Vector3<f64>>,
 }
@@ -100,9 +96,6 @@ impl Chain {
             gravity: Vector3::from(gravity),
             frames: vec![Frame::default(); n],
             m: vec![0.0; n * n],
-            w: vec![Vector3::zeros(); n],
-            dw: vec![Vector3::zeros(); n],
-            a: vec![Vector3::zeros(); n],
             f: vec![Vector3::zeros(); n],
             n: vec![Vector3::zeros(); n],
         }
@@ -199,6 +192,7 @@ impl Chain {
 
     /// Bias torques `h = C(q, qd) qd + G(q)` (N m) at the last `kinematics` configuration:
     /// recursive Newton-Euler with `qdd = 0`, the base accelerated by `-gravity`.
+    #[allow(clippy::needless_range_loop)] // the recursion indexes parallel per-link arrays
     fn bias(&mut self, qd: &[f64], h: &mut [f64]) {
         let n = self.ndofs();
         let (mut w_p, mut dw_p, mut a_p, mut p_p) = (
@@ -220,9 +214,6 @@ impl Chain {
             let ac = a + dw.cross(&r) + w.cross(&w.cross(&r));
             self.f[i] = ac * self.joints[i].mass;
             self.n[i] = fr.iw * dw + w.cross(&(fr.iw * w));
-            self.w[i] = w;
-            self.dw[i] = dw;
-            self.a[i] = a;
             (w_p, dw_p, a_p, p_p) = (w, dw, a, fr.p);
         }
         // Backward: force and moment (about the joint origin) that the parent exerts.

@@ -677,6 +677,7 @@ impl MultibodyArm {
 
     /// One step of the plant's own integrator (`self.own` is set): the torques clipped and
     /// the friction of the start of the step held, then Euler or RK4, then the limits.
+    #[allow(clippy::needless_range_loop)] // RK4 indexes parallel per-joint buffers
     fn step_own(&mut self, tau: &[f64], f_ext: Vector3<f64>, finite: bool, flags: &mut StepFlags) {
         let o = self.own.as_deref_mut().expect("own dynamics");
         for (i, l) in self.links.iter().enumerate() {
