@@ -515,7 +515,7 @@ fn every_integrator_keeps_the_energy_and_follows_the_analytic_model() {
         let m3 = Phantom3::new(mp).unwrap();
         let a3 = compare_trajectories(&mut p3, &m3, &[0.02, 0.02, 0.01], 5.0);
         eprintln!(
-            "{integrator:?}: energy drift planar2 {:.4} %, phantom3 {:.4} %; vs analytic (rms, peak % of range) planar2 {:.4}/{:.4}, handle1 {:.4}/{:.4}, phantom3 {:.4}/{:.4}",
+            "{integrator:?}: energy drift planar2 {:.2e} %, phantom3 {:.2e} %; vs analytic (rms, peak % of range) planar2 {:.4}/{:.4}, handle1 {:.4}/{:.4}, phantom3 {:.4}/{:.4}",
             d2 * 100.0,
             d3 * 100.0,
             a2.0 * 100.0,
@@ -525,6 +525,19 @@ fn every_integrator_keeps_the_energy_and_follows_the_analytic_model() {
             a3.0 * 100.0,
             a3.1 * 100.0
         );
+        // The analytic agreement bounds of the default test hold for every integrator; the
+        // energy bound (0.5 %) for rapier's pipeline and RK4, not for one Euler step per ms.
+        for (what, (rms, peak)) in [("planar2", a2), ("handle1", a1), ("phantom3", a3)] {
+            assert!(
+                rms < 0.01 && peak < 0.02,
+                "{integrator:?} {what}: rms {rms}, peak {peak}"
+            );
+        }
+        if integrator != Integrator::Euler {
+            assert!(d2 < 0.005 && d3 < 0.005, "{integrator:?}: drift {d2} {d3}");
+        } else {
+            assert!(d2 > 0.005, "Euler's drift {d2} is the reason it is not the default");
+        }
     }
 }
 
