@@ -32,8 +32,8 @@ use criterion::measurement::{Measurement, ValueFormatter};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use nalgebra::{Vector1, Vector2};
 use telerehab::bench_inputs::{
-    PlantInputs, htr_scenario, moving_plant, mtdpc_n1, mtdpc_n2, plant_inputs, port_inputs,
-    reflection_inputs,
+    PlantInputs, htr_scenario, moving_plant, moving_plant_with, mtdpc_n1, mtdpc_n2, plant_inputs,
+    port_inputs, reflection_inputs,
 };
 use telerehab_core::passivity::{Tdpc, TdpcConfig, WindowedEnergyObserver};
 use telerehab_core::reflection::{
@@ -104,15 +104,26 @@ use telerehab_core::passivity::{Mtdpc, MtdpcConfig};
 use telerehab_core::robot::RobotModel;
 use telerehab_core::stability::{TransferFunction, l1_norm};
 use telerehab_sim::network::{Channel, ChannelConfig, DelayProfile};
-use telerehab_sim::robot::{Device, MultibodyArm, handle1_model, phantom3_model, planar2_model};
+use telerehab_sim::robot::{
+    Device, Integrator, MultibodyArm, handle1_model, phantom3_model, planar2_model,
+};
 
 /// Steps per rollout, as on the MuJoCo side.
 const ROLLOUT: u64 = 20_000;
 
 fn plant(c: &mut C) {
-    let mut g = c.benchmark_group("plant");
+    plant_group(c, "plant", None);
+    // rapier's pipeline, the plant's integrator before issue 17, in the same run.
+    plant_group(c, "plant_rapier", Some(Integrator::Rapier));
+}
+
+fn plant_group(c: &mut C, name: &str, integrator: Option<Integrator>) {
+    let mut g = c.benchmark_group(name);
     for d in Device::ALL {
-        let mut arm = moving_plant(d);
+        let mut arm = match integrator {
+            Some(i) => moving_plant_with(d, i),
+            None => moving_plant(d),
+        };
         let PlantInputs { q0, qd0, tau } = plant_inputs(d);
         g.bench_function(d.name(), |b| {
             b.iter_custom(|iters| {

@@ -6,8 +6,8 @@ use telerehab_core::robot::{Phantom3, Planar2, Planar2Params, RobotModel};
 use telerehab_sim::rng::Rng;
 use telerehab_sim::robot::models::{handle1_params, phantom3_params, planar2_params};
 use telerehab_sim::robot::{
-    Device, FtSensor, FtSensorConfig, Integrator, MultibodyArm, PlantOptions, UrdfError, handle1_model,
-    parse_arm, phantom3_model, planar2_model,
+    Device, FtSensor, FtSensorConfig, Integrator, MultibodyArm, PlantOptions, UrdfError,
+    handle1_model, parse_arm, phantom3_model, planar2_model,
 };
 
 fn random_q(rng: &mut Rng, n: usize, span: f64) -> Vec<f64> {
@@ -536,7 +536,10 @@ fn every_integrator_keeps_the_energy_and_follows_the_analytic_model() {
         if integrator != Integrator::Euler {
             assert!(d2 < 0.005 && d3 < 0.005, "{integrator:?}: drift {d2} {d3}");
         } else {
-            assert!(d2 > 0.005, "Euler's drift {d2} is the reason it is not the default");
+            assert!(
+                d2 > 0.005,
+                "Euler's drift {d2} is the reason it is not the default"
+            );
         }
     }
 }
@@ -586,8 +589,16 @@ fn a_joint_pushed_into_its_limit_stops_there_with_every_integrator() {
             arm.qd()[0]
         );
         assert!(peak < 1.0 + 0.01, "{integrator:?}: overshoot to {peak}");
-        assert!((arm.q()[0] - 1.0).abs() < 0.01, "{integrator:?}: {}", arm.q()[0]);
-        assert!(arm.qd()[0].abs() < 1e-3, "{integrator:?}: qd1 {}", arm.qd()[0]);
+        assert!(
+            (arm.q()[0] - 1.0).abs() < 0.01,
+            "{integrator:?}: {}",
+            arm.q()[0]
+        );
+        assert!(
+            arm.qd()[0].abs() < 1e-3,
+            "{integrator:?}: qd1 {}",
+            arm.qd()[0]
+        );
         // The limited joint does not stick: pulled back, it leaves the stop.
         for _ in 0..200 {
             arm.step(&[-2.0, 0.0], Vector3::zeros()).unwrap();

@@ -149,7 +149,9 @@ impl Chain {
         self.frames
             .iter()
             .zip(qd)
-            .fold(Vector3::zeros(), |v, (fr, &w)| v + fr.z.cross(&(x - fr.p)) * w)
+            .fold(Vector3::zeros(), |v, (fr, &w)| {
+                v + fr.z.cross(&(x - fr.p)) * w
+            })
     }
 
     /// Adds the joint torques `J^T f` of the world force `f` (N) applied at the world point
@@ -331,8 +333,12 @@ impl Chain {
             let v = self.frames[..=i]
                 .iter()
                 .zip(qd)
-                .fold(Vector3::zeros(), |v, (fk, &wk)| v + fk.z.cross(&(fr.c - fk.p)) * wk);
-            e += 0.5 * j.mass * v.dot(&v) + 0.5 * w.dot(&(fr.iw * w)) + 0.5 * j.armature * qd[i] * qd[i];
+                .fold(Vector3::zeros(), |v, (fk, &wk)| {
+                    v + fk.z.cross(&(fr.c - fk.p)) * wk
+                });
+            e += 0.5 * j.mass * v.dot(&v)
+                + 0.5 * w.dot(&(fr.iw * w))
+                + 0.5 * j.armature * qd[i] * qd[i];
         }
         e
     }

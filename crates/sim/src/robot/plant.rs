@@ -506,7 +506,9 @@ impl MultibodyArm {
 
     /// The integrator that steps this plant (rapier's pipeline when collisions are on).
     pub fn integrator(&self) -> Integrator {
-        self.own.as_ref().map_or(Integrator::Rapier, |o| o.integrator)
+        self.own
+            .as_ref()
+            .map_or(Integrator::Rapier, |o| o.integrator)
     }
 
     /// Sets the joint state (positions in rad, velocities in rad/s).
