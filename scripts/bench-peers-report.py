@@ -141,7 +141,7 @@ def main() -> None:
             }
     out["rapier_vs_mujoco"] = rvm
     out["rapier_vs_mujoco_info"] = {
-        "ours": "telerehab MultibodyArm::step (rapier multibody, its own integrator), constant torques, reset every 20000 steps",
+        "ours": "telerehab MultibodyArm::step (default options: the own reduced-coordinate RK4 since issue 17; benches/peers.rs group plant_rapier has rapier's pipeline), constant torques, reset every 20000 steps",
         "peer": f"MuJoCo {mj['version']} mj_step via mujoco.rollout (C), URDF read by MjSpec, armature added, contacts off" if mj else None,
         "dt_s": mj["dt"] if mj else 1e-3,
         "option_reduced": "not the plant: a fixed-step integrator (semi-implicit Euler / RK4) on the analytic reduced-coordinate model from the same URDF, qdd = M^-1 (tau - C qd - G - friction)",
@@ -292,8 +292,8 @@ def main() -> None:
     P("medians of the thread's CPU time (Rust and MuJoCo alike), wall time for the transport and the logger;")
     P("a shared noisy VM: compare the ratios (measured side by side), not the absolute numbers")
     P("")
-    P(f"rapier plant step vs MuJoCo {mj['version'] if mj else '(not installed)'} mj_step (C rollout), dt 1 ms")
-    P("  ours = the rapier plant (its own integrator, 4 substeps); option = same-integrator fixed step on the analytic reduced model")
+    P(f"plant step vs MuJoCo {mj['version'] if mj else '(not installed)'} mj_step (C rollout), dt 1 ms")
+    P("  ours = the plant with its default integrator (own RK4, 1 step per dt); option = same-integrator fixed step on the analytic reduced model")
     P(f"  {'robot':9} {'integrator':10} {'ours us':>8} {'peer us':>8} {'ratio':>6}  {'peer w/o frictionloss':>21}  {'option us':>9} {'ratio':>6}")
     for r in ROBOTS:
         for integ in ("euler", "rk4"):
@@ -301,7 +301,7 @@ def main() -> None:
             P(f"  {r:9} {integ:10} {fmt(x['ours_us']):>8} {fmt(x['peer_us']):>8} {fmt(x['ratio']):>6}  {fmt(x['peer_no_frictionloss_us']):>21}  {fmt(x['option_reduced_us']):>9} {fmt(x['option_reduced_ratio']):>6}")
     P("")
     P("simulated seconds (1 kHz)")
-    P(f"  mtdpc-htr (two rapier plants, humans, channels, M-TDPC): {fmt(out['htr']['ms_per_simulated_second'])} ms, {fmt(out['htr']['real_time_factor'])}x real time (target >= 100x)")
+    P(f"  mtdpc-htr (two plants, humans, channels, M-TDPC): {fmt(out['htr']['ms_per_simulated_second'])} ms, {fmt(out['htr']['real_time_factor'])}x real time (target >= 100x)")
     P(f"  2-DOF closed loop (planar2, M-TDPC, 50 ms channels):    {fmt(out['closed_loop_2dof']['ms_per_simulated_second'])} ms, {fmt(out['closed_loop_2dof']['real_time_factor'])}x real time")
     P("")
     P(f"laws vs their flop floor (floor = ceil(flops/2) dependent FMAs, call overhead alone {fmt(out['laws_info']['call_overhead_ns'])} ns)")
@@ -342,7 +342,7 @@ def markdown(out, mj) -> None:
         P("")
         P(f"Measurements: {mc.get('measurements_s', '?')} s wall ({parts}).")
     P("")
-    P(f"| robot | integrator | ours (rapier plant) us | MuJoCo {mj['version'] if mj else '-'} us | ratio | MuJoCo w/o frictionloss us | option: fixed step on the reduced model us | option / MuJoCo |")
+    P(f"| robot | integrator | ours (plant, default RK4) us | MuJoCo {mj['version'] if mj else '-'} us | ratio | MuJoCo w/o frictionloss us | option: fixed step on the reduced model us | option / MuJoCo |")
     P("| --- | --- | --- | --- | --- | --- | --- | --- |")
     for r in ROBOTS:
         for integ in ("euler", "rk4"):
@@ -352,7 +352,7 @@ def markdown(out, mj) -> None:
     P("| simulated second (1 kHz) | ms | real-time factor | target |")
     P("| --- | --- | --- | --- |")
     h, c = out["htr"], out["closed_loop_2dof"]
-    P(f"| `mtdpc-htr` (two rapier plants, humans, channels, M-TDPC) | {fmt(h['ms_per_simulated_second'])} | {fmt(h['real_time_factor'])} | >= 100 |")
+    P(f"| `mtdpc-htr` (two plants, humans, channels, M-TDPC) | {fmt(h['ms_per_simulated_second'])} | {fmt(h['real_time_factor'])} | >= 100 |")
     P(f"| 2-DOF closed loop (`planar2`, M-TDPC, 50 ms channels, virtual therapist) | {fmt(c['ms_per_simulated_second'])} | {fmt(c['real_time_factor'])} | |")
     P("")
     P(f"| law step | ns | flops | floor ns (ceil(flops/2) dependent FMAs) | ratio to floor | target |")
