@@ -6,8 +6,8 @@ use telerehab_core::robot::{Phantom3, Planar2, Planar2Params, RobotModel};
 use telerehab_sim::rng::Rng;
 use telerehab_sim::robot::models::{handle1_params, phantom3_params, planar2_params};
 use telerehab_sim::robot::{
-    Device, FtSensor, FtSensorConfig, MultibodyArm, PlantOptions, UrdfError, handle1_model,
-    parse_arm, phantom3_model, planar2_model,
+    Device, FtSensor, FtSensorConfig, Integrator, MultibodyArm, PlantOptions, UrdfError,
+    handle1_model, parse_arm, phantom3_model, planar2_model,
 };
 
 fn random_q(rng: &mut Rng, n: usize, span: f64) -> Vec<f64> {
@@ -474,4 +474,135 @@ fn colliders_add_no_mass_and_meshes_are_refused_by_link() {
     .err()
     .expect("mesh refused");
     assert!(err.to_string().contains("`l1`"), "{err}");
+}
+
+/// The energy and analytic-agreement checks above, for every integrator (the same bounds).
+#[test]
+fn every_integrator_keeps_the_energy_and_follows_the_analytic_model() {
+    for integrator in [Integrator::Rapier, Integrator::Euler, Integrator::Rk4] {
+        let opts = PlantOptions {
+            friction: false,
+            limits: false,
+            integrator,
+            ..Device::Planar2.plant_options()
+        };
+        let mut p2 = plant(Device::Planar2, &[], opts);
+        assert_eq!(p2.integrator(), integrator);
+        let d2 = energy_drift(&mut p2, &[0.1, 0.3], &[1.5, -2.0], 10.0);
+        let opts = PlantOptions {
+            friction: false,
+            limits: false,
+            gravity: [0.0; 3],
+            integrator,
+            ..Device::Phantom3.plant_options()
+        };
+        let mut p3 = plant(Device::Phantom3, &[], opts);
+        let d3 = energy_drift(&mut p3, &[0.0, 0.2, 0.1], &[1.0, -1.0, 2.0], 10.0);
+        let opts = |d: Device| PlantOptions {
+            limits: false,
+            integrator,
+            ..d.plant_options()
+        };
+        let mut p2 = plant(Device::Planar2, &[], opts(Device::Planar2));
+        let a2 = compare_trajectories(&mut p2, &planar2_model().unwrap(), &[0.6, 0.25], 5.0);
+        let mut h1 = plant(Device::Handle1, &[], opts(Device::Handle1));
+        let a1 = compare_trajectories(&mut h1, &handle1_model().unwrap(), &[0.2], 5.0);
+        let mut o = opts(Device::Phantom3);
+        o.gravity = [0.0; 3];
+        let mut p3 = plant(Device::Phantom3, &[], o);
+        let mut mp = *phantom3_model().unwrap().params();
+        mp.gravity = 0.0;
+        let m3 = Phantom3::new(mp).unwrap();
+        let a3 = compare_trajectories(&mut p3, &m3, &[0.02, 0.02, 0.01], 5.0);
+        eprintln!(
+            "{integrator:?}: energy drift planar2 {:.2e} %, phantom3 {:.2e} %; vs analytic (rms, peak % of range) planar2 {:.4}/{:.4}, handle1 {:.4}/{:.4}, phantom3 {:.4}/{:.4}",
+            d2 * 100.0,
+            d3 * 100.0,
+            a2.0 * 100.0,
+            a2.1 * 100.0,
+            a1.0 * 100.0,
+            a1.1 * 100.0,
+            a3.0 * 100.0,
+            a3.1 * 100.0
+        );
+        // The analytic agreement bounds of the default test hold for every integrator; the
+        // energy bound (0.5 %) for rapier's pipeline and RK4, not for one Euler step per ms.
+        for (what, (rms, peak)) in [("planar2", a2), ("handle1", a1), ("phantom3", a3)] {
+            assert!(
+                rms < 0.01 && peak < 0.02,
+                "{integrator:?} {what}: rms {rms}, peak {peak}"
+            );
+        }
+        if integrator != Integrator::Euler {
+            assert!(d2 < 0.005 && d3 < 0.005, "{integrator:?}: drift {d2} {d3}");
+        } else {
+            assert!(
+                d2 > 0.005,
+                "Euler's drift {d2} is the reason it is not the default"
+            );
+        }
+    }
+}
+
+#[test]
+fn own_dynamics_mass_matrix_equals_rapiers_at_random_configurations() {
+    let mut rng = Rng::new(17);
+    for d in Device::ALL {
+        let with = |integrator| PlantOptions {
+            integrator,
+            ..d.plant_options()
+        };
+        let mut r = plant(d, &[], with(Integrator::Rapier));
+        let mut o = plant(d, &[], with(Integrator::Rk4));
+        for _ in 0..20 {
+            let q = random_q(&mut rng, r.ndofs(), 1.5);
+            let qd = vec![0.0; r.ndofs()];
+            r.set_state(&q, &qd).unwrap();
+            o.set_state(&q, &qd).unwrap();
+            let e = (r.mass_matrix() - o.mass_matrix()).amax();
+            assert!(e < 1e-9, "{}: |M_rapier - M_own| = {e:e}", d.name());
+            assert!((r.x() - o.x()).amax() < 1e-12, "{}: end effector", d.name());
+            let pe = (r.potential_energy() - o.potential_energy()).abs();
+            assert!(pe < 1e-12, "{}: potential energy {pe:e}", d.name());
+        }
+    }
+}
+
+#[test]
+fn a_joint_pushed_into_its_limit_stops_there_with_every_integrator() {
+    // Planar2's joint 1 ranges over [-1, 1] rad; 2 N m pushes it into the upper stop.
+    for integrator in [Integrator::Rapier, Integrator::Euler, Integrator::Rk4] {
+        let opts = PlantOptions {
+            integrator,
+            ..Device::Planar2.plant_options()
+        };
+        let mut arm = plant(Device::Planar2, &[], opts);
+        arm.set_state(&[0.8, 0.0], &[0.0, 0.0]).unwrap();
+        let mut peak: f64 = 0.0;
+        for _ in 0..2000 {
+            arm.step(&[2.0, 0.0], Vector3::zeros()).unwrap();
+            peak = peak.max(arm.q()[0]);
+        }
+        eprintln!(
+            "{integrator:?}: peak q1 {peak:.5} rad, final q1 {:.5}, qd1 {:.2e}",
+            arm.q()[0],
+            arm.qd()[0]
+        );
+        assert!(peak < 1.0 + 0.01, "{integrator:?}: overshoot to {peak}");
+        assert!(
+            (arm.q()[0] - 1.0).abs() < 0.01,
+            "{integrator:?}: {}",
+            arm.q()[0]
+        );
+        assert!(
+            arm.qd()[0].abs() < 1e-3,
+            "{integrator:?}: qd1 {}",
+            arm.qd()[0]
+        );
+        // The limited joint does not stick: pulled back, it leaves the stop.
+        for _ in 0..200 {
+            arm.step(&[-2.0, 0.0], Vector3::zeros()).unwrap();
+        }
+        assert!(arm.q()[0] < 0.95, "{integrator:?}: stuck at {}", arm.q()[0]);
+    }
 }
