@@ -115,6 +115,15 @@ pub struct SessionSection {
     /// `SCHED_FIFO`, when permitted; reported in the summary's `rt`); `--no-rt` turns it off.
     #[serde(default = "default_true")]
     pub rt: bool,
+    /// Pin every real-time loop of the session (both sites' daemons and devices) to one
+    /// CPU, the last this process may use, so that a device's state wakes its daemon, and
+    /// the command its device, on the same core: a wake-up across cores costs an idle CPU's
+    /// exit from halt (tens of us on a VM, most of the loop's round trip; measured in
+    /// docs/loop-timing.md). Only with `rt` and when `SCHED_FIFO` is permitted, so that the
+    /// pinned loops preempt whatever else runs there; the logger and the live view are not
+    /// pinned.
+    #[serde(default = "default_true")]
+    pub pin_loops: bool,
 }
 
 fn default_duration() -> f64 {
@@ -451,11 +460,24 @@ impl SessionConfig {
             seed: seeds[stream],
             stats_path: None,
             rt: if self.session.rt {
-                crate::transport::rt::RtConfig::default()
+                crate::transport::rt::RtConfig {
+                    cpu: self.site_cpu(role),
+                    ..Default::default()
+                }
             } else {
                 crate::transport::rt::RtConfig::off()
             },
         }
+    }
+
+    /// The CPU that the processes of site `role` are pinned to (see `session.pin_loops`),
+    /// or `None`: not pinned. The same CPU for both sites.
+    pub fn site_cpu(&self, _role: Role) -> Option<usize> {
+        use crate::transport::rt;
+        if !(self.session.rt && self.session.pin_loops && rt::fifo_permitted()) {
+            return None;
+        }
+        rt::allowed_cpus().last().copied()
     }
 }
 
@@ -463,6 +485,33 @@ impl SessionConfig {
 mod tests {
     use super::*;
     use telerehab_sim::network::DelayProfile;
+
+    #[test]
+    fn both_sites_loops_share_the_last_allowed_cpu_only_with_rt_and_pinning() {
+        use crate::transport::rt;
+        let on = SessionConfig::default_sim();
+        assert!(on.session.pin_loops, "pinning is the default");
+        let want = if rt::fifo_permitted() {
+            rt::allowed_cpus().last().copied()
+        } else {
+            None
+        };
+        assert_eq!(on.site_cpu(Role::Patient), want);
+        assert_eq!(on.site_cpu(Role::Therapist), want);
+        // The daemons and the devices get the same CPU.
+        assert_eq!(on.daemon(Role::Patient, 0).rt.cpu, want);
+        assert_eq!(on.daemon(Role::Therapist, 0).rt.cpu, want);
+        for off in ["pin_loops", "rt"] {
+            let mut c = SessionConfig::default_sim();
+            if off == "rt" {
+                c.session.rt = false;
+            } else {
+                c.session.pin_loops = false;
+            }
+            assert_eq!(c.site_cpu(Role::Patient), None, "{off}");
+            assert_eq!(c.daemon(Role::Patient, 0).rt.cpu, None, "{off}");
+        }
+    }
 
     #[test]
     fn every_shipped_session_file_is_valid() {

@@ -385,6 +385,10 @@ fn run_inner(
         if !cfg.session.rt {
             device_args.push("--no-rt".into());
         }
+        // On the loops' CPU, beside its daemon (`session.pin_loops`).
+        if let Some(c) = cfg.site_cpu(d.role) {
+            device_args.extend(["--cpu".into(), c.to_string()]);
+        }
         if let Some(t) = d.guide_start {
             device_args.extend(["--guide-start".into(), t.to_string()]);
         }

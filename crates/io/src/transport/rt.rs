@@ -83,6 +83,38 @@ fn os_error() -> String {
     std::io::Error::last_os_error().to_string()
 }
 
+/// The CPUs this process may run on (0-based, ascending; empty when the kernel says
+/// nothing).
+pub fn allowed_cpus() -> Vec<usize> {
+    // SAFETY: a zeroed cpu_set_t is a valid (empty) set that sched_getaffinity fills;
+    // CPU_ISSET reads within CPU_SETSIZE.
+    unsafe {
+        let mut set: libc::cpu_set_t = core::mem::zeroed();
+        if libc::sched_getaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return Vec::new();
+        }
+        (0..libc::CPU_SETSIZE as usize)
+            .filter(|&c| libc::CPU_ISSET(c, &set))
+            .collect()
+    }
+}
+
+/// Whether this user may ask for `SCHED_FIFO` at the default priority (root, or a
+/// `RLIMIT_RTPRIO` that allows it): a pinned process without it could not preempt what
+/// else runs on its CPU.
+pub fn fifo_permitted() -> bool {
+    let mut lim = libc::rlimit {
+        rlim_cur: 0,
+        rlim_max: 0,
+    };
+    // SAFETY: geteuid has no failure mode; getrlimit writes the struct we own.
+    unsafe {
+        libc::geteuid() == 0
+            || (libc::getrlimit(libc::RLIMIT_RTPRIO, &mut lim) == 0
+                && lim.rlim_cur >= libc::rlim_t::from(DEFAULT_FIFO_PRIORITY))
+    }
+}
+
 /// Applies `cfg` to this process (call after start-up allocation, before the loop).
 pub fn apply(cfg: &RtConfig) -> RtReport {
     let mut all = true;
