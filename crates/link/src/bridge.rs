@@ -13,9 +13,8 @@
 //! receiving daemon's business (its validator), so a restarted peer is seen as one.
 
 use std::collections::BTreeMap;
-use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::mpsc;
+use std::sync::{Arc, Mutex, mpsc};
 use std::time::Duration;
 
 use telerehab_io::transport::{self, WirePublisher, WireSubscriber, clock};
@@ -25,6 +24,7 @@ use telerehab_io::wire::{
 use zenoh::Wait;
 use zenoh::qos::{CongestionControl, Priority};
 
+use crate::probe::Percentiles;
 use crate::zconfig::LinkOptions;
 
 /// A bridge failure; names the service, key or endpoint.
@@ -87,6 +87,12 @@ pub struct Counters {
     pub peer_up: AtomicU64,
     /// Times the peer went away.
     pub peer_down: AtomicU64,
+    /// Pings sent.
+    pub pings_sent: AtomicU64,
+    /// Round trips of the echoed pings (ns).
+    pub rtt_ns: Mutex<Vec<u64>>,
+    /// One-way latencies of the peer's link packets from their stamps (ns).
+    pub one_way_ns: Mutex<Vec<u64>>,
 }
 
 /// What a bridge did, for its summary (`--json` at exit).
@@ -114,7 +120,20 @@ pub struct Summary {
     pub peer_up: u64,
     /// Times the peer went away.
     pub peer_down: u64,
+    /// Reconnections: times the peer connected after the first.
+    pub reconnections: u64,
+    /// Round trip of the bridges' own pings (every [`PING_PERIOD_MS`] ms, echoed by the
+    /// peer bridge), on this bridge's clock alone (us): what the link adds both ways.
+    pub rtt_us: Percentiles,
+    /// Pings sent; those without an echo were lost (or in flight at the end).
+    pub pings_sent: u64,
+    /// One-way latency of the peer's link packets, daemon to this bridge, from their send
+    /// stamps (us): only with `shared_clock` (both sites on one machine's clock).
+    pub one_way_shared_clock_us: Option<Percentiles>,
 }
+
+/// Period of the bridges' round-trip pings (ms).
+pub const PING_PERIOD_MS: u64 = 10;
 
 /// A change of the link, reported while the bridge runs.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -130,12 +149,16 @@ pub enum LinkEvent {
 pub struct BridgeSettings {
     /// Poll period of the outbound iceoryx2 subscribers.
     pub poll: Duration,
+    /// Both sites share this machine's CLOCK_MONOTONIC (namespaces of one machine): the
+    /// one-way latency of the peer's packets is measured from their send stamps.
+    pub shared_clock: bool,
 }
 
 impl Default for BridgeSettings {
     fn default() -> Self {
         Self {
             poll: Duration::from_micros(50),
+            shared_clock: false,
         }
     }
 }
@@ -186,13 +209,54 @@ pub fn run(
         subscribers.push(sub);
     }
     drop(tx);
+    // The round-trip pings: the peer's pings are echoed at once (from the zenoh callback),
+    // our own come back on the peer's pong key.
+    let ping = PingKeys::of(end);
+    let pong_pub = session
+        .declare_publisher(ping.our_pong.as_str())
+        .express(true)
+        .priority(Priority::RealTime)
+        .congestion_control(CongestionControl::Drop)
+        .wait()
+        .map_err(|e| BridgeError(format!("zenoh publisher `{}`: {e}", ping.our_pong)))?;
+    subscribers.push(
+        session
+            .declare_subscriber(ping.their_ping.as_str())
+            .callback(move |sample| {
+                let _ = pong_pub.put(sample.payload().to_bytes().into_owned()).wait();
+            })
+            .wait()
+            .map_err(|e| BridgeError(format!("zenoh subscriber `{}`: {e}", ping.their_ping)))?,
+    );
+    {
+        let c = counters.clone();
+        subscribers.push(
+            session
+                .declare_subscriber(ping.their_pong.as_str())
+                .callback(move |sample| {
+                    let b = sample.payload().to_bytes();
+                    if b.len() == 8 {
+                        let sent = u64::from_le_bytes(b[..8].try_into().unwrap_or_default());
+                        let rtt = clock::monotonic_ns().saturating_sub(sent);
+                        if let Ok(mut v) = c.rtt_ns.lock() {
+                            v.push(rtt);
+                        }
+                    }
+                })
+                .wait()
+                .map_err(|e| {
+                    BridgeError(format!("zenoh subscriber `{}`: {e}", ping.their_pong))
+                })?,
+        );
+    }
 
     let result = std::thread::scope(|scope| {
         let inbound = {
             let counters = counters.clone();
             let in_keys = in_keys.clone();
             let site = end.site().to_string();
-            scope.spawn(move || inbound_loop(&site, &in_keys, sid, rx, &counters, stop))
+            let shared = settings.shared_clock;
+            scope.spawn(move || inbound_loop(&site, &in_keys, sid, rx, &counters, shared, stop))
         };
         let out = outbound_loop(
             opts, &session, &out_keys, sid, settings, &counters, stop, on_event,
@@ -227,7 +291,40 @@ pub fn run(
         queue_full: load(&counters.queue_full),
         peer_up: load(&counters.peer_up),
         peer_down: load(&counters.peer_down),
+        reconnections: load(&counters.peer_up).saturating_sub(1),
+        rtt_us: Percentiles::of_ns(&mut counters.rtt_ns.lock().map(|v| v.clone()).unwrap_or_default()),
+        pings_sent: load(&counters.pings_sent),
+        one_way_shared_clock_us: settings.shared_clock.then(|| {
+            Percentiles::of_ns(&mut counters.one_way_ns.lock().map(|v| v.clone()).unwrap_or_default())
+        }),
     })
+}
+
+/// The key expressions of the bridges' round-trip pings, for one site.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PingKeys {
+    /// Where this bridge puts its pings.
+    pub our_ping: String,
+    /// Where this bridge echoes the peer's pings.
+    pub our_pong: String,
+    /// The peer's pings.
+    pub their_ping: String,
+    /// The peer's echoes of our pings.
+    pub their_pong: String,
+}
+
+impl PingKeys {
+    /// The keys of `end`: `telerehab/<session>/link/ping/from_<site>` and
+    /// `.../link/pong/from_<site>`.
+    pub fn of(end: &crate::site::LinkEnd) -> Self {
+        let k = |what: &str, site: &str| format!("{}/link/{what}/from_{site}", end.names().prefix());
+        Self {
+            our_ping: k("ping", end.site()),
+            our_pong: k("pong", end.site()),
+            their_ping: k("ping", end.peer()),
+            their_pong: k("pong", end.peer()),
+        }
+    }
 }
 
 /// The iceoryx2 side of one outbound key.
@@ -299,6 +396,15 @@ fn outbound_loop(
         ports.push(port);
         pubs.push(p);
     }
+    let ping_keys = PingKeys::of(&opts.end);
+    let ping = session
+        .declare_publisher(ping_keys.our_ping.as_str())
+        .express(true)
+        .priority(Priority::RealTime)
+        .congestion_control(CongestionControl::Drop)
+        .wait()
+        .map_err(|e| BridgeError(format!("zenoh publisher `{}`: {e}", ping_keys.our_ping)))?;
+    let mut next_ping = 0u64;
     let mut peers = 0usize;
     let mut next_check = 0u64;
     while !stop() {
@@ -318,6 +424,12 @@ fn outbound_loop(
             }
         }
         let now = clock::monotonic_ns();
+        if peers > 0 && now >= next_ping {
+            next_ping = now + PING_PERIOD_MS * 1_000_000;
+            if ping.put(now.to_le_bytes().to_vec()).wait().is_ok() {
+                c.pings_sent.fetch_add(1, Ordering::Relaxed);
+            }
+        }
         if now >= next_check {
             next_check = now + 20_000_000;
             let p = session.info().peers_zid().wait().count();
@@ -343,10 +455,24 @@ enum InPort {
     Telemetry(WirePublisher<ControllerTelemetry>),
 }
 
-fn forward<T: Wire>(p: &mut WirePublisher<T>, bytes: &[u8], sid: u64, c: &Counters, i: usize) {
+fn forward<T: Wire>(
+    p: &mut WirePublisher<T>,
+    bytes: &[u8],
+    sid: u64,
+    c: &Counters,
+    i: usize,
+    one_way: bool,
+) {
     match admit::<T>(bytes, sid) {
         // The header crosses unchanged: the daemon validates epoch and sequence.
         Ok(m) => match p.publish_raw(&m) {
+            Ok(()) if one_way => {
+                c.received[i].fetch_add(1, Ordering::Relaxed);
+                let ow = clock::monotonic_ns().saturating_sub(m.header().stamp_ns);
+                if let Ok(mut v) = c.one_way_ns.lock() {
+                    v.push(ow);
+                }
+            }
             Ok(()) => {
                 c.received[i].fetch_add(1, Ordering::Relaxed);
             }
@@ -366,6 +492,7 @@ fn inbound_loop(
     sid: u64,
     rx: mpsc::Receiver<(usize, Vec<u8>)>,
     c: &Counters,
+    shared_clock: bool,
     stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<(), BridgeError> {
     let node = transport::node(&format!("telerehab-link-in-{site}")).map_err(be)?;
@@ -382,9 +509,9 @@ fn inbound_loop(
     while !stop() {
         match rx.recv_timeout(Duration::from_millis(20)) {
             Ok((i, bytes)) => match &mut ports[i] {
-                InPort::Link(p) => forward(p, &bytes, sid, c, i),
-                InPort::Events(p) => forward(p, &bytes, sid, c, i),
-                InPort::Telemetry(p) => forward(p, &bytes, sid, c, i),
+                InPort::Link(p) => forward(p, &bytes, sid, c, i, shared_clock),
+                InPort::Events(p) => forward(p, &bytes, sid, c, i, false),
+                InPort::Telemetry(p) => forward(p, &bytes, sid, c, i, false),
             },
             Err(mpsc::RecvTimeoutError::Timeout) => {}
             Err(mpsc::RecvTimeoutError::Disconnected) => break,

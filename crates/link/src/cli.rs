@@ -42,6 +42,10 @@ pub enum Command {
     /// Echo the peer's probe packets back (run on the other site than `probe`).
     #[command(after_help = EXIT_CODES_HELP)]
     Echo(EchoArgs),
+    /// A whole simulated session with the two sites in two network namespaces (each with
+    /// its own iceoryx2 root) bridged over mutual TLS: `telerehab session --link zenoh`.
+    #[command(after_help = EXIT_CODES_HELP)]
+    Session(crate::session::LinkSessionArgs),
 }
 
 /// The session and the local site.
@@ -96,6 +100,10 @@ pub struct BridgeArgs {
     /// Poll period of the local iceoryx2 services (us).
     #[arg(long, default_value_t = 50)]
     pub poll_us: u64,
+    /// Both sites share this machine's clock (namespaces of one machine): also measure the
+    /// peer's packets' one-way latency from their send stamps.
+    #[arg(long)]
+    pub shared_clock: bool,
     /// Print the summary as one JSON object on stdout at exit.
     #[arg(long)]
     pub json: bool,
@@ -206,6 +214,7 @@ pub fn run(cli: &Cli) -> i32 {
         Command::Certs(a) => run_certs(a),
         Command::Probe(a) => run_probe(a),
         Command::Echo(a) => run_echo(a),
+        Command::Session(a) => crate::session::cli_run(a),
     }
 }
 
@@ -229,6 +238,7 @@ fn run_bridge(a: &BridgeArgs) -> i32 {
     shutdown::install();
     let settings = BridgeSettings {
         poll: Duration::from_micros(a.poll_us.max(1)),
+        shared_clock: a.shared_clock,
     };
     let mut on_event = |e: LinkEvent| match e {
         LinkEvent::Open => eprintln!(

@@ -21,6 +21,8 @@
 pub mod bridge;
 pub mod certs;
 pub mod cli;
+pub mod netns;
 pub mod probe;
+pub mod session;
 pub mod site;
 pub mod zconfig;

@@ -186,8 +186,11 @@ impl LinkOptions {
     /// and telemetry; we publish our direction and subscribe to the peer's.
     pub fn access_control(&self) -> Value {
         let end = &self.end;
-        let ours = end.outbound(self.forwarded);
-        let theirs = end.inbound(self.forwarded);
+        let ping = crate::bridge::PingKeys::of(end);
+        let mut ours = end.outbound(self.forwarded);
+        ours.extend([ping.our_ping, ping.our_pong]);
+        let mut theirs = end.inbound(self.forwarded);
+        theirs.extend([ping.their_ping, ping.their_pong]);
         let n = end.names();
         let mut observed = vec![n.events(end.site())];
         if self.forwarded.telemetry {

@@ -166,7 +166,7 @@ impl ProcessCommand {
 
 /// `telerehab link ARGS`: replaces this process with `telerehab-link ARGS` (found in
 /// $TELEREHAB_LINK, beside the current executable, or on PATH); returns only on failure.
-fn link_exec(args: &[std::ffi::OsString]) -> i32 {
+pub fn link_exec(args: &[std::ffi::OsString]) -> i32 {
     use std::os::unix::process::CommandExt;
     let beside = std::env::current_exe()
         .ok()

@@ -115,6 +115,26 @@ pub struct SessionSection {
     /// `SCHED_FIFO`, when permitted; reported in the summary's `rt`); `--no-rt` turns it off.
     #[serde(default = "default_true")]
     pub rt: bool,
+    /// The site link: `"local"` (default: both sites share this machine's iceoryx2) or
+    /// `"zenoh"`: the sites in two network namespaces joined by a veth pair, each with its
+    /// own iceoryx2 root, bridged over zenoh with mutual TLS (`telerehab-link session`; the
+    /// same as `--link zenoh`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub link: Option<String>,
+}
+
+/// The site-link modes of `session.link` and `--link`.
+pub const LINK_MODES: [&str; 3] = ["local", "zenoh", "zenoh-loopback"];
+
+/// One site's part of a session run over the site link (`telerehab-link session` starts
+/// one per site): only that site's devices and daemon (and its own logger), from a start
+/// time shared by both parts. Not a file key.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SitePart {
+    /// Run only this site's processes (`None`: both sites, the default).
+    pub only: Option<Role>,
+    /// The start time t0 on CLOCK_MONOTONIC (ns), instead of 0.2 s after the logger is ready.
+    pub t0_ns: Option<u64>,
 }
 
 fn default_duration() -> f64 {
@@ -215,6 +235,9 @@ pub struct SessionConfig {
     /// patient), as in a teleoperation scenario; default no delay.
     #[serde(default)]
     pub network: RawNetwork,
+    /// Which part of the session this process runs (the site link's hook; not a key).
+    #[serde(skip)]
+    pub part: SitePart,
 }
 
 impl SessionConfig {
@@ -237,6 +260,14 @@ impl SessionConfig {
         let s = &self.session;
         check_range("session.duration", s.duration, 1e-3, 86_400.0)
             .map_err(|e| format!("key `session.duration`: {e}"))?;
+        if let Some(l) = &s.link
+            && !LINK_MODES.contains(&l.as_str())
+        {
+            return Err(format!(
+                "key `session.link`: `{l}`, expected one of {}",
+                LINK_MODES.join(", ")
+            ));
+        }
         // Keys named as written in this file (the daemons' checks would say `rate`).
         check_range("session.rate", s.rate, 10.0, 10_000.0)
             .map_err(|e| format!("key `session.rate`: {e}"))?;

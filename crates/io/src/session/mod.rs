@@ -70,6 +70,19 @@ pub struct SessionArgs {
     #[arg(long, value_name = "ADDR", num_args = 0..=1,
           default_missing_value = crate::live::DEFAULT_ADDR)]
     pub live: Option<String>,
+    /// The site link (default: the file's `session.link`, else `local`): `local` shares
+    /// this machine's iceoryx2; `zenoh` runs each site in its own network namespace (veth
+    /// pair, own iceoryx2 root) with a bridge per site over mutual TLS (the `telerehab-link`
+    /// binary; loopback where namespaces cannot be made); `zenoh-loopback` the same on
+    /// loopback without namespaces.
+    #[arg(long, value_name = "MODE", value_parser = config::LINK_MODES)]
+    pub link: Option<String>,
+    /// Run only this site's part of a linked session (set by `telerehab-link session`).
+    #[arg(long, hide = true, value_parser = ["patient", "therapist"])]
+    pub site: Option<String>,
+    /// The shared start time on CLOCK_MONOTONIC (ns; set by `telerehab-link session`).
+    #[arg(long, hide = true)]
+    pub t0_ns: Option<u64>,
 }
 
 /// The executable a session starts its children with (as its `device`, `daemon` and `log`
@@ -298,7 +311,16 @@ fn run_inner(
     let log_path = out.join(format!("{name}.mcap"));
     let ready = out.join("logger.ready");
     let _ = std::fs::remove_file(&ready);
-    let devices = cfg.devices();
+    // A site's part of a linked session runs only that site's devices and daemon.
+    let devices: Vec<_> = cfg
+        .devices()
+        .into_iter()
+        .filter(|d| cfg.part.only.is_none_or(|r| r == d.role))
+        .collect();
+    let roles: Vec<Role> = [Role::Patient, Role::Therapist]
+        .into_iter()
+        .filter(|r| cfg.part.only.is_none_or(|o| o == *r))
+        .collect();
     for f in ["logger.json", "patient.json", "therapist.json"]
         .into_iter()
         .map(String::from)
@@ -341,7 +363,10 @@ fn run_inner(
             std::thread::sleep(Duration::from_millis(10));
         }
     }
-    let t0 = clock::monotonic_ns() + 200_000_000;
+    let t0 = cfg
+        .part
+        .t0_ns
+        .unwrap_or_else(|| clock::monotonic_ns() + 200_000_000);
     for role in [Role::Patient, Role::Therapist] {
         let mut d = cfg.daemon(role, t0);
         d.stats_path = Some(s(&out.join(format!("{}.json", role.site()))));
@@ -387,7 +412,7 @@ fn run_inner(
         }
         procs.push(spawn(bin, &pname, &device_args, out)?);
     }
-    for role in [Role::Patient, Role::Therapist] {
+    for role in roles {
         let pname = if role == Role::Patient {
             "patient"
         } else {
@@ -846,6 +871,16 @@ pub fn load(args: &SessionArgs) -> Result<SessionConfig, (i32, String)> {
     if args.no_rt {
         cfg.session.rt = false;
     }
+    if let Some(l) = &args.link {
+        cfg.session.link = Some(l.clone());
+    }
+    cfg.part.only = match args.site.as_deref() {
+        Some("patient") => Some(Role::Patient),
+        Some("therapist") => Some(Role::Therapist),
+        Some(other) => return Err(usage(format!("--site `{other}`"))),
+        None => None,
+    };
+    cfg.part.t0_ns = args.t0_ns;
     // Anything else the flags broke (they are checked above; this is a backstop).
     cfg.validate().map_err(usage)?;
     Ok(cfg)
@@ -906,6 +941,17 @@ pub fn cli_run(args: &SessionArgs) -> i32 {
         Ok(c) => c,
         Err((code, e)) => return fail(code, &e),
     };
+    // Over the site link, `telerehab-link session` runs the two sites (each as a part of
+    // this command with --site).
+    if cfg.part.only.is_none() && cfg.session.link.as_deref().is_some_and(|l| l != "local") {
+        let forwarded: Vec<std::ffi::OsString> = std::env::args_os()
+            .skip_while(|a| a != "session")
+            .skip(1)
+            .collect();
+        let mut argv = vec![std::ffi::OsString::from("session")];
+        argv.extend(forwarded);
+        return crate::cli::link_exec(&argv);
+    }
     if let Some(w) = cut_warning(&cfg) {
         warn(&w);
     }

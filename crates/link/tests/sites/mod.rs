@@ -19,69 +19,26 @@ static NEXT: AtomicU32 = AtomicU32::new(0);
 /// two pairs of bridges at once stalls them.
 static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
-fn run(cmd: &mut Command) -> bool {
-    cmd.stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .status()
-        .map(|s| s.success())
-        .unwrap_or(false)
-}
+pub use telerehab_link::netns::Site;
 
-fn sh(args: &[&str]) -> bool {
-    run(Command::new(args[0]).args(&args[1..]))
-}
-
-/// One site: its namespaces (if any) and its working directory.
-pub struct Site {
-    pub name: &'static str,
-    /// Network namespace name (netns mode).
-    pub netns: Option<String>,
-    /// Persistent mount namespace file (netns mode).
-    pub mntns: Option<PathBuf>,
-    /// Working directory (logs; the iceoryx2 config in loopback mode).
-    pub dir: PathBuf,
-    /// The address of this site on the link.
-    pub addr: String,
-    /// The veth end of this site (netns mode).
-    pub ifname: Option<String>,
-}
-
-impl Site {
-    /// A command running `program` inside this site.
-    pub fn command(&self, program: &str) -> Command {
-        let mut c = match (&self.netns, &self.mntns) {
-            (Some(n), Some(m)) => {
-                let mut c = Command::new("nsenter");
-                c.arg(format!("--net=/run/netns/{n}"))
-                    .arg(format!("--mount={}", m.display()))
-                    .arg("--")
-                    .arg(program);
-                c
-            }
-            _ => Command::new(program),
-        };
-        c.current_dir(&self.dir);
-        c
-    }
-
-    /// Starts `telerehab-link args...` in this site; stdout and stderr go to `<dir>/<tag>.out`
-    /// and `<dir>/<tag>.err`.
-    pub fn spawn(&self, tag: &str, args: &[&str]) -> Proc {
-        let out = self.dir.join(format!("{tag}.out"));
-        let err = self.dir.join(format!("{tag}.err"));
-        let child = self
-            .command(BIN)
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(std::fs::File::create(&out).unwrap())
-            .stderr(std::fs::File::create(&err).unwrap())
-            .spawn()
-            .expect("start telerehab-link");
-        Proc {
-            child: Some(child),
-            out,
-            err,
-        }
+/// Starts `telerehab-link args...` in `site`; stdout and stderr go to `<dir>/<tag>.out`
+/// and `<dir>/<tag>.err`.
+pub fn spawn(site: &Site, tag: &str, args: &[&str]) -> Proc {
+    std::fs::create_dir_all(&site.dir).unwrap();
+    let out = site.dir.join(format!("{tag}.out"));
+    let err = site.dir.join(format!("{tag}.err"));
+    let child = site
+        .command(BIN)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(std::fs::File::create(&out).unwrap())
+        .stderr(std::fs::File::create(&err).unwrap())
+        .spawn()
+        .expect("start telerehab-link");
+    Proc {
+        child: Some(child),
+        out,
+        err,
     }
 }
 
@@ -149,8 +106,9 @@ impl Drop for Proc {
     }
 }
 
-/// The two sites of a test.
+/// The two sites of a test ([`telerehab_link::netns::Sites`]) and their certificates.
 pub struct Sites {
+    inner: telerehab_link::netns::Sites,
     pub patient: Site,
     pub therapist: Site,
     /// True when the sites are in two network namespaces.
@@ -160,167 +118,38 @@ pub struct Sites {
     /// The therapist's listening port.
     pub port: u16,
     root: PathBuf,
-    mnt_dir: Option<PathBuf>,
     _one_at_a_time: std::sync::MutexGuard<'static, ()>,
 }
 
-fn is_root() -> bool {
-    // SAFETY: geteuid has no preconditions.
-    unsafe { libc::geteuid() == 0 }
-}
-
 impl Sites {
-    /// Two sites: in namespaces when possible, else on loopback.
+    /// Two sites: in namespaces when possible, else on loopback (and says so).
     pub fn new(test: &str) -> Sites {
-        let lock = || ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-        let mut guard = Some(lock());
+        let guard = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
         let k = NEXT.fetch_add(1, Ordering::SeqCst);
         let pid = std::process::id();
-        let id = format!("{}{}", pid % 100_000, k);
         let root = std::env::temp_dir().join(format!("telerehab-link-{test}-{pid}-{k}"));
         let _ = std::fs::remove_dir_all(&root);
-        std::fs::create_dir_all(&root).unwrap();
-        let certs = root.join("certs");
-        let port = 7447;
-        if is_root()
-            && let Some(mut s) =
-                Self::namespaces(&id, &root, k, pid, guard.take().unwrap_or_else(lock))
-        {
-            s.certs = certs;
-            s.port = port;
-            return s;
+        let (inner, why) = telerehab_link::netns::Sites::create(&root, false).unwrap();
+        if let Some(why) = why {
+            eprintln!(
+                "NOTE: no network namespaces here ({why}): the two sites run on loopback in \
+                 one network stack, kept apart by iceoryx2 prefixes"
+            );
         }
-        eprintln!(
-            "NOTE: cannot create network namespaces here (needs root and `ip`): the two sites \
-             run on loopback in one network stack, kept apart by iceoryx2 prefixes"
-        );
-        let port = 20_000 + (pid % 20_000) as u16 + k as u16 * 7;
-        let mk = |name: &'static str| {
-            let dir = root.join(name);
-            std::fs::create_dir_all(dir.join("config")).unwrap();
-            std::fs::write(
-                dir.join("config/iceoryx2.toml"),
-                format!("[global]\nprefix = \"trl{id}{}_\"\n", &name[..1]),
-            )
-            .unwrap();
-            Site {
-                name,
-                netns: None,
-                mntns: None,
-                dir,
-                addr: "127.0.0.1".into(),
-                ifname: None,
-            }
+        let port = if inner.netns {
+            7447
+        } else {
+            20_000 + (pid % 20_000) as u16 + k as u16 * 7
         };
         Sites {
-            patient: mk("patient"),
-            therapist: mk("therapist"),
-            netns: false,
-            certs,
+            patient: inner.patient.clone(),
+            therapist: inner.therapist.clone(),
+            netns: inner.netns,
+            inner,
+            certs: root.join("certs"),
             port,
             root,
-            mnt_dir: None,
-            _one_at_a_time: guard.take().unwrap_or_else(lock),
-        }
-    }
-
-    fn namespaces(
-        id: &str,
-        root: &Path,
-        k: u32,
-        pid: u32,
-        guard: std::sync::MutexGuard<'static, ()>,
-    ) -> Option<Sites> {
-        let (np, nt) = (format!("trl{id}p"), format!("trl{id}t"));
-        let (vp, vt) = (format!("trl{id}vp"), format!("trl{id}vt"));
-        let net = format!("10.{}.{}", 200 + (k % 50), pid % 250);
-        let (ap, at) = (format!("{net}.2"), format!("{net}.1"));
-        let mnt_dir = root.join("mnt");
-        std::fs::create_dir_all(&mnt_dir).ok()?;
-        let mut s = Sites {
-            patient: Site {
-                name: "patient",
-                netns: Some(np.clone()),
-                mntns: Some(mnt_dir.join("patient")),
-                dir: root.join("patient"),
-                addr: ap.clone(),
-                ifname: Some(vp.clone()),
-            },
-            therapist: Site {
-                name: "therapist",
-                netns: Some(nt.clone()),
-                mntns: Some(mnt_dir.join("therapist")),
-                dir: root.join("therapist"),
-                addr: at.clone(),
-                ifname: Some(vt.clone()),
-            },
-            netns: true,
-            certs: PathBuf::new(),
-            port: 0,
-            root: root.to_path_buf(),
-            mnt_dir: None,
             _one_at_a_time: guard,
-        };
-        let m = mnt_dir.to_str()?;
-        let ok = sh(&["ip", "netns", "add", &np])
-            && sh(&["ip", "netns", "add", &nt])
-            && sh(&[
-                "ip", "link", "add", &vp, "type", "veth", "peer", "name", &vt,
-            ])
-            && sh(&["ip", "link", "set", &vp, "netns", &np])
-            && sh(&["ip", "link", "set", &vt, "netns", &nt])
-            && sh(&[
-                "ip",
-                "-n",
-                &np,
-                "addr",
-                "add",
-                &format!("{ap}/24"),
-                "dev",
-                &vp,
-            ])
-            && sh(&[
-                "ip",
-                "-n",
-                &nt,
-                "addr",
-                "add",
-                &format!("{at}/24"),
-                "dev",
-                &vt,
-            ])
-            && sh(&["ip", "-n", &np, "link", "set", &vp, "up"])
-            && sh(&["ip", "-n", &nt, "link", "set", &vt, "up"])
-            && sh(&["ip", "-n", &np, "link", "set", "lo", "up"])
-            && sh(&["ip", "-n", &nt, "link", "set", "lo", "up"])
-            && sh(&["mount", "--bind", m, m])
-            && {
-                s.mnt_dir = Some(mnt_dir.clone());
-                sh(&["mount", "--make-private", m])
-            };
-        // Each site: a persistent mount namespace with its own /dev/shm and /tmp/iceoryx2.
-        let ok = ok
-            && [&s.patient, &s.therapist].iter().all(|site| {
-                let f = site.mntns.as_ref().unwrap();
-                std::fs::create_dir_all(&site.dir).is_ok()
-                    && std::fs::write(f, "").is_ok()
-                    && run(Command::new("unshare")
-                        .arg(format!("--mount={}", f.display()))
-                        .args(["--propagation", "private", "true"]))
-                    && run(Command::new("nsenter")
-                        .arg(format!("--mount={}", f.display()))
-                        .args([
-                            "sh",
-                            "-c",
-                            "mount -t tmpfs tmpfs /dev/shm && mkdir -p /tmp/iceoryx2 && \
-                             mount -t tmpfs tmpfs /tmp/iceoryx2",
-                        ]))
-            });
-        if ok {
-            Some(s)
-        } else {
-            drop(s); // removes what was made
-            None
         }
     }
 
@@ -398,40 +227,18 @@ impl Sites {
         });
         args.push(&ep);
         args.extend_from_slice(extra);
-        site.spawn(&format!("bridge-{}", site.name), &args)
+        spawn(site, &format!("bridge-{}", site.name), &args)
     }
 
     /// Sets the patient's veth end down (`false`) or up.
     pub fn link_up(&self, up: bool) {
-        let (Some(ns), Some(ifn)) = (&self.patient.netns, &self.patient.ifname) else {
-            return;
-        };
-        assert!(sh(&[
-            "ip",
-            "-n",
-            ns,
-            "link",
-            "set",
-            ifn,
-            if up { "up" } else { "down" }
-        ]));
+        self.inner.link_up(up).unwrap();
     }
 }
 
 impl Drop for Sites {
     fn drop(&mut self) {
-        for s in [&self.patient, &self.therapist] {
-            if let Some(m) = &s.mntns {
-                let _ = sh(&["umount", "-l", &m.display().to_string()]);
-            }
-            if let Some(n) = &s.netns {
-                // Deleting a namespace removes its veth end, and with it the pair.
-                let _ = sh(&["ip", "netns", "del", n]);
-            }
-        }
-        if let Some(m) = &self.mnt_dir {
-            let _ = sh(&["umount", "-l", &m.display().to_string()]);
-        }
+        self.inner.remove();
         if std::env::var_os("TELEREHAB_KEEP_TEST_DIRS").is_none() {
             let _ = std::fs::remove_dir_all(&self.root);
         }

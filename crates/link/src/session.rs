@@ -1,0 +1,740 @@
+//! `telerehab session --link zenoh` (`telerehab-link session`): a whole simulated session with
+//! the patient site and the therapist site in two network namespaces joined by a veth pair,
+//! each with its own iceoryx2 root ([`crate::netns`]), and a bridge per site over mutual TLS
+//! with certificates generated for the run.
+//!
+//! Each site runs its part of the session as `telerehab session ... --site <site>` (its
+//! devices, its daemon and its own logger, the same code as on one machine) from a start time
+//! shared by both parts; this process starts and stops the bridges and both parts, cuts the
+//! link when asked (`--cut T:D`), removes the namespaces (also after SIGINT/SIGTERM, and
+//! those of a killed earlier run) and merges the two parts' summaries with the link's
+//! figures: per direction published / forwarded / delivered / lost, the bridges' round trip
+//! and reconnections. The summary's `messages.lost` counts the link too.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use clap::Args;
+use serde_json::{Value, json};
+use telerehab_io::cli::exit;
+use telerehab_io::session::{SessionArgs, SessionConfig};
+use telerehab_io::transport::{ServiceNames, clock, shutdown};
+
+use crate::certs;
+use crate::netns::{self, Site, Sites};
+use crate::site::{PATIENT, THERAPIST};
+use crate::zconfig::DEFAULT_LEASE_MS;
+
+/// `telerehab-link session`: the options of `telerehab session`, and the link's own.
+#[derive(Debug, Clone, Args)]
+pub struct LinkSessionArgs {
+    /// The session (as `telerehab session`).
+    #[command(flatten)]
+    pub session: SessionArgs,
+    /// Cut the link (the patient's veth end down) at T s after the start for D s, e.g.
+    /// `--cut 10:0.2` (repeatable; needs the namespaces).
+    #[arg(long, value_name = "T:D")]
+    pub cut: Vec<String>,
+    /// Link lease (ms): a link silent this long is closed and reconnected.
+    #[arg(long, default_value_t = DEFAULT_LEASE_MS)]
+    pub lease_ms: u64,
+    /// The therapist bridge's TLS port.
+    #[arg(long, default_value_t = 7447)]
+    pub port: u16,
+}
+
+/// A cut of the link: start (s after t0) and duration (s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cut {
+    /// Start, s after the session's t0.
+    pub at: f64,
+    /// Duration (s).
+    pub duration: f64,
+}
+
+/// Parses `T:D`; the error names the flag.
+pub fn parse_cut(s: &str) -> Result<Cut, String> {
+    let bad = || format!("--cut `{s}`: expected START:DURATION in s, e.g. 10:0.2");
+    let (a, d) = s.split_once(':').ok_or_else(bad)?;
+    let at: f64 = a.trim().parse().map_err(|_| bad())?;
+    let duration: f64 = d.trim().parse().map_err(|_| bad())?;
+    if !(at.is_finite() && duration.is_finite() && at >= 0.0 && duration > 0.0) {
+        return Err(bad());
+    }
+    Ok(Cut { at, duration })
+}
+
+/// A process of the linked session (a bridge, or a site's part of the session).
+struct Proc {
+    name: String,
+    child: Child,
+    out: PathBuf,
+    err: PathBuf,
+    exit: Option<i32>,
+}
+
+impl Proc {
+    fn start(site: &Site, name: &str, program: &Path, args: &[String]) -> Result<Proc, String> {
+        let out = site.dir.join(format!("{name}.out"));
+        let err = site.dir.join(format!("{name}.err"));
+        let f = |p: &Path| {
+            std::fs::File::create(p).map_err(|e| format!("`{}`: {e}", p.display()))
+        };
+        let mut cmd = site.command(program);
+        cmd.args(args)
+            .stdin(Stdio::null())
+            .stdout(f(&out)?)
+            .stderr(f(&err)?);
+        die_with_us(&mut cmd);
+        let child = cmd
+            .spawn()
+            .map_err(|e| format!("starting {name} ({}): {e}", program.display()))?;
+        Ok(Proc {
+            name: name.to_string(),
+            child,
+            out,
+            err,
+            exit: None,
+        })
+    }
+
+    fn stderr(&self) -> String {
+        std::fs::read_to_string(&self.err).unwrap_or_default()
+    }
+
+    fn done(&mut self) -> bool {
+        if self.exit.is_none()
+            && let Ok(Some(st)) = self.child.try_wait()
+        {
+            use std::os::unix::process::ExitStatusExt;
+            self.exit = Some(
+                st.code()
+                    .unwrap_or_else(|| 128 + st.signal().unwrap_or(0)),
+            );
+        }
+        self.exit.is_some()
+    }
+
+    fn signal(&mut self, sig: i32) {
+        if !self.done() {
+            // SAFETY: kill on our own child's pid (nsenter execs the program in place).
+            unsafe { libc::kill(self.child.id() as i32, sig) };
+        }
+    }
+
+    /// Waits up to `grace` for the exit, then SIGKILL.
+    fn reap(&mut self, grace: Duration) {
+        let until = Instant::now() + grace;
+        while !self.done() && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+        if !self.done() {
+            self.signal(libc::SIGKILL);
+            let _ = self.child.wait();
+            self.exit = Some(128 + libc::SIGKILL);
+        }
+    }
+
+    /// The JSON object on the last line of stdout that holds one.
+    fn json(&self) -> Value {
+        last_json(&std::fs::read_to_string(&self.out).unwrap_or_default())
+    }
+}
+
+impl Drop for Proc {
+    fn drop(&mut self) {
+        self.signal(libc::SIGTERM);
+        self.reap(Duration::from_secs(5));
+    }
+}
+
+/// The child gets SIGTERM when this process dies (also by SIGKILL).
+fn die_with_us(cmd: &mut Command) {
+    use std::os::unix::process::CommandExt;
+    let parent = std::process::id();
+    // SAFETY: prctl and getppid are async-signal-safe; no allocation in the closure.
+    unsafe {
+        cmd.pre_exec(move || {
+            libc::prctl(
+                libc::PR_SET_PDEATHSIG,
+                libc::SIGTERM as libc::c_ulong,
+                0,
+                0,
+                0,
+            );
+            if libc::getppid() as u32 != parent {
+                libc::_exit(1);
+            }
+            Ok(())
+        });
+    }
+}
+
+/// The JSON object on the last line of `text` that holds one.
+pub fn last_json(text: &str) -> Value {
+    text.lines()
+        .rev()
+        .filter_map(|l| l.find('{').map(|i| &l[i..]))
+        .find_map(|l| serde_json::from_str::<Value>(l).ok())
+        .unwrap_or(Value::Null)
+}
+
+/// The executable of each site's part (`site-part`, and its `daemon`, `device` and `log`):
+/// this one, which carries them (`$TELEREHABD` still overrides the part's children).
+fn part_bin() -> Result<PathBuf, String> {
+    std::env::current_exe().map_err(|e| format!("cannot locate this executable: {e}"))
+}
+
+/// Waits until `p`'s stderr contains `needle`; an error after `timeout`, on a stop request
+/// or when `p` exits.
+fn wait_for(p: &mut Proc, needle: &str, timeout: Duration) -> Result<(), String> {
+    let t0 = Instant::now();
+    loop {
+        if p.stderr().contains(needle) {
+            return Ok(());
+        }
+        if p.done() {
+            return Err(format!(
+                "{} exited early: {}",
+                p.name,
+                telerehab_io::cli::first_line(&p.stderr())
+            ));
+        }
+        if shutdown::requested() {
+            return Err("interrupted".into());
+        }
+        if t0.elapsed() > timeout {
+            return Err(format!("{}: no `{needle}` within {timeout:?}", p.name));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+/// Runs the linked session; returns the merged summary.
+pub fn run(a: &LinkSessionArgs) -> Result<Value, (i32, String)> {
+    let rt = |e: String| (exit::RUNTIME, e);
+    if a.session.site.is_some() || a.session.t0_ns.is_some() {
+        return Err((
+            exit::USAGE,
+            "--site/--t0-ns: set by this command for each site's part".into(),
+        ));
+    }
+    if a.session.live.is_some() {
+        return Err((
+            exit::USAGE,
+            "--live: not over the site link (each site has its own network; use the \
+             observer, python/examples/link_observer.py)"
+                .into(),
+        ));
+    }
+    let cuts: Vec<Cut> = a
+        .cut
+        .iter()
+        .map(|c| parse_cut(c))
+        .collect::<Result<_, _>>()
+        .map_err(|e| (exit::USAGE, e))?;
+    let cfg: SessionConfig = telerehab_io::session::load(&a.session)?;
+    let loopback = cfg.session.link.as_deref() == Some("zenoh-loopback");
+    shutdown::install();
+    let stale = netns::cleanup_stale();
+    let name = cfg.session.name.clone();
+    let out = cfg.out_dir();
+    std::fs::create_dir_all(&out)
+        .map_err(|e| rt(format!("cannot create `{}`: {e}", out.display())))?;
+    let (mut sites, why) = Sites::create(&out.join("sites"), loopback).map_err(rt)?;
+    if let Some(why) = &why {
+        eprintln!(
+            "telerehab link session: {why}: both sites run on loopback in this network stack, \
+             kept apart by iceoryx2 prefixes (two-process loopback mode)"
+        );
+    }
+    if !cuts.is_empty() && !sites.netns {
+        return Err((
+            exit::USAGE,
+            "--cut: cutting the link needs the two network namespaces (root)".into(),
+        ));
+    }
+    let result = run_sites(a, &cfg, &name, &out, &sites, &cuts);
+    sites.remove();
+    let mut v = result?;
+    v["link"]["mode"] = json!(if sites.netns {
+        "two network namespaces (veth)"
+    } else {
+        "loopback"
+    });
+    v["link"]["no_namespaces_because"] = json!(why);
+    v["link"]["stale_namespaces_removed"] = json!(stale);
+    std::fs::write(
+        out.join("summary.json"),
+        serde_json::to_string_pretty(&v).unwrap_or_default(),
+    )
+    .map_err(|e| rt(e.to_string()))?;
+    Ok(v)
+}
+
+fn free_port() -> u16 {
+    std::net::UdpSocket::bind("127.0.0.1:0")
+        .and_then(|s| std::net::TcpListener::bind(("127.0.0.1", s.local_addr()?.port())))
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .unwrap_or(27447)
+}
+
+fn run_sites(
+    a: &LinkSessionArgs,
+    cfg: &SessionConfig,
+    name: &str,
+    out: &Path,
+    sites: &Sites,
+    cuts: &[Cut],
+) -> Result<Value, (i32, String)> {
+    let rt = |e: String| (exit::RUNTIME, e);
+    // Certificates of this run: a CA and one certificate per site, for both addresses.
+    let cert_dir = out.join("certs");
+    let ca = certs::ca(&cert_dir).map_err(|e| rt(e.0))?;
+    let sans = vec![
+        sites.therapist.addr.clone(),
+        sites.patient.addr.clone(),
+        "localhost".to_string(),
+    ];
+    for site in [PATIENT, THERAPIST] {
+        certs::site(&cert_dir, &format!("{site}.{name}"), &sans, &ca).map_err(|e| rt(e.0))?;
+    }
+    let port = if sites.netns { a.port } else { free_port() };
+    let endpoint = format!("tls/{}:{port}", sites.therapist.addr);
+    let me = std::env::current_exe().map_err(|e| rt(e.to_string()))?;
+    let bridge = |site: &Site| -> Result<Proc, String> {
+        let cn = format!("{}.{name}", site.name);
+        let file = |f: String| cert_dir.join(f).display().to_string();
+        let mut args: Vec<String> = vec![
+            "bridge".into(),
+            "--session".into(),
+            name.into(),
+            "--site".into(),
+            site.name.into(),
+            "--ca".into(),
+            file("ca.pem".into()),
+            "--cert".into(),
+            file(format!("{cn}.pem")),
+            "--key".into(),
+            file(format!("{cn}.key")),
+            "--lease-ms".into(),
+            a.lease_ms.to_string(),
+            "--json".into(),
+            if site.name == THERAPIST {
+                "--listen"
+            } else {
+                "--connect"
+            }
+            .into(),
+            endpoint.clone(),
+        ];
+        // One machine's clock: the one-way latency is measured too.
+        args.push("--shared-clock".into());
+        Proc::start(site, "bridge", &me, &args)
+    };
+    let up = Duration::from_secs(30);
+    let mut tb = bridge(&sites.therapist).map_err(rt)?;
+    wait_for(&mut tb, "zenoh open", up).map_err(rt)?;
+    let mut pb = bridge(&sites.patient).map_err(rt)?;
+    wait_for(&mut pb, "peers connected: 1", up).map_err(rt)?;
+    wait_for(&mut tb, "peers connected: 1", up).map_err(rt)?;
+
+    // Both parts start at one t0 (one machine's CLOCK_MONOTONIC; on two hosts each site
+    // starts at its own).
+    let t0 = clock::monotonic_ns() + 3_000_000_000;
+    let bin = part_bin().map_err(rt)?;
+    let part = |site: &Site| -> Result<Proc, String> {
+        let mut args: Vec<String> = vec!["site-part".into()];
+        match &a.session.file {
+            Some(f) => args.push(
+                std::path::absolute(f)
+                    .unwrap_or_else(|_| f.clone())
+                    .display()
+                    .to_string(),
+            ),
+            None => args.push("--sim".into()),
+        }
+        args.extend([
+            "--name".into(),
+            name.into(),
+            "--duration".into(),
+            cfg.session.duration.to_string(),
+            "--out".into(),
+            site.dir.join("session").display().to_string(),
+            "--site".into(),
+            site.name.into(),
+            "--t0-ns".into(),
+            t0.to_string(),
+            "--json".into(),
+        ]);
+        if !cfg.session.logger {
+            args.push("--no-logger".into());
+        }
+        if !cfg.session.rt {
+            args.push("--no-rt".into());
+        }
+        Proc::start(site, "session", &bin, &args)
+    };
+    let mut tp = part(&sites.therapist).map_err(rt)?;
+    let mut pp = part(&sites.patient).map_err(rt)?;
+    eprintln!(
+        "telerehab link session {name}: {} s, patient {} <-> therapist {} over {endpoint}; \
+         output {}",
+        cfg.session.duration,
+        sites.patient.netns.as_deref().unwrap_or("loopback"),
+        sites.therapist.netns.as_deref().unwrap_or("loopback"),
+        out.display()
+    );
+
+    // Run until both parts end; cut the link on schedule; pass an interrupt on.
+    let mut cut_log: Vec<Value> = Vec::new();
+    let mut pending: Vec<(f64, bool, usize)> = cuts
+        .iter()
+        .enumerate()
+        .flat_map(|(i, c)| [(c.at, false, i), (c.at + c.duration, true, i)])
+        .collect();
+    pending.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let hard_end = t0 + ((cfg.session.duration + 30.0) * 1e9) as u64;
+    let mut interrupted = false;
+    let mut bridge_died: Option<String> = None;
+    while !(pp.done() && tp.done()) {
+        let now = clock::monotonic_ns();
+        let t = (now as f64 - t0 as f64) / 1e9;
+        while let Some(&(at, up, i)) = pending.first()
+            && t >= at
+        {
+            pending.remove(0);
+            let r = sites.link_up(up);
+            let when = (clock::monotonic_ns() as f64 - t0 as f64) / 1e9;
+            cut_log.push(json!({"cut": i, "link_up": up, "t": when, "ok": r.is_ok(),
+                                "error": r.err()}));
+        }
+        if (shutdown::requested() || now > hard_end) && !interrupted {
+            interrupted = shutdown::requested();
+            pp.signal(libc::SIGTERM);
+            tp.signal(libc::SIGTERM);
+        }
+        for (site, b) in [(PATIENT, &mut pb), (THERAPIST, &mut tb)] {
+            if bridge_died.is_none() && b.done() {
+                bridge_died = Some(format!(
+                    "{site} bridge exited early ({:?}): {}",
+                    b.exit,
+                    telerehab_io::cli::first_line(&b.stderr())
+                ));
+            }
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    if !pending.is_empty() || cut_log.iter().any(|c| c["link_up"] == false) {
+        let _ = sites.link_up(true);
+    }
+    // The bridges last: everything the parts published has crossed.
+    std::thread::sleep(Duration::from_millis(200));
+    for b in [&mut pb, &mut tb] {
+        b.signal(libc::SIGINT);
+    }
+    pb.reap(Duration::from_secs(10));
+    tb.reap(Duration::from_secs(10));
+    let (ps, ts) = (pp.json(), tp.json());
+    if ps.is_null() || ts.is_null() {
+        return Err(rt(format!(
+            "a site's part gave no summary (patient: {}; therapist: {})",
+            telerehab_io::cli::first_line(&pp.stderr()),
+            telerehab_io::cli::first_line(&tp.stderr())
+        )));
+    }
+    let mut v = merge(
+        name,
+        &ps,
+        &ts,
+        &pb.json(),
+        &tb.json(),
+        &ServiceNames::new(name),
+    );
+    v["interrupted"] = json!(interrupted || v["interrupted"] == true);
+    v["out_dir"] = json!(out.display().to_string());
+    v["link"]["endpoint"] = json!(endpoint);
+    v["link"]["cuts"] = json!(cut_log);
+    v["link"]["bridge_failed"] = json!(bridge_died);
+    v["exit_codes"]["patient-part"] = json!(pp.exit);
+    v["exit_codes"]["therapist-part"] = json!(tp.exit);
+    Ok(v)
+}
+
+fn u(v: &Value) -> u64 {
+    v.as_u64().unwrap_or(0)
+}
+
+/// What crossed the link in one direction, from the sender's daemon stats, both bridges'
+/// summaries and the receiver's log.
+fn direction(
+    from: &str,
+    sender: &Value,
+    receiver: &Value,
+    out_bridge: &Value,
+    in_bridge: &Value,
+    names: &ServiceNames,
+) -> Value {
+    let topics = [names.link(from), names.events(from)];
+    let daemon = &sender["processes"][from];
+    let published: u64 = topics.iter().map(|t| u(&daemon["published"][t])).sum();
+    let forwarded: u64 = topics.iter().map(|t| u(&out_bridge["sent"][t])).sum();
+    let delivered: u64 = topics.iter().map(|t| u(&in_bridge["received"][t])).sum();
+    let (mut logged, mut gaps) = (0, 0);
+    for t in &topics {
+        let epoch = daemon["epochs"][t].as_u64().map(|e| e.to_string());
+        if let Some(src) = epoch.and_then(|e| {
+            receiver["processes"]["logger"]["channels"][t]["by_epoch"]
+                .get(&e)
+                .cloned()
+        }) {
+            logged += u(&src["logged"]);
+            gaps += u(&src["gaps"]);
+        }
+    }
+    json!({
+        "published": published,
+        "forwarded": forwarded,
+        "delivered": delivered,
+        // Published by the sender's daemon and never delivered by the receiver's bridge:
+        // lost on the link (zenoh, or the bridges' iceoryx2 ends).
+        "lost": published.saturating_sub(delivered),
+        "logged_at_peer": logged,
+        "gaps_at_peer": gaps,
+        "link_packets_published": u(&daemon["published"][&topics[0]]),
+        "link_packets_delivered": u(&in_bridge["received"][&topics[0]]),
+        "one_way_shared_clock_us": in_bridge["one_way_shared_clock_us"],
+    })
+}
+
+/// The merged summary of the two parts (`p`, `t`) and the bridges (`pb`, `tb`).
+pub fn merge(name: &str, p: &Value, t: &Value, pb: &Value, tb: &Value, n: &ServiceNames) -> Value {
+    let pt = direction(PATIENT, p, t, pb, tb, n);
+    let tp = direction(THERAPIST, t, p, tb, pb, n);
+    let link_lost = u(&pt["lost"]) + u(&tp["lost"]);
+    let link_logged = u(&pt["logged_at_peer"]) + u(&tp["logged_at_peer"]);
+    let sum = |k: &str| u(&p["messages"][k]) + u(&t["messages"][k]);
+    let local_lost = sum("lost");
+    let messages = json!({
+        "published": sum("published"),
+        "logged": sum("logged"),
+        // Lost at either site (sequence gaps in its own log) plus lost on the link.
+        "lost": local_lost + link_lost,
+        "lost_local": local_lost,
+        "lost_link": link_lost,
+        "unrecorded": sum("unrecorded"),
+        // The peer's packets in a site's log are the session's own, not foreign.
+        "foreign": sum("foreign").saturating_sub(link_logged),
+        "rejected": sum("rejected"),
+        "gaps": local_lost + link_lost,
+        "from_file": p["messages"]["from_file"] == true || t["messages"]["from_file"] == true,
+        "published_complete": !p["processes"]["patient"].is_null()
+            && !t["processes"]["therapist"].is_null(),
+    });
+    let fmax = |k: &str| {
+        p["jitter_us"][k]
+            .as_f64()
+            .unwrap_or(0.0)
+            .max(t["jitter_us"][k].as_f64().unwrap_or(0.0))
+    };
+    let add = |k: &str| u(&p[k]) + u(&t[k]);
+    let iterations = add("loop_iterations");
+    let skipped = add("skipped_deadlines");
+    let overruns = add("overruns");
+    let mut events: Vec<Value> = p["events"]
+        .as_array()
+        .into_iter()
+        .chain(t["events"].as_array())
+        .flatten()
+        .cloned()
+        .collect();
+    events.sort_by(|a, b| {
+        a["t"]
+            .as_f64()
+            .unwrap_or(0.0)
+            .total_cmp(&b["t"].as_f64().unwrap_or(0.0))
+    });
+    let mut exit_codes = serde_json::Map::new();
+    let mut devices = serde_json::Map::new();
+    let mut early = Vec::new();
+    for (site, s) in [(PATIENT, p), (THERAPIST, t)] {
+        for (k, v) in s["exit_codes"].as_object().into_iter().flatten() {
+            exit_codes.insert(format!("{site}/{k}"), v.clone());
+        }
+        for (k, v) in s["devices"].as_object().into_iter().flatten() {
+            devices.insert(k.clone(), v.clone());
+        }
+        for e in s["early_exits"].as_array().into_iter().flatten() {
+            early.push(json!(format!("{site}: {}", e.as_str().unwrap_or("?"))));
+        }
+    }
+    let bridge = |b: &Value| {
+        json!({
+            "rtt_us": b["rtt_us"],
+            "pings_sent": b["pings_sent"],
+            "peer_up": b["peer_up"],
+            "peer_down": b["peer_down"],
+            "reconnections": b["reconnections"],
+            "dropped_in": b["dropped_in"],
+            "dropped_out": b["dropped_out"],
+            "put_failed": b["put_failed"],
+            "publish_failed": b["publish_failed"],
+            "queue_full": b["queue_full"],
+        })
+    };
+    json!({
+        "session": name,
+        "duration_s": p["duration_s"],
+        "interrupted": p["interrupted"] == true || t["interrupted"] == true,
+        "jitter_us": { "p50": fmax("p50"), "p99": fmax("p99"), "max": fmax("max") },
+        "overruns": overruns,
+        "skipped_deadlines": skipped,
+        "overrun_fraction": if iterations + skipped > 0 {
+            overruns as f64 / (iterations + skipped) as f64 } else { 0.0 },
+        "loop_iterations": iterations,
+        "loop": p["loop"],
+        "watchdog_events": add("watchdog_events"),
+        "events": events,
+        "cut_phases": p["cut_phases"],
+        "messages": messages,
+        "log_path": p["log_path"],
+        "log_paths": { "patient": p["log_path"], "therapist": t["log_path"] },
+        "frr": p["frr"],
+        "processes": {
+            "patient": p["processes"]["patient"],
+            "therapist": t["processes"]["therapist"],
+            "device": p["processes"]["device"],
+            "logger": p["processes"]["logger"],
+            "therapist_logger": t["processes"]["logger"],
+        },
+        "devices": devices,
+        "rt": {
+            "device": p["rt"]["device"],
+            "patient": p["rt"]["patient"],
+            "therapist": t["rt"]["therapist"],
+        },
+        "exit_codes": exit_codes,
+        "early_exits": early,
+        "live": Value::Null,
+        "failed": if p["failed"].is_null() { t["failed"].clone() } else { p["failed"].clone() },
+        "link": {
+            "patient_to_therapist": pt,
+            "therapist_to_patient": tp,
+            "bridges": { "patient": bridge(pb), "therapist": bridge(tb) },
+            "rtt_us": pb["rtt_us"],
+            "reconnections": u(&pb["reconnections"]).max(u(&tb["reconnections"])),
+        },
+    })
+}
+
+/// The text summary: the single-machine session's, then the link's lines.
+pub fn format_summary(v: &Value) -> String {
+    let mut s = telerehab_io::session::format_summary(v);
+    let l = &v["link"];
+    s.push_str(&format!(
+        "  link {} ({}); lost on the link {}, reconnections {}, round trip p50 {} us, p99 {} us\n",
+        l["mode"].as_str().unwrap_or("?"),
+        l["endpoint"].as_str().unwrap_or("?"),
+        v["messages"]["lost_link"],
+        l["reconnections"],
+        l["rtt_us"]["p50"],
+        l["rtt_us"]["p99"]
+    ));
+    for (k, label) in [
+        ("patient_to_therapist", "patient -> therapist"),
+        ("therapist_to_patient", "therapist -> patient"),
+    ] {
+        let d = &l[k];
+        s.push_str(&format!(
+            "    {label}: published {}, forwarded {}, delivered {}, lost {}; one way p50 {} us, p99 {} us\n",
+            d["published"],
+            d["forwarded"],
+            d["delivered"],
+            d["lost"],
+            d["one_way_shared_clock_us"]["p50"],
+            d["one_way_shared_clock_us"]["p99"]
+        ));
+    }
+    s
+}
+
+/// CLI entry; returns the exit code.
+pub fn cli_run(a: &LinkSessionArgs) -> i32 {
+    let fail = |code: i32, m: &str| {
+        eprintln!(
+            "telerehab: error: {}",
+            telerehab_io::cli::first_line(m)
+        );
+        code
+    };
+    match run(a) {
+        Ok(v) => {
+            if a.session.json {
+                println!("{v}");
+            } else {
+                print!("{}", format_summary(&v));
+            }
+            if let Some(m) = v["failed"]["message"].as_str() {
+                return fail(exit::RUNTIME, &format!("session: {m}"));
+            }
+            if let Some(m) = v["link"]["bridge_failed"].as_str() {
+                return fail(exit::RUNTIME, m);
+            }
+            exit::OK
+        }
+        Err((code, m)) => fail(code, &m),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cuts_parse_and_bad_ones_name_the_flag() {
+        assert_eq!(
+            parse_cut("10:0.2").unwrap(),
+            Cut {
+                at: 10.0,
+                duration: 0.2
+            }
+        );
+        for bad in ["10", "a:1", "1:0", "-1:1", "1:inf"] {
+            assert!(parse_cut(bad).unwrap_err().starts_with("--cut"), "{bad}");
+        }
+    }
+
+    #[test]
+    fn the_link_counts_in_messages_lost_and_the_peers_packets_are_not_foreign() {
+        let n = ServiceNames::new("s");
+        let (lp, lt) = (n.link("patient"), n.link("therapist"));
+        let (ep, et) = (n.events("patient"), n.events("therapist"));
+        let part = |site: &str, own: &str, own_ev: &str, peer: &str, peer_epoch: u64| {
+            json!({
+                "duration_s": 1.0,
+                "messages": {"published": 1000, "logged": 1000, "lost": 0, "unrecorded": 0,
+                             "foreign": 990, "rejected": 0},
+                "processes": {
+                    site: {"published": {own: 1000, own_ev: 0},
+                           "epochs": {own: if site == "patient" {1} else {2}}},
+                    "logger": {"channels": {peer: {"by_epoch": {
+                        peer_epoch.to_string(): {"logged": 990, "gaps": 10}}}}},
+                },
+            })
+        };
+        let p = part("patient", &lp, &ep, &lt, 2);
+        let t = part("therapist", &lt, &et, &lp, 1);
+        let pb = json!({"sent": {&lp: 1000, &ep: 0}, "received": {&lt: 990, &et: 0}});
+        let tb = json!({"sent": {&lt: 1000, &et: 0}, "received": {&lp: 990, &ep: 0}});
+        let v = merge("s", &p, &t, &pb, &tb, &n);
+        assert_eq!(v["link"]["patient_to_therapist"]["lost"], 10);
+        assert_eq!(v["link"]["therapist_to_patient"]["lost"], 10);
+        assert_eq!(v["messages"]["lost"], 20, "{v}");
+        assert_eq!(v["messages"]["foreign"], 0, "{v}");
+        assert_eq!(v["messages"]["published"], 2000);
+        // A merge that forgot the link (only the sites' own gaps) would say 0 lost.
+        assert_ne!(v["messages"]["lost"], v["messages"]["lost_local"]);
+    }
+}
