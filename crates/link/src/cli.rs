@@ -46,6 +46,10 @@ pub enum Command {
     /// its own iceoryx2 root) bridged over mutual TLS: `telerehab session --link zenoh`.
     #[command(after_help = EXIT_CODES_HELP)]
     Session(crate::session::LinkSessionArgs),
+    /// Measure the bridge pair's latency across two network namespaces against a plain UDP
+    /// echo across the same veth (one JSON object).
+    #[command(after_help = EXIT_CODES_HELP)]
+    Bench(crate::bench::BenchArgs),
 }
 
 /// The session and the local site.
@@ -215,6 +219,7 @@ pub fn run(cli: &Cli) -> i32 {
         Command::Probe(a) => run_probe(a),
         Command::Echo(a) => run_echo(a),
         Command::Session(a) => crate::session::cli_run(a),
+        Command::Bench(a) => crate::bench::cli_run(a),
     }
 }
 

@@ -18,6 +18,7 @@
 //! and rustls): `telerehab link ...` runs this crate's `telerehab-link` binary.
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod bridge;
 pub mod certs;
 pub mod cli;

@@ -66,7 +66,7 @@ pub fn parse_cut(s: &str) -> Result<Cut, String> {
 }
 
 /// A process of the linked session (a bridge, or a site's part of the session).
-struct Proc {
+pub(crate) struct Proc {
     name: String,
     child: Child,
     out: PathBuf,
@@ -75,7 +75,7 @@ struct Proc {
 }
 
 impl Proc {
-    fn start(site: &Site, name: &str, program: &Path, args: &[String]) -> Result<Proc, String> {
+    pub(crate) fn start(site: &Site, name: &str, program: &Path, args: &[String]) -> Result<Proc, String> {
         let out = site.dir.join(format!("{name}.out"));
         let err = site.dir.join(format!("{name}.err"));
         let f = |p: &Path| {
@@ -99,11 +99,11 @@ impl Proc {
         })
     }
 
-    fn stderr(&self) -> String {
+    pub(crate) fn stderr(&self) -> String {
         std::fs::read_to_string(&self.err).unwrap_or_default()
     }
 
-    fn done(&mut self) -> bool {
+    pub(crate) fn done(&mut self) -> bool {
         if self.exit.is_none()
             && let Ok(Some(st)) = self.child.try_wait()
         {
@@ -116,7 +116,7 @@ impl Proc {
         self.exit.is_some()
     }
 
-    fn signal(&mut self, sig: i32) {
+    pub(crate) fn signal(&mut self, sig: i32) {
         if !self.done() {
             // SAFETY: kill on our own child's pid (nsenter execs the program in place).
             unsafe { libc::kill(self.child.id() as i32, sig) };
@@ -124,7 +124,7 @@ impl Proc {
     }
 
     /// Waits up to `grace` for the exit, then SIGKILL.
-    fn reap(&mut self, grace: Duration) {
+    pub(crate) fn reap(&mut self, grace: Duration) {
         let until = Instant::now() + grace;
         while !self.done() && Instant::now() < until {
             std::thread::sleep(Duration::from_millis(10));
@@ -137,7 +137,7 @@ impl Proc {
     }
 
     /// The JSON object on the last line of stdout that holds one.
-    fn json(&self) -> Value {
+    pub(crate) fn json(&self) -> Value {
         last_json(&std::fs::read_to_string(&self.out).unwrap_or_default())
     }
 }
@@ -188,7 +188,7 @@ fn part_bin() -> Result<PathBuf, String> {
 
 /// Waits until `p`'s stderr contains `needle`; an error after `timeout`, on a stop request
 /// or when `p` exits.
-fn wait_for(p: &mut Proc, needle: &str, timeout: Duration) -> Result<(), String> {
+pub(crate) fn wait_for(p: &mut Proc, needle: &str, timeout: Duration) -> Result<(), String> {
     let t0 = Instant::now();
     loop {
         if p.stderr().contains(needle) {
@@ -223,9 +223,7 @@ pub fn run(a: &LinkSessionArgs) -> Result<Value, (i32, String)> {
     if a.session.live.is_some() {
         return Err((
             exit::USAGE,
-            "--live: not over the site link (each site has its own network; use the \
-             observer, python/examples/link_observer.py)"
-                .into(),
+            "--live: not over the site link (each site has its own network stack)".into(),
         ));
     }
     let cuts: Vec<Cut> = a
@@ -281,33 +279,33 @@ fn free_port() -> u16 {
         .unwrap_or(27447)
 }
 
-fn run_sites(
-    a: &LinkSessionArgs,
-    cfg: &SessionConfig,
+/// Generates this run's certificates (a CA and one per site, for both addresses) under
+/// `out/certs` and starts both bridges (the therapist listens on `port`, or a free port on
+/// loopback); returns them once each sees its peer, and the endpoint.
+pub(crate) fn start_bridges(
+    sites: &Sites,
     name: &str,
     out: &Path,
-    sites: &Sites,
-    cuts: &[Cut],
-) -> Result<Value, (i32, String)> {
-    let rt = |e: String| (exit::RUNTIME, e);
-    // Certificates of this run: a CA and one certificate per site, for both addresses.
+    lease_ms: u64,
+    port: u16,
+) -> Result<(Proc, Proc, String), String> {
     let cert_dir = out.join("certs");
-    let ca = certs::ca(&cert_dir).map_err(|e| rt(e.0))?;
+    let ca = certs::ca(&cert_dir).map_err(|e| e.0)?;
     let sans = vec![
         sites.therapist.addr.clone(),
         sites.patient.addr.clone(),
         "localhost".to_string(),
     ];
     for site in [PATIENT, THERAPIST] {
-        certs::site(&cert_dir, &format!("{site}.{name}"), &sans, &ca).map_err(|e| rt(e.0))?;
+        certs::site(&cert_dir, &format!("{site}.{name}"), &sans, &ca).map_err(|e| e.0)?;
     }
-    let port = if sites.netns { a.port } else { free_port() };
+    let port = if sites.netns { port } else { free_port() };
     let endpoint = format!("tls/{}:{port}", sites.therapist.addr);
-    let me = std::env::current_exe().map_err(|e| rt(e.to_string()))?;
+    let me = std::env::current_exe().map_err(|e| e.to_string())?;
     let bridge = |site: &Site| -> Result<Proc, String> {
         let cn = format!("{}.{name}", site.name);
         let file = |f: String| cert_dir.join(f).display().to_string();
-        let mut args: Vec<String> = vec![
+        let args: Vec<String> = vec![
             "bridge".into(),
             "--session".into(),
             name.into(),
@@ -320,8 +318,10 @@ fn run_sites(
             "--key".into(),
             file(format!("{cn}.key")),
             "--lease-ms".into(),
-            a.lease_ms.to_string(),
+            lease_ms.to_string(),
             "--json".into(),
+            // One machine's clock: the one-way latency is measured too.
+            "--shared-clock".into(),
             if site.name == THERAPIST {
                 "--listen"
             } else {
@@ -330,16 +330,27 @@ fn run_sites(
             .into(),
             endpoint.clone(),
         ];
-        // One machine's clock: the one-way latency is measured too.
-        args.push("--shared-clock".into());
         Proc::start(site, "bridge", &me, &args)
     };
     let up = Duration::from_secs(30);
-    let mut tb = bridge(&sites.therapist).map_err(rt)?;
-    wait_for(&mut tb, "zenoh open", up).map_err(rt)?;
-    let mut pb = bridge(&sites.patient).map_err(rt)?;
-    wait_for(&mut pb, "peers connected: 1", up).map_err(rt)?;
-    wait_for(&mut tb, "peers connected: 1", up).map_err(rt)?;
+    let mut tb = bridge(&sites.therapist)?;
+    wait_for(&mut tb, "zenoh open", up)?;
+    let mut pb = bridge(&sites.patient)?;
+    wait_for(&mut pb, "peers connected: 1", up)?;
+    wait_for(&mut tb, "peers connected: 1", up)?;
+    Ok((pb, tb, endpoint))
+}
+
+fn run_sites(
+    a: &LinkSessionArgs,
+    cfg: &SessionConfig,
+    name: &str,
+    out: &Path,
+    sites: &Sites,
+    cuts: &[Cut],
+) -> Result<Value, (i32, String)> {
+    let rt = |e: String| (exit::RUNTIME, e);
+    let (mut pb, mut tb, endpoint) = start_bridges(sites, name, out, a.lease_ms, a.port).map_err(rt)?;
 
     // Both parts start at one t0 (one machine's CLOCK_MONOTONIC; on two hosts each site
     // starts at its own).

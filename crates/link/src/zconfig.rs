@@ -134,8 +134,16 @@ impl LinkOptions {
                 "keep_alive": 4,
                 // A stale sample is worthless: a full queue drops after 1 ms (zenoh's
                 // default; 100 us dropped ~3 % on this shared VM's stalls) rather than
-                // block.
-                "queue": { "congestion_control": { "drop": { "wait_before_drop": 1000 } } }
+                // block. The queues of the link packets (real time) and events (interactive
+                // high) hold zenoh's largest number of batches, 16, instead of its default 2:
+                // express samples are one batch each, so 2 batches dropped a sample whenever
+                // the transmit task was held up for more than 2 samples plus 1 ms, which a
+                // loaded machine does (0.2-5 % lost); 16 ride out a 16 ms stall (at 1 kHz) and
+                // the delay emulation downstream still runs from the send stamp.
+                "queue": {
+                    "size": { "real_time": 16, "interactive_high": 16 },
+                    "congestion_control": { "drop": { "wait_before_drop": 1000 } }
+                }
             }
         });
         if let Security::Tls { files, .. } = &self.security {

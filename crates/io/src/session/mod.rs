@@ -77,8 +77,10 @@ pub struct SessionArgs {
     /// loopback without namespaces.
     #[arg(long, value_name = "MODE", value_parser = config::LINK_MODES)]
     pub link: Option<String>,
-    /// Run only this site's part of a linked session (set by `telerehab-link session`).
-    #[arg(long, hide = true, value_parser = ["patient", "therapist"])]
+    /// Run only this site's part: its devices, its daemon and its own logger (a linked
+    /// session: `telerehab-link session` starts one per site; on two hosts each runs its
+    /// own beside its bridge, see the README's "Sites on different machines").
+    #[arg(long, value_name = "SITE", value_parser = ["patient", "therapist"])]
     pub site: Option<String>,
     /// The shared start time on CLOCK_MONOTONIC (ns; set by `telerehab-link session`).
     #[arg(long, hide = true)]

@@ -1,0 +1,141 @@
+//! `telerehab link bench`: the added latency of the bridge pair across two network namespaces
+//! (iceoryx2 -> zenoh -> iceoryx2 and back), against a plain UDP echo across the same veth,
+//! in the same run. A measurement command, not a test: it prints one JSON object.
+//!
+//! It makes the two sites ([`crate::netns`]), this run's certificates and both bridges as
+//! `telerehab link session` does, then runs `echo --udp` at the therapist site and `probe
+//! --udp` at the patient site (link packets at `--rate` through both bridges, then as many
+//! UDP datagrams), and removes everything again.
+
+use std::time::Duration;
+
+use clap::Args;
+use serde_json::{Value, json};
+use telerehab_io::cli::exit;
+use telerehab_io::transport::shutdown;
+
+use crate::netns::{self, Sites};
+use crate::session::{Proc, start_bridges};
+use crate::zconfig::DEFAULT_LEASE_MS;
+
+/// `telerehab link bench`.
+#[derive(Debug, Clone, Args)]
+pub struct BenchArgs {
+    /// Probe rate (Hz).
+    #[arg(long, default_value_t = 1000.0)]
+    pub rate: f64,
+    /// Number of probes (each for the link, then as many for UDP).
+    #[arg(long, default_value_t = 5000)]
+    pub count: u64,
+    /// Working directory (certificates, logs); default a new one under $TMPDIR.
+    #[arg(long)]
+    pub out: Option<std::path::PathBuf>,
+    /// Both sites on loopback (no namespaces).
+    #[arg(long)]
+    pub loopback: bool,
+}
+
+/// Runs the benchmark; returns its report.
+pub fn run(a: &BenchArgs) -> Result<Value, String> {
+    shutdown::install();
+    netns::cleanup_stale();
+    let out = a.out.clone().unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("telerehab-link-bench-{}", std::process::id()))
+    });
+    let (mut sites, why) = Sites::create(&out.join("sites"), a.loopback)?;
+    let name = format!("bench{}", std::process::id());
+    let r = measure(a, &sites, &name, &out);
+    sites.remove();
+    let mut v = r?;
+    v["mode"] = json!(if sites.netns {
+        "two network namespaces (veth)"
+    } else {
+        "loopback"
+    });
+    v["no_namespaces_because"] = json!(why);
+    Ok(v)
+}
+
+fn measure(a: &BenchArgs, sites: &Sites, name: &str, out: &std::path::Path) -> Result<Value, String> {
+    let (mut pb, mut tb, endpoint) = start_bridges(sites, name, out, DEFAULT_LEASE_MS, 7447)?;
+    let me = std::env::current_exe().map_err(|e| e.to_string())?;
+    let port: u16 = endpoint.rsplit(':').next().and_then(|p| p.parse().ok()).unwrap_or(7447);
+    let udp = format!("{}:{}", sites.therapist.addr, port + 1);
+    let s = |x: &str| x.to_string();
+    let mut echo = Proc::start(
+        &sites.therapist,
+        "echo",
+        &me,
+        &[s("echo"), s("--session"), s(name), s("--site"), s("therapist"), s("--udp"), udp.clone()],
+    )?;
+    std::thread::sleep(Duration::from_millis(500));
+    let mut probe = Proc::start(
+        &sites.patient,
+        "probe",
+        &me,
+        &[
+            s("probe"),
+            s("--session"),
+            s(name),
+            s("--site"),
+            s("patient"),
+            s("--rate"),
+            a.rate.to_string(),
+            s("--count"),
+            a.count.to_string(),
+            s("--udp"),
+            udp,
+        ],
+    )?;
+    let budget = Duration::from_secs_f64(2.0 * a.count as f64 / a.rate + 30.0);
+    let t0 = std::time::Instant::now();
+    while !probe.done() && t0.elapsed() < budget && !shutdown::requested() {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    probe.reap(Duration::from_secs(1));
+    echo.signal(libc::SIGINT);
+    echo.reap(Duration::from_secs(5));
+    pb.signal(libc::SIGINT);
+    tb.signal(libc::SIGINT);
+    pb.reap(Duration::from_secs(10));
+    tb.reap(Duration::from_secs(10));
+    let report = probe.json();
+    if report.is_null() {
+        return Err(format!("the probe gave no report: {}", telerehab_io::cli::first_line(&probe.stderr())));
+    }
+    let (l, u) = (&report["link"], &report["udp"]);
+    let ratio = |k: &str| {
+        let (a, b) = (l["one_way_estimate_us"][k].as_f64(), u["one_way_estimate_us"][k].as_f64());
+        match (a, b) {
+            (Some(a), Some(b)) if b > 0.0 => json!(a / b),
+            _ => Value::Null,
+        }
+    };
+    Ok(json!({
+        "rate_hz": a.rate,
+        "count": a.count,
+        "endpoint": endpoint,
+        "bridge_pair": l,
+        "udp": u,
+        "ratio_one_way_estimate": { "p50": ratio("p50"), "p99": ratio("p99") },
+        "bridges": { "patient": pb.json(), "therapist": tb.json() },
+    }))
+}
+
+/// CLI entry; returns the exit code.
+pub fn cli_run(a: &BenchArgs) -> i32 {
+    if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 20_000.0) {
+        eprintln!("telerehab link: error: --rate {}: expected 0 < rate <= 20000 Hz", a.rate);
+        return exit::USAGE;
+    }
+    match run(a) {
+        Ok(v) => {
+            println!("{v}");
+            exit::OK
+        }
+        Err(e) => {
+            eprintln!("telerehab link: error: {}", telerehab_io::cli::first_line(&e));
+            exit::RUNTIME
+        }
+    }
+}
