@@ -96,7 +96,7 @@ pub struct Counters {
 }
 
 /// What a bridge did, for its summary (`--json` at exit).
-#[derive(Debug, Clone, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct Summary {
     /// Session name.
     pub session: String,
@@ -152,6 +152,11 @@ pub struct BridgeSettings {
     /// Both sites share this machine's CLOCK_MONOTONIC (namespaces of one machine): the
     /// one-way latency of the peer's packets is measured from their send stamps.
     pub shared_clock: bool,
+    /// Send the round-trip pings ([`PING_PERIOD_MS`]). Off by default: with them on, the
+    /// TLS link of zenoh 1.10.2 was reset every 0.1-0.5 s on this machine ("TX task failed:
+    /// handshake not complete" in zenoh's debug log), with or without express and at any
+    /// priority; without them it held.
+    pub pings: bool,
 }
 
 impl Default for BridgeSettings {
@@ -159,6 +164,7 @@ impl Default for BridgeSettings {
         Self {
             poll: Duration::from_micros(50),
             shared_clock: false,
+            pings: false,
         }
     }
 }
@@ -209,21 +215,17 @@ pub fn run(
         subscribers.push(sub);
     }
     drop(tx);
-    // The round-trip pings: the peer's pings are echoed at once (from the zenoh callback),
-    // our own come back on the peer's pong key.
+    // The round-trip pings: the peer's pings are handed to the outbound thread, which echoes
+    // them with its other puts (a put from inside a zenoh callback, on zenoh's receive task,
+    // broke the TLS link here: "TX task failed: handshake not complete", a reconnection every
+    // 0.1-0.5 s); our own come back on the peer's pong key.
     let ping = PingKeys::of(end);
-    let pong_pub = session
-        .declare_publisher(ping.our_pong.as_str())
-        .express(true)
-        .priority(Priority::RealTime)
-        .congestion_control(CongestionControl::Drop)
-        .wait()
-        .map_err(|e| BridgeError(format!("zenoh publisher `{}`: {e}", ping.our_pong)))?;
+    let (pong_tx, pong_rx) = mpsc::sync_channel::<Vec<u8>>(64);
     subscribers.push(
         session
             .declare_subscriber(ping.their_ping.as_str())
             .callback(move |sample| {
-                let _ = pong_pub.put(sample.payload().to_bytes().into_owned()).wait();
+                let _ = pong_tx.try_send(sample.payload().to_bytes().into_owned());
             })
             .wait()
             .map_err(|e| BridgeError(format!("zenoh subscriber `{}`: {e}", ping.their_ping)))?,
@@ -259,7 +261,7 @@ pub fn run(
             scope.spawn(move || inbound_loop(&site, &in_keys, sid, rx, &counters, shared, stop))
         };
         let out = outbound_loop(
-            opts, &session, &out_keys, sid, settings, &counters, stop, on_event,
+            opts, &session, &out_keys, sid, settings, &counters, &pong_rx, stop, on_event,
         );
         // The outbound loop ends on stop or on an error; the inbound one follows.
         let inb = inbound
@@ -359,6 +361,7 @@ fn outbound_loop(
     sid: u64,
     settings: BridgeSettings,
     c: &Counters,
+    pongs: &mpsc::Receiver<Vec<u8>>,
     stop: &(dyn Fn() -> bool + Sync),
     on_event: &mut dyn FnMut(LinkEvent),
 ) -> Result<(), BridgeError> {
@@ -399,11 +402,18 @@ fn outbound_loop(
     let ping_keys = PingKeys::of(&opts.end);
     let ping = session
         .declare_publisher(ping_keys.our_ping.as_str())
-        .express(true)
-        .priority(Priority::RealTime)
+        .express(false)
+        .priority(Priority::Data)
         .congestion_control(CongestionControl::Drop)
         .wait()
         .map_err(|e| BridgeError(format!("zenoh publisher `{}`: {e}", ping_keys.our_ping)))?;
+    let pong = session
+        .declare_publisher(ping_keys.our_pong.as_str())
+        .express(false)
+        .priority(Priority::Data)
+        .congestion_control(CongestionControl::Drop)
+        .wait()
+        .map_err(|e| BridgeError(format!("zenoh publisher `{}`: {e}", ping_keys.our_pong)))?;
     let mut next_ping = 0u64;
     let mut peers = 0usize;
     let mut next_check = 0u64;
@@ -423,8 +433,11 @@ fn outbound_loop(
                 OutPort::Telemetry(s) => drain(s, sid, put, c)?,
             }
         }
+        while let Ok(b) = pongs.try_recv() {
+            let _ = pong.put(b).wait();
+        }
         let now = clock::monotonic_ns();
-        if peers > 0 && now >= next_ping {
+        if settings.pings && peers > 0 && now >= next_ping {
             next_ping = now + PING_PERIOD_MS * 1_000_000;
             if ping.put(now.to_le_bytes().to_vec()).wait().is_ok() {
                 c.pings_sent.fetch_add(1, Ordering::Relaxed);

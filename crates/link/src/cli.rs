@@ -108,6 +108,10 @@ pub struct BridgeArgs {
     /// peer's packets' one-way latency from their send stamps.
     #[arg(long)]
     pub shared_clock: bool,
+    /// Measure the round trip with pings echoed by the peer bridge every 10 ms (`rtt_us`).
+    /// Experimental: with zenoh 1.10.2 they made the TLS link reset repeatedly here.
+    #[arg(long)]
+    pub pings: bool,
     /// Print the summary as one JSON object on stdout at exit.
     #[arg(long)]
     pub json: bool,
@@ -244,6 +248,7 @@ fn run_bridge(a: &BridgeArgs) -> i32 {
     let settings = BridgeSettings {
         poll: Duration::from_micros(a.poll_us.max(1)),
         shared_clock: a.shared_clock,
+        pings: a.pings,
     };
     let mut on_event = |e: LinkEvent| match e {
         LinkEvent::Open => eprintln!(

@@ -635,9 +635,19 @@ pub fn merge(name: &str, p: &Value, t: &Value, pb: &Value, tb: &Value, n: &Servi
             "therapist_to_patient": tp,
             "bridges": { "patient": bridge(pb), "therapist": bridge(tb) },
             "rtt_us": pb["rtt_us"],
+            // One machine's clock: the round trip as the sum of the two one-way medians and
+            // 99th percentiles of the daemons' packets (an upper bound for the p99).
+            "rtt_from_one_way_us": {
+                "p50": pt["one_way_shared_clock_us"]["p50"].as_f64().zip(tp["one_way_shared_clock_us"]["p50"].as_f64()).map(|(a, b)| a + b),
+                "p99": pt["one_way_shared_clock_us"]["p99"].as_f64().zip(tp["one_way_shared_clock_us"]["p99"].as_f64()).map(|(a, b)| a + b),
+            },
             "reconnections": u(&pb["reconnections"]).max(u(&tb["reconnections"])),
         },
     })
+}
+
+fn num(v: &Value) -> String {
+    v.as_f64().map_or_else(|| "-".into(), |x| format!("{x:.0}"))
 }
 
 /// The text summary: the single-machine session's, then the link's lines.
@@ -645,13 +655,13 @@ pub fn format_summary(v: &Value) -> String {
     let mut s = telerehab_io::session::format_summary(v);
     let l = &v["link"];
     s.push_str(&format!(
-        "  link {} ({}); lost on the link {}, reconnections {}, round trip p50 {} us, p99 {} us\n",
+        "  link {} ({}); lost on the link {}, reconnections {}, round trip (sum of the one-way) p50 {} us, p99 {} us\n",
         l["mode"].as_str().unwrap_or("?"),
         l["endpoint"].as_str().unwrap_or("?"),
         v["messages"]["lost_link"],
         l["reconnections"],
-        l["rtt_us"]["p50"],
-        l["rtt_us"]["p99"]
+        num(&l["rtt_from_one_way_us"]["p50"]),
+        num(&l["rtt_from_one_way_us"]["p99"])
     ));
     for (k, label) in [
         ("patient_to_therapist", "patient -> therapist"),

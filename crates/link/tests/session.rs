@@ -129,9 +129,8 @@ fn a_linked_session_stabilises_over_the_link_and_loses_nothing() {
         "{}",
         v["events"]
     );
-    // The bridges measured their round trip; no reconnection.
-    assert!(n(&v["link"]["rtt_us"]["n"]) > 100, "{}", v["link"]);
-    assert_eq!(n(&v["link"]["reconnections"]), 0);
+    // No reconnection on a healthy link.
+    assert_eq!(n(&v["link"]["reconnections"]), 0, "{}", v["link"]);
     // FRR per phase, from the patient site.
     let frr = v["frr"].as_array().unwrap();
     assert!(n(&frr[0]["samples"]) > 0 && n(&frr[1]["samples"]) > 0, "{frr:?}");
@@ -262,7 +261,7 @@ fn an_interrupted_linked_session_leaves_nothing_behind() {
     for (sig, tag) in [(libc::SIGINT, "int"), (libc::SIGTERM, "term")] {
         let out = out_dir(tag);
         let nm = name(tag);
-        let mut child = Command::new(BIN)
+        let child = Command::new(BIN)
             .args(["session", "--sim", "--json", "--duration", "60", "--name", &nm, "--out"])
             .arg(&out)
             .stdin(Stdio::null())
