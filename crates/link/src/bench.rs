@@ -56,17 +56,34 @@ pub fn run(a: &BenchArgs) -> Result<Value, String> {
     Ok(v)
 }
 
-fn measure(a: &BenchArgs, sites: &Sites, name: &str, out: &std::path::Path) -> Result<Value, String> {
+fn measure(
+    a: &BenchArgs,
+    sites: &Sites,
+    name: &str,
+    out: &std::path::Path,
+) -> Result<Value, String> {
     let (mut pb, mut tb, endpoint) = start_bridges(sites, name, out, DEFAULT_LEASE_MS, 7447)?;
     let me = std::env::current_exe().map_err(|e| e.to_string())?;
-    let port: u16 = endpoint.rsplit(':').next().and_then(|p| p.parse().ok()).unwrap_or(7447);
+    let port: u16 = endpoint
+        .rsplit(':')
+        .next()
+        .and_then(|p| p.parse().ok())
+        .unwrap_or(7447);
     let udp = format!("{}:{}", sites.therapist.addr, port + 1);
     let s = |x: &str| x.to_string();
     let mut echo = Proc::start(
         &sites.therapist,
         "echo",
         &me,
-        &[s("echo"), s("--session"), s(name), s("--site"), s("therapist"), s("--udp"), udp.clone()],
+        &[
+            s("echo"),
+            s("--session"),
+            s(name),
+            s("--site"),
+            s("therapist"),
+            s("--udp"),
+            udp.clone(),
+        ],
     )?;
     std::thread::sleep(Duration::from_millis(500));
     let mut probe = Proc::start(
@@ -101,11 +118,17 @@ fn measure(a: &BenchArgs, sites: &Sites, name: &str, out: &std::path::Path) -> R
     tb.reap(Duration::from_secs(10));
     let report = probe.json();
     if report.is_null() {
-        return Err(format!("the probe gave no report: {}", telerehab_io::cli::first_line(&probe.stderr())));
+        return Err(format!(
+            "the probe gave no report: {}",
+            telerehab_io::cli::first_line(&probe.stderr())
+        ));
     }
     let (l, u) = (&report["link"], &report["udp"]);
     let ratio = |k: &str| {
-        let (a, b) = (l["one_way_estimate_us"][k].as_f64(), u["one_way_estimate_us"][k].as_f64());
+        let (a, b) = (
+            l["one_way_estimate_us"][k].as_f64(),
+            u["one_way_estimate_us"][k].as_f64(),
+        );
         match (a, b) {
             (Some(a), Some(b)) if b > 0.0 => json!(a / b),
             _ => Value::Null,
@@ -125,7 +148,10 @@ fn measure(a: &BenchArgs, sites: &Sites, name: &str, out: &std::path::Path) -> R
 /// CLI entry; returns the exit code.
 pub fn cli_run(a: &BenchArgs) -> i32 {
     if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 20_000.0) {
-        eprintln!("telerehab link: error: --rate {}: expected 0 < rate <= 20000 Hz", a.rate);
+        eprintln!(
+            "telerehab link: error: --rate {}: expected 0 < rate <= 20000 Hz",
+            a.rate
+        );
         return exit::USAGE;
     }
     match run(a) {
@@ -134,7 +160,10 @@ pub fn cli_run(a: &BenchArgs) -> i32 {
             exit::OK
         }
         Err(e) => {
-            eprintln!("telerehab link: error: {}", telerehab_io::cli::first_line(&e));
+            eprintln!(
+                "telerehab link: error: {}",
+                telerehab_io::cli::first_line(&e)
+            );
             exit::RUNTIME
         }
     }

@@ -246,9 +246,7 @@ pub fn run(
                     }
                 })
                 .wait()
-                .map_err(|e| {
-                    BridgeError(format!("zenoh subscriber `{}`: {e}", ping.their_pong))
-                })?,
+                .map_err(|e| BridgeError(format!("zenoh subscriber `{}`: {e}", ping.their_pong)))?,
         );
     }
 
@@ -294,10 +292,22 @@ pub fn run(
         peer_up: load(&counters.peer_up),
         peer_down: load(&counters.peer_down),
         reconnections: load(&counters.peer_up).saturating_sub(1),
-        rtt_us: Percentiles::of_ns(&mut counters.rtt_ns.lock().map(|v| v.clone()).unwrap_or_default()),
+        rtt_us: Percentiles::of_ns(
+            &mut counters
+                .rtt_ns
+                .lock()
+                .map(|v| v.clone())
+                .unwrap_or_default(),
+        ),
         pings_sent: load(&counters.pings_sent),
         one_way_shared_clock_us: settings.shared_clock.then(|| {
-            Percentiles::of_ns(&mut counters.one_way_ns.lock().map(|v| v.clone()).unwrap_or_default())
+            Percentiles::of_ns(
+                &mut counters
+                    .one_way_ns
+                    .lock()
+                    .map(|v| v.clone())
+                    .unwrap_or_default(),
+            )
         }),
     })
 }
@@ -319,7 +329,8 @@ impl PingKeys {
     /// The keys of `end`: `telerehab/<session>/link/ping/from_<site>` and
     /// `.../link/pong/from_<site>`.
     pub fn of(end: &crate::site::LinkEnd) -> Self {
-        let k = |what: &str, site: &str| format!("{}/link/{what}/from_{site}", end.names().prefix());
+        let k =
+            |what: &str, site: &str| format!("{}/link/{what}/from_{site}", end.names().prefix());
         Self {
             our_ping: k("ping", end.site()),
             our_pong: k("pong", end.site()),

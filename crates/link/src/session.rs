@@ -75,12 +75,15 @@ pub(crate) struct Proc {
 }
 
 impl Proc {
-    pub(crate) fn start(site: &Site, name: &str, program: &Path, args: &[String]) -> Result<Proc, String> {
+    pub(crate) fn start(
+        site: &Site,
+        name: &str,
+        program: &Path,
+        args: &[String],
+    ) -> Result<Proc, String> {
         let out = site.dir.join(format!("{name}.out"));
         let err = site.dir.join(format!("{name}.err"));
-        let f = |p: &Path| {
-            std::fs::File::create(p).map_err(|e| format!("`{}`: {e}", p.display()))
-        };
+        let f = |p: &Path| std::fs::File::create(p).map_err(|e| format!("`{}`: {e}", p.display()));
         let mut cmd = site.command(program);
         cmd.args(args)
             .stdin(Stdio::null())
@@ -108,10 +111,7 @@ impl Proc {
             && let Ok(Some(st)) = self.child.try_wait()
         {
             use std::os::unix::process::ExitStatusExt;
-            self.exit = Some(
-                st.code()
-                    .unwrap_or_else(|| 128 + st.signal().unwrap_or(0)),
-            );
+            self.exit = Some(st.code().unwrap_or_else(|| 128 + st.signal().unwrap_or(0)));
         }
         self.exit.is_some()
     }
@@ -350,7 +350,8 @@ fn run_sites(
     cuts: &[Cut],
 ) -> Result<Value, (i32, String)> {
     let rt = |e: String| (exit::RUNTIME, e);
-    let (mut pb, mut tb, endpoint) = start_bridges(sites, name, out, a.lease_ms, a.port).map_err(rt)?;
+    let (mut pb, mut tb, endpoint) =
+        start_bridges(sites, name, out, a.lease_ms, a.port).map_err(rt)?;
 
     // Both parts start at one t0 (one machine's CLOCK_MONOTONIC; on two hosts each site
     // starts at its own).
@@ -684,10 +685,7 @@ pub fn format_summary(v: &Value) -> String {
 /// CLI entry; returns the exit code.
 pub fn cli_run(a: &LinkSessionArgs) -> i32 {
     let fail = |code: i32, m: &str| {
-        eprintln!(
-            "telerehab: error: {}",
-            telerehab_io::cli::first_line(m)
-        );
+        eprintln!("telerehab: error: {}", telerehab_io::cli::first_line(m));
         code
     };
     match run(a) {

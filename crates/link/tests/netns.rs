@@ -47,7 +47,8 @@ fn a_healthy_link_keeps_every_header_and_accounts_for_every_packet() {
     s.certs(session);
     let (pb, tb) = bridges(&s, session, &[]);
     let udp = format!("{}:{}", s.therapist.addr, s.port + 1);
-    let echo = sites::spawn(&s.therapist, 
+    let echo = sites::spawn(
+        &s.therapist,
         "echo",
         &[
             "echo",
@@ -62,7 +63,8 @@ fn a_healthy_link_keeps_every_header_and_accounts_for_every_packet() {
     assert!(echo.wait_for("", Duration::from_millis(300)));
     std::thread::sleep(Duration::from_millis(300));
     let count = "3000";
-    let probe = sites::spawn(&s.patient, 
+    let probe = sites::spawn(
+        &s.patient,
         "probe",
         &[
             "probe",
@@ -156,12 +158,14 @@ fn without_the_bridges_nothing_crosses_between_the_sites() {
     // patient's probes unless bridges carry them.
     let s = Sites::new("isolated");
     let session = "nsiso";
-    let echo = sites::spawn(&s.therapist, 
+    let echo = sites::spawn(
+        &s.therapist,
         "echo",
         &["echo", "--session", session, "--site", "therapist"],
     );
     std::thread::sleep(Duration::from_millis(300));
-    let probe = sites::spawn(&s.patient, 
+    let probe = sites::spawn(
+        &s.patient,
         "probe",
         &[
             "probe",
@@ -335,12 +339,14 @@ fn a_cut_link_comes_back_by_itself() {
     let session = "nscut";
     s.certs(session);
     let (pb, tb) = bridges(&s, session, &["--lease-ms", "500"]);
-    let echo = sites::spawn(&s.therapist, 
+    let echo = sites::spawn(
+        &s.therapist,
         "echo",
         &["echo", "--session", session, "--site", "therapist"],
     );
     std::thread::sleep(Duration::from_millis(300));
-    let probe = sites::spawn(&s.patient, 
+    let probe = sites::spawn(
+        &s.patient,
         "probe",
         &[
             "probe",
