@@ -62,7 +62,8 @@ fn measure(
     name: &str,
     out: &std::path::Path,
 ) -> Result<Value, String> {
-    let (mut pb, mut tb, endpoint) = start_bridges(sites, name, out, DEFAULT_LEASE_MS, 7447)?;
+    let (mut pb, mut tb, endpoint) =
+        start_bridges(sites, name, out, DEFAULT_LEASE_MS, 7447, false)?;
     let me = std::env::current_exe().map_err(|e| e.to_string())?;
     let port: u16 = endpoint
         .rsplit(':')

@@ -42,6 +42,9 @@ pub struct LinkSessionArgs {
     /// The therapist bridge's TLS port.
     #[arg(long, default_value_t = 7447)]
     pub port: u16,
+    /// Bridges over plain TCP without TLS (a warning; for diagnosing the link only).
+    #[arg(long)]
+    pub insecure: bool,
 }
 
 /// A cut of the link: start (s after t0) and duration (s).
@@ -288,6 +291,7 @@ pub(crate) fn start_bridges(
     out: &Path,
     lease_ms: u64,
     port: u16,
+    insecure: bool,
 ) -> Result<(Proc, Proc, String), String> {
     let cert_dir = out.join("certs");
     let ca = certs::ca(&cert_dir).map_err(|e| e.0)?;
@@ -300,23 +304,32 @@ pub(crate) fn start_bridges(
         certs::site(&cert_dir, &format!("{site}.{name}"), &sans, &ca).map_err(|e| e.0)?;
     }
     let port = if sites.netns { port } else { free_port() };
-    let endpoint = format!("tls/{}:{port}", sites.therapist.addr);
+    let proto = if insecure { "tcp" } else { "tls" };
+    let endpoint = format!("{proto}/{}:{port}", sites.therapist.addr);
     let me = std::env::current_exe().map_err(|e| e.to_string())?;
     let bridge = |site: &Site| -> Result<Proc, String> {
         let cn = format!("{}.{name}", site.name);
         let file = |f: String| cert_dir.join(f).display().to_string();
-        let args: Vec<String> = vec![
+        let mut args: Vec<String> = vec![
             "bridge".into(),
             "--session".into(),
             name.into(),
             "--site".into(),
             site.name.into(),
-            "--ca".into(),
-            file("ca.pem".into()),
-            "--cert".into(),
-            file(format!("{cn}.pem")),
-            "--key".into(),
-            file(format!("{cn}.key")),
+        ];
+        if insecure {
+            args.push("--insecure".into());
+        } else {
+            args.extend([
+                "--ca".into(),
+                file("ca.pem".into()),
+                "--cert".into(),
+                file(format!("{cn}.pem")),
+                "--key".into(),
+                file(format!("{cn}.key")),
+            ]);
+        }
+        args.extend([
             "--lease-ms".into(),
             lease_ms.to_string(),
             "--json".into(),
@@ -329,7 +342,7 @@ pub(crate) fn start_bridges(
             }
             .into(),
             endpoint.clone(),
-        ];
+        ]);
         Proc::start(site, "bridge", &me, &args)
     };
     let up = Duration::from_secs(30);
@@ -351,7 +364,7 @@ fn run_sites(
 ) -> Result<Value, (i32, String)> {
     let rt = |e: String| (exit::RUNTIME, e);
     let (mut pb, mut tb, endpoint) =
-        start_bridges(sites, name, out, a.lease_ms, a.port).map_err(rt)?;
+        start_bridges(sites, name, out, a.lease_ms, a.port, a.insecure).map_err(rt)?;
 
     // Both parts start at one t0 (one machine's CLOCK_MONOTONIC; on two hosts each site
     // starts at its own).

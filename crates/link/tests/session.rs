@@ -43,6 +43,13 @@ fn session(tag: &str, extra: &[&str]) -> (Value, String, PathBuf) {
         .args(["session", "--sim", "--json", "--name", &n, "--out"])
         .arg(&out)
         .args(extra)
+        // TELEREHAB_LINK_TEST_INSECURE=1: the bridges over plain tcp/ (diagnosis of the
+        // TLS link's defect, see the ignored tests).
+        .args(
+            std::env::var_os("TELEREHAB_LINK_TEST_INSECURE")
+                .map(|_| "--insecure")
+                .into_iter(),
+        )
         .stdin(Stdio::null())
         .output()
         .unwrap();
