@@ -235,6 +235,12 @@ pub fn run(a: &LinkSessionArgs) -> Result<Value, (i32, String)> {
         .map(|c| parse_cut(c))
         .collect::<Result<_, _>>()
         .map_err(|e| (exit::USAGE, e))?;
+    if a.insecure {
+        eprintln!(
+            "telerehab link session: warning: --insecure: the bridges use plain TCP, \
+             unauthenticated and unencrypted (diagnosis only)"
+        );
+    }
     let cfg: SessionConfig = telerehab_io::session::load(&a.session)?;
     let loopback = cfg.session.link.as_deref() == Some("zenoh-loopback");
     shutdown::install();
