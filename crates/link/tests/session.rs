@@ -45,11 +45,7 @@ fn session(tag: &str, extra: &[&str]) -> (Value, String, PathBuf) {
         .args(extra)
         // TELEREHAB_LINK_TEST_INSECURE=1: the bridges over plain tcp/ (diagnosis of the
         // TLS link's defect, see the ignored tests).
-        .args(
-            std::env::var_os("TELEREHAB_LINK_TEST_INSECURE")
-                .map(|_| "--insecure")
-                .into_iter(),
-        )
+        .args(std::env::var_os("TELEREHAB_LINK_TEST_INSECURE").map(|_| "--insecure"))
         .stdin(Stdio::null())
         .output()
         .unwrap();
