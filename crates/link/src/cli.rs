@@ -42,6 +42,14 @@ pub enum Command {
     /// Echo the peer's probe packets back (run on the other site than `probe`).
     #[command(after_help = EXIT_CODES_HELP)]
     Echo(EchoArgs),
+    /// A whole simulated session with the two sites in two network namespaces (each with
+    /// its own iceoryx2 root) bridged over mutual TLS: `telerehab session --link zenoh`.
+    #[command(after_help = EXIT_CODES_HELP)]
+    Session(crate::session::LinkSessionArgs),
+    /// Measure the bridge pair's latency across two network namespaces against a plain UDP
+    /// echo across the same veth (one JSON object).
+    #[command(after_help = EXIT_CODES_HELP)]
+    Bench(crate::bench::BenchArgs),
 }
 
 /// The session and the local site.
@@ -96,6 +104,14 @@ pub struct BridgeArgs {
     /// Poll period of the local iceoryx2 services (us).
     #[arg(long, default_value_t = 50)]
     pub poll_us: u64,
+    /// Both sites share this machine's clock (namespaces of one machine): also measure the
+    /// peer's packets' one-way latency from their send stamps.
+    #[arg(long)]
+    pub shared_clock: bool,
+    /// Measure the round trip with pings echoed by the peer bridge every 10 ms (`rtt_us`).
+    /// Experimental: with zenoh 1.10.2 they made the TLS link reset repeatedly here.
+    #[arg(long)]
+    pub pings: bool,
     /// Print the summary as one JSON object on stdout at exit.
     #[arg(long)]
     pub json: bool,
@@ -206,6 +222,8 @@ pub fn run(cli: &Cli) -> i32 {
         Command::Certs(a) => run_certs(a),
         Command::Probe(a) => run_probe(a),
         Command::Echo(a) => run_echo(a),
+        Command::Session(a) => crate::session::cli_run(a),
+        Command::Bench(a) => crate::bench::cli_run(a),
     }
 }
 
@@ -229,6 +247,8 @@ fn run_bridge(a: &BridgeArgs) -> i32 {
     shutdown::install();
     let settings = BridgeSettings {
         poll: Duration::from_micros(a.poll_us.max(1)),
+        shared_clock: a.shared_clock,
+        pings: a.pings,
     };
     let mut on_event = |e: LinkEvent| match e {
         LinkEvent::Open => eprintln!(

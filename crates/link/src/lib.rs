@@ -18,9 +18,12 @@
 //! and rustls): `telerehab link ...` runs this crate's `telerehab-link` binary.
 #![warn(missing_docs)]
 
+pub mod bench;
 pub mod bridge;
 pub mod certs;
 pub mod cli;
+pub mod netns;
 pub mod probe;
+pub mod session;
 pub mod site;
 pub mod zconfig;
