@@ -92,7 +92,7 @@ impl Proc {
             .stdin(Stdio::null())
             .stdout(f(&out)?)
             .stderr(f(&err)?);
-        die_with_us(&mut cmd);
+        shutdown::tie_child_to_us(&mut cmd);
         let child = cmd
             .spawn()
             .map_err(|e| format!("starting {name} ({}): {e}", program.display()))?;
@@ -149,28 +149,6 @@ impl Drop for Proc {
     fn drop(&mut self) {
         self.signal(libc::SIGTERM);
         self.reap(Duration::from_secs(5));
-    }
-}
-
-/// The child gets SIGTERM when this process dies (also by SIGKILL).
-fn die_with_us(cmd: &mut Command) {
-    use std::os::unix::process::CommandExt;
-    let parent = std::process::id();
-    // SAFETY: prctl and getppid are async-signal-safe; no allocation in the closure.
-    unsafe {
-        cmd.pre_exec(move || {
-            libc::prctl(
-                libc::PR_SET_PDEATHSIG,
-                libc::SIGTERM as libc::c_ulong,
-                0,
-                0,
-                0,
-            );
-            if libc::getppid() as u32 != parent {
-                libc::_exit(1);
-            }
-            Ok(())
-        });
     }
 }
 

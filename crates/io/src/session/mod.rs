@@ -12,7 +12,6 @@ pub mod config;
 
 use std::collections::BTreeMap;
 use std::io::IsTerminal;
-use std::os::unix::process::CommandExt;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
@@ -150,30 +149,12 @@ fn spawn(bin: &Path, name: &str, args: &[String], out_dir: &Path) -> Result<Proc
     let log =
         std::fs::File::create(out_dir.join(format!("{name}.log"))).map_err(|e| e.to_string())?;
     let log2 = log.try_clone().map_err(|e| e.to_string())?;
-    let parent = std::process::id();
     let mut cmd = Command::new(bin);
     cmd.args(args)
         .stdin(Stdio::null())
         .stdout(Stdio::from(log))
         .stderr(Stdio::from(log2));
-    // The child gets SIGTERM when this process dies (PR_SET_PDEATHSIG survives execve), and
-    // exits at once if we died before the prctl.
-    // SAFETY: prctl and getppid are async-signal-safe; no allocation in the closure.
-    unsafe {
-        cmd.pre_exec(move || {
-            libc::prctl(
-                libc::PR_SET_PDEATHSIG,
-                libc::SIGTERM as libc::c_ulong,
-                0,
-                0,
-                0,
-            );
-            if libc::getppid() as u32 != parent {
-                libc::_exit(1);
-            }
-            Ok(())
-        });
-    }
+    shutdown::tie_child_to_us(&mut cmd);
     let child = cmd.spawn().map_err(|e| format!("starting {name}: {e}"))?;
     Ok(Proc {
         name: name.to_string(),

@@ -56,6 +56,30 @@ pub fn die_with_parent() {
     }
 }
 
+/// Makes the child that `cmd` starts get SIGTERM when this process dies, also by SIGKILL
+/// (`PR_SET_PDEATHSIG` survives `execve`), and exit at once if this process died before the
+/// `prctl` took effect.
+pub fn tie_child_to_us(cmd: &mut std::process::Command) {
+    use std::os::unix::process::CommandExt;
+    let parent = std::process::id();
+    // SAFETY: prctl and getppid are async-signal-safe; no allocation in the closure.
+    unsafe {
+        cmd.pre_exec(move || {
+            libc::prctl(
+                libc::PR_SET_PDEATHSIG,
+                libc::SIGTERM as libc::c_ulong,
+                0,
+                0,
+                0,
+            );
+            if libc::getppid() as u32 != parent {
+                libc::_exit(1);
+            }
+            Ok(())
+        });
+    }
+}
+
 /// A signal to send to another process.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Signal {
