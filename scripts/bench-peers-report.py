@@ -279,6 +279,11 @@ def main() -> None:
         },
         "python_run_le_15ms": le(out["python"]["mtdpc_run_1e6_cpu_ms"], 15.0),
         "transport_within_1_3x_iceoryx2": le(tr["ratio_ours_to_iceoryx2"], 1.3),
+        "loop_rtt_p50_le_50us_p99_le_250us": (
+            None
+            if out["loop"]["device_rtt_p50_us"] is None or out["loop"]["device_rtt_p99_us"] is None
+            else out["loop"]["device_rtt_p50_us"] <= 50 and out["loop"]["device_rtt_p99_us"] <= 250
+        ),
     }
     out["targets"] = tg
     out["notes"] = notes
