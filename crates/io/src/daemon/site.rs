@@ -628,12 +628,10 @@ impl Site {
         } else {
             self.law_hold
         };
+        let sent = scaled_commands(&commanded, w.scale, dof);
         let mut first = Axes::zeros();
         for (i, d) in self.devices.iter_mut().enumerate().take(n_dev) {
-            let mut value = [0.0; MAX_DOF];
-            for (v, c) in value.iter_mut().zip(commanded[i].iter()).take(dof) {
-                *v = c * w.scale;
-            }
+            let value = sent[i];
             let mut cmd = DeviceCommand {
                 dof: self.cfg.dof,
                 mode,
@@ -649,7 +647,11 @@ impl Site {
                 first = axes::from_wire(&value, dof);
             }
         }
-        self.law_last = commanded;
+        // What was sent, not the law's unscaled commands: a trip during the recovery ramp
+        // then ramps down from the torque the device had, as the M-TDPC path holds its
+        // (scaled) output; holding the unscaled commands made the first safe command jump
+        // from `scale x commands` up to nearly the full commands.
+        self.law_last = sent;
         let p = &self.law_out.packet;
         packet.channel = if p.channel == 0 {
             packet_channel::STATE
@@ -776,6 +778,21 @@ impl Site {
     }
 }
 
+/// The commands scaled by the watchdog's output scale, on the first `dof` axes.
+fn scaled_commands(
+    commands: &[[f64; MAX_DOF]; MAX_SITE_DEVICES],
+    scale: f64,
+    dof: usize,
+) -> [[f64; MAX_DOF]; MAX_SITE_DEVICES] {
+    let mut out = [[0.0; MAX_DOF]; MAX_SITE_DEVICES];
+    for (o, c) in out.iter_mut().zip(commands.iter()) {
+        for (v, x) in o.iter_mut().zip(c.iter()).take(dof) {
+            *v = x * scale;
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -819,6 +836,55 @@ mod tests {
             site.events
                 .iter()
                 .any(|e| e.event == event_kind::MODE_REFUSED && e.t > 0.001)
+        );
+    }
+
+    /// The law path's hold across a trip during the recovery ramp, with the real watchdog
+    /// and the real scaling: the torque sent never rises after the trip. The named wrong
+    /// implementation (holding the law's unscaled commands, as before) jumps up.
+    #[test]
+    fn a_trip_during_the_recovery_ramp_ramps_down_from_what_was_sent() {
+        use crate::daemon::watchdog::{Watchdog, WatchdogConfig};
+        const MS: u64 = 1_000_000;
+        let run = |hold_sent: bool| -> (f64, f64) {
+            let mut w = Watchdog::new(&WatchdogConfig::default());
+            let law = {
+                let mut c = [[0.0; MAX_DOF]; MAX_SITE_DEVICES];
+                c[0][0] = 10.0;
+                c
+            };
+            let (mut hold, mut last) = ([[0.0; MAX_DOF]; MAX_SITE_DEVICES], law);
+            let mut t = 0;
+            let mut last_sent = 0.0;
+            let mut worst_rise = f64::NEG_INFINITY;
+            let mut tripped = false;
+            for k in 0..400 {
+                t += MS;
+                // healthy for 30 ms (start-up ramp under way), then the peer falls silent.
+                let peer = if k < 30 { t } else { 30 * MS };
+                let o = w.update(t, true, Some(t), Some(peer));
+                if o.event == event_kind::TRIPPED {
+                    hold = last;
+                    tripped = true;
+                }
+                let commanded = if o.live { law } else { hold };
+                let sent = scaled_commands(&commanded, o.scale, 1);
+                last = if hold_sent { sent } else { commanded };
+                if tripped {
+                    worst_rise = worst_rise.max(sent[0][0] - last_sent);
+                }
+                last_sent = sent[0][0];
+            }
+            assert!(tripped, "the silent peer tripped the watchdog");
+            (worst_rise, last_sent)
+        };
+        let (rise, end) = run(true);
+        assert!(rise <= 1e-12, "the safe ramp rose by {rise} N m");
+        assert_eq!(end, 0.0);
+        let (rise_wrong, _) = run(false);
+        assert!(
+            rise_wrong > 1.0,
+            "holding the unscaled commands jumps: {rise_wrong}"
         );
     }
 }
