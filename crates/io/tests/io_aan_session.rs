@@ -33,14 +33,20 @@ fn the_aan_circle_session_runs_end_to_end_and_its_safe_state_is_damped_zero_torq
     let file = out.join("aan.toml");
     let text = widened_timeouts(SESSION);
     std::fs::write(&file, text).unwrap();
-    let run = Guard::spawn(&mut session_file_cmd(Some(&file), &name, &out, 8.0, &[]));
     // Stall the therapist daemon for 0.4 s after the ramp of the target (5 s).
-    let th = session_pid(&out, "therapist");
-    std::thread::sleep(Duration::from_millis(6200));
-    stall(th, Duration::from_millis(400));
-    let o = run.wait_output(Duration::from_secs(180));
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    let stall_of = (
+        "therapist",
+        Duration::from_millis(6200),
+        Duration::from_millis(400),
+    );
+    let v = run_session_file(
+        &file,
+        &name,
+        &out,
+        8.0,
+        Some(stall_of),
+        Duration::from_secs(180),
+    );
     assert_eq!(v["messages"]["lost"], 0, "{v}");
     assert_eq!(v["messages"]["published"], v["messages"]["logged"], "{v}");
     assert_eq!(
@@ -101,14 +107,7 @@ fn the_aan_circle_session_runs_end_to_end_and_its_safe_state_is_damped_zero_torq
         .collect();
     assert!(running.iter().all(|c| c.mode == command_mode::JOINT_TORQUE));
     assert!(cmds.iter().all(|c| norm(c) <= 20.0 * (1.0 + 1e-9)));
-    let first_safe = cmds
-        .iter()
-        .position(|c| c.controller_state == controller_state::SAFE)
-        .expect("the stalled peer tripped the patient's watchdog");
-    let safe: Vec<&DeviceCommand> = cmds[first_safe..]
-        .iter()
-        .take_while(|c| c.controller_state == controller_state::SAFE)
-        .collect();
+    let (first_safe, safe) = first_safe_window(&cmds, "the stalled peer");
     // the held torque is ramped down (never up) to zero...
     assert!(
         safe.windows(2).all(|w| norm(w[1]) <= norm(w[0])),
@@ -139,14 +138,7 @@ fn the_aan_circle_session_runs_end_to_end_and_its_safe_state_is_damped_zero_torq
         .map(norm)
         .unwrap();
     assert!(before > 0.0);
-    let wd = &v["processes"]["patient"]["events"];
-    assert!(
-        wd.as_array()
-            .unwrap()
-            .iter()
-            .any(|e| e["name"] == "safe_reached"),
-        "{wd}"
-    );
+    assert_event(&v, "patient", "safe_reached");
 }
 
 /// Mean of `f` over the states with `device_time` in `[t0, t1)`.

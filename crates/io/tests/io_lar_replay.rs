@@ -64,15 +64,21 @@ fn run(
     duration: f64,
     stall_at: Option<f64>,
 ) -> serde_json::Value {
-    let run = Guard::spawn(&mut session_file_cmd(Some(file), name, out, duration, &[]));
-    if let Some(at) = stall_at {
-        let dev = session_pid(out, "device");
-        std::thread::sleep(Duration::from_secs_f64(at));
-        stall(dev, Duration::from_millis(400));
-    }
-    let o = run.wait_output(Duration::from_secs(180));
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    serde_json::from_slice(&o.stdout).expect("one JSON object")
+    let stall_of = stall_at.map(|at| {
+        (
+            "device",
+            Duration::from_secs_f64(at),
+            Duration::from_millis(400),
+        )
+    });
+    run_session_file(
+        file,
+        name,
+        out,
+        duration,
+        stall_of,
+        Duration::from_secs(180),
+    )
 }
 
 #[test]
@@ -143,14 +149,7 @@ fn the_replay_session_follows_the_learnt_impedance_and_its_safe_state_is_damped_
             .filter(|c| c.controller_state == controller_state::RUNNING)
             .all(|c| c.mode == command_mode::JOINT_TORQUE && c.value[0].abs() <= 20.0)
     );
-    let first_safe = cmds
-        .iter()
-        .position(|c| c.controller_state == controller_state::SAFE)
-        .expect("the stalled device tripped the patient's watchdog");
-    let safe: Vec<&DeviceCommand> = cmds[first_safe..]
-        .iter()
-        .take_while(|c| c.controller_state == controller_state::SAFE)
-        .collect();
+    let (first_safe, safe) = first_safe_window(&cmds, "the stalled device");
     let before = cmds[..first_safe]
         .iter()
         .rev()
@@ -186,14 +185,7 @@ fn the_replay_session_follows_the_learnt_impedance_and_its_safe_state_is_damped_
                 .any(|c| c.controller_state == controller_state::RUNNING),
         "the replay recovered"
     );
-    let wd = &v["processes"]["patient"]["events"];
-    assert!(
-        wd.as_array()
-            .unwrap()
-            .iter()
-            .any(|e| e["name"] == "safe_reached"),
-        "{wd}"
-    );
+    assert_event(&v, "patient", "safe_reached");
 }
 
 /// The observer is what beats the stiction: the same session without it leaves the plate

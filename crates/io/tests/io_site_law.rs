@@ -25,15 +25,21 @@ fn two_sites_couple_their_devices_through_the_site_law() {
     let file = out.join("pd.toml");
     let text = widened_timeouts(SESSION);
     std::fs::write(&file, text).unwrap();
-    let run = Guard::spawn(&mut session_file_cmd(Some(&file), &name, &out, 4.0, &[]));
     // Stall the therapist daemon for 0.4 s in the middle: the patient's peer watchdog
     // (0.1 s) must take its commands to zero with the safe damping, and recover.
-    let th = session_pid(&out, "therapist");
-    std::thread::sleep(Duration::from_millis(2200));
-    stall(th, Duration::from_millis(400));
-    let o = run.wait_output(Duration::from_secs(120));
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("one JSON object");
+    let stall_of = (
+        "therapist",
+        Duration::from_millis(2200),
+        Duration::from_millis(400),
+    );
+    let v = run_session_file(
+        &file,
+        &name,
+        &out,
+        4.0,
+        Some(stall_of),
+        Duration::from_secs(120),
+    );
     assert!(
         v["messages"]["published_complete"].as_bool().unwrap(),
         "{v}"
@@ -91,14 +97,7 @@ fn two_sites_couple_their_devices_through_the_site_law() {
         !safe.is_empty(),
         "the stalled peer tripped the patient's watchdog"
     );
-    let wd = &v["processes"]["patient"]["events"];
-    assert!(
-        wd.as_array()
-            .unwrap()
-            .iter()
-            .any(|e| e["name"] == "safe_reached"),
-        "{wd}"
-    );
+    assert_event(&v, "patient", "safe_reached");
     assert!(
         safe.iter()
             .rev()

@@ -222,3 +222,54 @@ pub fn stall(pid: u32, stall: Duration) {
     std::thread::sleep(stall);
     assert_eq!(unsafe { libc::kill(pid as i32, libc::SIGCONT) }, 0);
 }
+
+/// Runs session file `file` for `duration` s, stops process `stalled` (a name of the
+/// session's `pids.json`) for `stall_for` once `stall_at` has passed (None: no stall), and
+/// returns the summary JSON of a successful run (at most `limit` of wall time).
+pub fn run_session_file(
+    file: &Path,
+    name: &str,
+    out: &Path,
+    duration: f64,
+    stall_of: Option<(&str, Duration, Duration)>,
+    limit: Duration,
+) -> serde_json::Value {
+    let run = Guard::spawn(&mut session_file_cmd(Some(file), name, out, duration, &[]));
+    if let Some((process, at, stall_for)) = stall_of {
+        let pid = session_pid(out, process);
+        std::thread::sleep(at);
+        stall(pid, stall_for);
+    }
+    let o = run.wait_output(limit);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).expect("one JSON object")
+}
+
+/// The first run of SAFE commands in `cmds` and where it starts; `why` names what should
+/// have tripped the watchdog.
+pub fn first_safe_window<'a>(
+    cmds: &'a [telerehab_io::wire::DeviceCommand],
+    why: &str,
+) -> (usize, Vec<&'a telerehab_io::wire::DeviceCommand>) {
+    use telerehab_io::wire::controller_state::SAFE;
+    let first = cmds
+        .iter()
+        .position(|c| c.controller_state == SAFE)
+        .unwrap_or_else(|| panic!("{why} tripped the patient's watchdog"));
+    let safe = cmds[first..]
+        .iter()
+        .take_while(|c| c.controller_state == SAFE)
+        .collect();
+    (first, safe)
+}
+
+/// Asserts that process `process` of summary `v` recorded the watchdog event `event`.
+pub fn assert_event(v: &serde_json::Value, process: &str, event: &str) {
+    let events = &v["processes"][process]["events"];
+    assert!(
+        events
+            .as_array()
+            .is_some_and(|a| a.iter().any(|e| e["name"] == event)),
+        "no `{event}` event of `{process}`: {events}"
+    );
+}
