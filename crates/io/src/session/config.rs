@@ -492,7 +492,7 @@ impl SessionConfig {
             stats_path: None,
             rt: if self.session.rt {
                 crate::transport::rt::RtConfig {
-                    cpu: self.site_cpu(role),
+                    cpu: self.loops_cpu(),
                     ..Default::default()
                 }
             } else {
@@ -501,9 +501,9 @@ impl SessionConfig {
         }
     }
 
-    /// The CPU that the processes of site `role` are pinned to (see `session.pin_loops`),
-    /// or `None`: not pinned. The same CPU for both sites.
-    pub fn site_cpu(&self, _role: Role) -> Option<usize> {
+    /// The CPU that every real-time loop of the session (both sites' daemons and devices) is
+    /// pinned to (see `session.pin_loops`), or `None`: not pinned.
+    pub fn loops_cpu(&self) -> Option<usize> {
         use crate::transport::rt;
         if !(self.session.rt && self.session.pin_loops && rt::fifo_permitted()) {
             return None;
@@ -527,8 +527,7 @@ mod tests {
         } else {
             None
         };
-        assert_eq!(on.site_cpu(Role::Patient), want);
-        assert_eq!(on.site_cpu(Role::Therapist), want);
+        assert_eq!(on.loops_cpu(), want);
         // The daemons and the devices get the same CPU.
         assert_eq!(on.daemon(Role::Patient, 0).rt.cpu, want);
         assert_eq!(on.daemon(Role::Therapist, 0).rt.cpu, want);
@@ -539,7 +538,7 @@ mod tests {
             } else {
                 c.session.pin_loops = false;
             }
-            assert_eq!(c.site_cpu(Role::Patient), None, "{off}");
+            assert_eq!(c.loops_cpu(), None, "{off}");
             assert_eq!(c.daemon(Role::Patient, 0).rt.cpu, None, "{off}");
         }
     }

@@ -394,7 +394,7 @@ fn run_inner(
             device_args.push("--no-rt".into());
         }
         // On the loops' CPU, beside its daemon (`session.pin_loops`).
-        if let Some(c) = cfg.site_cpu(d.role) {
+        if let Some(c) = cfg.loops_cpu() {
             device_args.extend(["--cpu".into(), c.to_string()]);
         }
         if let Some(t) = d.guide_start {
