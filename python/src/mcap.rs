@@ -31,7 +31,55 @@ fn read_mcap<'py>(py: Python<'py>, path: std::path::PathBuf) -> PyResult<Bound<'
     Ok(out)
 }
 
+/// The payload kinds `decode_payload` knows, by the service they travel on.
+const PAYLOAD_KINDS: &str = "telemetry, events, link, device_state, device_command";
+
+/// Decodes one payload as it crosses iceoryx2 or zenoh (its raw bytes, e.g. a zenoh
+/// sample's payload on `telerehab/<session>/<site>/telemetry`) into `{field: float}`, with
+/// the field names of `read_mcap`. `kind`: telemetry, events, link, device_state,
+/// device_command.
+#[pyfunction]
+fn decode_payload<'py>(
+    py: Python<'py>,
+    kind: &str,
+    payload: &[u8],
+) -> PyResult<Bound<'py, PyDict>> {
+    use telerehab_io::logger::read::decode_payload as d;
+    use telerehab_io::wire::{
+        ControllerTelemetry, DeviceCommand, DeviceState, SitePacket, WatchdogEvent,
+    };
+    let fields = match kind {
+        "telemetry" => d::<ControllerTelemetry>(payload),
+        "events" => d::<WatchdogEvent>(payload),
+        "link" => d::<SitePacket>(payload),
+        "device_state" => d::<DeviceState>(payload),
+        "device_command" => d::<DeviceCommand>(payload),
+        other => {
+            return Err(raise(
+                py,
+                "ConfigError",
+                format!("kind `{other}`: expected one of {PAYLOAD_KINDS}"),
+                Some("kind".into()),
+            ));
+        }
+    }
+    .map_err(|e| {
+        raise(
+            py,
+            "TelerehabIOError",
+            e.to_string(),
+            Some("payload".into()),
+        )
+    })?;
+    let out = PyDict::new(py);
+    for (k, v) in fields {
+        out.set_item(k, v)?;
+    }
+    Ok(out)
+}
+
 pub fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(read_mcap, m)?)?;
+    m.add_function(wrap_pyfunction!(decode_payload, m)?)?;
     Ok(())
 }

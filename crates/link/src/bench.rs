@@ -15,7 +15,7 @@ use telerehab_io::cli::exit;
 use telerehab_io::transport::shutdown;
 
 use crate::netns::{self, Sites};
-use crate::session::{Proc, start_bridges};
+use crate::session::{LinkTransport, Proc, start_bridges};
 use crate::zconfig::DEFAULT_LEASE_MS;
 
 /// `telerehab link bench`.
@@ -33,6 +33,9 @@ pub struct BenchArgs {
     /// Both sites on loopback (no namespaces).
     #[arg(long)]
     pub loopback: bool,
+    /// The bridges' link protocol (mutual TLS 1.3 either way).
+    #[arg(long, value_enum, default_value_t = LinkTransport::Quic)]
+    pub link_transport: LinkTransport,
 }
 
 /// Runs the benchmark; returns its report.
@@ -62,8 +65,16 @@ fn measure(
     name: &str,
     out: &std::path::Path,
 ) -> Result<Value, String> {
-    let (mut pb, mut tb, endpoint) =
-        start_bridges(sites, name, out, DEFAULT_LEASE_MS, 7447, false)?;
+    let (mut pb, mut tb, endpoint) = start_bridges(
+        sites,
+        name,
+        out,
+        DEFAULT_LEASE_MS,
+        7447,
+        a.link_transport,
+        false,
+        None,
+    )?;
     let me = std::env::current_exe().map_err(|e| e.to_string())?;
     let port: u16 = endpoint
         .rsplit(':')

@@ -257,6 +257,27 @@ impl Sites {
         ])
     }
 
+    /// A switch for the patient's veth end that acts without starting a process: an
+    /// `ip -batch -` already running in the patient's namespace, fed one line per switch (on a
+    /// loaded machine starting `ip` per cut took up to 0.7 s, which made a 0.2 s cut last
+    /// 50 ms).
+    pub fn link_switch(&self) -> Result<LinkSwitch, String> {
+        let (Some(ns), Some(ifn)) = (&self.patient.netns, &self.patient.ifname) else {
+            return Err("cutting the link needs the two network namespaces".into());
+        };
+        let child = Command::new("ip")
+            .args(["-n", ns, "-force", "-batch", "-"])
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .map_err(|e| format!("`ip -batch`: {e}"))?;
+        Ok(LinkSwitch {
+            child,
+            ifname: ifn.clone(),
+        })
+    }
+
     /// Removes the namespaces and mounts (idempotent).
     pub fn remove(&mut self) {
         if !self.made {
@@ -350,5 +371,40 @@ mod tests {
         assert_eq!(owner("trl17p"), None, "not one of ours");
         assert_eq!(owner("netns0"), None);
         assert!(alive(std::process::id() as i32));
+    }
+}
+
+/// The patient's veth end, switched by a running `ip -batch -` ([`Sites::link_switch`]).
+pub struct LinkSwitch {
+    child: std::process::Child,
+    ifname: String,
+}
+
+impl LinkSwitch {
+    /// Sets the veth end up or down (the line is handed to `ip` at once; it acts within its
+    /// scheduling latency).
+    pub fn set(&mut self, up: bool) -> Result<(), String> {
+        use std::io::Write;
+        let line = format!(
+            "link set {} {}\n",
+            self.ifname,
+            if up { "up" } else { "down" }
+        );
+        let stdin = self
+            .child
+            .stdin
+            .as_mut()
+            .ok_or_else(|| "`ip -batch` has no stdin".to_string())?;
+        stdin
+            .write_all(line.as_bytes())
+            .and_then(|()| stdin.flush())
+            .map_err(|e| format!("`ip -batch`: {e}"))
+    }
+}
+
+impl Drop for LinkSwitch {
+    fn drop(&mut self) {
+        drop(self.child.stdin.take());
+        let _ = self.child.wait();
     }
 }

@@ -12,7 +12,7 @@
 //! and reconnections. The summary's `messages.lost` counts the link too.
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
 use clap::Args;
@@ -42,9 +42,41 @@ pub struct LinkSessionArgs {
     /// The therapist bridge's TLS port.
     #[arg(long, default_value_t = 7447)]
     pub port: u16,
+    /// The bridges' link protocol, both with mutual TLS 1.3 and the run's certificates:
+    /// quic (the default) or tls (TLS over TCP; zenoh 1.10.2's TLS link resets under two
+    /// 1 kHz directions here, see the README).
+    #[arg(long, value_enum, default_value_t = LinkTransport::Quic)]
+    pub link_transport: LinkTransport,
     /// Bridges over plain TCP without TLS (a warning; for diagnosing the link only).
     #[arg(long)]
     pub insecure: bool,
+    /// Admit a remote observer (a clinic dashboard) with this certificate common name at
+    /// the therapist's bridge, which then also forwards its site's telemetry. The run makes
+    /// the observer's certificate and writes where to connect to `<out>/observer.json`
+    /// (endpoint, network namespace, certificate files, key expressions); see
+    /// `python/examples/zenoh_observer.py`.
+    #[arg(long, value_name = "NAME")]
+    pub observer: Option<String>,
+}
+
+/// The zenoh link protocol between the two bridges.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum LinkTransport {
+    /// QUIC over UDP: TLS 1.3 inside QUIC, separate send and receive streams.
+    Quic,
+    /// TLS over TCP.
+    Tls,
+}
+
+impl LinkTransport {
+    /// The zenoh locator prefix (`quic`, `tls`), or `tcp` when `insecure`.
+    pub fn protocol(self, insecure: bool) -> &'static str {
+        match (insecure, self) {
+            (true, _) => "tcp",
+            (false, LinkTransport::Quic) => "quic",
+            (false, LinkTransport::Tls) => "tls",
+        }
+    }
 }
 
 /// A cut of the link: start (s after t0) and duration (s).
@@ -275,7 +307,9 @@ pub(crate) fn start_bridges(
     out: &Path,
     lease_ms: u64,
     port: u16,
+    transport: LinkTransport,
     insecure: bool,
+    observer: Option<&str>,
 ) -> Result<(Proc, Proc, String), String> {
     let cert_dir = out.join("certs");
     let ca = certs::ca(&cert_dir).map_err(|e| e.0)?;
@@ -287,8 +321,11 @@ pub(crate) fn start_bridges(
     for site in [PATIENT, THERAPIST] {
         certs::site(&cert_dir, &format!("{site}.{name}"), &sans, &ca).map_err(|e| e.0)?;
     }
+    if let Some(o) = observer {
+        certs::site(&cert_dir, o, &sans, &ca).map_err(|e| e.0)?;
+    }
     let port = if sites.netns { port } else { free_port() };
-    let proto = if insecure { "tcp" } else { "tls" };
+    let proto = transport.protocol(insecure);
     let endpoint = format!("{proto}/{}:{port}", sites.therapist.addr);
     let me = std::env::current_exe().map_err(|e| e.to_string())?;
     let bridge = |site: &Site| -> Result<Proc, String> {
@@ -312,6 +349,9 @@ pub(crate) fn start_bridges(
                 "--key".into(),
                 file(format!("{cn}.key")),
             ]);
+        }
+        if let (Some(o), true) = (observer, site.name == THERAPIST) {
+            args.extend(["--observer-cn".into(), o.into(), "--telemetry".into()]);
         }
         args.extend([
             "--lease-ms".into(),
@@ -338,6 +378,48 @@ pub(crate) fn start_bridges(
     Ok((pb, tb, endpoint))
 }
 
+/// Writes `<out>/observer.json`: where the observer `cn` connects (the therapist bridge's
+/// endpoint, inside the therapist's network namespace when there is one), its certificate
+/// files and the key expressions it may subscribe to.
+fn write_observer_file(
+    out: &Path,
+    name: &str,
+    cn: &str,
+    endpoint: &str,
+    sites: &Sites,
+) -> Result<(), String> {
+    let certs = out.join("certs");
+    let n = ServiceNames::new(name);
+    let f = |x: String| certs.join(x).display().to_string();
+    let v = json!({
+        "session": name,
+        "site": THERAPIST,
+        "endpoint": endpoint,
+        "netns": sites.therapist.netns,
+        "ca": f("ca.pem".into()),
+        "cert": f(format!("{cn}.pem")),
+        "key": f(format!("{cn}.key")),
+        "telemetry": n.telemetry(THERAPIST),
+        "events": n.events(THERAPIST),
+    });
+    let p = out.join("observer.json");
+    let tmp = out.join("observer.json.tmp");
+    std::fs::write(&tmp, format!("{v:#}\n"))
+        .and_then(|()| std::fs::rename(&tmp, &p))
+        .map_err(|e| format!("cannot write `{}`: {e}", p.display()))?;
+    eprintln!(
+        "telerehab link session {name}: observer `{cn}` may connect to {endpoint}{}: {}",
+        sites
+            .therapist
+            .netns
+            .as_deref()
+            .map(|ns| format!(" (network namespace {ns})"))
+            .unwrap_or_default(),
+        p.display()
+    );
+    Ok(())
+}
+
 fn run_sites(
     a: &LinkSessionArgs,
     cfg: &SessionConfig,
@@ -347,8 +429,20 @@ fn run_sites(
     cuts: &[Cut],
 ) -> Result<Value, (i32, String)> {
     let rt = |e: String| (exit::RUNTIME, e);
-    let (mut pb, mut tb, endpoint) =
-        start_bridges(sites, name, out, a.lease_ms, a.port, a.insecure).map_err(rt)?;
+    let (mut pb, mut tb, endpoint) = start_bridges(
+        sites,
+        name,
+        out,
+        a.lease_ms,
+        a.port,
+        a.link_transport,
+        a.insecure,
+        a.observer.as_deref(),
+    )
+    .map_err(rt)?;
+    if let Some(o) = &a.observer {
+        write_observer_file(out, name, o, &endpoint, sites).map_err(rt)?;
+    }
 
     // Both parts start at one t0 (one machine's CLOCK_MONOTONIC; on two hosts each site
     // starts at its own).
@@ -405,6 +499,11 @@ fn run_sites(
         .flat_map(|(i, c)| [(c.at, false, i), (c.at + c.duration, true, i)])
         .collect();
     pending.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let mut switch = if cuts.is_empty() {
+        None
+    } else {
+        Some(sites.link_switch().map_err(rt)?)
+    };
     let hard_end = t0 + ((cfg.session.duration + 30.0) * 1e9) as u64;
     let mut interrupted = false;
     let mut bridge_died: Option<String> = None;
@@ -415,10 +514,15 @@ fn run_sites(
             && t >= at
         {
             pending.remove(0);
-            let r = sites.link_up(up);
+            let r = match switch.as_mut() {
+                Some(sw) => sw.set(up),
+                None => sites.link_up(up),
+            };
             let when = (clock::monotonic_ns() as f64 - t0 as f64) / 1e9;
-            cut_log.push(json!({"cut": i, "link_up": up, "t": when, "ok": r.is_ok(),
-                                "error": r.err()}));
+            cut_log.push(
+                json!({"cut": i, "link_up": up, "t": when, "t_scheduled": at,
+                                "ok": r.is_ok(), "error": r.err()}),
+            );
         }
         if (shutdown::requested() || now > hard_end) && !interrupted {
             interrupted = shutdown::requested();
@@ -436,6 +540,7 @@ fn run_sites(
         }
         std::thread::sleep(Duration::from_millis(2));
     }
+    drop(switch);
     if !pending.is_empty() || cut_log.iter().any(|c| c["link_up"] == false) {
         let _ = sites.link_up(true);
     }

@@ -59,6 +59,11 @@ pub struct LinkOptions {
     pub retry_ms: (u64, u64),
 }
 
+/// The zenoh link protocols that authenticate both ends with the clinic's certificates:
+/// QUIC (TLS 1.3 inside QUIC, the default: separate send and receive streams) and TLS over
+/// TCP.
+pub const SECURE_PROTOCOLS: [&str; 2] = ["quic", "tls"];
+
 /// Default link lease (ms).
 pub const DEFAULT_LEASE_MS: u64 = 3000;
 /// Default reconnection periods (ms): first retry, largest period.
@@ -76,24 +81,26 @@ impl core::fmt::Display for ConfigError {
 impl core::error::Error for ConfigError {}
 
 impl LinkOptions {
-    /// Checks the endpoints against the security mode: with TLS every endpoint is `tls/`,
-    /// without it every endpoint is `tcp/`; at least one endpoint.
+    /// Checks the endpoints against the security mode: with certificates every endpoint is
+    /// `quic/` or `tls/` (both mutual TLS 1.3), without them every endpoint is `tcp/`; at
+    /// least one endpoint.
     pub fn check(&self) -> Result<(), ConfigError> {
         if self.listen.is_empty() && self.connect.is_empty() {
             return Err(ConfigError(
-                "no endpoint: give --listen tls/ADDR:PORT or --connect tls/HOST:PORT".into(),
+                "no endpoint: give --listen quic/ADDR:PORT or --connect quic/HOST:PORT".into(),
             ));
         }
-        let want = match self.security {
-            Security::Tls { .. } => "tls/",
-            Security::Insecure => "tcp/",
+        let allowed: &[&str] = match self.security {
+            Security::Tls { .. } => &SECURE_PROTOCOLS,
+            Security::Insecure => &["tcp"],
         };
         for (flag, list) in [("--listen", &self.listen), ("--connect", &self.connect)] {
             for e in list {
-                if !e.starts_with(want) {
+                let proto = e.split_once('/').map_or("", |(p, _)| p);
+                if !allowed.contains(&proto) {
                     return Err(ConfigError(match self.security {
                         Security::Tls { .. } => format!(
-                            "{flag} `{e}`: only tls/ endpoints are allowed (plain tcp/ needs --insecure)"
+                            "{flag} `{e}`: only quic/ and tls/ endpoints are allowed (plain tcp/ needs --insecure)"
                         ),
                         Security::Insecure => {
                             format!("{flag} `{e}`: with --insecure the endpoints are tcp/")
@@ -238,13 +245,13 @@ impl LinkOptions {
                 ..
             } => (
                 json!({ "id": "peer", "cert_common_names": peer_common_names,
-                        "link_protocols": ["tls"] }),
+                        "link_protocols": SECURE_PROTOCOLS }),
                 if observer_common_names.is_empty() {
                     None
                 } else {
                     Some(
                         json!({ "id": "observer", "cert_common_names": observer_common_names,
-                                 "link_protocols": ["tls"] }),
+                                 "link_protocols": SECURE_PROTOCOLS }),
                     )
                 },
             ),
@@ -325,6 +332,23 @@ mod tests {
         assert_eq!(j["scouting"]["gossip"]["enabled"], false);
         // zenoh accepts it.
         o.to_zenoh().unwrap();
+        // QUIC is mutual TLS 1.3 too; UDP and other unauthenticated protocols are not.
+        let mut q = o.clone();
+        q.connect = vec!["quic/10.0.0.1:7447".into()];
+        q.check().unwrap();
+        q.to_zenoh().unwrap();
+        for plain in [
+            "udp/10.0.0.1:7447",
+            "ws/10.0.0.1:7447",
+            "quicx/10.0.0.1:7447",
+        ] {
+            let mut bad = o.clone();
+            bad.listen = vec![plain.into()];
+            assert!(
+                bad.check().unwrap_err().0.contains("only quic/ and tls/"),
+                "{plain}"
+            );
+        }
         // A plaintext endpoint is refused without --insecure.
         let mut bad = o.clone();
         bad.connect = vec!["tcp/10.0.0.1:7447".into()];

@@ -228,7 +228,7 @@ fn rogue_peer() {
 fn rogue(s: &Sites, session: &str, key: &str, tls: Value) -> Value {
     let cfg = serde_json::json!({
         "mode": "peer",
-        "connect": { "endpoints": [s.endpoint("tls")], "timeout_ms": -1,
+        "connect": { "endpoints": [s.secure_endpoint()], "timeout_ms": -1,
                      "exit_on_failure": false,
                      "retry": { "period_init_ms": 100, "period_max_ms": 200 } },
         "scouting": { "multicast": { "enabled": false }, "gossip": { "enabled": false } },
@@ -325,11 +325,10 @@ fn peers_without_a_valid_certificate_for_the_site_are_refused() {
     assert!(n(&ts["peer_up"]) <= 2, "{ts}");
 }
 
-/// Ignored by default: on this shared VM it recovered in one of two runs (the other's
-/// patient bridge did not reconnect within the run). `cargo test -p telerehab-link --test
-/// netns -- --ignored a_cut` runs it.
+/// A 2 s cut, longer than the 0.5 s lease: the patient bridge reconnects by itself. (Over
+/// zenoh's TLS-over-TCP link, `TELEREHAB_LINK_TEST_TRANSPORT=tls`, it recovered in one of
+/// two runs here; over QUIC in every run.)
 #[test]
-#[ignore]
 fn a_cut_link_comes_back_by_itself() {
     let s = Sites::new("cut");
     if !s.netns {

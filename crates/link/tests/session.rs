@@ -9,6 +9,8 @@
 //! M-TDPC over the link, the safe state after a cut within the watchdog's bound, and a
 //! recovery by itself along the ramp.
 
+mod sites;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -43,8 +45,9 @@ fn session(tag: &str, extra: &[&str]) -> (Value, String, PathBuf) {
         .args(["session", "--sim", "--json", "--name", &n, "--out"])
         .arg(&out)
         .args(extra)
-        // TELEREHAB_LINK_TEST_INSECURE=1: the bridges over plain tcp/ (diagnosis of the
-        // TLS link's defect, see the ignored tests).
+        // TELEREHAB_LINK_TEST_TRANSPORT=tls: zenoh's TLS-over-TCP link instead of QUIC;
+        // TELEREHAB_LINK_TEST_INSECURE=1: plain tcp/ (diagnosis only).
+        .args(["--link-transport", sites::protocol()])
         .args(std::env::var_os("TELEREHAB_LINK_TEST_INSECURE").map(|_| "--insecure"))
         .stdin(Stdio::null())
         .output()
@@ -86,16 +89,11 @@ fn patient_telemetry(v: &Value, session: &str) -> Vec<ControllerTelemetry> {
         .unwrap()
 }
 
+/// Over QUIC (the default). `TELEREHAB_LINK_TEST_TRANSPORT=tls` runs it over zenoh 1.10.2's
+/// TLS-over-TCP link instead, which fails here: that link resets every 0.1-1 s under the
+/// session's two 1 kHz directions ("TX task failed: handshake not complete"), losing 10-60
+/// packets each time (its receive and transmit tasks share one rustls stream).
 #[test]
-/// Ignored by default: on this VM the zenoh 1.10.2 TLS link does not hold under the
-/// session's two 1 kHz directions. The bridges reconnect every 0.1-1 s ("TX task failed:
-/// handshake not complete" in zenoh's debug log; 3-29 reconnections per 3-8 s run), each
-/// reconnection loses 10-60 packets (this test's no-loss assertion fails: 174-634 lost of
-/// ~10 800 per direction), and twice the therapist's bridge died of SIGILL in zenoh's
-/// `tx-0` task while dropping rustls handshake state (a debug-build UB check; the same code
-/// address both times): a data race between the TLS link's receive and transmit tasks, which
-/// share one rustls stream. `cargo test -p telerehab-link --test session -- --ignored` runs it.
-#[ignore]
 fn a_linked_session_stabilises_over_the_link_and_loses_nothing() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     // 8 s: the rest phase and 3 s of the resistive one (D_th = -16 N s/m: an active
@@ -194,15 +192,8 @@ fn first_after<'a>(events: &'a [Value], event: &str, t: f64) -> Option<&'a Value
         .find(|e| e["site"] == "patient" && e["event"] == event && e["t"].as_f64().unwrap() >= t)
 }
 
+/// Over QUIC (the default; see the healthy-link test for `TELEREHAB_LINK_TEST_TRANSPORT`).
 #[test]
-/// Ignored by default: on this VM the zenoh 1.10.2 TLS link does not hold under the
-/// session's two 1 kHz directions. The bridges reconnect every 0.1-1 s ("TX task failed:
-/// handshake not complete" in zenoh's debug log; 3-29 reconnections per 3-8 s run), each
-/// reconnection loses 10-60 packets (the cut is then not the only silence), and twice the therapist's bridge died of SIGILL in zenoh's
-/// `tx-0` task while dropping rustls handshake state (a debug-build UB check; the same code
-/// address both times): a data race between the TLS link's receive and transmit tasks, which
-/// share one rustls stream. `cargo test -p telerehab-link --test session -- --ignored` runs it.
-#[ignore]
 fn a_cut_link_reaches_the_safe_state_and_recovers_by_itself_along_the_ramp() {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     if !telerehab_link::netns::is_root() {
@@ -285,10 +276,22 @@ fn a_cut_link_reaches_the_safe_state_and_recovers_by_itself_along_the_ramp() {
         }
         eprintln!("  largest force step in the recovery: {max_step:.4} N");
     }
-    // The session ended running, and the link counts what the cuts lost.
+    // The session ended running, and the link's accounting adds up: per direction lost =
+    // published - delivered, and the session's `lost_link` is their sum. (QUIC retransmits
+    // what a cut shorter than the lease held back, so it may well be 0: late, not lost.)
     let last = tele.last().unwrap();
     assert_eq!(last.state, controller_state::RUNNING, "{last:?}");
-    assert!(n(&v["messages"]["lost_link"]) > 0, "{}", v["messages"]);
+    let mut lost = 0;
+    for dir in ["patient_to_therapist", "therapist_to_patient"] {
+        let d = &v["link"][dir];
+        assert_eq!(
+            n(&d["lost"]),
+            n(&d["published"]) - n(&d["delivered"]),
+            "{dir}: {d}"
+        );
+        lost += n(&d["lost"]);
+    }
+    assert_eq!(n(&v["messages"]["lost_link"]), lost, "{}", v["messages"]);
     let _ = std::fs::remove_dir_all(out);
 }
 

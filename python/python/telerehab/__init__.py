@@ -95,6 +95,7 @@ __all__ = [
     "eop",
     "predicted_reflection_ratio",
     "read_mcap",
+    "decode_payload",
     "sop",
     "strong_passivity",
     "ScenarioError",
@@ -194,6 +195,18 @@ def run_scenario(path_or_toml: str | os.PathLike[str]) -> Result:
             e.key = "path_or_toml"
         raise
     return _result(raw)
+
+
+def decode_payload(kind: str, payload: bytes) -> dict[str, float]:
+    """Decodes one payload as it travels on a session's services (raw bytes, e.g. a zenoh
+    sample's payload on ``telerehab/<session>/<site>/telemetry``) into ``{field: float}``
+    with the field names of :func:`read_mcap` (``header.seq``, ``velocity[0]``, ...).
+
+    ``kind`` is ``"telemetry"``, ``"events"``, ``"link"``, ``"device_state"`` or
+    ``"device_command"``; another kind raises :class:`ConfigError` (``key == "kind"``), a
+    payload of the wrong size :class:`TelerehabIOError` (``key == "payload"``).
+    """
+    return _telerehab.decode_payload(kind, bytes(payload))
 
 
 def read_mcap(path: str | os.PathLike[str]) -> dict[str, dict[str, np.ndarray]]:

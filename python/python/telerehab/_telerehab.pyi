@@ -38,6 +38,7 @@ __all__ = [
     "positive_real_reason",
     "hinf_norm_grid",
     "read_mcap",
+    "decode_payload",
     "lar_identify_impedance",
     "lar_displayed_impedance",
     "CircleTarget",
@@ -283,6 +284,7 @@ def hinf_norm_grid(
     """``(peak, omega)``; :func:`telerehab.hinf_norm` returns it as ``HinfNorm``."""
 
 def read_mcap(path: str | os.PathLike[str]) -> dict[str, dict[str, npt.NDArray[np.float64]]]: ...
+def decode_payload(kind: str, payload: bytes) -> dict[str, float]: ...
 
 def lar_identify_impedance(
     p: npt.ArrayLike,

@@ -47,6 +47,15 @@ pub enum ReadError {
         /// The topic.
         topic: String,
     },
+    /// A raw payload has the wrong size for its type.
+    PayloadSize {
+        /// The type's schema name.
+        schema: &'static str,
+        /// Bytes given.
+        got: usize,
+        /// The type's size (bytes).
+        expected: usize,
+    },
 }
 
 impl core::fmt::Display for ReadError {
@@ -62,6 +71,11 @@ impl core::fmt::Display for ReadError {
                 write!(f, "no schema text for `{schema}` (topic `{topic}`)")
             }
             ReadError::ShortMessage { topic } => write!(f, "short message on `{topic}`"),
+            ReadError::PayloadSize {
+                schema,
+                got,
+                expected,
+            } => write!(f, "a `{schema}` payload is {expected} bytes, got {got}"),
         }
     }
 }
@@ -336,6 +350,39 @@ pub fn columns(
     Ok(out)
 }
 
+/// Decodes one payload of type `T` as it crosses iceoryx2 or zenoh (its raw bytes, no CDR
+/// header) into named fields, by the same schema the logger writes (`header.sequence`,
+/// `velocity[0]`, ...). For remote observers that receive the bytes off the wire.
+pub fn decode_payload<T: Wire>(payload: &[u8]) -> Result<BTreeMap<String, f64>, ReadError> {
+    let Some(value) = T::from_bytes(payload) else {
+        return Err(ReadError::PayloadSize {
+            schema: T::SCHEMA_NAME,
+            got: payload.len(),
+            expected: core::mem::size_of::<T>(),
+        });
+    };
+    let mut data = Vec::new();
+    value.to_cdr(&mut data);
+    let mut log = LogContents::default();
+    log.topics.insert(
+        T::SCHEMA_NAME.to_string(),
+        vec![LoggedMessage {
+            sequence: 0,
+            log_time: 0,
+            data,
+            schema: T::SCHEMA_NAME.to_string(),
+        }],
+    );
+    let schemas = BTreeMap::from([(T::SCHEMA_NAME.to_string(), T::ros2msg_schema())]);
+    let mut cols = columns(&log, &schemas)?;
+    Ok(cols
+        .remove(T::SCHEMA_NAME)
+        .unwrap_or_default()
+        .into_iter()
+        .filter_map(|(k, v)| v.first().map(|x| (k, *x)))
+        .collect())
+}
+
 /// Reads a log (complete, or truncated after a crash) and returns every topic as columns
 /// keyed by field name, decoded with the file's own schemas.
 pub fn read_columns(path: &Path) -> Result<BTreeMap<String, Columns>, ReadError> {
@@ -373,6 +420,22 @@ pub fn read_schemas(path: &Path) -> Result<BTreeMap<String, String>, ReadError> 
 mod tests {
     use super::*;
     use crate::wire::{DeviceState, Wire};
+
+    #[test]
+    fn a_raw_payload_decodes_to_its_named_fields_and_a_wrong_size_is_refused() {
+        let mut s = DeviceState {
+            dof: 1,
+            ..Default::default()
+        };
+        s.header.seq = 9;
+        s.xdot[0] = -0.5;
+        let d = decode_payload::<DeviceState>(s.as_bytes()).unwrap();
+        assert_eq!(d["header.seq"], 9.0);
+        assert_eq!(d["xdot[0]"], -0.5);
+        assert_eq!(d["dof"], 1.0);
+        let e = decode_payload::<DeviceState>(&s.as_bytes()[1..]).unwrap_err();
+        assert!(e.to_string().contains("DeviceState"), "{e}");
+    }
 
     #[test]
     fn columns_decode_a_payload_by_its_own_schema() {

@@ -21,6 +21,15 @@ static ONE_AT_A_TIME: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 pub use telerehab_link::netns::Site;
 
+/// The secure link protocol the tests use: `quic` (the default of `telerehab link
+/// session`), or `tls` with `TELEREHAB_LINK_TEST_TRANSPORT=tls`.
+pub fn protocol() -> &'static str {
+    match std::env::var("TELEREHAB_LINK_TEST_TRANSPORT").as_deref() {
+        Ok("tls") => "tls",
+        _ => "quic",
+    }
+}
+
 /// Starts `telerehab-link args...` in `site`; stdout and stderr go to `<dir>/<tag>.out`
 /// and `<dir>/<tag>.err`.
 pub fn spawn(site: &Site, tag: &str, args: &[&str]) -> Proc {
@@ -191,6 +200,11 @@ impl Sites {
             .to_string()
     }
 
+    /// The therapist's endpoint over the tests' secure protocol ([`protocol`]).
+    pub fn secure_endpoint(&self) -> String {
+        self.endpoint(protocol())
+    }
+
     /// The therapist's endpoint.
     pub fn endpoint(&self, proto: &str) -> String {
         format!("{proto}/{}:{}", self.therapist.addr, self.port)
@@ -205,7 +219,7 @@ impl Sites {
             self.cert(&cn, "pem"),
             self.cert(&cn, "key"),
         );
-        let ep = self.endpoint("tls");
+        let ep = self.secure_endpoint();
         let mut args = vec![
             "bridge",
             "--session",
