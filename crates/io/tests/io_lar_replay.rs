@@ -18,9 +18,14 @@ use std::path::Path;
 use std::time::Duration;
 
 use io_common::*;
+use telerehab_io::daemon::watchdog::WatchdogConfig;
 use telerehab_io::logger::read::read_log;
+use telerehab_io::session::SessionConfig;
 use telerehab_io::transport::ServiceNames;
-use telerehab_io::wire::{DeviceCommand, DeviceState, command_mode, controller_state};
+use telerehab_io::wire::{
+    ControllerTelemetry, DeviceCommand, DeviceState, WatchdogEvent, command_mode, controller_state,
+    event_kind, watchdog_flags,
+};
 use telerehab_sim::runner::lar::ideal_response;
 
 const SESSION: &str = include_str!("../sessions/lar-replay.toml");
@@ -29,11 +34,24 @@ const IMPEDANCE: &str = include_str!("../sessions/lar-replay-impedance.json");
 /// Writes the session (timeouts widened: what is tested is the law and its safe state, not
 /// the watchdog's timing, io_watchdog.rs) and the identification file next to it.
 fn session_in(out: &Path, edit: impl Fn(&str) -> String) -> std::path::PathBuf {
-    let text = edit(&widened_timeouts(SESSION));
+    write_session(out, &edit(&widened_timeouts(SESSION)))
+}
+
+/// Writes session `text` and the identification file next to it.
+fn write_session(out: &Path, text: &str) -> std::path::PathBuf {
     std::fs::write(out.join("lar-replay-impedance.json"), IMPEDANCE).unwrap();
     let file = out.join("replay.toml");
     std::fs::write(&file, text).unwrap();
     file
+}
+
+/// The patient's watchdog of session file `file`, as the session loader reads it.
+fn patient_watchdog(file: &Path) -> WatchdogConfig {
+    let text = std::fs::read_to_string(file).unwrap();
+    SessionConfig::from_toml_in(&text, file.parent().unwrap())
+        .unwrap()
+        .patient
+        .watchdog
 }
 
 /// The plate travel `p[k]` (m, the state before sample k's torque) and the measured force
@@ -222,4 +240,251 @@ fn without_the_observer_the_stiction_robot_does_not_replay_the_impedance() {
     // The reproduction's none run: rel RMS 1.0 (stuck). Here at least 0.5: 3x the band of
     // the observer's run above.
     assert!(size > 1e-3 && err / size > 0.5, "rel RMS {}", err / size);
+}
+
+/// The patient site's telemetry, watchdog events and device commands in the log of `v`.
+fn patient_log(
+    v: &serde_json::Value,
+    name: &str,
+) -> (
+    Vec<ControllerTelemetry>,
+    Vec<WatchdogEvent>,
+    Vec<DeviceCommand>,
+) {
+    let log = read_log(Path::new(v["log_path"].as_str().unwrap())).unwrap();
+    let names = ServiceNames::new(name);
+    (
+        log.decode(&names.telemetry("patient")).unwrap(),
+        log.decode(&names.events("patient")).unwrap(),
+        log.decode(&names.device_command("patient")).unwrap(),
+    )
+}
+
+/// No non-finite value in any command sent to the device or in the commanded torque.
+fn assert_all_finite(tele: &[ControllerTelemetry], cmds: &[DeviceCommand]) {
+    assert!(cmds.len() > 1000, "{} commands", cmds.len());
+    assert!(
+        cmds.iter()
+            .all(|c| c.value.iter().chain(&c.damping).all(|x| x.is_finite())),
+        "a non-finite command was sent"
+    );
+    assert!(
+        tele.iter()
+            .all(|t| t.force_out.iter().all(|x| x.is_finite())),
+        "a non-finite torque was commanded"
+    );
+}
+
+/// Asserts the watchdog's safe state at every telemetry sample and every command sent in
+/// `[from_ns, until_ns)` (CLOCK_MONOTONIC): SAFE, exactly zero torque, the watchdog's joint
+/// damping, the cause `flag` set. Returns the number of telemetry samples.
+fn assert_safe_between(
+    tele: &[ControllerTelemetry],
+    cmds: &[DeviceCommand],
+    (from_ns, until_ns): (u64, u64),
+    flag: u32,
+    wd: &WatchdogConfig,
+) -> usize {
+    let window = |t: u64| (from_ns..until_ns).contains(&t);
+    let mut n = 0;
+    for t in tele.iter().filter(|t| window(t.loop_ns)) {
+        let at = t.loop_ns as f64 * 1e-9 - from_ns as f64 * 1e-9;
+        assert_eq!(t.state, controller_state::SAFE, "+{at} s past the bound");
+        assert_eq!(t.force_out[0], 0.0, "+{at} s past the bound");
+        assert_eq!(t.device_damping, wd.safe_damping, "+{at} s");
+        assert_ne!(t.watchdog & flag, 0, "+{at} s: watchdog {}", t.watchdog);
+        n += 1;
+    }
+    for c in cmds.iter().filter(|c| window(c.header.stamp_ns)) {
+        assert_eq!(c.controller_state, controller_state::SAFE);
+        // Joint torques, or the daemon's last command as it stops (no output).
+        assert!(
+            [command_mode::JOINT_TORQUE, command_mode::IDLE].contains(&c.mode),
+            "{c:?}"
+        );
+        assert_eq!((c.value[0], c.damping[0]), (0.0, wd.safe_damping));
+    }
+    n
+}
+
+/// Waits (at most 30 s) until the replay's device reports a push of more than 10 N past
+/// `after` s of device time: the device state as any process on the machine can read it.
+fn wait_for_push(name: &str, after: f64) {
+    use telerehab_io::transport::{self, WireSubscriber};
+    let names = ServiceNames::new(name);
+    let sid = telerehab_io::wire::session_id(name);
+    let node = transport::node(&format!("io-lar-replay-{}", std::process::id())).unwrap();
+    let mut sub =
+        WireSubscriber::<DeviceState>::new(&node, &names.device_state("patient"), sid, 1).unwrap();
+    let until = std::time::Instant::now() + Duration::from_secs(30);
+    loop {
+        while let Some(s) = sub.receive_raw().unwrap() {
+            if s.device_time > after && s.wrench[0].abs() > 10.0 {
+                return;
+            }
+        }
+        assert!(std::time::Instant::now() < until, "no push seen");
+        std::thread::sleep(Duration::from_millis(1));
+    }
+}
+
+/// The events of `kind` with the cause `flag`.
+fn events_of(events: &[WatchdogEvent], kind: u32, flag: u32) -> Vec<&WatchdogEvent> {
+    events
+        .iter()
+        .filter(|e| e.event == kind && e.watchdog & flag != 0)
+        .collect()
+}
+
+/// Kills child `victim` of the shipped replay session (its own 5 ms device and 50 ms peer
+/// timeouts, not widened) during a push, after the first 2 s, and checks what holds for
+/// either loss: the session fails naming the victim and SIGKILL, nothing panics, no
+/// non-finite command; from the last valid message of the lost input + its timeout + the
+/// ramp on, every iteration is in the safe state for that cause; the trip is logged.
+/// Returns the run, the telemetry, the events and the bound (ns past the last message).
+fn kill_during_a_push(
+    victim: &str,
+    flag: u32,
+) -> (KilledRun, Vec<ControllerTelemetry>, Vec<WatchdogEvent>, u64) {
+    let name = unique(&format!("replay_kill_{victim}"));
+    let out = out_dir(&name);
+    let file = write_session(&out, SESSION);
+    let wd = patient_watchdog(&file);
+    let timeout = if flag == watchdog_flags::DEVICE_SILENT {
+        wd.device_timeout
+    } else {
+        wd.peer_timeout
+    };
+    let bound_ns = telerehab_io::daemon::watchdog::ns(timeout + wd.ramp);
+    let run = run_session_file_killing(
+        &file,
+        &name,
+        &out,
+        12.0,
+        victim,
+        || wait_for_push(&name, 2.0),
+        Duration::from_secs(120),
+    );
+    let v = &run.summary;
+    assert_eq!(run.code, Some(1), "{}", run.stderr);
+    assert_eq!(v["signals"][victim], 9, "{v}");
+    assert_eq!(v["failed"]["process"], victim, "{v}");
+    let daemon_log = std::fs::read_to_string(out.join("patient.log")).unwrap();
+    for text in [&run.stderr, &daemon_log] {
+        assert!(!text.contains("panicked"), "{text}");
+    }
+    let (tele, events, cmds) = patient_log(v, &name);
+    assert_all_finite(&tele, &cmds);
+    // The last valid message of the lost input, as the daemon received it.
+    let last = tele
+        .iter()
+        .map(|t| {
+            if flag == watchdog_flags::DEVICE_SILENT {
+                t.last_device_ns
+            } else {
+                t.last_peer_ns
+            }
+        })
+        .max()
+        .unwrap();
+    assert!(last > 0, "no {victim} message arrived");
+    // The replay was pushing a torque when the input was lost.
+    let before = tele
+        .iter()
+        .rev()
+        .find(|t| t.loop_ns <= last && t.state == controller_state::RUNNING)
+        .expect("running before the loss");
+    assert!(
+        before.force_in[0].abs() > 5.0 && before.force_out[0].abs() > 0.1,
+        "mid-push: force {} N, torque {} N m",
+        before.force_in[0],
+        before.force_out[0]
+    );
+    let held = assert_safe_between(&tele, &cmds, (last + bound_ns, u64::MAX), flag, &wd);
+    assert!(held > 100, "{held} samples in the safe state");
+    // Detected and logged: the trip for that cause after the last message, then the safe
+    // state reached; the summary names the event.
+    let site_t = |ns: u64| {
+        let t = tele.iter().find(|t| t.loop_ns >= ns).unwrap();
+        t.site_time
+    };
+    let trip = events_of(&events, event_kind::TRIPPED, flag)
+        .into_iter()
+        .find(|e| e.site_time >= site_t(last) - 1e-3)
+        .unwrap_or_else(|| panic!("no trip after the loss: {events:?}"));
+    assert!(
+        events
+            .iter()
+            .any(|e| e.event == event_kind::SAFE_REACHED && e.site_time >= trip.site_time),
+        "{events:?}"
+    );
+    let first_zero = tele
+        .iter()
+        .find(|t| t.loop_ns > last && t.state == controller_state::SAFE && t.force_out[0] == 0.0)
+        .unwrap();
+    eprintln!(
+        "{victim} killed: last message {:.1} ms after the kill, trip at silence {:.1} ms, \
+         zero torque {:.1} ms after the kill (bound {:.0} ms past the last message), torque \
+         before {:.2} N m",
+        (last as f64 - run.kill_ns as f64) * 1e-6,
+        1e3 * if flag == watchdog_flags::DEVICE_SILENT {
+            trip.device_silence
+        } else {
+            trip.peer_silence
+        },
+        (first_zero.loop_ns as f64 - run.kill_ns as f64) * 1e-6,
+        bound_ns as f64 * 1e-6,
+        before.force_out[0]
+    );
+    (run, tele, events, bound_ns)
+}
+
+/// The device killed (SIGKILL) mid-push: the patient daemon trips on `device silent`
+/// within the shipped `device_timeout` (5 ms) and commands exactly zero torque with the
+/// 2 N m s/rad joint damping from the last state + `device_timeout` + `ramp` (15 ms) on.
+#[test]
+fn a_device_killed_mid_push_gives_zero_torque_within_device_timeout_plus_ramp() {
+    let (run, _, events, _) = kill_during_a_push("device", watchdog_flags::DEVICE_SILENT);
+    let trip = events_of(&events, event_kind::TRIPPED, watchdog_flags::DEVICE_SILENT);
+    assert!(
+        trip.iter().any(|e| e.device_silence > 0.0),
+        "the trip records the silence: {trip:?}"
+    );
+    let v = &run.summary;
+    assert!(
+        v["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|e| e["site"] == "patient"
+                && e["event"] == "tripped"
+                && e["reason"].as_str().unwrap_or("").contains("device silent")),
+        "{v}"
+    );
+    assert_event(v, "patient", "safe_reached");
+}
+
+/// The supervisor (the therapist site, the replay's heartbeat) killed mid-push: the replay
+/// trips on `peer silent` and commands zero torque from its last packet +
+/// `peer_timeout` + `ramp` (60 ms) on, until the session ends.
+#[test]
+fn a_killed_supervisor_stops_the_replay_in_its_safe_state_within_peer_timeout_plus_ramp() {
+    let (run, _, _, _) = kill_during_a_push("therapist", watchdog_flags::PEER_SILENT);
+    let v = &run.summary;
+    assert!(
+        v["events"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|e| e["site"] == "patient"
+                && e["event"] == "tripped"
+                && e["reason"].as_str().unwrap_or("").contains("peer silent")),
+        "{v}"
+    );
+    assert_event(v, "patient", "safe_reached");
+    assert!(
+        run.stderr.contains("therapist") && run.stderr.contains("SIGKILL"),
+        "{}",
+        run.stderr
+    );
 }

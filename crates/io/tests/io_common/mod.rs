@@ -273,3 +273,44 @@ pub fn assert_event(v: &serde_json::Value, process: &str, event: &str) {
         "no `{event}` event of `{process}`: {events}"
     );
 }
+
+/// A session run whose child `victim` (a name of `pids.json`) was killed (SIGKILL).
+pub struct KilledRun {
+    /// The session's exit code (1: a child's death fails the session).
+    pub code: Option<i32>,
+    /// The summary JSON (printed before the failure).
+    pub summary: serde_json::Value,
+    /// The session's stderr.
+    pub stderr: String,
+    /// `CLOCK_MONOTONIC` (ns, the telemetry's `loop_ns` clock) just before the signal.
+    pub kill_ns: u64,
+}
+
+/// Runs session file `file` for `duration` s, kills its child `victim` with SIGKILL once
+/// `before_kill` returns (called when the child has started), and waits for the session's
+/// end (at most `limit`).
+pub fn run_session_file_killing(
+    file: &Path,
+    name: &str,
+    out: &Path,
+    duration: f64,
+    victim: &str,
+    before_kill: impl FnOnce(),
+    limit: Duration,
+) -> KilledRun {
+    let run = Guard::spawn(&mut session_file_cmd(Some(file), name, out, duration, &[]));
+    let pid = session_pid(out, victim);
+    before_kill();
+    let kill_ns = telerehab_io::transport::clock::monotonic_ns();
+    assert!(send_signal(pid, Signal::Kill), "{victim} already gone");
+    let o = run.wait_output(limit);
+    let stderr = String::from_utf8_lossy(&o.stderr).into_owned();
+    let summary = serde_json::from_slice(&o.stdout)
+        .unwrap_or_else(|e| panic!("no summary ({e}); stderr:\n{stderr}"));
+    KilledRun {
+        code: o.status.code(),
+        summary,
+        stderr,
+        kill_ns,
+    }
+}
