@@ -29,6 +29,15 @@ use telerehab_io::wire::{
 use telerehab_sim::runner::lar::ideal_response;
 
 const SESSION: &str = include_str!("../sessions/lar-replay.toml");
+
+/// One session of this file at a time: each runs three real-time loops pinned to one CPU
+/// (`session.pin_loops`), and two sessions at once on the shared 2-core machine make the
+/// device miss samples that are the load's, not the replay's.
+static ONE_SESSION: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+fn one_session() -> std::sync::MutexGuard<'static, ()> {
+    ONE_SESSION.lock().unwrap_or_else(|e| e.into_inner())
+}
 const IMPEDANCE: &str = include_str!("../sessions/lar-replay-impedance.json");
 
 /// Writes the session (timeouts widened: what is tested is the law and its safe state, not
@@ -101,6 +110,7 @@ fn run(
 
 #[test]
 fn the_replay_session_follows_the_learnt_impedance_and_its_safe_state_is_damped_zero_torque() {
+    let _one = one_session();
     let name = unique("replay");
     let out = out_dir(&name);
     let file = session_in(&out, |t| t.to_string());
@@ -210,6 +220,7 @@ fn the_replay_session_follows_the_learnt_impedance_and_its_safe_state_is_damped_
 /// stuck (or nearly) under pushes that move the ideal target by millimetres.
 #[test]
 fn without_the_observer_the_stiction_robot_does_not_replay_the_impedance() {
+    let _one = one_session();
     let name = unique("replay_nodob");
     let out = out_dir(&name);
     let file = session_in(&out, |t| {
@@ -275,8 +286,8 @@ fn assert_all_finite(tele: &[ControllerTelemetry], cmds: &[DeviceCommand]) {
     );
 }
 
-/// Asserts the watchdog's safe state at every telemetry sample and every command sent in
-/// `[from_ns, until_ns)` (CLOCK_MONOTONIC): SAFE, exactly zero torque, the watchdog's joint
+/// Asserts the watchdog's safe state at every telemetry sample and every command sent by the
+/// iterations in `[from_ns, until_ns)` (CLOCK_MONOTONIC): SAFE, exactly zero torque, the watchdog's joint
 /// damping, the cause `flag` set. Returns the number of telemetry samples.
 fn assert_safe_between(
     tele: &[ControllerTelemetry],
@@ -295,14 +306,19 @@ fn assert_safe_between(
         assert_ne!(t.watchdog & flag, 0, "+{at} s: watchdog {}", t.watchdog);
         n += 1;
     }
-    for c in cmds.iter().filter(|c| window(c.header.stamp_ns)) {
+    // A command belongs to the iteration that sent it: the last one started before it.
+    let iteration_of = |c: &DeviceCommand| {
+        let k = tele.partition_point(|t| t.loop_ns <= c.header.stamp_ns);
+        k.checked_sub(1).map(|k| tele[k].loop_ns)
+    };
+    for c in cmds.iter().filter(|c| iteration_of(c).is_some_and(&window)) {
         assert_eq!(c.controller_state, controller_state::SAFE);
         // Joint torques, or the daemon's last command as it stops (no output).
         assert!(
             [command_mode::JOINT_TORQUE, command_mode::IDLE].contains(&c.mode),
             "{c:?}"
         );
-        assert_eq!((c.value[0], c.damping[0]), (0.0, wd.safe_damping));
+        assert_eq!((c.value[0], c.damping[0]), (0.0, wd.safe_damping), "{c:?}");
     }
     n
 }
@@ -346,6 +362,7 @@ fn kill_during_a_push(
     victim: &str,
     flag: u32,
 ) -> (KilledRun, Vec<ControllerTelemetry>, Vec<WatchdogEvent>, u64) {
+    let _one = one_session();
     let name = unique(&format!("replay_kill_{victim}"));
     let out = out_dir(&name);
     let file = write_session(&out, SESSION);
@@ -487,4 +504,156 @@ fn a_killed_supervisor_stops_the_replay_in_its_safe_state_within_peer_timeout_pl
         "{}",
         run.stderr
     );
+}
+
+/// The shipped session with its device given explicitly, publishing NaN (a failed sensor,
+/// `inject_non_finite`) for `WINDOW` s in the angle, the force and the velocity.
+const WINDOW: f64 = 0.1;
+const FAULTS: [(&str, f64); 3] = [("q", 3.0), ("wrench", 5.5), ("qdot", 8.0)];
+
+fn session_with_faults() -> String {
+    let faults: Vec<String> = FAULTS
+        .iter()
+        .map(|(f, t)| format!("{{ field = \"{f}\", start = {t}, duration = {WINDOW} }}"))
+        .collect();
+    format!(
+        "{SESSION}\n[[patient.devices]]\nrobot = \"lar_replay1\"\ninject_non_finite = [{}]\n",
+        faults.join(", ")
+    )
+}
+
+/// A NaN angle, force or velocity from the device, each for 0.1 s (100 states) during the
+/// replay, with the shipped timeouts. The daemon's receiver rejects every such state
+/// (counted in `device_rx.non_finite` and the telemetry's `rejected_non_finite`), so the law
+/// never steps on one (`non_finite_steps` = 0; its own fallback `-D theta'` is the second
+/// line, lar_replay.rs's unit test); the device counts as silent: the watchdog trips on
+/// `device silent` and the torque is exactly zero with the safe damping from the last valid
+/// state + `device_timeout` + `ramp` on, until valid states return. Then the replay
+/// recovers (law reset, ramp up) and runs again. No command is ever non-finite.
+#[test]
+fn a_non_finite_angle_force_or_velocity_from_the_device_never_reaches_a_command() {
+    let _one = one_session();
+    let name = unique("replay_nan");
+    let out = out_dir(&name);
+    let file = write_session(&out, &session_with_faults());
+    let wd = patient_watchdog(&file);
+    let bound_ns = telerehab_io::daemon::watchdog::ns(wd.device_timeout + wd.ramp);
+    let v = run_session_file(&file, &name, &out, 10.0, None, Duration::from_secs(120));
+    let p = &v["processes"];
+    let injected = p["device"]["injected_non_finite"].as_u64().unwrap();
+    let per_window = (WINDOW / 1e-3).round() as u64;
+    assert!(
+        injected.abs_diff(FAULTS.len() as u64 * per_window) <= FAULTS.len() as u64,
+        "{injected} NaN states published"
+    );
+    assert_eq!(p["patient"]["device_rx"]["non_finite"], injected, "{v}");
+    let law = &p["patient"]["law"];
+    assert_eq!(law["non_finite_steps"], 0, "{v}");
+    assert_eq!(p["device"]["guard"]["refused_non_finite"], 0, "{v}");
+    let (tele, events, cmds) = patient_log(&v, &name);
+    assert_all_finite(&tele, &cmds);
+
+    let mut seen = 0;
+    for (field, start) in FAULTS {
+        // The window as the daemon saw it: from the first rejected state to the first
+        // valid one after it.
+        let i = tele
+            .iter()
+            .position(|t| t.rejected_non_finite > seen)
+            .unwrap_or_else(|| panic!("{field}: no state rejected"));
+        let last = tele[i].last_device_ns;
+        let j = i + tele[i..]
+            .iter()
+            .position(|t| t.last_device_ns > last)
+            .unwrap_or_else(|| panic!("{field}: the device never came back"));
+        seen = tele[j].rejected_non_finite;
+        let rejected = seen - tele[i - 1].rejected_non_finite;
+        assert!(
+            rejected.abs_diff(per_window) <= 1,
+            "{field}: {rejected} rejected"
+        );
+        let back = tele[j].loop_ns;
+        let held = assert_safe_between(
+            &tele,
+            &cmds,
+            (last + bound_ns, back),
+            watchdog_flags::DEVICE_SILENT,
+            &wd,
+        );
+        assert!(held > 50, "{field}: {held} samples in the safe state");
+        let (t0, t1) = (tele[i].site_time, tele[j].site_time);
+        let in_window = |k: u32| {
+            events_of(&events, k, watchdog_flags::DEVICE_SILENT)
+                .iter()
+                .any(|e| (t0 - 1e-3..=t1).contains(&e.site_time))
+        };
+        assert!(
+            in_window(event_kind::TRIPPED),
+            "{field}: no trip: {events:?}"
+        );
+        assert!(
+            events
+                .iter()
+                .any(|e| e.event == event_kind::SAFE_REACHED && (t0..=t1).contains(&e.site_time)),
+            "{field}: {events:?}"
+        );
+        // Recovered: ramped up again and running before the next fault (or the end).
+        let after: Vec<&ControllerTelemetry> = tele[j..]
+            .iter()
+            .take_while(|t| t.site_time < t1 + 1.5)
+            .collect();
+        let up = after
+            .iter()
+            .position(|t| t.state == controller_state::RECOVERING)
+            .unwrap_or_else(|| panic!("{field}: no recovery"));
+        assert!(
+            after[up..]
+                .iter()
+                .any(|t| t.state == controller_state::RUNNING && t.force_out[0] != 0.0),
+            "{field}: not running again"
+        );
+        eprintln!(
+            "{field} NaN from {start} s: {rejected} states rejected, {held} iterations at zero \
+             torque, {:.1} ms from the last valid state to the first valid one",
+            (back - last) as f64 * 1e-6
+        );
+    }
+    assert!(
+        events.iter().any(|e| e.event == event_kind::RECOVERED),
+        "{events:?}"
+    );
+}
+
+/// The injection key is checked like every session key: a bad field, start or duration is
+/// refused naming its key.
+#[test]
+fn a_bad_injected_fault_is_refused_naming_its_key() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("sessions");
+    for (fault, key) in [
+        (
+            "{ field = \"theta\", start = 1.0, duration = 0.1 }",
+            "`patient.devices[0].inject_non_finite[0].field`",
+        ),
+        (
+            "{ field = \"q\", start = -1.0, duration = 0.1 }",
+            "`patient.devices[0].inject_non_finite[0].start`",
+        ),
+        (
+            "{ field = \"q\", start = 1.0, duration = 0.1 }, { field = \"q\", start = 1.0, \
+             duration = 0.0 }",
+            "`patient.devices[0].inject_non_finite[1].duration`",
+        ),
+        (
+            "{ field = \"q\", start = 1.0, duration = 0.1, value = 2.0 }",
+            "value",
+        ),
+    ] {
+        let text = format!(
+            "{SESSION}\n[[patient.devices]]\nrobot = \"lar_replay1\"\ninject_non_finite = [{fault}]\n"
+        );
+        let e = SessionConfig::from_toml_in(&text, &dir).unwrap_err();
+        assert!(e.contains(key), "{key}: {e}");
+    }
+    let ok = SessionConfig::from_toml_in(&session_with_faults(), &dir).unwrap();
+    assert_eq!(ok.devices()[0].inject_non_finite.len(), FAULTS.len());
 }

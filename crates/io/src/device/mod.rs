@@ -19,6 +19,7 @@
 //! same checks (see [`guard`]).
 
 pub mod guard;
+pub mod inject;
 
 use std::collections::BTreeMap;
 
@@ -125,6 +126,10 @@ pub struct DeviceArgs {
     /// 50).
     #[arg(long, value_name = "S")]
     pub guide_start: Option<f64>,
+    /// Fault injection (safety tests): publish NaN in the state's field FIELD (`q`, `qdot`
+    /// or `wrench`) from START for DURATION s of device time; repeatable ([`inject`]).
+    #[arg(long, value_name = "FIELD:START:DURATION", value_parser = inject::NonFiniteFault::parse)]
+    pub inject_non_finite: Vec<inject::NonFiniteFault>,
 }
 
 impl DeviceArgs {
@@ -185,6 +190,9 @@ pub struct DeviceStats {
     /// Real-time privileges granted.
     #[serde(default)]
     pub rt: crate::transport::rt::RtReport,
+    /// States published with an injected NaN (`--inject-non-finite`).
+    #[serde(default)]
+    pub injected_non_finite: u64,
 }
 
 /// The device's command input: the validated subscriber, the latest admitted command and
@@ -294,6 +302,7 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
     let mut guard = CommandGuard::new(limits, dof);
     let rt = transport::rt::apply(&args.rt());
     let mut max_applied = 0.0f64;
+    let mut injected = 0u64;
 
     clock::tighten_timer_slack();
     let start = clock::monotonic_ns();
@@ -343,7 +352,7 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
         }
         let o = plant.output();
         let round_trip_ns = core::mem::take(&mut inbox.round_trip_ns);
-        let st = DeviceState {
+        let mut st = DeviceState {
             dof: dof as u32,
             status,
             q: o.q,
@@ -361,6 +370,12 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
             round_trip_ns,
             ..Default::default()
         };
+        // A failed sensor, when a fault is injected (`--inject-non-finite`).
+        let hit = args
+            .inject_non_finite
+            .iter()
+            .fold(false, |hit, f| f.apply(&mut st, dof) | hit);
+        injected += u64::from(hit);
         let _ = state_pub.publish(&st);
         state_wake.notify();
         k += 1;
@@ -383,6 +398,7 @@ pub fn run(args: &DeviceArgs) -> Result<DeviceStats, String> {
         max_applied,
         epochs,
         rt,
+        injected_non_finite: injected,
     };
     if let Some(path) = &args.stats {
         let text = serde_json::to_string_pretty(&stats).map_err(|x| x.to_string())?;

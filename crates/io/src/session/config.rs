@@ -215,6 +215,10 @@ pub struct DeviceSpec {
     /// time, in [0, 86400]); default 50 s, `aan-levels`' timeline. Refused on other robots.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub guide_start: Option<f64>,
+    /// Fault injection for safety tests: windows of NaN in the device's published state
+    /// (`[{ field = "q", start = 2.0, duration = 0.1 }]`, `crate::device::inject`).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub inject_non_finite: Vec<crate::device::inject::NonFiniteFault>,
 }
 
 /// A simulated device the session runs: the site whose daemon drives it, the site name of
@@ -229,6 +233,8 @@ pub struct SessionDevice {
     pub robot: String,
     /// `guide_start` of an `aan_therapist3` (s), when the file gives one.
     pub guide_start: Option<f64>,
+    /// Injected faults (`inject_non_finite`).
+    pub inject_non_finite: Vec<crate::device::inject::NonFiniteFault>,
 }
 
 /// A session file.
@@ -369,6 +375,7 @@ impl SessionConfig {
                     site: "patient".into(),
                     robot: self.session.robot.clone(),
                     guide_start: None,
+                    inject_non_finite: Vec::new(),
                 });
             }
             for d in &site.devices {
@@ -377,6 +384,7 @@ impl SessionConfig {
                     site: d.site.clone().unwrap_or_else(|| role.site().to_string()),
                     robot: d.robot.clone(),
                     guide_start: d.guide_start,
+                    inject_non_finite: d.inject_non_finite.clone(),
                 });
             }
         }
@@ -417,6 +425,9 @@ impl SessionConfig {
                 }
                 if let Some(t) = d.guide_start {
                     crate::device::check_guide_start(&format!("{k}.guide_start"), &d.robot, t)?;
+                }
+                for (j, f) in d.inject_non_finite.iter().enumerate() {
+                    f.validate(&format!("{k}.inject_non_finite[{j}]"))?;
                 }
                 if *dof.get_or_insert(n) != n {
                     return Err(format!(

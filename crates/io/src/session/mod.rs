@@ -400,6 +400,9 @@ fn run_inner(
         if let Some(t) = d.guide_start {
             device_args.extend(["--guide-start".into(), t.to_string()]);
         }
+        for f in &d.inject_non_finite {
+            device_args.extend(["--inject-non-finite".into(), f.to_arg()]);
+        }
         procs.push(spawn(bin, &pname, &device_args, out)?);
     }
     for role in roles {
