@@ -10,7 +10,13 @@
 //! - a stalled device trips the patient's watchdog: the torque is ramped down to zero within
 //!   the watchdog's `ramp` (at most `ramp / dt + 1` loop iterations: the loop never runs two
 //!   iterations closer than `dt`, it skips late deadlines) and held at zero with the safe
-//!   joint damping; the session then recovers (running again) and ends with exit 0.
+//!   joint damping; the session then recovers (running again) and ends with exit 0;
+//! - with the shipped timeouts, the device or the supervisor (the therapist site, the
+//!   heartbeat) killed during a push, and 0.1 s of NaN angle, force and velocity from the
+//!   device (`inject_non_finite`): from the last valid message + timeout + ramp on, every
+//!   iteration commands exactly zero torque with the safe damping, the trip and the safe
+//!   state are logged, no command is ever non-finite; after the NaN the replay recovers
+//!   (docs/safety.md, "Tested safe-state bounds of the replay session").
 
 mod io_common;
 
