@@ -15,7 +15,8 @@
 //!   heartbeat) killed during a push, and 0.1 s of NaN angle, force and velocity from the
 //!   device (`inject_non_finite`): from the last valid message + timeout + ramp on, every
 //!   iteration commands exactly zero torque with the safe damping, the trip and the safe
-//!   state are logged, no command is ever non-finite; after the NaN the replay recovers
+//!   state are logged, no command is ever non-finite; after the NaN the replay recovers;
+//!   a 3 ms NaN burst trips nothing: the torque is held, then the gap bridged
 //!   (docs/safety.md, "Tested safe-state bounds of the replay session").
 
 mod io_common;
@@ -662,4 +663,72 @@ fn a_bad_injected_fault_is_refused_naming_its_key() {
     }
     let ok = SessionConfig::from_toml_in(&session_with_faults(), &dir).unwrap();
     assert_eq!(ok.devices()[0].inject_non_finite.len(), FAULTS.len());
+}
+
+/// A NaN burst shorter than the device timeout (3 states of angle, force, velocity; the
+/// timeouts widened so that no load-caused trip blurs it): every NaN state is rejected, the
+/// law holds the torque it sent before the burst at each iteration without a new state,
+/// then bridges the gap (`bridged_samples`); nothing trips, no command is non-finite.
+#[test]
+fn a_nan_burst_shorter_than_the_device_timeout_holds_the_torque_and_trips_nothing() {
+    let _one = one_session();
+    let name = unique("replay_nanburst");
+    let out = out_dir(&name);
+    let bursts = [("q", 2.0), ("wrench", 3.5), ("qdot", 5.0)];
+    let faults: Vec<String> = bursts
+        .iter()
+        .map(|(f, t)| format!("{{ field = \"{f}\", start = {t}, duration = 0.003 }}"))
+        .collect();
+    let text = format!(
+        "{}\n[[patient.devices]]\nrobot = \"lar_replay1\"\ninject_non_finite = [{}]\n",
+        widened_timeouts(SESSION),
+        faults.join(", ")
+    );
+    let file = write_session(&out, &text);
+    let v = run_session_file(&file, &name, &out, 6.0, None, Duration::from_secs(120));
+    let p = &v["processes"];
+    let injected = p["device"]["injected_non_finite"].as_u64().unwrap();
+    assert!((6..=9).contains(&injected), "{injected} NaN states");
+    assert_eq!(p["patient"]["device_rx"]["non_finite"], injected, "{v}");
+    let law = &p["patient"]["law"];
+    assert_eq!(law["non_finite_steps"], 0, "{v}");
+    assert!(
+        law["bridged_samples"].as_u64().unwrap() >= injected,
+        "the gaps were bridged: {law}"
+    );
+    let (tele, _, cmds) = patient_log(&v, &name);
+    assert_all_finite(&tele, &cmds);
+    assert!(
+        tele.iter().all(|t| t.state != controller_state::SAFE),
+        "a burst shorter than the timeout tripped the watchdog"
+    );
+    let mut seen = 0;
+    for (field, _) in bursts {
+        let i = tele
+            .iter()
+            .position(|t| t.rejected_non_finite > seen)
+            .unwrap_or_else(|| panic!("{field}: no state rejected"));
+        let last = tele[i].last_device_ns;
+        let j = i + tele[i..]
+            .iter()
+            .position(|t| t.last_device_ns > last)
+            .unwrap();
+        seen = tele[j].rejected_non_finite;
+        // The iterations without a new valid state send the torque of the last one.
+        let k = tele[..i]
+            .iter()
+            .rposition(|t| t.last_device_ns < last)
+            .map_or(0, |k| k + 1);
+        let stepped = tele[k].force_out[0];
+        assert!(
+            tele[k..j].iter().all(|t| t.force_out[0] == stepped),
+            "{field}: the torque was not held at {stepped} N m"
+        );
+        assert_eq!(tele[j - 1].state, controller_state::RUNNING, "{field}");
+        eprintln!(
+            "{field} burst: {} iterations held {stepped:.3} N m ({} states rejected)",
+            j - k,
+            tele[j].rejected_non_finite - tele[i - 1].rejected_non_finite
+        );
+    }
 }
