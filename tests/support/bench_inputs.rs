@@ -3,7 +3,10 @@
 //! exactly what the per-crate benches measure.
 
 use nalgebra::SVector;
-use telerehab_core::passivity::{Mtdpc, MtdpcConfig};
+use telerehab_core::passivity::{Mtdpc, MtdpcConfig, Tdpc, TdpcConfig, WindowedEnergyObserver};
+use telerehab_core::reflection::{
+    AugmentedConfig, AugmentedReflector, ProjectionConfig, ProjectionReflector, Therapy,
+};
 use telerehab_sim::robot::{Device, Integrator, MultibodyArm, PlantOptions};
 use telerehab_sim::scenario::{HtrScenario, Scenario};
 
@@ -39,6 +42,26 @@ pub fn mtdpc_n1() -> Mtdpc<1> {
 /// The benched 2-DOF M-TDPC (dT = 10 ms, D_th = 5.56, D_p = 0.56, window 0.7 s).
 pub fn mtdpc_n2() -> Mtdpc<2> {
     Mtdpc::new(MtdpcConfig::new(0.01, 5.56, 0.56, 0.7).unwrap())
+}
+
+/// The benched TDPC (dT = 10 ms).
+pub fn tdpc_n1() -> Tdpc<1> {
+    Tdpc::new(TdpcConfig::new(0.01).unwrap())
+}
+
+/// The benched windowed energy observer (dT = 10 ms, window 0.7 s).
+pub fn observer() -> WindowedEnergyObserver {
+    WindowedEnergyObserver::new(0.01, 0.7).unwrap()
+}
+
+/// The benched projection reflector (assistive, epsilon 1e-6 N).
+pub fn projection<const N: usize>() -> ProjectionReflector<N> {
+    ProjectionReflector::new(ProjectionConfig::new(Therapy::Assistive, 1e-6).unwrap())
+}
+
+/// The benched augmented reflector (assistive, epsilon 1e-6 N, beta 0.6).
+pub fn augmented<const N: usize>() -> AugmentedReflector<N> {
+    AugmentedReflector::new(AugmentedConfig::new(Therapy::Assistive, 1e-6, 0.6).unwrap())
 }
 
 /// A plant bench's inputs: the initial joint state and the constant joint torques, the same

@@ -12,3 +12,4 @@ pub fn scenario_path(name: &str) -> std::path::PathBuf {
 }
 
 pub mod bench_inputs;
+pub mod paper_laws;
