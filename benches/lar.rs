@@ -6,16 +6,14 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use nalgebra::{Matrix1, Matrix2, Vector1, Vector2};
+use telerehab::paper_laws;
 use telerehab_core::Law;
-use telerehab_core::control::ndob::{Discretisation, NdobConfig};
-use telerehab_core::control::replay_impedance::{ReplayConfig, ReplayImpedance, ReplayInput};
+use telerehab_core::control::ndob::Discretisation;
 use telerehab_core::ident::{IdentConfig, IdentScratch, MbkAccumulator, identify_axis};
-use telerehab_core::robot::{Handle1, Handle1Params};
 use telerehab_sim::reproductions::find;
 use telerehab_sim::reproductions::lar::replay_plant;
 use telerehab_sim::rng::Rng;
-use telerehab_sim::runner::lar::{PlanarSlaveModel, ReplayMode, push_force, pushes};
+use telerehab_sim::runner::lar::{ReplayMode, push_force, pushes};
 use telerehab_sim::scenario::Scenario;
 
 /// One push on the paper's therapist arm (1.92 kg, 55.54 N s/m, 1454.52 N/m): a 2 s record at
@@ -93,35 +91,8 @@ fn ident(c: &mut Criterion) {
 }
 
 fn control(c: &mut Criterion) {
-    let dt = 1e-3;
-    // 1 DOF: [lar] sec. V.A, the consistent Z_d of Table I, M^ 0.15, beta 1050, zeta 0.
-    let ob = NdobConfig::from_bounds(0.0, 1050.0, 0.15, dt)
-        .unwrap()
-        .with_discretisation(Discretisation::ZohExact);
-    let cfg = ReplayConfig::new(
-        Matrix1::new(4.2),
-        Matrix1::new(107.78),
-        Matrix1::new(2505.59),
-        dt,
-        5.0,
-        Vector1::zeros(),
-        Some(ob),
-    )
-    .unwrap();
-    let model = Handle1::new(Handle1Params {
-        lever: 0.2667,
-        inertia: 0.15,
-        damping: 0.0,
-        coulomb: 0.0,
-        v_coulomb: 0.01,
-        min_dexterity: 1e-3,
-    })
-    .unwrap();
-    let mut law = ReplayImpedance::new(cfg, model);
-    let in1: [ReplayInput<1>; 8] = core::array::from_fn(|k| ReplayInput {
-        theta: Vector1::new(1e-3 * k as f64),
-        f_p: Vector1::new(2.0 + 0.3 * k as f64),
-    });
+    // The set-ups are shared with benches/peers.rs and the flop counter (telerehab::paper_laws).
+    let (mut law, in1) = paper_laws::replay_ndob_n1();
     let mut k = 0usize;
     c.bench_function("lar_replay_step_ndob_n1", |b| {
         b.iter(|| {
@@ -130,30 +101,7 @@ fn control(c: &mut Criterion) {
             black_box(u)
         })
     });
-    // 2 DOF: sec. V.B, M^_s = (61), (zeta, beta, sigma2) = (10, 50, 10).
-    let m_s = Matrix2::new(1.35, 0.086, 0.086, 0.086);
-    let ob = NdobConfig::from_bounds(10.0, 50.0, 10.0, dt).unwrap();
-    let cfg = ReplayConfig::new(
-        Matrix2::from_diagonal(&Vector2::new(13.89, 4.9)),
-        Matrix2::from_diagonal(&Vector2::new(93.35, 46.97)),
-        Matrix2::from_diagonal(&Vector2::new(3126.9, 366.7)),
-        dt,
-        5.0,
-        Vector2::zeros(),
-        Some(ob),
-    )
-    .unwrap();
-    let mut law2 = ReplayImpedance::new(
-        cfg,
-        PlanarSlaveModel {
-            l: [0.254, 0.2667],
-            m_hat: m_s,
-        },
-    );
-    let in2: [ReplayInput<2>; 8] = core::array::from_fn(|k| ReplayInput {
-        theta: Vector2::new(1e-3 * k as f64, -5e-4 * k as f64),
-        f_p: Vector2::new(2.0 + 0.3 * k as f64, -1.0),
-    });
+    let (mut law2, in2) = paper_laws::replay_ndob_n2();
     c.bench_function("lar_replay_step_ndob_n2", |b| {
         b.iter(|| {
             let u = law2.step(black_box(&in2[k & 7]));

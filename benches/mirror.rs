@@ -5,10 +5,10 @@ use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use nalgebra::Vector2;
+use telerehab::paper_laws;
 use telerehab_core::stability::{TrilateralParams, trilateral_check};
 use telerehab_core::therapy::{
-    GuidanceFixture, GvfConfig, ImpairedSite, ImpairedSiteConfig, Impedance, MirrorMap, SiteInput,
-    SitePacket,
+    GvfConfig, ImpairedSite, ImpairedSiteConfig, Impedance, MirrorMap, SiteInput, SitePacket,
 };
 use telerehab_sim::reproductions::find;
 use telerehab_sim::runner::mirror::{MirrorSim, run_mirror};
@@ -19,20 +19,15 @@ fn z(m: f64, b: f64, k: f64) -> Impedance {
 }
 
 fn laws(c: &mut Criterion) {
-    let inputs: [(Vector2<f64>, Vector2<f64>); 8] = core::array::from_fn(|k| {
-        let s = k as f64;
-        (
-            Vector2::new(0.01 * s, -0.005 * s),
-            Vector2::new(0.012 * s - 0.02, 0.004),
-        )
-    });
-    let mut g = GuidanceFixture::<2>::new(GvfConfig::new(0.005, 350.0, 400.0).unwrap());
+    // The GVF set-up is shared with benches/peers.rs and the flop counter
+    // (telerehab::paper_laws).
+    let (mut g, inputs) = paper_laws::gvf_n2();
     let mut k = 0usize;
     c.bench_function("gvf_step_n2", |b| {
         b.iter(|| {
             let (xd, x) = &inputs[k & 7];
             k = k.wrapping_add(1);
-            black_box(g.step(black_box(xd), black_box(x), 375.0))
+            black_box(g.step(black_box(xd), black_box(x), paper_laws::GVF_KAPPA_REQUEST))
         })
     });
     let beta = MirrorMap::<2>::new([-1.0, 1.0]).unwrap();

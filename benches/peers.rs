@@ -12,8 +12,12 @@
 //! - `plant/<robot>`: one rapier step of each shipped robot with the MuJoCo side's inputs
 //!   (constant joint torques from the same moving initial state, reset every 20 000 steps as
 //!   MuJoCo's rollout is), so the ratio to `mj_step` compares the same work.
+//! - `laws/<paper law>`: one step of the laws of \[aan\], \[lar\] and \[mirror\] with the
+//!   inputs of `benches/aan.rs`, `benches/lar.rs` and `benches/mirror.rs`
+//!   (`telerehab::paper_laws`).
 //! - `floor/fma_<k>`: `k` dependent fused multiply-adds (`2 k` flops) on an input read the way
-//!   the law benches read theirs: the "flop floor" of a law of `2 k` flops on this machine.
+//!   the law benches read theirs: the "flop floor" of a law of `2 k` flops on this machine;
+//!   one `k = ceil(flops / 2)` per law of `benches/law_flops.json` (`scripts/count-flops`).
 //! - `closed_loop/dof<n>`: one simulated second (1 kHz) of a closed loop on a rapier robot of
 //!   `n` joints (`handle1`, `planar2`, `phantom3`): the patient's hand (a voluntary force and
 //!   a limb damping), an M-TDPC on the end-effector port, a 50 ms delayed channel each way and
@@ -32,13 +36,11 @@ use criterion::measurement::{Measurement, ValueFormatter};
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use nalgebra::{Vector1, Vector2};
 use telerehab::bench_inputs::{
-    PlantInputs, htr_scenario, moving_plant, moving_plant_with, mtdpc_n1, mtdpc_n2, plant_inputs,
-    port_inputs, reflection_inputs,
+    PlantInputs, augmented, htr_scenario, moving_plant, moving_plant_with, mtdpc_n1, mtdpc_n2,
+    observer, plant_inputs, port_inputs, projection, reflection_inputs, tdpc_n1,
 };
-use telerehab_core::passivity::{Tdpc, TdpcConfig, WindowedEnergyObserver};
-use telerehab_core::reflection::{
-    AugmentedConfig, AugmentedReflector, ProjectionConfig, ProjectionReflector, Therapy,
-};
+use telerehab::paper_laws;
+use telerehab_core::Law;
 use telerehab_sim::runner::HtrSim;
 
 /// The calling thread's CPU time.
@@ -269,6 +271,57 @@ fn fma_chain_x86<const K: usize>(x: f64, a: f64, b: f64) -> f64 {
     _mm_cvtsd_f64(v)
 }
 
+/// `k` dependent FMAs, `k` read at run time (the long floors of the paper laws; the loop's
+/// counter runs beside the FMA latency chain).
+#[inline(never)]
+fn fma_chain_n(k: usize, x: f64, a: f64, b: f64) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("fma") {
+            // SAFETY: the FMA feature was detected at run time.
+            return unsafe { fma_chain_n_x86(k, x, a, b) };
+        }
+    }
+    let mut v = x;
+    for _ in 0..k {
+        v = v * a + b;
+    }
+    v
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "fma")]
+fn fma_chain_n_x86(k: usize, x: f64, a: f64, b: f64) -> f64 {
+    use std::arch::x86_64::{_mm_cvtsd_f64, _mm_fmadd_sd, _mm_set_sd};
+    let (mut v, va, vb) = (_mm_set_sd(x), _mm_set_sd(a), _mm_set_sd(b));
+    for _ in 0..k {
+        v = _mm_fmadd_sd(v, va, vb);
+    }
+    _mm_cvtsd_f64(v)
+}
+
+/// The FMA counts of the floors: the fixed chains, then `ceil(flops / 2)` of every law in
+/// `benches/law_flops.json` (written by `scripts/count-flops`) that no fixed chain covers.
+const FIXED_CHAINS: [usize; 9] = [1, 3, 4, 5, 8, 10, 11, 13, 15];
+
+fn law_chains() -> Vec<usize> {
+    let v: serde_json::Value =
+        serde_json::from_str(include_str!("law_flops.json")).expect("benches/law_flops.json");
+    let mut ks: Vec<usize> = v["laws"]
+        .as_object()
+        .map(|m| {
+            m.values()
+                .filter_map(|r| r["flops"].as_u64())
+                .map(|f| f.div_ceil(2) as usize)
+                .filter(|k| !FIXED_CHAINS.contains(k))
+                .collect()
+        })
+        .unwrap_or_default();
+    ks.sort_unstable();
+    ks.dedup();
+    ks
+}
+
 fn floor(c: &mut C) {
     let xs: Vec<f64> = (0..1024).map(|k| (k as f64 * 0.37).sin()).collect();
     let mut k = 0usize;
@@ -283,8 +336,21 @@ fn floor(c: &mut C) {
             });
         )*};
     }
-    // Floors of the laws' flop counts (see scripts/bench-peers: FLOPS).
-    chain!(1, 3, 8, 11, 15);
+    // Floors of the laws' flop counts (benches/law_flops.json); keep in step with FIXED_CHAINS.
+    chain!(1, 3, 4, 5, 8, 10, 11, 13, 15);
+    for n in law_chains() {
+        g.bench_function(format!("fma_{n}"), |b| {
+            b.iter(|| {
+                k = (k + 1) & 1023;
+                black_box(fma_chain_n(
+                    black_box(n),
+                    black_box(xs[k]),
+                    black_box(0.999),
+                    black_box(1e-3),
+                ))
+            })
+        });
+    }
     g.finish();
 }
 
@@ -436,6 +502,22 @@ fn l1(c: &mut C) {
     g.finish();
 }
 
+/// A row of the `laws` group: one step of a [`Law`] on its 8 bench inputs (`k & 7`).
+fn law_row<L: Law>(
+    g: &mut criterion::BenchmarkGroup<'_, ThreadCpu>,
+    name: &str,
+    (mut law, inputs): (L, [L::Input; 8]),
+) {
+    let mut k = 0usize;
+    g.bench_function(name, |b| {
+        b.iter(|| {
+            let i = &inputs[k & 7];
+            k = k.wrapping_add(1);
+            black_box(law.step(black_box(i)))
+        })
+    });
+}
+
 fn laws(c: &mut C) {
     let in1 = port_inputs::<1>();
     let in2 = port_inputs::<2>();
@@ -457,7 +539,7 @@ fn laws(c: &mut C) {
             black_box(m2.step(black_box(v), black_box(f)))
         })
     });
-    let mut t1 = Tdpc::<1>::new(TdpcConfig::new(0.01).unwrap());
+    let mut t1 = tdpc_n1();
     g.bench_function("tdpc_n1", |b| {
         b.iter(|| {
             k = (k + 1) & 1023;
@@ -465,7 +547,7 @@ fn laws(c: &mut C) {
             black_box(t1.step(black_box(v), black_box(f)))
         })
     });
-    let mut obs = WindowedEnergyObserver::new(0.01, 0.7).unwrap();
+    let mut obs = observer();
     g.bench_function("observer", |b| {
         b.iter(|| {
             k = (k + 1) & 1023;
@@ -473,10 +555,9 @@ fn laws(c: &mut C) {
             black_box(obs.observe(black_box(f[0] * v[0])))
         })
     });
-    let cfg = ProjectionConfig::new(Therapy::Assistive, 1e-6).unwrap();
     let r1in = reflection_inputs::<1>();
     let r3in = reflection_inputs::<3>();
-    let mut r1 = ProjectionReflector::<1>::new(cfg);
+    let mut r1 = projection::<1>();
     g.bench_function("projection_n1", |b| {
         b.iter(|| {
             let (f_th, f_v) = &r1in[k & 7];
@@ -484,7 +565,7 @@ fn laws(c: &mut C) {
             black_box(r1.step(black_box(f_th), black_box(f_v)))
         })
     });
-    let mut r3 = ProjectionReflector::<3>::new(cfg);
+    let mut r3 = projection::<3>();
     g.bench_function("projection_n3", |b| {
         b.iter(|| {
             let (f_th, f_v) = &r3in[k & 7];
@@ -492,8 +573,7 @@ fn laws(c: &mut C) {
             black_box(r3.step(black_box(f_th), black_box(f_v)))
         })
     });
-    let acfg = AugmentedConfig::new(Therapy::Assistive, 1e-6, 0.6).unwrap();
-    let mut a1 = AugmentedReflector::<1>::new(acfg);
+    let mut a1 = augmented::<1>();
     g.bench_function("augmented_n1", |b| {
         b.iter(|| {
             let (f_th, f_v) = &r1in[k & 7];
@@ -501,12 +581,27 @@ fn laws(c: &mut C) {
             black_box(a1.step(black_box(f_th), black_box(f_v)))
         })
     });
-    let mut a3 = AugmentedReflector::<3>::new(acfg);
+    let mut a3 = augmented::<3>();
     g.bench_function("augmented_n3", |b| {
         b.iter(|| {
             let (f_th, f_v) = &r3in[k & 7];
             k = k.wrapping_add(1);
             black_box(a3.step(black_box(f_th), black_box(f_v)))
+        })
+    });
+    // The laws of the paper issues, on the inputs of benches/aan.rs, lar.rs and mirror.rs.
+    law_row(&mut g, "aan_master_n2", paper_laws::aan_master());
+    law_row(&mut g, "aan_slave_n3", paper_laws::aan_slave());
+    law_row(&mut g, "replay_ndob_n1", paper_laws::replay_ndob_n1());
+    law_row(&mut g, "replay_ndob_n2", paper_laws::replay_ndob_n2());
+    law_row(&mut g, "dfr_n1", paper_laws::dfr_n1());
+    law_row(&mut g, "dfr_n2", paper_laws::dfr_n2());
+    let (mut gvf, gin) = paper_laws::gvf_n2();
+    g.bench_function("gvf_n2", |b| {
+        b.iter(|| {
+            let (xd, x) = &gin[k & 7];
+            k = k.wrapping_add(1);
+            black_box(gvf.step(black_box(xd), black_box(x), paper_laws::GVF_KAPPA_REQUEST))
         })
     });
     g.finish();

@@ -35,16 +35,23 @@ const LAWS: &[&str] = &[
     "gvf_n2",
 ];
 
+/// One step, never inlined into the loop: the law's state lives in memory and the compiler
+/// sees neither its values (the law went through `black_box`) nor the next step, so nothing is
+/// constant-folded or hoisted out of the loop that a step in the bench would compute.
+#[inline(never)]
+fn once<S, I, O>(law: &mut S, input: &I, step: impl Fn(&mut S, &I) -> O) -> O {
+    step(law, black_box(input))
+}
+
 /// `K` steps of a law with a `step(a, b)` on the 1024 port inputs.
 macro_rules! port_law {
     ($law:expr, $n:literal, $k:expr) => {{
         let inputs = port_inputs::<$n>();
-        let mut law = $law;
+        let mut law = black_box($law);
         let mut i = 0usize;
         for _ in 0..$k {
             i = (i + 1) & 1023;
-            let (v, f) = &inputs[i];
-            black_box(law.step(black_box(v), black_box(f)));
+            black_box(once(&mut law, &inputs[i], |l, (v, f)| l.step(v, f)));
         }
     }};
 }
@@ -53,18 +60,18 @@ macro_rules! port_law {
 macro_rules! reflector {
     ($law:expr, $n:literal, $k:expr) => {{
         let inputs = reflection_inputs::<$n>();
-        let mut law = $law;
+        let mut law = black_box($law);
         for i in 0..$k {
-            let (f_th, f_v) = &inputs[i & 7];
-            black_box(law.step(black_box(f_th), black_box(f_v)));
+            black_box(once(&mut law, &inputs[i & 7], |l, (f_th, f_v)| l.step(f_th, f_v)));
         }
     }};
 }
 
 /// `K` steps of a [`Law`] on its 8 bench inputs.
-fn law_steps<L: Law>((mut law, inputs): (L, [L::Input; 8]), k: usize) {
+fn law_steps<L: Law>((law, inputs): (L, [L::Input; 8]), k: usize) {
+    let mut law = black_box(law);
     for i in 0..k {
-        black_box(law.step(black_box(&inputs[i & 7])));
+        black_box(once(&mut law, &inputs[i & 7], |l, x| l.step(x)));
     }
 }
 
@@ -74,13 +81,13 @@ fn run(name: &str, k: usize) -> bool {
         "mtdpc_n2" => port_law!(mtdpc_n2(), 2, k),
         "tdpc_n1" => port_law!(tdpc_n1(), 1, k),
         "observer" => {
+            // As the bench: the port power `f v` is part of the step.
             let inputs = port_inputs::<1>();
-            let mut obs = observer();
+            let mut obs = black_box(observer());
             let mut i = 0usize;
             for _ in 0..k {
                 i = (i + 1) & 1023;
-                let (v, f) = &inputs[i];
-                black_box(obs.observe(black_box(f[0] * v[0])));
+                black_box(once(&mut obs, &inputs[i], |o, (v, f)| o.observe(f[0] * v[0])));
             }
         }
         "projection_n1" => reflector!(projection::<1>(), 1, k),
@@ -94,10 +101,13 @@ fn run(name: &str, k: usize) -> bool {
         "dfr_n1" => law_steps(paper_laws::dfr_n1(), k),
         "dfr_n2" => law_steps(paper_laws::dfr_n2(), k),
         "gvf_n2" => {
-            let (mut g, inputs) = paper_laws::gvf_n2();
+            let (g, inputs) = paper_laws::gvf_n2();
+            let mut g = black_box(g);
+            let kappa = black_box(paper_laws::GVF_KAPPA_REQUEST);
             for i in 0..k {
-                let (xd, x) = &inputs[i & 7];
-                black_box(g.step(black_box(xd), black_box(x), paper_laws::GVF_KAPPA_REQUEST));
+                black_box(once(&mut g, &inputs[i & 7], |g, (xd, x)| {
+                    g.step(xd, x, kappa)
+                }));
             }
         }
         _ => return false,

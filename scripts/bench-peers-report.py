@@ -15,23 +15,78 @@ import os
 import re
 import sys
 
-# Arithmetic operations (+ - * / sqrt, compares not counted) of one step on the fast path of
-# each law as benchmarked (no force limit, no damping limit, the input checks being
-# compares), counted from the code: M-TDPC/TDPC = |v|^2 (2N-1), P_L (2N+1), eq. (40) (5),
-# alpha (3), f_mod (2N), dissipation (3N-1), after (2), credited energy (3); the observer
-# eq. (40) alone 5; projection = two dots (4N-2), a division, the coefficient sum, f_v c (N).
-FLOPS = {
-    "mtdpc_n1": 21,
-    "mtdpc_n2": 30,
-    "tdpc_n1": 21,
-    "observer": 5,
-    "projection_n1": 5,
-    "projection_n3": 15,
-    "augmented_n1": 5,
-    "augmented_n3": 15,
-}
+# The `laws` rows (criterion ids `laws/<name>` of benches/peers.rs), in table order. Their flop
+# counts come from benches/law_flops.json, written by `scripts/count-flops` (valgrind's
+# callgrind on examples/count_flops: one flop = one f64 add, sub, mul, div or sqrt lane
+# executed, an FMA two; compares, min/max, conversions and bitwise ops not counted).
+LAWS = [
+    "mtdpc_n1",
+    "mtdpc_n2",
+    "tdpc_n1",
+    "observer",
+    "projection_n1",
+    "projection_n3",
+    "augmented_n1",
+    "augmented_n3",
+    "aan_master_n2",
+    "aan_slave_n3",
+    "replay_ndob_n1",
+    "replay_ndob_n2",
+    "dfr_n1",
+    "dfr_n2",
+    "gvf_n2",
+]
 # Criterion id of each law's step.
-LAW_BENCH = {k: f"laws/{k}" for k in FLOPS}
+LAW_BENCH = {k: f"laws/{k}" for k in LAWS}
+LAW_FLOPS = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "benches", "law_flops.json")
+# Targets other than the issue's "<= 2x floor".
+LAW_TARGET_NS = {"mtdpc_n1": 8.0, "mtdpc_n2": 12.0}
+
+
+def load_law_flops(path: str):
+    """(flops per law, notes): the counts of `path`; a missing or unreadable file is a note."""
+    try:
+        with open(path) as f:
+            doc = json.load(f)
+        rows = doc["laws"]
+    except OSError as e:
+        return {}, [f"laws: no flop counts ({path}: {e.strerror}; run scripts/count-flops)"]
+    except (ValueError, KeyError, TypeError) as e:
+        return {}, [f"laws: no flop counts ({path} is not a count-flops file: {e})"]
+    flops = {}
+    for name, row in rows.items():
+        f = row.get("flops") if isinstance(row, dict) else None
+        if isinstance(f, (int, float)) and not isinstance(f, bool) and f > 0:
+            flops[name] = f
+    return flops, []
+
+
+def law_rows(m, flops: dict, laws=LAWS):
+    """The `laws` rows from the medians `m(bench_id)` and the flop counts; (rows, notes).
+
+    A law with no flop count keeps its median and gets null flops, floor and ratio, and a
+    note naming it."""
+    rows, notes = {}, []
+    for name in laws:
+        med = m(LAW_BENCH.get(name, f"laws/{name}"))
+        f = flops.get(name)
+        floor = None
+        if f is None:
+            notes.append(f"laws.{name}: no flop count in benches/law_flops.json (run scripts/count-flops {name})")
+        else:
+            k = math.ceil(f / 2)
+            floor = m(f"floor/fma_{k}")
+            if floor is None and med is not None:
+                notes.append(f"laws.{name}: no floor/fma_{k} median in this run (benches/peers.rs floor group)")
+        rows[name] = {
+            "median_ns": med,
+            "flops": f,
+            "floor_ns": floor,
+            "ratio_to_floor": ratio(med, floor),
+        }
+    return rows, notes
+
+
 ROBOTS = ["planar2", "phantom3", "handle1"]
 
 
@@ -104,6 +159,9 @@ def main() -> None:
     ap.add_argument("--started", type=float, required=True)
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--markdown", action="store_true", help="the README's Performance tables")
+    ap.add_argument("--law-flops", default=LAW_FLOPS, help="the flop counts (scripts/count-flops)")
+    ap.add_argument("--only-laws", action="store_true",
+                    help="print only the laws table (a partial run: cargo bench --bench peers -- 'laws|floor')")
     a = ap.parse_args()
     d, crit, t0 = a.dir, a.criterion, a.started
     m = lambda bid: median_ns(crit, bid, t0)  # noqa: E731
@@ -160,20 +218,13 @@ def main() -> None:
     }
 
     # --- laws vs their flop floor ---
-    laws = {}
-    for name, bid in LAW_BENCH.items():
-        med = m(bid)
-        k = math.ceil(FLOPS[name] / 2)
-        floor = m(f"floor/fma_{k}")
-        laws[name] = {
-            "median_ns": med,
-            "flops": FLOPS[name],
-            "floor_ns": floor,
-            "ratio_to_floor": ratio(med, floor),
-        }
+    flops, fnotes = load_law_flops(a.law_flops)
+    laws, lnotes = law_rows(m, flops)
+    notes += fnotes + lnotes
     out["laws"] = laws
     out["laws_info"] = {
         "floor": "ceil(flops/2) dependent FMAs (vfmadd231sd) on an input read like the laws' inputs, one call; same run",
+        "flops": "scripts/count-flops (benches/law_flops.json): f64 add/sub/mul/div/sqrt lanes executed per step under callgrind, an FMA 2; compares, min/max, conversions, bitwise not counted",
         "call_overhead_ns": m("floor/fma_1"),
     }
 
@@ -275,7 +326,7 @@ def main() -> None:
         "mtdpc_n1_le_8ns": le(laws["mtdpc_n1"]["median_ns"], 8.0),
         "mtdpc_n2_le_12ns": le(laws["mtdpc_n2"]["median_ns"], 12.0),
         "other_laws_within_2x_floor": {
-            k: le(v["ratio_to_floor"], 2.0) for k, v in laws.items() if not k.startswith("mtdpc")
+            k: le(v["ratio_to_floor"], 2.0) for k, v in laws.items() if k not in LAW_TARGET_NS
         },
         "python_run_le_15ms": le(out["python"]["mtdpc_run_1e6_cpu_ms"], 15.0),
         "transport_within_1_3x_iceoryx2": le(tr["ratio_ours_to_iceoryx2"], 1.3),
@@ -288,6 +339,14 @@ def main() -> None:
     out["targets"] = tg
     out["notes"] = notes
 
+    if a.only_laws:
+        P = print
+        P(f"laws vs their flop floor, a partial run (laws and floor groups only): {machine.get('date', '') or 'criterion medians newer than --started'}")
+        laws_table(out)
+        for n in notes:
+            if n.startswith("laws"):
+                P("note: " + n)
+        return
     if a.json:
         print(json.dumps(out, indent=1))
         return
@@ -316,10 +375,7 @@ def main() -> None:
     P(f"  mtdpc-htr (two plants, humans, channels, M-TDPC): {fmt(out['htr']['ms_per_simulated_second'])} ms, {fmt(out['htr']['real_time_factor'])}x real time (target >= 100x)")
     P(f"  2-DOF closed loop (planar2, M-TDPC, 50 ms channels):    {fmt(out['closed_loop_2dof']['ms_per_simulated_second'])} ms, {fmt(out['closed_loop_2dof']['real_time_factor'])}x real time")
     P("")
-    P(f"laws vs their flop floor (floor = ceil(flops/2) dependent FMAs, call overhead alone {fmt(out['laws_info']['call_overhead_ns'])} ns)")
-    P(f"  {'law':14} {'ns':>6} {'flops':>6} {'floor ns':>9} {'ratio':>6}")
-    for k, v in laws.items():
-        P(f"  {k:14} {fmt(v['median_ns']):>6} {v['flops']:>6} {fmt(v['floor_ns']):>9} {fmt(v['ratio_to_floor']):>6}")
+    laws_table(out)
     P("")
     P("transport round trip, device payloads (368 B state, 176 B command), two processes, busy polling")
     P(f"  ours (telerehab iceoryx2 transport)     {fmt(tr['ours_rtt_us'])} us")
@@ -346,6 +402,15 @@ def main() -> None:
         P("note: " + n)
 
 
+def laws_table(out) -> None:
+    P = print
+    P(f"laws vs their flop floor (floor = ceil(flops/2) dependent FMAs, call overhead alone {fmt(out['laws_info']['call_overhead_ns'])} ns; flops from scripts/count-flops)")
+    P(f"  {'law':16} {'ns':>6} {'flops':>6} {'floor ns':>9} {'ratio':>6}  target")
+    for k, v in out["laws"].items():
+        t = f"<= {LAW_TARGET_NS[k]:g} ns" if k in LAW_TARGET_NS else "<= 2x floor"
+        P(f"  {k:16} {fmt(v['median_ns']):>6} {fmt(v['flops']):>6} {fmt(v['floor_ns']):>9} {fmt(v['ratio_to_floor']):>6}  {t}")
+
+
 def markdown(out, mj) -> None:
     P = print
     mc = out["machine"]
@@ -368,11 +433,11 @@ def markdown(out, mj) -> None:
     P(f"| `mtdpc-htr` (two plants, humans, channels, M-TDPC) | {fmt(h['ms_per_simulated_second'])} | {fmt(h['real_time_factor'])} | >= 100 |")
     P(f"| 2-DOF closed loop (`planar2`, M-TDPC, 50 ms channels, virtual therapist) | {fmt(c['ms_per_simulated_second'])} | {fmt(c['real_time_factor'])} | |")
     P("")
-    P(f"| law step | ns | flops | floor ns (ceil(flops/2) dependent FMAs) | ratio to floor | target |")
+    P(f"| law step | ns | flops (`scripts/count-flops`) | floor ns (ceil(flops/2) dependent FMAs) | ratio to floor | target |")
     P("| --- | --- | --- | --- | --- | --- |")
-    tgt = {"mtdpc_n1": "<= 8 ns", "mtdpc_n2": "<= 12 ns"}
     for k, v in out["laws"].items():
-        P(f"| `{k}` | {fmt(v['median_ns'])} | {v['flops']} | {fmt(v['floor_ns'])} | {fmt(v['ratio_to_floor'])} | {tgt.get(k, '<= 2x floor')} |")
+        t = f"<= {LAW_TARGET_NS[k]:g} ns" if k in LAW_TARGET_NS else "<= 2x floor"
+        P(f"| `{k}` | {fmt(v['median_ns'])} | {fmt(v['flops'])} | {fmt(v['floor_ns'])} | {fmt(v['ratio_to_floor'])} | {t} |")
     P(f"(one call of the FMA loop alone, `fma_1`: {fmt(out['laws_info']['call_overhead_ns'])} ns)")
     P("")
     t = out["transport"]

@@ -15,8 +15,8 @@ use telerehab_core::control::ndob::{Discretisation, NdobConfig};
 use telerehab_core::control::replay_impedance::{ReplayConfig, ReplayImpedance, ReplayInput};
 use telerehab_core::robot::{Handle1, Handle1Params, Phantom3, Planar2, RobotModel};
 use telerehab_core::therapy::{
-    CircleTarget, DeviationMap, GuidanceFixture, GvfConfig, ReferenceImpedanceConfig,
-    TargetFrame, TravelDirection,
+    CircleTarget, DeviationMap, GuidanceFixture, GvfConfig, ReferenceImpedanceConfig, TargetFrame,
+    TravelDirection,
 };
 use telerehab_sim::robot::{phantom3_model, planar2_model};
 use telerehab_sim::runner::aan::off_by;
@@ -220,10 +220,13 @@ pub fn dfr_n2() -> (Dfr<2>, [DfrInput<2>; 8]) {
     )
 }
 
+/// One GVF bench input `(x_des, x)` (m).
+pub type GvfInput = (Vector2<f64>, Vector2<f64>);
+
 /// The \[mirror\] GVF (2 DOF, tolerance 5 mm, stiffness 350..400 N/m) and its inputs
 /// `(x_des, x)` (m); the bench requests 375 N/m.
-pub fn gvf_n2() -> (GuidanceFixture<2>, [(Vector2<f64>, Vector2<f64>); 8]) {
-    let inputs: [(Vector2<f64>, Vector2<f64>); 8] = core::array::from_fn(|k| {
+pub fn gvf_n2() -> (GuidanceFixture<2>, [GvfInput; 8]) {
+    let inputs: [GvfInput; 8] = core::array::from_fn(|k| {
         let s = k as f64;
         (
             Vector2::new(0.01 * s, -0.005 * s),
