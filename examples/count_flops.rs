@@ -62,7 +62,9 @@ macro_rules! reflector {
         let inputs = reflection_inputs::<$n>();
         let mut law = black_box($law);
         for i in 0..$k {
-            black_box(once(&mut law, &inputs[i & 7], |l, (f_th, f_v)| l.step(f_th, f_v)));
+            black_box(once(&mut law, &inputs[i & 7], |l, (f_th, f_v)| {
+                l.step(f_th, f_v)
+            }));
         }
     }};
 }
@@ -87,7 +89,9 @@ fn run(name: &str, k: usize) -> bool {
             let mut i = 0usize;
             for _ in 0..k {
                 i = (i + 1) & 1023;
-                black_box(once(&mut obs, &inputs[i], |o, (v, f)| o.observe(f[0] * v[0])));
+                black_box(once(&mut obs, &inputs[i], |o, (v, f)| {
+                    o.observe(f[0] * v[0])
+                }));
             }
         }
         "projection_n1" => reflector!(projection::<1>(), 1, k),
