@@ -15,7 +15,7 @@ use telerehab_io::cli::exit;
 use telerehab_io::transport::shutdown;
 
 use crate::netns::{self, Sites};
-use crate::session::{LinkTransport, Proc, start_bridges};
+use crate::session::{BridgeOptions, LinkTransport, Proc, start_bridges};
 use crate::zconfig::DEFAULT_LEASE_MS;
 
 /// `telerehab link bench`.
@@ -69,11 +69,13 @@ fn measure(
         sites,
         name,
         out,
-        DEFAULT_LEASE_MS,
-        7447,
-        a.link_transport,
-        false,
-        None,
+        &BridgeOptions {
+            lease_ms: DEFAULT_LEASE_MS,
+            port: 7447,
+            transport: a.link_transport,
+            insecure: false,
+            observer: None,
+        },
     )?;
     let me = std::env::current_exe().map_err(|e| e.to_string())?;
     let port: u16 = endpoint

@@ -360,20 +360,6 @@ pub fn cleanup_stale() -> usize {
     removed
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn names_carry_their_owner() {
-        assert_eq!(owner("trl4242x0p"), Some(4242));
-        assert_eq!(owner("mnt-trl17x3"), Some(17));
-        assert_eq!(owner("trl17p"), None, "not one of ours");
-        assert_eq!(owner("netns0"), None);
-        assert!(alive(std::process::id() as i32));
-    }
-}
-
 /// The patient's veth end, switched by a running `ip -batch -` ([`Sites::link_switch`]).
 pub struct LinkSwitch {
     child: std::process::Child,
@@ -406,5 +392,19 @@ impl Drop for LinkSwitch {
     fn drop(&mut self) {
         drop(self.child.stdin.take());
         let _ = self.child.wait();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_carry_their_owner() {
+        assert_eq!(owner("trl4242x0p"), Some(4242));
+        assert_eq!(owner("mnt-trl17x3"), Some(17));
+        assert_eq!(owner("trl17p"), None, "not one of ours");
+        assert_eq!(owner("netns0"), None);
+        assert!(alive(std::process::id() as i32));
     }
 }

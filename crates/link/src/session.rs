@@ -59,6 +59,21 @@ pub struct LinkSessionArgs {
     pub observer: Option<String>,
 }
 
+/// How [`start_bridges`] starts the two bridges.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct BridgeOptions<'a> {
+    /// Link lease (ms).
+    pub lease_ms: u64,
+    /// The therapist bridge's port (namespace mode; a free port on loopback).
+    pub port: u16,
+    /// The link protocol.
+    pub transport: LinkTransport,
+    /// Plain TCP instead (`--insecure`).
+    pub insecure: bool,
+    /// An observer's common name to admit at the therapist's bridge.
+    pub observer: Option<&'a str>,
+}
+
 /// The zenoh link protocol between the two bridges.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum LinkTransport {
@@ -305,12 +320,15 @@ pub(crate) fn start_bridges(
     sites: &Sites,
     name: &str,
     out: &Path,
-    lease_ms: u64,
-    port: u16,
-    transport: LinkTransport,
-    insecure: bool,
-    observer: Option<&str>,
+    o: &BridgeOptions<'_>,
 ) -> Result<(Proc, Proc, String), String> {
+    let BridgeOptions {
+        lease_ms,
+        port,
+        transport,
+        insecure,
+        observer,
+    } = *o;
     let cert_dir = out.join("certs");
     let ca = certs::ca(&cert_dir).map_err(|e| e.0)?;
     let sans = vec![
@@ -433,11 +451,13 @@ fn run_sites(
         sites,
         name,
         out,
-        a.lease_ms,
-        a.port,
-        a.link_transport,
-        a.insecure,
-        a.observer.as_deref(),
+        &BridgeOptions {
+            lease_ms: a.lease_ms,
+            port: a.port,
+            transport: a.link_transport,
+            insecure: a.insecure,
+            observer: a.observer.as_deref(),
+        },
     )
     .map_err(rt)?;
     if let Some(o) = &a.observer {

@@ -459,7 +459,7 @@ impl Site {
             site_time: t,
             lateness_ns: lateness_ns as i64,
             overruns: self.timing.overruns(),
-            output_scale: w.scale,
+            output_scale: w.applied_scale,
             device_damping: w.damping,
             peer_delay: self.peer_delay,
             last_peer_ns: self.last_peer_ns.unwrap_or(0),

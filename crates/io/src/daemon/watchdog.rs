@@ -91,6 +91,11 @@ pub struct WatchdogOutput {
     pub scale: f64,
     /// True while the controller's live output is used (running, recovering).
     pub live: bool,
+    /// The fraction of the controller's output that reaches the device, in [0, 1]: `scale`
+    /// while live; in the safe state the fraction held at the trip times `scale` (so a trip
+    /// during the ramp back up continues from where that ramp was, never from 1). This is the
+    /// telemetry's `output_scale`.
+    pub applied_scale: f64,
     /// Damping to command (N*s/m).
     pub damping: f64,
     /// Controller state ([`controller_state`]).
@@ -113,6 +118,10 @@ pub struct Watchdog {
     safe_damping: f64,
     mode: Mode,
     scale: f64,
+    /// The applied fraction of the last iteration ([`WatchdogOutput::applied_scale`]).
+    applied: f64,
+    /// The applied fraction held at the last trip.
+    held: f64,
     trips: u64,
 }
 
@@ -127,6 +136,8 @@ impl Watchdog {
             safe_damping: cfg.safe_damping,
             mode: Mode::Waiting,
             scale: 0.0,
+            applied: 0.0,
+            held: 0.0,
             trips: 0,
         }
     }
@@ -229,9 +240,11 @@ impl Watchdog {
             }
         };
         self.scale = scale;
+        self.applied = if live { scale } else { self.held * scale };
         WatchdogOutput {
             scale,
             live,
+            applied_scale: self.applied,
             damping,
             state,
             flags,
@@ -265,6 +278,7 @@ impl Watchdog {
     }
 
     fn trip(&mut self, now_ns: u64) {
+        self.held = self.applied;
         self.mode = Mode::Safe { since_ns: now_ns };
         self.trips += 1;
     }
@@ -275,6 +289,46 @@ mod tests {
     use super::*;
 
     const MS: u64 = 1_000_000;
+
+    /// A trip while the ramp back up is at `s`: the applied fraction continues down from `s`
+    /// (never jumps to the held value's factor 1), and stays continuous within one ramp
+    /// step. Reporting `scale` instead (the named wrong telemetry) jumps from 0.5 to 1.
+    #[test]
+    fn a_trip_during_the_ramp_up_continues_the_applied_fraction_from_where_it_was() {
+        let cfg = WatchdogConfig::default();
+        let mut w = Watchdog::new(&cfg);
+        let step = 1.0 / (cfg.ramp / 1e-3);
+        let mut t = 0;
+        w.update(t, true, Some(t), Some(t));
+        // Half way up the recovery ramp.
+        let half = ns(cfg.recover) / 2;
+        let mut last = 0.0;
+        while t < half {
+            t += MS;
+            last = w.update(t, true, Some(t), Some(t)).applied_scale;
+        }
+        assert!((last - 0.5).abs() < 0.02, "{last}");
+        // The peer falls silent (the ramp up goes on until the timeout), then trips.
+        let silent_from = t;
+        let mut prev = last;
+        let mut saw_trip = false;
+        for _ in 0..200 {
+            t += MS;
+            let o = w.update(t, true, Some(t), Some(silent_from));
+            saw_trip |= o.event == event_kind::TRIPPED;
+            if saw_trip {
+                assert!(!o.live);
+                assert!(
+                    o.applied_scale <= prev + 1e-12 && o.applied_scale >= prev - step - 1e-9,
+                    "applied fraction {prev} -> {} at {t}: not a continuous ramp down",
+                    o.applied_scale
+                );
+            }
+            prev = o.applied_scale;
+        }
+        assert!(saw_trip);
+        assert_eq!(prev, 0.0);
+    }
 
     #[test]
     fn peer_silence_ramps_the_force_to_zero_within_the_ramp_and_recovers_smoothly() {

@@ -232,7 +232,8 @@ wire_message! {
         pub carried_deficit: f64,
         /// Virtual therapist gain D_th.
         pub therapist_gain: f64,
-        /// Watchdog output scale in [0, 1] (1 = controller output passes).
+        /// The fraction of the controller's output that reaches the device, in [0, 1] (1 =
+        /// it passes; the watchdog's ramps).
         pub output_scale: f64,
         /// Damping commanded to the device (N*s/m).
         pub device_damping: f64,
