@@ -21,20 +21,30 @@ PY="$VENV/bin/python"
 step "cargo fmt --check"
 cargo fmt --all -- --check
 
-# The site link (crates/link) is the only crate with zenoh, tokio and rustls (about 270
-# crates, and a second copy of rapier/iceoryx2 from feature unification): it is left out of the
-# default run, which must stay well inside CI's time on 2 cores. TELEREHAB_TEST_LINK=1 adds its
-# clippy, docs and tests (the namespace tests need root; without it they use loopback).
-LINK_EXCLUDE=(--exclude telerehab-link)
+# Everything in one cargo invocation per step, the site link (crates/link: zenoh, tokio,
+# rustls) included: building link on its own would change features of shared dependencies and
+# build a second copy of rapier/iceoryx2. Its tests run real processes in two network
+# namespaces (root; without it they say so and use loopback). The remote-observer test runs
+# python/examples/zenoh_observer.py with the project venv, so it runs once more after the
+# wheel is installed, with TELEREHAB_REQUIRE_PYTHON=1 (a missing package fails instead of
+# skipping). TELEREHAB_SKIP_LINK=1 leaves link out.
+if [ "${TELEREHAB_SKIP_LINK:-0}" = "1" ]; then
+    WS=(--workspace --exclude telerehab-link)
+else
+    WS=(--workspace)
+fi
+# The tests: the workspace without the Python extension crate (a cdylib for the wheel;
+# `cargo test` must not link an extension module). The default members plus link.
+TESTS=("${WS[@]}" --exclude telerehab-python)
 
 step "cargo clippy (warnings denied)"
-cargo clippy --workspace "${LINK_EXCLUDE[@]}" --all-targets --locked -- -D warnings
+cargo clippy "${WS[@]}" --all-targets --locked -- -D warnings
 
 step "cargo doc"
-RUSTDOCFLAGS="-D warnings" cargo doc --workspace "${LINK_EXCLUDE[@]}" --no-deps --locked --quiet
+RUSTDOCFLAGS="-D warnings" cargo doc "${WS[@]}" --no-deps --locked --quiet
 
 step "cargo test"
-cargo test --locked
+TELEREHAB_PYTHON="$PY" cargo test "${TESTS[@]}" --locked
 
 # The extension is compiled once, as the release wheel (dist/, git-ignored); the project venv
 # and the clean-venv check below both install that wheel.
@@ -53,9 +63,7 @@ TELEREHAB_BIN="$PWD/target/debug/telerehab" "$PY" -m pytest python/tests -q
 step "the wheel in a fresh venv without Rust (scripts/test-wheel.sh)"
 TELEREHAB_BIN="$PWD/target/debug/telerehab" bash scripts/test-wheel.sh
 
-if [ "${TELEREHAB_TEST_LINK:-0}" = "1" ]; then
-    step "site link (crates/link): clippy, docs, tests"
-    cargo clippy -p telerehab-link --all-targets --locked -- -D warnings
-    RUSTDOCFLAGS="-D warnings" cargo doc -p telerehab-link --no-deps --locked --quiet
-    cargo test -p telerehab-link --locked
+if [ "${TELEREHAB_SKIP_LINK:-0}" != "1" ]; then
+    step "the remote observer over the site link, with the installed wheel"
+    TELEREHAB_PYTHON="$PY" TELEREHAB_REQUIRE_PYTHON=1 cargo test "${TESTS[@]}" --locked --test observer
 fi
