@@ -86,6 +86,20 @@ fn observer(py: &Path, netns: Option<&str>, file: &Path, extra: &[String]) -> (i
     (o.status.code().unwrap_or(-1), v)
 }
 
+/// `telerehab-link certs --name NAME --out DIR` (a new CA in DIR, or the one there).
+fn make_cert(dir: &Path, name: &str) {
+    let made = Command::new(BIN)
+        .args(["certs", "--name", name, "--out"])
+        .arg(dir)
+        .output()
+        .unwrap();
+    assert!(
+        made.status.success(),
+        "{}",
+        String::from_utf8_lossy(&made.stderr)
+    );
+}
+
 #[test]
 fn an_admitted_observer_sees_the_telemetry_and_others_see_nothing() {
     let Some(py) = python() else { return };

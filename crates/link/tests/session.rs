@@ -185,6 +185,32 @@ fn a_linked_session_stabilises_over_the_link_and_loses_nothing() {
     let _ = std::fs::remove_dir_all(out);
 }
 
+/// The two-process loopback mode (`--link zenoh-loopback`; what a non-root user gets): both
+/// sites in this network stack, kept apart by iceoryx2 prefixes, bridged on 127.0.0.1; the
+/// command says so, and each direction crosses completely.
+#[test]
+fn the_loopback_mode_says_so_and_loses_nothing() {
+    let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let (v, stderr, out) = session("loop", &["--duration", "4", "--link", "zenoh-loopback"]);
+    assert_eq!(v["link"]["mode"], "loopback", "{}", v["link"]);
+    assert!(stderr.contains("two-process loopback mode"), "{stderr}");
+    assert!(
+        v["link"]["endpoint"]
+            .as_str()
+            .unwrap()
+            .contains("127.0.0.1"),
+        "{}",
+        v["link"]
+    );
+    for dir in ["patient_to_therapist", "therapist_to_patient"] {
+        let d = &v["link"][dir];
+        assert!(n(&d["link_packets_published"]) > 3000, "{dir}: {d}");
+        assert_eq!(n(&d["lost"]), 0, "{dir}: {d}");
+    }
+    assert!(v["failed"].is_null(), "{}", v["failed"]);
+    let _ = std::fs::remove_dir_all(out);
+}
+
 /// The patient's events of kind `event` at or after `t` (s).
 fn first_after<'a>(events: &'a [Value], event: &str, t: f64) -> Option<&'a Value> {
     events
