@@ -180,6 +180,10 @@ pub struct DaemonConfig {
     /// `reorder_delay`); default no delay.
     #[serde(default)]
     pub network: RawChannel,
+    /// Where the emulated delay runs from: `"send_stamp"` (default; the sites share a clock)
+    /// or `"arrival"` (the sites' clocks differ: the emulated delay adds to the network's).
+    #[serde(default)]
+    pub delay_from: crate::daemon::netem::DelayFrom,
     /// Seed of the network emulation's random stream (sim's RNG).
     #[serde(default = "default_seed")]
     pub seed: u64,

@@ -13,6 +13,32 @@ use telerehab_sim::rng::Rng;
 
 use crate::wire::SitePacket;
 
+/// Where the emulated delay of a received packet runs from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DelayFrom {
+    /// The packet's send stamp (never later than now): the emulated delay replaces the
+    /// transport's. Both sites must share a clock (one machine, or hosts synchronised by
+    /// PTP).
+    #[default]
+    SendStamp,
+    /// The local arrival time: the emulated delay is added to the real network's. For sites
+    /// whose clocks differ (two hosts without a common clock), where a send stamp read on
+    /// the receiver's clock means nothing.
+    Arrival,
+}
+
+impl DelayFrom {
+    /// The local time (ns) the emulated delay of a packet stamped `stamp_ns` that arrives at
+    /// `now_ns` runs from.
+    pub fn origin(self, stamp_ns: u64, now_ns: u64) -> u64 {
+        match self {
+            DelayFrom::SendStamp => stamp_ns.min(now_ns),
+            DelayFrom::Arrival => now_ns,
+        }
+    }
+}
+
 /// Capacity of the delay line (packets): 1 s at 1 kHz.
 pub const DELAY_LINE_CAPACITY: usize = 1024;
 
@@ -146,6 +172,30 @@ impl DelayLine {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// With clocks that differ, a send stamp is meaningless on the receiver: a sender whose
+    /// clock is 10 s behind would have every packet released at once (no emulated delay at
+    /// all). From the arrival time the emulated delay holds whatever the sender's clock.
+    #[test]
+    fn the_emulated_delay_runs_from_the_arrival_when_the_clocks_differ() {
+        let now = 20_000_000_000u64;
+        let behind = now - 10_000_000_000; // the sender's clock, 10 s behind
+        let ahead = now + 10_000_000_000;
+        assert_eq!(DelayFrom::SendStamp.origin(behind, now), behind);
+        assert_eq!(DelayFrom::SendStamp.origin(ahead, now), now, "never later than now");
+        for stamp in [behind, ahead, now] {
+            assert_eq!(DelayFrom::Arrival.origin(stamp, now), now);
+        }
+        // Through the delay line: 80 ms emulated, a sender 10 s behind.
+        let cfg = ChannelConfig::with_delay(DelayProfile::Constant(0.08));
+        let mut stamped = DelayLine::new(cfg.clone(), 1);
+        stamped.push(SitePacket::default(), DelayFrom::SendStamp.origin(behind, now), 0.0);
+        assert!(stamped.pop_due(now).is_some(), "from the stamp: no delay at all");
+        let mut arrived = DelayLine::new(cfg, 1);
+        arrived.push(SitePacket::default(), DelayFrom::Arrival.origin(behind, now), 0.0);
+        assert!(arrived.pop_due(now + 80_000_000 - 1).is_none(), "released early");
+        assert!(arrived.pop_due(now + 80_000_000).is_some());
+    }
 
     fn p(seq: u64) -> SitePacket {
         let mut p = SitePacket::default();

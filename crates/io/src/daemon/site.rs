@@ -403,8 +403,9 @@ impl Site {
             .receive_valid(now, |_, r| seen(r))
             .map_err(e)?
         {
-            // The emulated delay runs from the send stamp (never later than now).
-            let sent = p.header.stamp_ns.min(now);
+            // The emulated delay runs from the send stamp (never later than now), or from
+            // the arrival when the sites' clocks differ (`delay_from`).
+            let sent = self.cfg.delay_from.origin(p.header.stamp_ns, now);
             let sent_t = self.site_time(sent);
             self.netem.push(p, sent, sent_t);
         }

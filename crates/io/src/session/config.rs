@@ -29,6 +29,8 @@ robot = "lti1"         # lti1, handle1 (1 DOF), planar2 (2: x, y), phantom3 (3: 
 # dof = 1              # optional: the daemons' DOF, default (and must equal) the robot's
 logger = true
 seed = 0               # network emulation (forward stream first, as in the simulator)
+# delay_from = "send_stamp"  # the emulated delay runs from the send stamp; "arrival" when
+                             # the sites' clocks differ (two hosts without PTP)
 
 [[phases]]
 name = "rest"
@@ -130,6 +132,11 @@ pub struct SessionSection {
     /// same as `--link zenoh`).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub link: Option<String>,
+    /// Where each daemon's emulated delay runs from: `"send_stamp"` (default: both sites on
+    /// one clock) or `"arrival"` (two hosts whose clocks differ; the emulated delay then
+    /// adds to the real network's).
+    #[serde(default)]
+    pub delay_from: crate::daemon::netem::DelayFrom,
 }
 
 /// The site-link modes of `session.link` and `--link`.
@@ -499,6 +506,7 @@ impl SessionConfig {
             phases: self.phases.clone(),
             watchdog: site.watchdog,
             network: network.clone(),
+            delay_from: self.session.delay_from,
             seed: seeds[stream],
             stats_path: None,
             rt: if self.session.rt {
