@@ -182,18 +182,36 @@ mod tests {
         let behind = now - 10_000_000_000; // the sender's clock, 10 s behind
         let ahead = now + 10_000_000_000;
         assert_eq!(DelayFrom::SendStamp.origin(behind, now), behind);
-        assert_eq!(DelayFrom::SendStamp.origin(ahead, now), now, "never later than now");
+        assert_eq!(
+            DelayFrom::SendStamp.origin(ahead, now),
+            now,
+            "never later than now"
+        );
         for stamp in [behind, ahead, now] {
             assert_eq!(DelayFrom::Arrival.origin(stamp, now), now);
         }
         // Through the delay line: 80 ms emulated, a sender 10 s behind.
         let cfg = ChannelConfig::with_delay(DelayProfile::Constant(0.08));
         let mut stamped = DelayLine::new(cfg.clone(), 1);
-        stamped.push(SitePacket::default(), DelayFrom::SendStamp.origin(behind, now), 0.0);
-        assert!(stamped.pop_due(now).is_some(), "from the stamp: no delay at all");
+        stamped.push(
+            SitePacket::default(),
+            DelayFrom::SendStamp.origin(behind, now),
+            0.0,
+        );
+        assert!(
+            stamped.pop_due(now).is_some(),
+            "from the stamp: no delay at all"
+        );
         let mut arrived = DelayLine::new(cfg, 1);
-        arrived.push(SitePacket::default(), DelayFrom::Arrival.origin(behind, now), 0.0);
-        assert!(arrived.pop_due(now + 80_000_000 - 1).is_none(), "released early");
+        arrived.push(
+            SitePacket::default(),
+            DelayFrom::Arrival.origin(behind, now),
+            0.0,
+        );
+        assert!(
+            arrived.pop_due(now + 80_000_000 - 1).is_none(),
+            "released early"
+        );
         assert!(arrived.pop_due(now + 80_000_000).is_some());
     }
 
