@@ -137,16 +137,7 @@ fn an_admitted_observer_sees_the_telemetry_and_others_see_nothing() {
     let certs = out.join("certs");
     // Another clinic's CA, with the observer's common name.
     let other = out.join("other-ca");
-    let made = Command::new(BIN)
-        .args(["certs", "--name", "dashboard", "--out"])
-        .arg(&other)
-        .output()
-        .unwrap();
-    assert!(
-        made.status.success(),
-        "{}",
-        String::from_utf8_lossy(&made.stderr)
-    );
+    make_cert(&other, "dashboard");
     let as_cert = |dir: &Path, cn: &str| -> Vec<String> {
         vec![
             "--cert".into(),
@@ -156,16 +147,7 @@ fn an_admitted_observer_sees_the_telemetry_and_others_see_nothing() {
         ]
     };
     // This CA's certificate for a name nobody admitted.
-    let made = Command::new(BIN)
-        .args(["certs", "--name", "stranger", "--out"])
-        .arg(&certs)
-        .output()
-        .unwrap();
-    assert!(
-        made.status.success(),
-        "{}",
-        String::from_utf8_lossy(&made.stderr)
-    );
+    make_cert(&certs, "stranger");
     // The three observers at once, while the session runs.
     let (ok, stranger, foreign) = std::thread::scope(|s| {
         let (py, ns, file) = (&py, netns.as_deref(), &file);
