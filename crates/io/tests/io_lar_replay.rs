@@ -474,6 +474,12 @@ fn a_device_killed_mid_push_gives_zero_torque_within_device_timeout_plus_ramp() 
         trip.iter().any(|e| e.device_silence > 0.0),
         "the trip records the silence: {trip:?}"
     );
+    // A killed device is silent, not a failed sensor: the trip must not say non-finite.
+    assert!(
+        trip.iter()
+            .all(|e| e.watchdog & watchdog_flags::DEVICE_NON_FINITE == 0),
+        "{trip:?}"
+    );
     let v = &run.summary;
     assert!(
         v["events"]
@@ -597,6 +603,18 @@ fn a_non_finite_angle_force_or_velocity_from_the_device_never_reaches_a_command(
         assert!(
             in_window(event_kind::TRIPPED),
             "{field}: no trip: {events:?}"
+        );
+        // The trip names the cause: states arrived, all non-finite (a failed sensor), not a
+        // silent device.
+        assert!(
+            events_of(
+                &events,
+                event_kind::TRIPPED,
+                watchdog_flags::DEVICE_NON_FINITE
+            )
+            .iter()
+            .any(|e| (t0 - 1e-3..=t1).contains(&e.site_time)),
+            "{field}: the trip does not say the states were non-finite: {events:?}"
         );
         assert!(
             events

@@ -136,6 +136,9 @@ pub fn event_text(event: u32, flags: u32, trips: u64) -> (&'static str, &'static
                     (true, true) => {
                         "device and peer silent (watchdog.device_timeout, watchdog.peer_timeout)"
                     }
+                    (true, false) if flags & w::DEVICE_NON_FINITE != 0 => {
+                        "device silent longer than watchdog.device_timeout: its states were non-finite (rejected)"
+                    }
                     (true, false) => "device silent longer than watchdog.device_timeout",
                     _ => "peer silent longer than watchdog.peer_timeout",
                 },

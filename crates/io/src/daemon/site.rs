@@ -122,6 +122,9 @@ pub struct Site {
     /// Force of the last iteration and the force held at a watchdog trip, per axis (N).
     f_last: Axes,
     f_hold: Axes,
+    /// The devices' non-finite rejections counted at their last valid state: more since
+    /// then, while silent, means a failed sensor rather than a silent device.
+    non_finite_at_valid: u64,
     device_dof_mismatch: Option<u32>,
     current_phase: usize,
     /// The device reports a fault in its latest state (safe state, applied force above
@@ -274,6 +277,7 @@ impl Site {
             peer_delay: 0.0,
             f_last: Axes::zeros(),
             f_hold: Axes::zeros(),
+            non_finite_at_valid: 0,
             device_dof_mismatch: None,
             current_phase: usize::MAX,
             device_fault: false,
@@ -371,6 +375,7 @@ impl Site {
             .as_ref()
             .map_or(command_mode::CARTESIAN_FORCE, |l| l.mode());
         let mut any_fault = false;
+        let mut got_valid = false;
         for d in self.devices.iter_mut() {
             while let Some(s) = d.state_sub.receive_valid(now, |_, r| seen(r)).map_err(e)? {
                 if s.dof != self.cfg.dof {
@@ -387,6 +392,7 @@ impl Site {
                 self.device_faults += u64::from(fault);
                 d.latest = s;
                 d.last_ns = Some(now);
+                got_valid = true;
             }
             // A device's latest state decides, as it did with one device.
             any_fault |= device_reports_fault_in(
@@ -432,13 +438,22 @@ impl Site {
         }
         let has_device = !self.devices.is_empty();
         let last_device_ns = self.last_device_ns();
-        let w = self.wd.update_with_fault(
+        let mut w = self.wd.update_with_fault(
             now,
             has_device,
             last_device_ns,
             self.last_peer_ns,
             self.device_fault,
         );
+        // A device whose states arrive but are all rejected as non-finite looks silent to
+        // the watchdog; say which it is, so that a failed sensor is named as one.
+        let non_finite = self.device_counters().non_finite;
+        if got_valid {
+            self.non_finite_at_valid = non_finite;
+        }
+        if w.flags & watchdog_flags::DEVICE_SILENT != 0 && non_finite > self.non_finite_at_valid {
+            w.flags |= watchdog_flags::DEVICE_NON_FINITE;
+        }
         if w.event == event_kind::TRIPPED {
             self.f_hold = self.f_last;
             self.law_hold = self.law_last;
@@ -574,6 +589,9 @@ impl Site {
                 let why = match (device, peer) {
                     _ if w.flags & watchdog_flags::DEVICE_FAULT != 0 => "device fault",
                     (true, true) => "device and peer silent",
+                    (true, false) if w.flags & watchdog_flags::DEVICE_NON_FINITE != 0 => {
+                        "device silent (its states non-finite, rejected)"
+                    }
                     (true, false) => "device silent",
                     _ => "peer silent",
                 };

@@ -69,6 +69,9 @@ pub mod watchdog_flags {
     /// The device reports a fault: its latched safe state, or an applied force above the
     /// daemon's limit.
     pub const DEVICE_FAULT: u32 = 1 << 2;
+    /// With `DEVICE_SILENT`: the device did not fall silent, its states were rejected as
+    /// non-finite (a failed sensor) since its last valid one.
+    pub const DEVICE_NON_FINITE: u32 = 1 << 3;
 }
 
 /// Values of [`WatchdogEvent::event`].
