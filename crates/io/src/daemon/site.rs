@@ -447,7 +447,9 @@ impl Site {
         );
         // A device whose states arrive but are all rejected as non-finite looks silent to
         // the watchdog; say which it is, so that a failed sensor is named as one.
-        let non_finite = self.device_counters().non_finite;
+        // The devices' receive counters of this iteration (the telemetry reuses them).
+        let device_rx = self.device_counters();
+        let non_finite = device_rx.non_finite;
         if got_valid {
             self.non_finite_at_valid = non_finite;
         }
@@ -567,9 +569,7 @@ impl Site {
             }
         }
         tele.force_out = axes::to_wire(&f_out, dof);
-        let rx = self
-            .device_counters()
-            .add(&self.link_sub.validator().counters());
+        let rx = device_rx.add(&self.link_sub.validator().counters());
         let (loss, over, full) = self.netem.dropped();
         tele.accepted = rx.accepted;
         tele.rejected_version = rx.wrong_version;
