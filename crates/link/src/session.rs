@@ -617,6 +617,7 @@ fn direction(
     let forwarded: u64 = topics.iter().map(|t| u(&out_bridge["sent"][t])).sum();
     let delivered: u64 = topics.iter().map(|t| u(&in_bridge["received"][t])).sum();
     let (mut logged, mut gaps) = (0, 0);
+    let mut ranges: Vec<Value> = Vec::new();
     for t in &topics {
         let epoch = daemon["epochs"][t].as_u64().map(|e| e.to_string());
         if let Some(src) = epoch.and_then(|e| {
@@ -626,6 +627,11 @@ fn direction(
         }) {
             logged += u(&src["logged"]);
             gaps += u(&src["gaps"]);
+            if u(&src["gaps"]) > 0 {
+                // Where they were (the channel's first 64 gaps, `[next expected, seen]`).
+                let r = &receiver["processes"]["logger"]["channels"][t]["gap_ranges"];
+                ranges.push(json!({"topic": t, "ranges": r}));
+            }
         }
     }
     json!({
@@ -636,7 +642,10 @@ fn direction(
         // lost on the link (zenoh, or the bridges' iceoryx2 ends).
         "lost": published.saturating_sub(delivered),
         "logged_at_peer": logged,
+        // Sequence gaps in the receiver's log (lost on the link or on the receiving site),
+        // and where.
         "gaps_at_peer": gaps,
+        "gap_ranges_at_peer": ranges,
         "link_packets_published": u(&daemon["published"][&topics[0]]),
         "link_packets_delivered": u(&in_bridge["received"][&topics[0]]),
         "one_way_shared_clock_us": in_bridge["one_way_shared_clock_us"],
@@ -650,13 +659,25 @@ pub fn merge(name: &str, p: &Value, t: &Value, pb: &Value, tb: &Value, n: &Servi
     let link_lost = u(&pt["lost"]) + u(&tp["lost"]);
     let link_logged = u(&pt["logged_at_peer"]) + u(&tp["logged_at_peer"]);
     let sum = |k: &str| u(&p["messages"][k]) + u(&t["messages"][k]);
-    let local_lost = sum("lost");
+    // The sites' own messages missing from their own logs, and the peer's packets missing
+    // from the receiving site's log after its bridge delivered them.
+    // A gap in the receiver's log is lost on the link (already in `lost`) or at the
+    // receiving site; a packet delivered and never logged is lost there or came after its
+    // logger stopped (unrecorded). Each difference bounds the site's losses from above.
+    let in_log = |d: &Value| {
+        let gaps = u(&d["gaps_at_peer"]).saturating_sub(u(&d["lost"]));
+        gaps.min(u(&d["delivered"]).saturating_sub(u(&d["logged_at_peer"])))
+    };
+    let peer_log_lost = in_log(&pt) + in_log(&tp);
+    let local_lost = sum("lost") + peer_log_lost;
     let messages = json!({
         "published": sum("published"),
         "logged": sum("logged"),
-        // Lost at either site (sequence gaps in its own log) plus lost on the link.
+        // Lost at either site (sequence gaps in its log, of its own messages and of the
+        // peer's) plus lost on the link.
         "lost": local_lost + link_lost,
         "lost_local": local_lost,
+        "lost_in_peer_log": peer_log_lost,
         "lost_link": link_lost,
         "unrecorded": sum("unrecorded"),
         // The peer's packets in a site's log are the session's own, not foreign.
@@ -877,5 +898,16 @@ mod tests {
         assert_eq!(v["messages"]["published"], 2000);
         // A merge that forgot the link (only the sites' own gaps) would say 0 lost.
         assert_ne!(v["messages"]["lost"], v["messages"]["lost_local"]);
+        assert_eq!(v["messages"]["lost_in_peer_log"], 0, "{v}");
+
+        // One packet the therapist's bridge delivered and the patient's log misses: lost
+        // at the patient site, counted once (not again for the link's own 10).
+        let mut p = p;
+        p["processes"]["logger"]["channels"][&lt]["by_epoch"]["2"] =
+            json!({"logged": 989, "gaps": 11});
+        let v = merge("s", &p, &t, &pb, &tb, &n);
+        assert_eq!(v["messages"]["lost_in_peer_log"], 1, "{v}");
+        assert_eq!(v["messages"]["lost"], 21, "{v}");
+        assert_eq!(v["link"]["therapist_to_patient"]["gaps_at_peer"], 11);
     }
 }
