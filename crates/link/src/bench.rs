@@ -5,7 +5,8 @@
 //! It makes the two sites ([`crate::netns`]), this run's certificates and both bridges as
 //! `telerehab link session` does, then runs `echo --udp` at the therapist site and `probe
 //! --udp` at the patient site (link packets at `--rate` through both bridges, then as many
-//! UDP datagrams), and removes everything again.
+//! UDP datagrams), then zenoh alone between the sites over the same link configuration
+//! (`zping`, no iceoryx2, no bridges), and removes everything again.
 
 use std::time::Duration;
 
@@ -15,7 +16,7 @@ use telerehab_io::cli::exit;
 use telerehab_io::transport::shutdown;
 
 use crate::netns::{self, Sites};
-use crate::session::{BridgeOptions, LinkTransport, Proc, start_bridges};
+use crate::session::{BridgeOptions, LinkTransport, Proc, start_bridges, start_pair};
 use crate::zconfig::DEFAULT_LEASE_MS;
 
 /// `telerehab link bench`.
@@ -33,6 +34,10 @@ pub struct BenchArgs {
     /// Both sites on loopback (no namespaces).
     #[arg(long)]
     pub loopback: bool,
+    /// The bridges' fallback poll period of their iceoryx2 services (us), as `bridge
+    /// --poll-us`.
+    #[arg(long, default_value_t = crate::bridge::DEFAULT_POLL_US)]
+    pub poll_us: u64,
     /// The bridges' link protocol (mutual TLS 1.3 either way).
     #[arg(long, value_enum, default_value_t = LinkTransport::Quic)]
     pub link_transport: LinkTransport,
@@ -75,6 +80,7 @@ fn measure(
             transport: a.link_transport,
             insecure: false,
             observer: None,
+            poll_us: Some(a.poll_us),
         },
     )?;
     let me = std::env::current_exe().map_err(|e| e.to_string())?;
@@ -137,16 +143,26 @@ fn measure(
             telerehab_io::cli::first_line(&probe.stderr())
         ));
     }
-    let (l, u) = (&report["link"], &report["udp"]);
-    let ratio = |k: &str| {
+    let zenoh = zenoh_alone(a, sites, name, out, port)?;
+    let (l, u, z) = (&report["link"], &report["udp"], &zenoh["zenoh"]);
+    let ratio = |x: &Value, y: &Value, k: &str| {
         let (a, b) = (
-            l["one_way_estimate_us"][k].as_f64(),
-            u["one_way_estimate_us"][k].as_f64(),
+            x["one_way_estimate_us"][k].as_f64(),
+            y["one_way_estimate_us"][k].as_f64(),
         );
         match (a, b) {
             (Some(a), Some(b)) if b > 0.0 => json!(a / b),
             _ => Value::Null,
         }
+    };
+    let both =
+        |x: &Value, y: &Value| json!({ "p50": ratio(x, y, "p50"), "p99": ratio(x, y, "p99") });
+    let added = |k: &str| match (
+        l["one_way_estimate_us"][k].as_f64(),
+        z["one_way_estimate_us"][k].as_f64(),
+    ) {
+        (Some(a), Some(b)) => json!(a - b),
+        _ => Value::Null,
     };
     Ok(json!({
         "rate_hz": a.rate,
@@ -154,9 +170,69 @@ fn measure(
         "endpoint": endpoint,
         "bridge_pair": l,
         "udp": u,
-        "ratio_one_way_estimate": { "p50": ratio("p50"), "p99": ratio("p99") },
+        "zenoh_alone": z,
+        "ratio_one_way_estimate": both(l, u),
+        "ratio_zenoh_alone_to_udp": both(z, u),
+        "ratio_bridge_pair_to_zenoh_alone": both(l, z),
+        "bridges_add_over_zenoh_us": { "p50": added("p50"), "p99": added("p99") },
         "bridges": { "patient": pb.json(), "therapist": tb.json() },
     }))
+}
+
+/// zenoh's own round trip between the two sites over the same link configuration
+/// (`telerehab link zping`, two ports above the bridges'), measured right after them.
+fn zenoh_alone(
+    a: &BenchArgs,
+    sites: &Sites,
+    name: &str,
+    out: &std::path::Path,
+    port: u16,
+) -> Result<Value, String> {
+    let (rate, count) = (a.rate.to_string(), a.count.to_string());
+    let (mut ping, mut pong, _) = start_pair(
+        sites,
+        name,
+        out,
+        &BridgeOptions {
+            lease_ms: DEFAULT_LEASE_MS,
+            port: port + 2,
+            transport: a.link_transport,
+            insecure: false,
+            observer: None,
+            poll_us: Some(a.poll_us),
+        },
+        "zping",
+        &|site| {
+            let mut v = vec!["zping".to_string()];
+            if site.name == crate::site::THERAPIST {
+                v.push("--pong".into());
+            } else {
+                v.extend([
+                    "--rate".into(),
+                    rate.clone(),
+                    "--count".into(),
+                    count.clone(),
+                ]);
+            }
+            v
+        },
+    )?;
+    let budget = Duration::from_secs_f64(a.count as f64 / a.rate + 30.0);
+    let t0 = std::time::Instant::now();
+    while !ping.done() && t0.elapsed() < budget && !shutdown::requested() {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    ping.reap(Duration::from_secs(1));
+    pong.signal(libc::SIGINT);
+    pong.reap(Duration::from_secs(5));
+    let v = ping.json();
+    if v.is_null() {
+        return Err(format!(
+            "zping gave no report: {}",
+            telerehab_io::cli::first_line(&ping.stderr())
+        ));
+    }
+    Ok(v)
 }
 
 /// CLI entry; returns the exit code.

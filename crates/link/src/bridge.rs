@@ -17,6 +17,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, mpsc};
 use std::time::Duration;
 
+use telerehab_io::transport::wake::{Wake, WakeListener, WakeNotifier};
 use telerehab_io::transport::{self, WirePublisher, WireSubscriber, clock};
 use telerehab_io::wire::{
     ControllerTelemetry, PROTOCOL_VERSION, SitePacket, WatchdogEvent, Wire, session_id,
@@ -93,6 +94,15 @@ pub struct Counters {
     pub rtt_ns: Mutex<Vec<u64>>,
     /// One-way latencies of the peer's link packets from their stamps (ns).
     pub one_way_ns: Mutex<Vec<u64>>,
+    /// This site's link packets: send stamp to zenoh put returned (ns, this site's clock).
+    pub outbound_ns: Mutex<Vec<u64>>,
+    /// This site's link packets forwarded right after the daemon's wake-up, and those
+    /// found only at the fallback deadline.
+    pub link_sent_on_wake: AtomicU64,
+    /// See `link_sent_on_wake`.
+    pub link_sent_on_fallback: AtomicU64,
+    /// The peer's link packets: zenoh callback to iceoryx2 publish returned (ns).
+    pub inbound_ns: Mutex<Vec<u64>>,
 }
 
 /// What a bridge did, for its summary (`--json` at exit).
@@ -130,7 +140,27 @@ pub struct Summary {
     /// One-way latency of the peer's link packets, daemon to this bridge, from their send
     /// stamps (us): only with `shared_clock` (both sites on one machine's clock).
     pub one_way_shared_clock_us: Option<Percentiles>,
+    /// Time this bridge held this site's link packets: from the daemon's send stamp to the
+    /// zenoh put returned (us; one site's clock, valid between hosts): the poll period, the
+    /// hand-over to zenoh.
+    pub outbound_us: Percentiles,
+    /// Time this bridge held the peer's link packets: from zenoh's callback to the iceoryx2
+    /// publish returned (us): the hand-over between zenoh's thread and the publisher's.
+    pub inbound_us: Percentiles,
+    /// This site's link packets forwarded right after a wake-up by the publisher (an
+    /// iceoryx2 event), ...
+    pub link_sent_on_wake: u64,
+    /// ... and those found only at the fallback deadline ([`BridgeSettings::poll`]) or at
+    /// the bridge's own periodic checks: a publisher that does not notify.
+    pub link_sent_on_fallback: u64,
 }
+
+fn percentiles(v: &Mutex<Vec<u64>>) -> Percentiles {
+    Percentiles::of_ns(&mut v.lock().map(|v| v.clone()).unwrap_or_default())
+}
+
+/// Default [`BridgeSettings::poll`] (us).
+pub const DEFAULT_POLL_US: u64 = 1000;
 
 /// Period of the bridges' round-trip pings (ms).
 pub const PING_PERIOD_MS: u64 = 10;
@@ -147,7 +177,10 @@ pub enum LinkEvent {
 /// Bridge settings besides the zenoh configuration.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct BridgeSettings {
-    /// Poll period of the outbound iceoryx2 subscribers.
+    /// Longest wait of the outbound side between two looks at its iceoryx2 subscribers. The
+    /// site's daemon wakes it as soon as it published (an iceoryx2 event on the link
+    /// service's name); this period is the fallback for a publisher that does not notify
+    /// (and for the pings' echoes).
     pub poll: Duration,
     /// Both sites share this machine's CLOCK_MONOTONIC (namespaces of one machine): the
     /// one-way latency of the peer's packets is measured from their send stamps.
@@ -162,7 +195,7 @@ pub struct BridgeSettings {
 impl Default for BridgeSettings {
     fn default() -> Self {
         Self {
-            poll: Duration::from_micros(50),
+            poll: Duration::from_micros(DEFAULT_POLL_US),
             shared_clock: false,
             pings: false,
         }
@@ -197,7 +230,7 @@ pub fn run(
     let counters = Arc::new(Counters::default());
 
     // Inbound: zenoh callbacks -> bounded queue -> iceoryx2 publisher thread.
-    let (tx, rx) = mpsc::sync_channel::<(usize, Vec<u8>)>(INBOUND_QUEUE);
+    let (tx, rx) = mpsc::sync_channel::<(usize, Vec<u8>, u64)>(INBOUND_QUEUE);
     let mut subscribers = Vec::new();
     for (i, key) in in_keys.iter().enumerate() {
         let tx = tx.clone();
@@ -206,7 +239,7 @@ pub fn run(
             .declare_subscriber(key.as_str())
             .callback(move |sample| {
                 let bytes = sample.payload().to_bytes().into_owned();
-                if tx.try_send((i, bytes)).is_err() {
+                if tx.try_send((i, bytes, clock::monotonic_ns())).is_err() {
                     c.queue_full.fetch_add(1, Ordering::Relaxed);
                 }
             })
@@ -300,6 +333,10 @@ pub fn run(
                 .unwrap_or_default(),
         ),
         pings_sent: load(&counters.pings_sent),
+        outbound_us: percentiles(&counters.outbound_ns),
+        link_sent_on_wake: load(&counters.link_sent_on_wake),
+        link_sent_on_fallback: load(&counters.link_sent_on_fallback),
+        inbound_us: percentiles(&counters.inbound_ns),
         one_way_shared_clock_us: settings.shared_clock.then(|| {
             Percentiles::of_ns(
                 &mut counters
@@ -352,10 +389,25 @@ fn drain<T: Wire>(
     sid: u64,
     mut put: impl FnMut(&[u8]),
     c: &Counters,
+    link: Option<bool>,
 ) -> Result<(), BridgeError> {
     while let Some(m) = sub.receive_raw().map_err(be)? {
         match admit::<T>(m.as_bytes(), sid) {
-            Ok(m) => put(m.as_bytes()),
+            Ok(m) => {
+                put(m.as_bytes());
+                // The link packets: how long they waited, and what woke the bridge.
+                if let Some(woken) = link {
+                    if let Ok(mut v) = c.outbound_ns.lock() {
+                        v.push(clock::monotonic_ns().saturating_sub(m.header().stamp_ns));
+                    }
+                    let n = if woken {
+                        &c.link_sent_on_wake
+                    } else {
+                        &c.link_sent_on_fallback
+                    };
+                    n.fetch_add(1, Ordering::Relaxed);
+                }
+            }
             Err(_) => {
                 c.dropped_out.fetch_add(1, Ordering::Relaxed);
             }
@@ -425,9 +477,14 @@ fn outbound_loop(
         .congestion_control(CongestionControl::Drop)
         .wait()
         .map_err(|e| BridgeError(format!("zenoh publisher `{}`: {e}", ping_keys.our_pong)))?;
+    // Woken by the site's daemon after each publication (no polling); the fallback period
+    // catches a publisher that does not notify.
+    let wake = WakeListener::new(&node, &n.link(site)).map_err(be)?;
+    let poll_ns = settings.poll.as_nanos() as u64;
     let mut next_ping = 0u64;
     let mut peers = 0usize;
     let mut next_check = 0u64;
+    let mut woken = false;
     while !stop() {
         for (i, port) in ports.iter_mut().enumerate() {
             let put = |b: &[u8]| match pubs[i].put(b.to_vec()).wait() {
@@ -439,9 +496,9 @@ fn outbound_loop(
                 }
             };
             match port {
-                OutPort::Link(s) => drain(s, sid, put, c)?,
-                OutPort::Events(s) => drain(s, sid, put, c)?,
-                OutPort::Telemetry(s) => drain(s, sid, put, c)?,
+                OutPort::Link(s) => drain(s, sid, put, c, Some(woken))?,
+                OutPort::Events(s) => drain(s, sid, put, c, None)?,
+                OutPort::Telemetry(s) => drain(s, sid, put, c, None)?,
             }
         }
         while let Ok(b) = pongs.try_recv() {
@@ -467,7 +524,15 @@ fn outbound_loop(
                 on_event(LinkEvent::Peers(p));
             }
         }
-        std::thread::sleep(settings.poll);
+        let mut deadline = (clock::monotonic_ns() + poll_ns).min(next_check);
+        if settings.pings && peers > 0 {
+            deadline = deadline.min(next_ping);
+        }
+        match wake.wait_until(deadline, stop) {
+            Wake::Interrupted => break,
+            Wake::Event(_) => woken = true,
+            Wake::Deadline(_) => woken = false,
+        }
     }
     Ok(())
 }
@@ -514,12 +579,18 @@ fn inbound_loop(
     site: &str,
     keys: &[String],
     sid: u64,
-    rx: mpsc::Receiver<(usize, Vec<u8>)>,
+    rx: mpsc::Receiver<(usize, Vec<u8>, u64)>,
     c: &Counters,
     shared_clock: bool,
     stop: &(dyn Fn() -> bool + Sync),
 ) -> Result<(), BridgeError> {
     let node = transport::node(&format!("telerehab-link-in-{site}")).map_err(be)?;
+    // Wakes a waiter on the peer's link service (a tool such as `echo`; the daemon is
+    // clocked by its device and reads the peer's packets at its next iteration).
+    let mut wakes = Vec::new();
+    for key in keys.iter().filter(|k| k.contains("/link/")) {
+        wakes.push(WakeNotifier::new(&node, key).map_err(be)?);
+    }
     let mut ports = Vec::new();
     for key in keys {
         ports.push(if key.contains("/link/") {
@@ -532,8 +603,14 @@ fn inbound_loop(
     }
     while !stop() {
         match rx.recv_timeout(Duration::from_millis(20)) {
-            Ok((i, bytes)) => match &mut ports[i] {
-                InPort::Link(p) => forward(p, &bytes, sid, c, i, shared_clock),
+            Ok((i, bytes, t_cb)) => match &mut ports[i] {
+                InPort::Link(p) => {
+                    forward(p, &bytes, sid, c, i, shared_clock);
+                    wakes.iter_mut().for_each(WakeNotifier::notify);
+                    if let Ok(mut v) = c.inbound_ns.lock() {
+                        v.push(clock::monotonic_ns().saturating_sub(t_cb));
+                    }
+                }
                 InPort::Events(p) => forward(p, &bytes, sid, c, i, false),
                 InPort::Telemetry(p) => forward(p, &bytes, sid, c, i, false),
             },

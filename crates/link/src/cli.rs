@@ -50,6 +50,10 @@ pub enum Command {
     /// echo across the same veth (one JSON object).
     #[command(after_help = EXIT_CODES_HELP)]
     Bench(crate::bench::BenchArgs),
+    /// zenoh's own round trip over the bridges' link configuration, without iceoryx2 or the
+    /// bridges (`--pong` on the other site); `bench` runs it after the bridge pair.
+    #[command(after_help = EXIT_CODES_HELP)]
+    Zping(crate::zping::ZpingArgs),
 }
 
 /// The session and the local site.
@@ -101,8 +105,10 @@ pub struct BridgeArgs {
     /// Link lease (ms): a silent link is dropped after this long, then reconnected.
     #[arg(long, default_value_t = DEFAULT_LEASE_MS)]
     pub lease_ms: u64,
-    /// Poll period of the local iceoryx2 services (us).
-    #[arg(long, default_value_t = 50)]
+    /// Longest wait (us) between two looks at the local iceoryx2 services: the site's
+    /// daemon wakes the bridge when it publishes, this is the fallback for publishers that
+    /// do not notify.
+    #[arg(long, default_value_t = bridge::DEFAULT_POLL_US)]
     pub poll_us: u64,
     /// Both sites share this machine's clock (namespaces of one machine): also measure the
     /// peer's packets' one-way latency from their send stamps.
@@ -224,6 +230,7 @@ pub fn run(cli: &Cli) -> i32 {
         Command::Echo(a) => run_echo(a),
         Command::Session(a) => crate::session::cli_run(a),
         Command::Bench(a) => crate::bench::cli_run(a),
+        Command::Zping(a) => run_zping(a),
     }
 }
 
@@ -273,6 +280,41 @@ fn run_bridge(a: &BridgeArgs) -> i32 {
             exit::OK
         }
         Err(e) => fail(exit::RUNTIME, &e.0),
+    }
+}
+
+fn run_zping(a: &crate::zping::ZpingArgs) -> i32 {
+    let opts = match a.link.options() {
+        Ok(o) => o,
+        Err(e) => return fail(exit::USAGE, &e),
+    };
+    if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 20_000.0) {
+        return fail(
+            exit::USAGE,
+            &format!("--rate {}: expected 0 < rate <= 20000 Hz", a.rate),
+        );
+    }
+    if a.link.insecure {
+        eprintln!("telerehab link: warning: --insecure: plain TCP, unauthenticated");
+    }
+    zenoh::init_log_from_env_or("error");
+    shutdown::install();
+    if a.pong {
+        match crate::zping::pong(&opts, &shutdown::requested) {
+            Ok(n) => {
+                eprintln!("telerehab link zping --pong: {n} echoed");
+                exit::OK
+            }
+            Err(e) => fail(exit::RUNTIME, &e),
+        }
+    } else {
+        match crate::zping::ping(&opts, a.rate, a.count, &shutdown::requested) {
+            Ok(r) => {
+                println!("{}", serde_json::json!({ "rate_hz": a.rate, "zenoh": r }));
+                exit::OK
+            }
+            Err(e) => fail(exit::RUNTIME, &e),
+        }
     }
 }
 

@@ -27,3 +27,4 @@ pub mod probe;
 pub mod session;
 pub mod site;
 pub mod zconfig;
+pub mod zping;

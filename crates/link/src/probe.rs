@@ -12,6 +12,7 @@
 use std::net::{SocketAddr, UdpSocket};
 use std::time::Duration;
 
+use telerehab_io::transport::wake::{Wake, WakeListener, WakeNotifier};
 use telerehab_io::transport::{self, WirePublisher, WireSubscriber, clock};
 use telerehab_io::wire::{RejectCounters, SitePacket, Validator, packet_channel, session_id};
 
@@ -98,6 +99,9 @@ pub fn probe(
         .map_err(|e| e.to_string())?;
     let mut back = WireSubscriber::<SitePacket>::new(&node, &n.link(end.peer()), sid, u64::MAX)
         .map_err(|e| e.to_string())?;
+    // As a daemon: wake the bridge after each probe; be woken by it for each echo.
+    let mut out_wake = WakeNotifier::new(&node, &n.link(end.site())).map_err(|e| e.to_string())?;
+    let back_wake = WakeListener::new(&node, &n.link(end.peer())).map_err(|e| e.to_string())?;
     let period = (1e9 / rate_hz) as u64;
     let mut rtt = Vec::with_capacity(count as usize);
     let mut one_way = Vec::with_capacity(count as usize);
@@ -119,6 +123,7 @@ pub fn probe(
                 ..Default::default()
             };
             let _ = out.publish(&p);
+            out_wake.notify();
             sent += 1;
             next += period;
             if sent == count {
@@ -144,7 +149,10 @@ pub fn probe(
         if now >= end_ns {
             break;
         }
-        std::thread::sleep(Duration::from_micros(10));
+        let deadline = if sent < count { next } else { end_ns };
+        if back_wake.wait_until(deadline, stop) == Wake::Interrupted {
+            break;
+        }
     }
     let echoed = rtt.len() as u64;
     let mut half: Vec<u64> = rtt.iter().map(|r| r / 2).collect();
@@ -181,6 +189,8 @@ pub fn echo(end: &LinkEnd, stop: &dyn Fn() -> bool) -> Result<EchoCount, String>
         .map_err(|e| e.to_string())?;
     let mut out = WirePublisher::<SitePacket>::new(&node, &n.link(end.site()), sid)
         .map_err(|e| e.to_string())?;
+    let mut out_wake = WakeNotifier::new(&node, &n.link(end.site())).map_err(|e| e.to_string())?;
+    let in_wake = WakeListener::new(&node, &n.link(end.peer())).map_err(|e| e.to_string())?;
     let mut c = EchoCount {
         echoed: 0,
         header_mismatches: 0,
@@ -195,9 +205,13 @@ pub fn echo(end: &LinkEnd, stop: &dyn Fn() -> bool) -> Result<EchoCount, String>
             e.velocity[1] = p.header.stamp_ns as f64;
             e.velocity[2] = t as f64;
             let _ = out.publish(&e);
+            out_wake.notify();
             c.echoed += 1;
         }
-        std::thread::sleep(Duration::from_micros(10));
+        // Woken by the bridge for each probe; 20 ms at most (to see `stop`).
+        if in_wake.wait_until(clock::monotonic_ns() + 20_000_000, stop) == Wake::Interrupted {
+            break;
+        }
     }
     Ok(c)
 }

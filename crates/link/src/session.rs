@@ -72,6 +72,8 @@ pub(crate) struct BridgeOptions<'a> {
     pub insecure: bool,
     /// An observer's common name to admit at the therapist's bridge.
     pub observer: Option<&'a str>,
+    /// The bridges' poll period of their iceoryx2 services (us); `None`: the bridge's default.
+    pub poll_us: Option<u64>,
 }
 
 /// The zenoh link protocol between the two bridges.
@@ -322,12 +324,27 @@ pub(crate) fn start_bridges(
     out: &Path,
     o: &BridgeOptions<'_>,
 ) -> Result<(Proc, Proc, String), String> {
+    start_pair(sites, name, out, o, "bridge", &|_| vec!["bridge".into()])
+}
+
+/// As [`start_bridges`], for any pair of this binary's link processes that take the
+/// bridge's flags: `head(site)` is the subcommand and its own flags, `label` names the
+/// processes' output files in each site's directory.
+pub(crate) fn start_pair(
+    sites: &Sites,
+    name: &str,
+    out: &Path,
+    o: &BridgeOptions<'_>,
+    label: &str,
+    head: &dyn Fn(&Site) -> Vec<String>,
+) -> Result<(Proc, Proc, String), String> {
     let BridgeOptions {
         lease_ms,
         port,
         transport,
         insecure,
         observer,
+        poll_us,
     } = *o;
     let cert_dir = out.join("certs");
     let ca = certs::ca(&cert_dir).map_err(|e| e.0)?;
@@ -349,13 +366,13 @@ pub(crate) fn start_bridges(
     let bridge = |site: &Site| -> Result<Proc, String> {
         let cn = format!("{}.{name}", site.name);
         let file = |f: String| cert_dir.join(f).display().to_string();
-        let mut args: Vec<String> = vec![
-            "bridge".into(),
+        let mut args: Vec<String> = head(site);
+        args.extend([
             "--session".into(),
             name.into(),
             "--site".into(),
             site.name.into(),
-        ];
+        ]);
         if insecure {
             args.push("--insecure".into());
         } else {
@@ -371,6 +388,9 @@ pub(crate) fn start_bridges(
         if let (Some(o), true) = (observer, site.name == THERAPIST) {
             args.extend(["--observer-cn".into(), o.into(), "--telemetry".into()]);
         }
+        if let Some(us) = poll_us {
+            args.extend(["--poll-us".into(), us.to_string()]);
+        }
         args.extend([
             "--lease-ms".into(),
             lease_ms.to_string(),
@@ -385,7 +405,7 @@ pub(crate) fn start_bridges(
             .into(),
             endpoint.clone(),
         ]);
-        Proc::start(site, "bridge", &me, &args)
+        Proc::start(site, label, &me, &args)
     };
     let up = Duration::from_secs(30);
     let mut tb = bridge(&sites.therapist)?;
@@ -457,6 +477,7 @@ fn run_sites(
             transport: a.link_transport,
             insecure: a.insecure,
             observer: a.observer.as_deref(),
+            poll_us: None,
         },
     )
     .map_err(rt)?;
@@ -737,6 +758,10 @@ pub fn merge(name: &str, p: &Value, t: &Value, pb: &Value, tb: &Value, n: &Servi
             "put_failed": b["put_failed"],
             "publish_failed": b["publish_failed"],
             "queue_full": b["queue_full"],
+            "outbound_us": b["outbound_us"],
+            "inbound_us": b["inbound_us"],
+            "link_sent_on_wake": b["link_sent_on_wake"],
+            "link_sent_on_fallback": b["link_sent_on_fallback"],
         })
     };
     json!({

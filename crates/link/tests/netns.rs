@@ -45,7 +45,9 @@ fn a_healthy_link_keeps_every_header_and_accounts_for_every_packet() {
     let s = Sites::new("healthy");
     let session = "nslink";
     s.certs(session);
-    let (pb, tb) = bridges(&s, session, &[]);
+    // A fallback period of 10 s: the bridges forward only because the probe and the echo
+    // wake them (as a daemon does), never because they looked.
+    let (pb, tb) = bridges(&s, session, &["--poll-us", "10000000"]);
     let udp = format!("{}:{}", s.therapist.addr, s.port + 1);
     let echo = sites::spawn(
         &s.therapist,
@@ -143,6 +145,14 @@ fn a_healthy_link_keeps_every_header_and_accounts_for_every_packet() {
     );
     assert_eq!(n(&ts["sent"][from_t]), echoed_by_echo, "{ts}");
     assert_eq!(n(&ps["received"][from_t]), n(&link["echoed"]), "{ps}");
+    // Woken, not polling: with a 10 s fallback, the packets a bridge forwarded at its own
+    // deadlines (its 20 ms peer checks) are a few percent at most; a publisher whose
+    // notification never reached the bridge would leave them all to those deadlines.
+    for b in [&ps, &ts] {
+        let (woken, fallback) = (n(&b["link_sent_on_wake"]), n(&b["link_sent_on_fallback"]));
+        eprintln!("forwarded on a wake-up {woken}, at a deadline {fallback}");
+        assert!(woken > 0 && fallback * 10 < woken, "{b}");
+    }
     for b in [&ps, &ts] {
         assert_eq!(
             n(&b["dropped_in"]) + n(&b["dropped_out"]) + n(&b["put_failed"]),

@@ -165,6 +165,14 @@ fn a_linked_session_stabilises_over_the_link_within_its_loss_budget() {
         "{}",
         v["events"]
     );
+    // Each daemon wakes its bridge after publishing: most link packets leave on a wake-up,
+    // not at the bridge's 1 ms fallback deadline (a daemon that never notified leaves
+    // them all to it).
+    for site in ["patient", "therapist"] {
+        let b = &v["link"]["bridges"][site];
+        let (woken, fallback) = (n(&b["link_sent_on_wake"]), n(&b["link_sent_on_fallback"]));
+        assert!(woken > 0 && fallback < woken, "{site}: {b}");
+    }
     // No reconnection on a healthy link.
     assert_eq!(n(&v["link"]["reconnections"]), 0, "{}", v["link"]);
     // FRR per phase, from the patient site.

@@ -96,6 +96,9 @@ pub struct Site {
     /// The site's devices, in configuration order (none at a therapist site without one).
     devices: Vec<DevicePort>,
     link_pub: WirePublisher<SitePacket>,
+    /// Wakes a waiter on the link service (a site bridge) after this site's link packet,
+    /// telemetry or an event was published: nobody polls for them.
+    link_wake: transport::wake::WakeNotifier,
     link_sub: WireSubscriber<SitePacket>,
     tele_pub: WirePublisher<ControllerTelemetry>,
     event_pub: WirePublisher<WatchdogEvent>,
@@ -237,6 +240,7 @@ impl Site {
             None => controller_max_force(&cfg.controller),
         };
         let link_pub = WirePublisher::new(&node, &names.link(site), sid).map_err(e)?;
+        let link_wake = transport::wake::WakeNotifier::new(&node, &names.link(site)).map_err(e)?;
         let peer_timeout = ns(cfg.watchdog.peer_timeout);
         let link_sub =
             WireSubscriber::new(&node, &names.link(peer), sid, peer_timeout).map_err(e)?;
@@ -257,6 +261,7 @@ impl Site {
                 Role::Therapist => wire_role::THERAPIST,
             },
             link_pub,
+            link_wake,
             link_sub,
             tele_pub,
             event_pub,
@@ -338,6 +343,7 @@ impl Site {
             ..Default::default()
         };
         let _ = self.event_pub.publish(&ev);
+        self.link_wake.notify();
         if self.events.len() < self.events.capacity() {
             // Static texts: no allocation in the loop.
             let (name, reason) = event_text(event, flags, self.wd.trips());
@@ -580,6 +586,7 @@ impl Site {
         tele.network_dropped = loss + over + full;
         let _ = self.link_pub.publish(&packet);
         let _ = self.tele_pub.publish(&tele);
+        self.link_wake.notify();
         if w.event != 0 {
             self.send_event(now, w.event, w.flags, norm(&f_out));
             let site = self.cfg.role.site();
