@@ -1,5 +1,5 @@
-//! The `telerehab link` command line (the `telerehab-link` binary): `bridge`, `certs`, and
-//! the latency probes `probe` and `echo`.
+//! The `telerehab link` command line (the `telerehab-link` binary): `bridge`, `certs`, the
+//! latency probes `probe`, `echo` and `zping`, and the `session` and `bench` runners.
 
 use std::path::PathBuf;
 use std::time::Duration;
@@ -18,7 +18,8 @@ use crate::zconfig::{DEFAULT_LEASE_MS, DEFAULT_RETRY_MS, LinkOptions, Security, 
 ///
 /// One `bridge` per site forwards the session's site-link services (link packets, events,
 /// optionally telemetry) between the site's iceoryx2 services and zenoh. `certs` makes a
-/// clinic CA and the site certificates. `probe` and `echo` measure the link's latency.
+/// clinic CA and the site certificates. `probe` and `echo` measure the link's latency through
+/// the bridges, `zping` zenoh's own without them, `bench` all of them against UDP.
 #[derive(Debug, Parser)]
 #[command(name = "telerehab link", version, verbatim_doc_comment, after_help = EXIT_CODES_HELP)]
 pub struct Cli {
