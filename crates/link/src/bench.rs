@@ -124,12 +124,10 @@ fn measure(
             udp,
         ],
     )?;
-    let budget = Duration::from_secs_f64(2.0 * a.count as f64 / a.rate + 30.0);
-    let t0 = std::time::Instant::now();
-    while !probe.done() && t0.elapsed() < budget && !shutdown::requested() {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    probe.reap(Duration::from_secs(1));
+    run_to_end(
+        &mut probe,
+        Duration::from_secs_f64(2.0 * a.count as f64 / a.rate + 30.0),
+    );
     echo.signal(libc::SIGINT);
     echo.reap(Duration::from_secs(5));
     pb.signal(libc::SIGINT);
@@ -217,12 +215,10 @@ fn zenoh_alone(
             v
         },
     )?;
-    let budget = Duration::from_secs_f64(a.count as f64 / a.rate + 30.0);
-    let t0 = std::time::Instant::now();
-    while !ping.done() && t0.elapsed() < budget && !shutdown::requested() {
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    ping.reap(Duration::from_secs(1));
+    run_to_end(
+        &mut ping,
+        Duration::from_secs_f64(a.count as f64 / a.rate + 30.0),
+    );
     pong.signal(libc::SIGINT);
     pong.reap(Duration::from_secs(5));
     let v = ping.json();
@@ -235,13 +231,19 @@ fn zenoh_alone(
     Ok(v)
 }
 
+/// Lets `p` run until it exits, `budget` passes or an interrupt, then reaps it.
+fn run_to_end(p: &mut Proc, budget: Duration) {
+    let t0 = std::time::Instant::now();
+    while !p.done() && t0.elapsed() < budget && !shutdown::requested() {
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    p.reap(Duration::from_secs(1));
+}
+
 /// CLI entry; returns the exit code.
 pub fn cli_run(a: &BenchArgs) -> i32 {
-    if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 20_000.0) {
-        eprintln!(
-            "telerehab link: error: --rate {}: expected 0 < rate <= 20000 Hz",
-            a.rate
-        );
+    if let Err(e) = crate::cli::check_rate(a.rate) {
+        eprintln!("telerehab link: error: {e}");
         return exit::USAGE;
     }
     match run(a) {

@@ -153,6 +153,18 @@ pub struct Summary {
     /// ... and those found only at the fallback deadline ([`BridgeSettings::poll`]) or at
     /// the bridge's own periodic checks: a publisher that does not notify.
     pub link_sent_on_fallback: u64,
+    /// The zenoh session's close did not finish within its bounded wait.
+    pub close_timed_out: bool,
+}
+
+/// Closes `session` on a thread of its own; false when that takes longer than `limit`.
+fn close_within(session: zenoh::Session, limit: Duration) -> bool {
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        let _ = session.close().wait();
+        let _ = tx.send(());
+    });
+    rx.recv_timeout(limit).is_ok()
 }
 
 fn percentiles(v: &Mutex<Vec<u64>>) -> Percentiles {
@@ -301,10 +313,17 @@ pub fn run(
         out.and(inb)
     });
     drop(subscribers);
-    let _ = session.close().wait();
+    // The summary does not wait for zenoh: a close that hangs (seen once after a
+    // reconnection) must not lose it. The close gets a bounded wait; the process exits
+    // after it either way.
+    let close_timed_out = !close_within(session, Duration::from_secs(3));
+    if close_timed_out {
+        eprintln!("telerehab link: the zenoh session did not close within 3 s; exiting anyway");
+    }
     result?;
     let load = |a: &AtomicU64| a.load(Ordering::Relaxed);
     Ok(Summary {
+        close_timed_out,
         session: end.names().session().to_string(),
         site: end.site().to_string(),
         sent: out_keys

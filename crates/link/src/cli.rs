@@ -171,6 +171,15 @@ pub struct EchoArgs {
     pub udp: Option<std::net::SocketAddr>,
 }
 
+/// `--rate` of the probes: finite, above 0 and at most 20 kHz.
+pub fn check_rate(rate: f64) -> Result<(), String> {
+    if rate.is_finite() && rate > 0.0 && rate <= 20_000.0 {
+        Ok(())
+    } else {
+        Err(format!("--rate {rate}: expected 0 < rate <= 20000 Hz"))
+    }
+}
+
 fn fail(code: i32, msg: &str) -> i32 {
     eprintln!(
         "telerehab link: error: {}",
@@ -289,11 +298,8 @@ fn run_zping(a: &crate::zping::ZpingArgs) -> i32 {
         Ok(o) => o,
         Err(e) => return fail(exit::USAGE, &e),
     };
-    if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 20_000.0) {
-        return fail(
-            exit::USAGE,
-            &format!("--rate {}: expected 0 < rate <= 20000 Hz", a.rate),
-        );
+    if let Err(e) = check_rate(a.rate) {
+        return fail(exit::USAGE, &e);
     }
     if a.link.insecure {
         eprintln!("telerehab link: warning: --insecure: plain TCP, unauthenticated");
@@ -353,11 +359,8 @@ fn run_probe(a: &ProbeArgs) -> i32 {
         Ok(e) => e,
         Err(e) => return fail(exit::USAGE, &e),
     };
-    if !(a.rate.is_finite() && a.rate > 0.0 && a.rate <= 20_000.0) {
-        return fail(
-            exit::USAGE,
-            &format!("--rate {}: expected 0 < rate <= 20000 Hz", a.rate),
-        );
+    if let Err(e) = check_rate(a.rate) {
+        return fail(exit::USAGE, &e);
     }
     shutdown::install();
     let link = match probe::probe(

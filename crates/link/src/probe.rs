@@ -78,6 +78,26 @@ pub struct ProbeReport {
     pub max_silence_ms: f64,
 }
 
+impl ProbeReport {
+    /// The report of `sent` probes whose echoes came back after the round trips `rtt` (ns);
+    /// the one-way estimate is half of each.
+    pub fn of_round_trips(sent: u64, mut rtt: Vec<u64>) -> Self {
+        let echoed = rtt.len() as u64;
+        let mut half: Vec<u64> = rtt.iter().map(|r| r / 2).collect();
+        Self {
+            sent,
+            echoed,
+            lost: sent.saturating_sub(echoed),
+            rtt_us: Percentiles::of_ns(&mut rtt),
+            one_way_estimate_us: Percentiles::of_ns(&mut half),
+            one_way_shared_clock_us: None,
+            validator: RejectCounters::default(),
+            last_echoed_seq: echoed.saturating_sub(1),
+            max_silence_ms: 0.0,
+        }
+    }
+}
+
 // Echo payload layout: velocity[0] = probe sequence, velocity[1] = probe send stamp (ns),
 // velocity[2] = echo arrival stamp (ns, the echo's clock). f64 holds integers below 2^53
 // exactly (104 days of nanoseconds).
@@ -154,18 +174,12 @@ pub fn probe(
             break;
         }
     }
-    let echoed = rtt.len() as u64;
-    let mut half: Vec<u64> = rtt.iter().map(|r| r / 2).collect();
     Ok(ProbeReport {
-        sent,
-        echoed,
-        lost: sent.saturating_sub(echoed),
-        rtt_us: Percentiles::of_ns(&mut rtt),
-        one_way_estimate_us: Percentiles::of_ns(&mut half),
         one_way_shared_clock_us: Some(Percentiles::of_ns(&mut one_way)),
         validator: validator.counters(),
         last_echoed_seq,
         max_silence_ms: max_silence_ns as f64 / 1e6,
+        ..ProbeReport::of_round_trips(sent, rtt)
     })
 }
 
@@ -276,19 +290,7 @@ pub fn udp_probe(to: SocketAddr, rate_hz: f64, count: u64) -> Result<ProbeReport
         }
         clock::sleep_until(next, || false);
     }
-    let echoed = rtt.len() as u64;
-    let mut half: Vec<u64> = rtt.iter().map(|r| r / 2).collect();
-    Ok(ProbeReport {
-        sent: count,
-        echoed,
-        lost: count - echoed.min(count),
-        rtt_us: Percentiles::of_ns(&mut rtt),
-        one_way_estimate_us: Percentiles::of_ns(&mut half),
-        one_way_shared_clock_us: None,
-        validator: RejectCounters::default(),
-        last_echoed_seq: echoed.saturating_sub(1),
-        max_silence_ms: 0.0,
-    })
+    Ok(ProbeReport::of_round_trips(count, rtt))
 }
 
 #[cfg(test)]

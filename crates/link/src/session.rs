@@ -613,6 +613,22 @@ fn run_sites(
     v["link"]["endpoint"] = json!(endpoint);
     v["link"]["cuts"] = json!(cut_log);
     v["link"]["bridge_failed"] = json!(bridge_died);
+    // A bridge without a summary is said so (its counts in `link.*` are then the logs').
+    let missing: Vec<&str> = [(PATIENT, &pb), (THERAPIST, &tb)]
+        .into_iter()
+        .filter(|(_, b)| b.json().is_null())
+        .map(|(site, _)| site)
+        .collect();
+    if !missing.is_empty() {
+        eprintln!(
+            "telerehab link session {name}: warning: no summary from the {} bridge(s); \
+             the link's counts come from the receiving logs",
+            missing.join(" and ")
+        );
+    }
+    v["link"]["bridges_without_summary"] = json!(missing);
+    v["exit_codes"]["patient-bridge"] = json!(pb.exit);
+    v["exit_codes"]["therapist-bridge"] = json!(tb.exit);
     v["exit_codes"]["patient-part"] = json!(pp.exit);
     v["exit_codes"]["therapist-part"] = json!(tp.exit);
     Ok(v)
@@ -635,8 +651,19 @@ fn direction(
     let topics = [names.link(from), names.events(from)];
     let daemon = &sender["processes"][from];
     let published: u64 = topics.iter().map(|t| u(&daemon["published"][t])).sum();
-    let forwarded: u64 = topics.iter().map(|t| u(&out_bridge["sent"][t])).sum();
-    let delivered: u64 = topics.iter().map(|t| u(&in_bridge["received"][t])).sum();
+    // A bridge that gave no summary (killed at the end): its counts are unknown, not 0.
+    let forwarded = (!out_bridge.is_null()).then(|| {
+        topics
+            .iter()
+            .map(|t| u(&out_bridge["sent"][t]))
+            .sum::<u64>()
+    });
+    let delivered_by_bridge = (!in_bridge.is_null()).then(|| {
+        topics
+            .iter()
+            .map(|t| u(&in_bridge["received"][t]))
+            .sum::<u64>()
+    });
     let (mut logged, mut gaps) = (0, 0);
     let mut ranges: Vec<Value> = Vec::new();
     for t in &topics {
@@ -655,10 +682,13 @@ fn direction(
             }
         }
     }
+    // Without the receiving bridge's count, the receiver's log says what arrived.
+    let delivered = delivered_by_bridge.unwrap_or(logged);
     json!({
         "published": published,
         "forwarded": forwarded,
         "delivered": delivered,
+        "delivered_from": if delivered_by_bridge.is_some() { "bridge" } else { "peer log" },
         // Published by the sender's daemon and never delivered by the receiver's bridge:
         // lost on the link (zenoh, or the bridges' iceoryx2 ends).
         "lost": published.saturating_sub(delivered),
@@ -934,5 +964,15 @@ mod tests {
         assert_eq!(v["messages"]["lost_in_peer_log"], 1, "{v}");
         assert_eq!(v["messages"]["lost"], 21, "{v}");
         assert_eq!(v["link"]["therapist_to_patient"]["gaps_at_peer"], 11);
+
+        // The patient's bridge gave no summary: what it forwarded is unknown (not 0), and
+        // what reached the patient is what the patient's log holds, not "all lost".
+        let v = merge("s", &p, &t, &Value::Null, &tb, &n);
+        let tp = &v["link"]["therapist_to_patient"];
+        assert_eq!(tp["delivered_from"], "peer log", "{tp}");
+        assert_eq!(tp["delivered"], 989, "{tp}");
+        assert_eq!(tp["lost"], 11, "{tp}");
+        assert!(v["link"]["patient_to_therapist"]["forwarded"].is_null());
+        assert_eq!(v["link"]["patient_to_therapist"]["delivered"], 990);
     }
 }

@@ -20,7 +20,7 @@ use zenoh::qos::{CongestionControl, Priority};
 
 use crate::bridge::PingKeys;
 use crate::cli::BridgeArgs;
-use crate::probe::{Percentiles, ProbeReport};
+use crate::probe::ProbeReport;
 use crate::zconfig::LinkOptions;
 
 /// `telerehab link zping`.
@@ -161,18 +161,6 @@ pub fn ping(
     clock::sleep_until(clock::monotonic_ns() + 500_000_000, stop);
     drop(sub);
     let _ = s.close().wait();
-    let mut rtt = rtt.lock().map(|v| v.clone()).unwrap_or_default();
-    let echoed = rtt.len() as u64;
-    let mut half: Vec<u64> = rtt.iter().map(|r| r / 2).collect();
-    Ok(ProbeReport {
-        sent,
-        echoed,
-        lost: sent.saturating_sub(echoed),
-        rtt_us: Percentiles::of_ns(&mut rtt),
-        one_way_estimate_us: Percentiles::of_ns(&mut half),
-        one_way_shared_clock_us: None,
-        validator: Default::default(),
-        last_echoed_seq: echoed.saturating_sub(1),
-        max_silence_ms: 0.0,
-    })
+    let rtt = rtt.lock().map(|v| v.clone()).unwrap_or_default();
+    Ok(ProbeReport::of_round_trips(sent, rtt))
 }
