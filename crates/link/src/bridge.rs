@@ -155,6 +155,11 @@ pub struct Summary {
     pub link_sent_on_fallback: u64,
     /// The zenoh session's close did not finish within its bounded wait.
     pub close_timed_out: bool,
+    /// Link handshakes that failed at this bridge: peers refused for their certificate (or
+    /// for none), and handshakes that broke off ([`crate::refusals`]).
+    pub handshakes_failed: u64,
+    /// The same, per reason as zenoh words it.
+    pub handshake_failure_reasons: std::collections::BTreeMap<String, u64>,
 }
 
 /// Closes `session` on a thread of its own; false when that takes longer than `limit`.
@@ -322,8 +327,11 @@ pub fn run(
     }
     result?;
     let load = |a: &AtomicU64| a.load(Ordering::Relaxed);
+    let (handshakes_failed, handshake_failure_reasons) = crate::refusals::failed();
     Ok(Summary {
         close_timed_out,
+        handshakes_failed,
+        handshake_failure_reasons,
         session: end.names().session().to_string(),
         site: end.site().to_string(),
         sent: out_keys

@@ -258,9 +258,9 @@ fn run_bridge(a: &BridgeArgs) -> i32 {
              unencrypted; anyone on the network can read and inject packets"
         );
     }
-    // zenoh's own diagnostics (refused handshakes, closed links) on stderr; RUST_LOG=debug
-    // for more.
-    zenoh::init_log_from_env_or("error");
+    // zenoh's own diagnostics (closed links, ...) on stderr, RUST_LOG=debug for more; the
+    // refused handshakes counted whatever RUST_LOG says.
+    crate::refusals::init();
     shutdown::install();
     let settings = BridgeSettings {
         poll: Duration::from_micros(a.poll_us.max(1)),
@@ -304,7 +304,7 @@ fn run_zping(a: &crate::zping::ZpingArgs) -> i32 {
     if a.link.insecure {
         eprintln!("telerehab link: warning: --insecure: plain TCP, unauthenticated");
     }
-    zenoh::init_log_from_env_or("error");
+    crate::refusals::init();
     shutdown::install();
     if a.pong {
         match crate::zping::pong(&opts, &shutdown::requested) {

@@ -24,6 +24,7 @@ pub mod certs;
 pub mod cli;
 pub mod netns;
 pub mod probe;
+pub mod refusals;
 pub mod session;
 pub mod site;
 pub mod zconfig;

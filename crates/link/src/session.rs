@@ -792,6 +792,8 @@ pub fn merge(name: &str, p: &Value, t: &Value, pb: &Value, tb: &Value, n: &Servi
             "inbound_us": b["inbound_us"],
             "link_sent_on_wake": b["link_sent_on_wake"],
             "link_sent_on_fallback": b["link_sent_on_fallback"],
+            "handshakes_failed": b["handshakes_failed"],
+            "handshake_failure_reasons": b["handshake_failure_reasons"],
         })
     };
     json!({

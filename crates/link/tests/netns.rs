@@ -331,6 +331,17 @@ fn peers_without_a_valid_certificate_for_the_site_are_refused() {
         0,
         "the access control, not the bridge, stopped them: {ts}"
     );
+    // The refusals are counted at the bridge (no certificate, another CA's: each retried
+    // every 100-200 ms for 2 s), with zenoh's reason.
+    assert!(n(&ts["handshakes_failed"]) >= 2, "{ts}");
+    assert!(
+        ts["handshake_failure_reasons"]
+            .as_object()
+            .unwrap()
+            .keys()
+            .any(|r| r.to_lowercase().contains("certificate")),
+        "{ts}"
+    );
     // Only the CA-signed rogues got a transport at all (and nothing through it).
     assert!(n(&ts["peer_up"]) <= 2, "{ts}");
 }
