@@ -162,18 +162,16 @@ fn a_healthy_link_keeps_every_header_and_accounts_for_every_packet() {
     }
 }
 
-#[test]
-fn without_the_bridges_nothing_crosses_between_the_sites() {
-    // The sites share no iceoryx2 root: an echo at the therapist site never sees the
-    // patient's probes unless bridges carry them.
-    let s = Sites::new("isolated");
-    let session = "nsiso";
+/// An echo at the therapist's site, then (300 ms later) a probe of `count` packets at 1 kHz
+/// at the patient's.
+fn echo_and_probe(s: &Sites, session: &str, count: u64) -> (sites::Proc, sites::Proc) {
     let echo = sites::spawn(
         &s.therapist,
         "echo",
         &["echo", "--session", session, "--site", "therapist"],
     );
     std::thread::sleep(Duration::from_millis(300));
+    let count = count.to_string();
     let probe = sites::spawn(
         &s.patient,
         "probe",
@@ -184,9 +182,19 @@ fn without_the_bridges_nothing_crosses_between_the_sites() {
             "--site",
             "patient",
             "--count",
-            "300",
+            &count,
         ],
     );
+    (echo, probe)
+}
+
+#[test]
+fn without_the_bridges_nothing_crosses_between_the_sites() {
+    // The sites share no iceoryx2 root: an echo at the therapist site never sees the
+    // patient's probes unless bridges carry them.
+    let s = Sites::new("isolated");
+    let session = "nsiso";
+    let (echo, probe) = echo_and_probe(&s, session, 300);
     let report = last_json(&probe.wait(Duration::from_secs(30)));
     drop(echo);
     assert_eq!(n(&report["link"]["sent"]), 300, "{report}");
@@ -359,25 +367,7 @@ fn a_cut_link_comes_back_by_itself() {
     let session = "nscut";
     s.certs(session);
     let (pb, tb) = bridges(&s, session, &["--lease-ms", "500"]);
-    let echo = sites::spawn(
-        &s.therapist,
-        "echo",
-        &["echo", "--session", session, "--site", "therapist"],
-    );
-    std::thread::sleep(Duration::from_millis(300));
-    let probe = sites::spawn(
-        &s.patient,
-        "probe",
-        &[
-            "probe",
-            "--session",
-            session,
-            "--site",
-            "patient",
-            "--count",
-            "6000",
-        ],
-    );
+    let (echo, probe) = echo_and_probe(&s, session, 6000);
     std::thread::sleep(Duration::from_secs(2));
     s.link_up(false);
     std::thread::sleep(Duration::from_secs(2));
