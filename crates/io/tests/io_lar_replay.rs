@@ -480,7 +480,12 @@ fn a_device_killed_mid_push_gives_zero_torque_within_device_timeout_plus_ramp() 
             .all(|e| e.watchdog & watchdog_flags::DEVICE_NON_FINITE == 0),
         "{trip:?}"
     );
-    let v = &run.summary;
+    assert_patient_tripped_for(&run.summary, "device silent");
+}
+
+/// The session's summary has a patient `tripped` event whose reason says `why`, and the
+/// patient daemon reached its safe state.
+fn assert_patient_tripped_for(v: &serde_json::Value, why: &str) {
     assert!(
         v["events"]
             .as_array()
@@ -488,8 +493,8 @@ fn a_device_killed_mid_push_gives_zero_torque_within_device_timeout_plus_ramp() 
             .iter()
             .any(|e| e["site"] == "patient"
                 && e["event"] == "tripped"
-                && e["reason"].as_str().unwrap_or("").contains("device silent")),
-        "{v}"
+                && e["reason"].as_str().unwrap_or("").contains(why)),
+        "no patient trip for `{why}`: {v}"
     );
     assert_event(v, "patient", "safe_reached");
 }
@@ -500,18 +505,7 @@ fn a_device_killed_mid_push_gives_zero_torque_within_device_timeout_plus_ramp() 
 #[test]
 fn a_killed_supervisor_stops_the_replay_in_its_safe_state_within_peer_timeout_plus_ramp() {
     let (run, _, _, _) = kill_during_a_push("therapist", watchdog_flags::PEER_SILENT);
-    let v = &run.summary;
-    assert!(
-        v["events"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .any(|e| e["site"] == "patient"
-                && e["event"] == "tripped"
-                && e["reason"].as_str().unwrap_or("").contains("peer silent")),
-        "{v}"
-    );
-    assert_event(v, "patient", "safe_reached");
+    assert_patient_tripped_for(&run.summary, "peer silent");
     assert!(
         run.stderr.contains("therapist") && run.stderr.contains("SIGKILL"),
         "{}",
