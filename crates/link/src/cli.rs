@@ -294,13 +294,13 @@ fn run_bridge(a: &BridgeArgs) -> i32 {
 }
 
 fn run_zping(a: &crate::zping::ZpingArgs) -> i32 {
+    if let Err(e) = check_rate(a.rate) {
+        return fail(exit::USAGE, &e);
+    }
     let opts = match a.link.options() {
         Ok(o) => o,
         Err(e) => return fail(exit::USAGE, &e),
     };
-    if let Err(e) = check_rate(a.rate) {
-        return fail(exit::USAGE, &e);
-    }
     if a.link.insecure {
         eprintln!("telerehab link: warning: --insecure: plain TCP, unauthenticated");
     }

@@ -188,6 +188,28 @@ fn echo_and_probe(s: &Sites, session: &str, count: u64) -> (sites::Proc, sites::
     (echo, probe)
 }
 
+/// `telerehab link zping` (what `link bench` compares the bridges with): zenoh alone, with
+/// the bridges' security and access control, carries the pings between the sites and back.
+#[test]
+fn zenoh_alone_carries_the_pings_between_the_sites() {
+    let s = Sites::new("zping");
+    let session = "nszping";
+    s.certs(session);
+    let pong = s.link_process(&s.therapist, session, "zping", &["--pong"]);
+    assert!(pong.wait_for("zenoh open", UP), "{}", pong.stderr());
+    let ping = s.link_process(&s.patient, session, "zping", &["--count", "300"]);
+    let v = last_json(&ping.wait(Duration::from_secs(60)));
+    pong.stop();
+    eprintln!("zping: {v}");
+    let z = &v["zenoh"];
+    assert_eq!(n(&z["sent"]), 300, "{v}");
+    // Every ping came back but a few a loaded machine may drop (express, drop on
+    // congestion), each with a positive round trip.
+    assert!(n(&z["echoed"]) >= 290, "{v}");
+    assert_eq!(n(&z["lost"]), 300 - n(&z["echoed"]), "{v}");
+    assert!(z["rtt_us"]["p50"].as_f64().unwrap() > 0.0, "{v}");
+}
+
 #[test]
 fn without_the_bridges_nothing_crosses_between_the_sites() {
     // The sites share no iceoryx2 root: an echo at the therapist site never sees the

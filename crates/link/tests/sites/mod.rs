@@ -213,6 +213,12 @@ impl Sites {
     /// Starts the bridge of `site` over TLS with the session's own certificates; the
     /// therapist listens, the patient connects.
     pub fn bridge(&self, site: &Site, session: &str, extra: &[&str]) -> Proc {
+        self.link_process(site, session, "bridge", extra)
+    }
+
+    /// `telerehab-link <sub>` with the bridge's flags for `site` (its certificates, listen
+    /// or connect) and `extra`; its output files are named `<sub>-<site>`.
+    pub fn link_process(&self, site: &Site, session: &str, sub: &str, extra: &[&str]) -> Proc {
         let cn = format!("{}.{session}", site.name);
         let (ca, cert, key) = (
             self.cert("ca", "pem"),
@@ -221,7 +227,7 @@ impl Sites {
         );
         let ep = self.secure_endpoint();
         let mut args = vec![
-            "bridge",
+            sub,
             "--session",
             session,
             "--site",
@@ -241,7 +247,7 @@ impl Sites {
         });
         args.push(&ep);
         args.extend_from_slice(extra);
-        spawn(site, &format!("bridge-{}", site.name), &args)
+        spawn(site, &format!("{sub}-{}", site.name), &args)
     }
 
     /// Sets the patient's veth end down (`false`) or up.
