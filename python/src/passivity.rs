@@ -95,7 +95,8 @@ fn prefault<T>(column: &mut [T]) {
     let _ = column;
 }
 
-/// The sample loop, monomorphic in the law and N.
+/// The sample loop, monomorphic in the law and N: the variant of the stabiliser is matched
+/// once per run, not once per sample.
 fn run_n<const N: usize>(
     law: &mut PatientStabiliser<N>,
     v: &[f64],
@@ -103,6 +104,24 @@ fn run_n<const N: usize>(
     out: &mut [f64],
     tel: &mut RunTelemetry,
 ) {
+    match law {
+        PatientStabiliser::None(c) => fill::<N, _>(c, v, f, out, tel),
+        PatientStabiliser::Tdpc(c) => fill::<N, _>(c, v, f, out, tel),
+        PatientStabiliser::Mtdpc(c) => fill::<N, _>(c, v, f, out, tel),
+    }
+}
+
+/// One law's steps over the samples, its output and telemetry written column by column.
+#[inline]
+fn fill<const N: usize, L>(
+    law: &mut L,
+    v: &[f64],
+    f: &[f64],
+    out: &mut [f64],
+    tel: &mut RunTelemetry,
+) where
+    L: Law<Input = PortInput<N>, Output = SVector<f64, N>, Telemetry = PassivityTelemetry>,
+{
     let columns = tel
         .observed
         .iter_mut()
@@ -115,7 +134,12 @@ fn run_n<const N: usize>(
         .zip(f.chunks_exact(N))
         .zip(out.chunks_exact_mut(N));
     for (((vc, fc), oc), ((((obs, alpha), credited), carried), fault)) in samples.zip(columns) {
-        let t = step_n::<N>(law, vc, fc, oc);
+        let input = PortInput::new(
+            SVector::<f64, N>::from_column_slice(vc),
+            SVector::<f64, N>::from_column_slice(fc),
+        );
+        oc.copy_from_slice(law.step(&input).as_slice());
+        let t = law.telemetry();
         *obs = t.observed_energy;
         *alpha = t.alpha;
         *credited = t.credited_energy;

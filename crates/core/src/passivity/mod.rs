@@ -28,6 +28,7 @@ macro_rules! port_law {
             fn step(&mut self, input: &Self::Input) -> Self::Output {
                 $law::step(self, &input.v_p, &input.f_th_hat)
             }
+            #[inline]
             fn telemetry(&self) -> Self::Telemetry {
                 $law::telemetry(self)
             }

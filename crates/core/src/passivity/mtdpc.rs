@@ -104,6 +104,7 @@ impl<const N: usize> Mtdpc<N> {
     }
 
     /// Telemetry of the last step.
+    #[inline]
     pub fn telemetry(&self) -> PassivityTelemetry {
         self.port.telemetry()
     }

@@ -81,6 +81,7 @@ impl<const N: usize> Tdpc<N> {
     }
 
     /// Telemetry of the last step.
+    #[inline]
     pub fn telemetry(&self) -> PassivityTelemetry {
         self.port.telemetry()
     }
