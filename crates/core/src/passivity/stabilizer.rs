@@ -139,10 +139,10 @@ impl<const N: usize> PassivityStabilizer<N> {
     /// A non-finite or absurd input returns a zero force (the safe output), raises the fault
     /// flag and leaves the observer untouched.
     ///
-    /// `#[inline]`: a caller's sample loop (the Python `run`, the simulator) then keeps the
-    /// telemetry in registers instead of reloading the struct this call just stored, whose
-    /// 16-byte loads of 8-byte stores stall on store forwarding (issue 17).
-    #[inline]
+    /// Always inlined: a caller's sample loop (the Python `run`, the simulator) then keeps
+    /// the telemetry in registers instead of reloading the struct this call just stored
+    /// (issue 17). The rare paths (refused input, saturation) stay small.
+    #[inline(always)]
     pub fn step(&mut self, v_p: &SVector<f64, N>, f_th_hat: &SVector<f64, N>) -> SVector<f64, N> {
         let fault = check_input(v_p, self.limits.velocity_sanity)
             | check_input(f_th_hat, self.limits.force_sanity);
