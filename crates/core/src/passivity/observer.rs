@@ -68,7 +68,7 @@ impl WindowedEnergyObserver {
     }
 
     /// The sample period (s).
-    pub fn dt(&self) -> f64 {
+    pub const fn dt(&self) -> f64 {
         self.dt
     }
 

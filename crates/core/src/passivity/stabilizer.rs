@@ -89,8 +89,12 @@ fn scaled_to<const N: usize>(v: SVector<f64, N>, limit: f64, n: f64) -> SVector<
 pub struct PassivityStabilizer<const N: usize> {
     observer: WindowedEnergyObserver,
     credit: f64,
+    /// `-1 / dT` (1/s), computed once: eq. (39)'s dissipation `-LOP_obs / dT` is then one
+    /// multiplication, `LOP_obs * (-1 / dT)`, the same number as `(-LOP_obs) * (1 / dT)`.
+    neg_inv_dt: f64,
     limits: StabilizerLimits,
-    credited_energy: f64,
+    /// Telemetry of the last step; its `credited_energy` is the running integral of eq. (44)
+    /// and its `credit` is `credit` (both kept here only, not twice).
     telemetry: PassivityTelemetry,
 }
 
@@ -118,10 +122,10 @@ impl<const N: usize> PassivityStabilizer<N> {
         limits: StabilizerLimits,
     ) -> Self {
         Self {
+            neg_inv_dt: -(1.0 / observer.dt()),
             observer,
             credit,
             limits,
-            credited_energy: 0.0,
             telemetry: PassivityTelemetry {
                 observed_energy: 0.0,
                 alpha: 0.0,
@@ -147,16 +151,7 @@ impl<const N: usize> PassivityStabilizer<N> {
         let fault = check_input(v_p, self.limits.velocity_sanity)
             | check_input(f_th_hat, self.limits.force_sanity);
         if fault.input_refused() {
-            self.observer.record_dissipation(0.0);
-            self.telemetry = PassivityTelemetry {
-                observed_energy: self.observer.observed(),
-                alpha: 0.0,
-                credit: self.credit,
-                credited_energy: self.credited_energy,
-                carried_deficit: 0.0,
-                fault,
-            };
-            return SVector::zeros();
+            return self.refuse(fault);
         }
         let dt = self.observer.dt();
         let v2 = v_p.dot(v_p);
@@ -165,9 +160,13 @@ impl<const N: usize> PassivityStabilizer<N> {
         // eq. (40)
         let lop = self.observer.observe(p_l);
         let mut fault = Fault::NONE;
-        // eq. (39)
+        // eq. (39). Both of its values are computed and one is selected (no branch on the
+        // sign of LOP_obs, which the hand's motion makes hard to predict; issue 17): the
+        // damper's alpha and its dissipation `-LOP_obs / dT` when it acts, else 0.
         let damped = lop < 0.0 && v2 > MIN_DAMPED_SPEED * MIN_DAMPED_SPEED;
-        let mut alpha = if damped { -lop / (dt * v2) } else { 0.0 };
+        let alpha_damped = -lop / (dt * v2);
+        let dissipation_damped = lop * self.neg_inv_dt;
+        let mut alpha = if damped { alpha_damped } else { 0.0 };
         // Whether the damper delivers exactly the alpha of eq. (39): not when the damping
         // bound, a non-finite alpha or the saturation cut it.
         let mut exact = true;
@@ -208,7 +207,7 @@ impl<const N: usize> PassivityStabilizer<N> {
         let dissipation = if !exact {
             (f_th_hat - f_out).dot(v_p)
         } else if damped {
-            -lop * (1.0 / dt)
+            dissipation_damped
         } else {
             0.0
         };
@@ -218,17 +217,29 @@ impl<const N: usize> PassivityStabilizer<N> {
         if carried < -1e-12 {
             fault |= Fault::DEFICIT_CARRIED;
         }
-        // eq. (44) with the limb credit in place of the reaction energy.
-        self.credited_energy += (p_l + dissipation) * dt;
-        self.telemetry = PassivityTelemetry {
-            observed_energy: lop,
-            alpha,
-            credit: self.credit,
-            credited_energy: self.credited_energy,
-            carried_deficit: carried,
-            fault,
-        };
+        // eq. (44) with the limb credit in place of the reaction energy. The telemetry is
+        // written field by field: `credit` is already there.
+        let t = &mut self.telemetry;
+        t.credited_energy += (p_l + dissipation) * dt;
+        t.observed_energy = lop;
+        t.alpha = alpha;
+        t.carried_deficit = carried;
+        t.fault = fault;
         f_out
+    }
+
+    /// A refused (non-finite or absurd) input: the zero force, the fault, the observer
+    /// untouched. Out of line and cold, so the inlined `step` stays small.
+    #[cold]
+    #[inline(never)]
+    fn refuse(&mut self, fault: Fault) -> SVector<f64, N> {
+        self.observer.record_dissipation(0.0);
+        let t = &mut self.telemetry;
+        t.observed_energy = self.observer.observed();
+        t.alpha = 0.0;
+        t.carried_deficit = 0.0;
+        t.fault = fault;
+        SVector::zeros()
     }
 
     /// Telemetry of the last step.
@@ -255,7 +266,6 @@ impl<const N: usize> PassivityStabilizer<N> {
     /// Back to rest.
     pub fn reset(&mut self) {
         self.observer.reset();
-        self.credited_energy = 0.0;
         self.telemetry = PassivityTelemetry {
             credit: self.credit,
             ..PassivityTelemetry::default()
