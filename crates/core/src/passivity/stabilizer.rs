@@ -365,4 +365,171 @@ mod tests {
             }
         }
     }
+
+    /// The step as it was before issue 17's branch-free form: a branch on eq. (39)'s
+    /// condition, `-LOP_obs * (1 / dT)` divided each sample, the telemetry as one struct.
+    /// `step` must give the same bits (output and every telemetry field) on every path.
+    struct Branchy {
+        observer: WindowedEnergyObserver,
+        credit: f64,
+        limits: StabilizerLimits,
+        credited_energy: f64,
+        telemetry: PassivityTelemetry,
+    }
+
+    impl Branchy {
+        fn step(&mut self, v_p: &Vector2<f64>, f_th_hat: &Vector2<f64>) -> Vector2<f64> {
+            let fault = check_input(v_p, self.limits.velocity_sanity)
+                | check_input(f_th_hat, self.limits.force_sanity);
+            if fault.input_refused() {
+                self.observer.record_dissipation(0.0);
+                self.telemetry = PassivityTelemetry {
+                    observed_energy: self.observer.observed(),
+                    alpha: 0.0,
+                    credit: self.credit,
+                    credited_energy: self.credited_energy,
+                    carried_deficit: 0.0,
+                    fault,
+                };
+                return Vector2::zeros();
+            }
+            let dt = self.observer.dt();
+            let v2 = v_p.dot(v_p);
+            let p_l = self.credit * v2 - f_th_hat.dot(v_p);
+            let lop = self.observer.observe(p_l);
+            let mut fault = Fault::NONE;
+            let damped = lop < 0.0 && v2 > MIN_DAMPED_SPEED * MIN_DAMPED_SPEED;
+            let mut alpha = if damped { -lop / (dt * v2) } else { 0.0 };
+            let mut exact = true;
+            if let Some(max_d) = self.limits.max_damping
+                && alpha > max_d
+            {
+                alpha = max_d;
+                exact = false;
+            }
+            if !alpha.is_finite() {
+                alpha = 0.0;
+                exact = false;
+            }
+            let f_mod = f_th_hat - v_p * alpha;
+            let f_out = match self.limits.max_force {
+                Some(limit) => {
+                    let n = norm(&f_mod);
+                    if n > limit && n > 0.0 {
+                        fault |= Fault::SATURATED;
+                        exact = false;
+                        f_mod * (limit / n)
+                    } else {
+                        f_mod
+                    }
+                }
+                None => f_mod,
+            };
+            let dissipation = if !exact {
+                (f_th_hat - f_out).dot(v_p)
+            } else if damped {
+                -lop * (1.0 / dt)
+            } else {
+                0.0
+            };
+            self.observer.record_dissipation(dissipation);
+            let after = lop + dissipation * dt;
+            let carried = if after < 0.0 { after } else { 0.0 };
+            if carried < -1e-12 {
+                fault |= Fault::DEFICIT_CARRIED;
+            }
+            self.credited_energy += (p_l + dissipation) * dt;
+            self.telemetry = PassivityTelemetry {
+                observed_energy: lop,
+                alpha,
+                credit: self.credit,
+                credited_energy: self.credited_energy,
+                carried_deficit: carried,
+                fault,
+            };
+            f_out
+        }
+    }
+
+    fn bits(t: &PassivityTelemetry) -> [u64; 6] {
+        [
+            t.observed_energy.to_bits(),
+            t.alpha.to_bits(),
+            t.credit.to_bits(),
+            t.credited_energy.to_bits(),
+            t.carried_deficit.to_bits(),
+            u64::from(t.fault.bits()),
+        ]
+    }
+
+    #[test]
+    fn the_branch_free_step_gives_the_bits_of_the_branchy_one_on_every_path() {
+        let cases = [
+            StabilizerLimits::default(),
+            StabilizerLimits::new(Some(15.0), None).unwrap(),
+            StabilizerLimits::new(None, Some(40.0)).unwrap(),
+            StabilizerLimits::new(Some(15.0), Some(40.0)).unwrap(),
+        ];
+        // Refused inputs, a hand at rest and below the damper's floor, signed zeros, and a
+        // sample period small enough for alpha to overflow (its non-finite guard).
+        let special = [
+            (Vector2::new(f64::NAN, 0.1), Vector2::new(1.0, 0.0)),
+            (Vector2::new(0.1, 0.0), Vector2::new(f64::INFINITY, 0.0)),
+            (Vector2::new(1e3, 0.0), Vector2::new(1.0, 0.0)),
+            (Vector2::new(0.0, 0.0), Vector2::new(3.0, -1.0)),
+            (Vector2::new(-0.0, 0.0), Vector2::new(-0.0, 2.0)),
+            (Vector2::new(5e-10, -2e-10), Vector2::new(30.0, 30.0)),
+            (Vector2::new(0.2, 0.1), Vector2::new(-0.0, -0.0)),
+        ];
+        for limits in cases {
+            for (credit, gamma, dt) in [
+                (0.0, 1.0, 1e-3),
+                (2.5, 0.7, 1e-2),
+                (7.0, 0.0, 1e-3),
+                (7.0, 0.7, 1e-310),
+            ] {
+                let mut law = PassivityStabilizer::<2>::new(dt, credit, gamma, limits).unwrap();
+                let mut old = Branchy {
+                    observer: WindowedEnergyObserver::new(dt, gamma).unwrap(),
+                    credit,
+                    limits,
+                    credited_energy: 0.0,
+                    telemetry: PassivityTelemetry {
+                        credit,
+                        ..PassivityTelemetry::default()
+                    },
+                };
+                let (mut damped, mut undamped) = (0, 0);
+                for k in 0..4000 {
+                    let (v, f) = if k % 97 < special.len() {
+                        special[k % 97]
+                    } else {
+                        input(k)
+                    };
+                    let got = law.step(&v, &f);
+                    let want = old.step(&v, &f);
+                    assert_eq!(
+                        (got[0].to_bits(), got[1].to_bits()),
+                        (want[0].to_bits(), want[1].to_bits()),
+                        "{limits:?} credit {credit} dt {dt} sample {k}: {got:?} vs {want:?}"
+                    );
+                    assert_eq!(
+                        bits(&law.telemetry()),
+                        bits(&old.telemetry),
+                        "{limits:?} credit {credit} dt {dt} sample {k}: telemetry"
+                    );
+                    if law.telemetry().alpha > 0.0 {
+                        damped += 1;
+                    } else {
+                        undamped += 1;
+                    }
+                }
+                // Both values of eq. (39) must be exercised, or the test proves nothing (the
+                // subnormal period is there for alpha's non-finite guard).
+                if dt >= 1e-6 {
+                    assert!(damped > 100 && undamped > 100, "{damped} / {undamped}");
+                }
+            }
+        }
+    }
 }
