@@ -208,3 +208,190 @@ pub fn run_out(py: Python<'_>, out: Vec<f64>, flat: bool, dof: usize) -> PyResul
         arr.reshape([rows, dof])?.into_any().unbind()
     })
 }
+
+/// Output columns of the large runs (`MTDPC.run`, `TDPC.run`), recycled (issue 17).
+///
+/// A fresh column of 10^6 samples is 8 MB of new pages, which the kernel zeroes when they
+/// are first touched: for a run's six columns that zeroing cost about as much as the law
+/// itself. A column is a numpy array viewing a [`Column`]'s buffer; when numpy frees the
+/// array, the buffer goes back to a small process-wide cache (at most [`POOL_MAX_BYTES`] in
+/// at most [`POOL_MAX_BUFFERS`] buffers) and the next run of a similar size writes into those
+/// pages, already mapped, instead of new ones. Columns below [`POOL_MIN_BYTES`] are left to
+/// the allocator. The values written are the same either way: every element of a column is
+/// written by the run before numpy sees it.
+pub mod columns {
+    use std::sync::Mutex;
+
+    use numpy::ndarray::{ArrayView1, ArrayView2};
+    use numpy::{Element, PyArray1, PyArray2};
+    use pyo3::prelude::*;
+
+    /// Largest total size of the cached buffers (bytes).
+    pub const POOL_MAX_BYTES: usize = 64 << 20;
+    /// Largest number of cached buffers.
+    pub const POOL_MAX_BUFFERS: usize = 12;
+    /// Columns smaller than this (bytes) are allocated and freed as usual.
+    pub const POOL_MIN_BYTES: usize = 256 << 10;
+
+    struct Pool {
+        buffers: Vec<Vec<f64>>,
+        bytes: usize,
+    }
+
+    static POOL: Mutex<Pool> = Mutex::new(Pool {
+        buffers: Vec::new(),
+        bytes: 0,
+    });
+
+    fn bytes_of(buf: &Vec<f64>) -> usize {
+        buf.len() * size_of::<f64>()
+    }
+
+    /// A buffer of at least `words` f64 values (its contents are unspecified, the caller
+    /// overwrites what it uses): a cached one of between `words` and twice that, else a
+    /// fresh zeroed one, faulted in with [`prefault`].
+    pub fn buffer(words: usize) -> Vec<f64> {
+        if words * size_of::<f64>() >= POOL_MIN_BYTES
+            && let Ok(mut pool) = POOL.lock()
+        {
+            let best = pool
+                .buffers
+                .iter()
+                .enumerate()
+                .filter(|(_, b)| b.len() >= words && b.len() / 2 <= words)
+                .min_by_key(|(_, b)| b.len())
+                .map(|(i, _)| i);
+            if let Some(i) = best {
+                let buf = pool.buffers.swap_remove(i);
+                pool.bytes -= bytes_of(&buf);
+                return buf;
+            }
+        }
+        let mut buf = vec![0.0; words];
+        prefault(&mut buf);
+        buf
+    }
+
+    /// Returns a buffer to the cache, or frees it when it is small or the cache is full.
+    fn give_back(buf: Vec<f64>) {
+        let bytes = bytes_of(&buf);
+        if bytes < POOL_MIN_BYTES {
+            return;
+        }
+        if let Ok(mut pool) = POOL.lock()
+            && pool.buffers.len() < POOL_MAX_BUFFERS
+            && pool.bytes + bytes <= POOL_MAX_BYTES
+        {
+            pool.bytes += bytes;
+            pool.buffers.push(buf);
+        }
+    }
+
+    /// The owner of a run column's memory: the base object of the numpy array that views
+    /// it; its buffer goes back to the cache when the array is freed.
+    #[pyclass(name = "_RunColumn", module = "telerehab._telerehab", frozen)]
+    pub struct Column {
+        buf: Vec<f64>,
+    }
+
+    impl Drop for Column {
+        fn drop(&mut self) {
+            give_back(std::mem::take(&mut self.buf));
+        }
+    }
+
+    /// The first `len` values of `buf` as a float64 array of shape `(len,)` when `width` is
+    /// `None`, else `(len / width, width)`.
+    pub fn f64_array(
+        py: Python<'_>,
+        buf: Vec<f64>,
+        len: usize,
+        width: Option<usize>,
+    ) -> PyResult<Py<PyAny>> {
+        assert!(len <= buf.len());
+        let ptr = buf.as_ptr();
+        array(py, buf, ptr, len, width)
+    }
+
+    /// The first `len` bytes of `buf` as a uint8 array of shape `(len,)`.
+    pub fn u8_array(py: Python<'_>, buf: Vec<f64>, len: usize) -> PyResult<Py<PyAny>> {
+        assert!(len <= buf.len() * size_of::<f64>());
+        let ptr = buf.as_ptr().cast::<u8>();
+        array(py, buf, ptr, len, None)
+    }
+
+    /// The first `len` bytes of `buf` as a mutable byte slice (the fault column).
+    pub fn bytes_mut(buf: &mut [f64], len: usize) -> &mut [u8] {
+        assert!(len <= buf.len() * size_of::<f64>());
+        // SAFETY: `len` bytes lie inside `buf`'s initialised f64 values; u8 has alignment 1
+        // and every bit pattern is a valid u8; the slice borrows `buf` mutably.
+        unsafe { std::slice::from_raw_parts_mut(buf.as_mut_ptr().cast::<u8>(), len) }
+    }
+
+    fn array<T: Element>(
+        py: Python<'_>,
+        buf: Vec<f64>,
+        ptr: *const T,
+        len: usize,
+        width: Option<usize>,
+    ) -> PyResult<Py<PyAny>> {
+        // Moving the Vec into the owner does not move its heap buffer, which `ptr` points
+        // into; the owner never touches the buffer until it is dropped.
+        let owner = Bound::new(py, Column { buf })?.into_any();
+        Ok(match width {
+            None => {
+                // SAFETY: `ptr` points at `len` initialised values of T inside the owner's
+                // buffer (checked by the callers), which stays allocated and in place until
+                // the owner, the array's base object, is dropped.
+                let view = unsafe { ArrayView1::from_shape_ptr(len, ptr) };
+                unsafe { PyArray1::borrow_from_array(&view, owner) }
+                    .into_any()
+                    .unbind()
+            }
+            Some(w) => {
+                let w = w.max(1);
+                // SAFETY: as above, `len / w * w <= len` values in row-major order.
+                let view = unsafe { ArrayView2::from_shape_ptr((len / w, w), ptr) };
+                unsafe { PyArray2::borrow_from_array(&view, owner) }
+                    .into_any()
+                    .unbind()
+            }
+        })
+    }
+
+    /// Faults in the pages of a freshly allocated (zeroed) column with `madvise` instead of
+    /// one page fault per 4 KiB at the first write of the sample loop: `MADV_HUGEPAGE` on
+    /// the column's 2 MiB-aligned part (transparent huge pages, where the kernel allows
+    /// them), then `MADV_POPULATE_WRITE` (Linux >= 5.14) on all of it. Hints only: on an
+    /// older kernel, another system or a small column nothing happens; the values are the
+    /// same either way.
+    fn prefault<T>(column: &mut [T]) {
+        #[cfg(target_os = "linux")]
+        {
+            const PAGE: usize = 4096;
+            const HUGE_PAGE: usize = 2 << 20;
+            let bytes = core::mem::size_of_val(column);
+            if bytes < 64 * PAGE {
+                return;
+            }
+            let start = column.as_mut_ptr() as usize;
+            let end = start + bytes;
+            let huge = start.next_multiple_of(HUGE_PAGE);
+            let first = start.next_multiple_of(PAGE);
+            // SAFETY: both ranges lie inside `column`'s allocation, which is writable and
+            // zero-initialised; MADV_HUGEPAGE and MADV_POPULATE_WRITE only change how its
+            // pages are backed and faulted in (no content change), and their failures are
+            // ignored.
+            unsafe {
+                if end >= huge + HUGE_PAGE {
+                    let len = (end - huge) / HUGE_PAGE * HUGE_PAGE;
+                    libc::madvise(huge as *mut libc::c_void, len, libc::MADV_HUGEPAGE);
+                }
+                let len = (end - first) / PAGE * PAGE;
+                libc::madvise(first as *mut libc::c_void, len, libc::MADV_POPULATE_WRITE);
+            }
+        }
+        #[cfg(not(target_os = "linux"))]
+        let _ = column;
+    }
+}

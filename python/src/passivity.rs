@@ -2,7 +2,6 @@
 //! the strong-passivity condition (27).
 
 use nalgebra::SVector;
-use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use telerehab_core::Law;
@@ -13,7 +12,7 @@ use telerehab_core::passivity::{
 };
 
 use crate::arrays::{
-    MAX_CLASS_DOF, MAX_DOF, Samples, check_dof, run_out, same_rows, sample, sample_out, samples,
+    MAX_CLASS_DOF, MAX_DOF, Samples, check_dof, columns, same_rows, sample, sample_out, samples,
     samples_up_to,
 };
 use crate::errors::config_error;
@@ -33,66 +32,40 @@ fn step_n<const N: usize>(
     law.telemetry()
 }
 
-/// Telemetry columns of a `run`, sized up front (no per-sample growth checks).
-struct RunTelemetry {
+/// Output and telemetry columns of a `run`, sized up front (no per-sample growth checks),
+/// their buffers from the run-column cache (`arrays::columns`).
+struct RunColumns {
+    n: usize,
+    out: Vec<f64>,
     observed: Vec<f64>,
     alpha: Vec<f64>,
     credited: Vec<f64>,
     carried: Vec<f64>,
-    fault: Vec<u8>,
+    /// The fault bytes, `n` of them in the first `n.div_ceil(8)` words.
+    fault: Vec<f64>,
 }
 
-impl RunTelemetry {
-    fn zeros(n: usize) -> Self {
-        let mut t = Self {
-            observed: vec![0.0; n],
-            alpha: vec![0.0; n],
-            credited: vec![0.0; n],
-            carried: vec![0.0; n],
-            fault: vec![0; n],
-        };
-        prefault(&mut t.observed);
-        prefault(&mut t.alpha);
-        prefault(&mut t.credited);
-        prefault(&mut t.carried);
-        prefault(&mut t.fault);
-        t
+impl RunColumns {
+    fn new(n: usize, dof: usize) -> Self {
+        Self {
+            n,
+            out: columns::buffer(n * dof),
+            observed: columns::buffer(n),
+            alpha: columns::buffer(n),
+            credited: columns::buffer(n),
+            carried: columns::buffer(n),
+            fault: columns::buffer(n.div_ceil(8)),
+        }
     }
 }
 
-/// Faults in the pages of a freshly allocated (zeroed) output column with `madvise`
-/// instead of one page fault per 4 KiB at the first write of the sample loop (issue 17:
-/// 10^6 samples fill six 8 MB columns): `MADV_HUGEPAGE` on the column's 2 MiB-aligned
-/// part (transparent huge pages, where the kernel allows them), then `MADV_POPULATE_WRITE`
-/// (Linux >= 5.14) on all of it. Hints only: on an older kernel, another system or a small
-/// column nothing happens; the values are the same either way.
-fn prefault<T>(column: &mut [T]) {
-    #[cfg(target_os = "linux")]
-    {
-        const PAGE: usize = 4096;
-        const HUGE_PAGE: usize = 2 << 20;
-        let bytes = core::mem::size_of_val(column);
-        if bytes < 64 * PAGE {
-            return;
-        }
-        let start = column.as_mut_ptr() as usize;
-        let end = start + bytes;
-        let huge = start.next_multiple_of(HUGE_PAGE);
-        let first = start.next_multiple_of(PAGE);
-        // SAFETY: both ranges lie inside `column`'s allocation, which is writable and
-        // zero-initialised; MADV_HUGEPAGE and MADV_POPULATE_WRITE only change how its pages
-        // are backed and faulted in (no content change), and their failures are ignored.
-        unsafe {
-            if end >= huge + HUGE_PAGE {
-                let len = (end - huge) / HUGE_PAGE * HUGE_PAGE;
-                libc::madvise(huge as *mut libc::c_void, len, libc::MADV_HUGEPAGE);
-            }
-            let len = (end - first) / PAGE * PAGE;
-            libc::madvise(first as *mut libc::c_void, len, libc::MADV_POPULATE_WRITE);
-        }
-    }
-    #[cfg(not(target_os = "linux"))]
-    let _ = column;
+/// The telemetry columns of the sample loop, `n` values each.
+struct RunTelemetry<'a> {
+    observed: &'a mut [f64],
+    alpha: &'a mut [f64],
+    credited: &'a mut [f64],
+    carried: &'a mut [f64],
+    fault: &'a mut [u8],
 }
 
 /// The sample loop, monomorphic in the law and N: the variant of the stabiliser is matched
@@ -102,7 +75,7 @@ fn run_n<const N: usize>(
     v: &[f64],
     f: &[f64],
     out: &mut [f64],
-    tel: &mut RunTelemetry,
+    tel: &mut RunTelemetry<'_>,
 ) {
     match law {
         PatientStabiliser::None(c) => fill::<N, _>(c, v, f, out, tel),
@@ -118,7 +91,7 @@ fn fill<const N: usize, L>(
     v: &[f64],
     f: &[f64],
     out: &mut [f64],
-    tel: &mut RunTelemetry,
+    tel: &mut RunTelemetry<'_>,
 ) where
     L: Law<Input = PortInput<N>, Output = SVector<f64, N>, Telemetry = PassivityTelemetry>,
 {
@@ -190,7 +163,7 @@ impl Port {
         }
     }
 
-    fn run(&mut self, v: &[f64], f: &[f64], out: &mut [f64], tel: &mut RunTelemetry) {
+    fn run(&mut self, v: &[f64], f: &[f64], out: &mut [f64], tel: &mut RunTelemetry<'_>) {
         match self {
             Port::D1(c) => run_n(c, v, f, out, tel),
             Port::D2(c) => run_n(c, v, f, out, tel),
@@ -243,21 +216,27 @@ impl PortState {
         let n = vs.rows;
         let mut port = self.port;
         let (vd, fd) = (vs.data(), fs.data());
-        let (out, tel) = py.detach(move || {
-            let mut out = vec![0.0; n * dof];
-            prefault(&mut out);
-            let mut tel = RunTelemetry::zeros(n);
-            port.run(vd, fd, &mut out, &mut tel);
-            (out, tel)
+        let mut c = RunColumns::new(n, dof);
+        let c = py.detach(move || {
+            let mut tel = RunTelemetry {
+                observed: &mut c.observed[..n],
+                alpha: &mut c.alpha[..n],
+                credited: &mut c.credited[..n],
+                carried: &mut c.carried[..n],
+                fault: columns::bytes_mut(&mut c.fault, n),
+            };
+            port.run(vd, fd, &mut c.out[..n * dof], &mut tel);
+            c
         });
         self.port = port;
-        let out_obj = run_out(py, out, vs.flat, dof)?;
+        let width = if vs.flat { None } else { Some(dof) };
+        let out_obj = columns::f64_array(py, c.out, c.n * dof, width)?;
         let d = PyDict::new(py);
-        d.set_item("observed_energy", tel.observed.into_pyarray(py))?;
-        d.set_item("alpha", tel.alpha.into_pyarray(py))?;
-        d.set_item("credited_energy", tel.credited.into_pyarray(py))?;
-        d.set_item("carried_deficit", tel.carried.into_pyarray(py))?;
-        d.set_item("fault", tel.fault.into_pyarray(py))?;
+        d.set_item("observed_energy", columns::f64_array(py, c.observed, n, None)?)?;
+        d.set_item("alpha", columns::f64_array(py, c.alpha, n, None)?)?;
+        d.set_item("credited_energy", columns::f64_array(py, c.credited, n, None)?)?;
+        d.set_item("carried_deficit", columns::f64_array(py, c.carried, n, None)?)?;
+        d.set_item("fault", columns::u8_array(py, c.fault, n)?)?;
         Ok((out_obj, d))
     }
 }
