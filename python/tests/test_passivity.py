@@ -135,3 +135,29 @@ def test_fortran_ordered_and_strided_inputs_are_read_row_major() -> None:
     out_c, _ = a.run(vs, fs)
     out_f, _ = b.run(np.asfortranarray(vs), np.asfortranarray(fs))
     np.testing.assert_array_equal(out_c, out_f)
+
+
+@pytest.mark.parametrize("dof", [1, 2])
+def test_large_runs_recycle_freed_columns_without_touching_live_ones(dof: int) -> None:
+    """Runs above the column cache's 256 KiB threshold write into the buffers of freed
+    results (issue 17): a live result must never change, a recycled buffer must give the same
+    values as a fresh one, and the arrays stay ordinary writeable C-contiguous arrays."""
+    n = 50_000  # 400 kB per float64 column
+    v, f = signals(n, dof, seed=3)
+    law = lambda: telerehab.MTDPC(dt=0.01, xi_p=8.05, xi_r=1.05, gamma_w=0.7, dof=dof)  # noqa: E731
+    keep_out, keep_tel = law().run(v, f)
+    snapshot = (keep_out.copy(), {k: a.copy() for k, a in keep_tel.items()})
+    for seed in (4, 5, 6):  # other inputs, their results freed at once (into the cache)
+        law().run(*signals(n, dof, seed=seed))
+    again_out, again_tel = law().run(v, f)
+    np.testing.assert_array_equal(keep_out, snapshot[0])
+    for k, a in keep_tel.items():
+        np.testing.assert_array_equal(a, snapshot[1][k], err_msg=k)
+        np.testing.assert_array_equal(again_tel[k], a, err_msg=k)
+        assert a.dtype == (np.uint8 if k == "fault" else np.float64)
+        assert a.shape == (n,) and a.flags.c_contiguous and a.flags.writeable
+    np.testing.assert_array_equal(again_out, keep_out)
+    assert again_out.shape == v.shape and again_out.flags.c_contiguous
+    assert not np.shares_memory(again_out, keep_out)
+    again_out[0] = 123.0  # writeable, and only its own memory
+    np.testing.assert_array_equal(keep_out, snapshot[0])
