@@ -503,6 +503,10 @@ fn l1(c: &mut C) {
 }
 
 /// A row of the `laws` group: one step of a [`Law`] on its 8 bench inputs (`k & 7`).
+///
+/// The output is handed to `black_box` by reference, where the step left it: by value, a
+/// 16-byte output struct (`DfrOutput<1>`) was copied by the harness with two 8-byte stores
+/// and one 16-byte reload, a store-forwarding stall of the harness, not of the law (issue 17).
 fn law_row<L: Law>(
     g: &mut criterion::BenchmarkGroup<'_, ThreadCpu>,
     name: &str,
@@ -513,7 +517,8 @@ fn law_row<L: Law>(
         b.iter(|| {
             let i = &inputs[k & 7];
             k = k.wrapping_add(1);
-            black_box(law.step(black_box(i)))
+            let out = law.step(black_box(i));
+            black_box(&out);
         })
     });
 }

@@ -232,10 +232,19 @@ impl PortState {
         let width = if vs.flat { None } else { Some(dof) };
         let out_obj = columns::f64_array(py, c.out, c.n * dof, width)?;
         let d = PyDict::new(py);
-        d.set_item("observed_energy", columns::f64_array(py, c.observed, n, None)?)?;
+        d.set_item(
+            "observed_energy",
+            columns::f64_array(py, c.observed, n, None)?,
+        )?;
         d.set_item("alpha", columns::f64_array(py, c.alpha, n, None)?)?;
-        d.set_item("credited_energy", columns::f64_array(py, c.credited, n, None)?)?;
-        d.set_item("carried_deficit", columns::f64_array(py, c.carried, n, None)?)?;
+        d.set_item(
+            "credited_energy",
+            columns::f64_array(py, c.credited, n, None)?,
+        )?;
+        d.set_item(
+            "carried_deficit",
+            columns::f64_array(py, c.carried, n, None)?,
+        )?;
         d.set_item("fault", columns::u8_array(py, c.fault, n)?)?;
         Ok((out_obj, d))
     }

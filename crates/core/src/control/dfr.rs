@@ -118,6 +118,7 @@ impl<const N: usize> Dfr<N> {
     }
 
     /// Master torque (18) `tau_m = J_m^T K_f f_p` (N m); zero and a fault for non-finite input.
+    #[inline]
     pub fn master_torque(
         &mut self,
         j_m: &SMatrix<f64, N, N>,
@@ -135,6 +136,7 @@ impl<const N: usize> Dfr<N> {
     }
 
     /// Slave torque (17) with (11) (N m); zero and a fault for non-finite input.
+    #[inline]
     pub fn slave_torque(
         &mut self,
         theta_m_remote: &SVector<f64, N>,
@@ -164,6 +166,10 @@ impl<const N: usize> Law for Dfr<N> {
     type Output = DfrOutput<N>;
     type Telemetry = DfrTelemetry<N>;
 
+    /// Inlined into the caller's loop (issue 17): out of line, its two-field output went
+    /// through two 8-byte stores that the caller read back as one 16-byte load, a
+    /// store-forwarding stall.
+    #[inline]
     fn step(&mut self, i: &DfrInput<N>) -> DfrOutput<N> {
         self.fault = Fault::NONE;
         // The slave's torque first: computed after the master's, its gain loads overlapped

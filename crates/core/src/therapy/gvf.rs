@@ -181,6 +181,7 @@ impl<const N: usize> GuidanceFixture<N> {
 
     /// \[mirror\] eq. (2): `F_GVF` (N) for desired position `x_des` (m), limb position `x` (m)
     /// and a stiffness request (N/m; projected; ignored by the adaptive law).
+    #[inline]
     pub fn step(
         &mut self,
         x_des: &SVector<f64, N>,
