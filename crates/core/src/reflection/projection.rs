@@ -91,7 +91,11 @@ pub(crate) fn reflect<const N: usize>(
     f_v: &SVector<f64, N>,
 ) -> (SVector<f64, N>, ReflectionTelemetry) {
     let p = projection_ratio(f_th_hat, f_v, epsilon);
-    if p.is_nan() || !all_finite(f_th_hat) {
+    // A finite ratio implies a finite `f_th_hat`: a NaN component makes the dot product NaN,
+    // an infinite one makes it infinite or NaN (over a finite, positive denominator), and the
+    // scaled path returns NaN for any non-finite input. So the component check runs only
+    // when the ratio is not finite (issue 17: off the usual sample's path); the same faults.
+    if !p.is_finite() && (p.is_nan() || !all_finite(f_th_hat)) {
         return (
             SVector::zeros(),
             ReflectionTelemetry {

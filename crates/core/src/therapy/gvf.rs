@@ -205,7 +205,12 @@ impl<const N: usize> GuidanceFixture<N> {
             }
         }
         let kappa = self.kappa;
-        if !all_finite(x_des) || !all_finite(x) {
+        let e = x_des - x;
+        let en = norm(&e);
+        // A finite |e| implies finite positions (a NaN or infinite component makes a
+        // component of `e`, so its norm, NaN or infinite), so the component checks run only
+        // when |e| is not finite (issue 17: off the usual sample's path); the same faults.
+        if !en.is_finite() && (!all_finite(x_des) || !all_finite(x)) {
             self.telemetry = GvfTelemetry {
                 kappa,
                 kappa_requested: requested,
@@ -216,8 +221,6 @@ impl<const N: usize> GuidanceFixture<N> {
             };
             return SVector::zeros();
         }
-        let e = x_des - x;
-        let en = norm(&e);
         let r = cfg.radius;
         let active = en > r;
         let force = if !active {
