@@ -251,6 +251,41 @@ mod tests {
         assert_eq!(f, Vector3::zeros());
     }
 
+    /// The finite-ratio shortcut of `reflect` (issue 17): every non-finite component of
+    /// either input, next to zero, finite, huge or infinite partners, still refuses the
+    /// sample, for both therapies and with the augmentation.
+    #[test]
+    fn every_non_finite_component_is_refused_whatever_its_partners() {
+        let bad = [f64::NAN, f64::INFINITY, f64::NEG_INFINITY];
+        let partners = [0.0, -0.0, 1.0, -3.0, 1e-300, 1e300, f64::MAX];
+        for therapy in [Therapy::Resistive, Therapy::Assistive] {
+            for beta in [0.0, 0.6] {
+                for (i, b, p, q) in (0..9 * partners.len() * partners.len()).map(|k| {
+                    let n = partners.len();
+                    (
+                        k % 3,
+                        bad[k / 3 % 3],
+                        partners[k / 9 % n],
+                        partners[k / (9 * n) % n],
+                    )
+                }) {
+                    let mut good = Vector3::new(p, q, p);
+                    let mut broken = good;
+                    broken[i] = b;
+                    for (f_th, f_v) in [(broken, good), (good, broken)] {
+                        let (f, t) = reflect(therapy, 1e-6, beta, &f_th, &f_v);
+                        assert_eq!(f, Vector3::zeros(), "{f_th:?} {f_v:?}");
+                        assert_eq!(t.fault, Fault::NON_FINITE_INPUT, "{f_th:?} {f_v:?}");
+                    }
+                    good[i] = f64::MAX;
+                    // Finite inputs are never refused, even with an infinite ratio.
+                    let (_, t) = reflect(therapy, 1e-6, beta, &good, &Vector3::new(q, p, q));
+                    assert!(!t.fault.input_refused(), "{good:?}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn absurd_but_finite_magnitudes_keep_the_law_exact() {
         let mut r = law::<3>(Therapy::Resistive);

@@ -390,6 +390,37 @@ mod tests {
         assert!(g.telemetry().fault.contains(Fault::NON_FINITE_INPUT));
     }
 
+    /// The finite-|e| shortcut of `step` (issue 17): a non-finite component of either
+    /// position, next to any partner (also one that makes `e` overflow), refuses the sample;
+    /// finite positions never do.
+    #[test]
+    fn every_non_finite_position_component_is_refused_whatever_its_partners() {
+        let partners = [0.0, -0.0, 0.01, -1e300, f64::MAX, -f64::MAX];
+        for b in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for &p in &partners {
+                for &q in &partners {
+                    for i in 0..2 {
+                        let good = Vector2::new(p, q);
+                        let mut broken = good;
+                        broken[i] = b;
+                        for (xd, x) in [(broken, good), (good, broken), (broken, broken)] {
+                            let mut g = GuidanceFixture::<2>::new(
+                                GvfConfig::new(0.005, 350.0, 400.0).unwrap(),
+                            );
+                            assert_eq!(g.step(&xd, &x, 375.0), Vector2::zeros());
+                            assert!(g.telemetry().fault.contains(Fault::NON_FINITE_INPUT));
+                            assert!(g.telemetry().error_norm.is_nan());
+                        }
+                        let mut g =
+                            GuidanceFixture::<2>::new(GvfConfig::new(0.005, 350.0, 400.0).unwrap());
+                        g.step(&good, &Vector2::new(q, -p), 375.0);
+                        assert!(!g.telemetry().fault.contains(Fault::NON_FINITE_INPUT));
+                    }
+                }
+            }
+        }
+    }
+
     #[test]
     fn the_adaptive_law_rises_outside_relaxes_inside_and_stays_in_bounds() {
         let cfg = GvfConfig::new(0.005, 1.0, 400.0)
