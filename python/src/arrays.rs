@@ -243,8 +243,8 @@ pub mod columns {
         bytes: 0,
     });
 
-    fn bytes_of(buf: &Vec<f64>) -> usize {
-        buf.len() * size_of::<f64>()
+    fn bytes_of(buf: &[f64]) -> usize {
+        size_of_val(buf)
     }
 
     /// A buffer of at least `words` f64 values (its contents are unspecified, the caller
@@ -322,7 +322,7 @@ pub mod columns {
 
     /// The first `len` bytes of `buf` as a mutable byte slice (the fault column).
     pub fn bytes_mut(buf: &mut [f64], len: usize) -> &mut [u8] {
-        assert!(len <= buf.len() * size_of::<f64>());
+        assert!(len <= size_of_val(buf));
         // SAFETY: `len` bytes lie inside `buf`'s initialised f64 values; u8 has alignment 1
         // and every bit pattern is a valid u8; the slice borrows `buf` mutably.
         unsafe { std::slice::from_raw_parts_mut(buf.as_mut_ptr().cast::<u8>(), len) }
