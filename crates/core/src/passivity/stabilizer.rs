@@ -160,9 +160,11 @@ impl<const N: usize> PassivityStabilizer<N> {
         // eq. (40)
         let lop = self.observer.observe(p_l);
         let mut fault = Fault::NONE;
-        // eq. (39). Both of its values are computed and one is selected (no branch on the
-        // sign of LOP_obs, which the hand's motion makes hard to predict; issue 17): the
-        // damper's alpha and its dissipation `-LOP_obs / dT` when it acts, else 0.
+        // eq. (39): the damper's alpha and its dissipation `-LOP_obs / dT` when it acts, else
+        // 0, written as selections. LLVM still puts the division (and the dissipation's
+        // select) under a branch on `damped` in the benches' builds (issue 17); what shortened
+        // the step is the division by dT done once, the telemetry written field by field and
+        // the refused-input path out of line.
         let damped = lop < 0.0 && v2 > MIN_DAMPED_SPEED * MIN_DAMPED_SPEED;
         let alpha_damped = -lop / (dt * v2);
         let dissipation_damped = lop * self.neg_inv_dt;
