@@ -181,6 +181,7 @@ impl<const N: usize> GuidanceFixture<N> {
 
     /// \[mirror\] eq. (2): `F_GVF` (N) for desired position `x_des` (m), limb position `x` (m)
     /// and a stiffness request (N/m; projected; ignored by the adaptive law).
+    #[inline]
     pub fn step(
         &mut self,
         x_des: &SVector<f64, N>,
@@ -204,7 +205,12 @@ impl<const N: usize> GuidanceFixture<N> {
             }
         }
         let kappa = self.kappa;
-        if !all_finite(x_des) || !all_finite(x) {
+        let e = x_des - x;
+        let en = norm(&e);
+        // A finite |e| implies finite positions (a NaN or infinite component makes a
+        // component of `e`, so its norm, NaN or infinite), so the component checks run only
+        // when |e| is not finite (issue 17: off the usual sample's path); the same faults.
+        if !en.is_finite() && (!all_finite(x_des) || !all_finite(x)) {
             self.telemetry = GvfTelemetry {
                 kappa,
                 kappa_requested: requested,
@@ -215,8 +221,6 @@ impl<const N: usize> GuidanceFixture<N> {
             };
             return SVector::zeros();
         }
-        let e = x_des - x;
-        let en = norm(&e);
         let r = cfg.radius;
         let active = en > r;
         let force = if !active {
@@ -384,6 +388,37 @@ mod tests {
         let f = g.step(&xd, &Vector2::new(f64::NAN, 0.0), 375.0);
         assert_eq!(f, Vector2::zeros());
         assert!(g.telemetry().fault.contains(Fault::NON_FINITE_INPUT));
+    }
+
+    /// The finite-|e| shortcut of `step` (issue 17): a non-finite component of either
+    /// position, next to any partner (also one that makes `e` overflow), refuses the sample;
+    /// finite positions never do.
+    #[test]
+    fn every_non_finite_position_component_is_refused_whatever_its_partners() {
+        let partners = [0.0, -0.0, 0.01, -1e300, f64::MAX, -f64::MAX];
+        for b in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for &p in &partners {
+                for &q in &partners {
+                    for i in 0..2 {
+                        let good = Vector2::new(p, q);
+                        let mut broken = good;
+                        broken[i] = b;
+                        for (xd, x) in [(broken, good), (good, broken), (broken, broken)] {
+                            let mut g = GuidanceFixture::<2>::new(
+                                GvfConfig::new(0.005, 350.0, 400.0).unwrap(),
+                            );
+                            assert_eq!(g.step(&xd, &x, 375.0), Vector2::zeros());
+                            assert!(g.telemetry().fault.contains(Fault::NON_FINITE_INPUT));
+                            assert!(g.telemetry().error_norm.is_nan());
+                        }
+                        let mut g =
+                            GuidanceFixture::<2>::new(GvfConfig::new(0.005, 350.0, 400.0).unwrap());
+                        g.step(&good, &Vector2::new(q, -p), 375.0);
+                        assert!(!g.telemetry().fault.contains(Fault::NON_FINITE_INPUT));
+                    }
+                }
+            }
+        }
     }
 
     #[test]
