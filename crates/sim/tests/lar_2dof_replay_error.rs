@@ -12,13 +12,24 @@
 //!   grows by about `M^_s a_q` per sample, `a_q` the commanded joint acceleration, whatever the
 //!   observer's rate; the soft Y target asks for small `a_q` near a velocity reversal). The
 //!   spec fixes `M^_s` = (61), so the reproduction keeps it.
+//!
+//! Where `lar-2dof-tremor`'s replay misses come from (relative RMS 0.477 (X) and 0.895 (Y)
+//! against the provisional ceiling 0.2; docs/reproductions.md, `lar-2dof-tremor`). The
+//! standalone phase is rerun with one ingredient changed at a time, on the displayed
+//! impedance of the sec. V.C therapist (the consistent reading's low-frequency diagonals,
+//! close to what the reproduction identifies). What the runs show:
+//! - not the tremor: the same replay without it errs as much;
+//! - the law and kinematics are exact (perfect model, no friction: under 1 %);
+//! - the observer of sec. V.C, (zeta, beta, sigma2) = (3, 50, 0.5), is the cause on X and
+//!   most of Y: it is slow (the linearised loop's slow observer mode is about 20 1/s) and
+//!   leaves large errors even without stiction; with sec. V.B's sigma2 = 10 instead (twenty
+//!   times larger, nothing else changed) X falls below the ceiling and Y more than halves;
+//!   what Y keeps is the stiction at reversals, as in `lar-2dof`.
 
 use nalgebra::{Matrix2, Vector2};
 use telerehab_core::control::hybrid::DfrLinear;
 use telerehab_sim::rng::Rng;
-use telerehab_sim::runner::lar::{
-    PlanarReplayPlant, PlanarSlaveModel, ideal_response, peg_in_hole,
-};
+use telerehab_sim::runner::lar::{PlanarReplayPlant, ideal_response, peg_in_hole, replay_profile};
 use telerehab_sim::scenario::{Scenario, load_file};
 
 /// Relative RMS error (x, y) of a replay run against the ideal response of its target.
@@ -56,21 +67,8 @@ fn the_2dof_y_replay_error_is_the_stiction_at_reversals_not_the_law_or_the_obser
         Vector2::new(103.35161250547341, 47.32039238245599),
         Vector2::new(2951.114740614133, 367.7670782938298),
     ];
-    let base = PlanarReplayPlant {
-        model: PlanarSlaveModel {
-            l: [0.254, 0.2667],
-            m_hat: lin.m_s,
-        },
-        m_s: lin.m_s,
-        b_s: lin.b_s,
-        hand: [s.patient.m, s.patient.b],
-        friction: s.replay,
-        ndob: d.ndob,
-        force_noise: s.sensors.force_noise,
-        encoder_counts: s.sensors.encoder_counts,
-        dt: s.teleop.dt,
-    };
-    let (f, _, _) = peg_in_hole(d, &s.patient, d.replay_duration, d.replay_seed, base.dt);
+    let base = PlanarReplayPlant::of_scenario(&s, &lin);
+    let f = replay_profile(&s, base.dt);
     let run = |rp: &PlanarReplayPlant| rel_rms(rp, zd, &f, d.replay_seed);
 
     let b = run(&base);
@@ -111,4 +109,70 @@ fn the_2dof_y_replay_error_is_the_stiction_at_reversals_not_the_law_or_the_obser
     let h = run(&heavy);
     eprintln!("law M^ x 1.74: x {:.3}, y {:.3}", h[0], h[1]);
     assert!(h[1] < 0.75 * b[1], "{h:?}");
+}
+
+#[test]
+fn the_tremor_replay_error_is_the_slow_observer_of_sec_vc_not_the_tremor() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/scenarios/lar-2dof-tremor.toml"
+    );
+    let Scenario::Lar(s) = load_file(std::path::Path::new(path)).unwrap() else {
+        panic!("a lar scenario");
+    };
+    let d = &s.two_dof;
+    let lin = DfrLinear::<2>::lar_planar();
+    let zd = [
+        Vector2::new(9.317, 3.648),
+        Vector2::new(80.28, 25.47),
+        Vector2::new(968.9, 621.6),
+    ];
+    let base = PlanarReplayPlant::of_scenario(&s, &lin);
+    let f = replay_profile(&s, base.dt);
+    // The same pushes without the tremor.
+    let (pushes, _, _) = peg_in_hole(d, &s.patient, d.replay_duration, d.replay_seed, base.dt);
+    let run = |rp: &PlanarReplayPlant, f: &[Vector2<f64>]| rel_rms(rp, zd, f, d.replay_seed);
+    let b = run(&base, &f);
+    eprintln!("NDOB {:?}: x {:.3}, y {:.3}", d.ndob, b[0], b[1]);
+    // The reproduction's misses (X 0.477, Y 0.895 on its identified target).
+    assert!(
+        (0.3..0.55).contains(&b[0]) && (0.8..0.95).contains(&b[1]),
+        "{b:?}"
+    );
+
+    // Not the tremor: without it in the replay the error stays within 10 %.
+    let nt = run(&base, &pushes);
+    eprintln!("no tremor in the replay: x {:.3}, y {:.3}", nt[0], nt[1]);
+    for a in 0..2 {
+        assert!((nt[a] / b[a] - 1.0).abs() < 0.1, "{nt:?} vs {b:?}");
+    }
+
+    // The law and the kinematics: exact with a perfect model and no friction.
+    let mut perfect = base;
+    perfect.friction.f_s = 0.0;
+    perfect.friction.f_c = 0.0;
+    perfect.hand = [0.0, 0.0];
+    perfect.force_noise = 0.0;
+    perfect.encoder_counts = 0.0;
+    perfect.b_s = Matrix2::zeros();
+    let p = run(&perfect, &f);
+    eprintln!("frictionless, perfect model: x {:.4}, y {:.4}", p[0], p[1]);
+    assert!(p[0] < 0.01 && p[1] < 0.01, "{p:?}");
+
+    // Without stiction the same observer still leaves large errors (viscous friction, the
+    // hand): it is slow, whatever the friction.
+    let mut nf = base;
+    nf.friction.f_s = 0.0;
+    nf.friction.f_c = 0.0;
+    let nfr = run(&nf, &f);
+    eprintln!("no joint friction: x {:.3}, y {:.3}", nfr[0], nfr[1]);
+    assert!(nfr[0] > 0.1 && nfr[1] > 0.2, "{nfr:?}");
+
+    // The observer: sec. V.B's sigma2 = 10 instead of V.C's 0.5 (nothing else changed).
+    let mut s2 = base;
+    s2.ndob = [d.ndob[0], d.ndob[1], 10.0];
+    let g = run(&s2, &f);
+    eprintln!("sigma2 = 10: x {:.3}, y {:.3}", g[0], g[1]);
+    assert!(g[0] < 0.2 && g[0] < 0.25 * b[0], "{g:?}");
+    assert!(g[1] < 0.6 * b[1], "{g:?}");
 }

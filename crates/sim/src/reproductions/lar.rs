@@ -937,20 +937,6 @@ fn match_onsets(pushes: &[Push], onsets: &[usize], dt: f64) -> (usize, Vec<f64>)
     (lags.len(), lags)
 }
 
-/// Adds the scenario's tremor `a sin(2 pi f t)` (sec. V.C) to both axes of the patient's
-/// force `f[k]` at `t = k dt`; nothing without a tremor (`a = 0`).
-fn add_tremor(d: &crate::scenario::LarTwoDof, f: &mut [Vector2<f64>], dt: f64) {
-    if d.tremor_amplitude <= 0.0 {
-        return;
-    }
-    let w = 2.0 * core::f64::consts::PI * d.tremor_hz;
-    for (k, v) in f.iter_mut().enumerate() {
-        let tremor = d.tremor_amplitude * (w * k as f64 * dt).sin();
-        v[0] += tremor;
-        v[1] += tremor;
-    }
-}
-
 /// `lar-2dof`: three peg-in-hole sessions on the 2-DOF teleoperator (linear at home),
 /// identification per axis, `Z_d` (2x2, consistent), and the standalone replay of its
 /// diagonals on the (61) robot with per-joint stiction, with and without the NDOB.
@@ -981,7 +967,7 @@ pub fn two_dof(sc: &Scenario) -> Result<Report, SimError> {
     for (i, &seed) in d.seeds.iter().enumerate() {
         let (mut f_star, xs, ys) =
             crate::runner::lar::peg_in_hole(d, &s.patient, d.duration, seed, dt);
-        add_tremor(d, &mut f_star, dt);
+        crate::runner::lar::add_tremor(d, &mut f_star, dt);
         let n = f_star.len();
         let vx = voluntary_force(
             s.therapist.voluntary_rms,
@@ -1051,22 +1037,10 @@ pub fn two_dof(sc: &Scenario) -> Result<Report, SimError> {
     let zd = [z.m.diagonal(), z.b.diagonal(), z.k.diagonal()];
     // Standalone phase.
     let rp = crate::runner::lar::PlanarReplayPlant {
-        model: crate::runner::lar::PlanarSlaveModel {
-            l: [0.254, 0.2667],
-            m_hat: lin.m_s,
-        },
-        m_s: lin.m_s,
-        b_s: lin.b_s,
-        hand: [s.patient.m, s.patient.b],
-        friction: s.replay,
-        ndob: d.ndob,
-        force_noise: s.sensors.force_noise,
-        encoder_counts: s.sensors.encoder_counts,
         dt,
+        ..crate::runner::lar::PlanarReplayPlant::of_scenario(s, &lin)
     };
-    let (mut f_star, _, _) =
-        crate::runner::lar::peg_in_hole(d, &s.patient, d.replay_duration, d.replay_seed, dt);
-    add_tremor(d, &mut f_star, dt);
+    let f_star = crate::runner::lar::replay_profile(s, dt);
     let mut rms = [[0.0f64; 2]; 2];
     for (ri, (name, dob)) in [("dob", true), ("none", false)].into_iter().enumerate() {
         let mut rng = Rng::new(d.replay_seed).fork(2);

@@ -21,6 +21,7 @@ use std::collections::VecDeque;
 use nalgebra::{Matrix1, Matrix2, SMatrix, SVector, Vector1, Vector2};
 use telerehab_core::Law;
 use telerehab_core::control::dfr::{Dfr, DfrConfig};
+use telerehab_core::control::hybrid::DfrLinear;
 use telerehab_core::control::ndob::{Discretisation, NdobConfig};
 use telerehab_core::control::replay_impedance::{ReplayConfig, ReplayImpedance, ReplayInput};
 use telerehab_core::ident::{
@@ -789,6 +790,52 @@ impl PlanarReplayPlant {
             }
         }
         Ok(rec)
+    }
+}
+
+impl PlanarReplayPlant {
+    /// The standalone phase of `lar-2dof` (and its tremor variant) as scenario `s` sets it:
+    /// the (61) robot `lin` with the scenario's joint friction, the law's model `M^_s` =
+    /// (61), the scenario's NDOB, hand, sensors and time step.
+    pub fn of_scenario(s: &crate::scenario::LarScenario, lin: &DfrLinear<2>) -> Self {
+        Self {
+            model: PlanarSlaveModel {
+                l: [0.254, 0.2667],
+                m_hat: lin.m_s,
+            },
+            m_s: lin.m_s,
+            b_s: lin.b_s,
+            hand: [s.patient.m, s.patient.b],
+            friction: s.replay,
+            ndob: s.two_dof.ndob,
+            force_noise: s.sensors.force_noise,
+            encoder_counts: s.sensors.encoder_counts,
+            dt: s.teleop.dt,
+        }
+    }
+}
+
+/// The replay's patient force of `lar-2dof` (N, per sample of `dt`): the peg-in-hole
+/// pushes of the replay's duration and seed, plus the scenario's tremor `a sin(2 pi f t)` on
+/// both axes (sec. V.C; nothing when `a = 0`).
+pub fn replay_profile(s: &crate::scenario::LarScenario, dt: f64) -> Vec<Vector2<f64>> {
+    let d = &s.two_dof;
+    let (mut f, _, _) = peg_in_hole(d, &s.patient, d.replay_duration, d.replay_seed, dt);
+    add_tremor(d, &mut f, dt);
+    f
+}
+
+/// Adds the scenario's tremor `a sin(2 pi f t)` (sec. V.C) to both axes of the patient's
+/// force `f[k]` at `t = k dt`; nothing without a tremor (`a = 0`).
+pub fn add_tremor(d: &crate::scenario::LarTwoDof, f: &mut [Vector2<f64>], dt: f64) {
+    if d.tremor_amplitude <= 0.0 {
+        return;
+    }
+    let w = 2.0 * core::f64::consts::PI * d.tremor_hz;
+    for (k, v) in f.iter_mut().enumerate() {
+        let tremor = d.tremor_amplitude * (w * k as f64 * dt).sin();
+        v[0] += tremor;
+        v[1] += tremor;
     }
 }
 
