@@ -53,12 +53,30 @@ fn rel_rms(
     out
 }
 
+/// The shipped scenario `name` (a lar scenario).
+fn lar_scenario(name: &str) -> telerehab_sim::scenario::LarScenario {
+    let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    match load_file(std::path::Path::new(&path)).unwrap() {
+        Scenario::Lar(s) => *s,
+        _ => panic!("{name} is a lar scenario"),
+    }
+}
+
+/// `p` without joint friction, hand, sensor noise, quantisation or viscous friction: the
+/// law's model is then the plant.
+fn perfect(mut p: PlanarReplayPlant) -> PlanarReplayPlant {
+    p.friction.f_s = 0.0;
+    p.friction.f_c = 0.0;
+    p.hand = [0.0, 0.0];
+    p.force_noise = 0.0;
+    p.encoder_counts = 0.0;
+    p.b_s = Matrix2::zeros();
+    p
+}
+
 #[test]
 fn the_2dof_y_replay_error_is_the_stiction_at_reversals_not_the_law_or_the_observer_rate() {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/lar-2dof.toml");
-    let Scenario::Lar(s) = load_file(std::path::Path::new(path)).unwrap() else {
-        panic!("lar-2dof is a lar scenario");
-    };
+    let s = lar_scenario("lar-2dof");
     let d = &s.two_dof;
     let lin = DfrLinear::<2>::lar_planar();
     // The reproduction's identified target (its JSON `zd.<m|b|k>` diagonals).
@@ -79,14 +97,7 @@ fn the_2dof_y_replay_error_is_the_stiction_at_reversals_not_the_law_or_the_obser
         "{b:?}"
     );
 
-    let mut perfect = base;
-    perfect.friction.f_s = 0.0;
-    perfect.friction.f_c = 0.0;
-    perfect.hand = [0.0, 0.0];
-    perfect.force_noise = 0.0;
-    perfect.encoder_counts = 0.0;
-    perfect.b_s = Matrix2::zeros();
-    let p = run(&perfect);
+    let p = run(&perfect(base));
     eprintln!("frictionless, perfect model: x {:.4}, y {:.4}", p[0], p[1]);
     assert!(p[0] < 0.01 && p[1] < 0.01, "{p:?}");
 
@@ -113,13 +124,7 @@ fn the_2dof_y_replay_error_is_the_stiction_at_reversals_not_the_law_or_the_obser
 
 #[test]
 fn the_tremor_replay_error_is_the_slow_observer_of_sec_vc_not_the_tremor() {
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/scenarios/lar-2dof-tremor.toml"
-    );
-    let Scenario::Lar(s) = load_file(std::path::Path::new(path)).unwrap() else {
-        panic!("a lar scenario");
-    };
+    let s = lar_scenario("lar-2dof-tremor");
     let d = &s.two_dof;
     let lin = DfrLinear::<2>::lar_planar();
     let zd = [
@@ -148,14 +153,7 @@ fn the_tremor_replay_error_is_the_slow_observer_of_sec_vc_not_the_tremor() {
     }
 
     // The law and the kinematics: exact with a perfect model and no friction.
-    let mut perfect = base;
-    perfect.friction.f_s = 0.0;
-    perfect.friction.f_c = 0.0;
-    perfect.hand = [0.0, 0.0];
-    perfect.force_noise = 0.0;
-    perfect.encoder_counts = 0.0;
-    perfect.b_s = Matrix2::zeros();
-    let p = run(&perfect, &f);
+    let p = run(&perfect(base), &f);
     eprintln!("frictionless, perfect model: x {:.4}, y {:.4}", p[0], p[1]);
     assert!(p[0] < 0.01 && p[1] < 0.01, "{p:?}");
 
