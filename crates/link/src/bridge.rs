@@ -172,6 +172,19 @@ fn close_within(session: zenoh::Session, limit: Duration) -> bool {
     rx.recv_timeout(limit).is_ok()
 }
 
+/// Latency samples kept per series (about 17 min at 1 kHz): a bridge runs for hours, and
+/// an unbounded series would grow by 8 bytes a packet; the percentiles are of the first ones.
+pub const MAX_LATENCY_SAMPLES: usize = 1 << 20;
+
+/// Appends `x` (ns) to a latency series unless it holds [`MAX_LATENCY_SAMPLES`] already.
+fn record(v: &Mutex<Vec<u64>>, x: u64) {
+    if let Ok(mut v) = v.lock()
+        && v.len() < MAX_LATENCY_SAMPLES
+    {
+        v.push(x);
+    }
+}
+
 fn percentiles(v: &Mutex<Vec<u64>>) -> Percentiles {
     Percentiles::of_ns(&mut v.lock().map(|v| v.clone()).unwrap_or_default())
 }
@@ -290,9 +303,7 @@ pub fn run(
                     if b.len() == 8 {
                         let sent = u64::from_le_bytes(b[..8].try_into().unwrap_or_default());
                         let rtt = clock::monotonic_ns().saturating_sub(sent);
-                        if let Ok(mut v) = c.rtt_ns.lock() {
-                            v.push(rtt);
-                        }
+                        record(&c.rtt_ns, rtt);
                     }
                 })
                 .wait()
@@ -352,27 +363,15 @@ pub fn run(
         peer_up: load(&counters.peer_up),
         peer_down: load(&counters.peer_down),
         reconnections: load(&counters.peer_up).saturating_sub(1),
-        rtt_us: Percentiles::of_ns(
-            &mut counters
-                .rtt_ns
-                .lock()
-                .map(|v| v.clone())
-                .unwrap_or_default(),
-        ),
+        rtt_us: percentiles(&counters.rtt_ns),
         pings_sent: load(&counters.pings_sent),
         outbound_us: percentiles(&counters.outbound_ns),
         link_sent_on_wake: load(&counters.link_sent_on_wake),
         link_sent_on_fallback: load(&counters.link_sent_on_fallback),
         inbound_us: percentiles(&counters.inbound_ns),
-        one_way_shared_clock_us: settings.shared_clock.then(|| {
-            Percentiles::of_ns(
-                &mut counters
-                    .one_way_ns
-                    .lock()
-                    .map(|v| v.clone())
-                    .unwrap_or_default(),
-            )
-        }),
+        one_way_shared_clock_us: settings
+            .shared_clock
+            .then(|| percentiles(&counters.one_way_ns)),
     })
 }
 
@@ -424,9 +423,10 @@ fn drain<T: Wire>(
                 put(m.as_bytes());
                 // The link packets: how long they waited, and what woke the bridge.
                 if let Some(woken) = link {
-                    if let Ok(mut v) = c.outbound_ns.lock() {
-                        v.push(clock::monotonic_ns().saturating_sub(m.header().stamp_ns));
-                    }
+                    record(
+                        &c.outbound_ns,
+                        clock::monotonic_ns().saturating_sub(m.header().stamp_ns),
+                    );
                     let n = if woken {
                         &c.link_sent_on_wake
                     } else {
@@ -585,9 +585,7 @@ fn forward<T: Wire>(
             Ok(()) if one_way => {
                 c.received[i].fetch_add(1, Ordering::Relaxed);
                 let ow = clock::monotonic_ns().saturating_sub(m.header().stamp_ns);
-                if let Ok(mut v) = c.one_way_ns.lock() {
-                    v.push(ow);
-                }
+                record(&c.one_way_ns, ow);
             }
             Ok(()) => {
                 c.received[i].fetch_add(1, Ordering::Relaxed);
@@ -634,9 +632,7 @@ fn inbound_loop(
                 InPort::Link(p) => {
                     forward(p, &bytes, sid, c, i, shared_clock);
                     wakes.iter_mut().for_each(WakeNotifier::notify);
-                    if let Ok(mut v) = c.inbound_ns.lock() {
-                        v.push(clock::monotonic_ns().saturating_sub(t_cb));
-                    }
+                    record(&c.inbound_ns, clock::monotonic_ns().saturating_sub(t_cb));
                 }
                 InPort::Events(p) => forward(p, &bytes, sid, c, i, false),
                 InPort::Telemetry(p) => forward(p, &bytes, sid, c, i, false),
