@@ -4,8 +4,10 @@
 //! `poll` and puts each sample, byte for byte, on the zenoh key of the same name with
 //! real-time settings (express: never batched; priority real-time for the link packets;
 //! congestion control drop: a stale sample is worthless and must not block the bridge).
-//! Inbound (the peer's direction): zenoh delivers samples to callbacks that hand them to a
-//! thread publishing them, header unchanged, on the local iceoryx2 services. The daemons see
+//! Inbound (the peer's direction): zenoh delivers samples to callbacks that publish them,
+//! header unchanged, on the local iceoryx2 services from zenoh's own receive thread (the
+//! ports are of iceoryx2's thread-safe flavour, which joins the same services; no hand-over
+//! to another thread, whose wake-up cost 30-60 us here). The daemons see
 //! the same iceoryx2 services as on one machine; their loops never touch zenoh.
 //!
 //! The bridge checks every sample's size, protocol version, kind and session id before
@@ -14,7 +16,7 @@
 
 use std::collections::BTreeMap;
 use std::sync::atomic::{AtomicU64, Ordering};
-use std::sync::{Arc, Mutex, mpsc};
+use std::sync::{Arc, Mutex, PoisonError, mpsc};
 use std::time::Duration;
 
 use telerehab_io::transport::wake::{Wake, WakeListener, WakeNotifier};
@@ -82,8 +84,6 @@ pub struct Counters {
     pub put_failed: AtomicU64,
     /// iceoryx2 publishes that failed.
     pub publish_failed: AtomicU64,
-    /// Inbound samples dropped because the bridge's queue was full.
-    pub queue_full: AtomicU64,
     /// Times the peer connected.
     pub peer_up: AtomicU64,
     /// Times the peer went away.
@@ -124,8 +124,6 @@ pub struct Summary {
     pub put_failed: u64,
     /// Failed iceoryx2 publishes.
     pub publish_failed: u64,
-    /// Inbound samples dropped on a full queue.
-    pub queue_full: u64,
     /// Times the peer connected.
     pub peer_up: u64,
     /// Times the peer went away.
@@ -144,8 +142,8 @@ pub struct Summary {
     /// zenoh put returned (us; one site's clock, valid between hosts): the poll period, the
     /// hand-over to zenoh.
     pub outbound_us: Percentiles,
-    /// Time this bridge held the peer's link packets: from zenoh's callback to the iceoryx2
-    /// publish returned (us): the hand-over between zenoh's thread and the publisher's.
+    /// Time this bridge held the peer's link packets: from zenoh's callback entered to the
+    /// iceoryx2 publish returned (us), on zenoh's receive thread.
     pub inbound_us: Percentiles,
     /// This site's link packets forwarded right after a wake-up by the publisher (an
     /// iceoryx2 event), ...
@@ -232,9 +230,6 @@ impl Default for BridgeSettings {
     }
 }
 
-/// Capacity of the inbound queue (samples): 2 s of link packets at 1 kHz.
-const INBOUND_QUEUE: usize = 2048;
-
 fn be(e: impl core::fmt::Display) -> BridgeError {
     BridgeError(e.to_string())
 }
@@ -259,25 +254,25 @@ pub fn run(
     let sid = session_id(end.names().session());
     let counters = Arc::new(Counters::default());
 
-    // Inbound: zenoh callbacks -> bounded queue -> iceoryx2 publisher thread.
-    let (tx, rx) = mpsc::sync_channel::<(usize, Vec<u8>, u64)>(INBOUND_QUEUE);
+    // Inbound: zenoh callbacks publish on iceoryx2 themselves (thread-safe ports).
+    let inbound = Arc::new(Mutex::new(Inbound::open(end.site(), &in_keys, sid)?));
     let mut subscribers = Vec::new();
     for (i, key) in in_keys.iter().enumerate() {
-        let tx = tx.clone();
+        let inbound = inbound.clone();
         let c = counters.clone();
+        let shared_clock = settings.shared_clock;
         let sub = session
             .declare_subscriber(key.as_str())
             .callback(move |sample| {
-                let bytes = sample.payload().to_bytes().into_owned();
-                if tx.try_send((i, bytes, clock::monotonic_ns())).is_err() {
-                    c.queue_full.fetch_add(1, Ordering::Relaxed);
-                }
+                let t_cb = clock::monotonic_ns();
+                let bytes = sample.payload().to_bytes();
+                let mut ports = inbound.lock().unwrap_or_else(PoisonError::into_inner);
+                ports.deliver(i, &bytes, sid, &c, shared_clock, t_cb);
             })
             .wait()
             .map_err(|e| BridgeError(format!("zenoh subscriber `{key}`: {e}")))?;
         subscribers.push(sub);
     }
-    drop(tx);
     // The round-trip pings: the peer's pings are handed to the outbound thread, which echoes
     // them with its other puts (a put from inside a zenoh callback, on zenoh's receive task,
     // broke the TLS link here: "TX task failed: handshake not complete", a reconnection every
@@ -311,24 +306,12 @@ pub fn run(
         );
     }
 
-    let result = std::thread::scope(|scope| {
-        let inbound = {
-            let counters = counters.clone();
-            let in_keys = in_keys.clone();
-            let site = end.site().to_string();
-            let shared = settings.shared_clock;
-            scope.spawn(move || inbound_loop(&site, &in_keys, sid, rx, &counters, shared, stop))
-        };
-        let out = outbound_loop(
-            opts, &session, &out_keys, sid, settings, &counters, &pong_rx, stop, on_event,
-        );
-        // The outbound loop ends on stop or on an error; the inbound one follows.
-        let inb = inbound
-            .join()
-            .unwrap_or_else(|_| Err(BridgeError("inbound thread panicked".into())));
-        out.and(inb)
-    });
+    let result = outbound_loop(
+        opts, &session, &out_keys, sid, settings, &counters, &pong_rx, stop, on_event,
+    );
+    // No callback runs after its subscriber is undeclared; the ports go after them.
     drop(subscribers);
+    drop(inbound);
     // The summary does not wait for zenoh: a close that hangs (seen once after a
     // reconnection) must not lose it. The close gets a bounded wait; the process exits
     // after it either way.
@@ -359,7 +342,6 @@ pub fn run(
         dropped_in: load(&counters.dropped_in),
         put_failed: load(&counters.put_failed),
         publish_failed: load(&counters.publish_failed),
-        queue_full: load(&counters.queue_full),
         peer_up: load(&counters.peer_up),
         peer_down: load(&counters.peer_down),
         reconnections: load(&counters.peer_up).saturating_sub(1),
@@ -566,13 +548,13 @@ fn outbound_loop(
 
 /// The iceoryx2 side of one inbound key.
 enum InPort {
-    Link(WirePublisher<SitePacket>),
-    Events(WirePublisher<WatchdogEvent>),
-    Telemetry(WirePublisher<ControllerTelemetry>),
+    Link(WirePublisher<SitePacket, Relay>),
+    Events(WirePublisher<WatchdogEvent, Relay>),
+    Telemetry(WirePublisher<ControllerTelemetry, Relay>),
 }
 
 fn forward<T: Wire>(
-    p: &mut WirePublisher<T>,
+    p: &mut WirePublisher<T, Relay>,
     bytes: &[u8],
     sid: u64,
     c: &Counters,
@@ -600,48 +582,70 @@ fn forward<T: Wire>(
     }
 }
 
-fn inbound_loop(
-    site: &str,
-    keys: &[String],
-    sid: u64,
-    rx: mpsc::Receiver<(usize, Vec<u8>, u64)>,
-    c: &Counters,
-    shared_clock: bool,
-    stop: &(dyn Fn() -> bool + Sync),
-) -> Result<(), BridgeError> {
-    let node = transport::node(&format!("telerehab-link-in-{site}")).map_err(be)?;
-    // Wakes a waiter on the peer's link service (a tool such as `echo`; the daemon is
-    // clocked by its device and reads the peer's packets at its next iteration).
-    let mut wakes = Vec::new();
-    for key in keys.iter().filter(|k| k.contains("/link/")) {
-        wakes.push(WakeNotifier::new(&node, key).map_err(be)?);
+/// The inbound ports' flavour ([`transport::ThreadSafeIpc`]): they are used from zenoh's
+/// callbacks, which may run on any of zenoh's receive threads; the daemon's subscribers see
+/// the same services.
+type Relay = transport::ThreadSafeIpc;
+
+/// The inbound side: the local publishers of the peer's keys (inbound order) and the
+/// wake-ups of whoever waits on the peer's link service.
+struct Inbound {
+    ports: Vec<InPort>,
+    wakes: Vec<WakeNotifier<Relay>>,
+    // Last: ports go before their node.
+    _node: transport::Node<Relay>,
+}
+
+impl Inbound {
+    fn open(site: &str, keys: &[String], sid: u64) -> Result<Self, BridgeError> {
+        let node = transport::node_of::<Relay>(&format!("telerehab-link-in-{site}")).map_err(be)?;
+        // Wakes a waiter on the peer's link service (a tool such as `echo`; the daemon is
+        // clocked by its device and reads the peer's packets at its next iteration).
+        let mut wakes = Vec::new();
+        for key in keys.iter().filter(|k| k.contains("/link/")) {
+            wakes.push(WakeNotifier::new(&node, key).map_err(be)?);
+        }
+        let mut ports = Vec::new();
+        for key in keys {
+            ports.push(if key.contains("/link/") {
+                InPort::Link(WirePublisher::new(&node, key, sid).map_err(be)?)
+            } else if key.ends_with("/events") {
+                InPort::Events(WirePublisher::new(&node, key, sid).map_err(be)?)
+            } else {
+                InPort::Telemetry(WirePublisher::new(&node, key, sid).map_err(be)?)
+            });
+        }
+        Ok(Self {
+            ports,
+            wakes,
+            _node: node,
+        })
     }
-    let mut ports = Vec::new();
-    for key in keys {
-        ports.push(if key.contains("/link/") {
-            InPort::Link(WirePublisher::new(&node, key, sid).map_err(be)?)
-        } else if key.ends_with("/events") {
-            InPort::Events(WirePublisher::new(&node, key, sid).map_err(be)?)
-        } else {
-            InPort::Telemetry(WirePublisher::new(&node, key, sid).map_err(be)?)
-        });
-    }
-    while !stop() {
-        match rx.recv_timeout(Duration::from_millis(20)) {
-            Ok((i, bytes, t_cb)) => match &mut ports[i] {
-                InPort::Link(p) => {
-                    forward(p, &bytes, sid, c, i, shared_clock);
-                    wakes.iter_mut().for_each(WakeNotifier::notify);
-                    record(&c.inbound_ns, clock::monotonic_ns().saturating_sub(t_cb));
-                }
-                InPort::Events(p) => forward(p, &bytes, sid, c, i, false),
-                InPort::Telemetry(p) => forward(p, &bytes, sid, c, i, false),
-            },
-            Err(mpsc::RecvTimeoutError::Timeout) => {}
-            Err(mpsc::RecvTimeoutError::Disconnected) => break,
+
+    /// Publishes the peer's sample `bytes` of inbound key `i` (entered zenoh's callback at
+    /// `t_cb`, monotonic ns).
+    fn deliver(
+        &mut self,
+        i: usize,
+        bytes: &[u8],
+        sid: u64,
+        c: &Counters,
+        one_way: bool,
+        t_cb: u64,
+    ) {
+        match self.ports.get_mut(i) {
+            Some(InPort::Link(p)) => {
+                forward(p, bytes, sid, c, i, one_way);
+                self.wakes.iter_mut().for_each(WakeNotifier::notify);
+                record(&c.inbound_ns, clock::monotonic_ns().saturating_sub(t_cb));
+            }
+            Some(InPort::Events(p)) => forward(p, bytes, sid, c, i, false),
+            Some(InPort::Telemetry(p)) => forward(p, bytes, sid, c, i, false),
+            None => {
+                c.dropped_in.fetch_add(1, Ordering::Relaxed);
+            }
         }
     }
-    Ok(())
 }
 
 #[cfg(test)]

@@ -787,7 +787,6 @@ pub fn merge(name: &str, p: &Value, t: &Value, pb: &Value, tb: &Value, n: &Servi
             "dropped_out": b["dropped_out"],
             "put_failed": b["put_failed"],
             "publish_failed": b["publish_failed"],
-            "queue_full": b["queue_full"],
             "outbound_us": b["outbound_us"],
             "inbound_us": b["inbound_us"],
             "link_sent_on_wake": b["link_sent_on_wake"],

@@ -19,6 +19,8 @@ use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 
+pub use iceoryx2::node::Node;
+
 use crate::wire::{Header, PROTOCOL_VERSION, Reject, Validator, Wire};
 
 /// The iceoryx2 service flavour: inter-process shared memory whose loans never allocate
@@ -27,6 +29,12 @@ pub type Ipc = service::PooledIpc;
 
 /// An iceoryx2 node of this transport.
 pub type IpcNode = Node<Ipc>;
+
+/// iceoryx2's thread-safe inter-process flavour: its ports may be used from several threads
+/// (behind a mutex; a loan may allocate, so not for the daemon's loop). It has the same
+/// storage, connections and events as [`Ipc`], so both join the same services. The site
+/// bridge publishes the peer's samples with it straight from zenoh's callbacks.
+pub type ThreadSafeIpc = iceoryx2::service::ipc_threadsafe::Service;
 
 /// Buffer of every subscriber (samples).
 pub const SUBSCRIBER_BUFFER: usize = 2048;
@@ -160,12 +168,19 @@ impl ServiceNames {
 
 /// An iceoryx2 node with the process's own signal handling (see [`shutdown`]).
 pub fn node(name: &str) -> Result<Node<Ipc>, TransportError> {
+    node_of::<Ipc>(name)
+}
+
+/// An iceoryx2 node of service flavour `S` (e.g. iceoryx2's `ipc_threadsafe::Service`, whose
+/// ports may be used from several threads; it joins the same services as [`Ipc`]), with the
+/// process's own signal handling.
+pub fn node_of<S: iceoryx2::service::Service>(name: &str) -> Result<Node<S>, TransportError> {
     quiet_iceoryx2_log();
     let node_name = NodeName::new(name).map_err(|e| err(TransportOp::NodeName, name, e))?;
     let node = NodeBuilder::new()
         .name(&node_name)
         .signal_handling_mode(SignalHandlingMode::Disabled)
-        .create::<Ipc>()
+        .create::<S>()
         .map_err(|e| err(TransportOp::Node, name, e))?;
     // Resources of crashed earlier runs (dead nodes) are removed before we start.
     let _ = node.try_cleanup_dead_nodes();
@@ -253,16 +268,18 @@ impl core::fmt::Display for PublishError {
 impl core::error::Error for PublishError {}
 
 /// A typed publisher that stamps every header (version, kind, session, epoch, sequence,
-/// send time). `publish` never blocks and never allocates (see [`pooled_rc`]).
-pub struct WirePublisher<T: Wire> {
-    port: Publisher<Ipc, T, ()>,
+/// send time). `publish` never blocks and never allocates (see [`pooled_rc`]) with the
+/// default flavour [`Ipc`]; another flavour `S` (a thread-safe one for a relay) joins the
+/// same services.
+pub struct WirePublisher<T: Wire, S: iceoryx2::service::Service = Ipc> {
+    port: Publisher<S, T, ()>,
     name: String,
     header: Header,
     published: u64,
     failed: u64,
 }
 
-impl<T: Wire> core::fmt::Debug for WirePublisher<T> {
+impl<T: Wire, S: iceoryx2::service::Service> core::fmt::Debug for WirePublisher<T, S> {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.debug_struct("WirePublisher")
             .field("name", &self.name)
@@ -277,10 +294,10 @@ pub fn new_epoch() -> u64 {
     (pid << 40) ^ clock::realtime_ns() ^ clock::monotonic_ns().rotate_left(17)
 }
 
-impl<T: Wire> WirePublisher<T> {
+impl<T: Wire, S: iceoryx2::service::Service> WirePublisher<T, S> {
     /// Opens (or creates) service `name` and a publisher on it for session `session_id`.
-    pub fn new(node: &Node<Ipc>, name: &str, session_id: u64) -> Result<Self, TransportError> {
-        let service = open_service::<Ipc, T>(node, name)?;
+    pub fn new(node: &Node<S>, name: &str, session_id: u64) -> Result<Self, TransportError> {
+        let service = open_service::<S, T>(node, name)?;
         let port = service
             .publisher_builder()
             .max_loaned_samples(2)

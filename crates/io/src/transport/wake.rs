@@ -22,10 +22,10 @@ use super::{Ipc, MAX_PUBLISHERS, MAX_SUBSCRIBERS, TransportError, TransportOp, c
 
 /// Opens (or creates) event service `name` with the session's limits (the same for every
 /// side, so `open_or_create` agrees whoever comes first).
-fn open_event(
-    node: &Node<Ipc>,
+fn open_event<S: iceoryx2::service::Service>(
+    node: &Node<S>,
     name: &str,
-) -> Result<iceoryx2::service::port_factory::event::PortFactory<Ipc>, TransportError> {
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<S>, TransportError> {
     let sname: ServiceName = name
         .try_into()
         .map_err(|e| err(TransportOp::ServiceName, name, e))?;
@@ -38,15 +38,16 @@ fn open_event(
         .map_err(|e| err(TransportOp::Service, name, e))
 }
 
-/// The notifying side: wakes every [`WakeListener`] of event service `name`.
-pub struct WakeNotifier {
-    port: Notifier<Ipc>,
+/// The notifying side: wakes every [`WakeListener`] of event service `name`. The flavour
+/// `S` is [`Ipc`] by default; a thread-safe one (for a relay) notifies the same listeners.
+pub struct WakeNotifier<S: iceoryx2::service::Service = Ipc> {
+    port: Notifier<S>,
     name: String,
     sent: u64,
     failed: u64,
 }
 
-impl core::fmt::Debug for WakeNotifier {
+impl<S: iceoryx2::service::Service> core::fmt::Debug for WakeNotifier<S> {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.debug_struct("WakeNotifier")
             .field("name", &self.name)
@@ -55,9 +56,9 @@ impl core::fmt::Debug for WakeNotifier {
     }
 }
 
-impl WakeNotifier {
+impl<S: iceoryx2::service::Service> WakeNotifier<S> {
     /// Opens (or creates) event service `name` and a notifier on it.
-    pub fn new(node: &Node<Ipc>, name: &str) -> Result<Self, TransportError> {
+    pub fn new(node: &Node<S>, name: &str) -> Result<Self, TransportError> {
         let service = open_event(node, name)?;
         let port = service
             .notifier_builder()
