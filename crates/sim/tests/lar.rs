@@ -376,3 +376,45 @@ fn lar_2dof_tremor_identification_means_hold_and_the_known_misses_still_fail() {
     let period = r.number("tremor.period_ms").unwrap();
     assert!((period - 1e3 / 3.0).abs() < 1e-9, "{period}");
 }
+
+/// The 2-DOF replay robot's force sensor reads the hand's force of the motion the robot
+/// actually made (spec sec. 7.2: sampled from the state at the end of the last interval),
+/// also right after a Karnopp stop (spec sec. 6.5: "crossing zero within a step: stop
+/// there"). With one substep per sample the joint acceleration of the last interval is the
+/// second difference of the sampled motion, so the measured force must equal
+/// `f* - m_h p'' - b_h p'` with `p''`, `p'` the backward differences of the recorded travel.
+/// Wrong implementation caught: a stopped joint's sensor using the acceleration it would have
+/// had without the stop (the one friction was about to apply), which reads a hand force of
+/// up to a few N that the hand never applied, at every stop.
+#[test]
+fn the_2dof_replay_sensor_reads_the_hand_force_of_the_motion_also_after_a_stop() {
+    let path = format!("{}/scenarios/lar-2dof.toml", env!("CARGO_MANIFEST_DIR"));
+    let s = match telerehab_sim::scenario::load_file(std::path::Path::new(&path)).unwrap() {
+        telerehab_sim::scenario::Scenario::Lar(s) => *s,
+        _ => panic!("lar-2dof is a lar scenario"),
+    };
+    let lin = DfrLinear::<2>::lar_planar();
+    let mut rp = telerehab_sim::runner::lar::PlanarReplayPlant::of_scenario(&s, &lin);
+    rp.friction.substeps = 1;
+    rp.force_noise = 0.0;
+    rp.encoder_counts = 0.0;
+    let mut f = telerehab_sim::runner::lar::replay_profile(&s, rp.dt);
+    f.truncate(12_000);
+    let zd = [
+        Vector2::new(13.5, 4.85),
+        Vector2::new(103.0, 47.3),
+        Vector2::new(2950.0, 368.0),
+    ];
+    let rec = rp.run(zd, true, &f, &mut Rng::new(1)).unwrap();
+    let (hm, hb, h) = (rp.hand[0], rp.hand[1], rp.dt);
+    let mut worst: f64 = 0.0;
+    for k in 2..f.len() {
+        let (p0, p1, p2) = (rec.p_s[k], rec.p_s[k - 1], rec.p_s[k - 2]);
+        let want = f[k] - ((p0 - p1 * 2.0 + p2) / (h * h)) * hm - ((p0 - p1) / h) * hb;
+        worst = worst.max((rec.f_p[k] - want).amax());
+    }
+    // The plate moved (stick-slip at many reversals) and the sensor agrees with its motion.
+    let peak = rec.p_s.iter().map(|p| p.amax()).fold(0.0, f64::max);
+    assert!(peak > 5e-3, "{peak}");
+    assert!(worst < 0.02, "sensor vs motion: {worst} N");
+}

@@ -13,7 +13,7 @@
 //!   observer's rate; the soft Y target asks for small `a_q` near a velocity reversal). The
 //!   spec fixes `M^_s` = (61), so the reproduction keeps it.
 //!
-//! Where `lar-2dof-tremor`'s replay misses come from (relative RMS 0.477 (X) and 0.895 (Y)
+//! Where `lar-2dof-tremor`'s replay misses come from (relative RMS 0.478 (X) and 0.891 (Y)
 //! against the provisional ceiling 0.2; docs/reproductions.md, `lar-2dof-tremor`). The
 //! standalone phase is rerun with one ingredient changed at a time, on the displayed
 //! impedance of the sec. V.C therapist (the consistent reading's low-frequency diagonals,
@@ -139,7 +139,7 @@ fn the_tremor_replay_error_is_the_slow_observer_of_sec_vc_not_the_tremor() {
     let run = |rp: &PlanarReplayPlant, f: &[Vector2<f64>]| rel_rms(rp, zd, f, d.replay_seed);
     let b = run(&base, &f);
     eprintln!("NDOB {:?}: x {:.3}, y {:.3}", d.ndob, b[0], b[1]);
-    // The reproduction's misses (X 0.477, Y 0.895 on its identified target).
+    // The reproduction's misses (X 0.478, Y 0.891 on its identified target).
     assert!(
         (0.3..0.55).contains(&b[0]) && (0.8..0.95).contains(&b[1]),
         "{b:?}"

@@ -781,6 +781,11 @@ impl PlanarReplayPlant {
                 for i in 0..2 {
                     let w_new = w[i] + h * acc[i];
                     if w[i] != 0.0 && w_new.signum() != w[i].signum() {
+                        // [lar] spec sec. 6.5, Karnopp: stop there. The joint's acceleration
+                        // over this substep is the one that stopped it, and the force sensor
+                        // (spec sec. 7.2) reads the hand's force of that motion (as the 1-DOF
+                        // StictionJoint does), not of the acceleration friction would have given.
+                        a_last[i] = -w[i] / h;
                         w[i] = 0.0;
                     } else {
                         w[i] = w_new;
