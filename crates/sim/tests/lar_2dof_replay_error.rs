@@ -9,9 +9,11 @@
 //! - it is not the observer's bandwidth: an 8x faster observer (beta 400) leaves Y unchanged
 //!   (X improves);
 //! - a larger model inertia `M^_s` in the law lowers it (the torque a stuck joint receives
-//!   grows by about `M^_s a_q` per sample, `a_q` the commanded joint acceleration, whatever the
-//!   observer's rate; the soft Y target asks for small `a_q` near a velocity reversal). The
-//!   spec fixes `M^_s` = (61), so the reproduction keeps it.
+//!   grows by about `(2/3) M^_s a_q` per sample, `a_q` the commanded joint acceleration,
+//!   whatever the observer's rate; the soft Y target asks for small `a_q` near a velocity
+//!   reversal). The spec fixes `M^_s` = (61), so the reproduction keeps it;
+//! - what matters is the ratio `M^_22 / (M_d,y l_2^2)` of the model's to the target's inertia
+//!   (0.25 here): equal ratios give equal errors, a doubled ratio about halves it.
 //!
 //! Where `lar-2dof-tremor`'s replay misses come from (relative RMS 0.478 (X) and 0.891 (Y)
 //! against the provisional ceiling 0.2; docs/reproductions.md, `lar-2dof-tremor`). The
@@ -120,6 +122,44 @@ fn the_2dof_y_replay_error_is_the_stiction_at_reversals_not_the_law_or_the_obser
     let h = run(&heavy);
     eprintln!("law M^ x 1.74: x {:.3}, y {:.3}", h[0], h[1]);
     assert!(h[1] < 0.75 * b[1], "{h:?}");
+}
+
+/// The Y error is set by one ratio, `rho = M^_22 / (M_d,y l_2^2)` (\[lar\] spec sec. 6.5
+/// names it for 1-DOF: the fraction of the patient's force imbalance that the law passes to
+/// the joint). While joint 2 sticks, the ZOH-exact observer (spec sec. 6.4, deadbeat on joint 2
+/// at (10, 50, 10)) gives `u_k = M^ a_q + (u_k-1 + u_k-2) / 2`: the torque ramps by about
+/// `(2/3) M^_22 a_q` per sample, and `a_q = J^-1 M_d^-1 (f_p - K_d p - B_d p')`, so the time to
+/// ramp from `+F_c` to `-F_s` at a reversal scales as `1 / rho`. Here rho = 0.086 / (4.85
+/// 0.2667^2) = 0.25 (lar-replay: 0.15 / (4.0 0.2667^2) = 0.53). Halving the model inertia and
+/// the target inertia together (rho unchanged) leaves the Y error where it is; halving the
+/// target inertia alone (rho 0.5) about halves it. Neither is a change the spec allows: it fixes
+/// `M^_s` = (61) and `M_d` = the consistent reading's low-frequency fit.
+#[test]
+fn the_2dof_y_replay_error_scales_with_the_model_to_target_inertia_ratio() {
+    let s = lar_scenario("lar-2dof");
+    let d = &s.two_dof;
+    let lin = DfrLinear::<2>::lar_planar();
+    let zd = [
+        Vector2::new(13.548143190577008, 4.854926925572152),
+        Vector2::new(103.35161250547341, 47.32039238245599),
+        Vector2::new(2951.114740614133, 367.7670782938298),
+    ];
+    let base = PlanarReplayPlant::of_scenario(&s, &lin);
+    let f = replay_profile(&s, base.dt);
+    let b = rel_rms(&base, zd, &f, d.replay_seed);
+    let mut half_md = zd;
+    half_md[0][1] *= 0.5;
+    let mut half_model = base;
+    half_model.model.m_hat = lin.m_s * 0.5;
+    let same = rel_rms(&half_model, half_md, &f, d.replay_seed);
+    let doubled = rel_rms(&base, half_md, &f, d.replay_seed);
+    eprintln!(
+        "rho 0.25: y {:.3}; M^ and M_d,y halved (rho 0.25): y {:.3}; M_d,y halved (rho 0.5): y {:.3}",
+        b[1], same[1], doubled[1]
+    );
+    assert!((same[1] / b[1] - 1.0).abs() < 0.1, "{same:?} vs {b:?}");
+    let r = doubled[1] / b[1];
+    assert!((0.45..0.65).contains(&r), "{doubled:?} vs {b:?}");
 }
 
 #[test]
