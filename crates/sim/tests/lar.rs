@@ -408,9 +408,9 @@ fn the_2dof_replay_sensor_reads_the_hand_force_of_the_motion_also_after_a_stop()
     let rec = rp.run(zd, true, &f, &mut Rng::new(1)).unwrap();
     let (hm, hb, h) = (rp.hand[0], rp.hand[1], rp.dt);
     let mut worst: f64 = 0.0;
-    for k in 2..f.len() {
+    for (k, fk) in f.iter().enumerate().skip(2) {
         let (p0, p1, p2) = (rec.p_s[k], rec.p_s[k - 1], rec.p_s[k - 2]);
-        let want = f[k] - ((p0 - p1 * 2.0 + p2) / (h * h)) * hm - ((p0 - p1) / h) * hb;
+        let want = fk - ((p0 - p1 * 2.0 + p2) / (h * h)) * hm - ((p0 - p1) / h) * hb;
         worst = worst.max((rec.f_p[k] - want).amax());
     }
     // The plate moved (stick-slip at many reversals) and the sensor agrees with its motion.
