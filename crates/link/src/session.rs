@@ -241,13 +241,48 @@ pub(crate) fn wait_for(p: &mut Proc, needle: &str, timeout: Duration) -> Result<
     }
 }
 
+/// Waits until both parts are ready (each wrote `part.ready` in its session directory), then
+/// writes the shared start time, 0.3 s ahead, to `t0_file` (atomically) and returns it.
+/// Fails if a part exits first, on an interrupt, or after
+/// [`telerehab_io::session::config::T0_FILE_WAIT_S`].
+fn start_when_ready(
+    t0_file: &Path,
+    sites: &Sites,
+    pp: &mut Proc,
+    tp: &mut Proc,
+) -> Result<u64, String> {
+    let wait = telerehab_io::session::config::T0_FILE_WAIT_S;
+    let until = std::time::Instant::now() + Duration::from_secs(wait);
+    let ready = |s: &Site| s.dir.join("session").join("part.ready").exists();
+    while !(ready(&sites.patient) && ready(&sites.therapist)) {
+        for p in [&mut *pp, &mut *tp] {
+            if p.done() {
+                return Err(format!("the {} part exited before the start", p.name));
+            }
+        }
+        if telerehab_io::transport::shutdown::requested() {
+            return Err("interrupted before the start".into());
+        }
+        if std::time::Instant::now() > until {
+            return Err(format!("the sites' parts were not ready within {wait} s"));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let t0 = clock::monotonic_ns() + 300_000_000;
+    let tmp = t0_file.with_extension("tmp");
+    std::fs::write(&tmp, format!("{t0}\n"))
+        .and_then(|()| std::fs::rename(&tmp, t0_file))
+        .map_err(|e| format!("writing {}: {e}", t0_file.display()))?;
+    Ok(t0)
+}
+
 /// Runs the linked session; returns the merged summary.
 pub fn run(a: &LinkSessionArgs) -> Result<Value, (i32, String)> {
     let rt = |e: String| (exit::RUNTIME, e);
-    if a.session.site.is_some() || a.session.t0_ns.is_some() {
+    if a.session.site.is_some() || a.session.t0_ns.is_some() || a.session.t0_file.is_some() {
         return Err((
             exit::USAGE,
-            "--site/--t0-ns: set by this command for each site's part".into(),
+            "--site/--t0-ns/--t0-file: set by this command for each site's part".into(),
         ));
     }
     if a.session.live.is_some() {
@@ -486,8 +521,10 @@ fn run_sites(
     }
 
     // Both parts start at one t0 (one machine's CLOCK_MONOTONIC; on two hosts each site
-    // starts at its own).
-    let t0 = clock::monotonic_ns() + 3_000_000_000;
+    // starts at its own), chosen when both are ready (their loggers listen), so that
+    // neither site publishes before the other's logger can see it.
+    let t0_file = out.join("t0");
+    let _ = std::fs::remove_file(&t0_file);
     let bin = part_bin().map_err(rt)?;
     let part = |site: &Site| -> Result<Proc, String> {
         let mut args: Vec<String> = vec!["site-part".into()];
@@ -509,8 +546,11 @@ fn run_sites(
             site.dir.join("session").display().to_string(),
             "--site".into(),
             site.name.into(),
-            "--t0-ns".into(),
-            t0.to_string(),
+            "--t0-file".into(),
+            std::path::absolute(&t0_file)
+                .unwrap_or_else(|_| t0_file.clone())
+                .display()
+                .to_string(),
             "--json".into(),
         ]);
         if !cfg.session.logger {
@@ -521,8 +561,12 @@ fn run_sites(
         }
         Proc::start(site, "session", &bin, &args)
     };
+    for site in [&sites.patient, &sites.therapist] {
+        let _ = std::fs::remove_file(site.dir.join("session").join("part.ready"));
+    }
     let mut tp = part(&sites.therapist).map_err(rt)?;
     let mut pp = part(&sites.patient).map_err(rt)?;
+    let t0 = start_when_ready(&t0_file, sites, &mut pp, &mut tp).map_err(rt)?;
     eprintln!(
         "telerehab link session {name}: {} s, patient {} <-> therapist {} over {endpoint}; \
          output {}",

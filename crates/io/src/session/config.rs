@@ -145,13 +145,21 @@ pub const LINK_MODES: [&str; 3] = ["local", "zenoh", "zenoh-loopback"];
 /// One site's part of a session run over the site link (`telerehab-link session` starts
 /// one per site): only that site's devices and daemon (and its own logger), from a start
 /// time shared by both parts. Not a file key.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct SitePart {
     /// Run only this site's processes (`None`: both sites, the default).
     pub only: Option<Role>,
     /// The start time t0 on CLOCK_MONOTONIC (ns), instead of 0.2 s after the logger is ready.
     pub t0_ns: Option<u64>,
+    /// Take t0 from this file instead: once this part's logger is ready, the part writes
+    /// `part.ready` in its output directory and waits (at most [`T0_FILE_WAIT_S`]) for the
+    /// file, which the coordinator writes when both parts are ready. So no site publishes
+    /// before the other site's logger listens.
+    pub t0_file: Option<std::path::PathBuf>,
 }
+
+/// How long a site's part waits for its [`SitePart::t0_file`] (s).
+pub const T0_FILE_WAIT_S: u64 = 120;
 
 fn default_duration() -> f64 {
     30.0

@@ -84,6 +84,10 @@ pub struct SessionArgs {
     /// The shared start time on CLOCK_MONOTONIC (ns; set by `telerehab-link session`).
     #[arg(long, hide = true)]
     pub t0_ns: Option<u64>,
+    /// Wait for the shared start time in this file (set by `telerehab-link session`, which
+    /// writes it when both sites' parts are ready).
+    #[arg(long, hide = true, conflicts_with = "t0_ns")]
+    pub t0_file: Option<PathBuf>,
 }
 
 /// The executable a session starts its children with (as its `device`, `daemon` and `log`
@@ -182,6 +186,35 @@ fn poll(p: &mut Proc) -> bool {
         return true;
     }
     false
+}
+
+/// Waits for the shared start time in `file` (a decimal CLOCK_MONOTONIC time in ns, written
+/// by the coordinator of a linked session when both parts are ready), at most
+/// [`config::T0_FILE_WAIT_S`]; fails if the logger (`logger`) exits meanwhile, on an
+/// interrupt, or on a file that is not a time.
+fn wait_for_t0_file(file: &Path, mut logger: Option<&mut Proc>) -> Result<u64, String> {
+    let until = Instant::now() + Duration::from_secs(config::T0_FILE_WAIT_S);
+    loop {
+        if let Ok(text) = std::fs::read_to_string(file) {
+            return text.trim().parse::<u64>().map_err(|e| {
+                format!("--t0-file {}: not a start time in ns ({e})", file.display())
+            });
+        }
+        if logger.as_deref_mut().is_some_and(poll) {
+            return Err("the logger exited while waiting for the start time".into());
+        }
+        if shutdown::requested() {
+            return Err("interrupted while waiting for the start time".into());
+        }
+        if Instant::now() > until {
+            return Err(format!(
+                "--t0-file {}: no start time within {} s",
+                file.display(),
+                config::T0_FILE_WAIT_S
+            ));
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
 }
 
 /// Sends SIGTERM, waits up to `grace`, then SIGKILL and reaps.
@@ -294,6 +327,7 @@ fn run_inner(
     let log_path = out.join(format!("{name}.mcap"));
     let ready = out.join("logger.ready");
     let _ = std::fs::remove_file(&ready);
+    let _ = std::fs::remove_file(out.join("part.ready"));
     // A site's part of a linked session runs only that site's devices and daemon.
     let devices: Vec<_> = cfg
         .devices()
@@ -346,10 +380,15 @@ fn run_inner(
             std::thread::sleep(Duration::from_millis(10));
         }
     }
-    let t0 = cfg
-        .part
-        .t0_ns
-        .unwrap_or_else(|| clock::monotonic_ns() + 200_000_000);
+    let t0 = match (&cfg.part.t0_file, cfg.part.t0_ns) {
+        (Some(f), _) => {
+            let r = out.join("part.ready");
+            std::fs::write(&r, b"ready\n").map_err(|e| format!("writing {}: {e}", s(&r)))?;
+            wait_for_t0_file(f, procs.first_mut())?
+        }
+        (None, Some(t)) => t,
+        (None, None) => clock::monotonic_ns() + 200_000_000,
+    };
     for role in [Role::Patient, Role::Therapist] {
         let mut d = cfg.daemon(role, t0);
         d.stats_path = Some(s(&out.join(format!("{}.json", role.site()))));
@@ -875,6 +914,7 @@ pub fn load(args: &SessionArgs) -> Result<SessionConfig, (i32, String)> {
         None => None,
     };
     cfg.part.t0_ns = args.t0_ns;
+    cfg.part.t0_file = args.t0_file.clone();
     // Anything else the flags broke (they are checked above; this is a backstop).
     cfg.validate().map_err(usage)?;
     Ok(cfg)
