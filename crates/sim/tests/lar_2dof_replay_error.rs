@@ -64,6 +64,30 @@ fn lar_scenario(name: &str) -> telerehab_sim::scenario::LarScenario {
     }
 }
 
+/// The identified target of `lar-2dof` (its JSON `zd.<m|b|k>` diagonals: M, B, K per axis).
+const LAR_2DOF_ZD: [[f64; 2]; 3] = [
+    [13.548143190577008, 4.854926925572152],
+    [103.35161250547341, 47.32039238245599],
+    [2951.114740614133, 367.7670782938298],
+];
+
+/// The standalone phase of scenario `name`: the scenario, the linear model, the replay
+/// plant of the reproduction and its patient profile.
+fn replay_setup(
+    name: &str,
+) -> (
+    telerehab_sim::scenario::LarScenario,
+    DfrLinear<2>,
+    PlanarReplayPlant,
+    Vec<Vector2<f64>>,
+) {
+    let s = lar_scenario(name);
+    let lin = DfrLinear::<2>::lar_planar();
+    let base = PlanarReplayPlant::of_scenario(&s, &lin);
+    let f = replay_profile(&s, base.dt);
+    (s, lin, base, f)
+}
+
 /// `p` without joint friction, hand, sensor noise, quantisation or viscous friction: the
 /// law's model is then the plant.
 fn perfect(mut p: PlanarReplayPlant) -> PlanarReplayPlant {
@@ -78,17 +102,9 @@ fn perfect(mut p: PlanarReplayPlant) -> PlanarReplayPlant {
 
 #[test]
 fn the_2dof_y_replay_error_is_the_stiction_at_reversals_not_the_law_or_the_observer_rate() {
-    let s = lar_scenario("lar-2dof");
+    let (s, lin, base, f) = replay_setup("lar-2dof");
     let d = &s.two_dof;
-    let lin = DfrLinear::<2>::lar_planar();
-    // The reproduction's identified target (its JSON `zd.<m|b|k>` diagonals).
-    let zd = [
-        Vector2::new(13.548143190577008, 4.854926925572152),
-        Vector2::new(103.35161250547341, 47.32039238245599),
-        Vector2::new(2951.114740614133, 367.7670782938298),
-    ];
-    let base = PlanarReplayPlant::of_scenario(&s, &lin);
-    let f = replay_profile(&s, base.dt);
+    let zd = LAR_2DOF_ZD.map(Vector2::from);
     let run = |rp: &PlanarReplayPlant| rel_rms(rp, zd, &f, d.replay_seed);
 
     let b = run(&base);
@@ -136,16 +152,9 @@ fn the_2dof_y_replay_error_is_the_stiction_at_reversals_not_the_law_or_the_obser
 /// `M^_s` = (61) and `M_d` = the consistent reading's low-frequency fit.
 #[test]
 fn the_2dof_y_replay_error_scales_with_the_model_to_target_inertia_ratio() {
-    let s = lar_scenario("lar-2dof");
+    let (s, lin, base, f) = replay_setup("lar-2dof");
     let d = &s.two_dof;
-    let lin = DfrLinear::<2>::lar_planar();
-    let zd = [
-        Vector2::new(13.548143190577008, 4.854926925572152),
-        Vector2::new(103.35161250547341, 47.32039238245599),
-        Vector2::new(2951.114740614133, 367.7670782938298),
-    ];
-    let base = PlanarReplayPlant::of_scenario(&s, &lin);
-    let f = replay_profile(&s, base.dt);
+    let zd = LAR_2DOF_ZD.map(Vector2::from);
     let b = rel_rms(&base, zd, &f, d.replay_seed);
     let mut half_md = zd;
     half_md[0][1] *= 0.5;
@@ -164,16 +173,13 @@ fn the_2dof_y_replay_error_scales_with_the_model_to_target_inertia_ratio() {
 
 #[test]
 fn the_tremor_replay_error_is_the_slow_observer_of_sec_vc_not_the_tremor() {
-    let s = lar_scenario("lar-2dof-tremor");
+    let (s, _, base, f) = replay_setup("lar-2dof-tremor");
     let d = &s.two_dof;
-    let lin = DfrLinear::<2>::lar_planar();
     let zd = [
         Vector2::new(9.317, 3.648),
         Vector2::new(80.28, 25.47),
         Vector2::new(968.9, 621.6),
     ];
-    let base = PlanarReplayPlant::of_scenario(&s, &lin);
-    let f = replay_profile(&s, base.dt);
     // The same pushes without the tremor.
     let (pushes, _, _) = peg_in_hole(d, &s.patient, d.replay_duration, d.replay_seed, base.dt);
     let run = |rp: &PlanarReplayPlant, f: &[Vector2<f64>]| rel_rms(rp, zd, f, d.replay_seed);
