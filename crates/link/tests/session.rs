@@ -61,11 +61,16 @@ fn session(tag: &str, extra: &[&str]) -> (Value, String, PathBuf) {
 }
 
 /// One direction of a healthy link: the accounting is exact (`lost = published -
-/// delivered`, each lost packet a gap in the receiver's log) and at most 1 in 1000 packets
-/// is missing at the receiver. Not zero: a VM stall of a few tens of ms on these shared
+/// delivered`, each lost packet a gap in the receiver's log), nothing is lost on the link
+/// unless a stall delayed packets beyond what zenoh's queue holds, and at most 1 in 1000
+/// packets is missing at the receiver. A VM stall of a few tens of ms on these shared
 /// machines overflows zenoh's drop-on-congestion queue (a stale sample is dropped by
-/// design), and a 60 s run here lost 3 of 376 736. A link that resets (the TLS-over-TCP
+/// design; a 60 s run here lost 3 of 376 736), so such a run may lose within the budget. A link that resets (the TLS-over-TCP
 /// defect: 10-60 packets every 0.1-1 s) or a bridge that drops a kind of packet fails.
+/// The longest delay (ms) a packet can see before zenoh's queue of the link packets drops one
+/// (16 samples at 1 kHz, less a millisecond of margin).
+const STALL_THE_QUEUE_HOLDS_MS: f64 = 15.0;
+
 fn crossed_within_budget(dir: &str, d: &Value) {
     let (published, delivered, lost) = (n(&d["published"]), n(&d["delivered"]), n(&d["lost"]));
     eprintln!(
@@ -76,6 +81,20 @@ fn crossed_within_budget(dir: &str, d: &Value) {
     assert_eq!(lost, published - delivered, "{dir}: {d}");
     let budget = published / 1000;
     assert!(lost <= budget, "{dir}: {lost} lost on the link: {d}");
+    // zenoh drops a sample only when its queue (16 samples, 16 ms at 1 kHz) stayed full for
+    // its 1 ms wait: then the packets queued before the drop arrived at least ~15 ms late.
+    // Without such a stall the link is healthy and must lose nothing.
+    let slowest_ms = d["one_way_shared_clock_us"]["max"]
+        .as_f64()
+        .map(|us| us / 1000.0);
+    if let Some(ms) = slowest_ms
+        && ms < STALL_THE_QUEUE_HOLDS_MS
+    {
+        assert_eq!(
+            lost, 0,
+            "{dir}: lost on a link whose slowest packet took {ms} ms: {d}"
+        );
+    }
     let missing = published - n(&d["logged_at_peer"]).min(published);
     assert!(
         missing <= budget && n(&d["gaps_at_peer"]) <= budget,
