@@ -22,6 +22,8 @@ fn code(c: i32) -> ExitCode {
 }
 
 fn main() -> ExitCode {
+    // Before any thread exists (see the function).
+    telerehab_link::zconfig::use_zenoh_runtime_layout();
     let mut argv: Vec<std::ffi::OsString> = std::env::args_os().collect();
     let first = argv.get(1).and_then(|a| a.to_str()).unwrap_or("");
     if matches!(first, "daemon" | "device" | "log" | "site-part") {

@@ -66,6 +66,32 @@ pub const SECURE_PROTOCOLS: [&str; 2] = ["quic", "tls"];
 
 /// Default link lease (ms).
 pub const DEFAULT_LEASE_MS: u64 = 3000;
+
+/// zenoh's thread layout for the link's processes (`ZENOH_RUNTIME`, RON): every zenoh
+/// runtime (application, acceptor, transmit, network) handed over to one receive runtime
+/// of one worker thread. By default zenoh runs five runtimes on six threads, and a sample
+/// then crosses several of them between a put and the socket (each hand-over a wake-up of
+/// a sleeping thread, 30-60 us on these VMs); on one thread the whole path stays on it.
+/// Measured in the release build (`telerehab link bench`, README "Latency of the bridge
+/// pair"): about 0.7x the default one-way latency at the median. A `ZENOH_RUNTIME` set in
+/// the environment is kept.
+pub const ZENOH_RUNTIME_LAYOUT: &str = "(rx: (worker_threads: 1), tx: (handover: rx), \
+     net: (handover: rx), app: (handover: rx), acc: (handover: rx))";
+
+/// Sets [`ZENOH_RUNTIME_LAYOUT`] unless the environment has its own `ZENOH_RUNTIME`. Call
+/// it first thing in `main`, while the process has one thread (zenoh reads the variable
+/// when it first starts a runtime). Returns the layout in use.
+pub fn use_zenoh_runtime_layout() -> String {
+    match std::env::var("ZENOH_RUNTIME") {
+        Ok(own) => own,
+        Err(_) => {
+            // SAFETY: called at the start of `main`, before any other thread exists, so
+            // nothing reads the environment concurrently.
+            unsafe { std::env::set_var("ZENOH_RUNTIME", ZENOH_RUNTIME_LAYOUT) };
+            ZENOH_RUNTIME_LAYOUT.to_string()
+        }
+    }
+}
 /// Default reconnection periods (ms): first retry, largest period.
 pub const DEFAULT_RETRY_MS: (u64, u64) = (100, 500);
 
