@@ -20,6 +20,10 @@ use crate::zconfig::{DEFAULT_LEASE_MS, DEFAULT_RETRY_MS, LinkOptions, Security, 
 /// optionally telemetry) between the site's iceoryx2 services and zenoh. `certs` makes a
 /// clinic CA and the site certificates. `probe` and `echo` measure the link's latency through
 /// the bridges, `zping` zenoh's own without them, `bench` all of them against UDP.
+///
+/// zenoh runs on one thread in these processes (every zenoh runtime handed over to one
+/// receive worker: no thread hand-over on a sample's path); a `ZENOH_RUNTIME` set in the
+/// environment (zenoh's RON syntax) replaces that layout.
 #[derive(Debug, Parser)]
 #[command(name = "telerehab link", version, verbatim_doc_comment, after_help = EXIT_CODES_HELP)]
 pub struct Cli {
