@@ -101,6 +101,14 @@ fn finite<const R: usize, const C: usize>(x: &SMatrix<f64, R, C>) -> bool {
     x.iter().all(|v| v.is_finite())
 }
 
+/// True when the sum of the components is finite, which implies that every component is
+/// (a sum with a NaN or infinite term is not finite); an overflowing sum of finite
+/// components gives false (the callers then take their checked path, which is exact).
+#[inline(always)]
+fn finite_sum<const N: usize>(x: &SVector<f64, N>) -> bool {
+    x.iter().fold(0.0, |s, v| s + v).is_finite()
+}
+
 impl<const N: usize> Dfr<N> {
     /// A teleoperator with gains `cfg`.
     pub fn new(cfg: DfrConfig<N>) -> Self {
@@ -124,6 +132,27 @@ impl<const N: usize> Dfr<N> {
         j_m: &SMatrix<f64, N, N>,
         f_p_remote: &SVector<f64, N>,
     ) -> SVector<f64, N> {
+        // [lar] eq. (18)
+        let tau = j_m.transpose() * self.cfg.k_f.component_mul(f_p_remote);
+        // Every input enters every product of the torque (a zero gain or Jacobian entry
+        // still multiplies it), and a product or sum with a NaN or infinite operand is
+        // never finite, so a finite torque implies finite inputs: the component checks run
+        // only when it is not (issue 17: off the usual sample's path); the same faults.
+        if !finite_sum(&tau) {
+            return self.master_torque_checked(j_m, f_p_remote);
+        }
+        self.tel.torques.tau_m = tau;
+        tau
+    }
+
+    /// [`Self::master_torque`] with every input component checked first.
+    #[cold]
+    #[inline(never)]
+    fn master_torque_checked(
+        &mut self,
+        j_m: &SMatrix<f64, N, N>,
+        f_p_remote: &SVector<f64, N>,
+    ) -> SVector<f64, N> {
         let tau = if finite(j_m) && finite(f_p_remote) {
             // [lar] eq. (18)
             j_m.transpose() * self.cfg.k_f.component_mul(f_p_remote)
@@ -138,6 +167,30 @@ impl<const N: usize> Dfr<N> {
     /// Slave torque (17) with (11) (N m); zero and a fault for non-finite input.
     #[inline]
     pub fn slave_torque(
+        &mut self,
+        theta_m_remote: &SVector<f64, N>,
+        omega_m_remote: &SVector<f64, N>,
+        theta_s: &SVector<f64, N>,
+        omega_s: &SVector<f64, N>,
+    ) -> SVector<f64, N> {
+        let e = self.cfg.q * theta_m_remote - theta_s;
+        let ed = self.cfg.q * omega_m_remote - omega_s;
+        // [lar] eqs. (11), (17)
+        let tau = self.cfg.k_v.component_mul(&ed) + self.cfg.k_p.component_mul(&e);
+        // A finite torque implies finite inputs (as in `master_torque`: each input enters a
+        // product or sum of a torque component); otherwise the checked path decides.
+        if !finite_sum(&tau) {
+            return self.slave_torque_checked(theta_m_remote, omega_m_remote, theta_s, omega_s);
+        }
+        self.tel.position_error = e;
+        self.tel.torques.tau_s = tau;
+        tau
+    }
+
+    /// [`Self::slave_torque`] with every input component checked first.
+    #[cold]
+    #[inline(never)]
+    fn slave_torque_checked(
         &mut self,
         theta_m_remote: &SVector<f64, N>,
         omega_m_remote: &SVector<f64, N>,
@@ -259,5 +312,135 @@ mod tests {
             )
             .is_err()
         );
+    }
+
+    /// `Dfr::step` before issue 17's unchecked fast path, frozen verbatim (the slave's torque,
+    /// then the master's, each after the component checks of its inputs).
+    fn former_step<const N: usize>(d: &mut Dfr<N>, i: &DfrInput<N>) -> DfrOutput<N> {
+        d.fault = Fault::NONE;
+        let ok =
+            finite(&i.theta_m) && finite(&i.omega_m) && finite(&i.theta_s) && finite(&i.omega_s);
+        let tau_s = if ok {
+            let e = d.cfg.q * i.theta_m - i.theta_s;
+            let ed = d.cfg.q * i.omega_m - i.omega_s;
+            d.tel.position_error = e;
+            d.cfg.k_v.component_mul(&ed) + d.cfg.k_p.component_mul(&e)
+        } else {
+            d.fault |= Fault::NON_FINITE_INPUT;
+            SVector::zeros()
+        };
+        d.tel.torques.tau_s = tau_s;
+        let tau_m = if finite(&i.j_m) && finite(&i.f_p) {
+            i.j_m.transpose() * d.cfg.k_f.component_mul(&i.f_p)
+        } else {
+            d.fault |= Fault::NON_FINITE_INPUT;
+            SVector::zeros()
+        };
+        d.tel.torques.tau_m = tau_m;
+        DfrOutput { tau_m, tau_s }
+    }
+
+    const EDGES: [f64; 16] = [
+        0.0,
+        -0.0,
+        0.3,
+        -1.7,
+        5e-324,
+        1e-160,
+        1e154,
+        -1e300,
+        1.3e308,
+        f64::MAX,
+        -f64::MAX,
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        2.0,
+        -0.25,
+    ];
+
+    fn bits<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> [[u64; R]; C] {
+        core::array::from_fn(|c| core::array::from_fn(|r| m[(r, c)].to_bits()))
+    }
+
+    fn same_run<const N: usize>(cfg: DfrConfig<N>, seed: u64, steps: usize, p_edge: u64) {
+        let (mut a, mut b) = (Dfr::new(cfg), Dfr::new(cfg));
+        let mut x = seed;
+        let mut next = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let mut value = || {
+            let r = next();
+            if r % 100 < p_edge {
+                EDGES[(r / 100 % EDGES.len() as u64) as usize]
+            } else {
+                (r >> 11) as f64 / (1u64 << 53) as f64 * 4.0 - 2.0
+            }
+        };
+        for _ in 0..steps {
+            let i = DfrInput::<N> {
+                theta_m: SVector::from_fn(|_, _| value()),
+                omega_m: SVector::from_fn(|_, _| value()),
+                theta_s: SVector::from_fn(|_, _| value()),
+                omega_s: SVector::from_fn(|_, _| value()),
+                f_p: SVector::from_fn(|_, _| value()),
+                j_m: SMatrix::from_fn(|_, _| value()),
+            };
+            let o0 = former_step(&mut a, &i);
+            let o1 = Law::step(&mut b, &i);
+            assert_eq!(bits(&o0.tau_m), bits(&o1.tau_m), "{i:?}");
+            assert_eq!(bits(&o0.tau_s), bits(&o1.tau_s), "{i:?}");
+            let (t0, t1) = (a.telemetry(), b.telemetry());
+            assert_eq!(bits(&t0.torques.tau_m), bits(&t1.torques.tau_m), "{i:?}");
+            assert_eq!(bits(&t0.torques.tau_s), bits(&t1.torques.tau_s), "{i:?}");
+            assert_eq!(bits(&t0.position_error), bits(&t1.position_error), "{i:?}");
+            assert_eq!(a.fault().bits(), b.fault().bits(), "{i:?}");
+        }
+    }
+
+    /// Issue 17's fast path (the component checks only when a torque is not finite) against
+    /// the frozen former step: outputs, telemetry (the position error kept across refused
+    /// samples) and faults bit for bit, over runs mixing ordinary inputs with signed zeros,
+    /// subnormals, overflowing magnitudes, NaN and infinities, with zero, unit and maximal
+    /// gains and a `Q` with zeros. Fails, e.g., when the fast path tests only the first
+    /// torque component (a non-finite `theta_s[1]` then passes unflagged).
+    #[test]
+    fn the_fast_path_gives_the_bits_of_the_checked_step_on_every_path() {
+        let q2 = Matrix2::new(1.0, 0.0, -1.0, 1.0);
+        let cfgs2 = [
+            planar().cfg,
+            DfrConfig::new(Vector2::zeros(), Vector2::zeros(), Vector2::zeros(), q2).unwrap(),
+            DfrConfig::new(
+                Vector2::repeat(MAX_DFR_GAIN),
+                Vector2::repeat(MAX_DFR_GAIN),
+                Vector2::new(0.0, MAX_DFR_GAIN),
+                Matrix2::new(0.0, 0.0, 0.0, 1.0),
+            )
+            .unwrap(),
+        ];
+        for (k, cfg) in cfgs2.into_iter().enumerate() {
+            for (p, seed) in [(0, 1), (3, 2), (20, 3), (60, 4)] {
+                same_run(cfg, seed * 7919 + k as u64, 20_000, p);
+            }
+        }
+        let one = nalgebra::Vector1::new(1.0);
+        let cfgs1 = [
+            DfrConfig::new(
+                one * 0.3,
+                one * 4629.5,
+                one * 57.87,
+                nalgebra::Matrix1::new(1.0),
+            )
+            .unwrap(),
+            DfrConfig::new(one * 0.0, one * 0.0, one * 0.0, nalgebra::Matrix1::new(0.0)).unwrap(),
+        ];
+        for (k, cfg) in cfgs1.into_iter().enumerate() {
+            for (p, seed) in [(0, 5), (10, 6), (50, 7)] {
+                same_run(cfg, seed * 104_729 + k as u64, 20_000, p);
+            }
+        }
     }
 }

@@ -9,7 +9,7 @@
 
 use nalgebra::SVector;
 
-use super::projection::reflect;
+use super::projection::reflect_into;
 use super::{ReflectionTelemetry, Therapy};
 use crate::error::{ConfigError, check_positive, check_range};
 
@@ -68,9 +68,14 @@ impl<const N: usize> AugmentedReflector<N> {
     #[inline]
     pub fn step(&mut self, f_th_hat: &SVector<f64, N>, f_v: &SVector<f64, N>) -> SVector<f64, N> {
         let c = &self.config;
-        let (f_r, t) = reflect(c.therapy, c.epsilon, c.beta, f_th_hat, f_v);
-        self.telemetry = t;
-        f_r
+        reflect_into(
+            c.therapy,
+            c.epsilon,
+            c.beta,
+            f_th_hat,
+            f_v,
+            &mut self.telemetry,
+        )
     }
 
     /// Telemetry of the last step.

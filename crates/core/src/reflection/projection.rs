@@ -82,7 +82,12 @@ fn ratio_scaled<const N: usize>(
 /// Shared law of eqs. (13), (14), (16), (17): `beta = 0` gives the plain projection.
 /// Eqs. (16)/(17) print `f_r^T f_v` inside the saturation and the sign; `f_r` is the output
 /// being defined, so we read it as `f_th_hat^T f_v`, as in (13)/(14).
-#[inline]
+///
+/// The usual sample (finite `|f_v|^2` and a finite ratio) takes a short path with the
+/// operations of [`projection_ratio`]'s first branch; every other sample goes to
+/// [`reflect_rare`], the full law. Both give the same bits (issue 17; test
+/// `the_short_path_gives_the_bits_of_the_former_reflect_on_every_input`).
+#[cfg(test)]
 pub(crate) fn reflect<const N: usize>(
     therapy: Therapy,
     epsilon: f64,
@@ -90,20 +95,86 @@ pub(crate) fn reflect<const N: usize>(
     f_th_hat: &SVector<f64, N>,
     f_v: &SVector<f64, N>,
 ) -> (SVector<f64, N>, ReflectionTelemetry) {
+    let mut t = ReflectionTelemetry::default();
+    let f_r = reflect_into(therapy, epsilon, beta, f_th_hat, f_v, &mut t);
+    (f_r, t)
+}
+
+/// [`reflect`] writing the telemetry into `t` (field by field on the usual path: a
+/// telemetry struct assembled on the stack and copied was reloaded with a wider load than
+/// its stores, a store-forwarding stall in every step).
+#[inline(always)]
+pub(crate) fn reflect_into<const N: usize>(
+    therapy: Therapy,
+    epsilon: f64,
+    beta: f64,
+    f_th_hat: &SVector<f64, N>,
+    f_v: &SVector<f64, N>,
+    t: &mut ReflectionTelemetry,
+) -> SVector<f64, N> {
+    let nv2 = f_v.dot(f_v);
+    // `nv2.max(epsilon)` for a non-NaN `nv2` (epsilon > 0: no signed zero to choose; equal
+    // operands are the same number): one `maxsd`.
+    let den = if nv2 > epsilon { nv2 } else { epsilon };
+    let p = f_th_hat.dot(f_v) / den;
+    // A finite sum means both terms are finite (inf + x and NaN + x are not), so this is
+    // `projection_ratio`'s first branch returning a finite `p`; an overflowing sum of two
+    // finite terms only sends a valid sample to the full law, which gives the same result.
+    if !(nv2 + p).is_finite() {
+        return reflect_rare(therapy, epsilon, beta, f_th_hat, f_v, t);
+    }
+    let (f_r, c, augmented, fault) = saturate(therapy, beta, p, f_v);
+    // A finite `p` is its own clamp to +-f64::MAX.
+    t.ratio = p;
+    t.coefficient = c;
+    t.augmented = augmented;
+    t.fault = fault;
+    f_r
+}
+
+/// [`reflect`] for every sample: the ratio of [`projection_ratio`] (with its scaled path),
+/// the refusal of non-finite inputs, the ratio clamped for the telemetry.
+#[cold]
+#[inline(never)]
+fn reflect_rare<const N: usize>(
+    therapy: Therapy,
+    epsilon: f64,
+    beta: f64,
+    f_th_hat: &SVector<f64, N>,
+    f_v: &SVector<f64, N>,
+    t: &mut ReflectionTelemetry,
+) -> SVector<f64, N> {
     let p = projection_ratio(f_th_hat, f_v, epsilon);
     // A finite ratio implies a finite `f_th_hat`: a NaN component makes the dot product NaN,
     // an infinite one makes it infinite or NaN (over a finite, positive denominator), and the
     // scaled path returns NaN for any non-finite input. So the component check runs only
-    // when the ratio is not finite (issue 17: off the usual sample's path); the same faults.
+    // when the ratio is not finite; the same faults.
     if !p.is_finite() && (p.is_nan() || !all_finite(f_th_hat)) {
-        return (
-            SVector::zeros(),
-            ReflectionTelemetry {
-                fault: Fault::NON_FINITE_INPUT,
-                ..ReflectionTelemetry::default()
-            },
-        );
+        *t = ReflectionTelemetry {
+            fault: Fault::NON_FINITE_INPUT,
+            ..ReflectionTelemetry::default()
+        };
+        return SVector::zeros();
     }
+    let (f_r, c, augmented, fault) = saturate(therapy, beta, p, f_v);
+    *t = ReflectionTelemetry {
+        ratio: p.clamp(-f64::MAX, f64::MAX),
+        coefficient: c,
+        augmented,
+        fault,
+    };
+    f_r
+}
+
+/// The saturation and augmentation of a non-NaN ratio `p`: the output, the coefficient, the
+/// augmentation flag and the fault flags.
+#[inline(always)]
+fn saturate<const N: usize>(
+    therapy: Therapy,
+    beta: f64,
+    p: f64,
+    f_v: &SVector<f64, N>,
+) -> (SVector<f64, N>, f64, bool, Fault) {
     let (sat, aug) = match therapy {
         // eq. (13) and eq. (16): beta/2 (1 - sign p) f_v; sign(0) := +1 so that the
         // virtual therapist stays silent while no therapist force arrives.
@@ -112,19 +183,12 @@ pub(crate) fn reflect<const N: usize>(
         Therapy::Assistive => (p.clamp(-1.0, 0.0), if p > 0.0 { -beta } else { 0.0 }),
     };
     let c = sat + aug;
-    (
-        f_v * c,
-        ReflectionTelemetry {
-            ratio: p.clamp(-f64::MAX, f64::MAX),
-            coefficient: c,
-            augmented: aug != 0.0,
-            fault: if sat != p {
-                Fault::SATURATED
-            } else {
-                Fault::NONE
-            },
-        },
-    )
+    let fault = if sat != p {
+        Fault::SATURATED
+    } else {
+        Fault::NONE
+    };
+    (f_v * c, c, aug != 0.0, fault)
 }
 
 /// Projection-based reflection, eq. (13) or (14), on an N-DOF port. Stateless apart from
@@ -148,9 +212,15 @@ impl<const N: usize> ProjectionReflector<N> {
     /// reflected force `f_r` (N) out. Non-finite input: `f_r = 0` and a fault flag.
     #[inline]
     pub fn step(&mut self, f_th_hat: &SVector<f64, N>, f_v: &SVector<f64, N>) -> SVector<f64, N> {
-        let (f_r, t) = reflect(self.config.therapy, self.config.epsilon, 0.0, f_th_hat, f_v);
-        self.telemetry = t;
-        f_r
+        let c = &self.config;
+        reflect_into(
+            c.therapy,
+            c.epsilon,
+            0.0,
+            f_th_hat,
+            f_v,
+            &mut self.telemetry,
+        )
     }
 
     /// Telemetry of the last step.
@@ -283,6 +353,161 @@ mod tests {
                     assert!(!t.fault.input_refused(), "{good:?}");
                 }
             }
+        }
+    }
+
+    /// `reflect` before issue 17's short path, frozen verbatim (with the ratio of
+    /// `projection_ratio`): the reference of the bit-identity test below.
+    fn former_reflect<const N: usize>(
+        therapy: Therapy,
+        epsilon: f64,
+        beta: f64,
+        f_th_hat: &SVector<f64, N>,
+        f_v: &SVector<f64, N>,
+    ) -> (SVector<f64, N>, ReflectionTelemetry) {
+        let p = {
+            let nv2 = f_v.dot(f_v);
+            let mut r = None;
+            if nv2.is_finite() {
+                let p = f_th_hat.dot(f_v) / nv2.max(epsilon);
+                if !p.is_nan() {
+                    r = Some(p);
+                }
+            }
+            r.unwrap_or_else(|| ratio_scaled(f_th_hat, f_v, epsilon))
+        };
+        if !p.is_finite() && (p.is_nan() || !all_finite(f_th_hat)) {
+            return (
+                SVector::zeros(),
+                ReflectionTelemetry {
+                    fault: Fault::NON_FINITE_INPUT,
+                    ..ReflectionTelemetry::default()
+                },
+            );
+        }
+        let (sat, aug) = match therapy {
+            Therapy::Resistive => (p.clamp(0.0, 1.0), if p < 0.0 { beta } else { 0.0 }),
+            Therapy::Assistive => (p.clamp(-1.0, 0.0), if p > 0.0 { -beta } else { 0.0 }),
+        };
+        let c = sat + aug;
+        (
+            f_v * c,
+            ReflectionTelemetry {
+                ratio: p.clamp(-f64::MAX, f64::MAX),
+                coefficient: c,
+                augmented: aug != 0.0,
+                fault: if sat != p {
+                    Fault::SATURATED
+                } else {
+                    Fault::NONE
+                },
+            },
+        )
+    }
+
+    /// Components for the bit-identity test: signed zeros, the epsilon floor's region,
+    /// subnormals, squares that overflow or underflow, the extremes, NaN and infinities.
+    const EDGES: [f64; 20] = [
+        0.0,
+        -0.0,
+        1.0,
+        -1.0,
+        0.5,
+        -3.0,
+        2.5e-4,
+        1e-3,
+        -7e-4,
+        5e-324,
+        -2.2e-308,
+        1e-160,
+        1e154,
+        -1e154,
+        1.3e308,
+        f64::MAX,
+        -f64::MAX,
+        f64::NAN,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    ];
+
+    /// Both laws' steps against the frozen former `reflect`, bit for bit on the output and
+    /// every telemetry field.
+    fn assert_same_bits<const N: usize>(f_th: &SVector<f64, N>, f_v: &SVector<f64, N>) {
+        for therapy in [Therapy::Resistive, Therapy::Assistive] {
+            for epsilon in [1e-6, 1.0, 5e-324, 1e300] {
+                for beta in [0.0, 0.6, 1.0] {
+                    let (f0, t0) = former_reflect(therapy, epsilon, beta, f_th, f_v);
+                    let (f1, t1) = if beta == 0.0 {
+                        let mut l = ProjectionReflector::<N>::new(
+                            ProjectionConfig::new(therapy, epsilon).unwrap(),
+                        );
+                        (l.step(f_th, f_v), l.telemetry())
+                    } else {
+                        let mut l = crate::reflection::AugmentedReflector::<N>::new(
+                            crate::reflection::AugmentedConfig::new(therapy, epsilon, beta)
+                                .unwrap(),
+                        );
+                        (l.step(f_th, f_v), l.telemetry())
+                    };
+                    let same = (0..N).all(|i| f0[i].to_bits() == f1[i].to_bits())
+                        && t0.ratio.to_bits() == t1.ratio.to_bits()
+                        && t0.coefficient.to_bits() == t1.coefficient.to_bits()
+                        && t0.augmented == t1.augmented
+                        && t0.fault.bits() == t1.fault.bits();
+                    assert!(
+                        same,
+                        "{therapy:?} eps {epsilon:e} beta {beta} {f_th:?} {f_v:?}: {f0:?} {t0:?} != {f1:?} {t1:?}"
+                    );
+                    // The tuple form used by the tests above is the same function.
+                    let (f2, t2) = reflect(therapy, epsilon, beta, f_th, f_v);
+                    assert!(
+                        f2.iter()
+                            .zip(f1.iter())
+                            .all(|(a, b)| a.to_bits() == b.to_bits())
+                    );
+                    assert_eq!(t2.ratio.to_bits(), t1.ratio.to_bits());
+                    assert_eq!(t2.fault, t1.fault);
+                }
+            }
+        }
+    }
+
+    /// Issue 17's short path of `reflect` (finite `|f_v|^2` and ratio, one `maxsd`, the
+    /// telemetry written field by field, the rest out of line) against the former code: every
+    /// pair of edge components for N = 1 and 2, a deterministic sample of them for N = 3,
+    /// and the bench's inputs. Fails, e.g., when the short path tests only the ratio's
+    /// finiteness (an overflowing `|f_v|^2` then gives a zero ratio instead of the scaled one).
+    #[test]
+    fn the_short_path_gives_the_bits_of_the_former_reflect_on_every_input() {
+        let n = EDGES.len();
+        for a in 0..n * n {
+            assert_same_bits(&Vector1::new(EDGES[a % n]), &Vector1::new(EDGES[a / n]));
+        }
+        for a in 0..n * n * n * n {
+            let c = |k: u32| EDGES[a / n.pow(k) % n];
+            assert_same_bits(
+                &nalgebra::Vector2::new(c(0), c(1)),
+                &nalgebra::Vector2::new(c(2), c(3)),
+            );
+        }
+        let mut x = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut pick = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            EDGES[(x % n as u64) as usize]
+        };
+        for _ in 0..20_000 {
+            let f_th = Vector3::new(pick(), pick(), pick());
+            let f_v = Vector3::new(pick(), pick(), pick());
+            assert_same_bits(&f_th, &f_v);
+        }
+        for k in 0..64 {
+            let s = k as f64 * 0.37;
+            assert_same_bits(
+                &Vector3::new(s.sin() * 9.0, (s + 1.0).cos() * 4.0, -s),
+                &Vector3::new((s - 0.4).sin() * 16.0, 1e-4 * s, (2.0 * s).sin()),
+            );
         }
     }
 

@@ -189,7 +189,7 @@ impl<const N: usize> GuidanceFixture<N> {
         kappa_request: f64,
     ) -> SVector<f64, N> {
         let mut fault = Fault::NONE;
-        let cfg = self.config;
+        let cfg = &self.config;
         // The stiffness of this step: the projected request, or the law's current value.
         let mut requested = self.kappa;
         let mut clamped = false;
