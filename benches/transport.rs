@@ -349,6 +349,35 @@ fn main() {
         drop(rt);
         drop(peer);
     }
+    // Ours against iceoryx2's own pattern, interleaved: on a shared machine the load changes
+    // within seconds, and two blocks measured one after the other (criterion's, above) see
+    // different loads; their ratio spread 1.2-2.8 across runs with unchanged code (README).
+    // Alternating short blocks and taking the median of the per-round ratios compares the two
+    // under the same conditions. One peer at a time, as above.
+    let rounds = 7;
+    let per_round = 3000;
+    let mut ratios = Vec::new();
+    let (mut ours_p50, mut native_p50) = (Vec::new(), Vec::new());
+    for _ in 0..rounds {
+        let p = spawn_peer("iceoryx2", &tag);
+        let mut rt = ice_client(&tag);
+        let (a, _) = percentiles(&mut rt, per_round);
+        drop(rt);
+        drop(p);
+        let p = spawn_peer("iceoryx2-native", &tag);
+        let mut rt = native::client(&tag);
+        let (b, _) = percentiles(&mut rt, per_round);
+        drop(rt);
+        drop(p);
+        ours_p50.push(a);
+        native_p50.push(b);
+        ratios.push(a / b);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let per_round_ratios: Vec<String> = ratios.iter().map(|r| format!("{r:.2}")).collect();
     // The session's loop wakes on events once per millisecond: the same two hops, paced at
     // 1 kHz so that both processes are idle between samples, in the daemon's wake-up mode
     // (event listener) and with blocking UDP. This is the floor of the device-measured round
@@ -381,6 +410,13 @@ fn main() {
     for (v, p50, p99) in &paced {
         println!("  {v:<13} p50 {p50:8.2} us  p99 {p99:8.2} us");
     }
+    println!(
+        "interleaved ours/iceoryx2-native, {rounds} rounds of {per_round}: median p50 ours {:.3} us, iceoryx2-native {:.3} us, median ratio {:.3} (per round {})",
+        median(&mut ours_p50),
+        median(&mut native_p50),
+        median(&mut ratios),
+        per_round_ratios.join(" ")
+    );
     let ice = lines[0].1;
     println!(
         "  p50 ratio ours/iceoryx2-native {:.2}, udp-poll/iceoryx2 {:.1}, udp-blocking/iceoryx2 {:.1}",

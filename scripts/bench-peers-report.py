@@ -243,11 +243,27 @@ def main() -> None:
     p50 = {}
     try:
         for line in open(os.path.join(d, "transport.out")):
+            mi = re.match(r"interleaved ours/iceoryx2-native, (\d+) rounds of (\d+): median p50 ours ([\d.]+) us, iceoryx2-native ([\d.]+) us, median ratio ([\d.]+) \(per round ([\d. ]+)\)", line)
+            if mi:
+                tr["interleaved"] = {
+                    "rounds": int(mi.group(1)),
+                    "round_trips_per_round": int(mi.group(2)),
+                    "ours_p50_us": float(mi.group(3)),
+                    "iceoryx2_p50_us": float(mi.group(4)),
+                    "median_ratio": float(mi.group(5)),
+                    "per_round_ratios": [float(x) for x in mi.group(6).split()],
+                }
             mm = re.match(r"\s+(\S+)\s+p50\s+([\d.]+) us\s+p99\s+([\d.]+) us", line)
             if mm:
                 p50[mm.group(1)] = {"p50_us": float(mm.group(2)), "p99_us": float(mm.group(3))}
     except OSError:
         pass
+    # The target's ratio: the median of the interleaved rounds' ratios (ours and iceoryx2's
+    # pattern alternating, same load) when the bench printed them; criterion's two medians
+    # are measured one after the other and kept as ratio_criterion_medians.
+    tr["ratio_criterion_medians"] = tr["ratio_ours_to_iceoryx2"]
+    if tr.get("interleaved"):
+        tr["ratio_ours_to_iceoryx2"] = tr["interleaved"]["median_ratio"]
     tr["paced_1khz"] = {k: p50.pop(k) for k in list(p50) if k.startswith("paced-")}
     tr["single_shot_20000"] = p50
     tr["wake_up_mode"] = "busy polling on both sides (non-blocking receive in a spin loop), as iceoryx2's benchmark"
@@ -379,7 +395,7 @@ def main() -> None:
     P("")
     P("transport round trip, device payloads (368 B state, 176 B command), two processes, busy polling")
     P(f"  ours (telerehab iceoryx2 transport)     {fmt(tr['ours_rtt_us'])} us")
-    P(f"  iceoryx2's own pub-sub pattern          {fmt(tr['iceoryx2_rtt_us'])} us   ratio ours/iceoryx2 {fmt(tr['ratio_ours_to_iceoryx2'])} (target <= 1.3)")
+    P(f"  iceoryx2's own pub-sub pattern          {fmt(tr['iceoryx2_rtt_us'])} us   ratio ours/iceoryx2 {fmt(tr['ratio_ours_to_iceoryx2'])} (target <= 1.3; {'median of the interleaved rounds' if tr.get('interleaved') else 'criterion medians'}; criterion medians {fmt(tr['ratio_criterion_medians'])})")
     P(f"  UDP loopback, polled / blocking         {fmt(tr['udp_rtt_us'])} us / {fmt(tr['udp_blocking_rtt_us'])} us")
     P(f"  iceoryx2 one hop in one process         {fmt(tr['iceoryx2_one_hop_in_process_us'])} us")
     P("")
@@ -455,7 +471,11 @@ def markdown(out, mj) -> None:
         ("UDP loopback, blocking receive", "udp_blocking_rtt_us", "udp-blocking"),
     ]:
         P(f"| {label} | {fmt(t[key])} | {fmt(ss.get(sk, {}).get('p50_us'))} | {fmt(ss.get(sk, {}).get('p99_us'))} |")
-    P(f"Ours / iceoryx2's pattern: {fmt(t['ratio_ours_to_iceoryx2'])} (target <= 1.3).")
+    il = t.get("interleaved")
+    if il:
+        P(f"Ours / iceoryx2's pattern: {fmt(t['ratio_ours_to_iceoryx2'])} (target <= 1.3), the median of {il['rounds']} interleaved rounds of {il['round_trips_per_round']} round trips each (per round {' '.join(fmt(x) for x in il['per_round_ratios'])}; p50 ours {fmt(il['ours_p50_us'])} us, iceoryx2 {fmt(il['iceoryx2_p50_us'])} us); the two criterion medians above, measured one after the other: {fmt(t['ratio_criterion_medians'])}.")
+    else:
+        P(f"Ours / iceoryx2's pattern: {fmt(t['ratio_ours_to_iceoryx2'])} (target <= 1.3).")
     P("")
     sc = out["scaling"]
     P("| scaling | rows | growth |")

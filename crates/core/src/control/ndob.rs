@@ -93,11 +93,11 @@ pub fn expm<const N: usize>(a: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
         }
         norm = norm.max(s);
     }
-    let mut squarings = 0u32;
-    if norm > 0.5 {
-        squarings = (libm::ceil(libm::log2(norm / 0.5)) as u32).min(60);
-    }
-    let b = a / libm::pow(2.0, squarings as f64);
+    let squarings = squarings(norm);
+    // `libm::pow(2.0, squarings as f64)`, which is exact for these exponents (test
+    // `the_integer_squarings_give_the_bits_of_the_libm_ones`): the power of two built from
+    // its exponent bits (issue 17: pow, log2 and ceil were a quarter of a replay step).
+    let b = a / f64::from_bits((1023 + u64::from(squarings)) << 52);
     let mut term = SMatrix::<f64, N, N>::identity();
     let mut sum = term;
     for k in 1..=12 {
@@ -108,6 +108,43 @@ pub fn expm<const N: usize>(a: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
         sum = sum * sum;
     }
     sum
+}
+
+/// The squarings of [`expm`] for the 1-norm `norm`: `min(ceil(log2(norm / 0.5)), 60)` for
+/// `norm > 0.5`, else 0, as libm computes it. `x = norm / 0.5 = 2^e (1 + f)`: an exact power
+/// of two has the exact logarithm `e`; for `f >= 2^-40` the logarithm lies at least
+/// `1.3e-12` above `e` and below `e + 1`, far outside libm's rounding error, so its ceiling
+/// is `e + 1`; `e >= 60` saturates. Only `0 < f < 2^-40` still asks libm.
+#[inline]
+fn squarings(norm: f64) -> u32 {
+    if !(norm > 0.5) {
+        return 0;
+    }
+    let x = norm / 0.5;
+    let bits = x.to_bits();
+    // x > 1 (a normal number or +inf): the biased exponent is >= 1023.
+    let e = (bits >> 52) as i64 - 1023;
+    let f = bits & ((1u64 << 52) - 1);
+    if e >= 60 {
+        60
+    } else if f == 0 {
+        e as u32
+    } else if f >= 1 << 12 {
+        e as u32 + 1
+    } else {
+        squarings_libm(norm)
+    }
+}
+
+/// [`squarings`] by libm's logarithm (the former code).
+#[cold]
+#[inline(never)]
+fn squarings_libm(norm: f64) -> u32 {
+    let mut squarings = 0u32;
+    if norm > 0.5 {
+        squarings = (libm::ceil(libm::log2(norm / 0.5)) as u32).min(60);
+    }
+    squarings
 }
 
 /// The observer's state.
@@ -365,6 +402,56 @@ mod tests {
             157.5
         );
     }
+
+    /// Issue 17's integer squarings of `expm` against libm's `ceil(log2(.))` and `pow(2, .)`
+    /// (the former code): every exponent from 2^-2 to 2^70 with mantissas at and around the
+    /// 2^-40 threshold, the smallest and largest, pseudo-random ones, NaN, infinities and
+    /// zero; and the scale factor `pow(2, s)` for every `s <= 60`. Fails, e.g., with the
+    /// threshold at `f >= 1` (x = 2^4 (1 + 2^-52): libm's log2 rounds to 4, not above it).
+    #[test]
+    fn the_integer_squarings_give_the_bits_of_the_libm_ones() {
+        for s in 0..=60u32 {
+            assert_eq!(
+                libm::pow(2.0, s as f64).to_bits(),
+                f64::from_bits((1023 + u64::from(s)) << 52).to_bits(),
+                "2^{s}"
+            );
+        }
+        let mut x = 0x2545_f491_4f6c_dd1d_u64;
+        let mut rnd = move || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x
+        };
+        let check = |norm: f64| {
+            assert_eq!(squarings(norm), squarings_libm(norm), "{norm:e}");
+        };
+        for &v in &[0.0, -0.0, 0.5, -1.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY, f64::MAX] {
+            check(v);
+        }
+        for e in -2i64..=70 {
+            let base = ((e + 1023) as u64) << 52;
+            let at = |m: u64| check(f64::from_bits(base | (m & ((1 << 52) - 1))));
+            for m in [0u64, 1, 2, 3, (1 << 52) - 1, (1 << 52) - 2] {
+                at(m);
+            }
+            for k in 0..64u64 {
+                for m in [(1 << 12) - 1 - k, (1 << 12) + k, 1 + k, k << 40] {
+                    at(m);
+                }
+            }
+            for _ in 0..2000 {
+                let r = rnd();
+                at(r);
+                at(r & ((1 << 14) - 1));
+            }
+        }
+        for _ in 0..200_000 {
+            check(f64::from_bits(rnd() & !(1 << 63)));
+        }
+    }
+
 }
 
 #[cfg(test)]
