@@ -101,12 +101,11 @@ fn finite<const R: usize, const C: usize>(x: &SMatrix<f64, R, C>) -> bool {
     x.iter().all(|v| v.is_finite())
 }
 
-/// True when the sum of the components is finite, which implies that every component is
-/// (a sum with a NaN or infinite term is not finite); an overflowing sum of finite
-/// components gives false (the callers then take their checked path, which is exact).
+/// True when every component is finite, by compares only (`|x| < inf` is false for NaN and
+/// the infinities): no arithmetic is added to the step, so its flop count stays the law's.
 #[inline(always)]
-fn finite_sum<const N: usize>(x: &SVector<f64, N>) -> bool {
-    x.iter().fold(0.0, |s, v| s + v).is_finite()
+fn all_below_inf<const N: usize>(x: &SVector<f64, N>) -> bool {
+    x.iter().fold(true, |ok, v| ok & (v.abs() < f64::INFINITY))
 }
 
 impl<const N: usize> Dfr<N> {
@@ -138,7 +137,7 @@ impl<const N: usize> Dfr<N> {
         // still multiplies it), and a product or sum with a NaN or infinite operand is
         // never finite, so a finite torque implies finite inputs: the component checks run
         // only when it is not (issue 17: off the usual sample's path); the same faults.
-        if !finite_sum(&tau) {
+        if !all_below_inf(&tau) {
             return self.master_torque_checked(j_m, f_p_remote);
         }
         self.tel.torques.tau_m = tau;
@@ -179,7 +178,7 @@ impl<const N: usize> Dfr<N> {
         let tau = self.cfg.k_v.component_mul(&ed) + self.cfg.k_p.component_mul(&e);
         // A finite torque implies finite inputs (as in `master_torque`: each input enters a
         // product or sum of a torque component); otherwise the checked path decides.
-        if !finite_sum(&tau) {
+        if !all_below_inf(&tau) {
             return self.slave_torque_checked(theta_m_remote, omega_m_remote, theta_s, omega_s);
         }
         self.tel.position_error = e;

@@ -117,10 +117,10 @@ pub(crate) fn reflect_into<const N: usize>(
     // operands are the same number): one `maxsd`.
     let den = if nv2 > epsilon { nv2 } else { epsilon };
     let p = f_th_hat.dot(f_v) / den;
-    // A finite sum means both terms are finite (inf + x and NaN + x are not), so this is
-    // `projection_ratio`'s first branch returning a finite `p`; an overflowing sum of two
-    // finite terms only sends a valid sample to the full law, which gives the same result.
-    if !(nv2 + p).is_finite() {
+    // Both finite (by compares only: `nv2` is a sum of squares, never -inf, and `x < inf` is
+    // false for NaN): `projection_ratio`'s first branch returning a finite `p`. No
+    // arithmetic is added to the step, so its flop count stays the law's.
+    if !(nv2 < f64::INFINITY && p.abs() < f64::INFINITY) {
         return reflect_rare(therapy, epsilon, beta, f_th_hat, f_v, t);
     }
     let (f_r, c, augmented, fault) = saturate(therapy, beta, p, f_v);
