@@ -58,7 +58,8 @@ fn echo(role: &str, tag: &str) {
                 }
             }
         }
-        "iceoryx2-native" => native::echo(tag, deadline),
+        "iceoryx2-native" => native::echo(tag, deadline, false),
+        "iceoryx2-native-read" => native::echo(tag, deadline, true),
         "iceoryx2-wake" => {
             // The daemon's wake-up mode: sleep on the event listener, drain, answer, notify.
             clock::tighten_timer_slack();
@@ -310,6 +311,20 @@ fn main() {
                 sub.receive_raw().unwrap()
             })
         });
+        // iceoryx2's own pattern, the same hop: what our layer adds per hop, without a
+        // second process, a second core or its scheduling.
+        let (npubl, nsub) = native::local(&tag);
+        g.bench_function("iceoryx2_native_pattern_in_process_publish_receive", |b| {
+            b.iter(|| {
+                npubl
+                    .loan_uninit()
+                    .unwrap()
+                    .write_payload([0u8; native::STATE])
+                    .send()
+                    .unwrap();
+                nsub.receive().unwrap().map(|x| x.payload()[0])
+            })
+        });
         g.finish();
     }
     let mut lines = Vec::new();
@@ -322,7 +337,7 @@ fn main() {
             }
             "iceoryx2-native" => {
                 let p = spawn_peer("iceoryx2-native", &tag);
-                (p, Box::new(native::client(&tag)))
+                (p, Box::new(native::client(&tag, false)))
             }
             "udp" => {
                 let p = spawn_peer("udp", &udp_port.to_string());
@@ -356,8 +371,8 @@ fn main() {
     // under the same conditions. One peer at a time, as above.
     let rounds = 7;
     let per_round = 3000;
-    let mut ratios = Vec::new();
-    let (mut ours_p50, mut native_p50) = (Vec::new(), Vec::new());
+    let (mut ratios, mut read_ratios) = (Vec::new(), Vec::new());
+    let (mut ours_p50, mut native_p50, mut read_p50) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..rounds {
         let p = spawn_peer("iceoryx2", &tag);
         let mut rt = ice_client(&tag);
@@ -365,13 +380,22 @@ fn main() {
         drop(rt);
         drop(p);
         let p = spawn_peer("iceoryx2-native", &tag);
-        let mut rt = native::client(&tag);
+        let mut rt = native::client(&tag, false);
         let (b, _) = percentiles(&mut rt, per_round);
+        drop(rt);
+        drop(p);
+        // Diagnostic, not the target: iceoryx2's pattern with both sides reading the whole
+        // message, as ours does.
+        let p = spawn_peer("iceoryx2-native-read", &tag);
+        let mut rt = native::client(&tag, true);
+        let (c, _) = percentiles(&mut rt, per_round);
         drop(rt);
         drop(p);
         ours_p50.push(a);
         native_p50.push(b);
+        read_p50.push(c);
         ratios.push(a / b);
+        read_ratios.push(a / c);
     }
     let median = |v: &mut Vec<f64>| {
         v.sort_by(f64::total_cmp);
@@ -416,6 +440,11 @@ fn main() {
         median(&mut native_p50),
         median(&mut ratios),
         per_round_ratios.join(" ")
+    );
+    println!(
+        "interleaved ours/iceoryx2-native reading the whole message (diagnostic): median p50 {:.3} us, median ratio {:.3}",
+        median(&mut read_p50),
+        median(&mut read_ratios)
     );
     let ice = lines[0].1;
     println!(
@@ -468,7 +497,9 @@ mod native {
             .unwrap()
     }
 
-    pub fn echo(tag: &str, deadline: Instant) {
+    /// The echo peer; with `read`, it copies the whole state out of shared memory as our
+    /// subscriber does (iceoryx2's pattern reads only the 8 bytes it answers with).
+    pub fn echo(tag: &str, deadline: Instant, read: bool) {
         let node = node();
         let (a2b, b2a) = names(tag);
         let sub: Subscriber<Svc, [u8; STATE], ()> = open::<STATE>(&node, &a2b)
@@ -483,6 +514,10 @@ mod native {
         while !shutdown::requested() && Instant::now() < deadline {
             match sub.receive().unwrap() {
                 Some(s) => {
+                    if read {
+                        let full: [u8; STATE] = *s.payload();
+                        std::hint::black_box(&full);
+                    }
                     let mut c = [0u8; COMMAND];
                     c[..8].copy_from_slice(&s.payload()[..8]);
                     publ.loan_uninit().unwrap().write_payload(c).send().unwrap();
@@ -492,14 +527,31 @@ mod native {
         }
     }
 
+    /// A publisher and a subscriber of the state payload in this process (one hop).
+    pub fn local(
+        tag: &str,
+    ) -> (
+        Publisher<Svc, [u8; STATE], ()>,
+        Subscriber<Svc, [u8; STATE], ()>,
+    ) {
+        let node = Box::leak(Box::new(node()));
+        let name = format!("telerehab/bench_native_{tag}/local");
+        let f = open::<STATE>(node, &name);
+        let sub = f.subscriber_builder().create().unwrap();
+        let publ = f.publisher_builder().create().unwrap();
+        (publ, sub)
+    }
+
     pub struct Client {
         publ: Publisher<Svc, [u8; STATE], ()>,
         sub: Subscriber<Svc, [u8; COMMAND], ()>,
         seq: u64,
+        read: bool,
         _node: Node<Svc>,
     }
 
-    pub fn client(tag: &str) -> Client {
+    /// The client; with `read`, it copies the whole command out as our subscriber does.
+    pub fn client(tag: &str, read: bool) -> Client {
         let node = node();
         let (a2b, b2a) = names(tag);
         let sub = open::<COMMAND>(&node, &b2a)
@@ -515,6 +567,7 @@ mod native {
             publ,
             sub,
             seq: 0,
+            read,
             _node: node,
         }
     }
@@ -534,6 +587,10 @@ mod native {
                 if let Some(c) = self.sub.receive().unwrap()
                     && c.payload()[..8] == self.seq.to_le_bytes()
                 {
+                    if self.read {
+                        let full: [u8; COMMAND] = *c.payload();
+                        std::hint::black_box(&full);
+                    }
                     return DeviceCommand::default();
                 }
                 std::hint::spin_loop();

@@ -236,6 +236,7 @@ def main() -> None:
         ("udp_rtt_us", "transport_round_trip/udp_loopback_poll_device_payload"),
         ("udp_blocking_rtt_us", "transport_round_trip/udp_loopback_blocking_device_payload"),
         ("iceoryx2_one_hop_in_process_us", "transport_hop/iceoryx2_in_process_publish_receive"),
+        ("iceoryx2_native_one_hop_in_process_us", "transport_hop/iceoryx2_native_pattern_in_process_publish_receive"),
     ]:
         v = m(bid)
         tr[key] = v / 1e3 if v is not None else None
@@ -397,7 +398,7 @@ def main() -> None:
     P(f"  ours (telerehab iceoryx2 transport)     {fmt(tr['ours_rtt_us'])} us")
     P(f"  iceoryx2's own pub-sub pattern          {fmt(tr['iceoryx2_rtt_us'])} us   ratio ours/iceoryx2 {fmt(tr['ratio_ours_to_iceoryx2'])} (target <= 1.3; {'median of the interleaved rounds' if tr.get('interleaved') else 'criterion medians'}; criterion medians {fmt(tr['ratio_criterion_medians'])})")
     P(f"  UDP loopback, polled / blocking         {fmt(tr['udp_rtt_us'])} us / {fmt(tr['udp_blocking_rtt_us'])} us")
-    P(f"  iceoryx2 one hop in one process         {fmt(tr['iceoryx2_one_hop_in_process_us'])} us")
+    P(f"  iceoryx2 one hop in one process         {fmt(tr['iceoryx2_one_hop_in_process_us'])} us (iceoryx2's own pattern: {fmt(tr.get('iceoryx2_native_one_hop_in_process_us'))} us)")
     P("")
     P(f"loop: device-measured state->command round trip p50 {fmt(out['loop']['device_rtt_p50_us'])} us, p99 {fmt(out['loop']['device_rtt_p99_us'])} us (5 s simulated session; target p50 <= 50, p99 <= 250)")
     P(f"  floor: two event wake-ups paced at 1 kHz, no law: p50 {fmt(out['loop']['wake_floor_p50_us'])} us, p99 {fmt(out['loop']['wake_floor_p99_us'])} us; blocking UDP paced: p50 {fmt(tr['paced_1khz'].get('paced-udp-blocking', {}).get('p50_us'))} us")
