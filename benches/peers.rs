@@ -523,6 +523,11 @@ fn law_row<L: Law>(
     });
 }
 
+/// The `laws` group. Every row hands its law's output to `black_box` by reference, as
+/// [`law_row`] does (issue 17): by value, the reflection laws' 24-byte `SVector<3>` was
+/// copied by the harness through three stack slots each iteration (8- and 16-byte stores and
+/// reloads, about a third of `augmented_n3`'s samples), a cost of the bench loop, not of the
+/// law; the observer returns an `f64`, passed by value as the floor's.
 fn laws(c: &mut C) {
     let in1 = port_inputs::<1>();
     let in2 = port_inputs::<2>();
@@ -533,7 +538,8 @@ fn laws(c: &mut C) {
         b.iter(|| {
             k = (k + 1) & 1023;
             let (v, f): &(Vector1<f64>, Vector1<f64>) = &in1[k];
-            black_box(m1.step(black_box(v), black_box(f)))
+            let out = m1.step(black_box(v), black_box(f));
+            black_box(&out);
         })
     });
     let mut m2 = mtdpc_n2();
@@ -541,7 +547,8 @@ fn laws(c: &mut C) {
         b.iter(|| {
             k = (k + 1) & 1023;
             let (v, f): &(Vector2<f64>, Vector2<f64>) = &in2[k];
-            black_box(m2.step(black_box(v), black_box(f)))
+            let out = m2.step(black_box(v), black_box(f));
+            black_box(&out);
         })
     });
     let mut t1 = tdpc_n1();
@@ -549,7 +556,8 @@ fn laws(c: &mut C) {
         b.iter(|| {
             k = (k + 1) & 1023;
             let (v, f) = &in1[k];
-            black_box(t1.step(black_box(v), black_box(f)))
+            let out = t1.step(black_box(v), black_box(f));
+            black_box(&out);
         })
     });
     let mut obs = observer();
@@ -567,7 +575,8 @@ fn laws(c: &mut C) {
         b.iter(|| {
             let (f_th, f_v) = &r1in[k & 7];
             k = k.wrapping_add(1);
-            black_box(r1.step(black_box(f_th), black_box(f_v)))
+            let out = r1.step(black_box(f_th), black_box(f_v));
+            black_box(&out);
         })
     });
     let mut r3 = projection::<3>();
@@ -575,7 +584,8 @@ fn laws(c: &mut C) {
         b.iter(|| {
             let (f_th, f_v) = &r3in[k & 7];
             k = k.wrapping_add(1);
-            black_box(r3.step(black_box(f_th), black_box(f_v)))
+            let out = r3.step(black_box(f_th), black_box(f_v));
+            black_box(&out);
         })
     });
     let mut a1 = augmented::<1>();
@@ -583,7 +593,8 @@ fn laws(c: &mut C) {
         b.iter(|| {
             let (f_th, f_v) = &r1in[k & 7];
             k = k.wrapping_add(1);
-            black_box(a1.step(black_box(f_th), black_box(f_v)))
+            let out = a1.step(black_box(f_th), black_box(f_v));
+            black_box(&out);
         })
     });
     let mut a3 = augmented::<3>();
@@ -591,7 +602,8 @@ fn laws(c: &mut C) {
         b.iter(|| {
             let (f_th, f_v) = &r3in[k & 7];
             k = k.wrapping_add(1);
-            black_box(a3.step(black_box(f_th), black_box(f_v)))
+            let out = a3.step(black_box(f_th), black_box(f_v));
+            black_box(&out);
         })
     });
     // The laws of the paper issues, on the inputs of benches/aan.rs, lar.rs and mirror.rs.
@@ -606,7 +618,8 @@ fn laws(c: &mut C) {
         b.iter(|| {
             let (xd, x) = &gin[k & 7];
             k = k.wrapping_add(1);
-            black_box(gvf.step(black_box(xd), black_box(x), paper_laws::GVF_KAPPA_REQUEST))
+            let out = gvf.step(black_box(xd), black_box(x), paper_laws::GVF_KAPPA_REQUEST);
+            black_box(&out);
         })
     });
     g.finish();

@@ -9,7 +9,17 @@
 //!
 //! `iceoryx2_in_process_publish_receive` is one publish and one receive of the state payload
 //! within one process, no peer: the library's own cost per hop, which bounds how much
-//! faster than UDP a round trip (two hops) can be on this machine.
+//! faster than UDP a round trip (two hops) can be on this machine;
+//! `iceoryx2_native_pattern_in_process_publish_receive` is the same hop in iceoryx2's own
+//! benchmark pattern: what our layer (header, stamping, pooled service, 2048-sample buffer)
+//! adds per hop, with no second process in the number.
+//!
+//! Then ours and iceoryx2's pattern in 7 interleaved rounds (3000 round trips each, one peer
+//! at a time, alternating): the median of the per-round p50 ratios is the comparison the
+//! target reads (`scripts/bench-peers-report.py`), because two criterion blocks measured one
+//! after the other on a shared machine see different loads (their ratio moved 1.2-2.8 between
+//! runs of unchanged code). A third, diagnostic variant per round is iceoryx2's pattern with
+//! both sides copying the whole message out of shared memory, as our subscriber does.
 
 use std::net::UdpSocket;
 use std::process::{Child, Command, Stdio};

@@ -427,7 +427,16 @@ mod tests {
         let check = |norm: f64| {
             assert_eq!(squarings(norm), squarings_libm(norm), "{norm:e}");
         };
-        for &v in &[0.0, -0.0, 0.5, -1.0, f64::NAN, f64::INFINITY, f64::NEG_INFINITY, f64::MAX] {
+        for &v in &[
+            0.0,
+            -0.0,
+            0.5,
+            -1.0,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MAX,
+        ] {
             check(v);
         }
         for e in -2i64..=70 {
@@ -451,7 +460,6 @@ mod tests {
             check(f64::from_bits(rnd() & !(1 << 63)));
         }
     }
-
 }
 
 #[cfg(test)]
