@@ -523,11 +523,12 @@ fn law_row<L: Law>(
     });
 }
 
-/// The `laws` group. Every row hands its law's output to `black_box` by reference, as
-/// [`law_row`] does (issue 17): by value, the reflection laws' 24-byte `SVector<3>` was
-/// copied by the harness through three stack slots each iteration (8- and 16-byte stores and
-/// reloads, about a third of `augmented_n3`'s samples), a cost of the bench loop, not of the
-/// law; the observer returns an `f64`, passed by value as the floor's.
+/// The `laws` group. The reflection and GVF rows hand their law's output to `black_box` by
+/// reference, as [`law_row`] does (issue 17): by value, the reflection laws' 24-byte
+/// `SVector<3>` was copied by the harness through three stack slots each iteration (8- and
+/// 16-byte stores and reloads, about a third of `augmented_n3`'s samples; the 16-byte
+/// vectors of N = 1 and the GVF twice), a cost of the bench loop, not of the law. The
+/// passivity rows return one `f64` in a register and the observer an `f64`, as the floor's.
 fn laws(c: &mut C) {
     let in1 = port_inputs::<1>();
     let in2 = port_inputs::<2>();
@@ -538,8 +539,7 @@ fn laws(c: &mut C) {
         b.iter(|| {
             k = (k + 1) & 1023;
             let (v, f): &(Vector1<f64>, Vector1<f64>) = &in1[k];
-            let out = m1.step(black_box(v), black_box(f));
-            black_box(&out);
+            black_box(m1.step(black_box(v), black_box(f)))
         })
     });
     let mut m2 = mtdpc_n2();
@@ -547,8 +547,7 @@ fn laws(c: &mut C) {
         b.iter(|| {
             k = (k + 1) & 1023;
             let (v, f): &(Vector2<f64>, Vector2<f64>) = &in2[k];
-            let out = m2.step(black_box(v), black_box(f));
-            black_box(&out);
+            black_box(m2.step(black_box(v), black_box(f)))
         })
     });
     let mut t1 = tdpc_n1();
@@ -556,8 +555,7 @@ fn laws(c: &mut C) {
         b.iter(|| {
             k = (k + 1) & 1023;
             let (v, f) = &in1[k];
-            let out = t1.step(black_box(v), black_box(f));
-            black_box(&out);
+            black_box(t1.step(black_box(v), black_box(f)))
         })
     });
     let mut obs = observer();

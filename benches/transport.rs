@@ -537,13 +537,11 @@ mod native {
         }
     }
 
+    type StatePublisher = Publisher<Svc, [u8; STATE], ()>;
+    type StateSubscriber = Subscriber<Svc, [u8; STATE], ()>;
+
     /// A publisher and a subscriber of the state payload in this process (one hop).
-    pub fn local(
-        tag: &str,
-    ) -> (
-        Publisher<Svc, [u8; STATE], ()>,
-        Subscriber<Svc, [u8; STATE], ()>,
-    ) {
+    pub fn local(tag: &str) -> (StatePublisher, StateSubscriber) {
         let node = Box::leak(Box::new(node()));
         let name = format!("telerehab/bench_native_{tag}/local");
         let f = open::<STATE>(node, &name);

@@ -117,7 +117,8 @@ pub fn expm<const N: usize>(a: &SMatrix<f64, N, N>) -> SMatrix<f64, N, N> {
 /// is `e + 1`; `e >= 60` saturates. Only `0 < f < 2^-40` still asks libm.
 #[inline]
 fn squarings(norm: f64) -> u32 {
-    if !(norm > 0.5) {
+    // NaN and norms up to 0.5: no squaring (the former `if norm > 0.5`).
+    if norm.partial_cmp(&0.5) != Some(core::cmp::Ordering::Greater) {
         return 0;
     }
     let x = norm / 0.5;

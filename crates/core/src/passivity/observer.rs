@@ -46,15 +46,7 @@ impl WindowedEnergyObserver {
     pub fn observe(&mut self, p_l: f64) -> f64 {
         let g = self.gamma_w;
         // eq. (40), [mtdpc]
-        self.lop = if g == 1.0 {
-            // G_w = 1, eq. (37): `1 * x` is `x` bit for bit (no signalling NaN reaches here:
-            // every operand is 0 or an arithmetic result), so the two multiplies leave the
-            // chain from one sample's energy to the next (issue 17; test
-            // `unit_gamma_gives_the_bits_of_eq_40_with_its_multiplies`).
-            self.lop + (p_l + self.last_dissipation) * self.dt
-        } else {
-            g * self.lop + (p_l + g * self.last_dissipation) * self.dt
-        };
+        self.lop = g * self.lop + (p_l + g * self.last_dissipation) * self.dt;
         self.lop
     }
 
@@ -122,54 +114,6 @@ mod tests {
         o.record_dissipation(2.0);
         // 0.5 * 0.15 + (0 + 0.5 * 2) * 0.1 = 0.075 + 0.1
         assert!((o.observe(0.0) - 0.175).abs() < 1e-15);
-    }
-
-    /// The `G_w = 1` shortcut of `observe` against eq. (40) with its multiplies by `G_w`
-    /// (the former code), bit for bit, over every triple of edge values (signed zeros,
-    /// subnormals, the extremes, infinities, NaNs with different payloads and signs) for the
-    /// state, the last dissipation and the power, and for other `G_w` the unchanged form.
-    /// Fails, e.g., when the shortcut drops the dissipation term.
-    #[test]
-    fn unit_gamma_gives_the_bits_of_eq_40_with_its_multiplies() {
-        let edges = [
-            0.0,
-            -0.0,
-            1.0,
-            -2.5,
-            1e-3,
-            5e-324,
-            -2.2e-308,
-            1e300,
-            f64::MAX,
-            -f64::MAX,
-            f64::INFINITY,
-            f64::NEG_INFINITY,
-            f64::NAN,
-            -f64::NAN,
-            f64::from_bits(0x7ff8_0000_0000_0001),
-            f64::from_bits(0xfff8_dead_beef_0000),
-        ];
-        for g in [1.0, 0.7, 0.0] {
-            for dt in [0.01, 1e-3, 1e300] {
-                for &lop in &edges {
-                    for &last in &edges {
-                        for &p in &edges {
-                            let mut o = WindowedEnergyObserver::from_validated(dt, g);
-                            o.lop = lop;
-                            o.record_dissipation(last);
-                            let former = g * lop + (p + g * last) * dt;
-                            let now = o.observe(p);
-                            assert_eq!(
-                                now.to_bits(),
-                                former.to_bits(),
-                                "g {g} dt {dt} lop {lop:e} last {last:e} p {p:e}"
-                            );
-                            assert_eq!(o.observed().to_bits(), former.to_bits());
-                        }
-                    }
-                }
-            }
-        }
     }
 
     #[test]
