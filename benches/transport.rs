@@ -9,7 +9,17 @@
 //!
 //! `iceoryx2_in_process_publish_receive` is one publish and one receive of the state payload
 //! within one process, no peer: the library's own cost per hop, which bounds how much
-//! faster than UDP a round trip (two hops) can be on this machine.
+//! faster than UDP a round trip (two hops) can be on this machine;
+//! `iceoryx2_native_pattern_in_process_publish_receive` is the same hop in iceoryx2's own
+//! benchmark pattern: what our layer (header, stamping, pooled service, 2048-sample buffer)
+//! adds per hop, with no second process in the number.
+//!
+//! Then ours and iceoryx2's pattern in 7 interleaved rounds (3000 round trips each, one peer
+//! at a time, alternating): the median of the per-round p50 ratios is the comparison the
+//! target reads (`scripts/bench-peers-report.py`), because two criterion blocks measured one
+//! after the other on a shared machine see different loads (their ratio moved 1.2-2.8 between
+//! runs of unchanged code). A third, diagnostic variant per round is iceoryx2's pattern with
+//! both sides copying the whole message out of shared memory, as our subscriber does.
 
 use std::net::UdpSocket;
 use std::process::{Child, Command, Stdio};
@@ -58,7 +68,8 @@ fn echo(role: &str, tag: &str) {
                 }
             }
         }
-        "iceoryx2-native" => native::echo(tag, deadline),
+        "iceoryx2-native" => native::echo(tag, deadline, false),
+        "iceoryx2-native-read" => native::echo(tag, deadline, true),
         "iceoryx2-wake" => {
             // The daemon's wake-up mode: sleep on the event listener, drain, answer, notify.
             clock::tighten_timer_slack();
@@ -310,6 +321,20 @@ fn main() {
                 sub.receive_raw().unwrap()
             })
         });
+        // iceoryx2's own pattern, the same hop: what our layer adds per hop, without a
+        // second process, a second core or its scheduling.
+        let (npubl, nsub) = native::local(&tag);
+        g.bench_function("iceoryx2_native_pattern_in_process_publish_receive", |b| {
+            b.iter(|| {
+                npubl
+                    .loan_uninit()
+                    .unwrap()
+                    .write_payload([0u8; native::STATE])
+                    .send()
+                    .unwrap();
+                nsub.receive().unwrap().map(|x| x.payload()[0])
+            })
+        });
         g.finish();
     }
     let mut lines = Vec::new();
@@ -322,7 +347,7 @@ fn main() {
             }
             "iceoryx2-native" => {
                 let p = spawn_peer("iceoryx2-native", &tag);
-                (p, Box::new(native::client(&tag)))
+                (p, Box::new(native::client(&tag, false)))
             }
             "udp" => {
                 let p = spawn_peer("udp", &udp_port.to_string());
@@ -349,6 +374,44 @@ fn main() {
         drop(rt);
         drop(peer);
     }
+    // Ours against iceoryx2's own pattern, interleaved: on a shared machine the load changes
+    // within seconds, and two blocks measured one after the other (criterion's, above) see
+    // different loads; their ratio spread 1.2-2.8 across runs with unchanged code (README).
+    // Alternating short blocks and taking the median of the per-round ratios compares the two
+    // under the same conditions. One peer at a time, as above.
+    let rounds = 7;
+    let per_round = 3000;
+    let (mut ratios, mut read_ratios) = (Vec::new(), Vec::new());
+    let (mut ours_p50, mut native_p50, mut read_p50) = (Vec::new(), Vec::new(), Vec::new());
+    for _ in 0..rounds {
+        let p = spawn_peer("iceoryx2", &tag);
+        let mut rt = ice_client(&tag);
+        let (a, _) = percentiles(&mut rt, per_round);
+        drop(rt);
+        drop(p);
+        let p = spawn_peer("iceoryx2-native", &tag);
+        let mut rt = native::client(&tag, false);
+        let (b, _) = percentiles(&mut rt, per_round);
+        drop(rt);
+        drop(p);
+        // Diagnostic, not the target: iceoryx2's pattern with both sides reading the whole
+        // message, as ours does.
+        let p = spawn_peer("iceoryx2-native-read", &tag);
+        let mut rt = native::client(&tag, true);
+        let (c, _) = percentiles(&mut rt, per_round);
+        drop(rt);
+        drop(p);
+        ours_p50.push(a);
+        native_p50.push(b);
+        read_p50.push(c);
+        ratios.push(a / b);
+        read_ratios.push(a / c);
+    }
+    let median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[v.len() / 2]
+    };
+    let per_round_ratios: Vec<String> = ratios.iter().map(|r| format!("{r:.2}")).collect();
     // The session's loop wakes on events once per millisecond: the same two hops, paced at
     // 1 kHz so that both processes are idle between samples, in the daemon's wake-up mode
     // (event listener) and with blocking UDP. This is the floor of the device-measured round
@@ -381,6 +444,18 @@ fn main() {
     for (v, p50, p99) in &paced {
         println!("  {v:<13} p50 {p50:8.2} us  p99 {p99:8.2} us");
     }
+    println!(
+        "interleaved ours/iceoryx2-native, {rounds} rounds of {per_round}: median p50 ours {:.3} us, iceoryx2-native {:.3} us, median ratio {:.3} (per round {})",
+        median(&mut ours_p50),
+        median(&mut native_p50),
+        median(&mut ratios),
+        per_round_ratios.join(" ")
+    );
+    println!(
+        "interleaved ours/iceoryx2-native reading the whole message (diagnostic): median p50 {:.3} us, median ratio {:.3}",
+        median(&mut read_p50),
+        median(&mut read_ratios)
+    );
     let ice = lines[0].1;
     println!(
         "  p50 ratio ours/iceoryx2-native {:.2}, udp-poll/iceoryx2 {:.1}, udp-blocking/iceoryx2 {:.1}",
@@ -432,7 +507,9 @@ mod native {
             .unwrap()
     }
 
-    pub fn echo(tag: &str, deadline: Instant) {
+    /// The echo peer; with `read`, it copies the whole state out of shared memory as our
+    /// subscriber does (iceoryx2's pattern reads only the 8 bytes it answers with).
+    pub fn echo(tag: &str, deadline: Instant, read: bool) {
         let node = node();
         let (a2b, b2a) = names(tag);
         let sub: Subscriber<Svc, [u8; STATE], ()> = open::<STATE>(&node, &a2b)
@@ -447,6 +524,10 @@ mod native {
         while !shutdown::requested() && Instant::now() < deadline {
             match sub.receive().unwrap() {
                 Some(s) => {
+                    if read {
+                        let full: [u8; STATE] = *s.payload();
+                        std::hint::black_box(&full);
+                    }
                     let mut c = [0u8; COMMAND];
                     c[..8].copy_from_slice(&s.payload()[..8]);
                     publ.loan_uninit().unwrap().write_payload(c).send().unwrap();
@@ -456,14 +537,29 @@ mod native {
         }
     }
 
+    type StatePublisher = Publisher<Svc, [u8; STATE], ()>;
+    type StateSubscriber = Subscriber<Svc, [u8; STATE], ()>;
+
+    /// A publisher and a subscriber of the state payload in this process (one hop).
+    pub fn local(tag: &str) -> (StatePublisher, StateSubscriber) {
+        let node = Box::leak(Box::new(node()));
+        let name = format!("telerehab/bench_native_{tag}/local");
+        let f = open::<STATE>(node, &name);
+        let sub = f.subscriber_builder().create().unwrap();
+        let publ = f.publisher_builder().create().unwrap();
+        (publ, sub)
+    }
+
     pub struct Client {
         publ: Publisher<Svc, [u8; STATE], ()>,
         sub: Subscriber<Svc, [u8; COMMAND], ()>,
         seq: u64,
+        read: bool,
         _node: Node<Svc>,
     }
 
-    pub fn client(tag: &str) -> Client {
+    /// The client; with `read`, it copies the whole command out as our subscriber does.
+    pub fn client(tag: &str, read: bool) -> Client {
         let node = node();
         let (a2b, b2a) = names(tag);
         let sub = open::<COMMAND>(&node, &b2a)
@@ -479,6 +575,7 @@ mod native {
             publ,
             sub,
             seq: 0,
+            read,
             _node: node,
         }
     }
@@ -498,6 +595,10 @@ mod native {
                 if let Some(c) = self.sub.receive().unwrap()
                     && c.payload()[..8] == self.seq.to_le_bytes()
                 {
+                    if self.read {
+                        let full: [u8; COMMAND] = *c.payload();
+                        std::hint::black_box(&full);
+                    }
                     return DeviceCommand::default();
                 }
                 std::hint::spin_loop();
