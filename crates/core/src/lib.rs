@@ -11,6 +11,8 @@
 
 pub mod adaptive;
 pub mod control;
+#[cfg(test)]
+mod edge_values;
 pub mod error;
 pub mod fault;
 pub mod ident;

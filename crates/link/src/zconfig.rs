@@ -80,16 +80,12 @@ pub const ZENOH_RUNTIME_LAYOUT: &str = "(rx: (worker_threads: 1), tx: (handover:
 
 /// Sets [`ZENOH_RUNTIME_LAYOUT`] unless the environment has its own `ZENOH_RUNTIME`. Call
 /// it first thing in `main`, while the process has one thread (zenoh reads the variable
-/// when it first starts a runtime). Returns the layout in use.
-pub fn use_zenoh_runtime_layout() -> String {
-    match std::env::var("ZENOH_RUNTIME") {
-        Ok(own) => own,
-        Err(_) => {
-            // SAFETY: called at the start of `main`, before any other thread exists, so
-            // nothing reads the environment concurrently.
-            unsafe { std::env::set_var("ZENOH_RUNTIME", ZENOH_RUNTIME_LAYOUT) };
-            ZENOH_RUNTIME_LAYOUT.to_string()
-        }
+/// when it first starts a runtime).
+pub fn use_zenoh_runtime_layout() {
+    if std::env::var_os("ZENOH_RUNTIME").is_none() {
+        // SAFETY: called at the start of `main`, before any other thread exists, so
+        // nothing reads the environment concurrently.
+        unsafe { std::env::set_var("ZENOH_RUNTIME", ZENOH_RUNTIME_LAYOUT) };
     }
 }
 /// Default reconnection periods (ms): first retry, largest period.

@@ -339,24 +339,7 @@ mod tests {
         DfrOutput { tau_m, tau_s }
     }
 
-    const EDGES: [f64; 16] = [
-        0.0,
-        -0.0,
-        0.3,
-        -1.7,
-        5e-324,
-        1e-160,
-        1e154,
-        -1e300,
-        1.3e308,
-        f64::MAX,
-        -f64::MAX,
-        f64::NAN,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-        2.0,
-        -0.25,
-    ];
+    use crate::edge_values::EDGE_VALUES as EDGES;
 
     fn bits<const R: usize, const C: usize>(m: &SMatrix<f64, R, C>) -> [[u64; R]; C] {
         core::array::from_fn(|c| core::array::from_fn(|r| m[(r, c)].to_bits()))

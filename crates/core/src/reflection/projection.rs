@@ -405,30 +405,7 @@ mod tests {
         )
     }
 
-    /// Components for the bit-identity test: signed zeros, the epsilon floor's region,
-    /// subnormals, squares that overflow or underflow, the extremes, NaN and infinities.
-    const EDGES: [f64; 20] = [
-        0.0,
-        -0.0,
-        1.0,
-        -1.0,
-        0.5,
-        -3.0,
-        2.5e-4,
-        1e-3,
-        -7e-4,
-        5e-324,
-        -2.2e-308,
-        1e-160,
-        1e154,
-        -1e154,
-        1.3e308,
-        f64::MAX,
-        -f64::MAX,
-        f64::NAN,
-        f64::INFINITY,
-        f64::NEG_INFINITY,
-    ];
+    use crate::edge_values::EDGE_VALUES as EDGES;
 
     /// Both laws' steps against the frozen former `reflect`, bit for bit on the output and
     /// every telemetry field.
