@@ -188,30 +188,33 @@ fn poll(p: &mut Proc) -> bool {
     false
 }
 
-/// Waits for the shared start time in `file` (a decimal CLOCK_MONOTONIC time in ns, written
-/// by the coordinator of a linked session when both parts are ready), at most
-/// [`config::T0_FILE_WAIT_S`]; fails if the logger (`logger`) exits meanwhile, on an
-/// interrupt, or on a file that is not a time.
-fn wait_for_t0_file(file: &Path, mut logger: Option<&mut Proc>) -> Result<u64, String> {
-    let until = Instant::now() + Duration::from_secs(config::T0_FILE_WAIT_S);
+/// Polls `found` every 5 ms until it gives an answer (the value, or why the wait failed),
+/// for at most `limit_s` seconds; fails if the logger (`logger`, when there is one; its
+/// output in `log`) exits meanwhile, on an interrupt, or at the limit. `what` names the wait
+/// in the errors.
+fn wait_beside_logger<T>(
+    mut logger: Option<&mut Proc>,
+    log: &Path,
+    limit_s: u64,
+    what: &str,
+    mut found: impl FnMut() -> Option<Result<T, String>>,
+) -> Result<T, String> {
+    let until = Instant::now() + Duration::from_secs(limit_s);
     loop {
-        if let Ok(text) = std::fs::read_to_string(file) {
-            return text.trim().parse::<u64>().map_err(|e| {
-                format!("--t0-file {}: not a start time in ns ({e})", file.display())
-            });
+        if let Some(answer) = found() {
+            return answer;
         }
         if logger.as_deref_mut().is_some_and(poll) {
-            return Err("the logger exited while waiting for the start time".into());
+            return Err(format!(
+                "the logger exited while waiting for {what} (see {})",
+                log.display()
+            ));
         }
         if shutdown::requested() {
-            return Err("interrupted while waiting for the start time".into());
+            return Err(format!("interrupted while waiting for {what}"));
         }
         if Instant::now() > until {
-            return Err(format!(
-                "--t0-file {}: no start time within {} s",
-                file.display(),
-                config::T0_FILE_WAIT_S
-            ));
+            return Err(format!("no sign of {what} within {limit_s} s"));
         }
         std::thread::sleep(Duration::from_millis(5));
     }
@@ -366,25 +369,33 @@ fn run_inner(
             args.push(d.site.clone());
         }
         procs.push(spawn(bin, "logger", &args, out)?);
-        let until = Instant::now() + Duration::from_secs(20);
-        while !ready.exists() {
-            if poll(&mut procs[0]) {
-                return Err(format!(
-                    "the logger exited early (see {})",
-                    s(&out.join("logger.log"))
-                ));
-            }
-            if Instant::now() > until || shutdown::requested() {
-                return Err("the logger did not become ready".into());
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
+        let log = out.join("logger.log");
+        wait_beside_logger(
+            procs.first_mut(),
+            &log,
+            20,
+            "the logger's readiness",
+            || ready.exists().then_some(Ok(())),
+        )?;
     }
     let t0 = match (&cfg.part.t0_file, cfg.part.t0_ns) {
         (Some(f), _) => {
             let r = out.join("part.ready");
             std::fs::write(&r, b"ready\n").map_err(|e| format!("writing {}: {e}", s(&r)))?;
-            wait_for_t0_file(f, procs.first_mut())?
+            let log = out.join("logger.log");
+            wait_beside_logger(
+                procs.first_mut(),
+                &log,
+                config::T0_FILE_WAIT_S,
+                "the start time",
+                || {
+                    std::fs::read_to_string(f).ok().map(|text| {
+                        text.trim().parse::<u64>().map_err(|e| {
+                            format!("--t0-file {}: not a start time in ns ({e})", f.display())
+                        })
+                    })
+                },
+            )?
         }
         (None, Some(t)) => t,
         (None, None) => clock::monotonic_ns() + 200_000_000,
