@@ -41,11 +41,29 @@ pub struct BenchArgs {
     /// The bridges' link protocol (mutual TLS 1.3 either way).
     #[arg(long, value_enum, default_value_t = LinkTransport::Quic)]
     pub link_transport: LinkTransport,
+    /// Hold a CPU wake-up latency request (us, 0..=1000000) during the whole run, for the
+    /// link and the baselines alike (PM QoS, /dev/cpu_dma_latency; root). 0: idle CPUs
+    /// poll instead of halting, which removes a virtual machine's cost of waking a halted
+    /// vCPU from every hand-over between threads. The report says what was in force.
+    #[arg(long, value_name = "US", value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
+    pub cpu_latency_us: Option<u32>,
 }
 
 /// Runs the benchmark; returns its report.
 pub fn run(a: &BenchArgs) -> Result<Value, String> {
+    use telerehab_io::transport::cpu_latency;
     shutdown::install();
+    // Held until this function returns: the whole measurement, nothing after it.
+    let request = a
+        .cpu_latency_us
+        .map(cpu_latency::CpuLatencyRequest::hold)
+        .transpose()
+        .map_err(|e| format!("--cpu-latency-us: {e}"))?;
+    let cpu_idle = json!({
+        "asked_us": a.cpu_latency_us,
+        "in_force_us": cpu_latency::in_force_us(),
+        "idle_policy": cpu_latency::idle_policy(),
+    });
     netns::cleanup_stale();
     let out = a.out.clone().unwrap_or_else(|| {
         std::env::temp_dir().join(format!("telerehab-link-bench-{}", std::process::id()))
@@ -61,6 +79,8 @@ pub fn run(a: &BenchArgs) -> Result<Value, String> {
         "loopback"
     });
     v["no_namespaces_because"] = json!(why);
+    v["cpu_idle"] = cpu_idle;
+    drop(request);
     Ok(v)
 }
 

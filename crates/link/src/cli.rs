@@ -123,6 +123,12 @@ pub struct BridgeArgs {
     /// Experimental: with zenoh 1.10.2 they made the TLS link reset repeatedly here.
     #[arg(long)]
     pub pings: bool,
+    /// Hold a CPU wake-up latency request (us, 0..=1000000) while the bridge runs (PM QoS,
+    /// /dev/cpu_dma_latency; root): idle CPUs wake within it. 0 makes them poll instead of
+    /// halting, at full power: on a virtual machine that removes the cost of waking a
+    /// halted vCPU (tens of us) from each of the link's hand-overs between threads.
+    #[arg(long, value_name = "US", value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
+    pub cpu_latency_us: Option<u32>,
     /// Print the summary as one JSON object on stdout at exit.
     #[arg(long)]
     pub json: bool,
@@ -266,6 +272,15 @@ fn run_bridge(a: &BridgeArgs) -> i32 {
     // refused handshakes counted whatever RUST_LOG says.
     crate::refusals::init();
     shutdown::install();
+    // Held for the bridge's run; the kernel drops it when the process exits.
+    let _cpu_latency = match a
+        .cpu_latency_us
+        .map(telerehab_io::transport::cpu_latency::CpuLatencyRequest::hold)
+        .transpose()
+    {
+        Ok(r) => r,
+        Err(e) => return fail(exit::RUNTIME, &format!("--cpu-latency-us: {e}")),
+    };
     let settings = BridgeSettings {
         poll: Duration::from_micros(a.poll_us.max(1)),
         shared_clock: a.shared_clock,

@@ -190,7 +190,8 @@ pub struct DaemonConfig {
     /// Where to write the stats JSON on exit.
     #[serde(default)]
     pub stats_path: Option<String>,
-    /// Real-time requests `[rt]`: memory locking, `SCHED_FIFO` priority, CPU affinity
+    /// Real-time requests `[rt]`: memory locking, `SCHED_FIFO` priority, CPU affinity, CPU
+    /// wake-up latency (`cpu_latency_us`)
     /// (each tried, reported in the stats; see [`crate::transport::rt`]).
     #[serde(default)]
     pub rt: crate::transport::rt::RtConfig,

@@ -122,6 +122,11 @@ pub struct DeviceArgs {
     /// Pin the device loop to this CPU (0-based).
     #[arg(long, value_name = "CPU")]
     pub cpu: Option<usize>,
+    /// Hold a CPU wake-up latency request (us, 0..=1000000) while the device runs: idle
+    /// CPUs wake within it (0: they poll, at full power). Needs write access to
+    /// /dev/cpu_dma_latency (root); refused requests are reported in the stats.
+    #[arg(long, value_name = "US", value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
+    pub cpu_latency_us: Option<u32>,
     /// `aan_therapist3` only: when its therapist starts guiding (s of device time; default
     /// 50).
     #[arg(long, value_name = "S")]
@@ -141,6 +146,7 @@ impl DeviceArgs {
         crate::transport::rt::RtConfig {
             fifo_priority: self.rt_priority,
             cpu: self.cpu,
+            cpu_latency_us: self.cpu_latency_us,
             ..Default::default()
         }
     }

@@ -9,6 +9,7 @@
 
 pub mod claim;
 pub mod clock;
+pub mod cpu_latency;
 pub mod pooled_rc;
 pub mod rt;
 pub mod service;

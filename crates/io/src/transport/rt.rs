@@ -1,7 +1,8 @@
 //! What a real-time loop can ask the operating system for without being root, when it is
 //! permitted: memory locking (`mlockall`, no page faults in the loop), the `SCHED_FIFO`
 //! scheduler (preempts ordinary processes, so a busy machine does not delay the 1 kHz
-//! loop past the watchdog's timeouts), and a CPU affinity. Each is tried, none is
+//! loop past the watchdog's timeouts), a CPU affinity, and (asked for explicitly) a CPU
+//! wake-up latency request ([`super::cpu_latency`]). Each is tried, none is
 //! required: what was granted and why anything was refused is reported
 //! ([`RtReport`], in the daemons' and the device's stats and the session summary).
 //!
@@ -23,6 +24,9 @@ pub struct RtConfig {
     pub fifo_priority: u8,
     /// Pin the process to this CPU (0-based); `None`: any CPU.
     pub cpu: Option<usize>,
+    /// Hold a CPU wake-up latency request of this many us until the process exits
+    /// ([`super::cpu_latency`]; 0: idle CPUs poll, at full power); `None`: ask nothing.
+    pub cpu_latency_us: Option<u32>,
 }
 
 impl Default for RtConfig {
@@ -31,6 +35,7 @@ impl Default for RtConfig {
             mlock: true,
             fifo_priority: DEFAULT_FIFO_PRIORITY,
             cpu: None,
+            cpu_latency_us: None,
         }
     }
 }
@@ -46,6 +51,7 @@ impl RtConfig {
             mlock: false,
             fifo_priority: 0,
             cpu: None,
+            cpu_latency_us: None,
         }
     }
 
@@ -62,6 +68,14 @@ impl RtConfig {
         {
             return Err(format!("{prefix}cpu: {c} is not a CPU number"));
         }
+        if let Some(us) = self.cpu_latency_us
+            && us > super::cpu_latency::MAX_US
+        {
+            return Err(format!(
+                "{prefix}cpu_latency_us: {us} is above {} (1 s)",
+                super::cpu_latency::MAX_US
+            ));
+        }
         Ok(())
     }
 }
@@ -75,6 +89,9 @@ pub struct RtReport {
     pub scheduler: String,
     /// CPU affinity: `any`, `cpu 1`, `refused: ...`.
     pub cpu: String,
+    /// CPU wake-up latency request: `not asked`, `0 us held`, `refused: ...`.
+    #[serde(default)]
+    pub cpu_latency: String,
     /// True when every request was granted.
     pub all_granted: bool,
 }
@@ -177,10 +194,24 @@ pub fn apply(cfg: &RtConfig) -> RtReport {
             }
         }
     };
+    let cpu_latency = match cfg.cpu_latency_us {
+        None => "not asked".to_string(),
+        Some(us) => match super::cpu_latency::CpuLatencyRequest::hold(us) {
+            Ok(r) => {
+                r.keep_until_exit();
+                format!("{us} us held")
+            }
+            Err(e) => {
+                all = false;
+                format!("refused: {e}")
+            }
+        },
+    };
     RtReport {
         mlock,
         scheduler,
         cpu,
+        cpu_latency,
         all_granted: all,
     }
 }
@@ -193,8 +224,13 @@ mod tests {
     fn off_asks_for_nothing_and_bad_values_are_named() {
         let r = apply(&RtConfig::off());
         assert_eq!(
-            (r.mlock.as_str(), r.scheduler.as_str(), r.cpu.as_str()),
-            ("off", "SCHED_OTHER", "any")
+            (
+                r.mlock.as_str(),
+                r.scheduler.as_str(),
+                r.cpu.as_str(),
+                r.cpu_latency.as_str()
+            ),
+            ("off", "SCHED_OTHER", "any", "not asked")
         );
         assert!(r.all_granted);
         let bad = RtConfig {
@@ -207,5 +243,14 @@ mod tests {
                 .starts_with("rt.fifo_priority")
         );
         assert!(RtConfig::default().validate_at("rt.").is_ok());
+        let bad = RtConfig {
+            cpu_latency_us: Some(2_000_000),
+            ..RtConfig::default()
+        };
+        assert!(
+            bad.validate_at("rt.")
+                .unwrap_err()
+                .starts_with("rt.cpu_latency_us: 2000000")
+        );
     }
 }
