@@ -559,6 +559,10 @@ fn run_sites(
         if !cfg.session.rt {
             args.push("--no-rt".into());
         }
+        // Held by each part's daemon: the request is the machine's, the bridges' too.
+        if let Some(us) = cfg.session.cpu_latency_us {
+            args.extend(["--cpu-latency-us".into(), us.to_string()]);
+        }
         Proc::start(site, "session", &bin, &args)
     };
     for site in [&sites.patient, &sites.therapist] {

@@ -126,6 +126,14 @@ pub struct SessionSection {
     /// pinned.
     #[serde(default = "default_true")]
     pub pin_loops: bool,
+    /// Hold a CPU wake-up latency request of this many us (0..=1000000) while the
+    /// daemons run (PM QoS, `/dev/cpu_dma_latency`; root; reported in the summary's `rt`):
+    /// idle CPUs wake within it, 0 makes them poll instead of halting, at full power. On a
+    /// virtual machine a halted vCPU costs tens of us to wake, on every hand-over between
+    /// the session's processes and, over the site link, the bridges' threads. Default:
+    /// nothing asked. The same as `--cpu-latency-us`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cpu_latency_us: Option<u32>,
     /// The site link: `"local"` (default: both sites share this machine's iceoryx2) or
     /// `"zenoh"`: the sites in two network namespaces joined by a veth pair, each with its
     /// own iceoryx2 root, bridged over zenoh with mutual TLS (`telerehab-link session`; the
@@ -317,6 +325,14 @@ impl SessionConfig {
             return Err(format!(
                 "key `session.link`: `{l}`, expected one of {}",
                 LINK_MODES.join(", ")
+            ));
+        }
+        if let Some(us) = s.cpu_latency_us
+            && us > crate::transport::cpu_latency::MAX_US
+        {
+            return Err(format!(
+                "key `session.cpu_latency_us`: {us} is above {} (1 s)",
+                crate::transport::cpu_latency::MAX_US
             ));
         }
         // Keys named as written in this file (the daemons' checks would say `rate`).
@@ -517,13 +533,16 @@ impl SessionConfig {
             delay_from: self.session.delay_from,
             seed: seeds[stream],
             stats_path: None,
-            rt: if self.session.rt {
-                crate::transport::rt::RtConfig {
-                    cpu: self.loops_cpu(),
-                    ..Default::default()
+            rt: crate::transport::rt::RtConfig {
+                cpu_latency_us: self.session.cpu_latency_us,
+                ..if self.session.rt {
+                    crate::transport::rt::RtConfig {
+                        cpu: self.loops_cpu(),
+                        ..Default::default()
+                    }
+                } else {
+                    crate::transport::rt::RtConfig::off()
                 }
-            } else {
-                crate::transport::rt::RtConfig::off()
             },
         }
     }
@@ -568,6 +587,26 @@ mod tests {
             assert_eq!(c.loops_cpu(), None, "{off}");
             assert_eq!(c.daemon(Role::Patient, 0).rt.cpu, None, "{off}");
         }
+    }
+
+    /// `session.cpu_latency_us` reaches both daemons, with and without `rt`; nothing is
+    /// asked by default; a value above 1 s is refused by its key.
+    #[test]
+    fn the_cpu_latency_request_reaches_both_daemons_and_is_checked() {
+        let d = SessionConfig::default_sim();
+        assert_eq!(d.daemon(Role::Patient, 0).rt.cpu_latency_us, None);
+        for rt in [true, false] {
+            let mut c = SessionConfig::default_sim();
+            c.session.rt = rt;
+            c.session.cpu_latency_us = Some(0);
+            for role in [Role::Patient, Role::Therapist] {
+                assert_eq!(c.daemon(role, 0).rt.cpu_latency_us, Some(0), "rt {rt}");
+            }
+        }
+        let text = DEFAULT_SESSION.replace("[session]\n", "[session]\ncpu_latency_us = 2000000\n");
+        assert_ne!(text, DEFAULT_SESSION);
+        let e = SessionConfig::from_toml(&text).unwrap_err();
+        assert!(e.contains("session.cpu_latency_us`: 2000000"), "{e}");
     }
 
     #[test]

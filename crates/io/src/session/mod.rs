@@ -57,6 +57,12 @@ pub struct SessionArgs {
     /// reaction time for fewer trips.
     #[arg(long)]
     pub no_rt: bool,
+    /// Hold a CPU wake-up latency request (us, 0..=1000000) while the daemons run (PM QoS,
+    /// /dev/cpu_dma_latency; root): idle CPUs wake within it; 0 makes them poll instead of
+    /// halting, at full power, which on a virtual machine removes the cost of waking a
+    /// halted vCPU from each hand-over between processes (`session.cpu_latency_us`).
+    #[arg(long, value_name = "US", value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
+    pub cpu_latency_us: Option<u32>,
     /// Print the summary as one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -797,8 +803,12 @@ pub fn format_summary(v: &Value) -> String {
             rt.get(k).filter(|r| !r.is_null()).map_or_else(
                 || format!("{k} -"),
                 |r| {
+                    let latency = match r["cpu_latency"].as_str() {
+                        None | Some("") | Some("not asked") => String::new(),
+                        Some(l) => format!(", CPU latency {l}"),
+                    };
                     format!(
-                        "{k} {}, mlock {}",
+                        "{k} {}, mlock {}{latency}",
                         r["scheduler"].as_str().unwrap_or("?"),
                         r["mlock"].as_str().unwrap_or("?")
                     )
@@ -914,6 +924,9 @@ pub fn load(args: &SessionArgs) -> Result<SessionConfig, (i32, String)> {
     }
     if args.no_rt {
         cfg.session.rt = false;
+    }
+    if let Some(us) = args.cpu_latency_us {
+        cfg.session.cpu_latency_us = Some(us);
     }
     if let Some(l) = &args.link {
         cfg.session.link = Some(l.clone());
