@@ -5,7 +5,8 @@
 //! It makes the two sites ([`crate::netns`]), this run's certificates and both bridges as
 //! `telerehab link session` does, then runs `echo --udp` at the therapist site and `probe
 //! --udp` at the patient site (link packets at `--rate` through both bridges, then as many
-//! UDP datagrams), then zenoh alone between the sites over the same link configuration
+//! UDP datagrams), then the one-machine path the link replaces (probe and echo on one
+//! iceoryx2 root), then zenoh alone between the sites over the same link configuration
 //! (`zping`, no iceoryx2, no bridges), and removes everything again.
 
 use std::time::Duration;
@@ -161,8 +162,14 @@ fn measure(
             telerehab_io::cli::first_line(&probe.stderr())
         ));
     }
+    let local = iceoryx2_alone(a, sites, name)?;
     let zenoh = zenoh_alone(a, sites, name, out, port)?;
-    let (l, u, z) = (&report["link"], &report["udp"], &zenoh["zenoh"]);
+    let (l, u, z, i) = (
+        &report["link"],
+        &report["udp"],
+        &zenoh["zenoh"],
+        &local["link"],
+    );
     let ratio = |x: &Value, y: &Value, k: &str| {
         let (a, b) = (
             x["one_way_estimate_us"][k].as_f64(),
@@ -175,11 +182,21 @@ fn measure(
     };
     let both =
         |x: &Value, y: &Value| json!({ "p50": ratio(x, y, "p50"), "p99": ratio(x, y, "p99") });
-    let added = |k: &str| match (
-        l["one_way_estimate_us"][k].as_f64(),
-        z["one_way_estimate_us"][k].as_f64(),
-    ) {
-        (Some(a), Some(b)) => json!(a - b),
+    let minus = |x: &Value, y: &Value, k: &str| {
+        match (
+            x["one_way_estimate_us"][k].as_f64(),
+            y["one_way_estimate_us"][k].as_f64(),
+        ) {
+            (Some(a), Some(b)) => Some(a - b),
+            _ => None,
+        }
+    };
+    let added = |k: &str| json!(minus(l, z, k));
+    // What the link adds to a session: the pair's one-way less the one-machine path it
+    // replaces (the probe and the echo on one iceoryx2 root), against a UDP hop.
+    let over_local = |k: &str| json!(minus(l, i, k));
+    let over_local_ratio = |k: &str| match (minus(l, i, k), u["one_way_estimate_us"][k].as_f64()) {
+        (Some(a), Some(b)) if b > 0.0 => json!(a / b),
         _ => Value::Null,
     };
     Ok(json!({
@@ -193,8 +210,58 @@ fn measure(
         "ratio_zenoh_alone_to_udp": both(z, u),
         "ratio_bridge_pair_to_zenoh_alone": both(l, z),
         "bridges_add_over_zenoh_us": { "p50": added("p50"), "p99": added("p99") },
+        "iceoryx2_alone": i,
+        "link_adds_over_one_machine_us": { "p50": over_local("p50"), "p99": over_local("p99") },
+        "ratio_link_adds_to_udp": { "p50": over_local_ratio("p50"), "p99": over_local_ratio("p99") },
         "bridges": { "patient": pb.json(), "therapist": tb.json() },
     }))
+}
+
+/// The one-machine path the link replaces, measured right after the bridges: the probe and
+/// the echo on the patient site's iceoryx2 root (another session name, no bridge, no
+/// socket), as two daemons of one machine talk.
+fn iceoryx2_alone(a: &BenchArgs, sites: &Sites, name: &str) -> Result<Value, String> {
+    let me = std::env::current_exe().map_err(|e| e.to_string())?;
+    let local = format!("{name}local");
+    let s = |x: &str| x.to_string();
+    let args = |site: &str| vec![s("--session"), local.clone(), s("--site"), s(site)];
+    let mut echo = Proc::start(
+        &sites.patient,
+        "echo-local",
+        &me,
+        &[vec![s("echo")], args("therapist")].concat(),
+    )?;
+    std::thread::sleep(Duration::from_millis(300));
+    let mut probe = Proc::start(
+        &sites.patient,
+        "probe-local",
+        &me,
+        &[
+            vec![s("probe")],
+            args("patient"),
+            vec![
+                s("--rate"),
+                a.rate.to_string(),
+                s("--count"),
+                a.count.to_string(),
+            ],
+        ]
+        .concat(),
+    )?;
+    run_to_end(
+        &mut probe,
+        Duration::from_secs_f64(a.count as f64 / a.rate + 30.0),
+    );
+    echo.signal(libc::SIGINT);
+    echo.reap(Duration::from_secs(5));
+    let report = probe.json();
+    if report.is_null() {
+        return Err(format!(
+            "the one-machine probe gave no report: {}",
+            telerehab_io::cli::first_line(&probe.stderr())
+        ));
+    }
+    Ok(report)
 }
 
 /// zenoh's own round trip between the two sites over the same link configuration
