@@ -182,14 +182,12 @@ fn measure(
     };
     let both =
         |x: &Value, y: &Value| json!({ "p50": ratio(x, y, "p50"), "p99": ratio(x, y, "p99") });
-    let minus = |x: &Value, y: &Value, k: &str| {
-        match (
-            x["one_way_estimate_us"][k].as_f64(),
-            y["one_way_estimate_us"][k].as_f64(),
-        ) {
-            (Some(a), Some(b)) => Some(a - b),
-            _ => None,
-        }
+    let minus = |x: &Value, y: &Value, k: &str| match (
+        x["one_way_estimate_us"][k].as_f64(),
+        y["one_way_estimate_us"][k].as_f64(),
+    ) {
+        (Some(a), Some(b)) => Some(a - b),
+        _ => None,
     };
     let added = |k: &str| json!(minus(l, z, k));
     // What the link adds to a session: the pair's one-way less the one-machine path it

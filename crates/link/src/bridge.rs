@@ -1,8 +1,8 @@
 //! The bridge of one site: iceoryx2 services <-> zenoh key expressions of the same names.
 //!
-//! Outbound (this site's direction): a thread polls the site's iceoryx2 subscribers every
-//! `poll` and puts each sample, byte for byte, on the zenoh key of the same name with
-//! real-time settings (express: never batched; priority real-time for the link packets;
+//! Outbound (this site's direction): a task on zenoh's worker thread ([`crate::outbound`]),
+//! woken by the site's daemon, drains the site's iceoryx2 subscribers and puts each sample,
+//! byte for byte, on the zenoh key of the same name with real-time settings (express: never batched; priority real-time for the link packets;
 //! congestion control drop: a stale sample is worthless and must not block the bridge).
 //! Inbound (the peer's direction): zenoh delivers samples to callbacks that publish them,
 //! header unchanged, on the local iceoryx2 services from zenoh's own receive thread (the
@@ -19,8 +19,8 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use std::sync::{Arc, Mutex, PoisonError, mpsc};
 use std::time::Duration;
 
-use telerehab_io::transport::wake::{Wake, WakeListener, WakeNotifier};
-use telerehab_io::transport::{self, WirePublisher, WireSubscriber, clock};
+use telerehab_io::transport::wake::WakeNotifier;
+use telerehab_io::transport::{self, WirePublisher, clock};
 use telerehab_io::wire::{
     ControllerTelemetry, PROTOCOL_VERSION, SitePacket, WatchdogEvent, Wire, session_id,
 };
@@ -175,7 +175,7 @@ fn close_within(session: zenoh::Session, limit: Duration) -> bool {
 pub const MAX_LATENCY_SAMPLES: usize = 1 << 20;
 
 /// Appends `x` (ns) to a latency series unless it holds [`MAX_LATENCY_SAMPLES`] already.
-fn record(v: &Mutex<Vec<u64>>, x: u64) {
+pub(crate) fn record(v: &Mutex<Vec<u64>>, x: u64) {
     if let Ok(mut v) = v.lock()
         && v.len() < MAX_LATENCY_SAMPLES
     {
@@ -208,7 +208,7 @@ pub struct BridgeSettings {
     /// Longest wait of the outbound side between two looks at its iceoryx2 subscribers. The
     /// site's daemon wakes it as soon as it published (an iceoryx2 event on the link
     /// service's name); this period is the fallback for a publisher that does not notify
-    /// (and for the pings' echoes).
+    /// (at tokio's 1 ms timer granularity).
     pub poll: Duration,
     /// Both sites share this machine's CLOCK_MONOTONIC (namespaces of one machine): the
     /// one-way latency of the peer's packets is measured from their send stamps.
@@ -273,8 +273,8 @@ pub fn run(
             .map_err(|e| BridgeError(format!("zenoh subscriber `{key}`: {e}")))?;
         subscribers.push(sub);
     }
-    // The round-trip pings: the peer's pings are handed to the outbound thread, which echoes
-    // them with its other puts (a put from inside a zenoh callback, on zenoh's receive task,
+    // The round-trip pings: the peer's pings are handed to the bridge's own thread, which
+    // echoes them (a put from inside a zenoh callback, on zenoh's receive task,
     // broke the TLS link here: "TX task failed: handshake not complete", a reconnection every
     // 0.1-0.5 s); our own come back on the peer's pong key.
     let ping = PingKeys::of(end);
@@ -306,7 +306,7 @@ pub fn run(
         );
     }
 
-    let result = outbound_loop(
+    let result = supervise(
         opts, &session, &out_keys, sid, settings, &counters, &pong_rx, stop, on_event,
     );
     // No callback runs after its subscriber is undeclared; the ports go after them.
@@ -385,133 +385,41 @@ impl PingKeys {
     }
 }
 
-/// The iceoryx2 side of one outbound key.
-enum OutPort {
-    Link(WireSubscriber<SitePacket>),
-    Events(WireSubscriber<WatchdogEvent>),
-    Telemetry(WireSubscriber<ControllerTelemetry>),
-}
-
-fn drain<T: Wire>(
-    sub: &mut WireSubscriber<T>,
-    sid: u64,
-    mut put: impl FnMut(&[u8]),
-    c: &Counters,
-    link: Option<bool>,
-) -> Result<(), BridgeError> {
-    while let Some(m) = sub.receive_raw().map_err(be)? {
-        match admit::<T>(m.as_bytes(), sid) {
-            Ok(m) => {
-                put(m.as_bytes());
-                // The link packets: how long they waited, and what woke the bridge.
-                if let Some(woken) = link {
-                    record(
-                        &c.outbound_ns,
-                        clock::monotonic_ns().saturating_sub(m.header().stamp_ns),
-                    );
-                    let n = if woken {
-                        &c.link_sent_on_wake
-                    } else {
-                        &c.link_sent_on_fallback
-                    };
-                    n.fetch_add(1, Ordering::Relaxed);
-                }
-            }
-            Err(_) => {
-                c.dropped_out.fetch_add(1, Ordering::Relaxed);
-            }
-        }
-    }
-    Ok(())
-}
-
+/// The bridge's own thread while the outbound task ([`crate::outbound`]) forwards this
+/// site's samples: the pings and their echoes, the peer count, the stop request.
 #[allow(clippy::too_many_arguments)]
-fn outbound_loop(
+fn supervise(
     opts: &LinkOptions,
     session: &zenoh::Session,
     keys: &[String],
     sid: u64,
     settings: BridgeSettings,
-    c: &Counters,
+    c: &Arc<Counters>,
     pongs: &mpsc::Receiver<Vec<u8>>,
     stop: &(dyn Fn() -> bool + Sync),
     on_event: &mut dyn FnMut(LinkEvent),
 ) -> Result<(), BridgeError> {
-    clock::tighten_timer_slack();
-    let node = transport::node(&format!("telerehab-link-out-{}", opts.end.site())).map_err(be)?;
-    let n = opts.end.names();
-    let site = opts.end.site();
-    let timeout = u64::MAX; // raw receive: no source switching
-    let mut ports = Vec::new();
-    let mut pubs = Vec::new();
-    for key in keys {
-        let (port, prio) = if *key == n.link(site) {
-            (
-                OutPort::Link(WireSubscriber::new(&node, key, sid, timeout).map_err(be)?),
-                Priority::RealTime,
-            )
-        } else if *key == n.events(site) {
-            (
-                OutPort::Events(WireSubscriber::new(&node, key, sid, timeout).map_err(be)?),
-                Priority::InteractiveHigh,
-            )
-        } else {
-            (
-                OutPort::Telemetry(WireSubscriber::new(&node, key, sid, timeout).map_err(be)?),
-                Priority::Data,
-            )
-        };
-        let p = session
-            .declare_publisher(key.as_str())
-            .express(true)
-            .priority(prio)
+    let mut task = crate::outbound::start(opts, session, keys, sid, settings.poll, c.clone())?;
+    let ping_keys = PingKeys::of(&opts.end);
+    let publisher = |key: &str| {
+        session
+            .declare_publisher(key.to_string())
+            .express(false)
+            .priority(Priority::Data)
             .congestion_control(CongestionControl::Drop)
             .wait()
-            .map_err(|e| BridgeError(format!("zenoh publisher `{key}`: {e}")))?;
-        ports.push(port);
-        pubs.push(p);
-    }
-    let ping_keys = PingKeys::of(&opts.end);
-    let ping = session
-        .declare_publisher(ping_keys.our_ping.as_str())
-        .express(false)
-        .priority(Priority::Data)
-        .congestion_control(CongestionControl::Drop)
-        .wait()
-        .map_err(|e| BridgeError(format!("zenoh publisher `{}`: {e}", ping_keys.our_ping)))?;
-    let pong = session
-        .declare_publisher(ping_keys.our_pong.as_str())
-        .express(false)
-        .priority(Priority::Data)
-        .congestion_control(CongestionControl::Drop)
-        .wait()
-        .map_err(|e| BridgeError(format!("zenoh publisher `{}`: {e}", ping_keys.our_pong)))?;
-    // Woken by the site's daemon after each publication (no polling); the fallback period
-    // catches a publisher that does not notify.
-    let wake = WakeListener::new(&node, &n.link(site)).map_err(be)?;
-    let poll_ns = settings.poll.as_nanos() as u64;
+            .map_err(|e| BridgeError(format!("zenoh publisher `{key}`: {e}")))
+    };
+    let ping = publisher(&ping_keys.our_ping)?;
+    let pong = publisher(&ping_keys.our_pong)?;
     let mut next_ping = 0u64;
     let mut peers = 0usize;
     let mut next_check = 0u64;
-    let mut woken = false;
+    let mut failed = None;
     while !stop() {
-        for (i, port) in ports.iter_mut().enumerate() {
-            let put = |b: &[u8]| match pubs[i].put(b.to_vec()).wait() {
-                Ok(()) => {
-                    c.sent[i].fetch_add(1, Ordering::Relaxed);
-                }
-                Err(_) => {
-                    c.put_failed.fetch_add(1, Ordering::Relaxed);
-                }
-            };
-            match port {
-                OutPort::Link(s) => drain(s, sid, put, c, Some(woken))?,
-                OutPort::Events(s) => drain(s, sid, put, c, None)?,
-                OutPort::Telemetry(s) => drain(s, sid, put, c, None)?,
-            }
-        }
-        while let Ok(b) = pongs.try_recv() {
-            let _ = pong.put(b).wait();
+        if let Some(e) = task.failed() {
+            failed = Some(e);
+            break;
         }
         let now = clock::monotonic_ns();
         if settings.pings && peers > 0 && now >= next_ping {
@@ -521,7 +429,7 @@ fn outbound_loop(
             }
         }
         if now >= next_check {
-            next_check = now + 20_000_000;
+            next_check = now + PEER_CHECK_MS * 1_000_000;
             let p = session.info().peers_zid().wait().count();
             if p != peers {
                 if p > peers {
@@ -533,18 +441,26 @@ fn outbound_loop(
                 on_event(LinkEvent::Peers(p));
             }
         }
-        let mut deadline = (clock::monotonic_ns() + poll_ns).min(next_check);
+        let mut deadline = next_check;
         if settings.pings && peers > 0 {
             deadline = deadline.min(next_ping);
         }
-        match wake.wait_until(deadline, stop) {
-            Wake::Interrupted => break,
-            Wake::Event(_) => woken = true,
-            Wake::Deadline(_) => woken = false,
+        // Sleeps until the next check, or echoes the peer's pings as they come.
+        let left = deadline.saturating_sub(clock::monotonic_ns());
+        if let Ok(b) = pongs.recv_timeout(Duration::from_nanos(left)) {
+            let _ = pong.put(b).wait();
         }
     }
-    Ok(())
+    let ended = task.stop(Duration::from_secs(2));
+    match failed {
+        Some(e) => Err(e),
+        None => ended,
+    }
 }
+
+/// Period of the bridge's look at the number of connected peers (ms), which is also the
+/// longest it takes to see a stop request.
+pub const PEER_CHECK_MS: u64 = 20;
 
 /// The iceoryx2 side of one inbound key.
 enum InPort {

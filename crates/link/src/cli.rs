@@ -112,7 +112,7 @@ pub struct BridgeArgs {
     pub lease_ms: u64,
     /// Longest wait (us) between two looks at the local iceoryx2 services: the site's
     /// daemon wakes the bridge when it publishes, this is the fallback for publishers that
-    /// do not notify.
+    /// do not notify (rounded up to tokio's 1 ms timer granularity).
     #[arg(long, default_value_t = bridge::DEFAULT_POLL_US)]
     pub poll_us: u64,
     /// Both sites share this machine's clock (namespaces of one machine): also measure the
@@ -164,6 +164,11 @@ pub struct ProbeArgs {
     /// Number of probes.
     #[arg(long, default_value_t = 5000)]
     pub count: u64,
+    /// Probes published back to back at each tick, with one wake-up of the bridge after
+    /// them (1..=1000), as a daemon catching up after a stall would: the bridge must carry
+    /// the burst whole.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    pub burst: u64,
     /// Also probe a UDP echo at this address (`telerehab link echo --udp` on the other
     /// site), after the link probe: the raw network hop for comparison.
     #[arg(long)]
@@ -386,6 +391,7 @@ fn run_probe(a: &ProbeArgs) -> i32 {
         &end,
         a.rate,
         a.count,
+        a.burst,
         Duration::from_millis(500),
         &shutdown::requested,
     ) {

@@ -23,6 +23,7 @@ pub mod bridge;
 pub mod certs;
 pub mod cli;
 pub mod netns;
+pub mod outbound;
 pub mod probe;
 pub mod refusals;
 pub mod session;

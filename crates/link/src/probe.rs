@@ -102,12 +102,14 @@ impl ProbeReport {
 // velocity[2] = echo arrival stamp (ns, the echo's clock). f64 holds integers below 2^53
 // exactly (104 days of nanoseconds).
 
-/// Sends `count` probes at `rate_hz` from site `end.site()` and times the echoes; waits
-/// `drain` after the last one. Stops early when `stop()` is true.
+/// Sends `count` probes from site `end.site()`, `burst` back to back at each tick of
+/// `rate_hz` (one wake-up of the bridge per tick), and times the echoes; waits `drain`
+/// after the last one. Stops early when `stop()` is true.
 pub fn probe(
     end: &LinkEnd,
     rate_hz: f64,
     count: u64,
+    burst: u64,
     drain: Duration,
     stop: &dyn Fn() -> bool,
 ) -> Result<ProbeReport, String> {
@@ -136,15 +138,17 @@ pub fn probe(
     while !stop() {
         let now = clock::monotonic_ns();
         if sent < count && now >= next {
-            let p = SitePacket {
-                dof: 1,
-                channel: packet_channel::VELOCITY,
-                velocity: [sent as f64, 0.0, 0.0, 0.0, 0.0, 0.0],
-                ..Default::default()
-            };
-            let _ = out.publish(&p);
+            for _ in 0..burst.max(1).min(count - sent) {
+                let p = SitePacket {
+                    dof: 1,
+                    channel: packet_channel::VELOCITY,
+                    velocity: [sent as f64, 0.0, 0.0, 0.0, 0.0, 0.0],
+                    ..Default::default()
+                };
+                let _ = out.publish(&p);
+                sent += 1;
+            }
             out_wake.notify();
-            sent += 1;
             next += period;
             if sent == count {
                 end_ns = now + drain.as_nanos() as u64;

@@ -162,6 +162,54 @@ fn a_healthy_link_keeps_every_header_and_accounts_for_every_packet() {
     }
 }
 
+/// A daemon that catches up after a stall publishes many link packets at once. The bridge
+/// must carry such a burst whole: 100 packets back to back with one wake-up, twenty times,
+/// through both bridges and back. (A bridge that put a whole burst on zenoh's thread
+/// without letting zenoh send in between found zenoh's 16-batch queue full, waited on the
+/// thread that empties it, and dropped: 1680 of 2000 lost when tried.)
+#[test]
+fn a_burst_of_link_packets_crosses_whole() {
+    let s = Sites::new("burst");
+    let session = "nsburst";
+    s.certs(session);
+    let (pb, tb) = bridges(&s, session, &["--poll-us", "10000000"]);
+    let echo = sites::spawn(
+        &s.therapist,
+        "echo",
+        &["echo", "--session", session, "--site", "therapist"],
+    );
+    std::thread::sleep(Duration::from_millis(300));
+    let probe = sites::spawn(
+        &s.patient,
+        "probe",
+        &[
+            "probe",
+            "--session",
+            session,
+            "--site",
+            "patient",
+            "--rate",
+            "50",
+            "--count",
+            "2000",
+            "--burst",
+            "100",
+        ],
+    );
+    let report = last_json(&probe.wait(Duration::from_secs(60)));
+    echo.stop();
+    let ps = last_json(&pb.stop());
+    let ts = last_json(&tb.stop());
+    eprintln!("probe: {report}\npatient bridge: {ps}\ntherapist bridge: {ts}");
+    let link = &report["link"];
+    assert_eq!(n(&link["sent"]), 2000, "{report}");
+    assert_eq!(n(&link["lost"]), 0, "{report}");
+    assert_eq!(n(&link["validator"]["gaps"]), 0, "{report}");
+    for b in [&ps, &ts] {
+        assert_eq!(n(&b["put_failed"]) + n(&b["dropped_out"]), 0, "{b}");
+    }
+}
+
 /// An echo at the therapist's site, then (300 ms later) a probe of `count` packets at 1 kHz
 /// at the patient's.
 fn echo_and_probe(s: &Sites, session: &str, count: u64) -> (sites::Proc, sites::Proc) {

@@ -375,13 +375,13 @@ impl<T: Wire, S: iceoryx2::service::Service> WirePublisher<T, S> {
 
 /// A typed subscriber. [`WireSubscriber::receive_valid`] hands out only validated
 /// messages; [`WireSubscriber::receive_raw`] hands out everything (the logger).
-pub struct WireSubscriber<T: Wire> {
-    port: Subscriber<Ipc, T, ()>,
+pub struct WireSubscriber<T: Wire, S: iceoryx2::service::Service = Ipc> {
+    port: Subscriber<S, T, ()>,
     name: String,
     validator: Validator,
 }
 
-impl<T: Wire> core::fmt::Debug for WireSubscriber<T> {
+impl<T: Wire, S: iceoryx2::service::Service> core::fmt::Debug for WireSubscriber<T, S> {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.debug_struct("WireSubscriber")
             .field("name", &self.name)
@@ -390,16 +390,16 @@ impl<T: Wire> core::fmt::Debug for WireSubscriber<T> {
     }
 }
 
-impl<T: Wire> WireSubscriber<T> {
+impl<T: Wire, S: iceoryx2::service::Service> WireSubscriber<T, S> {
     /// Opens (or creates) service `name` and a subscriber for session `session_id`; a new
     /// source replaces the current one after `source_timeout_ns` of silence.
     pub fn new(
-        node: &Node<Ipc>,
+        node: &Node<S>,
         name: &str,
         session_id: u64,
         source_timeout_ns: u64,
     ) -> Result<Self, TransportError> {
-        let service = open_service::<Ipc, T>(node, name)?;
+        let service = open_service::<S, T>(node, name)?;
         let port = service
             .subscriber_builder()
             .buffer_size(SUBSCRIBER_BUFFER)

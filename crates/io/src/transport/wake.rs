@@ -108,14 +108,15 @@ pub enum Wake {
     Interrupted,
 }
 
-/// The waiting side of event service `name`.
-pub struct WakeListener {
-    port: Listener<Ipc>,
+/// The waiting side of event service `name`. The flavour `S` is [`Ipc`] by default; a
+/// thread-safe one may be waited on from an async runtime ([`WakeListener::fd`]).
+pub struct WakeListener<S: iceoryx2::service::Service = Ipc> {
+    port: Listener<S>,
     fd: i32,
     name: String,
 }
 
-impl core::fmt::Debug for WakeListener {
+impl<S: iceoryx2::service::Service> core::fmt::Debug for WakeListener<S> {
     fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         f.debug_struct("WakeListener")
             .field("name", &self.name)
@@ -123,9 +124,12 @@ impl core::fmt::Debug for WakeListener {
     }
 }
 
-impl WakeListener {
+impl<S: iceoryx2::service::Service> WakeListener<S>
+where
+    Listener<S>: FileDescriptorBased,
+{
     /// Opens (or creates) event service `name` and a listener on it.
-    pub fn new(node: &Node<Ipc>, name: &str) -> Result<Self, TransportError> {
+    pub fn new(node: &Node<S>, name: &str) -> Result<Self, TransportError> {
         let service = open_event(node, name)?;
         let port = service
             .listener_builder()
@@ -185,8 +189,29 @@ impl WakeListener {
     }
 
     /// Takes every pending notification without waiting.
-    fn consume(&self) {
+    pub fn consume(&self) {
         let _ = self.port.try_wait(|_| {});
+    }
+
+    /// Whether a notification is pending (a non-blocking peek at the listener's socket).
+    pub fn pending(&self) -> bool {
+        let mut b = [0u8; 1];
+        // SAFETY: a 1-byte buffer we own; MSG_PEEK leaves the datagram where it is.
+        let r = unsafe {
+            libc::recv(
+                self.fd,
+                b.as_mut_ptr().cast(),
+                1,
+                libc::MSG_PEEK | libc::MSG_DONTWAIT,
+            )
+        };
+        r >= 0
+    }
+
+    /// The listener's file descriptor, readable while a notification is pending; owned by
+    /// the listener (to be polled only, never read or closed).
+    pub fn fd(&self) -> i32 {
+        self.fd
     }
 
     /// The event service name.
