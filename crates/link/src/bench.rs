@@ -145,23 +145,13 @@ fn measure(
             udp,
         ],
     )?;
-    run_to_end(
-        &mut probe,
-        Duration::from_secs_f64(2.0 * a.count as f64 / a.rate + 30.0),
-    );
-    echo.signal(libc::SIGINT);
-    echo.reap(Duration::from_secs(5));
+    // The link, then as many UDP datagrams: twice the probes.
+    let report = report_of(&mut probe, &mut echo, a, 2.0, "the probe");
     pb.signal(libc::SIGINT);
     tb.signal(libc::SIGINT);
     pb.reap(Duration::from_secs(10));
     tb.reap(Duration::from_secs(10));
-    let report = probe.json();
-    if report.is_null() {
-        return Err(format!(
-            "the probe gave no report: {}",
-            telerehab_io::cli::first_line(&probe.stderr())
-        ));
-    }
+    let report = report?;
     let local = iceoryx2_alone(a, sites, name)?;
     let zenoh = zenoh_alone(a, sites, name, out, port)?;
     let (l, u, z, i) = (
@@ -246,17 +236,29 @@ fn iceoryx2_alone(a: &BenchArgs, sites: &Sites, name: &str) -> Result<Value, Str
         ]
         .concat(),
     )?;
+    report_of(&mut probe, &mut echo, a, 1.0, "the one-machine probe")
+}
+
+/// Lets `prober` run (its `a.count` probes `rounds` times over, plus 30 s), stops `echo`,
+/// and returns the prober's report; names `what` when there is none.
+fn report_of(
+    prober: &mut Proc,
+    echo: &mut Proc,
+    a: &BenchArgs,
+    rounds: f64,
+    what: &str,
+) -> Result<Value, String> {
     run_to_end(
-        &mut probe,
-        Duration::from_secs_f64(a.count as f64 / a.rate + 30.0),
+        prober,
+        Duration::from_secs_f64(rounds * a.count as f64 / a.rate + 30.0),
     );
     echo.signal(libc::SIGINT);
     echo.reap(Duration::from_secs(5));
-    let report = probe.json();
+    let report = prober.json();
     if report.is_null() {
         return Err(format!(
-            "the one-machine probe gave no report: {}",
-            telerehab_io::cli::first_line(&probe.stderr())
+            "{what} gave no report: {}",
+            telerehab_io::cli::first_line(&prober.stderr())
         ));
     }
     Ok(report)
@@ -300,20 +302,7 @@ fn zenoh_alone(
             v
         },
     )?;
-    run_to_end(
-        &mut ping,
-        Duration::from_secs_f64(a.count as f64 / a.rate + 30.0),
-    );
-    pong.signal(libc::SIGINT);
-    pong.reap(Duration::from_secs(5));
-    let v = ping.json();
-    if v.is_null() {
-        return Err(format!(
-            "zping gave no report: {}",
-            telerehab_io::cli::first_line(&ping.stderr())
-        ));
-    }
-    Ok(v)
+    report_of(&mut ping, &mut pong, a, 1.0, "zping")
 }
 
 /// Lets `p` run until it exits, `budget` passes or an interrupt, then reaps it.

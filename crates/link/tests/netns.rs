@@ -173,28 +173,10 @@ fn a_burst_of_link_packets_crosses_whole() {
     let session = "nsburst";
     s.certs(session);
     let (pb, tb) = bridges(&s, session, &["--poll-us", "10000000"]);
-    let echo = sites::spawn(
-        &s.therapist,
-        "echo",
-        &["echo", "--session", session, "--site", "therapist"],
-    );
-    std::thread::sleep(Duration::from_millis(300));
-    let probe = sites::spawn(
-        &s.patient,
-        "probe",
-        &[
-            "probe",
-            "--session",
-            session,
-            "--site",
-            "patient",
-            "--rate",
-            "50",
-            "--count",
-            "2000",
-            "--burst",
-            "100",
-        ],
+    let (echo, probe) = echo_and_probe(
+        &s,
+        session,
+        &["--rate", "50", "--count", "2000", "--burst", "100"],
     );
     let report = last_json(&probe.wait(Duration::from_secs(60)));
     echo.stop();
@@ -210,29 +192,21 @@ fn a_burst_of_link_packets_crosses_whole() {
     }
 }
 
-/// An echo at the therapist's site, then (300 ms later) a probe of `count` packets at 1 kHz
-/// at the patient's.
-fn echo_and_probe(s: &Sites, session: &str, count: u64) -> (sites::Proc, sites::Proc) {
+/// An echo at the therapist's site, then (300 ms later) a probe at the patient's with
+/// `probe_args` (`--count N`, ...; 1 kHz unless `--rate`).
+fn echo_and_probe(s: &Sites, session: &str, probe_args: &[&str]) -> (sites::Proc, sites::Proc) {
     let echo = sites::spawn(
         &s.therapist,
         "echo",
         &["echo", "--session", session, "--site", "therapist"],
     );
     std::thread::sleep(Duration::from_millis(300));
-    let count = count.to_string();
-    let probe = sites::spawn(
-        &s.patient,
-        "probe",
-        &[
-            "probe",
-            "--session",
-            session,
-            "--site",
-            "patient",
-            "--count",
-            &count,
-        ],
-    );
+    let args = [
+        &["probe", "--session", session, "--site", "patient"][..],
+        probe_args,
+    ]
+    .concat();
+    let probe = sites::spawn(&s.patient, "probe", &args);
     (echo, probe)
 }
 
@@ -264,7 +238,7 @@ fn without_the_bridges_nothing_crosses_between_the_sites() {
     // patient's probes unless bridges carry them.
     let s = Sites::new("isolated");
     let session = "nsiso";
-    let (echo, probe) = echo_and_probe(&s, session, 300);
+    let (echo, probe) = echo_and_probe(&s, session, &["--count", "300"]);
     let report = last_json(&probe.wait(Duration::from_secs(30)));
     drop(echo);
     assert_eq!(n(&report["link"]["sent"]), 300, "{report}");
@@ -437,7 +411,7 @@ fn a_cut_link_comes_back_by_itself() {
     let session = "nscut";
     s.certs(session);
     let (pb, tb) = bridges(&s, session, &["--lease-ms", "500"]);
-    let (echo, probe) = echo_and_probe(&s, session, 6000);
+    let (echo, probe) = echo_and_probe(&s, session, &["--count", "6000"]);
     std::thread::sleep(Duration::from_secs(2));
     s.link_up(false);
     std::thread::sleep(Duration::from_secs(2));
