@@ -46,7 +46,7 @@ pub struct BenchArgs {
     /// link and the baselines alike (PM QoS, /dev/cpu_dma_latency; root). 0: idle CPUs
     /// poll instead of halting, which removes a virtual machine's cost of waking a halted
     /// vCPU from every hand-over between threads. The report says what was in force.
-    #[arg(long, value_name = "US", value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
+    #[arg(long, value_name = "US", value_parser = telerehab_io::transport::cpu_latency::flag_parser())]
     pub cpu_latency_us: Option<u32>,
 }
 
@@ -55,11 +55,7 @@ pub fn run(a: &BenchArgs) -> Result<Value, String> {
     use telerehab_io::transport::cpu_latency;
     shutdown::install();
     // Held until this function returns: the whole measurement, nothing after it.
-    let request = a
-        .cpu_latency_us
-        .map(cpu_latency::CpuLatencyRequest::hold)
-        .transpose()
-        .map_err(|e| format!("--cpu-latency-us: {e}"))?;
+    let request = cpu_latency::hold_flag(a.cpu_latency_us)?;
     let cpu_idle = json!({
         "asked_us": a.cpu_latency_us,
         "in_force_us": cpu_latency::in_force_us(),

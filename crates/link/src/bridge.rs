@@ -230,7 +230,7 @@ impl Default for BridgeSettings {
     }
 }
 
-fn be(e: impl core::fmt::Display) -> BridgeError {
+pub(crate) fn be(e: impl core::fmt::Display) -> BridgeError {
     BridgeError(e.to_string())
 }
 

@@ -127,7 +127,7 @@ pub struct BridgeArgs {
     /// /dev/cpu_dma_latency; root): idle CPUs wake within it. 0 makes them poll instead of
     /// halting, at full power: on a virtual machine that removes the cost of waking a
     /// halted vCPU (tens of us) from each of the link's hand-overs between threads.
-    #[arg(long, value_name = "US", value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
+    #[arg(long, value_name = "US", value_parser = telerehab_io::transport::cpu_latency::flag_parser())]
     pub cpu_latency_us: Option<u32>,
     /// Print the summary as one JSON object on stdout at exit.
     #[arg(long)]
@@ -278,13 +278,9 @@ fn run_bridge(a: &BridgeArgs) -> i32 {
     crate::refusals::init();
     shutdown::install();
     // Held for the bridge's run; the kernel drops it when the process exits.
-    let _cpu_latency = match a
-        .cpu_latency_us
-        .map(telerehab_io::transport::cpu_latency::CpuLatencyRequest::hold)
-        .transpose()
-    {
+    let _cpu_latency = match telerehab_io::transport::cpu_latency::hold_flag(a.cpu_latency_us) {
         Ok(r) => r,
-        Err(e) => return fail(exit::RUNTIME, &format!("--cpu-latency-us: {e}")),
+        Err(e) => return fail(exit::RUNTIME, &e),
     };
     let settings = BridgeSettings {
         poll: Duration::from_micros(a.poll_us.max(1)),

@@ -27,7 +27,7 @@ use tokio::sync::Notify;
 use zenoh::Wait;
 use zenoh::qos::{CongestionControl, Priority};
 
-use crate::bridge::{BridgeError, Counters, admit, record};
+use crate::bridge::{BridgeError, Counters, admit, be, record};
 use crate::zconfig::LinkOptions;
 
 /// The iceoryx2 side of one outbound key.
@@ -89,10 +89,6 @@ impl OutboundTask {
             }),
         }
     }
-}
-
-fn be(e: impl core::fmt::Display) -> BridgeError {
-    BridgeError(e.to_string())
 }
 
 /// Opens this site's outbound ports and zenoh publishers for `keys` and starts the task on

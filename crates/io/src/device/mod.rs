@@ -125,7 +125,7 @@ pub struct DeviceArgs {
     /// Hold a CPU wake-up latency request (us, 0..=1000000) while the device runs: idle
     /// CPUs wake within it (0: they poll, at full power). Needs write access to
     /// /dev/cpu_dma_latency (root); refused requests are reported in the stats.
-    #[arg(long, value_name = "US", value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
+    #[arg(long, value_name = "US", value_parser = crate::transport::cpu_latency::flag_parser())]
     pub cpu_latency_us: Option<u32>,
     /// `aan_therapist3` only: when its therapist starts guiding (s of device time; default
     /// 50).

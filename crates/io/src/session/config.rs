@@ -327,13 +327,9 @@ impl SessionConfig {
                 LINK_MODES.join(", ")
             ));
         }
-        if let Some(us) = s.cpu_latency_us
-            && us > crate::transport::cpu_latency::MAX_US
-        {
-            return Err(format!(
-                "key `session.cpu_latency_us`: {us} is above {} (1 s)",
-                crate::transport::cpu_latency::MAX_US
-            ));
+        if let Some(us) = s.cpu_latency_us {
+            crate::transport::cpu_latency::check(us)
+                .map_err(|e| format!("key `session.cpu_latency_us`: {e}"))?;
         }
         // Keys named as written in this file (the daemons' checks would say `rate`).
         check_range("session.rate", s.rate, 10.0, 10_000.0)
@@ -533,18 +529,24 @@ impl SessionConfig {
             delay_from: self.session.delay_from,
             seed: seeds[stream],
             stats_path: None,
-            rt: crate::transport::rt::RtConfig {
-                cpu_latency_us: self.session.cpu_latency_us,
-                ..if self.session.rt {
-                    crate::transport::rt::RtConfig {
-                        cpu: self.loops_cpu(),
-                        ..Default::default()
-                    }
-                } else {
-                    crate::transport::rt::RtConfig::off()
-                }
-            },
+            rt: self.daemon_rt(),
         }
+    }
+
+    /// The real-time requests of both daemons: the privileges with `rt`, and the CPU latency
+    /// request whether or not.
+    fn daemon_rt(&self) -> crate::transport::rt::RtConfig {
+        use crate::transport::rt::RtConfig;
+        let mut rt = if self.session.rt {
+            RtConfig {
+                cpu: self.loops_cpu(),
+                ..Default::default()
+            }
+        } else {
+            RtConfig::off()
+        };
+        rt.cpu_latency_us = self.session.cpu_latency_us;
+        rt
     }
 
     /// The CPU that every real-time loop of the session (both sites' daemons and devices) is

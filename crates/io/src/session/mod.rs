@@ -61,7 +61,7 @@ pub struct SessionArgs {
     /// /dev/cpu_dma_latency; root): idle CPUs wake within it; 0 makes them poll instead of
     /// halting, at full power, which on a virtual machine removes the cost of waking a
     /// halted vCPU from each hand-over between processes (`session.cpu_latency_us`).
-    #[arg(long, value_name = "US", value_parser = clap::value_parser!(u32).range(0..=1_000_000))]
+    #[arg(long, value_name = "US", value_parser = crate::transport::cpu_latency::flag_parser())]
     pub cpu_latency_us: Option<u32>,
     /// Print the summary as one JSON object.
     #[arg(long)]

@@ -19,6 +19,28 @@ pub const DEVICE: &str = "/dev/cpu_dma_latency";
 /// The largest request accepted (us): 1 s. Larger values ask for nothing useful.
 pub const MAX_US: u32 = 1_000_000;
 
+/// Checks a request's value (us): at most [`MAX_US`]. The error says the value and the
+/// bound; callers prefix the key or flag.
+pub fn check(us: u32) -> Result<(), String> {
+    if us > MAX_US {
+        Err(format!("{us} is above {MAX_US} (1 s)"))
+    } else {
+        Ok(())
+    }
+}
+
+/// The parser of every `--cpu-latency-us` flag: 0..=[`MAX_US`].
+pub fn flag_parser() -> clap::builder::RangedI64ValueParser<u32> {
+    clap::value_parser!(u32).range(0..=i64::from(MAX_US))
+}
+
+/// Holds the request of a `--cpu-latency-us` flag, if given; the error names the flag.
+pub fn hold_flag(us: Option<u32>) -> Result<Option<CpuLatencyRequest>, String> {
+    us.map(CpuLatencyRequest::hold)
+        .transpose()
+        .map_err(|e| format!("--cpu-latency-us: {e}"))
+}
+
 /// A held request. Dropping it releases the request.
 #[derive(Debug)]
 pub struct CpuLatencyRequest {
@@ -31,11 +53,7 @@ impl CpuLatencyRequest {
     /// Errors name the device and why (no such device; permission: root or write access
     /// to the device is needed), or the value above [`MAX_US`].
     pub fn hold(us: u32) -> Result<Self, String> {
-        if us > MAX_US {
-            return Err(format!(
-                "CPU latency request: {us} us is above {MAX_US} us (1 s)"
-            ));
-        }
+        check(us).map_err(|e| format!("CPU latency request: {e}"))?;
         let mut file = std::fs::OpenOptions::new()
             .write(true)
             .open(DEVICE)
@@ -94,7 +112,7 @@ mod tests {
     #[test]
     fn a_value_above_the_limit_is_refused_and_named() {
         let e = CpuLatencyRequest::hold(MAX_US + 1).unwrap_err();
-        assert!(e.contains("1000001 us"), "{e}");
+        assert!(e.contains("1000001 is above 1000000"), "{e}");
     }
 
     /// The request is in force while held and gone after the drop (as root; otherwise the

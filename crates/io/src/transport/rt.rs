@@ -68,13 +68,8 @@ impl RtConfig {
         {
             return Err(format!("{prefix}cpu: {c} is not a CPU number"));
         }
-        if let Some(us) = self.cpu_latency_us
-            && us > super::cpu_latency::MAX_US
-        {
-            return Err(format!(
-                "{prefix}cpu_latency_us: {us} is above {} (1 s)",
-                super::cpu_latency::MAX_US
-            ));
+        if let Some(us) = self.cpu_latency_us {
+            super::cpu_latency::check(us).map_err(|e| format!("{prefix}cpu_latency_us: {e}"))?;
         }
         Ok(())
     }

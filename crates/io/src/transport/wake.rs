@@ -193,21 +193,6 @@ where
         let _ = self.port.try_wait(|_| {});
     }
 
-    /// Whether a notification is pending (a non-blocking peek at the listener's socket).
-    pub fn pending(&self) -> bool {
-        let mut b = [0u8; 1];
-        // SAFETY: a 1-byte buffer we own; MSG_PEEK leaves the datagram where it is.
-        let r = unsafe {
-            libc::recv(
-                self.fd,
-                b.as_mut_ptr().cast(),
-                1,
-                libc::MSG_PEEK | libc::MSG_DONTWAIT,
-            )
-        };
-        r >= 0
-    }
-
     /// The listener's file descriptor, readable while a notification is pending; owned by
     /// the listener (to be polled only, never read or closed).
     pub fn fd(&self) -> i32 {
