@@ -8,6 +8,29 @@ cd "$(dirname "$0")/.."
 
 step() { printf '\n==> %s\n' "$*"; }
 
+# Disk: the whole run writes about NEED_GB into the target directory (measured on a fresh
+# clone; README "On a fresh machine"). A full disk fails deep inside rustc with "No space
+# left on device", so the free space is printed at the start and the target's size at the
+# end, and a warning names the shortfall up front. Incremental compilation is off (it only
+# helps a rebuild after an edit and wrote 1.7 GB more); export CARGO_INCREMENTAL=1 to keep it.
+export CARGO_INCREMENTAL="${CARGO_INCREMENTAL:-0}"
+TARGET="${CARGO_TARGET_DIR:-$PWD/target}"
+NEED_GB=8
+disk_report() {
+    mkdir -p "$TARGET"
+    local free_kb
+    free_kb=$(df -Pk "$TARGET" | awk 'NR == 2 { print $4 }')
+    printf 'disk: %s GB free where the target directory is (%s)' \
+        "$((free_kb / 1024 / 1024))" "$TARGET"
+    printf ', the target directory holds %s\n' "$(du -sh "$TARGET" 2>/dev/null | cut -f1)"
+    if [ "$1" = start ] && [ "$free_kb" -lt $((NEED_GB * 1024 * 1024)) ]; then
+        printf 'warning: a run from an empty target directory writes about %s GB; with less' "$NEED_GB"
+        printf ' free, a build step may fail with "No space left on device"\n'
+    fi
+}
+step "disk"
+disk_report start
+
 # Python runs in the project's own virtual environment (.venv/, git-ignored, or
 # $TELEREHAB_VENV): nothing is installed into the system's interpreter.
 VENV="${TELEREHAB_VENV:-$PWD/.venv}"
@@ -58,12 +81,15 @@ step "stubs match the extension module (mypy stubtest)"
     --allowlist "$OLDPWD/python/stubtest-allowlist.txt")
 
 step "pytest"
-TELEREHAB_BIN="$PWD/target/debug/telerehab" "$PY" -m pytest python/tests -q
+TELEREHAB_BIN="$TARGET/debug/telerehab" "$PY" -m pytest python/tests -q
 
 step "the wheel in a fresh venv without Rust (scripts/test-wheel.sh)"
-TELEREHAB_BIN="$PWD/target/debug/telerehab" bash scripts/test-wheel.sh
+TELEREHAB_BIN="$TARGET/debug/telerehab" bash scripts/test-wheel.sh
 
 if [ "${TELEREHAB_SKIP_LINK:-0}" != "1" ]; then
     step "the remote observer over the site link, with the installed wheel"
     TELEREHAB_PYTHON="$PY" TELEREHAB_REQUIRE_PYTHON=1 cargo test "${TESTS[@]}" --locked --test observer
 fi
+
+step "disk"
+disk_report end
