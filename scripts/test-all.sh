@@ -15,7 +15,7 @@ step() { printf '\n==> %s\n' "$*"; }
 # helps a rebuild after an edit and wrote 1.7 GB more); export CARGO_INCREMENTAL=1 to keep it.
 export CARGO_INCREMENTAL="${CARGO_INCREMENTAL:-0}"
 TARGET="${CARGO_TARGET_DIR:-$PWD/target}"
-NEED_GB=8
+NEED_GB=6
 disk_report() {
     mkdir -p "$TARGET"
     local free_kb
