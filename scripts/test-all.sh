@@ -14,7 +14,8 @@ step() { printf '\n==> %s\n' "$*"; }
 # end, and a warning names the shortfall up front. Incremental compilation is off (it only
 # helps a rebuild after an edit and wrote 1.7 GB more); export CARGO_INCREMENTAL=1 to keep it.
 export CARGO_INCREMENTAL="${CARGO_INCREMENTAL:-0}"
-TARGET="${CARGO_TARGET_DIR:-$PWD/target}"
+# Absolute, as later steps run from other folders; cargo reads a relative one from here.
+TARGET="$(realpath -m "${CARGO_TARGET_DIR:-target}")"
 NEED_GB=6
 disk_report() {
     mkdir -p "$TARGET"

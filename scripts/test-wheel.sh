@@ -6,11 +6,13 @@
 # CARGO_HOME/RUSTUP_HOME unset. TELEREHAB_WHEEL_TEST=1 makes python/tests/test_install.py
 # check, inside that run, that no cargo or rustc is found and that telerehab is the installed
 # wheel, not the source tree. Tests of the CLI use the built binary TELEREHAB_BIN (default
-# target/debug/telerehab), not a toolchain.
+# debug/telerehab in $CARGO_TARGET_DIR or target/), not a toolchain.
 # Usage (from anywhere): bash scripts/build-wheel.sh && bash scripts/test-wheel.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
 ROOT=$PWD
+# The CLI the tests run: TELEREHAB_BIN, or the debug build in cargo's target directory.
+BIN="${TELEREHAB_BIN:-$(realpath -m "${CARGO_TARGET_DIR:-target}")/debug/telerehab}"
 
 shopt -s nullglob
 wheels=(dist/telerehab-*.whl)
@@ -42,5 +44,5 @@ echo "test-wheel: $(basename "$WHEEL") in $TMP/venv, PATH=$CLEAN_PATH"
 cd "$TMP"
 env -u CARGO_HOME -u RUSTUP_HOME -u CARGO -u RUSTC -u RUSTUP_TOOLCHAIN \
     PATH="$CLEAN_PATH" TELEREHAB_WHEEL_TEST=1 PYTHONDONTWRITEBYTECODE=1 \
-    TELEREHAB_BIN="${TELEREHAB_BIN:-$ROOT/target/debug/telerehab}" \
+    TELEREHAB_BIN="$BIN" \
     "$PY" -m pytest "$ROOT/python/tests" -q -p no:cacheprovider
