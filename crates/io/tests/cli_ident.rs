@@ -65,8 +65,13 @@ fn core_on_columns(
     let f = &c["wrench[0]"];
     let t = &c["device_time"];
     assert!(x.len() > 5000, "{topic}: {} samples", x.len());
-    let dt = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
-    let cfg = IdentConfig::paper((dt * 1e6).round() / 1e6).unwrap();
+    // The documented sample period: the median of the `device_time` steps, unrounded. A
+    // rounded mean differs from it by ~1e-15 s, and the least-squares fit's conditioning
+    // amplifies that to ~1e-8 in M (seen once in CI): the test must use the same period.
+    let mut steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
+    steps.sort_by(f64::total_cmp);
+    let dt = steps[steps.len() / 2];
+    let cfg = IdentConfig::paper(dt).unwrap();
     let n = x.len();
     let mut bufs = vec![vec![0.0; n]; 5];
     let mut onsets = vec![0usize; 64];
@@ -118,7 +123,7 @@ fn a_session_log_is_identified_as_the_core_identifies_its_columns_and_damage_is_
         Ok(id) => {
             assert!(o.status.success(), "{}", stderr(&o));
             let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-            assert!((v["dt"].as_f64().unwrap() - dt).abs() < 1e-9, "{v}");
+            assert_eq!(v["dt"].as_f64().unwrap(), dt, "{v}");
             assert!(
                 v["topic"]
                     .as_str()

@@ -8,9 +8,9 @@
 //! - the plate's travel follows the ideal response `M_d p'' + B_d p' + K_d p = f_p` of the
 //!   target to the measured force, and without the observer it does not (stiction);
 //! - a stalled device trips the patient's watchdog: the torque is ramped down to zero within
-//!   the watchdog's `ramp` (at most `ramp / dt + 1` loop iterations: the loop never runs two
-//!   iterations closer than `dt`, it skips late deadlines) and held at zero with the safe
-//!   joint damping; the session then recovers (running again) and ends with exit 0;
+//!   the watchdog's `ramp` (from the last device state + `device_timeout` + `ramp` on, every
+//!   iteration commands exactly zero torque) and held at zero with the safe joint damping;
+//!   the session then recovers (running again) and ends with exit 0;
 //! - with the shipped timeouts, the device or the supervisor (the therapist site, the
 //!   heartbeat) killed during a push, and 0.1 s of NaN angle, force and velocity from the
 //!   device (`inject_non_finite`): from the last valid message + timeout + ramp on, every
@@ -200,15 +200,39 @@ fn the_replay_session_follows_the_learnt_impedance_and_its_safe_state_is_damped_
         .iter()
         .position(|c| c.value[0] == 0.0)
         .expect("the torque reaches zero");
-    // ramp 0.01 s at 1 kHz: at most 11 iterations with a torque left.
-    assert!(zero <= 11, "{zero} iterations to zero torque");
     assert!(
         safe[zero..]
             .iter()
             .all(|c| c.value[0] == 0.0 && c.damping[0] == 2.0),
         "in the safe state: zero torque, the watchdog's joint damping 2 N m s/rad"
     );
-    assert!(safe.len() - zero > 50, "{} held", safe.len() - zero);
+    // The bound is in time, not in loop iterations: from the last device state + timeout +
+    // ramp on, every iteration is safe with exactly zero torque. (A count of iterations is
+    // not the bound: a loop that wakes late runs its next deadlines closer together.)
+    let wd = patient_watchdog(&file);
+    let (tele, _, _) = patient_log(&v, &name);
+    let trip = tele
+        .iter()
+        .position(|t| {
+            t.state == controller_state::SAFE && t.watchdog & watchdog_flags::DEVICE_SILENT != 0
+        })
+        .expect("the stall tripped the device timeout");
+    let last_ns = tele[trip].last_device_ns;
+    // Until the device is back (the flag clears; the state leaves SAFE after that).
+    let end_ns = tele[trip..]
+        .iter()
+        .find(|t| t.watchdog & watchdog_flags::DEVICE_SILENT == 0)
+        .map(|t| t.loop_ns)
+        .expect("the device came back");
+    let bound_ns = last_ns + telerehab_io::daemon::watchdog::ns(wd.device_timeout + wd.ramp);
+    let held = assert_safe_between(
+        &tele,
+        &cmds,
+        (bound_ns, end_ns),
+        watchdog_flags::DEVICE_SILENT,
+        &wd,
+    );
+    assert!(held > 50, "{held} telemetry samples in the safe state");
     // Recovered: running again after the stall, the law reset and ramped back up.
     let after = &cmds[first_safe + safe.len()..];
     assert!(
