@@ -65,9 +65,9 @@ fn core_on_columns(
     let f = &c["wrench[0]"];
     let t = &c["device_time"];
     assert!(x.len() > 5000, "{topic}: {} samples", x.len());
-    // The documented sample period: the median of the `device_time` steps, unrounded. A
-    // rounded mean differs from it by ~1e-15 s, and the least-squares fit's conditioning
-    // amplifies that to ~1e-8 in M (seen once in CI): the test must use the same period.
+    // The documented sample period (`Recording::dt`): the median of the `device_time`
+    // steps, unrounded. A rounded mean can be an ulp away from it, and that once moved M
+    // by 2.3e-8 in CI: the identifier must get the same period as the command's.
     let mut steps: Vec<f64> = t.windows(2).map(|w| w[1] - w[0]).collect();
     steps.sort_by(f64::total_cmp);
     let dt = steps[steps.len() / 2];

@@ -209,8 +209,9 @@ fn the_replay_session_follows_the_learnt_impedance_and_its_safe_state_is_damped_
     // The bound is in time, not in loop iterations: from the last device state + timeout +
     // ramp on, every iteration is safe with exactly zero torque. (A count of iterations is
     // not the bound: a loop that wakes late runs its next deadlines closer together.)
+    assert!(safe.len() - zero > 50, "{} held", safe.len() - zero);
     let wd = patient_watchdog(&file);
-    let (tele, _, _) = patient_log(&v, &name);
+    let tele: Vec<ControllerTelemetry> = log.decode(&names.telemetry("patient")).unwrap();
     let trip = tele
         .iter()
         .position(|t| {
